@@ -1,0 +1,5 @@
+add_subdirectory(sdf)
+add_subdirectory(scene)
+add_subdirectory(codegen)
+add_subdirectory(render)
+add_subdirectory(tools)

@@ -1,0 +1,46 @@
+// Scene -> GLSL (§5.4.4). Returns source strings and the parameter layout; never touches
+// GL. One emitter per section (prolog, parameter block, distance library, scene
+// function, leaf tables, body), in the manner of Filament's shader generator.
+//
+// The scene function is emitted from the flat instruction stream (scene/flatten.h), the
+// same stream the CPU evaluator interprets, so the two agree in structure; every number
+// it uses is read from the parameter buffer by slot, so parameter edits leave the
+// source byte for byte and only topology edits change it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "scene/flatten.h"
+
+namespace dfm::codegen {
+
+enum class ShaderVariant {
+  kRaymarch,  // shaders/raymarch.frag: colour, id and depth targets (§5.5, §5.6)
+  kProbe,     // shaders/probe.frag: evaluates the field at points from a texture
+};
+
+struct GeneratedShader {
+  std::string vertex_source;
+  std::string fragment_source;
+  uint32_t param_slots = 0;        // size of the parameter block in vec4s
+  uint32_t light_count = 0;
+  uint64_t topology_revision = 0;  // of the scene it was generated from
+};
+
+// Name of the uniform block the parameters live in, and its std140 array member.
+constexpr const char* kParamBlockName = "DfmParams";
+constexpr const char* kParamArrayName = "dfm_params";
+
+GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant variant);
+
+// Only the scene distance function `vec2 dfm_scene(vec3 p)` (with the leaf tables),
+// for inspection and for tests.
+std::string generate_scene_function(const scene::FlatScene& flat);
+
+// Assembles a complete fragment shader around a given scene-function source (used by
+// generate_shader, and by bench/ to time a hand-written scene in the same frame code).
+std::string assemble_fragment_shader(const std::string& scene_function, uint32_t param_slots,
+                                     uint32_t light_count, ShaderVariant variant);
+
+}  // namespace dfm::codegen

@@ -1,0 +1,388 @@
+#include "render/renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include "render/gl_api.h"
+
+namespace dfm::render {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+constexpr int kMaxFrameSide = 8192;
+constexpr GLuint kParamBinding = 0;
+
+struct Program {
+  GLuint id = 0;
+  // Uniform locations, resolved once per link.
+  GLint resolution = -1, eye = -1, forward = -1, right = -1, up = -1, tan_half_fov = -1,
+        orthographic = -1, ortho_height = -1, near_plane = -1, far_plane = -1, max_steps = -1,
+        epsilon = -1, max_distance = -1, step_factor = -1, normal_h = -1, shadow_steps = -1,
+        ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, points = -1;
+};
+
+}  // namespace
+
+struct Renderer::Impl {
+  GlApi gl;
+  GLuint vao = 0;
+  GLuint param_buffer = 0;
+  uint32_t param_slots = 0;
+  Program raymarch, probe;
+  // Frame targets, resized on demand.
+  GLuint fbo = 0, color_tex = 0, id_tex = 0, depth_tex = 0;
+  int fbo_w = 0, fbo_h = 0;
+
+  std::string shader_log(GLuint shader) {
+    GLint len = 0;
+    gl.GetShaderiv(shader, GL_INFO_LOG_LENGTH, &len);
+    std::string log(size_t(std::max(len, 1)), '\0');
+    gl.GetShaderInfoLog(shader, len, nullptr, log.data());
+    log.resize(std::strlen(log.c_str()));
+    return log;
+  }
+
+  GLuint compile(GLenum type, const std::string& source, std::string* log) {
+    GLuint s = gl.CreateShader(type);
+    const char* text = source.c_str();
+    const GLint length = GLint(source.size());
+    gl.ShaderSource(s, 1, &text, &length);
+    gl.CompileShader(s);
+    GLint ok = GL_FALSE;
+    gl.GetShaderiv(s, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+      *log += (type == GL_VERTEX_SHADER ? "vertex shader: " : "fragment shader: ") + shader_log(s);
+      gl.DeleteShader(s);
+      return 0;
+    }
+    return s;
+  }
+
+  bool link(const std::string& vs_src, const std::string& fs_src, Program* out, std::string* log) {
+    GLuint vs = compile(GL_VERTEX_SHADER, vs_src, log);
+    GLuint fs = vs ? compile(GL_FRAGMENT_SHADER, fs_src, log) : 0;
+    if (!vs || !fs) {
+      if (vs) gl.DeleteShader(vs);
+      return false;
+    }
+    GLuint p = gl.CreateProgram();
+    gl.AttachShader(p, vs);
+    gl.AttachShader(p, fs);
+    gl.LinkProgram(p);
+    gl.DeleteShader(vs);
+    gl.DeleteShader(fs);
+    GLint ok = GL_FALSE;
+    gl.GetProgramiv(p, GL_LINK_STATUS, &ok);
+    if (!ok) {
+      GLint len = 0;
+      gl.GetProgramiv(p, GL_INFO_LOG_LENGTH, &len);
+      std::string text(size_t(std::max(len, 1)), '\0');
+      gl.GetProgramInfoLog(p, len, nullptr, text.data());
+      *log += "link: " + std::string(text.c_str());
+      gl.DeleteProgram(p);
+      return false;
+    }
+    const GLuint block = gl.GetUniformBlockIndex(p, codegen::kParamBlockName);
+    if (block != GL_INVALID_INDEX) gl.UniformBlockBinding(p, block, kParamBinding);
+    Program r;
+    r.id = p;
+    auto loc = [&](const char* name) { return gl.GetUniformLocation(p, name); };
+    r.resolution = loc("u_resolution");
+    r.eye = loc("u_eye");
+    r.forward = loc("u_forward");
+    r.right = loc("u_right");
+    r.up = loc("u_up");
+    r.tan_half_fov = loc("u_tan_half_fov");
+    r.orthographic = loc("u_orthographic");
+    r.ortho_height = loc("u_ortho_height");
+    r.near_plane = loc("u_near");
+    r.far_plane = loc("u_far");
+    r.max_steps = loc("u_max_steps");
+    r.epsilon = loc("u_epsilon");
+    r.max_distance = loc("u_max_distance");
+    r.step_factor = loc("u_step_factor");
+    r.normal_h = loc("u_normal_h");
+    r.shadow_steps = loc("u_shadow_steps");
+    r.ao_samples = loc("u_ao_samples");
+    r.ao_step = loc("u_ao_step");
+    r.ao_k1 = loc("u_ao_k1");
+    r.ao_k2 = loc("u_ao_k2");
+    r.points = loc("u_points");
+    *out = r;
+    return true;
+  }
+
+  void ensure_targets(int w, int h) {
+    if (fbo && w == fbo_w && h == fbo_h) return;
+    if (!fbo) {
+      gl.GenFramebuffers(1, &fbo);
+      gl.GenTextures(1, &color_tex);
+      gl.GenTextures(1, &id_tex);
+      gl.GenTextures(1, &depth_tex);
+    }
+    auto setup = [&](GLuint tex, GLint internal, GLenum format, GLenum type) {
+      gl.BindTexture(GL_TEXTURE_2D, tex);
+      gl.TexImage2D(GL_TEXTURE_2D, 0, internal, w, h, 0, format, type, nullptr);
+      // Ids and depth must never be interpolated (§5.5): nearest everywhere.
+      gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    };
+    setup(color_tex, GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE);
+    setup(id_tex, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT);
+    setup(depth_tex, GL_DEPTH_COMPONENT32F, GL_DEPTH_COMPONENT, GL_FLOAT);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, fbo);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, color_tex, 0);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, id_tex, 0);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, depth_tex, 0);
+    const GLenum buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+    gl.DrawBuffers(2, buffers);
+    fbo_w = w;
+    fbo_h = h;
+  }
+
+  void release() {
+    if (raymarch.id) gl.DeleteProgram(raymarch.id);
+    if (probe.id) gl.DeleteProgram(probe.id);
+    if (fbo) {
+      gl.DeleteFramebuffers(1, &fbo);
+      GLuint texs[3] = {color_tex, id_tex, depth_tex};
+      gl.DeleteTextures(3, texs);
+    }
+    if (param_buffer) gl.DeleteBuffers(1, &param_buffer);
+    if (vao) gl.DeleteVertexArrays(1, &vao);
+  }
+};
+
+Renderer::Renderer(std::unique_ptr<GlContext> context, std::unique_ptr<Impl> impl)
+    : context_(std::move(context)), impl_(std::move(impl)) {}
+
+Renderer::~Renderer() {
+  std::string ignored;
+  if (context_ && context_->make_current(&ignored)) impl_->release();
+}
+
+std::unique_ptr<Renderer> Renderer::create(BackendKind backend, std::string* error) {
+  ContextResult ctx = create_gl_context(backend);
+  if (!ctx.context) {
+    *error = "no GL context: " + ctx.error;
+    return nullptr;
+  }
+  auto impl = std::make_unique<Impl>();
+  std::string missing;
+  if (!impl->gl.load(*ctx.context, &missing)) {
+    *error = "GL entry points missing: " + missing;
+    return nullptr;
+  }
+  GlApi& gl = impl->gl;
+  gl.GenVertexArrays(1, &impl->vao);
+  gl.GenBuffers(1, &impl->param_buffer);
+  GLint max_block = 0;
+  gl.GetIntegerv(GL_MAX_UNIFORM_BLOCK_SIZE, &max_block);
+  std::unique_ptr<Renderer> r(new Renderer(std::move(ctx.context), std::move(impl)));
+  r->max_param_slots_ = max_block / 16;
+  return r;
+}
+
+bool Renderer::set_programs(const ProgramSources& sources, std::string* log) {
+  log->clear();
+  if (int(sources.param_slots) > max_param_slots_) {
+    *log = "the scene needs " + std::to_string(sources.param_slots) +
+           " parameter slots; this GL allows " + std::to_string(max_param_slots_);
+    return false;
+  }
+  const auto start = Clock::now();
+  Program raymarch, probe;
+  if (!impl_->link(sources.vertex, sources.raymarch_fragment, &raymarch, log)) return false;
+  if (!sources.probe_fragment.empty() &&
+      !impl_->link(sources.vertex, sources.probe_fragment, &probe, log)) {
+    impl_->gl.DeleteProgram(raymarch.id);
+    return false;
+  }
+  impl_->gl.Finish();
+  last_compile_ms_ = ms_since(start);
+  if (impl_->raymarch.id) impl_->gl.DeleteProgram(impl_->raymarch.id);
+  if (impl_->probe.id) impl_->gl.DeleteProgram(impl_->probe.id);
+  impl_->raymarch = raymarch;
+  impl_->probe = probe;
+  impl_->param_slots = sources.param_slots;
+  ++program_generation_;
+  return true;
+}
+
+bool Renderer::set_scene(const scene::FlatScene& flat, std::string* log) {
+  const codegen::GeneratedShader raymarch = codegen::generate_shader(flat, codegen::ShaderVariant::kRaymarch);
+  const codegen::GeneratedShader probe = codegen::generate_shader(flat, codegen::ShaderVariant::kProbe);
+  ProgramSources sources{raymarch.vertex_source, raymarch.fragment_source, probe.fragment_source,
+                         raymarch.param_slots};
+  if (!set_programs(sources, log)) return false;
+  return upload_parameters(flat.program.params, log);
+}
+
+bool Renderer::upload_parameters(const std::vector<glm::vec4>& params, std::string* error) {
+  if (params.size() != impl_->param_slots) {
+    *error = "parameter buffer has " + std::to_string(params.size()) + " slots; the program expects " +
+             std::to_string(impl_->param_slots);
+    return false;
+  }
+  GlApi& gl = impl_->gl;
+  gl.BindBuffer(GL_UNIFORM_BUFFER, impl_->param_buffer);
+  gl.BufferData(GL_UNIFORM_BUFFER, GLsizeiptr(params.size() * sizeof(glm::vec4)), params.data(),
+                GL_DYNAMIC_DRAW);
+  gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
+  return true;
+}
+
+bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& s, int width,
+                      int height, Frame* frame, std::string* error) {
+  if (!impl_->raymarch.id) {
+    *error = "no scene program is loaded";
+    return false;
+  }
+  if (width < 1 || height < 1 || width > kMaxFrameSide || height > kMaxFrameSide) {
+    *error = "frame size " + std::to_string(width) + "x" + std::to_string(height) +
+             " is outside [1, " + std::to_string(kMaxFrameSide) + "]";
+    return false;
+  }
+  if (!context_->make_current(error)) return false;
+  GlApi& gl = impl_->gl;
+  impl_->ensure_targets(width, height);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, impl_->fbo);
+  gl.Viewport(0, 0, width, height);
+  const GLuint zero_id[4] = {0, 0, 0, 0};
+  const GLfloat black[4] = {0, 0, 0, 1};
+  gl.ClearBufferfv(GL_COLOR, 0, black);
+  gl.ClearBufferuiv(GL_COLOR, 1, zero_id);
+  gl.ClearBufferfi(GL_DEPTH_STENCIL, 0, 1.0f, 0);
+  gl.Enable(GL_DEPTH_TEST);
+  gl.DepthFunc(GL_ALWAYS);  // the ray marcher writes every pixel's depth itself
+  gl.DepthMask(GL_TRUE);
+
+  const Program& p = impl_->raymarch;
+  const scene::CameraBasis b = scene::camera_basis(camera);
+  gl.UseProgram(p.id);
+  gl.Uniform2f(p.resolution, float(width), float(height));
+  gl.Uniform3f(p.eye, camera.eye.x, camera.eye.y, camera.eye.z);
+  gl.Uniform3f(p.forward, b.forward.x, b.forward.y, b.forward.z);
+  gl.Uniform3f(p.right, b.right.x, b.right.y, b.right.z);
+  gl.Uniform3f(p.up, b.up.x, b.up.y, b.up.z);
+  gl.Uniform1f(p.tan_half_fov, std::tan(glm::radians(camera.fov_y_degrees) * 0.5f));
+  gl.Uniform1i(p.orthographic, camera.projection == scene::Projection::kOrthographic ? 1 : 0);
+  gl.Uniform1f(p.ortho_height, camera.ortho_height);
+  gl.Uniform1f(p.near_plane, camera.near_plane);
+  gl.Uniform1f(p.far_plane, camera.far_plane);
+  gl.Uniform1i(p.max_steps, s.max_steps);
+  gl.Uniform1f(p.epsilon, s.epsilon);
+  gl.Uniform1f(p.max_distance, s.max_distance);
+  gl.Uniform1f(p.step_factor, s.step_factor);
+  gl.Uniform1f(p.normal_h, s.normal_h);
+  gl.Uniform1i(p.shadow_steps, s.shadow_steps);
+  gl.Uniform1i(p.ao_samples, s.ao_samples);
+  gl.Uniform1f(p.ao_step, s.ao_step);
+  gl.Uniform1f(p.ao_k1, s.ao_k1);
+  gl.Uniform1f(p.ao_k2, s.ao_k2);
+  gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
+  gl.BindVertexArray(impl_->vao);
+  const auto start = Clock::now();
+  gl.DrawArrays(GL_TRIANGLES, 0, 3);
+  gl.Finish();
+  frame->render_ms = ms_since(start);
+  gl.DepthFunc(GL_LESS);
+
+  frame->width = width;
+  frame->height = height;
+  const size_t n = size_t(width) * size_t(height);
+  std::vector<uint8_t> rgba(n * 4);
+  std::vector<uint32_t> ids(n);
+  std::vector<float> depth(n);
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+  gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+  gl.ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+  gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
+  gl.ReadPixels(0, 0, width, height, GL_RED_INTEGER, GL_UNSIGNED_INT, ids.data());
+  gl.ReadPixels(0, 0, width, height, GL_DEPTH_COMPONENT, GL_FLOAT, depth.data());
+  // GL rows run bottom-up; frames are top row first.
+  frame->rgba.resize(n * 4);
+  frame->ids.resize(n);
+  frame->depth.resize(n);
+  for (int y = 0; y < height; ++y) {
+    const size_t src = size_t(height - 1 - y) * size_t(width), dst = size_t(y) * size_t(width);
+    std::copy_n(rgba.begin() + long(src * 4), size_t(width) * 4, frame->rgba.begin() + long(dst * 4));
+    std::copy_n(ids.begin() + long(src), width, frame->ids.begin() + long(dst));
+    std::copy_n(depth.begin() + long(src), width, frame->depth.begin() + long(dst));
+  }
+  const GLenum err = gl.GetError();
+  if (err != GL_NO_ERROR) {
+    *error = "GL error 0x" + [](GLenum e) { char b[16]; std::snprintf(b, sizeof b, "%04x", e); return std::string(b); }(err) +
+             " while rendering";
+    return false;
+  }
+  return true;
+}
+
+bool Renderer::probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2>* out,
+                     std::string* error) {
+  if (!impl_->probe.id) {
+    *error = "no probe program is loaded";
+    return false;
+  }
+  if (!context_->make_current(error)) return false;
+  out->clear();
+  if (points.empty()) return true;
+  GlApi& gl = impl_->gl;
+  // Points go into a square-ish RGBA32F texture, one texel per point.
+  const int w = int(std::min<size_t>(points.size(), 1024));
+  const int h = int((points.size() + size_t(w) - 1) / size_t(w));
+  if (h > kMaxFrameSide) {
+    *error = "too many points for one probe";
+    return false;
+  }
+  std::vector<float> texels(size_t(w) * size_t(h) * 4, 0.0f);
+  for (size_t i = 0; i < points.size(); ++i) {
+    texels[i * 4 + 0] = points[i].x;
+    texels[i * 4 + 1] = points[i].y;
+    texels[i * 4 + 2] = points[i].z;
+  }
+  GLuint tex[2], fbo;
+  gl.GenTextures(2, tex);
+  gl.BindTexture(GL_TEXTURE_2D, tex[0]);
+  gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, w, h, 0, GL_RGBA, GL_FLOAT, texels.data());
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  gl.BindTexture(GL_TEXTURE_2D, tex[1]);
+  gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, w, h, 0, GL_RGBA, GL_FLOAT, nullptr);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  gl.GenFramebuffers(1, &fbo);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, fbo);
+  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, tex[1], 0);
+  const GLenum buffers[1] = {GL_COLOR_ATTACHMENT0};
+  gl.DrawBuffers(1, buffers);
+  gl.Disable(GL_DEPTH_TEST);
+  gl.Viewport(0, 0, w, h);
+  gl.UseProgram(impl_->probe.id);
+  gl.ActiveTexture(GL_TEXTURE0);
+  gl.BindTexture(GL_TEXTURE_2D, tex[0]);
+  gl.Uniform1i(impl_->probe.points, 0);
+  gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
+  gl.BindVertexArray(impl_->vao);
+  gl.DrawArrays(GL_TRIANGLES, 0, 3);
+  std::vector<float> result(size_t(w) * size_t(h) * 4);
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+  gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+  gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, result.data());
+  gl.DeleteFramebuffers(1, &fbo);
+  gl.DeleteTextures(2, tex);
+  out->resize(points.size());
+  for (size_t i = 0; i < points.size(); ++i) (*out)[i] = glm::vec2(result[i * 4], result[i * 4 + 1]);
+  return gl.GetError() == GL_NO_ERROR || (*error = "GL error while probing", false);
+}
+
+}  // namespace dfm::render

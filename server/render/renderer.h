@@ -1,0 +1,81 @@
+// The offscreen sphere-tracing renderer: owns one GL context (render/gl_context.h), the
+// programs generated for the current scene, the parameter buffer and the three render
+// targets of §5.5/§5.6 (colour, object id, depth). Not thread-safe by design: every call
+// must come from the thread that created it (the render thread, DESIGN.md "A frame").
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "codegen/shader_generator.h"
+#include "render/gl_context.h"
+#include "scene/camera.h"
+#include "scene/catalogue.h"
+
+namespace dfm::render {
+
+struct Frame {
+  int width = 0;
+  int height = 0;
+  std::vector<uint8_t> rgba;   // width * height * 4, top row first
+  std::vector<uint32_t> ids;   // object id per pixel, 0 = background
+  std::vector<float> depth;    // window depth in [0, 1] per pixel (eq. 5.1), 1 = background
+  double render_ms = 0;        // GPU time of the ray-marching pass (glFinish-bounded)
+
+  uint32_t id_at(int x, int y) const { return ids[size_t(y) * size_t(width) + size_t(x)]; }
+  float depth_at(int x, int y) const { return depth[size_t(y) * size_t(width) + size_t(x)]; }
+};
+
+struct ProgramSources {
+  std::string vertex;
+  std::string raymarch_fragment;
+  std::string probe_fragment;  // may be empty: probe() then fails
+  uint32_t param_slots = 0;
+};
+
+class Renderer {
+ public:
+  // Creates the context and loads GL. Null with every failed attempt in *error.
+  static std::unique_ptr<Renderer> create(BackendKind backend, std::string* error);
+  ~Renderer();
+
+  const ContextInfo& context_info() const { return context_->info(); }
+
+  // Compiles and links new programs. On failure returns false with the compiler's or
+  // linker's log in *log and keeps serving the previous programs (DESIGN.md).
+  bool set_programs(const ProgramSources& sources, std::string* log);
+  // Generates and compiles both variants for `flat`, then uploads its parameters.
+  bool set_scene(const scene::FlatScene& flat, std::string* log);
+  // Uploads a parameter buffer with the current layout (a parameter edit: no compile).
+  bool upload_parameters(const std::vector<glm::vec4>& params, std::string* error);
+
+  // Renders one frame. False (with a reason) if no program is loaded or the size is bad.
+  bool render(const scene::Camera& camera, const scene::RenderSettings& settings, int width,
+              int height, Frame* frame, std::string* error);
+
+  // Evaluates the loaded scene's distance function on the GPU at `points`: out[i] =
+  // (distance, leaf index). For CPU/GPU agreement tests and GPU distance queries.
+  bool probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2>* out,
+             std::string* error);
+
+  // Grows by one with every successful set_programs: parameter edits never change it.
+  uint64_t program_generation() const { return program_generation_; }
+  double last_compile_ms() const { return last_compile_ms_; }
+  int max_param_slots() const { return max_param_slots_; }
+
+ private:
+  struct Impl;
+  Renderer(std::unique_ptr<GlContext> context, std::unique_ptr<Impl> impl);
+
+  std::unique_ptr<GlContext> context_;
+  std::unique_ptr<Impl> impl_;
+  uint64_t program_generation_ = 0;
+  double last_compile_ms_ = 0;
+  int max_param_slots_ = 0;
+};
+
+}  // namespace dfm::render

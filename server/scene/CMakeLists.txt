@@ -1,0 +1,10 @@
+# Scene graph, node catalogue, validation, (de)serialization, flattening. No GL, no gRPC.
+add_library(dfm_scene STATIC
+  catalogue.cpp
+  graph.cpp
+  serialization.cpp
+  camera.cpp
+  flatten.cpp
+  demo_scene.cpp)
+target_include_directories(dfm_scene PUBLIC "${PROJECT_SOURCE_DIR}/server")
+target_link_libraries(dfm_scene PUBLIC dfm_sdf glm::glm PRIVATE dfm_warnings nlohmann_json::nlohmann_json)

@@ -1,0 +1,53 @@
+#include "scene/camera.h"
+
+#include <cmath>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+namespace dfm::scene {
+
+CameraBasis camera_basis(const Camera& camera) {
+  glm::vec3 forward = camera.target - camera.eye;
+  if (glm::dot(forward, forward) < 1e-20f) forward = glm::vec3(0, 0, -1);
+  forward = glm::normalize(forward);
+  glm::vec3 up = camera.up;
+  glm::vec3 right = glm::cross(forward, up);
+  if (glm::dot(right, right) < 1e-12f) {
+    // Up parallel to the view: pick the world axis least aligned with it.
+    const glm::vec3 a = std::fabs(forward.y) < 0.9f ? glm::vec3(0, 1, 0) : glm::vec3(0, 0, -1);
+    right = glm::cross(forward, a);
+  }
+  right = glm::normalize(right);
+  return {forward, right, glm::cross(right, forward)};
+}
+
+float camera_space_depth(const Camera& camera, glm::vec3 point) {
+  const glm::vec3 v = camera_basis(camera).forward;
+  return glm::dot(point, v) - glm::dot(camera.eye, v);
+}
+
+float window_depth(const Camera& camera, float z) {
+  const float n = camera.near_plane, f = camera.far_plane;
+  float ndc;
+  if (camera.projection == Projection::kPerspective) {
+    ndc = (f + n) / (f - n) + (1.0f / z) * (-2.0f * f * n / (f - n));  // eq. 5.1
+  } else {
+    ndc = (2.0f * z - f - n) / (f - n);
+  }
+  return 0.5f * ndc + 0.5f;
+}
+
+glm::mat4 view_matrix(const Camera& camera) {
+  const CameraBasis b = camera_basis(camera);
+  return glm::lookAt(camera.eye, camera.eye + b.forward, b.up);
+}
+
+glm::mat4 projection_matrix(const Camera& camera, float aspect) {
+  if (camera.projection == Projection::kPerspective)
+    return glm::perspective(glm::radians(camera.fov_y_degrees), aspect, camera.near_plane,
+                            camera.far_plane);
+  const float h = 0.5f * camera.ortho_height, w = h * aspect;
+  return glm::ortho(-w, w, -h, h, camera.near_plane, camera.far_plane);
+}
+
+}  // namespace dfm::scene

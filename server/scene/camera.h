@@ -1,0 +1,45 @@
+// A viewer's camera (DESIGN.md "Coordinates"; §5.3, §5.5): eye, target, up and vertical
+// field of view, or an orthographic view of a given height for the Front, Left and Top
+// cameras. The same numbers drive ray generation in the shader and the projection of
+// rasterized overlays, so depth (eq. 5.1) agrees between the two.
+#pragma once
+
+#include <glm/glm.hpp>
+
+namespace dfm::scene {
+
+enum class Projection { kPerspective, kOrthographic };
+
+struct Camera {
+  glm::vec3 eye{0.0f, 2.0f, 8.0f};
+  glm::vec3 target{0.0f, 0.5f, 0.0f};
+  glm::vec3 up{0.0f, 1.0f, 0.0f};
+  float fov_y_degrees = 45.0f;  // perspective
+  float ortho_height = 6.0f;    // orthographic: world units from bottom to top of the view
+  Projection projection = Projection::kPerspective;
+  float near_plane = 0.05f;
+  float far_plane = 200.0f;
+};
+
+struct CameraBasis {
+  glm::vec3 forward;  // v, unit, from eye toward target
+  glm::vec3 right;    // unit
+  glm::vec3 up;       // unit, orthogonal to forward and right
+};
+
+// Orthonormal basis; an up vector parallel to the view direction is replaced by a
+// perpendicular one rather than producing NaNs.
+CameraBasis camera_basis(const Camera& camera);
+
+// z = p·v − c·v: the distance of `point` from the image plane through the eye (§5.5).
+float camera_space_depth(const Camera& camera, glm::vec3 point);
+
+// Window depth in [0, 1] of a camera-space depth z, as OpenGL's depth range maps it:
+// eq. 5.1 for perspective, the linear glOrtho mapping for orthographic cameras.
+float window_depth(const Camera& camera, float z);
+
+// View and projection matrices matching the ray generation (for rasterized overlays).
+glm::mat4 view_matrix(const Camera& camera);
+glm::mat4 projection_matrix(const Camera& camera, float aspect);
+
+}  // namespace dfm::scene

@@ -1,0 +1,255 @@
+#include "scene/catalogue.h"
+
+#include <cassert>
+#include <cstdio>
+#include <cstdlib>
+
+namespace dfm::scene {
+namespace {
+
+constexpr float kMaxLength = 1.0e4f;    // largest size or radius accepted (scene units)
+constexpr float kMinLength = 1.0e-4f;   // smallest; zero-size objects are rejected
+constexpr float kMaxPosition = 1.0e6f;  // largest coordinate of a translation or light
+
+ParamSpec length_param(const char* name, float value, const char* doc) {
+  return {name, ParamType::kFloat, {value, 0, 0, 0}, kMinLength, kMaxLength, doc};
+}
+ParamSpec color_param(float r, float g, float b) {
+  return {"color", ParamType::kColor, {r, g, b, 0}, 0.0f, 1.0f, "diffuse colour (linear RGB)"};
+}
+
+std::vector<KindSpec> build_catalogue() {
+  using C = NodeCategory;
+  using E = Exactness;
+  std::vector<KindSpec> k;
+  k.push_back({NodeKind::kRoot, "root", "Scene", C::kRoot, {}, 2, 2, E::kExact, nullptr, 1,
+               "§5.4"});
+  k.push_back({NodeKind::kDistanceField, "distance_field", "Distance Field", C::kDistanceField,
+               {}, 0, -1, E::kBound, nullptr, 1, "§5.4, eq. 3.15"});
+  k.push_back({NodeKind::kLighting,
+               "lighting",
+               "Lighting",
+               C::kLighting,
+               {{"ambient", ParamType::kColor, {0.12f, 0.13f, 0.15f, 0}, 0.0f, 1.0f,
+                 "ambient term added to every lit surface (§4.4.2)"},
+                {"specular_exponent", ParamType::kFloat, {32.0f, 0, 0, 0}, 1.0f, 4096.0f,
+                 "Blinn-Phong exponent n (§4.4.2, Fig. 4.7)"},
+                {"background", ParamType::kColor, {0.60f, 0.68f, 0.78f, 0}, 0.0f, 1.0f,
+                 "colour of rays that hit nothing"}},
+               0,
+               -1,
+               E::kExact,
+               nullptr,
+               1,
+               "§4.4, §4.6"});
+  k.push_back({NodeKind::kSphere, "sphere", "Sphere", C::kPrimitive,
+               {length_param("radius", 1.0f, "radius r"), color_param(0.85f, 0.25f, 0.2f)}, 0, 0,
+               E::kExact, nullptr, 1, "eq. 3.1"});
+  k.push_back({NodeKind::kPlane,
+               "plane",
+               "Plane",
+               C::kPrimitive,
+               {{"normal", ParamType::kVec3, {0, 1, 0, 0}, -1.0f, 1.0f,
+                 "normal n0; normalized when packed, must not be zero"},
+                {"offset", ParamType::kFloat, {0, 0, 0, 0}, -kMaxPosition, kMaxPosition,
+                 "signed distance s of the plane from the origin"},
+                color_param(0.8f, 0.8f, 0.8f)},
+               0,
+               0,
+               E::kExact,
+               nullptr,
+               1,
+               "eq. 3.2"});
+  k.push_back({NodeKind::kBox,
+               "box",
+               "Box",
+               C::kPrimitive,
+               {{"size", ParamType::kVec3, {1, 1, 1, 0}, kMinLength, kMaxLength,
+                 "width, height, depth (full extents)"},
+                {"exact", ParamType::kBool, {1, 0, 0, 0}, 0.0f, 1.0f,
+                 "1: exact box (eq. 3.3); 0: the box approximation (eq. 3.4)"},
+                color_param(0.25f, 0.55f, 0.85f)},
+               0,
+               0,
+               E::kExactIfParam,
+               "exact",
+               1,
+               "eq. 3.3, eq. 3.4"});
+  k.push_back({NodeKind::kCylinder, "cylinder", "Cylinder", C::kPrimitive,
+               {length_param("radius", 0.5f, "radius r"),
+                length_param("height", 1.0f, "height h, centred on the origin"),
+                color_param(0.3f, 0.75f, 0.35f)},
+               0, 0, E::kBound, nullptr, 1, "eq. 3.5"});
+  k.push_back({NodeKind::kCone, "cone", "Cone", C::kPrimitive,
+               {length_param("radius", 0.5f, "radius r of the cap at y = h"),
+                length_param("height", 1.0f, "height h; the apex is at the origin"),
+                color_param(0.9f, 0.7f, 0.2f)},
+               0, 0, E::kBound, nullptr, 1, "eq. 3.6"});
+  k.push_back({NodeKind::kTorus, "torus", "Torus", C::kPrimitive,
+               {length_param("outer_radius", 1.0f, "radius ro of the circular inner axis"),
+                length_param("inner_radius", 0.25f, "radius ri of the revolving circle"),
+                color_param(0.7f, 0.35f, 0.8f)},
+               0, 0, E::kExact, nullptr, 1, "eq. 3.7"});
+  k.push_back({NodeKind::kRigidTransform,
+               "rigid_transform",
+               "Transform",
+               C::kTransform,
+               {{"translation", ParamType::kVec3, {0, 0, 0, 0}, -kMaxPosition, kMaxPosition,
+                 "translation t"},
+                {"rotation", ParamType::kQuat, {0, 0, 0, 1}, -1.0f, 1.0f,
+                 "rotation as a unit quaternion (x, y, z, w), §5.7.2"}},
+               1,
+               -1,
+               E::kExact,
+               nullptr,
+               1,
+               "eq. 3.8-3.10"});
+  k.push_back({NodeKind::kUniformScale,
+               "uniform_scale",
+               "Uniform Scale",
+               C::kTransform,
+               {{"factor", ParamType::kFloat, {1, 0, 0, 0}, kMinLength, kMaxLength,
+                 "scale factor s > 0"}},
+               1,
+               -1,
+               E::kExact,
+               nullptr,
+               1,
+               "eq. 3.11"});
+  k.push_back({NodeKind::kScale,
+               "scale",
+               "Scale",
+               C::kTransform,
+               {{"factors", ParamType::kVec3, {1, 1, 1, 0}, kMinLength, kMaxLength,
+                 "scale factors sx, sy, sz > 0; the distance is multiplied by their minimum"}},
+               1,
+               -1,
+               E::kBound,
+               nullptr,
+               1,
+               "eq. 3.12, eq. 3.13"});
+  k.push_back({NodeKind::kUnion, "union", "Union", C::kOperator, {}, 1, -1, E::kBound, nullptr,
+               1, "eq. 3.15"});
+  k.push_back({NodeKind::kIntersection, "intersection", "Intersection", C::kOperator, {}, 2, -1,
+               E::kBound, nullptr, 1, "eq. 3.16"});
+  k.push_back({NodeKind::kDifference, "difference", "Difference", C::kOperator, {}, 2, -1,
+               E::kBound, nullptr, 1, "eq. 3.17 (first child minus the rest)"});
+  k.push_back({NodeKind::kPointLight,
+               "point_light",
+               "Point Light",
+               C::kLight,
+               {{"position", ParamType::kVec3, {4, 6, 4, 0}, -kMaxPosition, kMaxPosition,
+                 "position of the light"},
+                {"color", ParamType::kColor, {1, 1, 1, 0}, 0.0f, 1.0f, "colour of the light"},
+                {"intensity", ParamType::kFloat, {1, 0, 0, 0}, 0.0f, 100.0f,
+                 "multiplier of the colour"},
+                {"shadow", ParamType::kInt, {2, 0, 0, 0}, 0.0f, 2.0f,
+                 "0: no shadow, 1: hard shadow (§4.6.1), 2: soft shadow (§4.6.2)"},
+                {"penumbra", ParamType::kFloat, {16, 0, 0, 0}, 1.0f, 256.0f,
+                 "soft shadow sharpness k: larger is harder (§4.6.2)"}},
+               0,
+               0,
+               E::kExact,
+               nullptr,
+               1,
+               "§4.4.2, §4.6"});
+  return k;
+}
+
+}  // namespace
+
+int component_count(ParamType type) {
+  switch (type) {
+    case ParamType::kFloat: case ParamType::kInt: case ParamType::kBool: return 1;
+    case ParamType::kVec3: case ParamType::kColor: return 3;
+    case ParamType::kQuat: return 4;
+  }
+  return 1;
+}
+
+const char* param_type_name(ParamType type) {
+  switch (type) {
+    case ParamType::kFloat: return "float";
+    case ParamType::kInt: return "int";
+    case ParamType::kBool: return "bool";
+    case ParamType::kVec3: return "vec3";
+    case ParamType::kColor: return "color";
+    case ParamType::kQuat: return "quat";
+  }
+  return "?";
+}
+
+const std::vector<KindSpec>& catalogue() {
+  static const std::vector<KindSpec> kCatalogue = build_catalogue();  // immutable after init
+  return kCatalogue;
+}
+
+const KindSpec* find_kind(NodeKind kind) {
+  for (const KindSpec& s : catalogue())
+    if (s.kind == kind) return &s;
+  return nullptr;
+}
+
+const KindSpec* find_kind(std::string_view name) {
+  for (const KindSpec& s : catalogue())
+    if (name == s.name) return &s;
+  return nullptr;
+}
+
+const KindSpec& kind_spec(NodeKind kind) {
+  const KindSpec* s = find_kind(kind);
+  if (!s) {
+    std::fprintf(stderr, "dfm::scene::kind_spec(): unknown node kind %u\n", unsigned(kind));
+    std::abort();
+  }
+  return *s;
+}
+
+int find_param(const KindSpec& spec, std::string_view name) {
+  for (size_t i = 0; i < spec.params.size(); ++i)
+    if (name == spec.params[i].name) return int(i);
+  return -1;
+}
+
+size_t value_offset(const KindSpec& spec, int index) {
+  size_t off = 0;
+  for (int i = 0; i < index; ++i) off += size_t(component_count(spec.params[size_t(i)].type));
+  return off;
+}
+
+std::vector<float> default_values(const KindSpec& spec) {
+  std::vector<float> v;
+  for (const ParamSpec& p : spec.params)
+    for (int c = 0; c < component_count(p.type); ++c) v.push_back(p.value[size_t(c)]);
+  return v;
+}
+
+}  // namespace dfm::scene
+
+namespace dfm::scene {
+
+const std::vector<ParamSpec>& render_setting_specs() {
+  static const std::vector<ParamSpec> kSpecs = {
+      {"max_steps", ParamType::kInt, {256, 0, 0, 0}, 1, 4096, "sphere-tracing steps per ray"},
+      {"epsilon", ParamType::kFloat, {1e-3f, 0, 0, 0}, 1e-6f, 1.0f, "hit threshold"},
+      {"max_distance", ParamType::kFloat, {100, 0, 0, 0}, 0.1f, 1e5f, "longest ray"},
+      {"step_factor", ParamType::kFloat, {1, 0, 0, 0}, 0.05f, 1.0f,
+       "fraction of the distance stepped (§4.2.2)"},
+      {"normal_h", ParamType::kFloat, {1e-3f, 0, 0, 0}, 1e-6f, 1.0f,
+       "central-difference spacing h (eq. 4.2)"},
+      {"shadow_steps", ParamType::kInt, {96, 0, 0, 0}, 1, 4096, "steps per shadow ray"},
+      {"ao_samples", ParamType::kInt, {5, 0, 0, 0}, 0, 32, "n in eq. 4.3; 0 disables AO"},
+      {"ao_step", ParamType::kFloat, {0.1f, 0, 0, 0}, 1e-4f, 10.0f, "delta in eq. 4.3"},
+      {"ao_k1", ParamType::kFloat, {3.0f, 0, 0, 0}, 0.0f, 100.0f, "k1 in eq. 4.3"},
+      {"ao_k2", ParamType::kFloat, {1.0f, 0, 0, 0}, 0.0f, 10.0f, "k2 in eq. 4.3"},
+  };
+  return kSpecs;
+}
+
+RenderSettings unpack_render_settings(const std::vector<float>& v) {
+  // Order of render_setting_specs(); every setting has one component.
+  return RenderSettings{int(v.at(0)), v.at(1), v.at(2), v.at(3), v.at(4),
+                        int(v.at(5)), int(v.at(6)), v.at(7), v.at(8), v.at(9)};
+}
+
+}  // namespace dfm::scene

@@ -1,0 +1,113 @@
+// The node catalogue: every node kind with its parameters (defaults, valid ranges), its
+// children rule and whether its distance is exact or a bound (CONVENTIONS.md §2). The
+// scene graph validates against it, files are read and written by it, and the flattener
+// (flatten.h) and code generator expand it.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+namespace dfm::scene {
+
+enum class NodeKind : uint32_t {
+#define DFM_NODE_KIND(e, n, s) e = n,
+#include "scene/node_kinds.def"
+#undef DFM_NODE_KIND
+};
+
+enum class NodeCategory {
+  kRoot,           // the single root
+  kDistanceField,  // "Distance Field": holds primitives, transforms, operators (a union)
+  kLighting,       // "Lighting": holds lights; global lighting settings
+  kPrimitive,      // a leaf with a distance function
+  kTransform,      // changes the domain of its children (their union)
+  kOperator,       // combines its children (Boolean operators)
+  kLight,          // a light under Lighting
+};
+
+enum class ParamType {
+  kFloat,  // 1 component
+  kInt,    // 1 component holding an integer (enumerations)
+  kBool,   // 1 component, 0 or 1
+  kVec3,   // 3 components
+  kColor,  // 3 components in [0, 1] (linear RGB)
+  kQuat,   // 4 components (x, y, z, w), normalized on write; zero length is rejected
+};
+
+int component_count(ParamType type);
+const char* param_type_name(ParamType type);
+
+struct ParamSpec {
+  const char* name;             // the thesis's name, used in files, proto and Python
+  ParamType type;
+  std::array<float, 4> value;   // default
+  float min;                    // inclusive range of every component
+  float max;
+  const char* doc;
+};
+
+enum class Exactness {
+  kExact,         // the Euclidean distance
+  kBound,         // never above the Euclidean distance (safe for sphere tracing)
+  kExactIfParam,  // exact when the bool parameter `exact_param` is set, a bound otherwise
+};
+
+struct KindSpec {
+  NodeKind kind;
+  const char* name;          // file/proto name: "sphere"
+  const char* display_name;  // default name prefix: "Sphere" -> "Sphere 1"
+  NodeCategory category;
+  std::vector<ParamSpec> params;
+  int min_children;  // children rule; primitives and lights: 0..0
+  int max_children;  // -1 = unlimited
+  Exactness exactness;
+  const char* exact_param;  // for kExactIfParam
+  // Lipschitz factor of the node's own mapping (1 for everything in this catalogue; the
+  // renderer divides steps by the product along a path for bound nodes with factors > 1).
+  float lipschitz;
+  const char* equation;  // where the thesis defines it
+};
+
+// All kinds, in catalogue order.
+const std::vector<KindSpec>& catalogue();
+// nullptr for an unknown kind.
+const KindSpec* find_kind(NodeKind kind);
+const KindSpec* find_kind(std::string_view name);
+const KindSpec& kind_spec(NodeKind kind);  // asserts the kind is known
+
+// Index of a parameter in the kind's list, or -1.
+int find_param(const KindSpec& spec, std::string_view name);
+
+// Node parameter values: every parameter of the kind, flattened in catalogue order.
+std::vector<float> default_values(const KindSpec& spec);
+// Offset of parameter `index` in the flattened values.
+size_t value_offset(const KindSpec& spec, int index);
+
+}  // namespace dfm::scene
+
+namespace dfm::scene {
+
+// Ray-marching settings (§4.2, §4.4.1, §4.6.3), validated like node parameters and
+// saved with the scene. Changing them is a parameter edit: the shader reads them as
+// uniforms and never recompiles.
+const std::vector<ParamSpec>& render_setting_specs();
+
+struct RenderSettings {
+  int max_steps;        // sphere-tracing iterations per primary ray
+  float epsilon;        // hit threshold
+  float max_distance;   // rays longer than this miss
+  float step_factor;    // fraction of the distance stepped (§4.2.2), 1 = plain sphere tracing
+  float normal_h;       // central-difference spacing h (eq. 4.2)
+  int shadow_steps;     // sphere-tracing iterations per shadow ray
+  int ao_samples;       // n in eq. 4.3; 0 disables ambient occlusion
+  float ao_step;        // delta in eq. 4.3
+  float ao_k1;          // k1 in eq. 4.3
+  float ao_k2;          // k2 in eq. 4.3
+};
+
+RenderSettings unpack_render_settings(const std::vector<float>& values);
+
+}  // namespace dfm::scene

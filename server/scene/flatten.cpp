@@ -1,0 +1,197 @@
+#include "scene/flatten.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cstdio>
+#include <cstdlib>
+
+#include <glm/gtc/quaternion.hpp>
+
+namespace dfm::scene {
+namespace {
+
+using glm::vec3;
+using glm::vec4;
+using sdf::Instruction;
+using sdf::OpCode;
+
+uint32_t slot_count(NodeKind kind) {
+  switch (kind) {
+    case NodeKind::kSphere: case NodeKind::kPlane: case NodeKind::kBox:
+    case NodeKind::kCylinder: case NodeKind::kCone: case NodeKind::kTorus:
+      return 2;  // geometry, colour
+    case NodeKind::kRigidTransform: return 3;
+    case NodeKind::kUniformScale: case NodeKind::kScale: return 1;
+    default: return 0;
+  }
+}
+
+OpCode leaf_op(NodeKind kind) {
+  switch (kind) {
+    case NodeKind::kSphere: return OpCode::kSphere;
+    case NodeKind::kPlane: return OpCode::kPlane;
+    case NodeKind::kBox: return OpCode::kBox;
+    case NodeKind::kCylinder: return OpCode::kCylinder;
+    case NodeKind::kCone: return OpCode::kCone;
+    case NodeKind::kTorus: return OpCode::kTorus;
+    default:
+      std::fprintf(stderr, "dfm::scene::leaf_op(): kind %u is not a primitive\n", unsigned(kind));
+      std::abort();
+  }
+}
+
+vec3 v3(const std::vector<float>& v) { return vec3(v.at(0), v.at(1), v.at(2)); }
+
+// Writes the derived values of one node into its slots (see flatten.h).
+void pack_node(const SceneGraph& g, const Node& n, vec4* s) {
+  auto p = [&](const char* name) { return g.param(n.id, name); };
+  switch (n.kind) {
+    case NodeKind::kSphere:
+      s[0] = vec4(p("radius")[0], 0, 0, 0);
+      break;
+    case NodeKind::kPlane:
+      s[0] = vec4(glm::normalize(v3(p("normal"))), p("offset")[0]);
+      break;
+    case NodeKind::kBox:
+      s[0] = vec4(v3(p("size")), p("exact")[0]);
+      break;
+    case NodeKind::kCylinder: case NodeKind::kCone:
+      s[0] = vec4(p("radius")[0], p("height")[0], 0, 0);
+      break;
+    case NodeKind::kTorus:
+      s[0] = vec4(p("outer_radius")[0], p("inner_radius")[0], 0, 0);
+      break;
+    case NodeKind::kRigidTransform: {
+      const vec3 t = v3(p("translation"));
+      const std::vector<float> q = p("rotation");  // x, y, z, w
+      const glm::mat3 r = glm::mat3_cast(glm::quat(q[3], q[0], q[1], q[2]));
+      const glm::mat3 rt = glm::transpose(r);  // R^-1 for a rotation
+      const vec3 off = -(rt * t);
+      // Rows of [R^T | -R^T t]; glm matrices are column-major, so row i is rt[.][i].
+      for (int i = 0; i < 3; ++i) s[i] = vec4(rt[0][i], rt[1][i], rt[2][i], off[i]);
+      break;
+    }
+    case NodeKind::kUniformScale: {
+      const float f = p("factor")[0];
+      s[0] = vec4(1.0f / f, 1.0f / f, 1.0f / f, f);  // eq. 3.11
+      break;
+    }
+    case NodeKind::kScale: {
+      const vec3 f = v3(p("factors"));
+      s[0] = vec4(1.0f / f.x, 1.0f / f.y, 1.0f / f.z, std::min(f.x, std::min(f.y, f.z)));  // eq. 3.13
+      break;
+    }
+    default:
+      break;
+  }
+  if (kind_spec(n.kind).category == NodeCategory::kPrimitive) s[1] = vec4(v3(p("color")), 0);
+}
+
+void pack_lighting(const SceneGraph& g, const std::vector<NodeId>& lights, vec4* s) {
+  const std::vector<float> ambient = g.param(kLightingId, "ambient");
+  const std::vector<float> background = g.param(kLightingId, "background");
+  s[0] = vec4(v3(ambient), g.param(kLightingId, "specular_exponent")[0]);
+  s[1] = vec4(v3(background), float(lights.size()));
+  for (size_t i = 0; i < lights.size(); ++i) {
+    vec4* l = s + kLightingSlots + kSlotsPerLight * i;
+    const NodeId id = lights[i];
+    l[0] = vec4(v3(g.param(id, "position")), g.param(id, "intensity")[0]);
+    l[1] = vec4(v3(g.param(id, "color")), g.param(id, "shadow")[0]);
+    l[2] = vec4(g.param(id, "penumbra")[0], 0, 0, 0);
+  }
+}
+
+struct Flattener {
+  const SceneGraph& g;
+  FlatScene& flat;
+  uint32_t next_slot;
+
+  uint32_t allocate(const Node& n) {
+    const uint32_t count = slot_count(n.kind);
+    const uint32_t first = next_slot;
+    if (count) flat.slots.push_back({n.id, first, count});
+    next_slot += count;
+    return first;
+  }
+
+  void fold(OpCode op, size_t operands) {
+    if (operands > 1) flat.program.code.push_back({op, 0, uint32_t(operands)});
+  }
+
+  void emit(NodeId id) {
+    const Node& n = g.node(id);
+    const KindSpec& k = kind_spec(n.kind);
+    auto& code = flat.program.code;
+    switch (k.category) {
+      case NodeCategory::kPrimitive: {
+        const uint32_t slot = allocate(n);
+        const uint32_t leaf = uint32_t(flat.leaves.size());
+        flat.leaves.push_back({id, slot + 1});
+        flat.program.leaf_pick_ids.push_back(pick_target(g, id));
+        code.push_back({leaf_op(n.kind), slot, leaf});
+        break;
+      }
+      case NodeCategory::kTransform: {
+        const uint32_t slot = allocate(n);
+        const bool rigid = n.kind == NodeKind::kRigidTransform;
+        code.push_back({rigid ? OpCode::kPushRigid : OpCode::kPushScale, slot, 0});
+        for (NodeId c : n.children) emit(c);
+        fold(OpCode::kUnion, n.children.size());
+        code.push_back({rigid ? OpCode::kPopRigid : OpCode::kPopScale, slot, 0});
+        break;
+      }
+      case NodeCategory::kOperator: {
+        for (NodeId c : n.children) emit(c);
+        const OpCode op = n.kind == NodeKind::kUnion          ? OpCode::kUnion
+                          : n.kind == NodeKind::kIntersection ? OpCode::kIntersection
+                                                              : OpCode::kDifference;
+        fold(op, n.children.size());
+        break;
+      }
+      case NodeCategory::kDistanceField: {
+        if (n.children.empty()) code.push_back({OpCode::kEmpty, 0, 0});
+        for (NodeId c : n.children) emit(c);
+        fold(OpCode::kUnion, n.children.size());
+        break;
+      }
+      default:
+        std::fprintf(stderr, "dfm::scene::Flattener::emit(): %s in the distance field\n", k.name);
+        std::abort();
+    }
+  }
+};
+
+}  // namespace
+
+NodeId pick_target(const SceneGraph& scene, NodeId leaf_node) {
+  NodeId target = leaf_node;
+  for (const Node* n = scene.find(scene.node(leaf_node).parent); n && n->id != kDistanceFieldId;
+       n = scene.find(n->parent))
+    if (n->kind == NodeKind::kIntersection || n->kind == NodeKind::kDifference) target = n->id;
+  return target;
+}
+
+FlatScene flatten_scene(const SceneGraph& scene) {
+  FlatScene flat;
+  flat.topology_revision = scene.topology_revision();
+  flat.lights = scene.node(kLightingId).children;
+  Flattener f{scene, flat, kFirstLightSlot + kSlotsPerLight * uint32_t(flat.lights.size())};
+  f.emit(kDistanceFieldId);
+  flat.program.params.assign(std::max<uint32_t>(f.next_slot, 1), vec4(0.0f));
+  pack_parameters(scene, flat);
+  if (!sdf::compute_stack_depths(flat.program)) {
+    std::fprintf(stderr, "dfm::scene::flatten_scene(): generated an unbalanced program\n");
+    std::abort();
+  }
+  return flat;
+}
+
+void pack_parameters(const SceneGraph& scene, FlatScene& flat) {
+  assert(flat.topology_revision == scene.topology_revision() &&
+         "pack_parameters(): topology changed; flatten again");
+  vec4* s = flat.program.params.data();
+  pack_lighting(scene, flat.lights, s);
+  for (const NodeSlots& ns : flat.slots) pack_node(scene, scene.node(ns.node), s + ns.first);
+}
+
+}  // namespace dfm::scene

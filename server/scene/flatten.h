@@ -1,0 +1,57 @@
+// Compiles a scene graph into its flat form (sdf::Program) and the parameter layout
+// shared by the CPU evaluator and the generated shader (§5.4.2, §5.4.4).
+//
+// Layout of the parameter buffer (vec4 slots):
+//   [0, 2)                      Lighting: (ambient.rgb, specular exponent),
+//                               (background.rgb, light count)
+//   [2, 2 + 3 * lights)         per point light: (position, intensity),
+//                               (colour, shadow mode), (penumbra k, 0, 0, 0)
+//   then the distance field's nodes in depth-first order, each with the slots its
+//   kind packs (flatten.cpp). Slots depend only on the topology, so a parameter edit
+//   repacks numbers into the same slots and the shader source stays byte for byte.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "scene/graph.h"
+#include "sdf/program.h"
+
+namespace dfm::scene {
+
+constexpr uint32_t kLightingSlot = 0;
+constexpr uint32_t kLightingSlots = 2;
+constexpr uint32_t kFirstLightSlot = kLightingSlot + kLightingSlots;
+constexpr uint32_t kSlotsPerLight = 3;
+
+struct LeafInfo {
+  NodeId node;          // the primitive
+  uint32_t color_slot;  // slot whose rgb is its colour
+};
+
+struct NodeSlots {
+  NodeId node;
+  uint32_t first;  // first slot
+  uint32_t count;  // number of slots (0 for nodes without parameters)
+};
+
+struct FlatScene {
+  sdf::Program program;           // instruction stream, packed parameters, leaf pick ids
+  std::vector<LeafInfo> leaves;   // by leaf index (the hit's second component)
+  std::vector<NodeId> lights;     // in order; light i uses kFirstLightSlot + 3 i
+  std::vector<NodeSlots> slots;   // every node with parameters, in slot order
+  uint64_t topology_revision = 0; // of the graph this was flattened from
+};
+
+// Flattens the whole scene. Pure function of the graph.
+FlatScene flatten_scene(const SceneGraph& scene);
+
+// Re-packs the parameters of `scene` into `flat` without touching the code; `flat` must
+// come from a graph with the same topology revision (asserted).
+void pack_parameters(const SceneGraph& scene, FlatScene& flat);
+
+// The object a click on `leaf_node` selects: the outermost intersection or difference
+// above it (their result is a new object, §5.4.2), else the primitive itself.
+NodeId pick_target(const SceneGraph& scene, NodeId leaf_node);
+
+}  // namespace dfm::scene

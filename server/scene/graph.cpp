@@ -1,0 +1,462 @@
+#include "scene/graph.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <set>
+
+namespace dfm::scene {
+namespace {
+
+// Locale-independent shortest round-trip formatting for messages.
+std::string fmt(float v) {
+  char buf[32];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+bool holds_children(NodeCategory c) {
+  return c == NodeCategory::kRoot || c == NodeCategory::kDistanceField ||
+         c == NodeCategory::kLighting || c == NodeCategory::kTransform ||
+         c == NodeCategory::kOperator;
+}
+
+bool is_fixed(NodeId id) { return id == kRootId || id == kDistanceFieldId || id == kLightingId; }
+
+// The placement rule: may a node of category `child` sit under one of `parent`?
+// Returns the broken rule, or nullptr.
+const char* placement_error(NodeCategory parent, NodeCategory child) {
+  const bool child_is_field = child == NodeCategory::kPrimitive ||
+                              child == NodeCategory::kTransform ||
+                              child == NodeCategory::kOperator;
+  switch (parent) {
+    case NodeCategory::kPrimitive:
+      return "primitives are leaves and cannot hold children";
+    case NodeCategory::kLight:
+      return "lights are leaves and cannot hold children";
+    case NodeCategory::kRoot:
+      return (child == NodeCategory::kDistanceField || child == NodeCategory::kLighting)
+                 ? nullptr
+                 : "the root holds only \"Distance Field\" and \"Lighting\"";
+    case NodeCategory::kLighting:
+      return child == NodeCategory::kLight ? nullptr
+                                           : "only lights may be children of \"Lighting\"";
+    case NodeCategory::kDistanceField:
+    case NodeCategory::kTransform:
+    case NodeCategory::kOperator:
+      if (child == NodeCategory::kLight) return "lights may only be children of \"Lighting\"";
+      return child_is_field ? nullptr : "this node cannot be placed in the distance field";
+  }
+  return "unknown category";
+}
+
+}  // namespace
+
+std::string describe_node(const Node& node) {
+  const KindSpec* k = find_kind(node.kind);
+  return std::string(k ? k->name : "?") + " '" + node.name + "' (id " + std::to_string(node.id) +
+         ")";
+}
+
+Status validate_param(const ParamSpec& spec, std::vector<float>& value) {
+  const int n = component_count(spec.type);
+  if (int(value.size()) != n)
+    return Status::invalid(std::string(spec.name) + " must have " + std::to_string(n) +
+                           " component" + (n == 1 ? "" : "s") + " (" +
+                           param_type_name(spec.type) + "), got " +
+                           std::to_string(value.size()));
+  for (float v : value) {
+    if (std::isnan(v)) return Status::invalid(std::string(spec.name) + " is NaN");
+    if (std::isinf(v)) return Status::invalid(std::string(spec.name) + " is infinite");
+    if (v < spec.min || v > spec.max)
+      return Status::invalid(std::string(spec.name) + " must be in [" + fmt(spec.min) + ", " +
+                             fmt(spec.max) + "], got " + fmt(v));
+  }
+  if (spec.type == ParamType::kBool && value[0] != 0.0f && value[0] != 1.0f)
+    return Status::invalid(std::string(spec.name) + " must be 0 or 1, got " + fmt(value[0]));
+  if (spec.type == ParamType::kInt && value[0] != std::floor(value[0]))
+    return Status::invalid(std::string(spec.name) + " must be an integer, got " + fmt(value[0]));
+  if (spec.type == ParamType::kQuat) {
+    const double len = std::sqrt(double(value[0]) * value[0] + double(value[1]) * value[1] +
+                                 double(value[2]) * value[2] + double(value[3]) * value[3]);
+    if (len < 1e-6) return Status::invalid(std::string(spec.name) + " must not be a zero quaternion");
+    for (float& v : value) v = float(v / len);
+  }
+  return {};
+}
+
+Status validate_node_values(const KindSpec& kind, const std::vector<float>& values) {
+  size_t expected = 0;
+  for (const ParamSpec& p : kind.params) expected += size_t(component_count(p.type));
+  if (values.size() != expected)
+    return Status::invalid(std::string(kind.name) + " needs " + std::to_string(expected) +
+                           " parameter values, got " + std::to_string(values.size()));
+  for (size_t i = 0; i < kind.params.size(); ++i) {
+    const size_t off = value_offset(kind, int(i));
+    const int n = component_count(kind.params[i].type);
+    std::vector<float> v(values.begin() + long(off), values.begin() + long(off) + n);
+    const std::vector<float> before = v;
+    Status s = validate_param(kind.params[i], v);
+    if (!s.ok()) return s;
+    // Stored quaternions are unit already; a stored value that normalization would
+    // change noticeably was not written by the edits.
+    for (int c = 0; c < n; ++c)
+      if (std::fabs(v[size_t(c)] - before[size_t(c)]) > 1e-4f)
+        return Status::invalid(std::string(kind.params[i].name) + " must be a unit quaternion");
+  }
+  if (kind.kind == NodeKind::kPlane) {
+    const float x = values[0], y = values[1], z = values[2];
+    if (x * x + y * y + z * z < 1e-12f) return Status::invalid("normal must not be zero");
+  }
+  return {};
+}
+
+SceneGraph::SceneGraph() {
+  nodes_[kRootId] = Node{kRootId, NodeKind::kRoot, "Scene", kNoNode,
+                         {kDistanceFieldId, kLightingId}, {}};
+  nodes_[kDistanceFieldId] =
+      Node{kDistanceFieldId, NodeKind::kDistanceField, "Distance Field", kRootId, {}, {}};
+  nodes_[kLightingId] = Node{kLightingId, NodeKind::kLighting, "Lighting", kRootId, {},
+                             default_values(kind_spec(NodeKind::kLighting))};
+  for (const ParamSpec& p : render_setting_specs()) render_values_.push_back(p.value[0]);
+}
+
+Status SceneGraph::set_render_settings(const ParamList& settings) {
+  if (settings.empty()) return Status::invalid("no settings given");
+  const auto& specs = render_setting_specs();
+  std::vector<float> values = render_values_;
+  std::set<std::string> seen;
+  for (const ParamValue& pv : settings) {
+    auto it = std::find_if(specs.begin(), specs.end(),
+                           [&](const ParamSpec& s) { return pv.name == s.name; });
+    if (it == specs.end()) return Status::invalid("no render setting '" + pv.name + "'");
+    if (!seen.insert(pv.name).second) return Status::invalid("setting '" + pv.name + "' given twice");
+    std::vector<float> v = pv.value;
+    Status s = validate_param(*it, v);
+    if (!s.ok()) return s;
+    values[size_t(it - specs.begin())] = v[0];
+  }
+  render_values_ = std::move(values);
+  ++revision_;
+  return {};
+}
+
+const Node* SceneGraph::find(NodeId id) const {
+  auto it = nodes_.find(id);
+  return it == nodes_.end() ? nullptr : &it->second;
+}
+
+const Node& SceneGraph::node(NodeId id) const {
+  const Node* n = find(id);
+  if (!n) {
+    std::fprintf(stderr, "dfm::scene::SceneGraph::node(): no node with id %u\n", id);
+    std::abort();
+  }
+  return *n;
+}
+
+std::vector<float> SceneGraph::param(NodeId id, std::string_view name) const {
+  const Node* n = find(id);
+  if (!n) return {};
+  const KindSpec& k = kind_spec(n->kind);
+  const int i = find_param(k, name);
+  if (i < 0) return {};
+  const size_t off = value_offset(k, i);
+  return std::vector<float>(n->values.begin() + long(off),
+                            n->values.begin() + long(off) + component_count(k.params[size_t(i)].type));
+}
+
+bool SceneGraph::is_ancestor(NodeId ancestor, NodeId id) const {
+  for (const Node* n = find(id); n; n = find(n->parent))
+    if (n->id == ancestor) return true;
+  return false;
+}
+
+std::string SceneGraph::describe(NodeId id) const {
+  const Node* n = find(id);
+  return n ? describe_node(*n) : "id " + std::to_string(id);
+}
+
+void SceneGraph::commit(std::map<NodeId, Node> nodes, bool topology) {
+  nodes_ = std::move(nodes);
+  ++revision_;
+  if (topology) ++topology_revision_;
+}
+
+Status SceneGraph::check_structure(const std::map<NodeId, Node>& nodes) const {
+  auto get = [&](NodeId id) -> const Node* {
+    auto it = nodes.find(id);
+    return it == nodes.end() ? nullptr : &it->second;
+  };
+  const Node* root = get(kRootId);
+  const Node* field = get(kDistanceFieldId);
+  const Node* lighting = get(kLightingId);
+  if (!root || root->kind != NodeKind::kRoot || root->parent != kNoNode)
+    return Status::precondition("the scene must have its root (id 1)");
+  if (!field || field->kind != NodeKind::kDistanceField || field->parent != kRootId)
+    return Status::precondition("the root must hold \"Distance Field\" (id 2)");
+  if (!lighting || lighting->kind != NodeKind::kLighting || lighting->parent != kRootId)
+    return Status::precondition("the root must hold \"Lighting\" (id 3)");
+  if (root->children != std::vector<NodeId>{kDistanceFieldId, kLightingId})
+    return Status::precondition("the root holds exactly \"Distance Field\" and \"Lighting\"");
+  for (const auto& [id, n] : nodes) {
+    if (id == kNoNode || n.id != id) return Status::precondition("node ids must be non-zero and match");
+    if (id >= next_id_ && !is_fixed(id))
+      return Status::precondition("id " + std::to_string(id) + " was never allocated");
+    const KindSpec* k = find_kind(n.kind);
+    if (!k) return Status::invalid("unknown node kind " + std::to_string(uint32_t(n.kind)));
+    if (is_fixed(id) != (k->category == NodeCategory::kRoot ||
+                         k->category == NodeCategory::kDistanceField ||
+                         k->category == NodeCategory::kLighting))
+      return Status::precondition("there is exactly one root, \"Distance Field\" and \"Lighting\"");
+    if (n.name.empty() || n.name.size() > kMaxNameLength)
+      return Status::invalid(describe_node(n) + ": names are 1 to " +
+                             std::to_string(kMaxNameLength) + " bytes");
+    Status vs = validate_node_values(*k, n.values);
+    if (!vs.ok()) return Status(Error{vs.code(), describe_node(n) + ": " + vs.message()});
+    const int count = int(n.children.size());
+    if (!holds_children(k->category) && count > 0)
+      return Status::precondition(describe_node(n) + ": " +
+                                  placement_error(k->category, NodeCategory::kPrimitive));
+    if (count < k->min_children)
+      return Status::precondition(describe_node(n) + " needs at least " +
+                                  std::to_string(k->min_children) + " child" +
+                                  (k->min_children == 1 ? "" : "ren"));
+    if (k->max_children >= 0 && count > k->max_children)
+      return Status::precondition(describe_node(n) + " holds at most " +
+                                  std::to_string(k->max_children) + " children");
+    std::set<NodeId> seen;
+    for (NodeId c : n.children) {
+      const Node* child = get(c);
+      if (!child) return Status::not_found(describe_node(n) + " lists missing child id " + std::to_string(c));
+      if (!seen.insert(c).second) return Status::precondition(describe_node(n) + " lists a child twice");
+      if (child->parent != id) return Status::precondition(describe_node(*child) + " has the wrong parent");
+      if (const char* e = placement_error(k->category, kind_spec(child->kind).category))
+        return Status::precondition(describe_node(*child) + " under " + describe_node(n) + ": " + e);
+    }
+    if (id != kRootId) {
+      const Node* p = get(n.parent);
+      if (!p) return Status::precondition(describe_node(n) + " has no parent");
+      if (std::count(p->children.begin(), p->children.end(), id) != 1)
+        return Status::precondition(describe_node(n) + " is not listed by its parent");
+    }
+  }
+  // Every node reachable from the root exactly once: no cycles, no orphans.
+  size_t reached = 0;
+  std::vector<NodeId> stack{kRootId};
+  std::set<NodeId> visited;
+  while (!stack.empty()) {
+    const NodeId id = stack.back();
+    stack.pop_back();
+    if (!visited.insert(id).second) return Status::precondition("the scene graph has a cycle");
+    ++reached;
+    for (NodeId c : get(id)->children) stack.push_back(c);
+  }
+  if (reached != nodes.size()) return Status::precondition("the scene graph has unreachable nodes (a cycle)");
+  return {};
+}
+
+Status SceneGraph::check_invariants() const {
+  for (const auto& [name, count] : counters_)
+    if (!find_kind(name)) return Status::invalid("name counter for unknown kind " + name);
+  return check_structure(nodes_);
+}
+
+Result<NodeId> SceneGraph::add_node(const AddNodeRequest& req) {
+  const KindSpec* k = find_kind(req.kind);
+  if (!k) return Status::invalid("unknown node kind " + std::to_string(uint32_t(req.kind)));
+  if (k->category == NodeCategory::kRoot || k->category == NodeCategory::kDistanceField ||
+      k->category == NodeCategory::kLighting)
+    return Status::invalid(std::string("a scene has exactly one ") + k->display_name +
+                           "; it cannot be added");
+  if (next_id_ == UINT32_MAX) return Status::precondition("the scene has run out of node ids");
+  const NodeId parent_id =
+      req.parent != kNoNode ? req.parent
+                            : (k->category == NodeCategory::kLight ? kLightingId : kDistanceFieldId);
+  const Node* parent = find(parent_id);
+  if (!parent) return Status::not_found("parent id " + std::to_string(parent_id) + " does not exist");
+  if (const char* e = placement_error(kind_spec(parent->kind).category, k->category))
+    return Status::precondition(std::string("cannot add ") + k->name + " under " +
+                                describe_node(*parent) + ": " + e);
+  if (!req.name.empty() && req.name.size() > kMaxNameLength)
+    return Status::invalid("name is longer than " + std::to_string(kMaxNameLength) + " bytes");
+  for (unsigned char ch : req.name)
+    if (ch < 0x20 || ch == 0x7f) return Status::invalid("name contains a control character");
+
+  Node node;
+  node.id = next_id_;
+  node.kind = req.kind;
+  node.parent = parent_id;
+  node.values = default_values(*k);
+  std::set<std::string> seen_params;
+  for (const ParamValue& pv : req.params) {
+    const int i = find_param(*k, pv.name);
+    if (i < 0) return Status::invalid(std::string(k->name) + " has no parameter '" + pv.name + "'");
+    if (!seen_params.insert(pv.name).second)
+      return Status::invalid("parameter '" + pv.name + "' given twice");
+    std::vector<float> v = pv.value;
+    Status s = validate_param(k->params[size_t(i)], v);
+    if (!s.ok()) return s;
+    std::copy(v.begin(), v.end(), node.values.begin() + long(value_offset(*k, i)));
+  }
+  Status vs = validate_node_values(*k, node.values);
+  if (!vs.ok()) return vs;
+
+  std::map<NodeId, Node> next = nodes_;
+  // Adopted children leave their parents first.
+  int index = req.index;
+  std::set<NodeId> adopted;
+  for (NodeId c : req.adopt) {
+    const Node* child = find(c);
+    if (!child) return Status::not_found("node id " + std::to_string(c) + " to wrap does not exist");
+    if (is_fixed(c)) return Status::precondition(describe(c) + " cannot be wrapped");
+    if (!adopted.insert(c).second) return Status::invalid(describe(c) + " is listed twice");
+    if (is_ancestor(c, parent_id))
+      return Status::precondition("cannot wrap " + describe(c) + " inside its own subtree (a cycle)");
+    if (const char* e = placement_error(k->category, kind_spec(child->kind).category))
+      return Status::precondition("cannot wrap " + describe(c) + " in " + k->name + ": " + e);
+    auto& siblings = next[child->parent].children;
+    const auto pos = std::find(siblings.begin(), siblings.end(), c);
+    if (child->parent == parent_id && req.index < 0 && c == req.adopt.front())
+      index = int(pos - siblings.begin());
+    siblings.erase(pos);
+    node.children.push_back(c);
+    next[c].parent = node.id;
+  }
+  auto& siblings = next[parent_id].children;
+  if (req.index < 0 && index >= 0) index = std::min(index, int(siblings.size()));
+  if (index < -1 || index > int(siblings.size()))
+    return Status::invalid("index " + std::to_string(req.index) + " is out of range [0, " +
+                           std::to_string(siblings.size()) + "] or -1");
+  siblings.insert(index < 0 ? siblings.end() : siblings.begin() + index, node.id);
+  const uint32_t count = counters_[k->name] + 1;
+  node.name = req.name.empty() ? std::string(k->display_name) + " " + std::to_string(count) : req.name;
+  const NodeId id = node.id;
+  next[id] = std::move(node);
+  ++next_id_;  // provisionally, so check_structure accepts the new id
+  Status s = check_structure(next);
+  if (!s.ok()) {
+    --next_id_;
+    return s;
+  }
+  counters_[k->name] = count;
+  commit(std::move(next), true);
+  return id;
+}
+
+Status SceneGraph::delete_node(NodeId id, bool subtree) {
+  const Node* n = find(id);
+  if (!n) return Status::not_found("node id " + std::to_string(id) + " does not exist");
+  if (is_fixed(id)) return Status::precondition(describe(id) + " is part of every scene and cannot be deleted");
+  if (!n->children.empty() && !subtree)
+    return Status::precondition(describe(id) + " has " + std::to_string(n->children.size()) +
+                                " children: delete the whole subtree or move them first");
+  std::map<NodeId, Node> next = nodes_;
+  auto& siblings = next[n->parent].children;
+  siblings.erase(std::find(siblings.begin(), siblings.end(), id));
+  std::vector<NodeId> stack{id};
+  while (!stack.empty()) {
+    const NodeId cur = stack.back();
+    stack.pop_back();
+    for (NodeId c : next[cur].children) stack.push_back(c);
+    next.erase(cur);
+  }
+  Status s = check_structure(next);
+  if (!s.ok()) return Status(Error{s.code(), "cannot delete " + describe(id) + ": " + s.message()});
+  commit(std::move(next), true);
+  return {};
+}
+
+Status SceneGraph::set_params(NodeId id, const ParamList& params) {
+  const Node* n = find(id);
+  if (!n) return Status::not_found("node id " + std::to_string(id) + " does not exist");
+  const KindSpec& k = kind_spec(n->kind);
+  if (params.empty()) return Status::invalid("no parameters given");
+  std::vector<float> values = n->values;
+  std::set<std::string> seen;
+  for (const ParamValue& pv : params) {
+    const int i = find_param(k, pv.name);
+    if (i < 0) return Status::invalid(describe(id) + " has no parameter '" + pv.name + "'");
+    if (!seen.insert(pv.name).second) return Status::invalid("parameter '" + pv.name + "' given twice");
+    std::vector<float> v = pv.value;
+    Status s = validate_param(k.params[size_t(i)], v);
+    if (!s.ok()) return s;
+    std::copy(v.begin(), v.end(), values.begin() + long(value_offset(k, i)));
+  }
+  Status vs = validate_node_values(k, values);
+  if (!vs.ok()) return vs;
+  nodes_[id].values = std::move(values);
+  ++revision_;  // parameters only: the topology revision stays
+  return {};
+}
+
+Status SceneGraph::rename(NodeId id, std::string_view name) {
+  if (!find(id)) return Status::not_found("node id " + std::to_string(id) + " does not exist");
+  if (name.empty()) return Status::invalid("a name must not be empty");
+  if (name.size() > kMaxNameLength)
+    return Status::invalid("name is longer than " + std::to_string(kMaxNameLength) + " bytes");
+  for (unsigned char ch : name)
+    if (ch < 0x20 || ch == 0x7f) return Status::invalid("name contains a control character");
+  nodes_[id].name = std::string(name);
+  ++revision_;
+  return {};
+}
+
+Status SceneGraph::move_node(NodeId id, NodeId new_parent, int index) {
+  const Node* n = find(id);
+  if (!n) return Status::not_found("node id " + std::to_string(id) + " does not exist");
+  const Node* p = find(new_parent);
+  if (!p) return Status::not_found("parent id " + std::to_string(new_parent) + " does not exist");
+  if (is_fixed(id)) return Status::precondition(describe(id) + " cannot be moved");
+  if (is_ancestor(id, new_parent))
+    return Status::precondition("cannot move " + describe(id) + " under " + describe(new_parent) +
+                                ": a node cannot become its own descendant (a cycle)");
+  if (const char* e = placement_error(kind_spec(p->kind).category, kind_spec(n->kind).category))
+    return Status::precondition("cannot move " + describe(id) + " under " + describe(new_parent) + ": " + e);
+  std::map<NodeId, Node> next = nodes_;
+  auto& old_siblings = next[n->parent].children;
+  old_siblings.erase(std::find(old_siblings.begin(), old_siblings.end(), id));
+  auto& siblings = next[new_parent].children;
+  if (index < -1 || index > int(siblings.size()))
+    return Status::invalid("index " + std::to_string(index) + " is out of range [0, " +
+                           std::to_string(siblings.size()) + "] or -1");
+  siblings.insert(index < 0 ? siblings.end() : siblings.begin() + index, id);
+  next[id].parent = new_parent;
+  Status s = check_structure(next);
+  if (!s.ok()) return Status(Error{s.code(), "cannot move " + describe(id) + ": " + s.message()});
+  commit(std::move(next), true);
+  return {};
+}
+
+void SceneGraph::replace_with(SceneGraph other) {
+  const uint64_t revision = std::max(revision_, other.revision_) + 1;
+  const uint64_t topology = std::max(topology_revision_, other.topology_revision_) + 1;
+  *this = std::move(other);
+  revision_ = revision;
+  topology_revision_ = topology;
+}
+
+Result<SceneGraph> SceneGraph::from_parts(std::map<NodeId, Node> nodes, NodeId next_id,
+                                          std::map<std::string, uint32_t> counters,
+                                          std::vector<float> render_values) {
+  SceneGraph g;
+  const auto& specs = render_setting_specs();
+  if (render_values.size() != specs.size())
+    return Status::invalid("expected " + std::to_string(specs.size()) + " render settings");
+  for (size_t i = 0; i < specs.size(); ++i) {
+    std::vector<float> v{render_values[i]};
+    Status s = validate_param(specs[i], v);
+    if (!s.ok()) return s;
+  }
+  g.render_values_ = std::move(render_values);
+  g.nodes_ = std::move(nodes);
+  g.next_id_ = std::max(next_id, kFirstUserId);
+  g.counters_ = std::move(counters);
+  Status s = g.check_invariants();
+  if (!s.ok()) return s;
+  return g;
+}
+
+}  // namespace dfm::scene

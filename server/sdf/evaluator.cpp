@@ -1,0 +1,215 @@
+#include "sdf/evaluator.h"
+
+#include <algorithm>
+#include <cassert>
+#include <thread>
+#include <vector>
+
+namespace dfm::sdf {
+namespace {
+
+using glsl::vec2;
+using glsl::vec3;
+using glsl::vec4;
+
+constexpr size_t kBlock = 64;  // points per instruction dispatch
+
+// Per-thread scratch: stacks laid out [depth][kBlock].
+struct Stacks {
+  std::vector<vec3> points;
+  std::vector<vec2> hits;
+  Stacks(const Program& program)
+      : points(size_t(program.max_point_depth) * kBlock),
+        hits(size_t(program.max_hit_depth) * kBlock) {}
+};
+
+template <typename F>
+inline void push_leaf(vec2* out, const vec3* p, size_t n, float leaf, F&& f) {
+  for (size_t i = 0; i < n; ++i) out[i] = vec2(f(p[i]), leaf);
+}
+
+template <typename F>
+inline void fold(vec2* base, uint32_t operands, size_t n, F&& f) {
+  for (uint32_t k = 1; k < operands; ++k) {
+    const vec2* rhs = base + size_t(k) * kBlock;
+    for (size_t i = 0; i < n; ++i) base[i] = f(base[i], rhs[i]);
+  }
+}
+
+void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_t n,
+                    float* distances, uint32_t* ids) {
+  const vec4* P = program.params.data();
+  size_t pd = 0;  // point stack depth (1 = the input points)
+  size_t hd = 0;  // hit stack depth
+  std::copy(points, points + n, s.points.begin());
+  pd = 1;
+  for (const Instruction& ins : program.code) {
+    const vec3* p = &s.points[(pd - 1) * kBlock];
+    vec2* h = &s.hits[hd * kBlock];
+    const float leaf = float(ins.arg);
+    const uint32_t k = ins.slot;
+    switch (ins.op) {
+      case OpCode::kSphere:
+        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_sphere(q, P[k].x); });
+        ++hd;
+        break;
+      case OpCode::kPlane:
+        push_leaf(h, p, n, leaf,
+                  [&](vec3 q) { return glsl::sd_plane(q, vec3(P[k]), P[k].w); });
+        ++hd;
+        break;
+      case OpCode::kBox:
+        push_leaf(h, p, n, leaf,
+                  [&](vec3 q) { return glsl::sd_box(q, vec3(P[k]), P[k].w); });
+        ++hd;
+        break;
+      case OpCode::kCylinder:
+        push_leaf(h, p, n, leaf,
+                  [&](vec3 q) { return glsl::sd_cylinder(q, P[k].x, P[k].y); });
+        ++hd;
+        break;
+      case OpCode::kCone:
+        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_cone(q, P[k].x, P[k].y); });
+        ++hd;
+        break;
+      case OpCode::kTorus:
+        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_torus(q, P[k].x, P[k].y); });
+        ++hd;
+        break;
+      case OpCode::kEmpty:
+        for (size_t i = 0; i < n; ++i) h[i] = vec2(kEmptyDistance, -1.0f);
+        ++hd;
+        break;
+      case OpCode::kPushRigid: {
+        vec3* q = &s.points[pd * kBlock];
+        const vec4 r0 = P[k], r1 = P[k + 1], r2 = P[k + 2];
+        for (size_t i = 0; i < n; ++i) q[i] = glsl::tr_rigid_inverse(p[i], r0, r1, r2);
+        ++pd;
+        break;
+      }
+      case OpCode::kPushScale: {
+        vec3* q = &s.points[pd * kBlock];
+        const vec3 inv = vec3(P[k]);
+        for (size_t i = 0; i < n; ++i) q[i] = glsl::tr_scale_point(p[i], inv);
+        ++pd;
+        break;
+      }
+      case OpCode::kPopRigid:
+        --pd;
+        break;
+      case OpCode::kPopScale: {
+        --pd;
+        vec2* top = &s.hits[(hd - 1) * kBlock];
+        const float factor = P[k].w;
+        for (size_t i = 0; i < n; ++i) top[i] = glsl::tr_scale_distance(top[i], factor);
+        break;
+      }
+      case OpCode::kUnion:
+      case OpCode::kIntersection:
+      case OpCode::kDifference: {
+        hd -= ins.arg;
+        vec2* base = &s.hits[hd * kBlock];
+        if (ins.op == OpCode::kUnion) fold(base, ins.arg, n, glsl::op_union);
+        if (ins.op == OpCode::kIntersection) fold(base, ins.arg, n, glsl::op_intersection);
+        if (ins.op == OpCode::kDifference) fold(base, ins.arg, n, glsl::op_difference);
+        ++hd;
+        break;
+      }
+    }
+  }
+  assert(hd == 1 && pd == 1 && "evaluate_block(): unbalanced program");
+  const vec2* result = s.hits.data();
+  const size_t leaves = program.leaf_pick_ids.size();
+  for (size_t i = 0; i < n; ++i) {
+    distances[i] = result[i].x;
+    if (ids) {
+      const float leaf = result[i].y;
+      ids[i] = (leaf >= 0.0f && size_t(leaf) < leaves) ? program.leaf_pick_ids[size_t(leaf)] : 0u;
+    }
+  }
+}
+
+void evaluate_range(const Program& program, const vec3* points, size_t count,
+                    float* distances, uint32_t* ids) {
+  Stacks stacks(program);
+  for (size_t start = 0; start < count; start += kBlock) {
+    const size_t n = std::min(kBlock, count - start);
+    evaluate_block(program, stacks, points + start, n, distances + start,
+                   ids ? ids + start : nullptr);
+  }
+}
+
+}  // namespace
+
+bool compute_stack_depths(Program& program) {
+  long pd = 1, hd = 0, max_pd = 1, max_hd = 0;
+  std::vector<OpCode> pushes;
+  for (const Instruction& ins : program.code) {
+    switch (ins.op) {
+      case OpCode::kSphere: case OpCode::kPlane: case OpCode::kBox:
+      case OpCode::kCylinder: case OpCode::kCone: case OpCode::kTorus: case OpCode::kEmpty:
+        ++hd;
+        break;
+      case OpCode::kPushRigid: case OpCode::kPushScale:
+        pushes.push_back(ins.op);
+        ++pd;
+        break;
+      case OpCode::kPopRigid: case OpCode::kPopScale: {
+        const OpCode want = ins.op == OpCode::kPopRigid ? OpCode::kPushRigid : OpCode::kPushScale;
+        if (pushes.empty() || pushes.back() != want) return false;
+        if (ins.op == OpCode::kPopScale && hd < 1) return false;
+        pushes.pop_back();
+        --pd;
+        break;
+      }
+      case OpCode::kUnion: case OpCode::kIntersection: case OpCode::kDifference:
+        if (ins.arg < 1 || long(ins.arg) > hd) return false;
+        hd -= long(ins.arg) - 1;
+        break;
+    }
+    max_pd = std::max(max_pd, pd);
+    max_hd = std::max(max_hd, hd);
+    const uint32_t reads = (ins.op == OpCode::kPushRigid) ? 3 : 1;
+    const bool reads_params = ins.op != OpCode::kEmpty && ins.op != OpCode::kPopRigid &&
+                              ins.op != OpCode::kUnion && ins.op != OpCode::kIntersection &&
+                              ins.op != OpCode::kDifference;
+    if (reads_params && size_t(ins.slot) + reads > program.params.size()) return false;
+  }
+  if (hd != 1 || pd != 1 || !pushes.empty()) return false;
+  program.max_point_depth = uint32_t(max_pd);
+  program.max_hit_depth = uint32_t(max_hd);
+  return true;
+}
+
+Sample evaluate_distance(const Program& program, glm::vec3 point) {
+  Sample s{0.0f, 0};
+  evaluate_distances(program, &point, 1, &s.distance, &s.id, 1);
+  return s;
+}
+
+void evaluate_distances(const Program& program, const glm::vec3* points, size_t count,
+                        float* distances, uint32_t* ids, unsigned threads) {
+  if (count == 0) return;
+  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  constexpr size_t kMinPerThread = 4096;
+  threads = unsigned(std::min<size_t>(threads, (count + kMinPerThread - 1) / kMinPerThread));
+  if (threads <= 1) {
+    evaluate_range(program, points, count, distances, ids);
+    return;
+  }
+  // Split on block boundaries so every thread but the last gets whole blocks.
+  const size_t blocks = (count + kBlock - 1) / kBlock;
+  const size_t per = (blocks + threads - 1) / threads * kBlock;
+  std::vector<std::thread> workers;
+  for (unsigned t = 1; t < threads; ++t) {
+    const size_t start = per * t;
+    if (start >= count) break;
+    const size_t n = std::min(per, count - start);
+    workers.emplace_back(evaluate_range, std::cref(program), points + start, n,
+                         distances + start, ids ? ids + start : nullptr);
+  }
+  evaluate_range(program, points, std::min(per, count), distances, ids);
+  for (std::thread& w : workers) w.join();
+}
+
+}  // namespace dfm::sdf

@@ -1,0 +1,27 @@
+// CPU evaluator of a compiled scene (sdf::Program): the reference the GPU is tested
+// against, and the engine behind distance queries, picking fallbacks and mesh export.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "sdf/program.h"
+
+namespace dfm::sdf {
+
+struct Sample {
+  float distance;
+  uint32_t id;  // pick id of the object that produced the distance; 0 = background
+};
+
+// Evaluates one point; convenient, not fast.
+Sample evaluate_distance(const Program& program, glm::vec3 point);
+
+// Evaluates `count` points into distances[i] and ids[i] (ids may be null), in blocks
+// of points per instruction so dispatch cost is amortized, on `threads` threads
+// (0 = all hardware threads). Batches below a few thousand points stay on the caller's
+// thread. `program` must have passed compute_stack_depths.
+void evaluate_distances(const Program& program, const glm::vec3* points, size_t count,
+                        float* distances, uint32_t* ids, unsigned threads = 0);
+
+}  // namespace dfm::sdf

@@ -1,0 +1,57 @@
+// The flat form of a scene's distance field (§5.4.4): a post-order instruction stream
+// over a point stack and a hit stack, plus the packed parameter buffer it reads. The
+// same stream drives the CPU evaluator (evaluator.h) and the GLSL generator
+// (codegen/), so the two evaluators share structure as well as math.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sdf/glsl.h"
+
+namespace dfm::sdf {
+
+enum class OpCode : uint8_t {
+  // Leaves: push a hit {distance, leaf index}. `slot` is the first parameter slot.
+  kSphere,
+  kPlane,
+  kBox,
+  kCylinder,
+  kCone,
+  kTorus,
+  kEmpty,  // the empty field: distance kEmptyDistance, leaf -1 (background)
+  // Point transforms: push a transformed copy of the current point.
+  kPushRigid,  // slots [slot, slot+2]: inverse rigid rows
+  kPushScale,  // slot: (1/sx, 1/sy, 1/sz, distance factor)
+  // Closers: pop the point pushed by the matching kPush*.
+  kPopRigid,
+  kPopScale,  // also multiplies the top hit's distance by the factor in slot.w
+  // Boolean folds over the top `arg` hits, left to right in child order.
+  kUnion,
+  kIntersection,
+  kDifference,
+};
+
+struct Instruction {
+  OpCode op;
+  uint32_t slot = 0;  // first parameter slot (vec4 index) read by the instruction
+  uint32_t arg = 0;   // leaf index for leaves, operand count for folds
+};
+
+// Distance reported where the scene holds no object at all. Finite so that sums and
+// products in the renderer stay finite; far beyond any max-distance setting.
+constexpr float kEmptyDistance = 1.0e20f;
+
+struct Program {
+  std::vector<Instruction> code;
+  std::vector<glm::vec4> params;        // the parameter buffer, by slot
+  std::vector<uint32_t> leaf_pick_ids;  // leaf index -> object id reported for picking
+  uint32_t max_point_depth = 1;         // stack depths needed by `code`
+  uint32_t max_hit_depth = 1;
+};
+
+// Computes the stack depths of `program.code`; returns false if the stream is malformed
+// (a fold over more hits than exist, unbalanced pushes, not exactly one final hit).
+bool compute_stack_depths(Program& program);
+
+}  // namespace dfm::sdf

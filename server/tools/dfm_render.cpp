@@ -1,0 +1,171 @@
+// dfm-render: renders one frame of a scene file (or the built-in demo scene) to a PNG,
+// without a server (DESIGN.md "Contracts").
+#include <chrono>
+#include <cmath>
+#include <locale>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "render/image_io.h"
+#include "render/renderer.h"
+#include "scene/demo_scene.h"
+#include "scene/flatten.h"
+#include "scene/serialization.h"
+
+namespace {
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: dfm-render [SCENE.json] -o OUT.png [--width W] [--height H]\n"
+               "                  [--backend auto|egl|egl-device|egl-surfaceless|osmesa]\n"
+               "                  [--camera EX,EY,EZ,TX,TY,TZ[,FOV]]\n"
+               "Renders one frame. Without SCENE.json, renders the built-in demo scene\n"
+               "(the five primitives of Fig. 3.4 on a ground plane).\n"
+               "  -o, --output FILE  PNG to write (required)\n"
+               "  --width W          image width in pixels (default 640)\n"
+               "  --height H         image height in pixels (default 480)\n"
+               "  --backend B        GL backend (default auto: EGL device, EGL surfaceless, OSMesa)\n"
+               "  --camera ...       eye and target (and vertical field of view in degrees)\n"
+               "  -h, --help         this text\n");
+}
+
+bool parse_int(const char* text, int* out) {
+  char* end = nullptr;
+  const long v = std::strtol(text, &end, 10);
+  if (!*text || *end || v < 1 || v > 8192) return false;
+  *out = int(v);
+  return true;
+}
+
+bool parse_camera(const std::string& text, dfm::scene::Camera* camera) {
+  std::istringstream in(text);
+  in.imbue(std::locale::classic());
+  float v[7];
+  int n = 0;
+  for (std::string part; n < 7 && std::getline(in, part, ',');) {
+    std::istringstream p(part);
+    p.imbue(std::locale::classic());
+    if (!(p >> v[n]) || !std::isfinite(v[n])) return false;
+    ++n;
+  }
+  if (n != 6 && n != 7) return false;
+  camera->eye = {v[0], v[1], v[2]};
+  camera->target = {v[3], v[4], v[5]};
+  if (n == 7) {
+    if (v[6] <= 1.0f || v[6] >= 179.0f) return false;
+    camera->fov_y_degrees = v[6];
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string scene_path, output;
+  int width = 640, height = 480;
+  dfm::render::BackendKind backend = dfm::render::BackendKind::kAuto;
+  dfm::scene::Camera camera = dfm::scene::demo_camera();
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* flag) -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "dfm-render: %s needs a value\n", flag);
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      usage(stdout);
+      return 0;
+    } else if (a == "-o" || a == "--output") {
+      output = value("-o");
+    } else if (a == "--width") {
+      if (!parse_int(value("--width"), &width)) {
+        std::fprintf(stderr, "dfm-render: --width must be an integer in [1, 8192]\n");
+        return 2;
+      }
+    } else if (a == "--height") {
+      if (!parse_int(value("--height"), &height)) {
+        std::fprintf(stderr, "dfm-render: --height must be an integer in [1, 8192]\n");
+        return 2;
+      }
+    } else if (a == "--backend") {
+      auto kind = dfm::render::parse_backend_kind(value("--backend"));
+      if (!kind) {
+        std::fprintf(stderr, "dfm-render: unknown backend '%s'\n", argv[i]);
+        return 2;
+      }
+      backend = *kind;
+    } else if (a == "--camera") {
+      if (!parse_camera(value("--camera"), &camera)) {
+        std::fprintf(stderr, "dfm-render: --camera takes EX,EY,EZ,TX,TY,TZ[,FOV] (FOV in (1, 179))\n");
+        return 2;
+      }
+    } else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "dfm-render: unknown option %s\n", a.c_str());
+      usage(stderr);
+      return 2;
+    } else if (scene_path.empty()) {
+      scene_path = a;
+    } else {
+      std::fprintf(stderr, "dfm-render: more than one scene file given\n");
+      return 2;
+    }
+  }
+  if (output.empty()) {
+    std::fprintf(stderr, "dfm-render: -o OUT.png is required\n");
+    usage(stderr);
+    return 2;
+  }
+
+  dfm::scene::SceneGraph scene = dfm::scene::make_demo_scene();
+  if (!scene_path.empty()) {
+    std::ifstream f(scene_path, std::ios::binary);
+    if (!f) {
+      std::fprintf(stderr, "dfm-render: cannot open %s\n", scene_path.c_str());
+      return 1;
+    }
+    std::stringstream text;
+    text << f.rdbuf();
+    dfm::scene::SceneGraph loaded;
+    dfm::scene::Status s = dfm::scene::load_scene_json(text.str(), &loaded);
+    if (!s.ok()) {
+      std::fprintf(stderr, "dfm-render: %s: %s\n", scene_path.c_str(), s.message().c_str());
+      return 1;
+    }
+    scene = std::move(loaded);
+  }
+
+  std::string error;
+  auto renderer = dfm::render::Renderer::create(backend, &error);
+  if (!renderer) {
+    std::fprintf(stderr, "dfm-render: %s\n", error.c_str());
+    return 1;
+  }
+  const auto& info = renderer->context_info();
+  std::fprintf(stderr, "dfm-render: backend %s, GL_RENDERER \"%s\"%s\n", info.backend.c_str(),
+               info.gl_renderer.c_str(), info.software ? " (software rendering)" : "");
+  const dfm::scene::FlatScene flat = dfm::scene::flatten_scene(scene);
+  std::string log;
+  if (!renderer->set_scene(flat, &log)) {
+    std::fprintf(stderr, "dfm-render: the scene's shader does not compile:\n%s\n", log.c_str());
+    return 1;
+  }
+  dfm::render::Frame frame;
+  if (!renderer->render(camera, scene.render_settings(), width, height, &frame, &error)) {
+    std::fprintf(stderr, "dfm-render: %s\n", error.c_str());
+    return 1;
+  }
+  dfm::render::Image image{frame.width, frame.height, 4, frame.rgba};
+  if (!dfm::render::write_png(output, image, &error)) {
+    std::fprintf(stderr, "dfm-render: %s\n", error.c_str());
+    return 1;
+  }
+  std::fprintf(stderr, "dfm-render: %dx%d in %.1f ms (shader compile %.1f ms)\n", width, height,
+               frame.render_ms, renderer->last_compile_ms());
+  std::printf("%s\n", output.c_str());
+  return 0;
+}

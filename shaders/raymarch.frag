@@ -1,0 +1,158 @@
+// The sphere-tracing frame (§4.2-§4.6, §5.5, §5.6). Requires, from the generator: the
+// parameter block dfm_params, the distance library, dfm_scene(), dfm_leaf_id(),
+// dfm_leaf_color() and the DFM_* layout defines (scene/flatten.h).
+//
+// Targets: 0 colour (RGBA8), 1 object id (R32UI, 0 = background), and the depth of the
+// hit written per eq. 5.1 so rasterized overlays depth-test against the scene.
+
+uniform vec2 u_resolution;    // pixels
+uniform vec3 u_eye;
+uniform vec3 u_forward;       // unit view vector v
+uniform vec3 u_right;         // unit
+uniform vec3 u_up;            // unit
+uniform float u_tan_half_fov; // perspective: tan(fov_y / 2)
+uniform int u_orthographic;   // 1: orthographic
+uniform float u_ortho_height; // orthographic: view height in world units
+uniform float u_near;
+uniform float u_far;
+
+uniform int u_max_steps;
+uniform float u_epsilon;
+uniform float u_max_distance;
+uniform float u_step_factor;
+uniform float u_normal_h;
+uniform int u_shadow_steps;
+uniform int u_ao_samples;
+uniform float u_ao_step;
+uniform float u_ao_k1;
+uniform float u_ao_k2;
+
+layout(location = 0) out vec4 o_color;
+layout(location = 1) out uint o_id;
+
+// Sphere tracing (§4.2): march by the (bounded) distance, times the step factor of
+// §4.2.2. Returns the hit {t, leaf}; leaf < 0 is a miss. `steps` counts iterations.
+vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps) {
+  float t = t_start;
+  steps = 0;
+  for (int i = 0; i < u_max_steps; ++i) {
+    steps = i + 1;
+    vec2 h = dfm_scene(ro + rd * t);
+    if (h.x < u_epsilon) return vec2(t, h.y);
+    t += h.x * u_step_factor;
+    if (t > u_max_distance) break;
+  }
+  return vec2(t, -1.0);
+}
+
+// eq. 4.2: central differences with spacing h, normalized.
+vec3 estimate_normal(vec3 p) {
+  float e = 0.5 * u_normal_h;
+  vec3 n = vec3(dfm_scene(p + vec3(e, 0.0, 0.0)).x - dfm_scene(p - vec3(e, 0.0, 0.0)).x,
+                dfm_scene(p + vec3(0.0, e, 0.0)).x - dfm_scene(p - vec3(0.0, e, 0.0)).x,
+                dfm_scene(p + vec3(0.0, 0.0, e)).x - dfm_scene(p - vec3(0.0, 0.0, e)).x);
+  float len = length(n);
+  return len > 0.0 ? n / len : vec3(0.0, 1.0, 0.0);
+}
+
+// Shadow ray toward a light at distance `dist` (§4.6.1). mode 1: hard, 1 or 0.
+// mode 2: soft (§4.6.2), the minimum of k * d / t along the ray, smoothstepped.
+float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
+  float t = 20.0 * u_epsilon;  // start off the surface, or every point shadows itself
+  float lit = 1.0;
+  for (int i = 0; i < u_shadow_steps; ++i) {
+    if (t >= dist) break;
+    float d = dfm_scene(p + dir * t).x;
+    if (d < u_epsilon) return 0.0;
+    if (mode == 2) lit = min(lit, k * d / t);
+    t += d * u_step_factor;
+  }
+  return mode == 2 ? smoothstep(0.0, 1.0, lit) : 1.0;
+}
+
+// eq. 4.3: n samples along the normal, each weighted by 1 / 2^i.
+float ambient_occlusion(vec3 p, vec3 n) {
+  float occlusion = 0.0;
+  float weight = 0.5;
+  for (int i = 1; i <= u_ao_samples; ++i) {
+    float s = float(i) * u_ao_step;
+    occlusion += weight * (s - dfm_scene(p + n * (u_ao_k2 * s)).x);
+    weight *= 0.5;
+  }
+  return clamp(1.0 - u_ao_k1 * occlusion, 0.0, 1.0);
+}
+
+float window_depth(float z) {
+  float n = u_near, f = u_far;
+  float ndc = (u_orthographic == 1) ? (2.0 * z - f - n) / (f - n)
+                                    : (f + n) / (f - n) + (1.0 / z) * (-2.0 * f * n / (f - n));  // eq. 5.1
+  return clamp(0.5 * ndc + 0.5, 0.0, 1.0);
+}
+
+vec3 shade(vec3 p, vec3 rd, float leaf) {
+  vec3 n = estimate_normal(p);
+  vec3 albedo = dfm_leaf_color(leaf);
+  vec4 lighting = dfm_params[DFM_LIGHTING_SLOT];
+  vec3 ambient = lighting.rgb;
+  float shininess = lighting.a;
+  float ao = u_ao_samples > 0 ? ambient_occlusion(p, n) : 1.0;
+  vec3 color = albedo * ambient * ao;
+  vec3 v = -rd;
+  vec3 offset_p = p + n * (2.0 * u_epsilon);
+  for (int i = 0; i < DFM_LIGHT_COUNT; ++i) {
+    int slot = DFM_FIRST_LIGHT_SLOT + DFM_SLOTS_PER_LIGHT * i;
+    vec4 pos_intensity = dfm_params[slot];
+    vec4 color_shadow = dfm_params[slot + 1];
+    float penumbra = dfm_params[slot + 2].x;
+    vec3 to_light = pos_intensity.xyz - p;
+    float dist = length(to_light);
+    vec3 l = to_light / max(dist, 1e-6);
+    float diffuse = max(dot(n, l), 0.0);
+    int mode = int(color_shadow.w + 0.5);
+    float lit = (mode > 0 && diffuse > 0.0) ? shadow_factor(offset_p, l, dist, mode, penumbra) : 1.0;
+    // Blinn-Phong (§4.4.2); no specular highlight where any shadow falls (§4.6.1).
+    vec3 halfway = normalize(l + v);
+    float specular = diffuse > 0.0 ? pow(max(dot(n, halfway), 0.0), shininess) : 0.0;
+    specular *= smoothstep(0.95, 1.0, lit);
+    vec3 light = color_shadow.rgb * pos_intensity.w;
+    color += light * (albedo * diffuse * mix(0.15, 1.0, lit) * mix(0.5, 1.0, ao) * lit +
+                      vec3(0.35) * specular);
+  }
+  return color;
+}
+
+void main() {
+  vec2 ndc = (2.0 * gl_FragCoord.xy) / u_resolution - 1.0;
+  float aspect = u_resolution.x / u_resolution.y;
+  vec3 ro, rd;
+  float t_start;
+  if (u_orthographic == 1) {
+    float half_h = 0.5 * u_ortho_height;
+    ro = u_eye + u_right * (ndc.x * aspect * half_h) + u_up * (ndc.y * half_h);
+    rd = u_forward;
+    t_start = u_near;
+  } else {
+    ro = u_eye;
+    rd = normalize(u_forward + u_right * (ndc.x * aspect * u_tan_half_fov) +
+                   u_up * (ndc.y * u_tan_half_fov));
+    t_start = u_near / dot(rd, u_forward);  // start on the near plane
+  }
+  int steps;
+  vec2 hit = trace(ro, rd, t_start, steps);
+  vec4 bg_slot = dfm_params[DFM_LIGHTING_SLOT + 1];
+  vec3 background = mix(bg_slot.rgb * 1.08, bg_slot.rgb * 0.72, 0.5 + 0.5 * rd.y);
+  if (hit.y < 0.0) {
+    o_color = vec4(pow(background, vec3(1.0 / 2.2)), 1.0);
+    o_id = 0u;
+    gl_FragDepth = 1.0;
+    return;
+  }
+  vec3 p = ro + rd * hit.x;
+  vec3 color = shade(p, rd, hit.y);
+  // Distance haze toward the background hides the ground plane's aliasing at the horizon.
+  float haze = 1.0 - exp(-0.00012 * hit.x * hit.x);
+  color = mix(color, background, haze);
+  o_color = vec4(pow(clamp(color, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+  o_id = dfm_leaf_id(hit.y);
+  gl_FragDepth = window_depth(dot(p - u_eye, u_forward));
+}

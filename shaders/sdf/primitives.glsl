@@ -1,0 +1,63 @@
+// Distance functions of the basic primitives (thesis §3.4).
+//
+// Written once in the common subset of GLSL 3.30 and C++/GLM (DESIGN.md): the shader
+// generator pastes this file into every generated fragment shader, and the CPU
+// evaluator compiles it as C++ through server/sdf/glsl.h. Rules for this file:
+// float literals carry `f`; no in/out/inout qualifiers; swizzles only inside a
+// constructor (`vec2(p.x, p.z)`); no preprocessor directives.
+//
+// Every primitive is centred at the origin in its local frame; rigid body transforms
+// place it (§3.5.1). Sizes are full extents, as in the thesis's figures.
+
+// eq. 3.1, exact.
+float sd_sphere(vec3 p, float radius) {
+  return length(p) - radius;
+}
+
+// eq. 3.2, exact for a unit normal; `normal` is normalized when parameters are packed.
+float sd_plane(vec3 p, vec3 normal, float offset) {
+  return dot(p, normal) - offset;
+}
+
+// eq. 3.3, exact. The eight cases of the box equation collapse to this form: outside,
+// length(max(q, 0)) is the distance to the nearest face, edge or vertex V of |P|
+// (components with q <= 0 drop out); inside, the max of the face distances.
+float sd_box_exact(vec3 p, vec3 size) {
+  vec3 q = abs(p) - 0.5f * size;
+  return length(max(q, 0.0f)) + min(max(q.x, max(q.y, q.z)), 0.0f);
+}
+
+// eq. 3.4, the box as an intersection of three slabs: a bound, never above the exact
+// distance and at least 1/sqrt(3) of it.
+float sd_box_approx(vec3 p, vec3 size) {
+  vec3 q = abs(p) - 0.5f * size;
+  return max(q.x, max(q.y, q.z));
+}
+
+// eq. 3.5, an infinite cylinder about y cropped by |y| = height/2: a bound (the
+// cross-section behaves like the box approximation near the rims).
+float sd_cylinder(vec3 p, float radius, float height) {
+  return max(length(vec2(p.x, p.z)) - radius, abs(p.y) - 0.5f * height);
+}
+
+// eq. 3.6 with theta = arctan(r/h): the infinite double cone clipped by the planes
+// y = 0 and y = h. As in the thesis the apex is at the origin and the circular cap of
+// radius r at y = h (the cup of §5.8 uses it this way up). A bound.
+float sd_cone(vec3 p, float radius, float height) {
+  float slant = sqrt(radius * radius + height * height);
+  float side = (length(vec2(p.x, p.z)) * height - abs(p.y) * radius) / slant;
+  return max(side, max(p.y - height, -p.y));
+}
+
+// eq. 3.7, exact: revolve a circle of radius inner_radius about the circle of radius
+// outer_radius in the x-z plane.
+float sd_torus(vec3 p, float outer_radius, float inner_radius) {
+  vec2 q = vec2(length(vec2(p.x, p.z)) - outer_radius, p.y);
+  return length(q) - inner_radius;
+}
+
+// The box node picks eq. 3.3 or eq. 3.4 by its `exact` parameter at run time, so
+// toggling it is a parameter edit and never recompiles the shader.
+float sd_box(vec3 p, vec3 size, float exact) {
+  return (exact > 0.5f) ? sd_box_exact(p, size) : sd_box_approx(p, size);
+}

@@ -1,0 +1,20 @@
+# dfm_add_test(NAME SOURCES ... LIBS ... [LABELS ...]): one GoogleTest binary, one ctest.
+function(dfm_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main dfm_warnings)
+  target_compile_definitions(${name} PRIVATE
+    DFM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    DFM_TEST_OUTPUT_DIR="${PROJECT_BINARY_DIR}/test_output")
+  add_test(NAME ${name} COMMAND ${name})
+  if(T_LABELS)
+    set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}")
+  endif()
+endfunction()
+
+file(MAKE_DIRECTORY "${PROJECT_BINARY_DIR}/test_output")
+
+add_subdirectory(sdf)
+add_subdirectory(scene)
+add_subdirectory(codegen)
+add_subdirectory(render)
