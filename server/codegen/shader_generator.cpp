@@ -27,7 +27,19 @@ std::string_view embedded(std::string_view path) {
 // Integers only: slots, leaf indices, counts. Locale-independent by construction.
 std::string num(uint64_t v) { return std::to_string(v); }
 
-std::string param(uint32_t slot) { return std::string(kParamArrayName) + "[" + num(slot) + "]"; }
+// Scene-function parameter reads go through dfm_p (see emit_param_access).
+std::string param(uint32_t slot) { return "dfm_p[" + num(slot) + "]"; }
+
+void emit_param_access(std::string& out, uint32_t param_slots, const GeneratorOptions& o) {
+  if (o.param_access == ParamAccess::kUniformBlock) {
+    out += "#define dfm_p " + std::string(kParamArrayName) + "\n";
+    out += "void dfm_prepare() {}\n";
+    return;
+  }
+  out += "vec4 dfm_p[" + num(param_slots) + "];  // per-invocation copy of the block\n";
+  out += "void dfm_prepare() {\n  for (int i = 0; i < " + num(param_slots) + "; ++i) dfm_p[i] = " +
+         kParamArrayName + "[i];\n}\n";
+}
 
 void emit_prolog(std::string& out, uint32_t param_slots, uint32_t light_count) {
   out += "#version 330 core\n";
@@ -155,8 +167,9 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
 
 }  // namespace
 
-std::string generate_scene_function(const scene::FlatScene& flat) {
+std::string generate_scene_function(const scene::FlatScene& flat, const GeneratorOptions& options) {
   std::string out;
+  emit_param_access(out, uint32_t(flat.program.params.size()), options);
   emit_leaf_tables(out, flat);
   emit_scene_function(out, flat);
   return out;
@@ -178,14 +191,15 @@ std::string assemble_fragment_shader(const std::string& scene_function, uint32_t
   return out;
 }
 
-GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant variant) {
+GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant variant,
+                                const GeneratorOptions& options) {
   GeneratedShader g;
   g.param_slots = uint32_t(flat.program.params.size());
   g.light_count = uint32_t(flat.lights.size());
   g.topology_revision = flat.topology_revision;
   g.vertex_source = std::string(embedded("fullscreen.vert"));
   g.fragment_source =
-      assemble_fragment_shader(generate_scene_function(flat), g.param_slots, g.light_count, variant);
+      assemble_fragment_shader(generate_scene_function(flat, options), g.param_slots, g.light_count, variant);
   return g;
 }
 

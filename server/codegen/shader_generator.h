@@ -20,6 +20,18 @@ enum class ShaderVariant {
   kProbe,     // shaders/probe.frag: evaluates the field at points from a texture
 };
 
+// How the scene function reads the parameter buffer. Both read the same uniform block;
+// the private copy loads the distance field's slots into a function-local array once per
+// invocation. On llvmpipe that measured 3.5x faster than reading the block inside the
+// marching loop (bench/frame_bench); GPUs read uniform blocks at register speed, where a
+// large private array would only spill. The renderer picks by the context's software
+// flag; the choice never depends on parameter values.
+enum class ParamAccess { kUniformBlock, kPrivateCopy };
+
+struct GeneratorOptions {
+  ParamAccess param_access = ParamAccess::kUniformBlock;
+};
+
 struct GeneratedShader {
   std::string vertex_source;
   std::string fragment_source;
@@ -32,11 +44,13 @@ struct GeneratedShader {
 constexpr const char* kParamBlockName = "DfmParams";
 constexpr const char* kParamArrayName = "dfm_params";
 
-GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant variant);
+GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant variant,
+                                const GeneratorOptions& options = {});
 
-// Only the scene distance function `vec2 dfm_scene(vec3 p)` (with the leaf tables),
-// for inspection and for tests.
-std::string generate_scene_function(const scene::FlatScene& flat);
+// Only the scene distance function `vec2 dfm_scene(vec3 p)` (with the leaf tables and
+// the parameter access), for inspection and for tests.
+std::string generate_scene_function(const scene::FlatScene& flat,
+                                    const GeneratorOptions& options = {});
 
 // Assembles a complete fragment shader around a given scene-function source (used by
 // generate_shader, and by bench/ to time a hand-written scene in the same frame code).

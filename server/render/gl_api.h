@@ -149,7 +149,8 @@ struct GlApi {
 
   // Resolves every entry through ctx.get_proc_address. Returns true when all resolved;
   // otherwise false. *missing (when non-null) is overwritten with the unresolved "gl..."
-  // names, space separated, or "" when none. Entries that failed stay null; the others are usable either way.
+  // names, space separated, or "" when none. Entries that failed stay null; the others
+  // are usable either way.
   // Note: glvnd (EGL) and Mesa's glapi (OSMesa) hand out a dispatch stub for any "gl*"
   // name, so an empty report does not prove the driver implements every entry; the context
   // being 3.3+ core is what guarantees that, and a null here means the loader itself failed.

@@ -96,7 +96,8 @@ struct ContextResult {
   std::string error;
 };
 
-// Creates a context of the requested kind (current on the calling thread on success).
+// Creates a context of the requested kind (current on the calling thread on success; any
+// context of ours that was current there before is released, on failure too).
 // Never throws and never exits: a missing driver is an error string.
 ContextResult create_gl_context(BackendKind kind);
 

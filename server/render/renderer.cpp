@@ -217,9 +217,19 @@ bool Renderer::set_programs(const ProgramSources& sources, std::string* log) {
   return true;
 }
 
+codegen::GeneratorOptions Renderer::generator_options() const {
+  codegen::GeneratorOptions o;
+  o.param_access = context_->info().software ? codegen::ParamAccess::kPrivateCopy
+                                             : codegen::ParamAccess::kUniformBlock;
+  return o;
+}
+
 bool Renderer::set_scene(const scene::FlatScene& flat, std::string* log) {
-  const codegen::GeneratedShader raymarch = codegen::generate_shader(flat, codegen::ShaderVariant::kRaymarch);
-  const codegen::GeneratedShader probe = codegen::generate_shader(flat, codegen::ShaderVariant::kProbe);
+  const codegen::GeneratorOptions options = generator_options();
+  const codegen::GeneratedShader raymarch =
+      codegen::generate_shader(flat, codegen::ShaderVariant::kRaymarch, options);
+  const codegen::GeneratedShader probe =
+      codegen::generate_shader(flat, codegen::ShaderVariant::kProbe, options);
   ProgramSources sources{raymarch.vertex_source, raymarch.fragment_source, probe.fragment_source,
                          raymarch.param_slots};
   if (!set_programs(sources, log)) return false;

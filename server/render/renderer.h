@@ -48,6 +48,9 @@ class Renderer {
   // Compiles and links new programs. On failure returns false with the compiler's or
   // linker's log in *log and keeps serving the previous programs (DESIGN.md).
   bool set_programs(const ProgramSources& sources, std::string* log);
+  // Generator options suited to this context (private parameter copy on software
+  // rasterizers, see codegen::ParamAccess).
+  codegen::GeneratorOptions generator_options() const;
   // Generates and compiles both variants for `flat`, then uploads its parameters.
   bool set_scene(const scene::FlatScene& flat, std::string* log);
   // Uploads a parameter buffer with the current layout (a parameter edit: no compile).

@@ -1,0 +1,25 @@
+// The demo scene (scene/demo_scene.cpp) written by hand: the same primitives, placements
+// and colours as literals, for bench/frame_bench.cpp. It is assembled with the same
+// library and the same frame code (shaders/raymarch.frag: lights, shadows, AO, step
+// limits) as the generated shader, so the two differ only in how the distance function
+// was written: the ratio of their frame times is the cost of generation.
+const vec3 dfm_hand_colors[6] = vec3[](vec3(0.78, 0.76, 0.72), vec3(0.86, 0.22, 0.18),
+                                       vec3(0.22, 0.48, 0.86), vec3(0.28, 0.72, 0.34),
+                                       vec3(0.92, 0.70, 0.18), vec3(0.66, 0.34, 0.80));
+void dfm_prepare() {}
+uint dfm_leaf_id(float leaf) { return leaf < 0.0 ? 0u : uint(leaf) + 1u; }
+vec3 dfm_leaf_color(float leaf) { return leaf < 0.0 ? vec3(0.0) : dfm_hand_colors[int(leaf)]; }
+
+vec2 dfm_scene(vec3 p) {
+  vec2 h = vec2(p.y, 0.0);
+  h = op_union(h, vec2(sd_sphere(p - vec3(-3.0, 0.75, 0.0), 0.75), 1.0));
+  vec3 q = p - vec3(-1.5, 0.6, -1.6);
+  const float c = 0.906307787, s = 0.422618262;  // cos, sin of 25 degrees about y
+  q = vec3(c * q.x - s * q.z, q.y, s * q.x + c * q.z);
+  h = op_union(h, vec2(sd_box_exact(q, vec3(1.2)), 2.0));
+  h = op_union(h, vec2(sd_cylinder(p - vec3(0.0, 0.8, 0.4), 0.55, 1.6), 3.0));
+  q = p - vec3(1.6, 1.5, -1.5);
+  h = op_union(h, vec2(sd_cone(vec3(q.x, -q.y, -q.z), 0.7, 1.5), 4.0));
+  h = op_union(h, vec2(sd_torus(p - vec3(3.0, 0.3, 0.3), 0.7, 0.3), 5.0));
+  return h;
+}
