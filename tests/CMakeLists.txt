@@ -3,8 +3,9 @@ function(dfm_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main dfm_warnings)
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
   target_compile_definitions(${name} PRIVATE
-    DFM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    DFM_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     DFM_TEST_OUTPUT_DIR="${PROJECT_BINARY_DIR}/test_output")
   add_test(NAME ${name} COMMAND ${name})
   if(T_LABELS)

@@ -1,1 +1,1 @@
-
+dfm_add_test(shader_generator_test SOURCES shader_generator_test.cpp LIBS dfm_codegen LABELS pure)

@@ -1,0 +1,129 @@
+// CPU-only checks of the generated GLSL (CONVENTIONS.md §4): parameter edits never change
+// the source, topology edits always do, and no parameter value is printed into it.
+#include <regex>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "codegen/shader_generator.h"
+#include "scene/demo_scene.h"
+#include "scene/flatten.h"
+
+namespace dfm::codegen {
+namespace {
+
+using scene::NodeKind;
+using scene::SceneGraph;
+
+std::string source(const SceneGraph& g, ShaderVariant v = ShaderVariant::kRaymarch,
+                   ParamAccess access = ParamAccess::kUniformBlock) {
+  GeneratorOptions o;
+  o.param_access = access;
+  return generate_shader(scene::flatten_scene(g), v, o).fragment_source;
+}
+
+scene::NodeId first_of(const SceneGraph& g, NodeKind kind) {
+  for (const auto& [id, n] : g.nodes())
+    if (n.kind == kind) return id;
+  return scene::kNoNode;
+}
+
+TEST(ShaderGenerator, ParameterEditsLeaveTheSourceByteForByte) {
+  for (ShaderVariant v : {ShaderVariant::kRaymarch, ShaderVariant::kProbe}) {
+    for (ParamAccess a : {ParamAccess::kUniformBlock, ParamAccess::kPrivateCopy}) {
+      SceneGraph g = scene::make_demo_scene();
+      const std::string before = source(g, v, a);
+      ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kSphere), {{"radius", {1.2345f}}}).ok());
+      ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kBox), {{"exact", {0}}, {"size", {3, 2, 1}}}).ok());
+      ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kRigidTransform),
+                               {{"translation", {7.5f, -2, 3}}, {"rotation", {0.3f, 0.2f, 0.1f, 0.9f}}}).ok());
+      ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kPointLight),
+                               {{"position", {9, 9, 9}}, {"shadow", {1}}, {"color", {0.1f, 0.2f, 0.3f}}}).ok());
+      ASSERT_TRUE(g.set_params(scene::kLightingId, {{"ambient", {0.5f, 0.5f, 0.5f}}}).ok());
+      ASSERT_TRUE(g.set_render_settings({{"max_steps", {17}}, {"epsilon", {0.0123f}}}).ok());
+      ASSERT_TRUE(g.rename(first_of(g, NodeKind::kSphere), "Renamed").ok());
+      EXPECT_EQ(source(g, v, a), before);
+    }
+  }
+}
+
+TEST(ShaderGenerator, NoParameterValueIsPrintedIntoTheSource) {
+  SceneGraph g = scene::make_demo_scene();
+  ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kSphere), {{"radius", {1.2345f}}}).ok());
+  const std::string s = source(g);
+  EXPECT_EQ(s.find("1.2345"), std::string::npos);
+  EXPECT_EQ(s.find("0.75"), std::string::npos);  // the demo sphere's radius and placement
+}
+
+TEST(ShaderGenerator, TopologyEditsChangeTheSource) {
+  SceneGraph g = scene::make_demo_scene();
+  std::string last = source(g);
+  auto changed = [&](const char* what) {
+    const std::string now = source(g);
+    EXPECT_NE(now, last) << what;
+    last = now;
+  };
+  const auto sphere = g.add_node({NodeKind::kSphere, scene::kNoNode, -1, "", {}, {}});
+  ASSERT_TRUE(sphere.ok());
+  changed("add sphere");
+  const auto torus = g.add_node({NodeKind::kTorus, scene::kNoNode, -1, "", {}, {}});
+  ASSERT_TRUE(torus.ok());
+  changed("add torus");
+  const auto diff = g.add_node({NodeKind::kDifference, scene::kNoNode, -1, "", {}, {sphere.value(), torus.value()}});
+  ASSERT_TRUE(diff.ok());
+  changed("wrap in difference");
+  ASSERT_TRUE(g.move_node(torus.value(), diff.value(), 0).ok());
+  changed("reorder: torus minus sphere");
+  const auto light = g.add_node({NodeKind::kPointLight, scene::kNoNode, -1, "", {}, {}});
+  ASSERT_TRUE(light.ok());
+  changed("add light");
+  ASSERT_TRUE(g.delete_node(diff.value(), true).ok());
+  changed("delete subtree");
+}
+
+TEST(ShaderGenerator, StructureOfTheOutput) {
+  const SceneGraph g = scene::make_demo_scene();
+  const std::string s = source(g);
+  EXPECT_EQ(s.rfind("#version 330 core\n", 0), 0u);
+  // The shared library is pasted exactly once, before the scene function uses it.
+  for (const char* fn : {"float sd_sphere(", "float sd_box_exact(", "vec2 op_union(", "vec3 tr_rigid_inverse("}) {
+    const size_t first = s.find(fn);
+    ASSERT_NE(first, std::string::npos) << fn;
+    EXPECT_EQ(s.find(fn, first + 1), std::string::npos) << fn;
+    EXPECT_LT(first, s.find("vec2 dfm_scene(vec3 p0)"));
+  }
+  // One leaf per primitive, with the primitives' ids in the pick table.
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  EXPECT_EQ(flat.leaves.size(), 6u);
+  EXPECT_NE(s.find("const uint dfm_leaf_ids[6]"), std::string::npos);
+  EXPECT_NE(s.find(std::to_string(first_of(g, NodeKind::kTorus)) + "u"), std::string::npos);
+  EXPECT_NE(s.find("#define DFM_LIGHT_COUNT 2\n"), std::string::npos);
+  // Every parameter read is by slot through dfm_p, and every slot is inside the block.
+  const std::regex read(R"(dfm_p\[(\d+)\])");
+  int reads = 0;
+  for (auto it = std::sregex_iterator(s.begin(), s.end(), read); it != std::sregex_iterator(); ++it) {
+    EXPECT_LT(std::stoul((*it)[1]), flat.program.params.size());
+    ++reads;
+  }
+  EXPECT_GE(reads, 6 + 5 * 3);  // each primitive's geometry and each rigid transform's rows
+}
+
+TEST(ShaderGenerator, EmptySceneStillProducesAValidShape) {
+  const SceneGraph g;
+  const std::string s = source(g);
+  EXPECT_NE(s.find("vec2(1.0e20, -1.0)"), std::string::npos);
+  EXPECT_NE(s.find("dfm_leaf_ids[1]"), std::string::npos);  // no zero-length arrays
+  EXPECT_NE(s.find("#define DFM_LIGHT_COUNT 0\n"), std::string::npos);
+}
+
+TEST(ShaderGenerator, PrivateCopyReadsTheBlockOncePerInvocation) {
+  const SceneGraph g = scene::make_demo_scene();
+  const std::string s = source(g, ShaderVariant::kRaymarch, ParamAccess::kPrivateCopy);
+  EXPECT_NE(s.find("vec4 dfm_p["), std::string::npos);
+  EXPECT_NE(s.find("dfm_p[i] = dfm_params[i]"), std::string::npos);
+  const std::string u = source(g, ShaderVariant::kRaymarch, ParamAccess::kUniformBlock);
+  EXPECT_NE(u.find("#define dfm_p dfm_params"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dfm::codegen

@@ -1,0 +1,95 @@
+// dfm-render as a user runs it: a real process, real files, exit codes and messages.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "render/image_io.h"
+#include "scene/demo_scene.h"
+#include "scene/serialization.h"
+
+namespace {
+
+struct ProcessResult {
+  int status;
+  std::string output;  // stdout and stderr
+};
+
+ProcessResult run_cli(const std::string& args) {
+  const std::string cmd = std::string(DFM_RENDER_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ProcessResult r{-1, ""};
+  if (!p) return r;
+  char buf[512];
+  while (size_t n = fread(buf, 1, sizeof buf, p)) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+const std::string kOut = DFM_TEST_OUTPUT_DIR;
+
+void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+TEST(DfmRenderCli, RendersTheDemoSceneOnEveryBackend) {
+  for (const char* backend : {"auto", "egl", "egl-device", "egl-surfaceless", "osmesa"}) {
+    const std::string png = kOut + "/cli_demo_" + backend + ".png";
+    std::remove(png.c_str());
+    const ProcessResult r = run_cli("-o " + png + " --width 64 --height 48 --backend " + backend);
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("GL_RENDERER"), std::string::npos) << r.output;  // never silent
+    dfm::render::Image img;
+    std::string error;
+    ASSERT_TRUE(dfm::render::read_image_rgb(png, &img, &error)) << error;
+    EXPECT_EQ(img.width, 64);
+    EXPECT_EQ(img.height, 48);
+  }
+}
+
+TEST(DfmRenderCli, RendersASceneFile) {
+  const std::string scene = kOut + "/cli_scene.json", png = kOut + "/cli_scene.png";
+  write(scene, dfm::scene::save_scene_json(dfm::scene::make_demo_scene()));
+  const ProcessResult r = run_cli(scene + " -o " + png + " --width 40 --height 30");
+  ASSERT_EQ(r.status, 0) << r.output;
+  dfm::render::Image img;
+  std::string error;
+  ASSERT_TRUE(dfm::render::read_image_rgb(png, &img, &error)) << error;
+  EXPECT_EQ(img.width, 40);
+}
+
+TEST(DfmRenderCli, BadInputIsAClearErrorAndWritesNothing) {
+  const std::string png = kOut + "/cli_bad.png";
+  std::remove(png.c_str());
+  const std::string damaged = kOut + "/cli_damaged.json";
+  std::string text = dfm::scene::save_scene_json(dfm::scene::make_demo_scene());
+  write(damaged, text.substr(0, text.size() / 2));
+  struct Case { std::string args; int status; const char* message; };
+  const Case cases[] = {
+      {"--width 64", 2, "-o OUT.png is required"},
+      {"-o " + png + " --width 0", 2, "--width must be"},
+      {"-o " + png + " --height abc", 2, "--height must be"},
+      {"-o " + png + " --backend vulkan", 2, "unknown backend"},
+      {"-o " + png + " --frobnicate", 2, "unknown option"},
+      {"-o " + png + " --camera 1,2,3", 2, "--camera takes"},
+      {kOut + "/no_such_scene.json -o " + png, 1, "cannot open"},
+      {damaged + " -o " + png, 1, "damaged or truncated"},
+  };
+  for (const Case& c : cases) {
+    const ProcessResult r = run_cli(c.args);
+    EXPECT_EQ(r.status, c.status) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.message), std::string::npos) << c.args << "\n" << r.output;
+    EXPECT_FALSE(std::ifstream(png).good()) << c.args;
+  }
+}
+
+TEST(DfmRenderCli, HelpListsEveryFlag) {
+  const ProcessResult r = run_cli("--help");
+  EXPECT_EQ(r.status, 0);
+  for (const char* flag : {"--output", "--width", "--height", "--backend", "--camera"})
+    EXPECT_NE(r.output.find(flag), std::string::npos) << flag;
+}
+
+}  // namespace

@@ -1,0 +1,100 @@
+// Scenes and helpers shared by the GL tests.
+#pragma once
+
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "render/renderer.h"
+#include "scene/graph.h"
+
+namespace dfm::render::testing {
+
+// The backends every GL test runs on. Both must work here (llvmpipe through EGL's
+// device platform and through OSMesa); failing to create one is a test failure.
+inline const BackendKind kBackends[] = {BackendKind::kEglDevice, BackendKind::kOsMesa};
+
+inline std::string backend_test_name(const ::testing::TestParamInfo<BackendKind>& info) {
+  std::string n = backend_kind_name(info.param);
+  for (char& c : n)
+    if (c == '-') c = '_';
+  return n;
+}
+
+inline std::unique_ptr<Renderer> make_renderer(BackendKind kind) {
+  std::string error;
+  auto r = Renderer::create(kind, &error);
+  EXPECT_TRUE(r) << error;
+  return r;
+}
+
+inline scene::NodeId add(scene::SceneGraph& g, scene::NodeKind kind, scene::ParamList params,
+                         std::vector<scene::NodeId> adopt = {}, scene::NodeId parent = scene::kNoNode) {
+  auto r = g.add_node({kind, parent, -1, "", std::move(params), std::move(adopt)});
+  EXPECT_TRUE(r.ok()) << r.status().message();
+  return r.ok() ? r.value() : scene::kNoNode;
+}
+
+inline scene::NodeId rigid(scene::SceneGraph& g, glm::vec3 t, glm::vec4 q, scene::NodeId child) {
+  const glm::vec4 n = glm::normalize(q);
+  return add(g, scene::NodeKind::kRigidTransform,
+             {{"translation", {t.x, t.y, t.z}}, {"rotation", {n.x, n.y, n.z, n.w}}}, {child});
+}
+
+// Every operator, nested transforms, both scales, both box forms.
+inline scene::SceneGraph make_csg_scene() {
+  using scene::NodeKind;
+  scene::SceneGraph g;
+  add(g, NodeKind::kPlane, {{"normal", {0.1f, 1, 0.05f}}, {"offset", {-1.5f}}});
+  const auto box = add(g, NodeKind::kBox, {{"size", {1.5f, 1.2f, 0.9f}}, {"exact", {0}}});
+  const auto hole = add(g, NodeKind::kSphere, {{"radius", {0.8f}}});
+  const auto diff = add(g, NodeKind::kDifference, {}, {box, hole});
+  rigid(g, {-1.5f, 0.3f, 0.2f}, {0.2f, 0.4f, 0.1f, 0.9f}, diff);
+  const auto cyl = add(g, NodeKind::kCylinder, {{"radius", {0.6f}}, {"height", {2.0f}}});
+  const auto cube = add(g, NodeKind::kBox, {{"size", {1, 1, 1}}});
+  const auto turned = rigid(g, {0, 0.2f, 0}, {0.0f, 0.38f, 0.0f, 0.92f}, cube);
+  const auto inter = add(g, NodeKind::kIntersection, {}, {cyl, turned});
+  const auto scaled = add(g, NodeKind::kUniformScale, {{"factor", {1.7f}}}, {inter});
+  rigid(g, {1.2f, 0.0f, -1.0f}, {0, 0, 0, 1}, scaled);
+  const auto cone = add(g, NodeKind::kCone, {{"radius", {0.5f}}, {"height", {1.0f}}});
+  const auto torus = add(g, NodeKind::kTorus, {{"outer_radius", {0.6f}}, {"inner_radius", {0.15f}}});
+  const auto u = add(g, NodeKind::kUnion, {}, {cone, torus});
+  const auto squash = add(g, NodeKind::kScale, {{"factors", {2.0f, 0.5f, 1.0f}}}, {u});
+  rigid(g, {0.5f, 1.4f, 1.5f}, {0.5f, 0.1f, 0.3f, 0.8f}, squash);
+  add(g, NodeKind::kPointLight, {{"position", {3, 5, 4}}});
+  return g;
+}
+
+// A seeded random scene: primitives of every kind under random transforms and operators.
+inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
+  using scene::NodeKind;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> pos(-3, 3), size(0.2f, 1.5f), unit(-1, 1);
+  scene::SceneGraph g;
+  const NodeKind prims[] = {NodeKind::kSphere, NodeKind::kBox, NodeKind::kCylinder,
+                            NodeKind::kCone, NodeKind::kTorus};
+  std::vector<scene::NodeId> roots;
+  for (int i = 0; i < objects; ++i) {
+    const NodeKind k = prims[rng() % 5];
+    scene::ParamList p;
+    if (k == NodeKind::kSphere) p = {{"radius", {size(rng)}}};
+    if (k == NodeKind::kBox) p = {{"size", {size(rng), size(rng), size(rng)}}, {"exact", {float(rng() % 2)}}};
+    if (k == NodeKind::kCylinder || k == NodeKind::kCone) p = {{"radius", {size(rng)}}, {"height", {size(rng)}}};
+    if (k == NodeKind::kTorus) p = {{"outer_radius", {size(rng)}}, {"inner_radius", {0.5f * size(rng)}}};
+    scene::NodeId n = add(g, k, p);
+    if (rng() % 3 == 0) n = add(g, NodeKind::kScale, {{"factors", {size(rng), size(rng), size(rng)}}}, {n});
+    if (rng() % 4 == 0) n = add(g, NodeKind::kUniformScale, {{"factor", {size(rng)}}}, {n});
+    n = rigid(g, {pos(rng), pos(rng), pos(rng)}, {unit(rng), unit(rng), unit(rng), unit(rng) + 1.5f}, n);
+    roots.push_back(n);
+    if (roots.size() >= 2 && rng() % 2 == 0) {
+      const NodeKind ops[] = {NodeKind::kUnion, NodeKind::kIntersection, NodeKind::kDifference};
+      const scene::NodeId a = roots[roots.size() - 2], b = roots.back();
+      roots.resize(roots.size() - 2);
+      roots.push_back(add(g, ops[rng() % 3], {}, {a, b}));
+    }
+  }
+  return g;
+}
+
+}  // namespace dfm::render::testing
