@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string_view>
+#include <vector>
 
 namespace dfm::shader_sources {
 std::string_view find(std::string_view path);  // embedded at build time (shaders/)
@@ -30,15 +31,28 @@ std::string num(uint64_t v) { return std::to_string(v); }
 // Scene-function parameter reads go through dfm_p (see emit_param_access).
 std::string param(uint32_t slot) { return "dfm_p[" + num(slot) + "]"; }
 
-void emit_param_access(std::string& out, uint32_t param_slots, const GeneratorOptions& o) {
+void emit_param_access(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& o) {
+  const uint32_t slots = uint32_t(flat.program.params.size());
   if (o.param_access == ParamAccess::kUniformBlock) {
     out += "#define dfm_p " + std::string(kParamArrayName) + "\n";
     out += "void dfm_prepare() {}\n";
     return;
   }
-  out += "vec4 dfm_p[" + num(param_slots) + "];  // per-invocation copy of the block\n";
-  out += "void dfm_prepare() {\n  for (int i = 0; i < " + num(param_slots) + "; ++i) dfm_p[i] = " +
-         kParamArrayName + "[i];\n}\n";
+  // Unrolled, and only the slots the distance function reads (not colours or lights):
+  // constant indices let the compiler keep the copy in registers.
+  std::vector<bool> used(slots, false);
+  for (const sdf::Instruction& ins : flat.program.code) {
+    const uint32_t n = ins.op == OpCode::kPushRigid ? 3 : 1;
+    const bool reads = ins.op != OpCode::kEmpty && ins.op != OpCode::kPopRigid &&
+                       ins.op != OpCode::kUnion && ins.op != OpCode::kIntersection &&
+                       ins.op != OpCode::kDifference;
+    for (uint32_t k = 0; reads && k < n; ++k) used[ins.slot + k] = true;
+  }
+  out += "vec4 dfm_p[" + num(slots) + "];  // per-invocation copy of the slots dfm_scene reads\n";
+  out += "void dfm_prepare() {\n";
+  for (uint32_t i = 0; i < slots; ++i)
+    if (used[i]) out += "  dfm_p[" + num(i) + "] = " + kParamArrayName + "[" + num(i) + "];\n";
+  out += "}\n";
 }
 
 void emit_prolog(std::string& out, uint32_t param_slots, uint32_t light_count) {
@@ -169,7 +183,7 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
 
 std::string generate_scene_function(const scene::FlatScene& flat, const GeneratorOptions& options) {
   std::string out;
-  emit_param_access(out, uint32_t(flat.program.params.size()), options);
+  emit_param_access(out, flat, options);
   emit_leaf_tables(out, flat);
   emit_scene_function(out, flat);
   return out;
