@@ -1,6 +1,7 @@
 // CPU-only checks of the generated GLSL (CONVENTIONS.md §4): parameter edits never change
 // the source, topology edits always do, and no parameter value is printed into it.
 #include <regex>
+#include <set>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -116,11 +117,27 @@ TEST(ShaderGenerator, EmptySceneStillProducesAValidShape) {
   EXPECT_NE(s.find("#define DFM_LIGHT_COUNT 0\n"), std::string::npos);
 }
 
-TEST(ShaderGenerator, PrivateCopyReadsTheBlockOncePerInvocation) {
+TEST(ShaderGenerator, PrivateCopyHoldsExactlyTheSlotsTheSceneFunctionReads) {
   const SceneGraph g = scene::make_demo_scene();
   const std::string s = source(g, ShaderVariant::kRaymarch, ParamAccess::kPrivateCopy);
-  EXPECT_NE(s.find("vec4 dfm_p["), std::string::npos);
-  EXPECT_NE(s.find("dfm_p[i] = dfm_params[i]"), std::string::npos);
+  const size_t prepare = s.find("void dfm_prepare() {");
+  const size_t scene_fn = s.find("vec2 dfm_scene(vec3 p0) {");
+  ASSERT_NE(prepare, std::string::npos);
+  ASSERT_NE(scene_fn, std::string::npos);
+  const std::string copy = s.substr(prepare, s.find("}\n", prepare) - prepare);
+  const std::string body = s.substr(scene_fn, s.find("\n}\n", scene_fn) - scene_fn);
+  std::set<unsigned long> copied, read;
+  const std::regex assign(R"(dfm_p\[(\d+)\] = dfm_params\[(\d+)\])"), use(R"(dfm_p\[(\d+)\])");
+  for (auto it = std::sregex_iterator(copy.begin(), copy.end(), assign); it != std::sregex_iterator(); ++it) {
+    EXPECT_EQ((*it)[1], (*it)[2]);
+    copied.insert(std::stoul((*it)[1]));
+  }
+  for (auto it = std::sregex_iterator(body.begin(), body.end(), use); it != std::sregex_iterator(); ++it)
+    read.insert(std::stoul((*it)[1]));
+  EXPECT_EQ(copied, read);
+  // Lights and the lighting block are read by the frame code from the block, not copied.
+  for (unsigned long slot = 0; slot < scene::kFirstLightSlot + 2 * scene::kSlotsPerLight; ++slot)
+    EXPECT_EQ(copied.count(slot), 0u) << slot;
   const std::string u = source(g, ShaderVariant::kRaymarch, ParamAccess::kUniformBlock);
   EXPECT_NE(u.find("#define dfm_p dfm_params"), std::string::npos);
 }
