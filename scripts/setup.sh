@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Installs the Debian packages dfm needs (only the missing ones; through sudo when not
+# root), then configures and builds into build/. Sourced by run.sh and test.sh; safe to
+# run again: a second run installs nothing and rebuilds only what changed.
+set -euo pipefail
+
+DFM_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+DFM_BUILD="${DFM_BUILD:-$DFM_ROOT/build}"
+
+# Why each one is here: README.md, "Dependencies".
+DFM_PACKAGES=(
+  cmake g++ make pkg-config          # toolchain
+  libglm-dev                         # vector math; also the C++ side of the GLSL library
+  nlohmann-json3-dev                 # scene files
+  libstb-dev                         # PNG encode/decode
+  libgl-dev libegl-dev               # GL core headers (glcorearb.h), EGL
+  libegl1-mesa-dev libegl-mesa0      # Mesa's EGL: device and surfaceless platforms
+  libgl1-mesa-dri                    # llvmpipe, the software renderer without a GPU
+  libosmesa6 libosmesa6-dev          # OSMesa backend (loaded with dlopen)
+  libgtest-dev googletest            # tests
+)
+
+dfm_install_packages() {
+  local missing=()
+  for p in "${DFM_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if ((${#missing[@]} == 0)); then
+    echo "setup: all ${#DFM_PACKAGES[@]} Debian packages present"
+    return
+  fi
+  local sudo=()
+  if [[ $(id -u) -ne 0 ]]; then
+    command -v sudo >/dev/null || { echo "setup: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+    sudo=(sudo)
+  fi
+  echo "setup: installing ${missing[*]}"
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+dfm_build() {
+  local jobs
+  jobs="$(nproc 2>/dev/null || echo 2)"
+  cmake -S "$DFM_ROOT" -B "$DFM_BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo
+  cmake --build "$DFM_BUILD" -j "$jobs"
+}
+
+dfm_install_packages
+dfm_build
