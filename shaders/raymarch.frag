@@ -56,16 +56,25 @@ vec3 estimate_normal(vec3 p) {
 }
 
 // Shadow ray toward a light at distance `dist` (§4.6.1). mode 1: hard, 1 or 0.
-// mode 2: soft (§4.6.2), the minimum of k * d / t along the ray, smoothstepped.
+// mode 2: soft (§4.6.2): the smallest k * d / t along the ray, smoothstepped. Two
+// refinements against the banding that plain sampling shows near silhouettes: d is
+// corrected by the previous sample (the closest approach between two samples, after
+// Quilez's improved soft shadows), and steps are capped so no near pass is stepped over.
 float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
   float t = 20.0 * u_epsilon;  // start off the surface, or every point shadows itself
   float lit = 1.0;
+  float previous = 1e20;
   for (int i = 0; i < u_shadow_steps; ++i) {
     if (t >= dist) break;
     float d = dfm_scene(p + dir * t).x;
     if (d < u_epsilon) return 0.0;
-    if (mode == 2) lit = min(lit, k * d / t);
-    t += d * u_step_factor;
+    if (mode == 2) {
+      float y = d * d / (2.0 * previous);
+      float closest = sqrt(max(d * d - y * y, 0.0));
+      lit = min(lit, k * closest / max(t - y, 1e-6));
+      previous = d;
+    }
+    t += clamp(d * u_step_factor, u_epsilon, 0.25 * dist / 8.0 + 0.05);
   }
   return mode == 2 ? smoothstep(0.0, 1.0, lit) : 1.0;
 }
