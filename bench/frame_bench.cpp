@@ -80,6 +80,10 @@ int main(int argc, char** argv) {
   const std::string hand_function = read_file(hand_path.c_str());
   if (hand_function.empty()) { std::fprintf(stderr, "cannot read %s\n", hand_path.c_str()); return 1; }
   const dfm::render::ProgramSources generated{gen.vertex_source, gen.fragment_source, "", gen.param_slots};
+  dfm::codegen::GeneratorOptions literal_options;
+  literal_options.param_access = dfm::codegen::ParamAccess::kLiterals;
+  const auto lit = dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kRaymarch, literal_options);
+  const dfm::render::ProgramSources specialized{lit.vertex_source, lit.fragment_source, "", lit.param_slots};
   const dfm::render::ProgramSources hand{
       gen.vertex_source,
       dfm::codegen::assemble_fragment_shader(hand_function, gen.param_slots, gen.light_count,
@@ -88,20 +92,22 @@ int main(int argc, char** argv) {
 
   struct Size { int w, h; };
   for (Size size : {Size{640, 480}, Size{1280, 720}}) {
-    std::vector<double> t_gen, t_hand;
-    double compile_gen = 0, compile_hand = 0;
-    // Alternate programs frame by frame so drift (thermal, other load) hits both alike;
-    // switching programs costs a recompile-free UseProgram only... but our renderer
-    // keeps one program, so run interleaved blocks of 3 frames instead.
+    std::vector<double> times[3];
+    double compile[3] = {0, 0, 0};
+    const dfm::render::ProgramSources* programs[3] = {&generated, &hand, &specialized};
+    const char* names[3] = {"generated   ", "hand-written", "specialized "};
+    // Interleave the programs in rounds of 3 frames so drift (other load on the machine)
+    // hits all of them alike; the renderer holds one program, so each round relinks
+    // (the driver's shader cache makes that cheap) and its first, untimed frame pays
+    // the driver's lazy code generation.
     for (int round = 0; round < (frames + 2) / 3; ++round) {
-      for (int which = 0; which < 2; ++which) {
-        if (!renderer->set_programs(which == 0 ? generated : hand, &log) ||
+      for (int which = 0; which < 3; ++which) {
+        if (!renderer->set_programs(*programs[which], &log) ||
             !renderer->upload_parameters(flat.program.params, &log)) {
           std::fprintf(stderr, "compile failed:\n%s\n", log.c_str());
           return 1;
         }
-        (which == 0 ? compile_gen : compile_hand) = std::max(which == 0 ? compile_gen : compile_hand,
-                                                            renderer->last_compile_ms());
+        compile[which] = std::max(compile[which], renderer->last_compile_ms());
         dfm::render::Frame frame;
         // The first frame after a link pays the driver's lazy code generation; not timed.
         renderer->render(camera, settings, size.w, size.h, &frame, &error);
@@ -110,16 +116,17 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "%s\n", error.c_str());
             return 1;
           }
-          (which == 0 ? t_gen : t_hand).push_back(frame.render_ms);
+          times[which].push_back(frame.render_ms);
         }
       }
     }
-    const double mg = median(t_gen), mh = median(t_hand);
-    std::printf("%4dx%-4d generated  median %8.2f ms (%5.1f fps) over %zu frames | compile+link %.1f ms\n",
-                size.w, size.h, mg, 1000.0 / mg, t_gen.size(), compile_gen);
-    std::printf("%4dx%-4d hand-written median %8.2f ms (%5.1f fps) over %zu frames | compile+link %.1f ms\n",
-                size.w, size.h, mh, 1000.0 / mh, t_hand.size(), compile_hand);
-    std::printf("%4dx%-4d ratio generated / hand-written = %.3f\n", size.w, size.h, mg / mh);
+    for (int which = 0; which < 3; ++which) {
+      const double m = median(times[which]);
+      std::printf("%4dx%-4d %s median %8.2f ms (%5.1f fps) over %zu frames | compile+link %.1f ms\n",
+                  size.w, size.h, names[which], m, 1000.0 / m, times[which].size(), compile[which]);
+    }
+    std::printf("%4dx%-4d ratio generated / hand-written = %.3f; specialized / hand-written = %.3f\n",
+                size.w, size.h, median(times[0]) / median(times[1]), median(times[2]) / median(times[1]));
   }
 
   // CPU evaluator throughput on the demo scene, all hardware threads and one.

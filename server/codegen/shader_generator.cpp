@@ -1,5 +1,6 @@
 #include "codegen/shader_generator.h"
 
+#include <charconv>
 #include <cstdio>
 #include <cstdlib>
 #include <string_view>
@@ -35,6 +36,16 @@ void emit_param_access(std::string& out, const scene::FlatScene& flat, const Gen
   const uint32_t slots = uint32_t(flat.program.params.size());
   if (o.param_access == ParamAccess::kUniformBlock) {
     out += "#define dfm_p " + std::string(kParamArrayName) + "\n";
+    out += "void dfm_prepare() {}\n";
+    return;
+  }
+  if (o.param_access == ParamAccess::kLiterals) {
+    out += "const vec4 dfm_p[" + num(slots) + "] = vec4[](\n";
+    for (uint32_t i = 0; i < slots; ++i) {
+      const glm::vec4 v = flat.program.params[i];
+      out += "    vec4(" + glsl_float(v.x) + ", " + glsl_float(v.y) + ", " + glsl_float(v.z) + ", " +
+             glsl_float(v.w) + ")" + (i + 1 < slots ? ",\n" : ");\n");
+    }
     out += "void dfm_prepare() {}\n";
     return;
   }
@@ -180,6 +191,14 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
 }
 
 }  // namespace
+
+std::string glsl_float(float value) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, value);
+  std::string text(buf, r.ptr);
+  if (text.find_first_of(".e") == std::string::npos) text += ".0";
+  return text;
+}
 
 std::string generate_scene_function(const scene::FlatScene& flat, const GeneratorOptions& options) {
   std::string out;

@@ -26,7 +26,13 @@ enum class ShaderVariant {
 // marching loop (bench/frame_bench); GPUs read uniform blocks at register speed, where a
 // large private array would only spill. The renderer picks by the context's software
 // flag; the choice never depends on parameter values.
-enum class ParamAccess { kUniformBlock, kPrivateCopy };
+//
+// kLiterals is the exception to "parameters never reach the source": a specialization
+// that prints the current values as constants (locale-independent, shortest round-trip
+// form, so the numbers are bit-exact) and lets the compiler fold them — identity
+// rotations vanish, for one. Every parameter edit then needs a new program, so it is for
+// one-shot renders (dfm-render) and for refining an idle view, never for interaction.
+enum class ParamAccess { kUniformBlock, kPrivateCopy, kLiterals };
 
 struct GeneratorOptions {
   ParamAccess param_access = ParamAccess::kUniformBlock;
@@ -54,6 +60,9 @@ std::string generate_scene_function(const scene::FlatScene& flat,
 
 // Assembles a complete fragment shader around a given scene-function source (used by
 // generate_shader, and by bench/ to time a hand-written scene in the same frame code).
+// A float as a GLSL literal that reads back bit for bit ("1.0", "0.1", "-2.5e-07").
+std::string glsl_float(float value);
+
 std::string assemble_fragment_shader(const std::string& scene_function, uint32_t param_slots,
                                      uint32_t light_count, ShaderVariant variant);
 

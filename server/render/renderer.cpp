@@ -225,7 +225,11 @@ codegen::GeneratorOptions Renderer::generator_options() const {
 }
 
 bool Renderer::set_scene(const scene::FlatScene& flat, std::string* log) {
-  const codegen::GeneratorOptions options = generator_options();
+  return set_scene(flat, generator_options(), log);
+}
+
+bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options,
+                         std::string* log) {
   const codegen::GeneratedShader raymarch =
       codegen::generate_shader(flat, codegen::ShaderVariant::kRaymarch, options);
   const codegen::GeneratedShader probe =

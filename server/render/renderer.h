@@ -53,6 +53,10 @@ class Renderer {
   codegen::GeneratorOptions generator_options() const;
   // Generates and compiles both variants for `flat`, then uploads its parameters.
   bool set_scene(const scene::FlatScene& flat, std::string* log);
+  // The same with explicit generator options (e.g. ParamAccess::kLiterals for a one-shot
+  // render).
+  bool set_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options,
+                 std::string* log);
   // Uploads a parameter buffer with the current layout (a parameter edit: no compile).
   bool upload_parameters(const std::vector<glm::vec4>& params, std::string* error);
 

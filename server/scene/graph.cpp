@@ -214,6 +214,11 @@ Status SceneGraph::check_structure(const std::map<NodeId, Node>& nodes) const {
     if (n.name.empty() || n.name.size() > kMaxNameLength)
       return Status::invalid(describe_node(n) + ": names are 1 to " +
                              std::to_string(kMaxNameLength) + " bytes");
+    // The rule rename() and add_node() apply, so a loaded file cannot bring in a name
+    // the edits would refuse.
+    for (unsigned char ch : n.name)
+      if (ch < 0x20 || ch == 0x7f)
+        return Status::invalid(describe_node(n) + ": name contains a control character");
     Status vs = validate_node_values(*k, n.values);
     if (!vs.ok()) return Status(Error{vs.code(), describe_node(n) + ": " + vs.message()});
     const int count = int(n.children.size());
@@ -319,8 +324,12 @@ Result<NodeId> SceneGraph::add_node(const AddNodeRequest& req) {
       return Status::precondition("cannot wrap " + describe(c) + " in " + k->name + ": " + e);
     auto& siblings = next[child->parent].children;
     const auto pos = std::find(siblings.begin(), siblings.end(), c);
-    if (child->parent == parent_id && req.index < 0 && c == req.adopt.front())
-      index = int(pos - siblings.begin());
+    if (child->parent == parent_id && req.index < 0) {
+      if (c == req.adopt.front())
+        index = int(pos - siblings.begin());
+      else if (index >= 0 && int(pos - siblings.begin()) < index)
+        --index;  // an earlier sibling leaves: the first adopted's place moves up by one
+    }
     siblings.erase(pos);
     node.children.push_back(c);
     next[c].parent = node.id;
@@ -331,7 +340,9 @@ Result<NodeId> SceneGraph::add_node(const AddNodeRequest& req) {
     return Status::invalid("index " + std::to_string(req.index) + " is out of range [0, " +
                            std::to_string(siblings.size()) + "] or -1");
   siblings.insert(index < 0 ? siblings.end() : siblings.begin() + index, node.id);
-  const uint32_t count = counters_[k->name] + 1;
+  // find, not operator[]: a rejected add must not leave a zero counter behind.
+  const auto counter = counters_.find(k->name);
+  const uint32_t count = (counter == counters_.end() ? 0u : counter->second) + 1;
   node.name = req.name.empty() ? std::string(k->display_name) + " " + std::to_string(count) : req.name;
   const NodeId id = node.id;
   next[id] = std::move(node);

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
@@ -56,6 +58,15 @@ json node_json(const SceneGraph& g, const Node& n) {
   return j;
 }
 
+// A JSON number as a float. Doubles beyond the float range become infinities, which
+// validate_param rejects; a plain cast of them would be undefined behaviour.
+float to_float(const json& j) {
+  const double d = j.get<double>();
+  if (std::isfinite(d) && std::fabs(d) > double(std::numeric_limits<float>::max()))
+    return d > 0 ? std::numeric_limits<float>::infinity() : -std::numeric_limits<float>::infinity();
+  return float(d);
+}
+
 // Reads one parameter's JSON value into components; errors name the parameter.
 Status read_param(const ParamSpec& spec, const json& j, std::vector<float>& out) {
   out.clear();
@@ -64,7 +75,7 @@ Status read_param(const ParamSpec& spec, const json& j, std::vector<float>& out)
     if (spec.type == ParamType::kBool && j.is_boolean()) {
       out.push_back(j.get<bool>() ? 1.0f : 0.0f);
     } else if (j.is_number()) {
-      out.push_back(j.get<float>());
+      out.push_back(to_float(j));
     } else {
       return Status::invalid(std::string(spec.name) + " must be a " + param_type_name(spec.type));
     }
@@ -74,7 +85,7 @@ Status read_param(const ParamSpec& spec, const json& j, std::vector<float>& out)
                              " numbers");
     for (const json& e : j) {
       if (!e.is_number()) return Status::invalid(std::string(spec.name) + " must hold numbers");
-      out.push_back(e.get<float>());
+      out.push_back(to_float(e));
     }
   }
   return validate_param(spec, out);

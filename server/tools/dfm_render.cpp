@@ -150,7 +150,10 @@ int main(int argc, char** argv) {
                info.gl_renderer.c_str(), info.software ? " (software rendering)" : "");
   const dfm::scene::FlatScene flat = dfm::scene::flatten_scene(scene);
   std::string log;
-  if (!renderer->set_scene(flat, &log)) {
+  // One frame of fixed parameters: the specialization with folded constants is fastest.
+  dfm::codegen::GeneratorOptions options;
+  options.param_access = dfm::codegen::ParamAccess::kLiterals;
+  if (!renderer->set_scene(flat, options, &log)) {
     std::fprintf(stderr, "dfm-render: the scene's shader does not compile:\n%s\n", log.c_str());
     return 1;
   }

@@ -1,5 +1,9 @@
 // CPU-only checks of the generated GLSL (CONVENTIONS.md §4): parameter edits never change
 // the source, topology edits always do, and no parameter value is printed into it.
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <random>
 #include <regex>
 #include <set>
 #include <string>
@@ -140,6 +144,32 @@ TEST(ShaderGenerator, PrivateCopyHoldsExactlyTheSlotsTheSceneFunctionReads) {
     EXPECT_EQ(copied.count(slot), 0u) << slot;
   const std::string u = source(g, ShaderVariant::kRaymarch, ParamAccess::kUniformBlock);
   EXPECT_NE(u.find("#define dfm_p dfm_params"), std::string::npos);
+}
+
+TEST(ShaderGenerator, GlslFloatsReadBackBitForBit) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1e4f, 1e4f);
+  std::vector<float> values = {0.0f, -0.0f, 1.0f, 0.1f, 1e-4f, 3.4e38f, 1.17549435e-38f, 16777217.0f};
+  for (int i = 0; i < 2000; ++i) values.push_back(u(rng) * std::pow(10.0f, float(int(rng() % 12)) - 8.0f));
+  const std::regex literal(R"(-?([0-9]+\.[0-9]*|[0-9]+(\.[0-9]*)?e[-+]?[0-9]+))");
+  for (float v : values) {
+    const std::string text = glsl_float(v);
+    EXPECT_TRUE(std::regex_match(text, literal)) << text;  // a float literal, never an int
+    float back = 0;
+    std::from_chars(text.data(), text.data() + text.size(), back);
+    EXPECT_EQ(std::memcmp(&back, &v, sizeof v), 0) << text;
+  }
+  EXPECT_EQ(glsl_float(1.0f), "1.0");
+  EXPECT_EQ(glsl_float(0.1f), "0.1");
+}
+
+TEST(ShaderGenerator, LiteralSpecializationPrintsTheCurrentValues) {
+  SceneGraph g = scene::make_demo_scene();
+  const std::string before = source(g, ShaderVariant::kRaymarch, ParamAccess::kLiterals);
+  ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kSphere), {{"radius", {1.2345f}}}).ok());
+  const std::string after = source(g, ShaderVariant::kRaymarch, ParamAccess::kLiterals);
+  EXPECT_NE(before, after);  // by design: this variant is recompiled for every edit
+  EXPECT_NE(after.find("vec4(1.2345, 0.0, 0.0, 0.0)"), std::string::npos);
 }
 
 }  // namespace

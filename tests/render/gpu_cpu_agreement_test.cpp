@@ -1,6 +1,7 @@
 // The field sampled through the generated shader matches the CPU evaluator (DESIGN.md
 // "One source of truth"): >= 10,000 random points per scene, on every backend.
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -27,10 +28,13 @@ struct Mismatch {
   float worst = 0;
 };
 
-Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed) {
+Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
+                 std::optional<codegen::ParamAccess> access = std::nullopt) {
   const scene::FlatScene flat = scene::flatten_scene(g);
   std::string log;
-  EXPECT_TRUE(r.set_scene(flat, &log)) << log;
+  codegen::GeneratorOptions options = r.generator_options();
+  if (access) options.param_access = *access;
+  EXPECT_TRUE(r.set_scene(flat, options, &log)) << log;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-0.5f * kSceneSize, 0.5f * kSceneSize);
   std::vector<glm::vec3> points(kPoints);
@@ -82,6 +86,17 @@ TEST_P(GpuCpuAgreement, RandomScenes) {
     const Mismatch m = compare(*r, testing::make_random_scene(seed, 12), seed);
     EXPECT_EQ(m.distance, 0u) << "seed " << seed << " worst difference " << m.worst;
     EXPECT_LE(m.ids, 2u) << "seed " << seed;
+  }
+}
+
+TEST_P(GpuCpuAgreement, EveryParameterAccessMode) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  for (codegen::ParamAccess a : {codegen::ParamAccess::kUniformBlock, codegen::ParamAccess::kPrivateCopy,
+                                 codegen::ParamAccess::kLiterals}) {
+    const Mismatch m = compare(*r, testing::make_csg_scene(), 5, a);
+    EXPECT_EQ(m.distance, 0u) << "mode " << int(a) << " worst difference " << m.worst;
+    EXPECT_LE(m.ids, 2u) << "mode " << int(a);
   }
 }
 
