@@ -52,13 +52,8 @@ void emit_param_access(std::string& out, const scene::FlatScene& flat, const Gen
   // Unrolled, and only the slots the distance function reads (not colours or lights):
   // constant indices let the compiler keep the copy in registers.
   std::vector<bool> used(slots, false);
-  for (const sdf::Instruction& ins : flat.program.code) {
-    const uint32_t n = ins.op == OpCode::kPushRigid ? 3 : 1;
-    const bool reads = ins.op != OpCode::kEmpty && ins.op != OpCode::kPopRigid &&
-                       ins.op != OpCode::kUnion && ins.op != OpCode::kIntersection &&
-                       ins.op != OpCode::kDifference;
-    for (uint32_t k = 0; reads && k < n; ++k) used[ins.slot + k] = true;
-  }
+  for (const sdf::Instruction& ins : flat.program.code)
+    for (uint32_t k = 0; k < sdf::slots_read(ins.op); ++k) used[ins.slot + k] = true;
   out += "vec4 dfm_p[" + num(slots) + "];  // per-invocation copy of the slots dfm_scene reads\n";
   out += "void dfm_prepare() {\n";
   for (uint32_t i = 0; i < slots; ++i)

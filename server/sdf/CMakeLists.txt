@@ -2,3 +2,7 @@
 add_library(dfm_sdf STATIC evaluator.cpp)
 target_include_directories(dfm_sdf PUBLIC "${PROJECT_SOURCE_DIR}/server")
 target_link_libraries(dfm_sdf PUBLIC glm::glm dfm_sdf_glsl Threads::Threads PRIVATE dfm_warnings)
+# GLM's configuration changes the layout and calling convention of glm::vec3 (the swizzle
+# union, the SIMD paths), so every translation unit that sees an sdf type must see the
+# same one, whatever it includes first (sdf/glsl.h sets these only if glm is not in yet).
+target_compile_definitions(dfm_sdf PUBLIC GLM_FORCE_SWIZZLE GLM_FORCE_INTRINSICS)

@@ -169,11 +169,7 @@ bool compute_stack_depths(Program& program) {
     }
     max_pd = std::max(max_pd, pd);
     max_hd = std::max(max_hd, hd);
-    const uint32_t reads = (ins.op == OpCode::kPushRigid) ? 3 : 1;
-    const bool reads_params = ins.op != OpCode::kEmpty && ins.op != OpCode::kPopRigid &&
-                              ins.op != OpCode::kUnion && ins.op != OpCode::kIntersection &&
-                              ins.op != OpCode::kDifference;
-    if (reads_params && size_t(ins.slot) + reads > program.params.size()) return false;
+    if (size_t(ins.slot) + slots_read(ins.op) > program.params.size()) return false;
   }
   if (hd != 1 || pd != 1 || !pushes.empty()) return false;
   program.max_point_depth = uint32_t(max_pd);

@@ -32,6 +32,16 @@ enum class OpCode : uint8_t {
   kDifference,
 };
 
+// How many parameter slots an instruction reads, starting at its `slot`.
+constexpr uint32_t slots_read(OpCode op) {
+  switch (op) {
+    case OpCode::kPushRigid: return 3;
+    case OpCode::kEmpty: case OpCode::kPopRigid: case OpCode::kUnion:
+    case OpCode::kIntersection: case OpCode::kDifference: return 0;
+    default: return 1;
+  }
+}
+
 struct Instruction {
   OpCode op;
   uint32_t slot = 0;  // first parameter slot (vec4 index) read by the instruction
