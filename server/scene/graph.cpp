@@ -82,7 +82,11 @@ Status validate_param(const ParamSpec& spec, std::vector<float>& value) {
     const double len = std::sqrt(double(value[0]) * value[0] + double(value[1]) * value[1] +
                                  double(value[2]) * value[2] + double(value[3]) * value[3]);
     if (len < 1e-6) return Status::invalid(std::string(spec.name) + " must not be a zero quaternion");
-    for (float& v : value) v = float(v / len);
+    // A quaternion normalized once is unit to float precision (|len - 1| ~ 1e-7); dividing
+    // it again would move components by an ulp, so stored values would drift with every
+    // load or repeated edit. Normalization is idempotent this way.
+    if (std::fabs(len - 1.0) > 1e-6)
+      for (float& v : value) v = float(v / len);
   }
   return {};
 }

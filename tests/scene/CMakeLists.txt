@@ -1,1 +1,8 @@
-
+# Pure tier (CONVENTIONS.md §12): the scene layer without GL.
+dfm_add_test(scene_catalogue_test SOURCES catalogue_test.cpp LIBS dfm_scene LABELS pure)
+dfm_add_test(scene_graph_test SOURCES graph_test.cpp LIBS dfm_scene LABELS pure)
+# nlohmann_json: the damaged-file tests edit valid files as JSON.
+dfm_add_test(scene_serialization_test SOURCES serialization_test.cpp
+             LIBS dfm_scene nlohmann_json::nlohmann_json LABELS pure)
+dfm_add_test(scene_flatten_test SOURCES flatten_test.cpp LIBS dfm_scene LABELS pure)
+dfm_add_test(scene_graph_fuzz_test SOURCES graph_fuzz_test.cpp LIBS dfm_scene LABELS pure)

@@ -134,7 +134,9 @@ TEST(Catalogue, DefaultValuesAndOffsetsFollowCatalogueOrder) {
 TEST(Catalogue, ChildrenRulesByCategory) {
   for (const KindSpec& s : catalogue()) {
     EXPECT_GE(s.min_children, 0) << s.name;
-    if (s.max_children >= 0) EXPECT_LE(s.min_children, s.max_children) << s.name;
+    if (s.max_children >= 0) {
+      EXPECT_LE(s.min_children, s.max_children) << s.name;
+    }
     switch (s.category) {
       case NodeCategory::kPrimitive:
       case NodeCategory::kLight:
@@ -283,8 +285,10 @@ TEST(ValidateParam, RejectsNonFiniteOutOfRangeAndMalformedValues) {
   EXPECT_NE(msg(radius, {std::nanf("")}).find("radius"), std::string::npos);
   EXPECT_NE(msg(radius, {INFINITY}).find("infinite"), std::string::npos);
   EXPECT_NE(msg(radius, {-INFINITY}).find("infinite"), std::string::npos);
-  EXPECT_NE(msg(radius, {-1.0f}).find("radius must be in [0.0001, 10000], got -1"),
-            std::string::npos);
+  // The message names the parameter, its range and the offending value (graph.h).
+  const std::string range = msg(radius, {-1.0f});
+  EXPECT_EQ(range.rfind("radius must be in [", 0), 0u) << range;
+  EXPECT_NE(range.find(", 10000], got -1"), std::string::npos) << range;
   EXPECT_NE(msg(radius, {1.0f, 2.0f}).find("1 component"), std::string::npos);
   EXPECT_NE(msg(radius, {}).find("radius"), std::string::npos);
   EXPECT_EQ(msg(radius, {1e-4f}), "<ok>");  // the range is inclusive

@@ -3,6 +3,8 @@
 // names the rule or parameter, and leave the scene byte for byte as it was
 // (DESIGN.md "Scene semantics").
 #include <cmath>
+#include <random>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -33,8 +35,8 @@ Status status_of(const Result<NodeId>& r) { return r.status(); }
 // checks that the scene is exactly what it was: same file text (nodes, values, names,
 // name counters, next id), same revisions, invariants intact.
 template <typename Edit>
-::testing::AssertionResult rejected(SceneGraph& g, ErrorCode code, const std::string& needle,
-                                    Edit&& edit) {
+::testing::AssertionResult rejected(SceneGraph& g, ErrorCode code,
+                                    const std::vector<std::string>& needles, Edit&& edit) {
   const std::string before = save_scene_json(g);
   const uint64_t revision = g.revision();
   const uint64_t topology = g.topology_revision();
@@ -43,9 +45,10 @@ template <typename Edit>
   if (s.code() != code)
     return ::testing::AssertionFailure() << "code " << code_name(s.code()) << ", expected "
                                          << code_name(code) << " (" << s.message() << ")";
-  if (s.message().find(needle) == std::string::npos)
-    return ::testing::AssertionFailure() << "message \"" << s.message() << "\" does not name \""
-                                         << needle << "\"";
+  for (const std::string& needle : needles)
+    if (s.message().find(needle) == std::string::npos)
+      return ::testing::AssertionFailure() << "message \"" << s.message()
+                                           << "\" does not name \"" << needle << "\"";
   if (save_scene_json(g) != before)
     return ::testing::AssertionFailure() << "the rejected edit (" << s.message()
                                          << ") changed the scene";
@@ -54,6 +57,12 @@ template <typename Edit>
   const Status inv = g.check_invariants();
   if (!inv.ok()) return ::testing::AssertionFailure() << "invariants broken: " << inv.message();
   return ::testing::AssertionSuccess();
+}
+
+template <typename Edit>
+::testing::AssertionResult rejected(SceneGraph& g, ErrorCode code, const std::string& needle,
+                                    Edit&& edit) {
+  return rejected(g, code, std::vector<std::string>{needle}, std::forward<Edit>(edit));
 }
 
 AddNodeRequest request(NodeKind kind, NodeId parent = kNoNode, ParamList params = {},
@@ -184,7 +193,7 @@ TEST(SceneGraph, RevisionGrowsByOnePerAcceptedEdit) {
   step(true);
   ASSERT_TRUE(g.delete_node(u, true).ok());  // a subtree of three is still one edit
   step(true);
-  EXPECT_TRUE(g.nodes().size() == 3u);
+  EXPECT_EQ(g.nodes().size(), 3u);
 }
 
 TEST(SceneGraph, LightsDefaultUnderLighting) {
@@ -196,7 +205,7 @@ TEST(SceneGraph, LightsDefaultUnderLighting) {
   EXPECT_EQ(g.node(s).parent, kDistanceFieldId);
   const NodeId l2 = must_add(g, request(NodeKind::kPointLight, kLightingId));
   EXPECT_EQ(children(g, kLightingId), (std::vector<NodeId>{l, l2}));
-  EXPECT_TRUE(children(g, kDistanceFieldId) == std::vector<NodeId>{s});
+  EXPECT_EQ(children(g, kDistanceFieldId), std::vector<NodeId>{s});
 }
 
 TEST(SceneGraph, AddTakesParametersAndDefaults) {
@@ -228,6 +237,19 @@ TEST(SceneGraph, QuaternionsAreNormalizedOnSet) {
   EXPECT_NEAR(q[1], 0.0f, 1e-7f);
   EXPECT_NEAR(q[2], h, 1e-6f);
   EXPECT_NEAR(q[3], h, 1e-6f);
+  // Setting the stored (unit) value again changes nothing, bit for bit: normalization
+  // is idempotent, so files and repeated edits do not drift.
+  const std::vector<float> stored = g.param(t, "rotation");
+  ASSERT_TRUE(g.set_params(t, {{"rotation", stored}}).ok());
+  EXPECT_EQ(g.param(t, "rotation"), stored);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int i = 0; i < 200; ++i) {
+    ASSERT_TRUE(g.set_params(t, {{"rotation", {u(rng), u(rng), u(rng), u(rng)}}}).ok());
+    const std::vector<float> once = g.param(t, "rotation");
+    ASSERT_TRUE(g.set_params(t, {{"rotation", once}}).ok());
+    ASSERT_EQ(g.param(t, "rotation"), once) << i;
+  }
   // A tiny but non-zero quaternion is a direction and normalizes too.
   ASSERT_TRUE(g.set_params(t, {{"rotation", {0.0f, -0.001f, 0.0f, 0.0f}}}).ok());
   q = g.param(t, "rotation");
@@ -289,8 +311,9 @@ class Populated : public ::testing::Test {
       case NodeKind::kPointLight: return l1;
       case NodeKind::kLighting: return kLightingId;
       default: {
+        // A new node of this kind, wrapping a fresh sphere if it needs a child.
         AddNodeRequest r = request(kind);
-        if (kind_spec(kind).min_children > 0) r.adopt = {s1};
+        if (kind_spec(kind).min_children > 0) r.adopt = {must_add(g, request(NodeKind::kSphere))};
         return must_add(g, r);
       }
     }
@@ -303,7 +326,11 @@ class Populated : public ::testing::Test {
 struct BadValue {
   NodeKind kind;
   ParamList params;
-  const char* needle;  // what the message must name
+  const char* needle;          // what the message must name
+  const char* also = nullptr;  // and, where given, this too
+  std::vector<std::string> needles() const {
+    return also ? std::vector<std::string>{needle, also} : std::vector<std::string>{needle};
+  }
 };
 
 // Every kind of malformed value, on parameters of every type.
@@ -313,7 +340,8 @@ std::vector<BadValue> bad_values() {
       {K::kSphere, {{"radius", {kNaN}}}, "radius is NaN"},
       {K::kSphere, {{"radius", {kInf}}}, "radius is infinite"},
       {K::kSphere, {{"radius", {-kInf}}}, "radius is infinite"},
-      {K::kSphere, {{"radius", {-1.0f}}}, "radius must be in [0.0001, 10000], got -1"},
+      {K::kSphere, {{"radius", {-1.0f}}}, "radius must be in [", ", 10000], got -1"},
+      {K::kSphere, {{"radius", {2e4f}}}, "radius must be in [", "got 20000"},
       {K::kSphere, {{"radius", {0.0f}}}, "radius must be in"},
       {K::kSphere, {{"radius", {1e5f}}}, "radius must be in"},
       {K::kSphere, {{"radius", {}}}, "radius must have 1 component"},
@@ -352,7 +380,7 @@ std::vector<BadValue> bad_values() {
 TEST_F(Populated, AddRejectsEveryBadValue) {
   for (const BadValue& b : bad_values()) {
     SCOPED_TRACE(std::string(kind_spec(b.kind).name) + ": " + b.needle);
-    EXPECT_TRUE(rejected(g, ErrorCode::kInvalidArgument, b.needle,
+    EXPECT_TRUE(rejected(g, ErrorCode::kInvalidArgument, b.needles(),
                          [&] { return add_with(b.kind, b.params); }));
   }
 }
@@ -361,7 +389,7 @@ TEST_F(Populated, SetParamsRejectsEveryBadValue) {
   for (const BadValue& b : bad_values()) {
     SCOPED_TRACE(std::string(kind_spec(b.kind).name) + ": " + b.needle);
     const NodeId id = node_of(b.kind);
-    EXPECT_TRUE(rejected(g, ErrorCode::kInvalidArgument, b.needle,
+    EXPECT_TRUE(rejected(g, ErrorCode::kInvalidArgument, b.needles(),
                          [&] { return g.set_params(id, b.params); }));
   }
   EXPECT_TRUE(rejected(g, ErrorCode::kInvalidArgument, "specular_exponent must be in",

@@ -1,0 +1,474 @@
+// Scenes built through the graph, flattened (flatten.h) and evaluated on the CPU
+// (sdf/evaluator.h), against values worked out by hand from the thesis (§3.3-§3.6).
+// Deliberately first, before sdf/glsl.h configures GLM: a translation unit that sees
+// glm without that configuration once disagreed with the evaluator about how a
+// glm::vec3 is passed (evaluate_distance of (6, 1, 0) read (6, 0, 0)). The build now
+// defines the configuration for everything that links dfm_sdf.
+#include <glm/glm.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "scene/demo_scene.h"
+#include "scene/flatten.h"
+#include "scene/graph.h"
+#include "sdf/evaluator.h"
+#include "sdf/glsl.h"
+
+namespace dfm::scene {
+namespace {
+
+using glm::vec3;
+using sdf::evaluate_distance;
+
+const float kHalf = std::sqrt(0.5f);  // sin 45° = cos 45°
+
+NodeId must_add(SceneGraph& g, NodeKind kind, ParamList params = {}, std::vector<NodeId> adopt = {},
+                NodeId parent = kNoNode) {
+  AddNodeRequest r;
+  r.kind = kind;
+  r.parent = parent;
+  r.params = std::move(params);
+  r.adopt = std::move(adopt);
+  Result<NodeId> id = g.add_node(r);
+  EXPECT_TRUE(id.ok()) << (id.ok() ? "" : id.status().message());
+  return id.ok() ? id.value() : kNoNode;
+}
+
+float dist(const SceneGraph& g, vec3 p) { return evaluate_distance(flatten_scene(g).program, p).distance; }
+
+std::vector<vec3> random_points(size_t n, float extent, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-extent, extent);
+  std::vector<vec3> points(n);
+  for (vec3& p : points) p = vec3(u(rng), u(rng), u(rng));
+  return points;
+}
+
+TEST(Flatten, SphereThesisExampleSection33) {
+  // §3.3: r = 1.5; P = (6, 1, 0): sqrt(37) - 1.5 = 4.5828; R = (-0.5, -0.5, 0):
+  // sqrt(0.5) - 1.5 = -0.7929.
+  SceneGraph g;
+  must_add(g, NodeKind::kSphere, {{"radius", {1.5f}}});
+  const FlatScene flat = flatten_scene(g);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(6, 1, 0)).distance, 4.5828f, 1e-4f);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(-0.5f, -0.5f, 0)).distance, -0.7929f, 1e-4f);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0, 0, 1.5f)).distance, 0.0f, 1e-6f);
+}
+
+TEST(Flatten, PrimitiveParametersReachTheirSlots) {
+  // Values chosen so that swapping two parameters of a kind changes the answer.
+  SceneGraph cyl;
+  must_add(cyl, NodeKind::kCylinder, {{"radius", {1.0f}}, {"height", {4.0f}}});
+  EXPECT_NEAR(dist(cyl, vec3(0, 3, 0)), 1.0f, 1e-6f);  // max(0 - 1, 3 - 2); swapped: 2.5
+  EXPECT_NEAR(dist(cyl, vec3(3, 0, 0)), 2.0f, 1e-6f);
+  SceneGraph torus;
+  must_add(torus, NodeKind::kTorus, {{"outer_radius", {2.0f}}, {"inner_radius", {0.5f}}});
+  EXPECT_NEAR(dist(torus, vec3(0, 0, 0)), 1.5f, 1e-6f);  // swapped: -1.5
+  EXPECT_NEAR(dist(torus, vec3(0, 1, -2)), 0.5f, 1e-6f);
+  SceneGraph cone;
+  must_add(cone, NodeKind::kCone, {{"radius", {1.0f}}, {"height", {2.0f}}});
+  EXPECT_NEAR(dist(cone, vec3(0, 3, 0)), 1.0f, 1e-6f);   // above the cap at y = 2; swapped: 2
+  EXPECT_NEAR(dist(cone, vec3(0, -1, 0)), 1.0f, 1e-6f);  // below the apex
+  SceneGraph box;
+  must_add(box, NodeKind::kBox, {{"size", {2.0f, 1.0f, 4.0f}}});
+  EXPECT_NEAR(dist(box, vec3(3, 0, 0)), 2.0f, 1e-6f);
+  EXPECT_NEAR(dist(box, vec3(0, 2, 0)), 1.5f, 1e-6f);
+  EXPECT_NEAR(dist(box, vec3(0, 0, 5)), 3.0f, 1e-6f);
+  EXPECT_NEAR(dist(box, vec3(2, 1.5f, 0)), std::sqrt(2.0f), 1e-6f);  // edge: exact box
+  SceneGraph plane;
+  // The normal is stored as given and normalized when packed: (0, 0.5, 0) acts as +y.
+  must_add(plane, NodeKind::kPlane, {{"normal", {0.0f, 0.5f, 0.0f}}, {"offset", {1.0f}}});
+  EXPECT_NEAR(dist(plane, vec3(7, 3, -2)), 2.0f, 1e-6f);
+  EXPECT_NEAR(dist(plane, vec3(0, -1, 0)), -2.0f, 1e-6f);
+}
+
+TEST(Flatten, RigidTranslation) {
+  SceneGraph g;
+  const NodeId s = must_add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+  must_add(g, NodeKind::kRigidTransform, {{"translation", {2.0f, 0.0f, -1.0f}}}, {s});
+  EXPECT_NEAR(dist(g, vec3(2, 0, -1)), -1.0f, 1e-6f);
+  EXPECT_NEAR(dist(g, vec3(5, 0, -1)), 2.0f, 1e-6f);
+  EXPECT_NEAR(dist(g, vec3(2, 3, -1)), 2.0f, 1e-6f);
+  EXPECT_NEAR(dist(g, vec3(0, 0, 0)), std::sqrt(5.0f) - 1.0f, 1e-6f);
+}
+
+TEST(Flatten, RigidRotationOfANonCubicBox) {
+  // Box of full size (4, 1, 2): half extents (2, 0.5, 1). Turned 90° about +z, its long
+  // axis x goes to y: half extents (0.5, 2, 1).
+  SceneGraph g;
+  const NodeId b = must_add(g, NodeKind::kBox, {{"size", {4.0f, 1.0f, 2.0f}}});
+  must_add(g, NodeKind::kRigidTransform, {{"rotation", {0.0f, 0.0f, kHalf, kHalf}}}, {b});
+  const FlatScene flat = flatten_scene(g);
+  auto d = [&](vec3 p) { return evaluate_distance(flat.program, p).distance; };
+  EXPECT_NEAR(d(vec3(0, 5, 0)), 3.0f, 1e-5f);    // unrotated: 4.5
+  EXPECT_NEAR(d(vec3(5, 0, 0)), 4.5f, 1e-5f);    // unrotated: 3
+  EXPECT_NEAR(d(vec3(0, 0, 3)), 2.0f, 1e-5f);    // z is the axis, unchanged
+  EXPECT_NEAR(d(vec3(0, 1.9f, 0)), -0.1f, 1e-5f);  // inside near the new top
+  EXPECT_NEAR(d(vec3(1.5f, 3.0f, 0)), std::sqrt(2.0f), 1e-5f);  // edge (0.5, 2) + (1, 1)
+}
+
+TEST(Flatten, RigidRotatesAboutTheObjectsCentreThenTranslates) {
+  // §3.5.1: the object turns about its own centre and then moves to t, so a rotation
+  // never swings it around the world origin.
+  SceneGraph g;
+  const NodeId b = must_add(g, NodeKind::kBox, {{"size", {4.0f, 1.0f, 2.0f}}});
+  must_add(g, NodeKind::kRigidTransform,
+           {{"translation", {10.0f, 0.0f, 0.0f}}, {"rotation", {0.0f, 0.0f, kHalf, kHalf}}}, {b});
+  const FlatScene flat = flatten_scene(g);
+  auto d = [&](vec3 p) { return evaluate_distance(flat.program, p).distance; };
+  EXPECT_NEAR(d(vec3(10, 0, 0)), -0.5f, 1e-5f);  // the centre is at t; nearest face x
+  EXPECT_NEAR(d(vec3(10, 5, 0)), 3.0f, 1e-5f);
+  EXPECT_NEAR(d(vec3(15, 0, 0)), 4.5f, 1e-5f);
+  EXPECT_GT(d(vec3(0, 10, 0)), 7.0f);  // where R t would have put it
+  // The direction of rotation (right-handed, +90° about z takes +x to +y): a sphere
+  // placed at x = 3 inside the turn ends up at y = +3, not -3.
+  SceneGraph h;
+  const NodeId s = must_add(h, NodeKind::kSphere, {{"radius", {0.5f}}});
+  const NodeId inner = must_add(h, NodeKind::kRigidTransform, {{"translation", {3.0f, 0.0f, 0.0f}}}, {s});
+  must_add(h, NodeKind::kRigidTransform, {{"rotation", {0.0f, 0.0f, kHalf, kHalf}}}, {inner});
+  EXPECT_NEAR(dist(h, vec3(0, 3, 0)), -0.5f, 1e-5f);
+  EXPECT_NEAR(dist(h, vec3(0, -3, 0)), 5.5f, 1e-5f);
+  EXPECT_NEAR(dist(h, vec3(3, 0, 0)), std::sqrt(18.0f) - 0.5f, 1e-5f);
+}
+
+TEST(Flatten, UniformScaleEquation311) {
+  // eq. 3.11: a unit sphere scaled by 2 is a sphere of radius 2, and the corrected
+  // distance is exact: Q = (3, 0, 0) is 1 away.
+  SceneGraph g;
+  const NodeId s = must_add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+  must_add(g, NodeKind::kUniformScale, {{"factor", {2.0f}}}, {s});
+  EXPECT_NEAR(dist(g, vec3(3, 0, 0)), 1.0f, 1e-6f);
+  EXPECT_NEAR(dist(g, vec3(0, 0, 0)), -2.0f, 1e-6f);
+  EXPECT_NEAR(dist(g, vec3(0, 2, 0)), 0.0f, 1e-6f);
+  EXPECT_NEAR(dist(g, vec3(0, 0, -10)), 8.0f, 1e-5f);
+  // Shrinking works the same way.
+  ASSERT_TRUE(g.set_params(g.node(s).parent, {{"factor", {0.25f}}}).ok());
+  EXPECT_NEAR(dist(g, vec3(1, 0, 0)), 0.75f, 1e-6f);
+}
+
+TEST(Flatten, NonUniformScaleIsABound) {
+  // eq. 3.13: the unit exact box scaled by (2, 0.5, 1) is the box of size (2, 0.5, 1);
+  // its distance multiplied by min(s) = 0.5 never overstates the true distance (outside
+  // it is never above, inside never below), and it really is smaller somewhere.
+  SceneGraph g;
+  const NodeId b = must_add(g, NodeKind::kBox, {{"size", {1.0f, 1.0f, 1.0f}}, {"exact", {1.0f}}});
+  must_add(g, NodeKind::kScale, {{"factors", {2.0f, 0.5f, 1.0f}}}, {b});
+  const FlatScene flat = flatten_scene(g);
+  const vec3 size(2.0f, 0.5f, 1.0f);
+  int strictly_less = 0;
+  for (const vec3& p : random_points(20000, 3.0f, 11)) {
+    const float bound = evaluate_distance(flat.program, p).distance;
+    const float exact = sdf::glsl::sd_box_exact(p, size);
+    ASSERT_LE(std::fabs(bound), std::fabs(exact) + 1e-5f) << p.x << "," << p.y << "," << p.z;
+    if (std::fabs(exact) > 1e-4f) {
+      ASSERT_EQ(bound > 0, exact > 0) << p.x << "," << p.y << "," << p.z;  // same side
+      // Not vacuous: at least min(s)/max(s) of the true distance.
+      ASSERT_GE(std::fabs(bound), 0.25f * std::fabs(exact) - 1e-5f);
+    }
+    if (std::fabs(bound) < std::fabs(exact) - 1e-3f) ++strictly_less;
+  }
+  EXPECT_GT(strictly_less, 1000);
+  // On the x axis, outside: true 2 - 1 = 1, bound 0.5 * (1 - 0.5) = 0.25.
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(2, 0, 0)).distance, 0.25f, 1e-6f);
+  // On the y axis the shortest factor is the right one: true 1 - 0.25 = 0.75.
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0, 1, 0)).distance, 0.75f, 1e-6f);
+}
+
+// A sphere r = 1 at the origin and, translated to (0.7, 0, 0), a box (1.5, 0.5, 3), and a
+// cylinder (r 0.3, h 5), under one operator.
+struct OperatorScene {
+  SceneGraph g;
+  NodeId sphere{}, box{}, cyl{}, op{};
+  OperatorScene(NodeKind kind, bool three) {
+    sphere = must_add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+    const NodeId b = must_add(g, NodeKind::kBox, {{"size", {1.5f, 0.5f, 3.0f}}});
+    box = b;
+    const NodeId t = must_add(g, NodeKind::kRigidTransform, {{"translation", {0.7f, 0.0f, 0.0f}}}, {b});
+    std::vector<NodeId> operands{sphere, t};
+    if (three) operands.push_back(cyl = must_add(g, NodeKind::kCylinder, {{"radius", {0.3f}}, {"height", {5.0f}}}));
+    op = must_add(g, kind, {}, operands);
+  }
+  static float a(vec3 p) { return sdf::glsl::sd_sphere(p, 1.0f); }
+  static float b(vec3 p) { return sdf::glsl::sd_box_exact(p - vec3(0.7f, 0, 0), vec3(1.5f, 0.5f, 3.0f)); }
+  static float c(vec3 p) { return sdf::glsl::sd_cylinder(p, 0.3f, 5.0f); }
+};
+
+TEST(Flatten, UnionIsTheMinimum) {
+  OperatorScene s(NodeKind::kUnion, true);
+  const FlatScene flat = flatten_scene(s.g);
+  int from_sphere = 0, from_box = 0;
+  for (const vec3& p : random_points(3000, 3.0f, 1)) {
+    const sdf::Sample r = evaluate_distance(flat.program, p);
+    const float a = OperatorScene::a(p), b = OperatorScene::b(p), c = OperatorScene::c(p);
+    ASSERT_NEAR(r.distance, std::min(a, std::min(b, c)), 1e-6f);
+    // A union is no new object: the hit names the closest primitive (eq. 3.15, §5.6).
+    const NodeId want = (a <= b && a <= c) ? s.sphere : (b <= c ? s.box : s.cyl);
+    if (std::fabs(a - b) > 1e-5f && std::fabs(b - c) > 1e-5f && std::fabs(a - c) > 1e-5f) {
+      ASSERT_EQ(r.id, want);
+    }
+    from_sphere += r.id == s.sphere;
+    from_box += r.id == s.box;
+  }
+  EXPECT_GT(from_sphere, 100);
+  EXPECT_GT(from_box, 100);
+}
+
+TEST(Flatten, IntersectionIsTheMaximum) {
+  OperatorScene s(NodeKind::kIntersection, false);
+  const FlatScene flat = flatten_scene(s.g);
+  for (const vec3& p : random_points(3000, 3.0f, 2)) {
+    const sdf::Sample r = evaluate_distance(flat.program, p);
+    ASSERT_NEAR(r.distance, std::max(OperatorScene::a(p), OperatorScene::b(p)), 1e-6f);
+    ASSERT_EQ(r.id, s.op);  // the intersection is the object a click selects
+  }
+}
+
+TEST(Flatten, DifferenceIsFirstMinusTheRest) {
+  // eq. 3.17: a - b = max(a, -b); with three operands a - b - c = max(a, -b, -c).
+  OperatorScene two(NodeKind::kDifference, false);
+  const FlatScene flat2 = flatten_scene(two.g);
+  OperatorScene three(NodeKind::kDifference, true);
+  const FlatScene flat3 = flatten_scene(three.g);
+  int cut_by_box = 0;
+  for (const vec3& p : random_points(3000, 1.5f, 3)) {  // close in: the cut is small
+    const float a = OperatorScene::a(p), b = OperatorScene::b(p), c = OperatorScene::c(p);
+    const sdf::Sample r2 = evaluate_distance(flat2.program, p);
+    ASSERT_NEAR(r2.distance, std::max(a, -b), 1e-6f);
+    ASSERT_EQ(r2.id, two.op);  // both operands report the difference (pick_target)
+    const sdf::Sample r3 = evaluate_distance(flat3.program, p);
+    ASSERT_NEAR(r3.distance, std::max(a, std::max(-b, -c)), 1e-6f);
+    ASSERT_EQ(r3.id, three.op);
+    cut_by_box += -b > a;
+  }
+  EXPECT_GT(cut_by_box, 100);  // the box's cut face is really sampled
+  // Operand order is meaning: the box minus the sphere is another shape.
+  ASSERT_TRUE(two.g.move_node(two.sphere, two.op, -1).ok());
+  const FlatScene swapped = flatten_scene(two.g);
+  for (const vec3& p : random_points(500, 3.0f, 4))
+    ASSERT_NEAR(evaluate_distance(swapped.program, p).distance,
+                std::max(OperatorScene::b(p), -OperatorScene::a(p)), 1e-6f);
+}
+
+TEST(Flatten, PickIds) {
+  SceneGraph g;
+  const NodeId plain = must_add(g, NodeKind::kSphere, {{"radius", {0.5f}}});
+  const NodeId placed = must_add(g, NodeKind::kRigidTransform, {{"translation", {10, 0, 0}}}, {plain});
+  // At x = 20: a difference whose second operand sits under a transform, the whole
+  // difference inside a union, inside an intersection with a big sphere.
+  const NodeId a = must_add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+  const NodeId b = must_add(g, NodeKind::kBox, {{"size", {0.5f, 0.5f, 0.5f}}});
+  const NodeId tb = must_add(g, NodeKind::kRigidTransform, {{"translation", {0.9f, 0, 0}}}, {b});
+  const NodeId diff = must_add(g, NodeKind::kDifference, {}, {a, tb});
+  const NodeId un = must_add(g, NodeKind::kUnion, {}, {diff});
+  const NodeId big = must_add(g, NodeKind::kSphere, {{"radius", {5.0f}}});
+  const NodeId inter = must_add(g, NodeKind::kIntersection, {}, {un, big});
+  const NodeId at20 = must_add(g, NodeKind::kRigidTransform, {{"translation", {20, 0, 0}}}, {inter});
+  (void)placed;
+  (void)at20;
+  EXPECT_EQ(pick_target(g, plain), plain);
+  EXPECT_EQ(pick_target(g, a), inter);  // the outermost intersection or difference
+  EXPECT_EQ(pick_target(g, b), inter);
+  EXPECT_EQ(pick_target(g, big), inter);
+  const FlatScene flat = flatten_scene(g);
+  EXPECT_EQ(evaluate_distance(flat.program, vec3(10, 0, 0)).id, plain);
+  EXPECT_EQ(evaluate_distance(flat.program, vec3(10, 0.6f, 0)).id, plain);
+  EXPECT_EQ(evaluate_distance(flat.program, vec3(19, 0, 0)).id, inter);
+  EXPECT_EQ(evaluate_distance(flat.program, vec3(20.8f, 0, 0)).id, inter);  // in the cut
+  // Without the intersection the difference is the object. (The intersection keeps two
+  // operands throughout: a third comes in before the union leaves.)
+  must_add(g, NodeKind::kTorus, {}, {}, inter);
+  ASSERT_TRUE(g.move_node(un, at20, -1).ok());
+  ASSERT_TRUE(g.delete_node(inter, true).ok());
+  EXPECT_EQ(pick_target(g, a), diff);
+  EXPECT_EQ(pick_target(g, b), diff);
+  EXPECT_EQ(evaluate_distance(flatten_scene(g).program, vec3(19.5f, 0, 0)).id, diff);
+}
+
+TEST(Flatten, EmptyScenes) {
+  SceneGraph g;
+  sdf::Sample s = evaluate_distance(flatten_scene(g).program, vec3(1, 2, 3));
+  EXPECT_EQ(s.distance, sdf::kEmptyDistance);
+  EXPECT_EQ(s.id, 0u);  // background
+  // Lights alone are no geometry.
+  must_add(g, NodeKind::kPointLight);
+  const FlatScene flat = flatten_scene(g);
+  s = evaluate_distance(flat.program, vec3(0, 0, 0));
+  EXPECT_EQ(s.distance, sdf::kEmptyDistance);
+  EXPECT_EQ(s.id, 0u);
+  EXPECT_TRUE(flat.leaves.empty());
+  EXPECT_EQ(flat.lights, g.node(kLightingId).children);
+}
+
+TEST(Flatten, BatchEvaluationMatchesPointByPoint) {
+  SceneGraph g = make_demo_scene();
+  // Add a difference so ids other than the leaves' own appear.
+  const NodeId a = must_add(g, NodeKind::kBox, {{"size", {2, 2, 2}}});
+  const NodeId b = must_add(g, NodeKind::kSphere, {{"radius", {1.2f}}});
+  must_add(g, NodeKind::kDifference, {}, {a, b});
+  const FlatScene flat = flatten_scene(g);
+  const std::vector<vec3> all = random_points(10007, 6.0f, 5);
+  std::vector<float> expected_d(all.size());
+  std::vector<uint32_t> expected_id(all.size());
+  for (size_t i = 0; i < all.size(); ++i) {
+    const sdf::Sample s = evaluate_distance(flat.program, all[i]);
+    expected_d[i] = s.distance;
+    expected_id[i] = s.id;
+  }
+  // Counts around the block size (64) and one that does not divide into blocks or threads.
+  for (size_t count : {size_t(1), size_t(63), size_t(64), size_t(65), size_t(10007)}) {
+    for (unsigned threads : {1u, 2u, 0u}) {
+      SCOPED_TRACE(testing::Message() << count << " points, " << threads << " threads");
+      std::vector<float> d(count, -123.0f);
+      std::vector<uint32_t> ids(count, 0xdeadbeef);
+      sdf::evaluate_distances(flat.program, all.data(), count, d.data(), ids.data(), threads);
+      for (size_t i = 0; i < count; ++i) {
+        ASSERT_EQ(d[i], expected_d[i]) << "point " << i;  // exactly: same code, same order
+        ASSERT_EQ(ids[i], expected_id[i]) << "point " << i;
+      }
+      std::vector<float> d_only(count, -123.0f);
+      sdf::evaluate_distances(flat.program, all.data(), count, d_only.data(), nullptr, threads);
+      ASSERT_EQ(d_only, d);
+    }
+  }
+  // The sample really covers several objects and the background-free demo.
+  std::vector<uint32_t> distinct = expected_id;
+  std::sort(distinct.begin(), distinct.end());
+  distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+  EXPECT_GE(distinct.size(), 5u);
+}
+
+bool same_code(const sdf::Program& a, const sdf::Program& b) {
+  if (a.code.size() != b.code.size()) return false;
+  for (size_t i = 0; i < a.code.size(); ++i)
+    if (a.code[i].op != b.code[i].op || a.code[i].slot != b.code[i].slot || a.code[i].arg != b.code[i].arg)
+      return false;
+  return a.leaf_pick_ids == b.leaf_pick_ids && a.max_point_depth == b.max_point_depth &&
+         a.max_hit_depth == b.max_hit_depth;
+}
+
+TEST(Flatten, ParameterEditsRepackWithoutChangingTheCode) {
+  // A unit sphere at the origin and a unit cube at (0, 20, 0), far enough apart that
+  // each point below is nearest one of them.
+  SceneGraph g;
+  must_add(g, NodeKind::kPointLight);
+  const NodeId s = must_add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+  const NodeId b = must_add(g, NodeKind::kBox, {{"size", {1.0f, 1.0f, 1.0f}}});
+  const NodeId t = must_add(g, NodeKind::kRigidTransform, {{"translation", {0, 20, 0}}}, {b});
+  FlatScene flat = flatten_scene(g);
+  const FlatScene original = flat;
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0, 0, 3)).distance, 2.0f, 1e-6f);
+  const vec3 corner(0.5f + 1.0f, 20.5f + 1.0f, 0.5f + 1.0f);  // (1, 1, 1) off the box's corner
+  EXPECT_NEAR(evaluate_distance(flat.program, corner).distance, std::sqrt(3.0f), 1e-5f);
+
+  ASSERT_TRUE(g.set_params(s, {{"radius", {2.0f}}}).ok());
+  ASSERT_TRUE(g.set_params(b, {{"exact", {0.0f}}}).ok());  // eq. 3.4 instead of eq. 3.3
+  ASSERT_TRUE(g.set_params(kLightingId, {{"specular_exponent", {7.0f}}}).ok());
+  ASSERT_EQ(g.topology_revision(), flat.topology_revision);
+  pack_parameters(g, flat);
+  EXPECT_TRUE(same_code(flat.program, original.program));  // the shader stays the same
+  EXPECT_EQ(flat.program.params.size(), original.program.params.size());
+  EXPECT_NE(flat.program.params, original.program.params);
+  // Repacking equals flattening afresh.
+  const FlatScene fresh = flatten_scene(g);
+  EXPECT_TRUE(same_code(fresh.program, flat.program));
+  EXPECT_EQ(fresh.program.params, flat.program.params);
+  // And the distances follow the new values.
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0, 0, 3)).distance, 1.0f, 1e-6f);
+  EXPECT_NEAR(evaluate_distance(flat.program, corner).distance, 1.0f, 1e-5f);  // max of slabs
+  EXPECT_EQ(flat.program.params[kLightingSlot].w, 7.0f);
+  // A rotation is a parameter edit too.
+  ASSERT_TRUE(g.set_params(t, {{"translation", {0, 0, 20}}, {"rotation", {0, kHalf, 0, kHalf}}}).ok());
+  pack_parameters(g, flat);
+  EXPECT_TRUE(same_code(flat.program, original.program));
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0, 0, 20)).distance, -0.5f, 1e-5f);
+  // A topology edit does change the code.
+  ASSERT_TRUE(g.delete_node(s, false).ok());
+  EXPECT_NE(g.topology_revision(), flat.topology_revision);
+  EXPECT_FALSE(same_code(flatten_scene(g).program, original.program));
+}
+
+TEST(Flatten, LightingAndLeafSlots) {
+  // The layout the shader reads (flatten.h).
+  SceneGraph g;
+  ASSERT_TRUE(g.set_params(kLightingId, {{"ambient", {0.1f, 0.2f, 0.3f}}, {"specular_exponent", {40}},
+                                         {"background", {0.4f, 0.5f, 0.6f}}}).ok());
+  const NodeId l1 = must_add(g, NodeKind::kPointLight,
+                             {{"position", {1, 2, 3}}, {"intensity", {4}}, {"color", {0.7f, 0.8f, 0.9f}},
+                              {"shadow", {1}}, {"penumbra", {33}}});
+  const NodeId l2 = must_add(g, NodeKind::kPointLight, {{"position", {-1, -2, -3}}, {"shadow", {0}}});
+  const NodeId s = must_add(g, NodeKind::kSphere, {{"color", {0.25f, 0.5f, 0.75f}}});
+  const NodeId c = must_add(g, NodeKind::kCone, {{"color", {1.0f, 0.0f, 0.5f}}});
+  const FlatScene flat = flatten_scene(g);
+  const auto& P = flat.program.params;
+  EXPECT_EQ(P[0], glm::vec4(0.1f, 0.2f, 0.3f, 40.0f));
+  EXPECT_EQ(P[1], glm::vec4(0.4f, 0.5f, 0.6f, 2.0f));  // background, light count
+  EXPECT_EQ(flat.lights, (std::vector<NodeId>{l1, l2}));
+  EXPECT_EQ(P[kFirstLightSlot + 0], glm::vec4(1, 2, 3, 4));
+  EXPECT_EQ(P[kFirstLightSlot + 1], glm::vec4(0.7f, 0.8f, 0.9f, 1.0f));
+  EXPECT_EQ(P[kFirstLightSlot + 2].x, 33.0f);
+  EXPECT_EQ(P[kFirstLightSlot + kSlotsPerLight + 0], glm::vec4(-1, -2, -3, 1));  // default intensity
+  EXPECT_EQ(P[kFirstLightSlot + kSlotsPerLight + 1].w, 0.0f);
+  ASSERT_EQ(flat.leaves.size(), 2u);
+  EXPECT_EQ(flat.leaves[0].node, s);
+  EXPECT_EQ(flat.leaves[1].node, c);
+  EXPECT_EQ(glm::vec3(P.at(flat.leaves[0].color_slot)), glm::vec3(0.25f, 0.5f, 0.75f));
+  EXPECT_EQ(glm::vec3(P.at(flat.leaves[1].color_slot)), glm::vec3(1.0f, 0.0f, 0.5f));
+  EXPECT_EQ(flat.program.leaf_pick_ids, (std::vector<uint32_t>{s, c}));
+  // Geometry slots come after the lights and do not overlap.
+  uint32_t next = kFirstLightSlot + 2 * kSlotsPerLight;
+  for (const NodeSlots& ns : flat.slots) {
+    EXPECT_EQ(ns.first, next) << ns.node;
+    next += ns.count;
+  }
+  EXPECT_LE(next, P.size());
+}
+
+TEST(Flatten, StackDepthsOfDeepNesting) {
+  // Ten rigid transforms around one sphere, each moving it by +1 in x: the point stack
+  // holds the input and ten transformed copies, the hit stack one hit.
+  SceneGraph g;
+  const NodeId s = must_add(g, NodeKind::kSphere, {{"radius", {0.5f}}});
+  NodeId inner = s;
+  for (int i = 0; i < 10; ++i) inner = must_add(g, NodeKind::kRigidTransform, {{"translation", {1, 0, 0}}}, {inner});
+  FlatScene flat = flatten_scene(g);
+  EXPECT_EQ(flat.program.max_point_depth, 11u);
+  EXPECT_EQ(flat.program.max_hit_depth, 1u);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(10, 0, 0)).distance, -0.5f, 1e-5f);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0, 0, 0)).distance, 9.5f, 1e-5f);
+
+  // A right-leaning chain of k = 12 unions, U(s, U(s, ... U(s, s))): post order pushes
+  // all k + 1 leaves before the first fold.
+  SceneGraph u;
+  NodeId tail = must_add(u, NodeKind::kSphere, {{"radius", {0.1f}}});
+  const int k = 12;
+  for (int i = 0; i < k; ++i) {
+    const NodeId leaf = must_add(u, NodeKind::kSphere, {{"radius", {0.1f * float(i + 2)}}});
+    tail = must_add(u, NodeKind::kUnion, {}, {leaf, tail});
+  }
+  flat = flatten_scene(u);
+  EXPECT_EQ(flat.program.max_hit_depth, uint32_t(k + 1));
+  EXPECT_EQ(flat.program.max_point_depth, 1u);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(5, 0, 0)).distance, 5.0f - 0.1f * float(k + 1), 1e-5f);
+
+  // Transforms each holding a sphere and the next transform: k deep in both stacks.
+  SceneGraph m;
+  NodeId deepest = must_add(m, NodeKind::kSphere);
+  deepest = must_add(m, NodeKind::kUniformScale, {}, {deepest});
+  for (int i = 1; i < k; ++i) {
+    const NodeId leaf = must_add(m, NodeKind::kSphere);
+    deepest = must_add(m, i % 2 ? NodeKind::kRigidTransform : NodeKind::kScale, {}, {leaf, deepest});
+  }
+  flat = flatten_scene(m);
+  EXPECT_EQ(flat.program.max_point_depth, uint32_t(k + 1));
+  EXPECT_EQ(flat.program.max_hit_depth, uint32_t(k));
+  // And the depths are what the evaluator needs: it runs without overflow.
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(3, 0, 0)).distance, 2.0f, 1e-5f);
+}
+
+}  // namespace
+}  // namespace dfm::scene

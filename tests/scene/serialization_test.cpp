@@ -1,0 +1,567 @@
+// Scene files (serialization.h): a saved scene loads back bit for bit, and a damaged or
+// foreign file is an error that names what is wrong and changes nothing (DESIGN.md
+// "Contracts").
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "scene/demo_scene.h"
+#include "scene/graph.h"
+#include "scene/serialization.h"
+
+namespace dfm::scene {
+namespace {
+
+using nlohmann::json;
+
+NodeId must_add(SceneGraph& g, NodeKind kind, ParamList params = {}, std::vector<NodeId> adopt = {},
+                NodeId parent = kNoNode) {
+  AddNodeRequest r;
+  r.kind = kind;
+  r.parent = parent;
+  r.params = std::move(params);
+  r.adopt = std::move(adopt);
+  Result<NodeId> id = g.add_node(r);
+  EXPECT_TRUE(id.ok()) << (id.ok() ? "" : id.status().message());
+  return id.ok() ? id.value() : kNoNode;
+}
+
+bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+// Everything the file stores, compared field by field and floats bit for bit.
+void expect_same_scene(const SceneGraph& a, const SceneGraph& b) {
+  EXPECT_EQ(a.next_id(), b.next_id());
+  EXPECT_EQ(a.name_counters(), b.name_counters());
+  EXPECT_TRUE(same_bits(a.render_values(), b.render_values()));
+  ASSERT_EQ(a.nodes().size(), b.nodes().size());
+  for (const auto& [id, n] : a.nodes()) {
+    const Node* m = b.find(id);
+    ASSERT_NE(m, nullptr) << "id " << id;
+    EXPECT_EQ(m->id, id);
+    EXPECT_EQ(m->kind, n.kind) << id;
+    EXPECT_EQ(m->name, n.name) << id;
+    EXPECT_EQ(m->parent, n.parent) << id;
+    EXPECT_EQ(m->children, n.children) << id;
+    EXPECT_TRUE(same_bits(m->values, n.values)) << describe_node(n);
+  }
+}
+
+float uniform(std::mt19937& rng, float lo, float hi) {
+  return std::uniform_real_distribution<float>(lo, hi)(rng);
+}
+// Log-uniform in [lo, hi] (lo > 0): exercises every exponent, not just numbers near 1.
+float log_uniform(std::mt19937& rng, float lo, float hi) {
+  const float v = std::exp(uniform(rng, std::log(lo), std::log(hi)));
+  return std::min(hi, std::max(lo, v));
+}
+
+// A scene with every kind: nested transforms and operators, non-trivial quaternions,
+// floats that have no short binary form, names that need JSON escapes.
+SceneGraph every_kind_scene(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> normal;
+  // A random rotation: a normalized Gaussian 4-vector (every component then lies in the
+  // catalogue's [-1, 1]).
+  auto quat = [&] {
+    std::vector<float> q{normal(rng), normal(rng), normal(rng), normal(rng)};
+    const float len = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    for (float& c : q) c = std::min(1.0f, std::max(-1.0f, c / len));
+    return q;
+  };
+  auto color = [&] { return std::vector<float>{uniform(rng, 0, 1), uniform(rng, 0, 1), uniform(rng, 0, 1)}; };
+  auto length = [&] { return log_uniform(rng, 1e-4f, 1e4f); };
+  auto position = [&] {
+    return std::vector<float>{uniform(rng, -1e6f, 1e6f), uniform(rng, -10, 10), -1e-30f};
+  };
+  using K = NodeKind;
+  SceneGraph g;
+  must_add(g, K::kPlane, {{"normal", {0.1f, 1.0f, -0.2f}}, {"offset", {-0.0f}}, {"color", color()}});
+  const NodeId sphere = must_add(g, K::kSphere, {{"radius", {0.1f}}, {"color", {0.1f, 0.2f, 0.3f}}});
+  const NodeId box = must_add(g, K::kBox, {{"size", {1e-4f, 0.3f, length()}}, {"exact", {0}}, {"color", color()}});
+  const NodeId cone = must_add(g, K::kCone, {{"radius", {length()}}, {"height", {length()}}});
+  const NodeId us = must_add(g, K::kUniformScale, {{"factor", {1e-4f}}}, {cone});
+  const NodeId inner = must_add(g, K::kRigidTransform, {{"translation", position()}, {"rotation", quat()}}, {us, box});
+  must_add(g, K::kRigidTransform, {{"translation", position()}, {"rotation", quat()}}, {sphere, inner});
+  const NodeId cyl = must_add(g, K::kCylinder, {{"radius", {length()}}, {"height", {length()}}, {"color", color()}});
+  const NodeId torus = must_add(g, K::kTorus, {{"outer_radius", {length()}}, {"inner_radius", {length()}}});
+  const NodeId s2 = must_add(g, K::kSphere, {{"radius", {std::nextafter(1.0f, 2.0f)}}});
+  const NodeId b2 = must_add(g, K::kBox, {{"size", {length(), length(), length()}}});
+  const NodeId inter = must_add(g, K::kIntersection, {}, {torus, s2});
+  const NodeId sc = must_add(g, K::kScale, {{"factors", {length(), length(), length()}}}, {b2});
+  must_add(g, K::kDifference, {}, {cyl, inter, sc});
+  const NodeId s3 = must_add(g, K::kSphere, {{"radius", {1e4f}}});
+  const NodeId un = must_add(g, K::kUnion, {}, {s3});
+  EXPECT_TRUE(g.rename(un, "quote \" back\\slash / tab-free \xc3\xa9\xe2\x82\xac").ok());
+  for (float shadow : {0.0f, 1.0f, 2.0f})
+    must_add(g, K::kPointLight,
+             {{"position", position()}, {"color", color()}, {"intensity", {uniform(rng, 0, 100)}},
+              {"shadow", {shadow}}, {"penumbra", {uniform(rng, 1, 256)}}});
+  EXPECT_TRUE(g.set_params(kLightingId, {{"ambient", color()}, {"specular_exponent", {uniform(rng, 1, 4096)}},
+                                         {"background", color()}}).ok());
+  EXPECT_TRUE(g.set_render_settings({{"epsilon", {1e-4f}}, {"step_factor", {0.9f}}, {"max_steps", {1000}},
+                                     {"ao_step", {uniform(rng, 1e-4f, 10.0f)}}}).ok());
+  EXPECT_TRUE(g.check_invariants().ok());
+  return g;
+}
+
+TEST(SceneFile, DemoSceneSavesAndLoadsToTheSameText) {
+  const SceneGraph demo = make_demo_scene();
+  const std::string text = save_scene_json(demo);
+  Result<SceneGraph> loaded = parse_scene_json(text);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().message();
+  EXPECT_EQ(save_scene_json(loaded.value()), text);
+  expect_same_scene(demo, loaded.value());
+  EXPECT_TRUE(loaded.value().check_invariants().ok());
+}
+
+TEST(SceneFile, EveryKindSceneRoundTripsBitForBit) {
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE(seed);
+    const SceneGraph g = every_kind_scene(seed);
+    // The scene really has every kind (so a kind the writer forgot is caught).
+    for (const KindSpec& k : catalogue()) {
+      bool found = false;
+      for (const auto& [id, n] : g.nodes()) found |= n.kind == k.kind;
+      EXPECT_TRUE(found) << k.name;
+    }
+    const std::string text = save_scene_json(g);
+    Result<SceneGraph> loaded = parse_scene_json(text);
+    ASSERT_TRUE(loaded.ok()) << loaded.status().message();
+    expect_same_scene(g, loaded.value());
+    EXPECT_EQ(save_scene_json(loaded.value()), text);
+  }
+}
+
+TEST(SceneFile, RandomFloatsRoundTripBitForBit) {
+  // Hundreds of random floats over every exponent in range, and the awkward ones: 0.1f,
+  // 1e-4f (the smallest length), -0.0f, subnormals, the neighbours of 1.
+  std::mt19937 rng(42);
+  SceneGraph g;
+  std::vector<std::vector<float>> offsets = {{0.1f}, {1e-4f}, {-0.0f}, {1e-40f},
+                                             {std::numeric_limits<float>::denorm_min()},
+                                             {std::nextafter(1.0f, 0.0f)}, {std::nextafter(1.0f, 2.0f)},
+                                             {1e6f}, {-1e6f}, {123456.789f}, {0.3f}};
+  for (int i = 0; i < 200; ++i) {
+    const float mag = log_uniform(rng, 1e-30f, 1e6f);
+    offsets.push_back({(rng() & 1) ? mag : -mag});
+  }
+  for (const std::vector<float>& o : offsets)
+    must_add(g, NodeKind::kPlane, {{"offset", o}, {"normal", {uniform(rng, -1, 1), 1.0f, uniform(rng, -1, 1)}},
+                                   {"color", {uniform(rng, 0, 1), 1e-7f, 0.999999f}}});
+  for (int i = 0; i < 100; ++i) must_add(g, NodeKind::kSphere, {{"radius", {log_uniform(rng, 1e-4f, 1e4f)}}});
+  Result<SceneGraph> loaded = parse_scene_json(save_scene_json(g));
+  ASSERT_TRUE(loaded.ok()) << loaded.status().message();
+  expect_same_scene(g, loaded.value());
+}
+
+TEST(SceneFile, QuaternionsRoundTripBitForBit) {
+  // A stored rotation is unit length to float precision already; reading it back must
+  // not normalize it again (that moves components by an ulp, and then save -> load ->
+  // save is no longer the same text).
+  std::mt19937 rng(9);
+  std::normal_distribution<float> normal;
+  SceneGraph g;
+  for (int i = 0; i < 300; ++i) {
+    const NodeId s = must_add(g, NodeKind::kSphere);
+    std::vector<float> q{normal(rng), normal(rng), normal(rng), normal(rng)};
+    const float len = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    for (float& c : q) c = std::min(1.0f, std::max(-1.0f, c / len * 0.9f));  // not unit yet
+    must_add(g, NodeKind::kRigidTransform, {{"rotation", q}}, {s});
+  }
+  const std::string text = save_scene_json(g);
+  Result<SceneGraph> loaded = parse_scene_json(text);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().message();
+  expect_same_scene(g, loaded.value());
+  EXPECT_EQ(save_scene_json(loaded.value()), text);
+}
+
+TEST(SceneFile, LoadKeepsIdsNextIdAndCountersAndGrowsTheRevision) {
+  SceneGraph g = every_kind_scene(7);
+  // Holes in the ids and counters ahead of the nodes that exist.
+  for (int i = 0; i < 3; ++i) must_add(g, NodeKind::kTorus);
+  const NodeId last = must_add(g, NodeKind::kTorus);
+  ASSERT_TRUE(g.delete_node(last, false).ok());
+  const std::string text = save_scene_json(g);
+
+  SceneGraph target = make_demo_scene();
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(target.rename(kLightingId, "Lights " + std::to_string(i)).ok());
+  const uint64_t revision = target.revision();
+  const uint64_t topology = target.topology_revision();
+  ASSERT_TRUE(load_scene_json(text, &target).ok());
+  EXPECT_GT(target.revision(), revision);          // viewers must see a new frame
+  EXPECT_GT(target.topology_revision(), topology);  // and a new shader
+  EXPECT_EQ(target.next_id(), g.next_id());
+  EXPECT_EQ(target.find(last), nullptr);
+  EXPECT_EQ(target.name_counters().at("torus"), 5u);  // one in every_kind_scene, four here
+  expect_same_scene(g, target);
+  // The next node continues the loaded ids and names.
+  const NodeId next = must_add(target, NodeKind::kTorus);
+  EXPECT_EQ(next, g.next_id());
+  EXPECT_EQ(target.node(next).name, "Torus 6");
+  // Loading the same file into a fresh graph: its revision grows too.
+  SceneGraph fresh;
+  const uint64_t fresh_revision = fresh.revision();
+  ASSERT_TRUE(load_scene_json(text, &fresh).ok());
+  EXPECT_GT(fresh.revision(), fresh_revision);
+}
+
+TEST(SceneFile, MissingParametersTakeDefaultsAndQuaternionsNormalize) {
+  const std::string text = R"({"format": "dfm-scene", "version": 1, "next_id": 7,
+    "root": {"id": 1, "kind": "root", "name": "Scene", "children": [
+      {"id": 2, "kind": "distance_field", "name": "Distance Field", "children": [
+        {"id": 6, "kind": "rigid_transform", "name": "T", "params": {"rotation": [0, 0, 1, 1]},
+         "children": [{"id": 4, "kind": "box", "name": "B", "params": {"exact": false}}]}]},
+      {"id": 3, "kind": "lighting", "name": "Lighting", "children": [
+        {"id": 5, "kind": "point_light", "name": "L", "params": {"shadow": 1}}]}]}})";
+  Result<SceneGraph> r = parse_scene_json(text);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const SceneGraph& g = r.value();
+  EXPECT_EQ(g.param(4, "size"), (std::vector<float>{1, 1, 1}));
+  EXPECT_EQ(g.param(4, "exact"), std::vector<float>{0});
+  EXPECT_EQ(g.param(5, "shadow"), std::vector<float>{1});
+  const std::vector<float> q = g.param(6, "rotation");
+  EXPECT_NEAR(q[2], std::sqrt(0.5f), 1e-6f);
+  EXPECT_NEAR(q[3], std::sqrt(0.5f), 1e-6f);
+  EXPECT_TRUE(g.name_counters().empty());
+  EXPECT_EQ(g.next_id(), 7u);
+  for (size_t i = 0; i < render_setting_specs().size(); ++i)
+    EXPECT_EQ(g.render_values()[i], render_setting_specs()[i].value[0]);
+}
+
+// ---------------------------------------------------------------------------------------
+// Damaged files.
+
+class DamagedFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    target = make_demo_scene();
+    ASSERT_TRUE(target.set_params(5, {{"radius", {0.1f}}}).ok());
+    before = save_scene_json(target);
+    file = json::parse(before);
+  }
+
+  // Loading `text` into the target must fail with a message containing `needle` and
+  // leave the target byte for byte as it was.
+  ::testing::AssertionResult fails(const std::string& text, const std::string& needle) {
+    const uint64_t revision = target.revision();
+    const uint64_t topology = target.topology_revision();
+    const Status s = load_scene_json(text, &target);
+    if (s.ok()) return ::testing::AssertionFailure() << "the file was accepted";
+    if (s.message().find(needle) == std::string::npos)
+      return ::testing::AssertionFailure() << "message \"" << s.message() << "\" does not name \""
+                                           << needle << "\"";
+    if (save_scene_json(target) != before || target.revision() != revision ||
+        target.topology_revision() != topology)
+      return ::testing::AssertionFailure() << "the failed load changed the scene";
+    // parse_scene_json must agree: no scene comes out of the same text.
+    if (parse_scene_json(text).ok()) return ::testing::AssertionFailure() << "parse accepted it";
+    return ::testing::AssertionSuccess();
+  }
+  ::testing::AssertionResult fails_json(const json& j, const std::string& needle) {
+    return fails(j.dump(2), needle);
+  }
+
+  // The first node of `kind`, depth first.
+  static json* find_node(json& n, const std::string& kind) {
+    if (n.value("kind", "") == kind) return &n;
+    if (n.contains("children"))
+      for (json& c : n["children"])
+        if (json* f = find_node(c, kind)) return f;
+    return nullptr;
+  }
+  json& node(const std::string& kind) {
+    json* n = find_node(file["root"], kind);
+    EXPECT_NE(n, nullptr) << kind;
+    return *n;
+  }
+
+  SceneGraph target;
+  std::string before;
+  json file;
+};
+
+TEST_F(DamagedFile, TheUndamagedFileLoads) {
+  // The control for every test below: the mutations, not the base file, cause the errors.
+  SceneGraph copy;
+  ASSERT_TRUE(load_scene_json(file.dump(2), &copy).ok());
+  EXPECT_EQ(save_scene_json(copy), before);
+}
+
+TEST_F(DamagedFile, EmptyGarbageAndTruncated) {
+  EXPECT_TRUE(fails("", "damaged or truncated"));
+  EXPECT_TRUE(fails("   \n", "damaged or truncated"));
+  EXPECT_TRUE(fails("not json at all", "damaged or truncated"));
+  EXPECT_TRUE(fails("{\"format\": \"dfm-scene\",}", "damaged or truncated"));
+  EXPECT_TRUE(fails(before + "}", "damaged or truncated"));
+  // JSON has no NaN or infinity literals.
+  std::string nan_file = before;
+  nan_file.replace(nan_file.find("\"radius\": 0.1"), 13, "\"radius\": NaN");
+  EXPECT_TRUE(fails(nan_file, "damaged or truncated"));
+  // Every strict prefix that cuts the final brace is damaged.
+  const size_t end = before.rfind('}');
+  int cuts = 0;
+  for (size_t n = 0; n <= end; n += 7, ++cuts) {
+    SCOPED_TRACE(n);
+    ASSERT_TRUE(fails(before.substr(0, n), "damaged or truncated"));
+  }
+  EXPECT_GT(cuts, 500);
+  EXPECT_TRUE(fails(before.substr(0, end), "damaged or truncated"));
+}
+
+TEST_F(DamagedFile, NotASceneFile) {
+  EXPECT_TRUE(fails("[1, 2, 3]", "'format' must be \"dfm-scene\""));
+  EXPECT_TRUE(fails("{}", "'format' must be \"dfm-scene\""));
+  EXPECT_TRUE(fails("42", "'format'"));
+  EXPECT_TRUE(fails_json(json::array({file}), "'format'"));
+  file["format"] = "dfm-scene-2";
+  EXPECT_TRUE(fails_json(file, "'format' must be \"dfm-scene\""));
+  file["format"] = 1;
+  EXPECT_TRUE(fails_json(file, "'format'"));
+}
+
+TEST_F(DamagedFile, WrongVersion) {
+  file["version"] = 2;
+  EXPECT_TRUE(fails_json(file, "unsupported scene file version 2"));
+  file["version"] = 0;
+  EXPECT_TRUE(fails_json(file, "unsupported scene file version 0"));
+  file["version"] = -1;
+  EXPECT_TRUE(fails_json(file, "version -1"));
+  file["version"] = "1";
+  EXPECT_TRUE(fails_json(file, "integer 'version'"));
+  file["version"] = 1.5;
+  EXPECT_TRUE(fails_json(file, "integer 'version'"));
+  file.erase("version");
+  EXPECT_TRUE(fails_json(file, "integer 'version'"));
+}
+
+TEST_F(DamagedFile, BadTopLevelFields) {
+  json j = file;
+  j.erase("root");
+  EXPECT_TRUE(fails_json(j, "no 'root'"));
+  j = file;
+  j["root"] = json::array();
+  EXPECT_TRUE(fails_json(j, "a node must be an object"));
+  j = file;
+  j.erase("next_id");
+  EXPECT_TRUE(fails_json(j, "'next_id'"));
+  j = file;
+  j["next_id"] = -5;
+  EXPECT_TRUE(fails_json(j, "'next_id'"));
+  j = file;
+  j["next_id"] = 5000000000ull;
+  EXPECT_TRUE(fails_json(j, "'next_id'"));
+  j = file;
+  j["render"]["fov"] = 45;
+  EXPECT_TRUE(fails_json(j, "render: unknown setting 'fov'"));
+  j = file;
+  j["render"]["max_steps"] = 1.5;
+  EXPECT_TRUE(fails_json(j, "max_steps must be an integer"));
+  j = file;
+  j["render"]["epsilon"] = "small";
+  EXPECT_TRUE(fails_json(j, "epsilon must be a float"));
+  j = file;
+  j["render"] = 3;
+  EXPECT_TRUE(fails_json(j, "'render' must be an object"));
+  j = file;
+  j["name_counters"]["blob"] = 1;
+  EXPECT_TRUE(fails_json(j, "name_counters: unknown kind 'blob'"));
+  j = file;
+  j["name_counters"]["sphere"] = -1;
+  EXPECT_TRUE(fails_json(j, "name_counters: 'sphere'"));
+}
+
+TEST_F(DamagedFile, BadNodeFields) {
+  json j = file;
+  find_node(j["root"], "sphere")->at("kind") = "blob";
+  EXPECT_TRUE(fails_json(j, "unknown kind 'blob'"));
+  j = file;
+  find_node(j["root"], "sphere")->erase("kind");
+  EXPECT_TRUE(fails_json(j, "'kind' must be a string"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["params"]["diameter"] = 1.0;
+  EXPECT_TRUE(fails_json(j, "sphere has no parameter 'diameter'"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["params"]["radius"] = "big";
+  EXPECT_TRUE(fails_json(j, "radius must be a float"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["params"]["color"] = 0.5;
+  EXPECT_TRUE(fails_json(j, "color must be an array of 3 numbers"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["params"]["color"] = json::array({1, 0});
+  EXPECT_TRUE(fails_json(j, "color must be an array of 3 numbers"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["params"]["color"] = json::array({1, "0", 0});
+  EXPECT_TRUE(fails_json(j, "color must hold numbers"));
+  j = file;
+  (*find_node(j["root"], "box"))["params"]["exact"] = "yes";
+  EXPECT_TRUE(fails_json(j, "exact must be a bool"));
+  j = file;
+  (*find_node(j["root"], "box"))["params"]["exact"] = 0.5;
+  EXPECT_TRUE(fails_json(j, "exact must be 0 or 1"));
+  j = file;
+  (*find_node(j["root"], "point_light"))["params"]["shadow"] = true;
+  EXPECT_TRUE(fails_json(j, "shadow must be a"));
+  j = file;
+  (*find_node(j["root"], "point_light"))["params"]["shadow"] = 1.5;
+  EXPECT_TRUE(fails_json(j, "shadow must be an integer"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["params"]["radius"] = -1;
+  EXPECT_TRUE(fails_json(j, "radius must be in"));
+  j = file;
+  (*find_node(j["root"], "rigid_transform"))["params"]["rotation"] = json::array({0, 0, 0, 0});
+  EXPECT_TRUE(fails_json(j, "rotation must not be a zero quaternion"));
+  j = file;
+  (*find_node(j["root"], "plane"))["params"]["normal"] = json::array({0, 0, 0});
+  EXPECT_TRUE(fails_json(j, "normal must not be zero"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["params"] = json::array();
+  EXPECT_TRUE(fails_json(j, "'params' must be an object"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["colour"] = json::array({1, 0, 0});
+  EXPECT_TRUE(fails_json(j, "unknown field 'colour'"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["name"] = 5;
+  EXPECT_TRUE(fails_json(j, "'name' must be a string"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["name"] = "";
+  EXPECT_TRUE(fails_json(j, "names are 1 to 128 bytes"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["name"] = std::string(129, 'n');
+  EXPECT_TRUE(fails_json(j, "names are 1 to 128 bytes"));
+  // The edits refuse control characters in names; so must files.
+  j = file;
+  (*find_node(j["root"], "sphere"))["name"] = "two\nlines";
+  EXPECT_TRUE(fails_json(j, "control character"));
+  j = file;
+  (*find_node(j["root"], "rigid_transform"))["children"] = json::object();
+  EXPECT_TRUE(fails_json(j, "'children' must be an array"));
+}
+
+TEST_F(DamagedFile, FloatsBeyondFloatRange) {
+  // 1e39 is a finite JSON number but overflows float: infinite, hence rejected.
+  (*find_node(file["root"], "sphere"))["params"]["radius"] = 1e39;
+  EXPECT_TRUE(fails_json(file, "radius is infinite"));
+  (*find_node(file["root"], "sphere"))["params"]["radius"] = 0.5;
+  (*find_node(file["root"], "rigid_transform"))["params"]["translation"] = json::array({0, -1e300, 0});
+  EXPECT_TRUE(fails_json(file, "translation is infinite"));
+  // A text literal beyond double range is a JSON error, not a silent infinity.
+  std::string text = before;
+  text.replace(text.find("\"radius\": 0.1"), 13, "\"radius\": 1e999");
+  EXPECT_FALSE(load_scene_json(text, &target).ok());
+  EXPECT_EQ(save_scene_json(target), before);
+}
+
+TEST_F(DamagedFile, BadIds) {
+  json j = file;
+  (*find_node(j["root"], "box"))["id"] = find_node(j["root"], "sphere")->at("id");
+  EXPECT_TRUE(fails_json(j, "duplicate id"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["id"] = 3;  // Lighting's
+  EXPECT_TRUE(fails_json(j, "duplicate id"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["id"] = j["next_id"];
+  EXPECT_TRUE(fails_json(j, "was never allocated"));
+  j = file;
+  j["next_id"] = 5;
+  EXPECT_TRUE(fails_json(j, "was never allocated"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["id"] = 0;
+  EXPECT_TRUE(fails_json(j, "id out of range"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["id"] = -4;
+  EXPECT_TRUE(fails_json(j, "'id' must be a positive integer"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["id"] = "5";
+  EXPECT_TRUE(fails_json(j, "'id' must be a positive integer"));
+  j = file;
+  (*find_node(j["root"], "sphere"))["id"] = 4294967295ull;
+  EXPECT_TRUE(fails_json(j, "id out of range"));
+  j = file;
+  j["root"]["children"][0]["id"] = 99;  // the fixed nodes keep their ids
+  j["next_id"] = 100;
+  EXPECT_TRUE(fails_json(j, "\"Distance Field\" (id 2)"));
+}
+
+TEST_F(DamagedFile, BrokenSceneRules) {
+  // A sphere with a child.
+  json j = file;
+  j["next_id"] = 100;
+  (*find_node(j["root"], "sphere"))["children"] =
+      json::array({{{"id", 50}, {"kind", "box"}, {"name", "Inside"}}});
+  EXPECT_TRUE(fails_json(j, "primitives are leaves"));
+  // A light in the distance field.
+  j = file;
+  j["root"]["children"][0]["children"].push_back(j["root"]["children"][1]["children"][0]);
+  j["root"]["children"][1]["children"].erase(0);
+  EXPECT_TRUE(fails_json(j, "lights may only be children of \"Lighting\""));
+  // A primitive under Lighting.
+  j = file;
+  j["root"]["children"][1]["children"].push_back(j["root"]["children"][0]["children"][0]);
+  j["root"]["children"][0]["children"].erase(0);
+  EXPECT_TRUE(fails_json(j, "only lights may be children of \"Lighting\""));
+  // No Lighting.
+  j = file;
+  j["root"]["children"].erase(1);
+  EXPECT_TRUE(fails_json(j, "\"Lighting\""));
+  // Lighting before the distance field.
+  j = file;
+  std::swap(j["root"]["children"][0], j["root"]["children"][1]);
+  EXPECT_TRUE(fails_json(j, "exactly \"Distance Field\" and \"Lighting\""));
+  // A second distance field.
+  j = file;
+  j["root"]["children"][0]["children"].push_back(
+      {{"id", 9999}, {"kind", "distance_field"}, {"name", "Another"}});
+  j["next_id"] = 10000;
+  EXPECT_TRUE(fails_json(j, "distance_field 'Another' (id 9999)"));
+  // The root of the wrong kind.
+  j = file;
+  j["root"]["kind"] = "union";
+  EXPECT_TRUE(fails_json(j, "must have its root"));
+  // A transform without its child, a difference with one operand.
+  j = file;
+  find_node(j["root"], "rigid_transform")->erase("children");
+  EXPECT_TRUE(fails_json(j, "needs at least 1 child"));
+  j = file;
+  json& t = *find_node(j["root"], "rigid_transform");
+  t["kind"] = "difference";
+  t.erase("params");
+  EXPECT_TRUE(fails_json(j, "needs at least 2 children"));
+}
+
+TEST_F(DamagedFile, NestedTooDeeply) {
+  // The graph itself allows any depth; files are read without unbounded recursion.
+  SceneGraph deep;
+  NodeId inner = must_add(deep, NodeKind::kSphere);
+  for (int i = 0; i < 300; ++i) inner = must_add(deep, NodeKind::kUnion, {}, {inner});
+  EXPECT_TRUE(fails(save_scene_json(deep), "nested too deeply"));
+  // A moderately deep tree is fine.
+  SceneGraph ok;
+  inner = must_add(ok, NodeKind::kSphere);
+  for (int i = 0; i < 100; ++i) inner = must_add(ok, NodeKind::kRigidTransform, {}, {inner});
+  SceneGraph copy;
+  ASSERT_TRUE(load_scene_json(save_scene_json(ok), &copy).ok());
+  EXPECT_EQ(save_scene_json(copy), save_scene_json(ok));
+}
+
+TEST(SceneFile, ParseNeverTouchesAnExistingScene) {
+  SceneGraph g = make_demo_scene();
+  const std::string text = save_scene_json(g);
+  const uint64_t revision = g.revision();
+  Result<SceneGraph> other = parse_scene_json(save_scene_json(every_kind_scene(5)));
+  ASSERT_TRUE(other.ok());
+  EXPECT_EQ(save_scene_json(g), text);
+  EXPECT_EQ(g.revision(), revision);
+}
+
+}  // namespace
+}  // namespace dfm::scene
