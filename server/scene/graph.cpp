@@ -254,14 +254,17 @@ Status SceneGraph::check_structure(const std::map<NodeId, Node>& nodes) const {
   }
   // Every node reachable from the root exactly once: no cycles, no orphans.
   size_t reached = 0;
-  std::vector<NodeId> stack{kRootId};
+  std::vector<std::pair<NodeId, size_t>> stack{{kRootId, 0}};
   std::set<NodeId> visited;
   while (!stack.empty()) {
-    const NodeId id = stack.back();
+    const auto [id, depth] = stack.back();
     stack.pop_back();
     if (!visited.insert(id).second) return Status::precondition("the scene graph has a cycle");
+    if (depth > kMaxTreeDepth)
+      return Status::precondition("the tree would be nested more than " + std::to_string(kMaxTreeDepth) +
+                                  " levels deep");
     ++reached;
-    for (NodeId c : get(id)->children) stack.push_back(c);
+    for (NodeId c : get(id)->children) stack.push_back({c, depth + 1});
   }
   if (reached != nodes.size()) return Status::precondition("the scene graph has unreachable nodes (a cycle)");
   return {};
@@ -409,6 +412,7 @@ Status SceneGraph::set_params(NodeId id, const ParamList& params) {
 
 Status SceneGraph::rename(NodeId id, std::string_view name) {
   if (!find(id)) return Status::not_found("node id " + std::to_string(id) + " does not exist");
+  if (is_fixed(id)) return Status::precondition(describe(id) + " is part of every scene and keeps its name");
   if (name.empty()) return Status::invalid("a name must not be empty");
   if (name.size() > kMaxNameLength)
     return Status::invalid("name is longer than " + std::to_string(kMaxNameLength) + " bytes");

@@ -24,6 +24,7 @@ constexpr NodeId kLightingId = 3;
 constexpr NodeId kFirstUserId = 4;
 
 constexpr size_t kMaxNameLength = 128;  // bytes
+constexpr size_t kMaxTreeDepth = 128;   // levels below the root; deeper edits are rejected
 
 struct Node {
   NodeId id = kNoNode;

@@ -12,7 +12,9 @@ namespace {
 
 using nlohmann::json;
 
-constexpr int kMaxDepth = 256;  // deeper trees are refused, not recursed into
+// Deeper files are refused, not recursed into; above the graph's own limit, so every
+// scene the edits can build loads again.
+constexpr int kMaxDepth = int(kMaxTreeDepth) + 8;
 constexpr size_t kMaxNodes = 1000000;
 
 // The double whose shortest decimal form is the float's shortest round-trip form, so
@@ -77,7 +79,7 @@ Status read_param(const ParamSpec& spec, const json& j, std::vector<float>& out)
     } else if (j.is_number()) {
       out.push_back(to_float(j));
     } else {
-      return Status::invalid(std::string(spec.name) + " must be a " + param_type_name(spec.type));
+      return Status::invalid(std::string(spec.name) + " must be of type " + param_type_name(spec.type));
     }
   } else {
     if (!j.is_array() || int(j.size()) != n)
@@ -95,7 +97,8 @@ struct Reader {
   std::map<NodeId, Node> nodes;
 
   Status read(const json& j, NodeId parent, int depth, const std::string& where) {
-    if (depth > kMaxDepth) return Status::invalid(where + ": the tree is nested too deeply");
+    if (depth > kMaxDepth)
+      return Status::invalid("the tree is nested more than " + std::to_string(kMaxDepth) + " levels deep");
     if (nodes.size() >= kMaxNodes) return Status::invalid("too many nodes");
     if (!j.is_object()) return Status::invalid(where + ": a node must be an object");
     for (const auto& [key, value] : j.items())
@@ -106,12 +109,14 @@ struct Reader {
     const uint64_t id64 = j["id"].get<uint64_t>();
     if (id64 == 0 || id64 >= UINT32_MAX) return Status::invalid(where + ": id out of range");
     const NodeId id = NodeId(id64);
-    const std::string here = where + " (id " + std::to_string(id) + ")";
+    // Messages name the node by id (and kind, once known), not by its whole path.
+    std::string here = "node id " + std::to_string(id);
     if (nodes.count(id)) return Status::invalid(here + ": duplicate id");
     if (!j.contains("kind") || !j["kind"].is_string())
       return Status::invalid(here + ": 'kind' must be a string");
     const KindSpec* k = find_kind(j["kind"].get<std::string>());
     if (!k) return Status::invalid(here + ": unknown kind '" + j["kind"].get<std::string>() + "'");
+    here = std::string(k->name) + " (id " + std::to_string(id) + ")";
     if (!j.contains("name") || !j["name"].is_string())
       return Status::invalid(here + ": 'name' must be a string");
     Node n;
@@ -138,7 +143,7 @@ struct Reader {
       if (!c.is_array()) return Status::invalid(here + ": 'children' must be an array");
       int index = 0;
       for (const json& child : c) {
-        Status s = read(child, id, depth + 1, here + " child " + std::to_string(index++));
+        Status s = read(child, id, depth + 1, "child " + std::to_string(index++) + " of " + here);
         if (!s.ok()) return s;
         nodes[id].children.push_back(NodeId(child["id"].get<uint64_t>()));
       }
@@ -170,6 +175,10 @@ Result<SceneGraph> parse_scene_json(std::string_view text) {
   if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||
       j["format"].get<std::string>() != "dfm-scene")
     return Status::invalid("not a scene file: 'format' must be \"dfm-scene\"");
+  for (const auto& [key, value] : j.items())
+    if (key != "format" && key != "version" && key != "next_id" && key != "name_counters" &&
+        key != "render" && key != "root")
+      return Status::invalid("scene file: unknown field '" + key + "'");
   if (!j.contains("version") || !j["version"].is_number_integer())
     return Status::invalid("scene file has no integer 'version'");
   const int version = j["version"].get<int>();
@@ -209,7 +218,8 @@ Result<SceneGraph> parse_scene_json(std::string_view text) {
   if (!s.ok()) return s;
   Result<SceneGraph> g = SceneGraph::from_parts(std::move(reader.nodes), NodeId(j["next_id"].get<uint64_t>()),
                                                 std::move(counters), std::move(render));
-  if (!g.ok()) return Status(Error{g.status().code(), "invalid scene: " + g.status().message()});
+  // Whatever rule the file breaks, for the caller it is a damaged file: invalid input.
+  if (!g.ok()) return Status::invalid("invalid scene: " + g.status().message());
   return g;
 }
 

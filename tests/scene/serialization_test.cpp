@@ -194,7 +194,8 @@ TEST(SceneFile, LoadKeepsIdsNextIdAndCountersAndGrowsTheRevision) {
   const std::string text = save_scene_json(g);
 
   SceneGraph target = make_demo_scene();
-  for (int i = 0; i < 5; ++i) ASSERT_TRUE(target.rename(kLightingId, "Lights " + std::to_string(i)).ok());
+  const NodeId renamed = target.node(kDistanceFieldId).children.front();
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(target.rename(renamed, "Renamed " + std::to_string(i)).ok());
   const uint64_t revision = target.revision();
   const uint64_t topology = target.topology_revision();
   ASSERT_TRUE(load_scene_json(text, &target).ok());
@@ -368,7 +369,7 @@ TEST_F(DamagedFile, BadTopLevelFields) {
   EXPECT_TRUE(fails_json(j, "max_steps must be an integer"));
   j = file;
   j["render"]["epsilon"] = "small";
-  EXPECT_TRUE(fails_json(j, "epsilon must be a float"));
+  EXPECT_TRUE(fails_json(j, "epsilon must be of type float"));
   j = file;
   j["render"] = 3;
   EXPECT_TRUE(fails_json(j, "'render' must be an object"));
@@ -392,7 +393,7 @@ TEST_F(DamagedFile, BadNodeFields) {
   EXPECT_TRUE(fails_json(j, "sphere has no parameter 'diameter'"));
   j = file;
   (*find_node(j["root"], "sphere"))["params"]["radius"] = "big";
-  EXPECT_TRUE(fails_json(j, "radius must be a float"));
+  EXPECT_TRUE(fails_json(j, "radius must be of type float"));
   j = file;
   (*find_node(j["root"], "sphere"))["params"]["color"] = 0.5;
   EXPECT_TRUE(fails_json(j, "color must be an array of 3 numbers"));
@@ -404,13 +405,13 @@ TEST_F(DamagedFile, BadNodeFields) {
   EXPECT_TRUE(fails_json(j, "color must hold numbers"));
   j = file;
   (*find_node(j["root"], "box"))["params"]["exact"] = "yes";
-  EXPECT_TRUE(fails_json(j, "exact must be a bool"));
+  EXPECT_TRUE(fails_json(j, "exact must be of type bool"));
   j = file;
   (*find_node(j["root"], "box"))["params"]["exact"] = 0.5;
   EXPECT_TRUE(fails_json(j, "exact must be 0 or 1"));
   j = file;
   (*find_node(j["root"], "point_light"))["params"]["shadow"] = true;
-  EXPECT_TRUE(fails_json(j, "shadow must be a"));
+  EXPECT_TRUE(fails_json(j, "shadow must be of type int"));
   j = file;
   (*find_node(j["root"], "point_light"))["params"]["shadow"] = 1.5;
   EXPECT_TRUE(fails_json(j, "shadow must be an integer"));
@@ -539,11 +540,27 @@ TEST_F(DamagedFile, BrokenSceneRules) {
 }
 
 TEST_F(DamagedFile, NestedTooDeeply) {
-  // The graph itself allows any depth; files are read without unbounded recursion.
+  // The edits refuse trees deeper than kMaxTreeDepth...
   SceneGraph deep;
   NodeId inner = must_add(deep, NodeKind::kSphere);
-  for (int i = 0; i < 300; ++i) inner = must_add(deep, NodeKind::kUnion, {}, {inner});
-  EXPECT_TRUE(fails(save_scene_json(deep), "nested too deeply"));
+  for (size_t i = 0; i + 2 < kMaxTreeDepth; ++i) inner = must_add(deep, NodeKind::kUnion, {}, {inner});
+  const std::string before = save_scene_json(deep);
+  const auto too_deep = deep.add_node({NodeKind::kUnion, kNoNode, -1, "", {}, {inner}});
+  ASSERT_FALSE(too_deep.ok());
+  EXPECT_NE(too_deep.status().message().find("levels deep"), std::string::npos) << too_deep.status().message();
+  EXPECT_EQ(save_scene_json(deep), before);
+  // ...the deepest tree they allow loads again...
+  SceneGraph reloaded;
+  ASSERT_TRUE(load_scene_json(before, &reloaded).ok());
+  EXPECT_EQ(save_scene_json(reloaded), before);
+  // ...and a file nested far deeper is refused without unbounded recursion.
+  json node = {{"id", 4}, {"kind", "sphere"}, {"name", "S"}};
+  for (int i = 0; i < 400; ++i)
+    node = {{"id", 5 + i}, {"kind", "union"}, {"name", "U"}, {"children", json::array({node})}};
+  json file = json::parse(save_scene_json(SceneGraph()));
+  file["root"]["children"][0]["children"] = json::array({node});
+  file["next_id"] = 1000;
+  EXPECT_TRUE(fails(file.dump(), "levels deep"));
   // A moderately deep tree is fine.
   SceneGraph ok;
   inner = must_add(ok, NodeKind::kSphere);
