@@ -56,10 +56,11 @@ vec3 estimate_normal(vec3 p) {
 }
 
 // Shadow ray toward a light at distance `dist` (§4.6.1). mode 1: hard, 1 or 0.
-// mode 2: soft (§4.6.2): the smallest k * d / t along the ray, smoothstepped. Two
-// refinements against the banding that plain sampling shows near silhouettes: d is
-// corrected by the previous sample (the closest approach between two samples, after
-// Quilez's improved soft shadows), and steps are capped so no near pass is stepped over.
+// mode 2: soft (§4.6.2): the smallest k * d / t along the ray, smoothstepped. Against the
+// banding that plain sampling shows near silhouettes, d is corrected by the previous
+// sample to the closest approach between two samples (after Quilez's improved soft
+// shadows). Capping the step length as well removed a little more banding but cost 45%
+// of the frame time on the demo scene (bench/frame_bench), so steps are not capped.
 float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
   float t = 20.0 * u_epsilon;  // start off the surface, or every point shadows itself
   float lit = 1.0;
@@ -74,7 +75,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
       lit = min(lit, k * closest / max(t - y, 1e-6));
       previous = d;
     }
-    t += clamp(d * u_step_factor, u_epsilon, 0.25 * dist / 8.0 + 0.05);
+    t += max(d * u_step_factor, u_epsilon);
   }
   return mode == 2 ? smoothstep(0.0, 1.0, lit) : 1.0;
 }
