@@ -20,6 +20,16 @@ double ms_since(Clock::time_point start) {
 constexpr int kMaxFrameSide = 8192;
 constexpr GLuint kParamBinding = 0;
 
+// False with "GL error 0x0505 while <what>" when the context has recorded an error.
+bool check_gl_error(GlApi& gl, const char* what, std::string* error) {
+  const GLenum e = gl.GetError();
+  if (e == GL_NO_ERROR) return true;
+  char code[16];
+  std::snprintf(code, sizeof code, "0x%04x", unsigned(e));
+  *error = std::string("GL error ") + code + " while " + what;
+  return false;
+}
+
 struct Program {
   GLuint id = 0;
   // Uniform locations, resolved once per link.
@@ -332,12 +342,7 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
     std::copy_n(ids.begin() + long(src), width, frame->ids.begin() + long(dst));
     std::copy_n(depth.begin() + long(src), width, frame->depth.begin() + long(dst));
   }
-  const GLenum err = gl.GetError();
-  if (err != GL_NO_ERROR) {
-    *error = "GL error 0x" + [](GLenum e) { char b[16]; std::snprintf(b, sizeof b, "%04x", e); return std::string(b); }(err) +
-             " while rendering";
-    return false;
-  }
+  if (!check_gl_error(gl, "rendering", error)) return false;
   return true;
 }
 
@@ -396,7 +401,7 @@ bool Renderer::probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2
   gl.DeleteTextures(2, tex);
   out->resize(points.size());
   for (size_t i = 0; i < points.size(); ++i) (*out)[i] = glm::vec2(result[i * 4], result[i * 4 + 1]);
-  return gl.GetError() == GL_NO_ERROR || (*error = "GL error while probing", false);
+  return check_gl_error(gl, "probing", error);
 }
 
 }  // namespace dfm::render

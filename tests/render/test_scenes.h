@@ -8,6 +8,7 @@
 
 #include "render/renderer.h"
 #include "scene/graph.h"
+#include "scene/scene_test_util.h"
 
 namespace dfm::render::testing {
 
@@ -31,9 +32,7 @@ inline std::unique_ptr<Renderer> make_renderer(BackendKind kind) {
 
 inline scene::NodeId add(scene::SceneGraph& g, scene::NodeKind kind, scene::ParamList params,
                          std::vector<scene::NodeId> adopt = {}, scene::NodeId parent = scene::kNoNode) {
-  auto r = g.add_node({kind, parent, -1, "", std::move(params), std::move(adopt)});
-  EXPECT_TRUE(r.ok()) << r.status().message();
-  return r.ok() ? r.value() : scene::kNoNode;
+  return scene::test_util::must_add(g, kind, std::move(params), std::move(adopt), parent);
 }
 
 inline scene::NodeId rigid(scene::SceneGraph& g, glm::vec3 t, glm::vec4 q, scene::NodeId child) {

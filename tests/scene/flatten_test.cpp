@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "scene/scene_test_util.h"
+
 #include "scene/demo_scene.h"
 #include "scene/flatten.h"
 #include "scene/graph.h"
@@ -27,17 +29,7 @@ using sdf::evaluate_distance;
 
 const float kHalf = std::sqrt(0.5f);  // sin 45° = cos 45°
 
-NodeId must_add(SceneGraph& g, NodeKind kind, ParamList params = {}, std::vector<NodeId> adopt = {},
-                NodeId parent = kNoNode) {
-  AddNodeRequest r;
-  r.kind = kind;
-  r.parent = parent;
-  r.params = std::move(params);
-  r.adopt = std::move(adopt);
-  Result<NodeId> id = g.add_node(r);
-  EXPECT_TRUE(id.ok()) << (id.ok() ? "" : id.status().message());
-  return id.ok() ? id.value() : kNoNode;
-}
+using test_util::must_add;
 
 float dist(const SceneGraph& g, vec3 p) { return evaluate_distance(flatten_scene(g).program, p).distance; }
 

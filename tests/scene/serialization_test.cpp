@@ -11,6 +11,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "scene/scene_test_util.h"
 #include <nlohmann/json.hpp>
 
 #include "scene/demo_scene.h"
@@ -22,17 +24,7 @@ namespace {
 
 using nlohmann::json;
 
-NodeId must_add(SceneGraph& g, NodeKind kind, ParamList params = {}, std::vector<NodeId> adopt = {},
-                NodeId parent = kNoNode) {
-  AddNodeRequest r;
-  r.kind = kind;
-  r.parent = parent;
-  r.params = std::move(params);
-  r.adopt = std::move(adopt);
-  Result<NodeId> id = g.add_node(r);
-  EXPECT_TRUE(id.ok()) << (id.ok() ? "" : id.status().message());
-  return id.ok() ? id.value() : kNoNode;
-}
+using test_util::must_add;
 
 bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
