@@ -5,6 +5,9 @@
 //
 //   build/bench/frame_bench [--frames N] [--backend B] [--hand FILE] [--dump]
 // --hand times another hand-written scene function; --dump prints the generated one.
+// Compile times are the slowest link seen; drivers that compile lazily (llvmpipe) pay
+// the rest at the first draw, reported as "first frame". Run with
+// MESA_SHADER_CACHE_DISABLE=true for cold figures: Mesa caches compiled shaders on disk.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -93,7 +96,7 @@ int main(int argc, char** argv) {
   struct Size { int w, h; };
   for (Size size : {Size{640, 480}, Size{1280, 720}}) {
     std::vector<double> times[3];
-    double compile[3] = {0, 0, 0};
+    double compile[3] = {0, 0, 0}, first_frame[3] = {0, 0, 0};
     const dfm::render::ProgramSources* programs[3] = {&generated, &hand, &specialized};
     const char* names[3] = {"generated   ", "hand-written", "specialized "};
     // Interleave the programs in rounds of 3 frames so drift (other load on the machine)
@@ -111,6 +114,7 @@ int main(int argc, char** argv) {
         dfm::render::Frame frame;
         // The first frame after a link pays the driver's lazy code generation; not timed.
         renderer->render(camera, settings, size.w, size.h, &frame, &error);
+        first_frame[which] = std::max(first_frame[which], frame.render_ms);
         for (int k = 0; k < 3; ++k) {
           if (!renderer->render(camera, settings, size.w, size.h, &frame, &error)) {
             std::fprintf(stderr, "%s\n", error.c_str());
@@ -122,8 +126,10 @@ int main(int argc, char** argv) {
     }
     for (int which = 0; which < 3; ++which) {
       const double m = median(times[which]);
-      std::printf("%4dx%-4d %s median %8.2f ms (%5.1f fps) over %zu frames | compile+link %.1f ms\n",
-                  size.w, size.h, names[which], m, 1000.0 / m, times[which].size(), compile[which]);
+      std::printf("%4dx%-4d %s median %8.2f ms (%5.1f fps) over %zu frames | compile+link %.1f ms,"
+                  " first frame %.1f ms\n",
+                  size.w, size.h, names[which], m, 1000.0 / m, times[which].size(), compile[which],
+                  first_frame[which]);
     }
     std::printf("%4dx%-4d ratio generated / hand-written = %.3f; specialized / hand-written = %.3f\n",
                 size.w, size.h, median(times[0]) / median(times[1]), median(times[2]) / median(times[1]));
