@@ -74,6 +74,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
       float closest = sqrt(max(d * d - y * y, 0.0));
       lit = min(lit, k * closest / max(t - y, 1e-6));
       previous = d;
+      if (lit < 1e-3) return 0.0;  // lit only decreases; smoothstep(0, 1, 1e-3) is 3e-6
     }
     t += max(d * u_step_factor, u_epsilon);
   }
