@@ -5,6 +5,7 @@ add_library(dfm_scene STATIC
   serialization.cpp
   camera.cpp
   flatten.cpp
-  demo_scene.cpp)
+  demo_scene.cpp
+  history.cpp)
 target_include_directories(dfm_scene PUBLIC "${PROJECT_SOURCE_DIR}/server")
 target_link_libraries(dfm_scene PUBLIC dfm_sdf glm::glm PRIVATE dfm_warnings nlohmann_json::nlohmann_json)

@@ -449,9 +449,20 @@ Status SceneGraph::move_node(NodeId id, NodeId new_parent, int index) {
   return {};
 }
 
+bool SceneGraph::same_topology(const SceneGraph& other) const {
+  if (nodes_.size() != other.nodes_.size()) return false;
+  for (auto a = nodes_.begin(), b = other.nodes_.begin(); a != nodes_.end(); ++a, ++b)
+    if (a->first != b->first || a->second.kind != b->second.kind ||
+        a->second.parent != b->second.parent || a->second.children != b->second.children)
+      return false;
+  return true;
+}
+
 void SceneGraph::replace_with(SceneGraph other) {
   const uint64_t revision = std::max(revision_, other.revision_) + 1;
-  const uint64_t topology = std::max(topology_revision_, other.topology_revision_) + 1;
+  const bool same = same_topology(other);
+  const uint64_t topology = same ? topology_revision_
+                                 : std::max(topology_revision_, other.topology_revision_) + 1;
   *this = std::move(other);
   revision_ = revision;
   topology_revision_ = topology;

@@ -4,6 +4,7 @@
 // names the rule and leaves the graph exactly as it was.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -70,8 +71,14 @@ class SceneGraph {
   Status move_node(NodeId id, NodeId new_parent, int index);
   // Sets some ray-marching settings (render_setting_specs()); all or none.
   Status set_render_settings(const ParamList& settings);
-  // Replaces the whole scene by `other` (a loaded file); the revision keeps growing.
+  // Replaces the whole scene by `other` (a loaded file, an undo step); the revision keeps
+  // growing, and so does the topology revision unless `other` has the same tree shape and
+  // kinds (same_topology), so that undoing a parameter edit never recompiles.
   void replace_with(SceneGraph other);
+  // Never hands out ids below `next` again (undo keeps ids unique over the scene's life).
+  void reserve_ids_below(NodeId next) { next_id_ = std::max(next_id_, next); }
+  // True when both graphs have the same ids, kinds, parents and child order.
+  bool same_topology(const SceneGraph& other) const;
 
   // -- queries --
   const Node* find(NodeId id) const;
