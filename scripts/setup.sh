@@ -13,6 +13,7 @@ DFM_PACKAGES=(
   libglm-dev                         # vector math; also the C++ side of the GLSL library
   nlohmann-json3-dev                 # scene files
   libstb-dev                         # PNG encode/decode
+  libturbojpeg0-dev                  # JPEG encoding of interactive frames
   libgl-dev libegl-dev               # GL core headers (glcorearb.h), EGL
   libegl1-mesa-dev libegl-mesa0      # Mesa's EGL: device and surfaceless platforms
   libgl1-mesa-dri                    # llvmpipe, the software renderer without a GPU

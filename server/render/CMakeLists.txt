@@ -20,4 +20,4 @@ add_library(dfm_render STATIC
   renderer.cpp
   image_io.cpp)
 target_include_directories(dfm_render PUBLIC "${PROJECT_SOURCE_DIR}/server")
-target_link_libraries(dfm_render PUBLIC dfm_gl dfm_codegen PRIVATE dfm_warnings PkgConfig::STB dfm_shader_sources)
+target_link_libraries(dfm_render PUBLIC dfm_gl dfm_codegen PRIVATE dfm_warnings PkgConfig::STB PkgConfig::TURBOJPEG dfm_shader_sources)

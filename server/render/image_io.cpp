@@ -2,6 +2,8 @@
 
 #include <fstream>
 
+#include <turbojpeg.h>
+
 #include <stb_image.h>
 #include <stb_image_write.h>
 
@@ -25,6 +27,58 @@ std::vector<uint8_t> encode_png(const Image& image) {
                               image.pixels.data(), image.width * image.channels))
     out.clear();
   return out;
+}
+
+std::vector<uint8_t> encode_jpeg(const Image& image, int quality, std::string* error) {
+  if (image.width <= 0 || image.height <= 0 || (image.channels != 3 && image.channels != 4) ||
+      image.pixels.size() != size_t(image.width) * size_t(image.height) * size_t(image.channels)) {
+    *error = "not an 8-bit RGB or RGBA image";
+    return {};
+  }
+  if (quality < 1 || quality > 100) {
+    *error = "JPEG quality must be in [1, 100], got " + std::to_string(quality);
+    return {};
+  }
+  tjhandle handle = tjInitCompress();
+  if (!handle) {
+    *error = std::string("tjInitCompress: ") + tjGetErrorStr2(nullptr);
+    return {};
+  }
+  unsigned char* out = nullptr;
+  unsigned long size = 0;
+  const int format = image.channels == 4 ? TJPF_RGBA : TJPF_RGB;
+  const int subsampling = quality >= 90 ? TJSAMP_444 : TJSAMP_420;
+  const int rc = tjCompress2(handle, image.pixels.data(), image.width, image.width * image.channels,
+                             image.height, format, &out, &size, subsampling, quality, TJFLAG_FASTDCT);
+  std::vector<uint8_t> jpeg;
+  if (rc == 0) {
+    jpeg.assign(out, out + size);
+  } else {
+    *error = std::string("tjCompress2: ") + tjGetErrorStr2(handle);
+  }
+  tjFree(out);
+  tjDestroy(handle);
+  return jpeg;
+}
+
+bool decode_jpeg(const std::vector<uint8_t>& jpeg, Image* image, std::string* error) {
+  tjhandle handle = tjInitDecompress();
+  if (!handle) {
+    *error = std::string("tjInitDecompress: ") + tjGetErrorStr2(nullptr);
+    return false;
+  }
+  int w = 0, h = 0, subsampling = 0, colorspace = 0;
+  bool ok = tjDecompressHeader3(handle, jpeg.data(), jpeg.size(), &w, &h, &subsampling, &colorspace) == 0;
+  if (ok) {
+    image->width = w;
+    image->height = h;
+    image->channels = 3;
+    image->pixels.assign(size_t(w) * size_t(h) * 3, 0);
+    ok = tjDecompress2(handle, jpeg.data(), jpeg.size(), image->pixels.data(), w, w * 3, h, TJPF_RGB, 0) == 0;
+  }
+  if (!ok) *error = std::string("not a readable JPEG: ") + tjGetErrorStr2(handle);
+  tjDestroy(handle);
+  return ok;
 }
 
 bool write_png(const std::string& path, const Image& image, std::string* error) {

@@ -1,7 +1,10 @@
 // dfm-render: renders one frame of a scene file (or the built-in demo scene) to a PNG,
 // without a server (DESIGN.md "Contracts").
 #include <chrono>
+#include <cctype>
 #include <cmath>
+#include <cstring>
+#include <vector>
 #include <locale>
 #include <cstdio>
 #include <cstdlib>
@@ -19,12 +22,12 @@ namespace {
 
 void usage(FILE* out) {
   std::fprintf(out,
-               "usage: dfm-render [SCENE.json] -o OUT.png [--width W] [--height H]\n"
+               "usage: dfm-render [SCENE.json] -o OUT.png|OUT.jpg [--width W] [--height H]\n"
                "                  [--backend auto|egl|egl-device|egl-surfaceless|osmesa]\n"
                "                  [--camera EX,EY,EZ,TX,TY,TZ[,FOV]]\n"
                "Renders one frame. Without SCENE.json, renders the built-in demo scene\n"
                "(the five primitives of Fig. 3.4 on a ground plane).\n"
-               "  -o, --output FILE  PNG to write (required)\n"
+               "  -o, --output FILE  image to write (required): PNG, or JPEG for .jpg/.jpeg\n"
                "  --width W          image width in pixels (default 640)\n"
                "  --height H         image height in pixels (default 480)\n"
                "  --backend B        GL backend (default auto: EGL device, EGL surfaceless, OSMesa)\n"
@@ -59,6 +62,25 @@ bool parse_camera(const std::string& text, dfm::scene::Camera* camera) {
     camera->fov_y_degrees = v[6];
   }
   return true;
+}
+
+bool ends_with(const std::string& s, const char* suffix) {
+  const size_t n = std::strlen(suffix);
+  if (s.size() < n) return false;
+  for (size_t i = 0; i < n; ++i)
+    if (std::tolower(static_cast<unsigned char>(s[s.size() - n + i])) != suffix[i]) return false;
+  return true;
+}
+
+// PNG, or JPEG (quality 92) when the name ends in .jpg or .jpeg.
+bool write_image(const std::string& path, const dfm::render::Image& image, std::string* error) {
+  if (!ends_with(path, ".jpg") && !ends_with(path, ".jpeg")) return dfm::render::write_png(path, image, error);
+  const std::vector<uint8_t> jpeg = dfm::render::encode_jpeg(image, 92, error);
+  if (jpeg.empty()) return false;
+  std::ofstream f(path, std::ios::binary);
+  f.write(reinterpret_cast<const char*>(jpeg.data()), std::streamsize(jpeg.size()));
+  if (!f) *error = "could not write " + path;
+  return bool(f);
 }
 
 }  // namespace
@@ -163,7 +185,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   dfm::render::Image image{frame.width, frame.height, 4, frame.rgba};
-  if (!dfm::render::write_png(output, image, &error)) {
+  if (!write_image(output, image, &error)) {
     std::fprintf(stderr, "dfm-render: %s\n", error.c_str());
     return 1;
   }

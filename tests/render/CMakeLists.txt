@@ -6,3 +6,4 @@ dfm_add_test(golden_image_test SOURCES golden_image_test.cpp LIBS dfm_render dfm
 dfm_add_test(dfm_render_cli_test SOURCES dfm_render_cli_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 target_compile_definitions(dfm_render_cli_test PRIVATE DFM_RENDER_BINARY="$<TARGET_FILE:dfm-render>")
 add_dependencies(dfm_render_cli_test dfm-render)
+dfm_add_test(image_io_test SOURCES image_io_test.cpp LIBS dfm_render LABELS pure)

@@ -3,6 +3,8 @@
 
 #include <cstdio>
 #include <fstream>
+#include <iterator>
+#include <vector>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -58,6 +60,20 @@ TEST(DfmRenderCli, RendersASceneFile) {
   std::string error;
   ASSERT_TRUE(dfm::render::read_image_rgb(png, &img, &error)) << error;
   EXPECT_EQ(img.width, 40);
+}
+
+TEST(DfmRenderCli, WritesJpegForJpgNames) {
+  const std::string jpg = kOut + "/cli_demo.jpg";
+  std::remove(jpg.c_str());
+  const ProcessResult r = run_cli("-o " + jpg + " --width 64 --height 48");
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream f(jpg, std::ios::binary);
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  dfm::render::Image img;
+  std::string error;
+  ASSERT_TRUE(dfm::render::decode_jpeg(bytes, &img, &error)) << error;
+  EXPECT_EQ(img.width, 64);
+  EXPECT_EQ(img.height, 48);
 }
 
 TEST(DfmRenderCli, BadInputIsAClearErrorAndWritesNothing) {
