@@ -323,24 +323,24 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   frame->width = width;
   frame->height = height;
   const size_t n = size_t(width) * size_t(height);
-  std::vector<uint8_t> rgba(n * 4);
-  std::vector<uint32_t> ids(n);
-  std::vector<float> depth(n);
-  gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
-  gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-  gl.ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
-  gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
-  gl.ReadPixels(0, 0, width, height, GL_RED_INTEGER, GL_UNSIGNED_INT, ids.data());
-  gl.ReadPixels(0, 0, width, height, GL_DEPTH_COMPONENT, GL_FLOAT, depth.data());
-  // GL rows run bottom-up; frames are top row first.
-  frame->rgba.resize(n * 4);
+  frame->rgba.resize(n * 4);  // reuses the caller's buffers frame after frame
   frame->ids.resize(n);
   frame->depth.resize(n);
-  for (int y = 0; y < height; ++y) {
-    const size_t src = size_t(height - 1 - y) * size_t(width), dst = size_t(y) * size_t(width);
-    std::copy_n(rgba.begin() + long(src * 4), size_t(width) * 4, frame->rgba.begin() + long(dst * 4));
-    std::copy_n(ids.begin() + long(src), width, frame->ids.begin() + long(dst));
-    std::copy_n(depth.begin() + long(src), width, frame->depth.begin() + long(dst));
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+  gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+  gl.ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, frame->rgba.data());
+  gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
+  gl.ReadPixels(0, 0, width, height, GL_RED_INTEGER, GL_UNSIGNED_INT, frame->ids.data());
+  gl.ReadPixels(0, 0, width, height, GL_DEPTH_COMPONENT, GL_FLOAT, frame->depth.data());
+  // GL rows run bottom-up; frames are top row first: flip in place.
+  for (int y = 0; y < height / 2; ++y) {
+    const size_t a = size_t(y) * size_t(width), b = size_t(height - 1 - y) * size_t(width);
+    std::swap_ranges(frame->rgba.begin() + long(a * 4), frame->rgba.begin() + long((a + size_t(width)) * 4),
+                     frame->rgba.begin() + long(b * 4));
+    std::swap_ranges(frame->ids.begin() + long(a), frame->ids.begin() + long(a + size_t(width)),
+                     frame->ids.begin() + long(b));
+    std::swap_ranges(frame->depth.begin() + long(a), frame->depth.begin() + long(a + size_t(width)),
+                     frame->depth.begin() + long(b));
   }
   if (!check_gl_error(gl, "rendering", error)) return false;
   return true;
