@@ -111,6 +111,9 @@ const char* leaf_function(OpCode op) {
     case OpCode::kCylinder: return "sd_cylinder";
     case OpCode::kCone: return "sd_cone";
     case OpCode::kTorus: return "sd_torus";
+    case OpCode::kCapsule: return "sd_capsule";
+    case OpCode::kRoundedBox: return "sd_rounded_box";
+    case OpCode::kHexPrism: return "sd_hex_prism";
     default: return nullptr;
   }
 }
@@ -120,8 +123,8 @@ std::string leaf_arguments(OpCode op, uint32_t slot) {
   switch (op) {
     case OpCode::kSphere: return p + ".x";
     case OpCode::kPlane: return p + ".xyz, " + p + ".w";
-    case OpCode::kBox: return p + ".xyz, " + p + ".w";
-    default: return p + ".x, " + p + ".y";  // cylinder, cone, torus
+    case OpCode::kBox: case OpCode::kRoundedBox: return p + ".xyz, " + p + ".w";
+    default: return p + ".x, " + p + ".y";  // cylinder, cone, torus, capsule, hex prism
   }
 }
 
@@ -129,7 +132,13 @@ const char* fold_function(OpCode op) {
   switch (op) {
     case OpCode::kUnion: return "op_union";
     case OpCode::kIntersection: return "op_intersection";
-    default: return "op_difference";
+    case OpCode::kDifference: return "op_difference";
+    case OpCode::kSmoothUnion: return "op_smooth_union";
+    case OpCode::kSmoothIntersection: return "op_smooth_intersection";
+    case OpCode::kSmoothDifference: return "op_smooth_difference";
+    case OpCode::kChamferUnion: return "op_chamfer_union";
+    case OpCode::kChamferIntersection: return "op_chamfer_intersection";
+    default: return "op_chamfer_difference";
   }
 }
 
@@ -143,43 +152,64 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
   uint32_t pd = 0, hd = 0;  // index of the current point, number of hits
   for (const Instruction& ins : prog.code) {
     const std::string p = "p" + num(pd);
+    if (is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
+      out += "  h" + num(hd) + " = vec2(" + leaf_function(ins.op) + "(" + p + ", " +
+             leaf_arguments(ins.op, ins.slot) + "), " + num(ins.arg) + ".0);\n";
+      ++hd;
+      continue;
+    }
+    if (is_fold(ins.op)) {
+      hd -= ins.arg;
+      const std::string base = "h" + num(hd);
+      const std::string radius = slots_read(ins.op) ? ", " + param(ins.slot) + ".x" : "";
+      for (uint32_t k = 1; k < ins.arg; ++k)
+        out += "  " + base + " = " + fold_function(ins.op) + "(" + base + ", h" + num(hd + k) + radius + ");\n";
+      ++hd;
+      continue;
+    }
+    const std::string next = "  p" + num(pd + 1) + " = ";
+    const std::string top = "h" + num(hd ? hd - 1 : 0);
     switch (ins.op) {
-      case OpCode::kSphere: case OpCode::kPlane: case OpCode::kBox:
-      case OpCode::kCylinder: case OpCode::kCone: case OpCode::kTorus:
-        out += "  h" + num(hd) + " = vec2(" + leaf_function(ins.op) + "(" + p + ", " +
-               leaf_arguments(ins.op, ins.slot) + "), " + num(ins.arg) + ".0);\n";
-        ++hd;
-        break;
       case OpCode::kEmpty:
         out += "  h" + num(hd) + " = vec2(1.0e20, -1.0);\n";
         ++hd;
         break;
       case OpCode::kPushRigid:
-        out += "  p" + num(pd + 1) + " = tr_rigid_inverse(" + p + ", " + param(ins.slot) + ", " +
-               param(ins.slot + 1) + ", " + param(ins.slot + 2) + ");\n";
+        out += next + "tr_rigid_inverse(" + p + ", " + param(ins.slot) + ", " + param(ins.slot + 1) +
+               ", " + param(ins.slot + 2) + ");\n";
         ++pd;
         break;
       case OpCode::kPushScale:
-        out += "  p" + num(pd + 1) + " = tr_scale_point(" + p + ", " + param(ins.slot) + ".xyz);\n";
+        out += next + "tr_scale_point(" + p + ", " + param(ins.slot) + ".xyz);\n";
         ++pd;
         break;
-      case OpCode::kPopRigid:
+      case OpCode::kPushRepeat:
+        out += next + "tr_repeat(" + p + ", " + param(ins.slot) + ".xyz);\n";
+        ++pd;
+        break;
+      case OpCode::kPushRepeatFinite:
+        out += next + "tr_repeat_finite(" + p + ", " + param(ins.slot) + ".xyz, " + param(ins.slot + 1) + ".xyz);\n";
+        ++pd;
+        break;
+      case OpCode::kPushMirror:
+        out += next + "tr_mirror(" + p + ", " + param(ins.slot) + ".xyz);\n";
+        ++pd;
+        break;
+      case OpCode::kPopPoint:
         --pd;
         break;
-      case OpCode::kPopScale: {
+      case OpCode::kPopScale:
         --pd;
-        const std::string h = "h" + num(hd - 1);
-        out += "  " + h + " = tr_scale_distance(" + h + ", " + param(ins.slot) + ".w);\n";
+        out += "  " + top + " = tr_scale_distance(" + top + ", " + param(ins.slot) + ".w);\n";
         break;
-      }
-      case OpCode::kUnion: case OpCode::kIntersection: case OpCode::kDifference: {
-        hd -= ins.arg;
-        const std::string base = "h" + num(hd);
-        for (uint32_t k = 1; k < ins.arg; ++k)
-          out += "  " + base + " = " + fold_function(ins.op) + "(" + base + ", h" + num(hd + k) + ");\n";
-        ++hd;
+      case OpCode::kDilate:
+        out += "  " + top + " = op_dilate(" + top + ", " + param(ins.slot) + ".x);\n";
         break;
-      }
+      case OpCode::kShell:
+        out += "  " + top + " = op_shell(" + top + ", " + param(ins.slot) + ".x);\n";
+        break;
+      default:
+        break;
     }
   }
   out += "  return h0;\n}\n";

@@ -90,6 +90,31 @@ std::vector<KindSpec> build_catalogue() {
                 length_param("inner_radius", 0.25f, "radius ri of the revolving circle"),
                 color_param(0.7f, 0.35f, 0.8f)},
                0, 0, E::kExact, nullptr, 1, "eq. 3.7"});
+  k.push_back({NodeKind::kCapsule, "capsule", "Capsule", C::kPrimitive,
+               {length_param("radius", 0.3f, "radius r"),
+                length_param("height", 1.0f, "length of the axis segment, centred, along y"),
+                color_param(0.35f, 0.7f, 0.75f)},
+               0, 0, E::kExact, nullptr, 1, "segment thickened by r"});
+  k.push_back({NodeKind::kRoundedBox,
+               "rounded_box",
+               "Rounded Box",
+               C::kPrimitive,
+               {{"size", ParamType::kVec3, {1, 1, 1, 0}, kMinLength, kMaxLength,
+                 "width, height, depth (full extents)"},
+                {"radius", ParamType::kFloat, {0.1f, 0, 0, 0}, 0.0f, kMaxLength,
+                 "edge radius, at most half the smallest extent"},
+                color_param(0.4f, 0.6f, 0.9f)},
+               0,
+               0,
+               E::kExact,
+               nullptr,
+               1,
+               "eq. 3.3 dilated (§3.7.5)"});
+  k.push_back({NodeKind::kHexPrism, "hex_prism", "Hexagonal Prism", C::kPrimitive,
+               {length_param("radius", 0.5f, "distance from the axis to a side face (apothem)"),
+                length_param("height", 1.0f, "height, centred on the origin, along y"),
+                color_param(0.8f, 0.5f, 0.3f)},
+               0, 0, E::kExact, nullptr, 1, "hexagon extruded along y"});
   k.push_back({NodeKind::kRigidTransform,
                "rigid_transform",
                "Transform",
@@ -128,12 +153,55 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1,
                "eq. 3.12, eq. 3.13"});
+  k.push_back({NodeKind::kRepeat, "repeat", "Repeat", C::kTransform,
+               {{"period", ParamType::kVec3, {2, 2, 2, 0}, 0.0f, kMaxLength,
+                 "cell size per axis; 0 leaves that axis unrepeated"}},
+               1, -1, E::kBound, nullptr, 1, "§3.7.4 (exact while the child fits its cell)"});
+  k.push_back({NodeKind::kRepeatFinite,
+               "repeat_finite",
+               "Repeat Finite",
+               C::kTransform,
+               {{"period", ParamType::kVec3, {2, 2, 2, 0}, kMinLength, kMaxLength,
+                 "spacing of the copies per axis"},
+                {"count", ParamType::kVec3, {3, 1, 3, 0}, 1.0f, 1000.0f,
+                 "number of copies per axis (integers), centred on the origin"}},
+               1,
+               -1,
+               E::kBound,
+               nullptr,
+               1,
+               "§3.7.4, finite"});
+  k.push_back({NodeKind::kMirror, "mirror", "Mirror", C::kTransform,
+               {{"axes", ParamType::kVec3, {1, 0, 0, 0}, 0.0f, 1.0f,
+                 "per axis 1 mirrors the positive half onto the negative, 0 leaves it"}},
+               1, -1, E::kBound, nullptr, 1, "symmetry by abs() per axis"});
   k.push_back({NodeKind::kUnion, "union", "Union", C::kOperator, {}, 1, -1, E::kBound, nullptr,
                1, "eq. 3.15"});
   k.push_back({NodeKind::kIntersection, "intersection", "Intersection", C::kOperator, {}, 2, -1,
                E::kBound, nullptr, 1, "eq. 3.16"});
   k.push_back({NodeKind::kDifference, "difference", "Difference", C::kOperator, {}, 2, -1,
                E::kBound, nullptr, 1, "eq. 3.17 (first child minus the rest)"});
+  const ParamSpec blend{"radius", ParamType::kFloat, {0.25f, 0, 0, 0}, kMinLength, kMaxLength,
+                        "blend radius k: the width of the fillet or bevel"};
+  k.push_back({NodeKind::kSmoothUnion, "smooth_union", "Smooth Union", C::kOperator, {blend}, 2, -1,
+               E::kBound, nullptr, 1, "polynomial smooth minimum"});
+  k.push_back({NodeKind::kSmoothIntersection, "smooth_intersection", "Smooth Intersection",
+               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, 1, "polynomial smooth maximum"});
+  k.push_back({NodeKind::kSmoothDifference, "smooth_difference", "Smooth Difference", C::kOperator,
+               {blend}, 2, -1, E::kBound, nullptr, 1, "first child minus the rest, smoothed"});
+  k.push_back({NodeKind::kChamferUnion, "chamfer_union", "Chamfer Union", C::kOperator, {blend}, 2,
+               -1, E::kBound, nullptr, 1, "union with a 45-degree bevel"});
+  k.push_back({NodeKind::kChamferIntersection, "chamfer_intersection", "Chamfer Intersection",
+               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, 1, "intersection with a bevel"});
+  k.push_back({NodeKind::kChamferDifference, "chamfer_difference", "Chamfer Difference",
+               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, 1, "difference with a bevel"});
+  k.push_back({NodeKind::kDilate, "dilate", "Dilate", C::kOperator,
+               {{"radius", ParamType::kFloat, {0.1f, 0, 0, 0}, -kMaxLength, kMaxLength,
+                 "dilation by a sphere of this radius; negative erodes"}},
+               1, -1, E::kBound, nullptr, 1, "§3.7.5"});
+  k.push_back({NodeKind::kShell, "shell", "Shell", C::kOperator,
+               {length_param("thickness", 0.05f, "thickness of the hollow skin")}, 1, -1, E::kBound,
+               nullptr, 1, "onion: abs(d) - thickness / 2"});
   k.push_back({NodeKind::kPointLight,
                "point_light",
                "Point Light",

@@ -17,12 +17,16 @@ using sdf::OpCode;
 
 uint32_t slot_count(NodeKind kind) {
   switch (kind) {
-    case NodeKind::kSphere: case NodeKind::kPlane: case NodeKind::kBox:
-    case NodeKind::kCylinder: case NodeKind::kCone: case NodeKind::kTorus:
-      return 2;  // geometry, colour
     case NodeKind::kRigidTransform: return 3;
-    case NodeKind::kUniformScale: case NodeKind::kScale: return 1;
-    default: return 0;
+    case NodeKind::kRepeatFinite: return 2;
+    case NodeKind::kUniformScale: case NodeKind::kScale: case NodeKind::kRepeat:
+    case NodeKind::kMirror: case NodeKind::kSmoothUnion: case NodeKind::kSmoothIntersection:
+    case NodeKind::kSmoothDifference: case NodeKind::kChamferUnion:
+    case NodeKind::kChamferIntersection: case NodeKind::kChamferDifference:
+    case NodeKind::kDilate: case NodeKind::kShell:
+      return 1;
+    default:
+      return kind_spec(kind).category == NodeCategory::kPrimitive ? 2 : 0;  // geometry, colour
   }
 }
 
@@ -34,8 +38,41 @@ OpCode leaf_op(NodeKind kind) {
     case NodeKind::kCylinder: return OpCode::kCylinder;
     case NodeKind::kCone: return OpCode::kCone;
     case NodeKind::kTorus: return OpCode::kTorus;
+    case NodeKind::kCapsule: return OpCode::kCapsule;
+    case NodeKind::kRoundedBox: return OpCode::kRoundedBox;
+    case NodeKind::kHexPrism: return OpCode::kHexPrism;
     default:
       std::fprintf(stderr, "dfm::scene::leaf_op(): kind %u is not a primitive\n", unsigned(kind));
+      std::abort();
+  }
+}
+
+OpCode push_op(NodeKind kind) {
+  switch (kind) {
+    case NodeKind::kRigidTransform: return OpCode::kPushRigid;
+    case NodeKind::kUniformScale: case NodeKind::kScale: return OpCode::kPushScale;
+    case NodeKind::kRepeat: return OpCode::kPushRepeat;
+    case NodeKind::kRepeatFinite: return OpCode::kPushRepeatFinite;
+    case NodeKind::kMirror: return OpCode::kPushMirror;
+    default:
+      std::fprintf(stderr, "dfm::scene::push_op(): kind %u is not a transform\n", unsigned(kind));
+      std::abort();
+  }
+}
+
+OpCode fold_op(NodeKind kind) {
+  switch (kind) {
+    case NodeKind::kUnion: return OpCode::kUnion;
+    case NodeKind::kIntersection: return OpCode::kIntersection;
+    case NodeKind::kDifference: return OpCode::kDifference;
+    case NodeKind::kSmoothUnion: return OpCode::kSmoothUnion;
+    case NodeKind::kSmoothIntersection: return OpCode::kSmoothIntersection;
+    case NodeKind::kSmoothDifference: return OpCode::kSmoothDifference;
+    case NodeKind::kChamferUnion: return OpCode::kChamferUnion;
+    case NodeKind::kChamferIntersection: return OpCode::kChamferIntersection;
+    case NodeKind::kChamferDifference: return OpCode::kChamferDifference;
+    default:
+      std::fprintf(stderr, "dfm::scene::fold_op(): kind %u is not a Boolean\n", unsigned(kind));
       std::abort();
   }
 }
@@ -55,8 +92,31 @@ void pack_node(const SceneGraph& g, const Node& n, vec4* s) {
     case NodeKind::kBox:
       s[0] = vec4(v3(p("size")), p("exact")[0]);
       break;
-    case NodeKind::kCylinder: case NodeKind::kCone:
+    case NodeKind::kCylinder: case NodeKind::kCone: case NodeKind::kCapsule:
+    case NodeKind::kHexPrism:
       s[0] = vec4(p("radius")[0], p("height")[0], 0, 0);
+      break;
+    case NodeKind::kRoundedBox:
+      s[0] = vec4(v3(p("size")), p("radius")[0]);
+      break;
+    case NodeKind::kRepeat:
+      s[0] = vec4(v3(p("period")), 0);
+      break;
+    case NodeKind::kRepeatFinite:
+      s[0] = vec4(v3(p("period")), 0);
+      s[1] = vec4(v3(p("count")), 0);
+      break;
+    case NodeKind::kMirror:
+      s[0] = vec4(v3(p("axes")), 0);
+      break;
+    case NodeKind::kSmoothUnion: case NodeKind::kSmoothIntersection:
+    case NodeKind::kSmoothDifference: case NodeKind::kChamferUnion:
+    case NodeKind::kChamferIntersection: case NodeKind::kChamferDifference:
+    case NodeKind::kDilate:
+      s[0] = vec4(p("radius")[0], 0, 0, 0);
+      break;
+    case NodeKind::kShell:
+      s[0] = vec4(p("thickness")[0], 0, 0, 0);
       break;
     case NodeKind::kTorus:
       s[0] = vec4(p("outer_radius")[0], p("inner_radius")[0], 0, 0);
@@ -114,8 +174,8 @@ struct Flattener {
     return first;
   }
 
-  void fold(OpCode op, size_t operands) {
-    if (operands > 1) flat.program.code.push_back({op, 0, uint32_t(operands)});
+  void fold(OpCode op, size_t operands, uint32_t slot = 0) {
+    if (operands > 1) flat.program.code.push_back({op, slot, uint32_t(operands)});
   }
 
   void emit(NodeId id) {
@@ -133,19 +193,22 @@ struct Flattener {
       }
       case NodeCategory::kTransform: {
         const uint32_t slot = allocate(n);
-        const bool rigid = n.kind == NodeKind::kRigidTransform;
-        code.push_back({rigid ? OpCode::kPushRigid : OpCode::kPushScale, slot, 0});
+        const bool scale = n.kind == NodeKind::kScale || n.kind == NodeKind::kUniformScale;
+        code.push_back({push_op(n.kind), slot, 0});
         for (NodeId c : n.children) emit(c);
         fold(OpCode::kUnion, n.children.size());
-        code.push_back({rigid ? OpCode::kPopRigid : OpCode::kPopScale, slot, 0});
+        code.push_back({scale ? OpCode::kPopScale : OpCode::kPopPoint, slot, 0});
         break;
       }
       case NodeCategory::kOperator: {
+        const uint32_t slot = allocate(n);
         for (NodeId c : n.children) emit(c);
-        const OpCode op = n.kind == NodeKind::kUnion          ? OpCode::kUnion
-                          : n.kind == NodeKind::kIntersection ? OpCode::kIntersection
-                                                              : OpCode::kDifference;
-        fold(op, n.children.size());
+        if (n.kind == NodeKind::kDilate || n.kind == NodeKind::kShell) {
+          fold(OpCode::kUnion, n.children.size());
+          code.push_back({n.kind == NodeKind::kDilate ? OpCode::kDilate : OpCode::kShell, slot, 0});
+        } else {
+          fold(fold_op(n.kind), n.children.size(), slot);
+        }
         break;
       }
       case NodeCategory::kDistanceField: {
@@ -167,7 +230,9 @@ NodeId pick_target(const SceneGraph& scene, NodeId leaf_node) {
   NodeId target = leaf_node;
   for (const Node* n = scene.find(scene.node(leaf_node).parent); n && n->id != kDistanceFieldId;
        n = scene.find(n->parent))
-    if (n->kind == NodeKind::kIntersection || n->kind == NodeKind::kDifference) target = n->id;
+    if (n->kind != NodeKind::kUnion && kind_spec(n->kind).category == NodeCategory::kOperator &&
+        n->kind != NodeKind::kDilate && n->kind != NodeKind::kShell)
+      target = n->id;
   return target;
 }
 

@@ -50,8 +50,9 @@ FlatScene flatten_scene(const SceneGraph& scene);
 // come from a graph with the same topology revision (asserted).
 void pack_parameters(const SceneGraph& scene, FlatScene& flat);
 
-// The object a click on `leaf_node` selects: the outermost intersection or difference
-// above it (their result is a new object, §5.4.2), else the primitive itself.
+// The object a click on `leaf_node` selects: the outermost Boolean other than a plain
+// union above it (intersection, difference and the smooth and chamfered operators make a
+// new object, §5.4.2), else the primitive itself.
 NodeId pick_target(const SceneGraph& scene, NodeId leaf_node);
 
 }  // namespace dfm::scene

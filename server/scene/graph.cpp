@@ -114,6 +114,20 @@ Status validate_node_values(const KindSpec& kind, const std::vector<float>& valu
     const float x = values[0], y = values[1], z = values[2];
     if (x * x + y * y + z * z < 1e-12f) return Status::invalid("normal must not be zero");
   }
+  if (kind.kind == NodeKind::kRoundedBox) {
+    const float smallest = std::min(values[0], std::min(values[1], values[2]));
+    if (values[3] > 0.5f * smallest)
+      return Status::invalid("radius must be at most half the smallest extent (" + fmt(0.5f * smallest) +
+                             "), got " + fmt(values[3]));
+  }
+  if (kind.kind == NodeKind::kRepeatFinite)
+    for (int c = 0; c < 3; ++c)
+      if (values[size_t(3 + c)] != std::floor(values[size_t(3 + c)]))
+        return Status::invalid("count must hold integers, got " + fmt(values[size_t(3 + c)]));
+  if (kind.kind == NodeKind::kMirror)
+    for (int c = 0; c < 3; ++c)
+      if (values[size_t(c)] != 0.0f && values[size_t(c)] != 1.0f)
+        return Status::invalid("axes must hold 0 or 1, got " + fmt(values[size_t(c)]));
   return {};
 }
 

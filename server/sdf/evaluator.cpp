@@ -28,6 +28,21 @@ inline void push_leaf(vec2* out, const vec3* p, size_t n, float leaf, F&& f) {
   for (size_t i = 0; i < n; ++i) out[i] = vec2(f(p[i]), leaf);
 }
 
+// Pushes f(point) for the block onto the point stack.
+template <typename F>
+inline void push_point(Stacks& s, size_t& pd, const vec3* p, size_t n, F&& f) {
+  vec3* q = &s.points[pd * kBlock];
+  for (size_t i = 0; i < n; ++i) q[i] = f(p[i]);
+  ++pd;
+}
+
+// Replaces the top hit of the block by f(hit).
+template <typename F>
+inline void modify_top(Stacks& s, size_t hd, size_t n, F&& f) {
+  vec2* top = &s.hits[(hd - 1) * kBlock];
+  for (size_t i = 0; i < n; ++i) top[i] = f(top[i]);
+}
+
 template <typename F>
 inline void fold(vec2* base, uint32_t operands, size_t n, F&& f) {
   for (uint32_t k = 1; k < operands; ++k) {
@@ -76,42 +91,93 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
         push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_torus(q, P[k].x, P[k].y); });
         ++hd;
         break;
+      case OpCode::kCapsule:
+        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_capsule(q, P[k].x, P[k].y); });
+        ++hd;
+        break;
+      case OpCode::kRoundedBox:
+        push_leaf(h, p, n, leaf,
+                  [&](vec3 q) { return glsl::sd_rounded_box(q, vec3(P[k]), P[k].w); });
+        ++hd;
+        break;
+      case OpCode::kHexPrism:
+        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_hex_prism(q, P[k].x, P[k].y); });
+        ++hd;
+        break;
       case OpCode::kEmpty:
         for (size_t i = 0; i < n; ++i) h[i] = vec2(kEmptyDistance, -1.0f);
         ++hd;
         break;
+      case OpCode::kPushRepeat:
+        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_repeat(q, vec3(P[k])); });
+        break;
+      case OpCode::kPushRepeatFinite:
+        push_point(s, pd, p, n,
+                   [&](vec3 q) { return glsl::tr_repeat_finite(q, vec3(P[k]), vec3(P[k + 1])); });
+        break;
+      case OpCode::kPushMirror:
+        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_mirror(q, vec3(P[k])); });
+        break;
+      case OpCode::kDilate:
+        modify_top(s, hd, n, [&](vec2 t) { return glsl::op_dilate(t, P[k].x); });
+        break;
+      case OpCode::kShell:
+        modify_top(s, hd, n, [&](vec2 t) { return glsl::op_shell(t, P[k].x); });
+        break;
       case OpCode::kPushRigid: {
-        vec3* q = &s.points[pd * kBlock];
         const vec4 r0 = P[k], r1 = P[k + 1], r2 = P[k + 2];
-        for (size_t i = 0; i < n; ++i) q[i] = glsl::tr_rigid_inverse(p[i], r0, r1, r2);
-        ++pd;
+        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_rigid_inverse(q, r0, r1, r2); });
         break;
       }
       case OpCode::kPushScale: {
-        vec3* q = &s.points[pd * kBlock];
         const vec3 inv = vec3(P[k]);
-        for (size_t i = 0; i < n; ++i) q[i] = glsl::tr_scale_point(p[i], inv);
-        ++pd;
+        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_scale_point(q, inv); });
         break;
       }
-      case OpCode::kPopRigid:
+      case OpCode::kPopPoint:
         --pd;
         break;
       case OpCode::kPopScale: {
         --pd;
-        vec2* top = &s.hits[(hd - 1) * kBlock];
         const float factor = P[k].w;
-        for (size_t i = 0; i < n; ++i) top[i] = glsl::tr_scale_distance(top[i], factor);
+        modify_top(s, hd, n, [&](vec2 t) { return glsl::tr_scale_distance(t, factor); });
         break;
       }
       case OpCode::kUnion:
       case OpCode::kIntersection:
-      case OpCode::kDifference: {
+      case OpCode::kDifference:
+      case OpCode::kSmoothUnion:
+      case OpCode::kSmoothIntersection:
+      case OpCode::kSmoothDifference:
+      case OpCode::kChamferUnion:
+      case OpCode::kChamferIntersection:
+      case OpCode::kChamferDifference: {
         hd -= ins.arg;
         vec2* base = &s.hits[hd * kBlock];
-        if (ins.op == OpCode::kUnion) fold(base, ins.arg, n, glsl::op_union);
-        if (ins.op == OpCode::kIntersection) fold(base, ins.arg, n, glsl::op_intersection);
-        if (ins.op == OpCode::kDifference) fold(base, ins.arg, n, glsl::op_difference);
+        const float r = slots_read(ins.op) ? P[k].x : 0.0f;
+        switch (ins.op) {
+          case OpCode::kUnion: fold(base, ins.arg, n, glsl::op_union); break;
+          case OpCode::kIntersection: fold(base, ins.arg, n, glsl::op_intersection); break;
+          case OpCode::kDifference: fold(base, ins.arg, n, glsl::op_difference); break;
+          case OpCode::kSmoothUnion:
+            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_smooth_union(a, b, r); });
+            break;
+          case OpCode::kSmoothIntersection:
+            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_smooth_intersection(a, b, r); });
+            break;
+          case OpCode::kSmoothDifference:
+            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_smooth_difference(a, b, r); });
+            break;
+          case OpCode::kChamferUnion:
+            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_chamfer_union(a, b, r); });
+            break;
+          case OpCode::kChamferIntersection:
+            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_chamfer_intersection(a, b, r); });
+            break;
+          default:
+            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_chamfer_difference(a, b, r); });
+            break;
+        }
         ++hd;
         break;
       }
@@ -145,27 +211,22 @@ bool compute_stack_depths(Program& program) {
   long pd = 1, hd = 0, max_pd = 1, max_hd = 0;
   std::vector<OpCode> pushes;
   for (const Instruction& ins : program.code) {
-    switch (ins.op) {
-      case OpCode::kSphere: case OpCode::kPlane: case OpCode::kBox:
-      case OpCode::kCylinder: case OpCode::kCone: case OpCode::kTorus: case OpCode::kEmpty:
-        ++hd;
-        break;
-      case OpCode::kPushRigid: case OpCode::kPushScale:
-        pushes.push_back(ins.op);
-        ++pd;
-        break;
-      case OpCode::kPopRigid: case OpCode::kPopScale: {
-        const OpCode want = ins.op == OpCode::kPopRigid ? OpCode::kPushRigid : OpCode::kPushScale;
-        if (pushes.empty() || pushes.back() != want) return false;
-        if (ins.op == OpCode::kPopScale && hd < 1) return false;
-        pushes.pop_back();
-        --pd;
-        break;
-      }
-      case OpCode::kUnion: case OpCode::kIntersection: case OpCode::kDifference:
-        if (ins.arg < 1 || long(ins.arg) > hd) return false;
-        hd -= long(ins.arg) - 1;
-        break;
+    if (is_leaf(ins.op)) {
+      ++hd;
+    } else if (is_push(ins.op)) {
+      pushes.push_back(ins.op);
+      ++pd;
+    } else if (ins.op == OpCode::kPopPoint || ins.op == OpCode::kPopScale) {
+      if (pushes.empty()) return false;
+      if ((ins.op == OpCode::kPopScale) != (pushes.back() == OpCode::kPushScale)) return false;
+      if (ins.op == OpCode::kPopScale && hd < 1) return false;
+      pushes.pop_back();
+      --pd;
+    } else if (ins.op == OpCode::kDilate || ins.op == OpCode::kShell) {
+      if (hd < 1) return false;
+    } else {  // folds
+      if (ins.arg < 1 || long(ins.arg) > hd) return false;
+      hd -= long(ins.arg) - 1;
     }
     max_pd = std::max(max_pd, pd);
     max_hd = std::max(max_hd, hd);

@@ -26,6 +26,9 @@ using glm::mix;
 using glm::mod;
 using glm::smoothstep;
 using glm::sqrt;
+using glm::sign;
+using glm::floor;
+using glm::round;
 
 // GLSL has no `inline`; internal linkage gives every translation unit its own copy
 // (which the optimizer inlines) without multiple-definition errors.

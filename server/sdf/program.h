@@ -19,24 +19,45 @@ enum class OpCode : uint8_t {
   kCylinder,
   kCone,
   kTorus,
+  kCapsule,
+  kRoundedBox,
+  kHexPrism,
   kEmpty,  // the empty field: distance kEmptyDistance, leaf -1 (background)
   // Point transforms: push a transformed copy of the current point.
-  kPushRigid,  // slots [slot, slot+2]: inverse rigid rows
-  kPushScale,  // slot: (1/sx, 1/sy, 1/sz, distance factor)
+  kPushRigid,        // slots [slot, slot+2]: inverse rigid rows
+  kPushScale,        // slot: (1/sx, 1/sy, 1/sz, distance factor)
+  kPushRepeat,       // slot: (period, 0)
+  kPushRepeatFinite, // slots: (period, 0), (count, 0)
+  kPushMirror,       // slot: (axis flags, 0)
   // Closers: pop the point pushed by the matching kPush*.
-  kPopRigid,
+  kPopPoint,  // after every push but kPushScale
   kPopScale,  // also multiplies the top hit's distance by the factor in slot.w
-  // Boolean folds over the top `arg` hits, left to right in child order.
+  // Modifiers of the top hit.
+  kDilate,  // slot.x: radius
+  kShell,   // slot.x: thickness
+  // Boolean folds over the top `arg` hits, left to right in child order; the smooth and
+  // chamfered ones read their radius from slot.x.
   kUnion,
   kIntersection,
   kDifference,
+  kSmoothUnion,
+  kSmoothIntersection,
+  kSmoothDifference,
+  kChamferUnion,
+  kChamferIntersection,
+  kChamferDifference,
 };
+
+constexpr bool is_leaf(OpCode op) { return op <= OpCode::kEmpty; }
+constexpr bool is_push(OpCode op) { return op >= OpCode::kPushRigid && op <= OpCode::kPushMirror; }
+constexpr bool is_fold(OpCode op) { return op >= OpCode::kUnion; }
 
 // How many parameter slots an instruction reads, starting at its `slot`.
 constexpr uint32_t slots_read(OpCode op) {
   switch (op) {
     case OpCode::kPushRigid: return 3;
-    case OpCode::kEmpty: case OpCode::kPopRigid: case OpCode::kUnion:
+    case OpCode::kPushRepeatFinite: return 2;
+    case OpCode::kEmpty: case OpCode::kPopPoint: case OpCode::kUnion:
     case OpCode::kIntersection: case OpCode::kDifference: return 0;
     default: return 1;
   }

@@ -61,3 +61,31 @@ float sd_torus(vec3 p, float outer_radius, float inner_radius) {
 float sd_box(vec3 p, vec3 size, float exact) {
   return (exact > 0.5f) ? sd_box_exact(p, size) : sd_box_approx(p, size);
 }
+
+// ---- primitives users expect beyond the thesis's (exact unless noted) ----
+
+// A capsule: the segment from y = -height/2 to y = height/2, thickened by radius.
+float sd_capsule(vec3 p, float radius, float height) {
+  float half_h = 0.5f * height;
+  vec3 q = vec3(p.x, p.y - clamp(p.y, -half_h, half_h), p.z);
+  return length(q) - radius;
+}
+
+// A box of full extents `size` whose edges are rounded by `radius` (at most half the
+// smallest extent): the exact box shrunk by radius, then dilated by it (§3.7.5).
+float sd_rounded_box(vec3 p, vec3 size, float radius) {
+  vec3 q = abs(p) - (0.5f * size - vec3(radius));
+  return length(max(q, 0.0f)) + min(max(q.x, max(q.y, q.z)), 0.0f) - radius;
+}
+
+// A hexagonal prism about y: `radius` is the distance from the axis to a side face (the
+// apothem), `height` the full extent in y. Exact.
+float sd_hex_prism(vec3 p, float radius, float height) {
+  // Fold into one sector with the mirror across the line at 30 degrees.
+  vec3 k = vec3(-0.8660254f, 0.5f, 0.57735027f);
+  vec2 q = vec2(abs(p.x), abs(p.z));
+  q = q - 2.0f * min(dot(vec2(k.x, k.y), q), 0.0f) * vec2(k.x, k.y);
+  vec2 d = vec2(length(q - vec2(clamp(q.x, -k.z * radius, k.z * radius), radius)) * sign(q.y - radius),
+                abs(p.y) - 0.5f * height);
+  return min(max(d.x, d.y), 0.0f) + length(max(d, 0.0f));
+}

@@ -2,6 +2,7 @@
 // "One source of truth"): >= 10,000 random points per scene, on every backend.
 #include <cmath>
 #include <optional>
+#include <set>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -82,8 +83,24 @@ TEST_P(GpuCpuAgreement, CsgSceneWithEveryOperatorAndTransform) {
 TEST_P(GpuCpuAgreement, RandomScenes) {
   auto r = testing::make_renderer(GetParam());
   ASSERT_TRUE(r);
-  for (unsigned seed : {11u, 12u, 13u}) {
-    const Mismatch m = compare(*r, testing::make_random_scene(seed, 12), seed);
+  const unsigned seeds[] = {11u, 12u, 13u, 14u, 15u, 16u};
+  // Together the scenes hold every kind of the distance field, so no node escapes the check.
+  std::set<scene::NodeKind> kinds;
+  std::vector<scene::SceneGraph> scenes;
+  for (unsigned seed : seeds) scenes.push_back(testing::make_random_scene(seed, 14));
+  scenes.push_back(testing::make_csg_scene());
+  for (const scene::SceneGraph& g : scenes)
+    for (const auto& [id, n] : g.nodes()) kinds.insert(n.kind);
+  for (const scene::KindSpec& k : scene::catalogue()) {
+    const bool field = k.category == scene::NodeCategory::kPrimitive ||
+                       k.category == scene::NodeCategory::kTransform ||
+                       k.category == scene::NodeCategory::kOperator;
+    if (field) {
+      EXPECT_TRUE(kinds.count(k.kind)) << k.name << " is in no agreement scene";
+    }
+  }
+  for (unsigned seed : seeds) {
+    const Mismatch m = compare(*r, testing::make_random_scene(seed, 14), seed);
     EXPECT_EQ(m.distance, 0u) << "seed " << seed << " worst difference " << m.worst;
     EXPECT_LE(m.ids, 2u) << "seed " << seed;
   }

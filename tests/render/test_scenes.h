@@ -65,32 +65,48 @@ inline scene::SceneGraph make_csg_scene() {
   return g;
 }
 
-// A seeded random scene: primitives of every kind under random transforms and operators.
+// A seeded random scene: primitives of every kind under random transforms, effects and
+// operators.
 inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
   using scene::NodeKind;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> pos(-3, 3), size(0.2f, 1.5f), unit(-1, 1);
   scene::SceneGraph g;
-  const NodeKind prims[] = {NodeKind::kSphere, NodeKind::kBox, NodeKind::kCylinder,
-                            NodeKind::kCone, NodeKind::kTorus};
+  const NodeKind prims[] = {NodeKind::kSphere, NodeKind::kBox, NodeKind::kCylinder, NodeKind::kCone,
+                            NodeKind::kTorus, NodeKind::kCapsule, NodeKind::kRoundedBox,
+                            NodeKind::kHexPrism};
   std::vector<scene::NodeId> roots;
   for (int i = 0; i < objects; ++i) {
-    const NodeKind k = prims[rng() % 5];
+    const NodeKind k = prims[rng() % 8];
     scene::ParamList p;
     if (k == NodeKind::kSphere) p = {{"radius", {size(rng)}}};
     if (k == NodeKind::kBox) p = {{"size", {size(rng), size(rng), size(rng)}}, {"exact", {float(rng() % 2)}}};
-    if (k == NodeKind::kCylinder || k == NodeKind::kCone) p = {{"radius", {size(rng)}}, {"height", {size(rng)}}};
+    if (k == NodeKind::kCylinder || k == NodeKind::kCone || k == NodeKind::kCapsule || k == NodeKind::kHexPrism)
+      p = {{"radius", {size(rng)}}, {"height", {size(rng)}}};
     if (k == NodeKind::kTorus) p = {{"outer_radius", {size(rng)}}, {"inner_radius", {0.5f * size(rng)}}};
+    if (k == NodeKind::kRoundedBox) p = {{"size", {size(rng), size(rng), size(rng)}}, {"radius", {0.09f}}};
     scene::NodeId n = add(g, k, p);
     if (rng() % 3 == 0) n = add(g, NodeKind::kScale, {{"factors", {size(rng), size(rng), size(rng)}}}, {n});
     if (rng() % 4 == 0) n = add(g, NodeKind::kUniformScale, {{"factor", {size(rng)}}}, {n});
+    if (rng() % 5 == 0) n = add(g, NodeKind::kMirror, {{"axes", {float(rng() % 2), 0, 1}}}, {n});
+    if (rng() % 6 == 0)
+      n = add(g, NodeKind::kRepeatFinite, {{"period", {3, 3, 3}}, {"count", {float(1 + rng() % 3), 1, 2}}}, {n});
+    if (rng() % 7 == 0) n = add(g, NodeKind::kRepeat, {{"period", {0, 0, 4 + size(rng)}}}, {n});
+    if (rng() % 5 == 0) n = add(g, NodeKind::kDilate, {{"radius", {0.2f * unit(rng)}}}, {n});
+    if (rng() % 6 == 0) n = add(g, NodeKind::kShell, {{"thickness", {0.1f}}}, {n});
     n = rigid(g, {pos(rng), pos(rng), pos(rng)}, {unit(rng), unit(rng), unit(rng), unit(rng) + 1.5f}, n);
     roots.push_back(n);
     if (roots.size() >= 2 && rng() % 2 == 0) {
-      const NodeKind ops[] = {NodeKind::kUnion, NodeKind::kIntersection, NodeKind::kDifference};
+      const NodeKind ops[] = {NodeKind::kUnion, NodeKind::kIntersection, NodeKind::kDifference,
+                              NodeKind::kSmoothUnion, NodeKind::kSmoothIntersection,
+                              NodeKind::kSmoothDifference, NodeKind::kChamferUnion,
+                              NodeKind::kChamferIntersection, NodeKind::kChamferDifference};
+      const NodeKind op = ops[rng() % 9];
+      scene::ParamList params;
+      if (scene::find_param(scene::kind_spec(op), "radius") >= 0) params = {{"radius", {0.5f * size(rng)}}};
       const scene::NodeId a = roots[roots.size() - 2], b = roots.back();
       roots.resize(roots.size() - 2);
-      roots.push_back(add(g, ops[rng() % 3], {}, {a, b}));
+      roots.push_back(add(g, op, params, {a, b}));
     }
   }
   return g;

@@ -94,6 +94,25 @@ SceneGraph every_kind_scene(uint32_t seed) {
   const NodeId s3 = must_add(g, K::kSphere, {{"radius", {1e4f}}});
   const NodeId un = must_add(g, K::kUnion, {}, {s3});
   EXPECT_TRUE(g.rename(un, "quote \" back\\slash / tab-free \xc3\xa9\xe2\x82\xac").ok());
+  // The vocabulary beyond the thesis's.
+  const NodeId cap = must_add(g, K::kCapsule, {{"radius", {length()}}, {"height", {length()}}});
+  const NodeId rbox = must_add(g, K::kRoundedBox, {{"size", {2, 3, 4}}, {"radius", {0.3f}}});
+  const NodeId hex = must_add(g, K::kHexPrism, {{"radius", {length()}}, {"height", {length()}}});
+  const NodeId rep = must_add(g, K::kRepeat, {{"period", {0.0f, 1.5f, length()}}}, {cap});
+  const NodeId fin = must_add(g, K::kRepeatFinite, {{"period", {1, 2, 3}}, {"count", {4, 1, 7}}}, {rbox});
+  const NodeId mir = must_add(g, K::kMirror, {{"axes", {1, 0, 1}}}, {hex});
+  const NodeId su = must_add(g, K::kSmoothUnion, {{"radius", {0.1f}}}, {rep, fin});
+  const NodeId si = must_add(g, K::kSmoothIntersection, {{"radius", {length()}}}, {su, mir});
+  const NodeId e1 = must_add(g, K::kSphere, {});
+  const NodeId e2 = must_add(g, K::kSphere, {});
+  const NodeId sd = must_add(g, K::kSmoothDifference, {}, {si, e1});
+  const NodeId cu = must_add(g, K::kChamferUnion, {{"radius", {0.2f}}}, {sd, e2});
+  const NodeId e3 = must_add(g, K::kCapsule, {});
+  const NodeId ci = must_add(g, K::kChamferIntersection, {}, {cu, e3});
+  const NodeId e4 = must_add(g, K::kBox, {});
+  const NodeId cd = must_add(g, K::kChamferDifference, {}, {ci, e4});
+  const NodeId di = must_add(g, K::kDilate, {{"radius", {-0.05f}}}, {cd});
+  must_add(g, K::kShell, {{"thickness", {length()}}}, {di});
   for (float shadow : {0.0f, 1.0f, 2.0f})
     must_add(g, K::kPointLight,
              {{"position", position()}, {"color", color()}, {"intensity", {uniform(rng, 0, 100)}},

@@ -103,5 +103,97 @@ TEST(Transforms, ScaleCorrectsDistance) {
   EXPECT_EQ(p, vec3(0, 2, 3));
 }
 
+TEST(Capsule, SegmentAlongY) {
+  EXPECT_FLOAT_EQ(sd_capsule(vec3(0, 3, 0), 0.5f, 2.0f), 1.5f);   // beyond the end cap
+  EXPECT_FLOAT_EQ(sd_capsule(vec3(2, 0.5f, 0), 0.5f, 2.0f), 1.5f);  // beside the segment
+  EXPECT_FLOAT_EQ(sd_capsule(vec3(0, 0, 0), 0.5f, 2.0f), -0.5f);
+  EXPECT_NEAR(sd_capsule(vec3(1, 2, 0), 0.5f, 2.0f), std::sqrt(2.0f) - 0.5f, 1e-6f);
+}
+
+TEST(RoundedBox, ExactBoxShrunkThenDilated) {
+  // size 2, radius 0.25: faces stay where the box's are, corners are rounded.
+  EXPECT_FLOAT_EQ(sd_rounded_box(vec3(3, 0, 0), vec3(2), 0.25f), 2.0f);
+  EXPECT_FLOAT_EQ(sd_rounded_box(vec3(0, 0, 0), vec3(2), 0.25f), -1.0f);
+  EXPECT_NEAR(sd_rounded_box(vec3(1), vec3(2), 0.25f), (std::sqrt(3.0f) * 0.25f) - 0.25f, 1e-6f);
+  EXPECT_NEAR(sd_rounded_box(vec3(2), vec3(2), 0.25f), std::sqrt(3.0f) * 1.25f - 0.25f, 1e-6f);
+  EXPECT_FLOAT_EQ(sd_rounded_box(vec3(2, 0.2f, 0), vec3(2), 0.0f), sd_box_exact(vec3(2, 0.2f, 0), vec3(2)));
+}
+
+TEST(HexPrism, ApothemAndCircumradius) {
+  // Side faces face +-z (apothem 1); vertices point along +-x at 2/sqrt(3).
+  EXPECT_NEAR(sd_hex_prism(vec3(0, 0, 2), 1.0f, 1.0f), 1.0f, 1e-6f);
+  EXPECT_NEAR(sd_hex_prism(vec3(2, 0, 0), 1.0f, 1.0f), 2.0f - 2.0f / std::sqrt(3.0f), 1e-5f);
+  EXPECT_NEAR(sd_hex_prism(vec3(0, 2, 0), 1.0f, 1.0f), 1.5f, 1e-6f);
+  EXPECT_NEAR(sd_hex_prism(vec3(0, 0, 0), 1.0f, 1.0f), -0.5f, 1e-6f);  // nearest the caps
+  EXPECT_NEAR(sd_hex_prism(vec3(0, 0, 0), 0.25f, 4.0f), -0.25f, 1e-6f);  // nearest a side
+  // Sixfold symmetry about y.
+  const float a = 3.14159265f / 3.0f;
+  const vec3 p(0.3f, 0.1f, 1.7f), r(std::cos(a) * p.x + std::sin(a) * p.z, p.y, -std::sin(a) * p.x + std::cos(a) * p.z);
+  EXPECT_NEAR(sd_hex_prism(p, 1.0f, 1.0f), sd_hex_prism(r, 1.0f, 1.0f), 1e-5f);
+}
+
+TEST(Repeat, FoldsIntoTheCentredCell) {
+  EXPECT_NEAR(tr_repeat(vec3(2.6f, 0, 0), vec3(1, 0, 0)).x, -0.4f, 1e-6f);
+  EXPECT_NEAR(tr_repeat(vec3(-2.6f, 7, 0), vec3(1, 0, 0)).x, 0.4f, 1e-6f);
+  EXPECT_EQ(tr_repeat(vec3(-2.6f, 7, 0), vec3(1, 0, 0)).y, 7.0f);  // period 0: untouched
+  // An infinite grid of spheres (Fig. 3.24b): every lattice point is a centre.
+  for (vec3 c : {vec3(0), vec3(4, 0, -8), vec3(-12, 4, 400)})
+    EXPECT_NEAR(sd_sphere(tr_repeat(c + vec3(0.5f, 0, 0), vec3(4)), 1.0f), -0.5f, 1e-4f);
+}
+
+TEST(RepeatFinite, CountCopiesThenTheNearest) {
+  // 3 copies along x spaced 2: cells centred at -2, 0, 2.
+  const vec3 period(2, 1, 1), count(3, 1, 1);
+  EXPECT_NEAR(tr_repeat_finite(vec3(2.3f, 0, 0), period, count).x, 0.3f, 1e-6f);
+  EXPECT_NEAR(tr_repeat_finite(vec3(-1.8f, 0, 0), period, count).x, 0.2f, 1e-6f);
+  EXPECT_NEAR(tr_repeat_finite(vec3(9.0f, 0, 0), period, count).x, 7.0f, 1e-6f);  // past the last
+  EXPECT_NEAR(tr_repeat_finite(vec3(0, 5.5f, 0), period, count).y, 5.5f, 1e-6f);   // count 1
+  // An even count is centred too: 2 copies at -1 and 1.
+  EXPECT_NEAR(tr_repeat_finite(vec3(1.2f, 0, 0), period, vec3(2, 1, 1)).x, 0.2f, 1e-6f);
+  EXPECT_NEAR(tr_repeat_finite(vec3(-0.9f, 0, 0), period, vec3(2, 1, 1)).x, 0.1f, 1e-6f);
+}
+
+TEST(Mirror, AbsPerFlaggedAxis) {
+  EXPECT_EQ(tr_mirror(vec3(-1, -2, -3), vec3(1, 0, 1)), vec3(1, -2, 3));
+  EXPECT_EQ(tr_mirror(vec3(-1, -2, -3), vec3(0, 0, 0)), vec3(-1, -2, -3));
+}
+
+TEST(SmoothOperators, SharpFarFromTheSeamFilletedNearIt) {
+  const float k = 0.5f;
+  // |a - b| >= k: exactly the sharp operator.
+  EXPECT_EQ(op_smooth_union(vec2(1, 0), vec2(2, 1), k), vec2(1, 0));
+  EXPECT_EQ(op_smooth_intersection(vec2(1, 0), vec2(2, 1), k), vec2(2, 1));
+  // a == b: the fillet lowers the union by k/4 and raises the intersection by k/4.
+  EXPECT_FLOAT_EQ(op_smooth_union(vec2(1, 0), vec2(1, 1), k).x, 1.0f - 0.125f);
+  EXPECT_FLOAT_EQ(op_smooth_intersection(vec2(1, 0), vec2(1, 1), k).x, 1.0f + 0.125f);
+  EXPECT_FLOAT_EQ(op_smooth_difference(vec2(1, 0), vec2(-1, 1), k).x, 1.0f + 0.125f);
+  // Never above the sharp union, never below the sharp intersection.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-2, 2);
+  for (int i = 0; i < 1000; ++i) {
+    const vec2 a(u(rng), 0), b(u(rng), 1);
+    ASSERT_LE(op_smooth_union(a, b, k).x, std::min(a.x, b.x));
+    ASSERT_GE(op_smooth_union(a, b, k).x, std::min(a.x, b.x) - 0.25f * k);
+    ASSERT_GE(op_smooth_intersection(a, b, k).x, std::max(a.x, b.x));
+  }
+}
+
+TEST(ChamferOperators, BevelAtTheSeam) {
+  const float r = 0.4f, s = std::sqrt(0.5f);
+  EXPECT_EQ(op_chamfer_union(vec2(1, 0), vec2(3, 1), r), vec2(1, 0));   // far from the seam
+  EXPECT_NEAR(op_chamfer_union(vec2(0.1f, 0), vec2(0.1f, 1), r).x, (0.2f - r) * s, 1e-6f);
+  EXPECT_NEAR(op_chamfer_intersection(vec2(-0.1f, 0), vec2(-0.1f, 1), r).x, (r - 0.2f) * s, 1e-6f);
+  EXPECT_NEAR(op_chamfer_difference(vec2(-0.1f, 0), vec2(0.1f, 1), r).x, (r - 0.2f) * s, 1e-6f);
+}
+
+TEST(Morphological, DilateErodeAndShell) {
+  // §3.7.5: a unit cube dilated by 1/4 keeps its faces 1/4 further out.
+  EXPECT_FLOAT_EQ(op_dilate(vec2(sd_box_exact(vec3(1, 0, 0), vec3(1)), 0), 0.25f).x, 0.25f);
+  EXPECT_FLOAT_EQ(op_dilate(vec2(0.5f, 3), -0.25f).x, 0.75f);
+  EXPECT_EQ(op_dilate(vec2(0.5f, 3), -0.25f).y, 3.0f);
+  EXPECT_FLOAT_EQ(op_shell(vec2(-0.3f, 0), 0.2f).x, 0.2f);
+  EXPECT_FLOAT_EQ(op_shell(vec2(0.05f, 0), 0.2f).x, -0.05f);
+}
+
 }  // namespace
 }  // namespace dfm::sdf::glsl
