@@ -7,3 +7,5 @@ dfm_add_test(dfm_render_cli_test SOURCES dfm_render_cli_test.cpp LIBS dfm_render
 target_compile_definitions(dfm_render_cli_test PRIVATE DFM_RENDER_BINARY="$<TARGET_FILE:dfm-render>")
 add_dependencies(dfm_render_cli_test dfm-render)
 dfm_add_test(image_io_test SOURCES image_io_test.cpp LIBS dfm_render LABELS pure)
+dfm_add_test(example_scenes_test SOURCES example_scenes_test.cpp LIBS dfm_render dfm_scene LABELS gl)
+target_compile_definitions(example_scenes_test PRIVATE DFM_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
