@@ -28,24 +28,19 @@ void SceneHistory::restore(SceneGraph& scene, SceneGraph snapshot) {
   scene.reserve_ids_below(next);
 }
 
-Status SceneHistory::undo(SceneGraph& scene) {
+Status SceneHistory::travel(std::deque<Step>& from, std::deque<Step>& to, SceneGraph& scene,
+                            const char* nothing) {
   end_group();
-  if (undo_.empty()) return Status::precondition("nothing to undo");
-  Step step = std::move(undo_.back());
-  undo_.pop_back();
-  redo_.push_back({scene, step.label});
+  if (from.empty()) return Status::precondition(nothing);
+  Step step = std::move(from.back());
+  from.pop_back();
+  to.push_back({scene, step.label});
   restore(scene, std::move(step.scene));
   return {};
 }
 
-Status SceneHistory::redo(SceneGraph& scene) {
-  end_group();
-  if (redo_.empty()) return Status::precondition("nothing to redo");
-  Step step = std::move(redo_.back());
-  redo_.pop_back();
-  undo_.push_back({scene, step.label});
-  restore(scene, std::move(step.scene));
-  return {};
-}
+Status SceneHistory::undo(SceneGraph& scene) { return travel(undo_, redo_, scene, "nothing to undo"); }
+
+Status SceneHistory::redo(SceneGraph& scene) { return travel(redo_, undo_, scene, "nothing to redo"); }
 
 }  // namespace dfm::scene

@@ -58,6 +58,8 @@ class SceneHistory {
   };
   void push(SceneGraph before, std::string label);
   static void restore(SceneGraph& scene, SceneGraph snapshot);
+  // Moves the newest step of `from` onto `to`, restoring its scene (undo or redo).
+  Status travel(std::deque<Step>& from, std::deque<Step>& to, SceneGraph& scene, const char* nothing);
 
   size_t max_steps_;
   std::deque<Step> undo_;
