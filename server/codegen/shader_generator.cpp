@@ -114,6 +114,7 @@ const char* leaf_function(OpCode op) {
     case OpCode::kCapsule: return "sd_capsule";
     case OpCode::kRoundedBox: return "sd_rounded_box";
     case OpCode::kHexPrism: return "sd_hex_prism";
+    case OpCode::kEllipsoid: return "sd_ellipsoid";
     default: return nullptr;
   }
 }
@@ -122,6 +123,7 @@ std::string leaf_arguments(OpCode op, uint32_t slot) {
   const std::string p = param(slot);
   switch (op) {
     case OpCode::kSphere: return p + ".x";
+    case OpCode::kEllipsoid: return p + ".xyz";
     case OpCode::kPlane: return p + ".xyz, " + p + ".w";
     case OpCode::kBox: case OpCode::kRoundedBox: return p + ".xyz, " + p + ".w";
     default: return p + ".x, " + p + ".y";  // cylinder, cone, torus, capsule, hex prism

@@ -41,6 +41,7 @@ OpCode leaf_op(NodeKind kind) {
     case NodeKind::kCapsule: return OpCode::kCapsule;
     case NodeKind::kRoundedBox: return OpCode::kRoundedBox;
     case NodeKind::kHexPrism: return OpCode::kHexPrism;
+    case NodeKind::kEllipsoid: return OpCode::kEllipsoid;
     default:
       std::fprintf(stderr, "dfm::scene::leaf_op(): kind %u is not a primitive\n", unsigned(kind));
       std::abort();
@@ -98,6 +99,9 @@ void pack_node(const SceneGraph& g, const Node& n, vec4* s) {
       break;
     case NodeKind::kRoundedBox:
       s[0] = vec4(v3(p("size")), p("radius")[0]);
+      break;
+    case NodeKind::kEllipsoid:
+      s[0] = vec4(v3(p("radii")), 0);
       break;
     case NodeKind::kRepeat:
       s[0] = vec4(v3(p("period")), 0);

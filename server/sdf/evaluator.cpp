@@ -104,6 +104,10 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
         push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_hex_prism(q, P[k].x, P[k].y); });
         ++hd;
         break;
+      case OpCode::kEllipsoid:
+        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_ellipsoid(q, vec3(P[k])); });
+        ++hd;
+        break;
       case OpCode::kEmpty:
         for (size_t i = 0; i < n; ++i) h[i] = vec2(kEmptyDistance, -1.0f);
         ++hd;

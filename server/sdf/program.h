@@ -22,6 +22,7 @@ enum class OpCode : uint8_t {
   kCapsule,
   kRoundedBox,
   kHexPrism,
+  kEllipsoid,
   kEmpty,  // the empty field: distance kEmptyDistance, leaf -1 (background)
   // Point transforms: push a transformed copy of the current point.
   kPushRigid,        // slots [slot, slot+2]: inverse rigid rows

@@ -89,3 +89,11 @@ float sd_hex_prism(vec3 p, float radius, float height) {
                 abs(p.y) - 0.5f * height);
   return min(max(d.x, d.y), 0.0f) + length(max(d, 0.0f));
 }
+
+// §3.8.1 ellipsoid with semi-axes `radii`. The exact distance needs the roots of a
+// sixth-degree polynomial; this is the unit sphere under the non-uniform scale of
+// eq. 3.13, (|p / r| - 1) * min(r): a bound that never overestimates, exact on the
+// surface and along the shortest axis.
+float sd_ellipsoid(vec3 p, vec3 radii) {
+  return (length(p / radii) - 1.0f) * min(radii.x, min(radii.y, radii.z));
+}

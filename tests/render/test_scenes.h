@@ -74,10 +74,10 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
   scene::SceneGraph g;
   const NodeKind prims[] = {NodeKind::kSphere, NodeKind::kBox, NodeKind::kCylinder, NodeKind::kCone,
                             NodeKind::kTorus, NodeKind::kCapsule, NodeKind::kRoundedBox,
-                            NodeKind::kHexPrism};
+                            NodeKind::kHexPrism, NodeKind::kEllipsoid};
   std::vector<scene::NodeId> roots;
   for (int i = 0; i < objects; ++i) {
-    const NodeKind k = prims[rng() % 8];
+    const NodeKind k = prims[rng() % 9];
     scene::ParamList p;
     if (k == NodeKind::kSphere) p = {{"radius", {size(rng)}}};
     if (k == NodeKind::kBox) p = {{"size", {size(rng), size(rng), size(rng)}}, {"exact", {float(rng() % 2)}}};
@@ -85,6 +85,7 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
       p = {{"radius", {size(rng)}}, {"height", {size(rng)}}};
     if (k == NodeKind::kTorus) p = {{"outer_radius", {size(rng)}}, {"inner_radius", {0.5f * size(rng)}}};
     if (k == NodeKind::kRoundedBox) p = {{"size", {size(rng), size(rng), size(rng)}}, {"radius", {0.09f}}};
+    if (k == NodeKind::kEllipsoid) p = {{"radii", {size(rng), size(rng), size(rng)}}};
     scene::NodeId n = add(g, k, p);
     if (rng() % 3 == 0) n = add(g, NodeKind::kScale, {{"factors", {size(rng), size(rng), size(rng)}}}, {n});
     if (rng() % 4 == 0) n = add(g, NodeKind::kUniformScale, {{"factor", {size(rng)}}}, {n});

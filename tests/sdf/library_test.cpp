@@ -119,6 +119,34 @@ TEST(RoundedBox, ExactBoxShrunkThenDilated) {
   EXPECT_FLOAT_EQ(sd_rounded_box(vec3(2, 0.2f, 0), vec3(2), 0.0f), sd_box_exact(vec3(2, 0.2f, 0), vec3(2)));
 }
 
+TEST(Ellipsoid, ExactOnTheSurfaceAndAlongTheShortAxisNeverAbove) {
+  const vec3 r(2.0f, 0.5f, 1.0f);
+  EXPECT_NEAR(sd_ellipsoid(vec3(2, 0, 0), r), 0.0f, 1e-6f);
+  EXPECT_NEAR(sd_ellipsoid(vec3(0, 0.5f, 0), r), 0.0f, 1e-6f);
+  EXPECT_NEAR(sd_ellipsoid(vec3(0, 1.5f, 0), r), 1.0f, 1e-6f);  // along the shortest axis
+  EXPECT_NEAR(sd_ellipsoid(vec3(0, 0, 0), r), -0.5f, 1e-6f);
+  // Never above the true distance: compare with the nearest of dense surface samples.
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(-4, 4);
+  std::vector<vec3> surface;
+  for (int i = 0; i <= 200; ++i)
+    for (int j = 0; j <= 100; ++j) {
+      const float th = 3.14159265f * float(j) / 100.0f, ph = 2.0f * 3.14159265f * float(i) / 200.0f;
+      surface.push_back(r * vec3(std::sin(th) * std::cos(ph), std::cos(th), std::sin(th) * std::sin(ph)));
+    }
+  for (int n = 0; n < 300; ++n) {
+    const vec3 p(u(rng), u(rng), u(rng));
+    float nearest = 1e9f;
+    for (const vec3& s : surface) nearest = std::min(nearest, length(p - s));
+    const float d = sd_ellipsoid(p, r);
+    if (d > 0) {
+      ASSERT_LE(d, nearest + 1e-4f);
+    } else {
+      ASSERT_GE(d, -nearest - 1e-4f);
+    }
+  }
+}
+
 TEST(HexPrism, ApothemAndCircumradius) {
   // Side faces face +-z (apothem 1); vertices point along +-x at 2/sqrt(3).
   EXPECT_NEAR(sd_hex_prism(vec3(0, 0, 2), 1.0f, 1.0f), 1.0f, 1e-6f);
