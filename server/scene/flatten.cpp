@@ -234,8 +234,8 @@ NodeId pick_target(const SceneGraph& scene, NodeId leaf_node) {
   NodeId target = leaf_node;
   for (const Node* n = scene.find(scene.node(leaf_node).parent); n && n->id != kDistanceFieldId;
        n = scene.find(n->parent))
-    if (n->kind != NodeKind::kUnion && kind_spec(n->kind).category == NodeCategory::kOperator &&
-        n->kind != NodeKind::kDilate && n->kind != NodeKind::kShell)
+    if (kind_spec(n->kind).category == NodeCategory::kOperator && n->kind != NodeKind::kDilate &&
+        n->kind != NodeKind::kShell)
       target = n->id;
   return target;
 }

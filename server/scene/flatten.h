@@ -50,9 +50,9 @@ FlatScene flatten_scene(const SceneGraph& scene);
 // come from a graph with the same topology revision (asserted).
 void pack_parameters(const SceneGraph& scene, FlatScene& flat);
 
-// The object a click on `leaf_node` selects: the outermost Boolean other than a plain
-// union above it (intersection, difference and the smooth and chamfered operators make a
-// new object, §5.4.2), else the primitive itself.
+// The object a click on `leaf_node` selects: the outermost Boolean above it (CSG results
+// are new objects, §5.4.2, and a union is a group that selects as one, §5.8), else the
+// primitive itself. Transforms and dilate/shell pass the pick through.
 NodeId pick_target(const SceneGraph& scene, NodeId leaf_node);
 
 }  // namespace dfm::scene

@@ -52,7 +52,7 @@ inline void fold(vec2* base, uint32_t operands, size_t n, F&& f) {
 }
 
 void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_t n,
-                    float* distances, uint32_t* ids) {
+                    float* distances, uint32_t* ids, int32_t* leaves) {
   const vec4* P = program.params.data();
   size_t pd = 0;  // point stack depth (1 = the input points)
   size_t hd = 0;  // hit stack depth
@@ -189,23 +189,24 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
   }
   assert(hd == 1 && pd == 1 && "evaluate_block(): unbalanced program");
   const vec2* result = s.hits.data();
-  const size_t leaves = program.leaf_pick_ids.size();
+  const size_t leaf_count = program.leaf_pick_ids.size();
   for (size_t i = 0; i < n; ++i) {
     distances[i] = result[i].x;
+    if (leaves) leaves[i] = int32_t(result[i].y);
     if (ids) {
       const float leaf = result[i].y;
-      ids[i] = (leaf >= 0.0f && size_t(leaf) < leaves) ? program.leaf_pick_ids[size_t(leaf)] : 0u;
+      ids[i] = (leaf >= 0.0f && size_t(leaf) < leaf_count) ? program.leaf_pick_ids[size_t(leaf)] : 0u;
     }
   }
 }
 
 void evaluate_range(const Program& program, const vec3* points, size_t count,
-                    float* distances, uint32_t* ids) {
+                    float* distances, uint32_t* ids, int32_t* leaves) {
   Stacks stacks(program);
   for (size_t start = 0; start < count; start += kBlock) {
     const size_t n = std::min(kBlock, count - start);
     evaluate_block(program, stacks, points + start, n, distances + start,
-                   ids ? ids + start : nullptr);
+                   ids ? ids + start : nullptr, leaves ? leaves + start : nullptr);
   }
 }
 
@@ -249,13 +250,13 @@ Sample evaluate_distance(const Program& program, glm::vec3 point) {
 }
 
 void evaluate_distances(const Program& program, const glm::vec3* points, size_t count,
-                        float* distances, uint32_t* ids, unsigned threads) {
+                        float* distances, uint32_t* ids, unsigned threads, int32_t* leaves) {
   if (count == 0) return;
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
   constexpr size_t kMinPerThread = 4096;
   threads = unsigned(std::min<size_t>(threads, (count + kMinPerThread - 1) / kMinPerThread));
   if (threads <= 1) {
-    evaluate_range(program, points, count, distances, ids);
+    evaluate_range(program, points, count, distances, ids, leaves);
     return;
   }
   // Split on block boundaries so every thread but the last gets whole blocks.
@@ -267,9 +268,10 @@ void evaluate_distances(const Program& program, const glm::vec3* points, size_t 
     if (start >= count) break;
     const size_t n = std::min(per, count - start);
     workers.emplace_back(evaluate_range, std::cref(program), points + start, n,
-                         distances + start, ids ? ids + start : nullptr);
+                         distances + start, ids ? ids + start : nullptr,
+                         leaves ? leaves + start : nullptr);
   }
-  evaluate_range(program, points, std::min(per, count), distances, ids);
+  evaluate_range(program, points, std::min(per, count), distances, ids, leaves);
   for (std::thread& w : workers) w.join();
 }
 

@@ -45,7 +45,8 @@ Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
   EXPECT_TRUE(r.probe(points, &gpu, &error)) << error;
   std::vector<float> cpu(kPoints);
   std::vector<uint32_t> ids(kPoints);
-  sdf::evaluate_distances(flat.program, points.data(), kPoints, cpu.data(), ids.data());
+  std::vector<int32_t> leaves(kPoints);
+  sdf::evaluate_distances(flat.program, points.data(), kPoints, cpu.data(), ids.data(), 0, leaves.data());
   Mismatch m;
   if (gpu.size() != kPoints) return {kPoints, kPoints, 1e9f};
   for (size_t i = 0; i < kPoints; ++i) {
@@ -54,10 +55,11 @@ Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
     if (!(diff <= kTolerance)) ++m.distance;
     const float leaf = gpu[i].y;
     const uint32_t gpu_id = leaf < 0 ? 0u : flat.program.leaf_pick_ids.at(size_t(leaf));
-    // Where two objects' distances tie to within rounding either may win, so a couple
-    // of differing ids in 12,000 random points are allowed; a bug in the leaf tables or
-    // the fold order shows up as hundreds.
-    if (gpu_id != ids[i]) ++m.ids;
+    // The winning leaf (the colour) and the pick id must both agree. Where two leaves'
+    // distances tie to within rounding either may win, so a couple of differences in
+    // 12,000 random points are allowed; a bug in the leaf tables or the fold order shows
+    // up as hundreds.
+    if (gpu_id != ids[i] || int32_t(leaf) != leaves[i]) ++m.ids;
   }
   return m;
 }

@@ -193,21 +193,13 @@ struct OperatorScene {
 TEST(Flatten, UnionIsTheMinimum) {
   OperatorScene s(NodeKind::kUnion, true);
   const FlatScene flat = flatten_scene(s.g);
-  int from_sphere = 0, from_box = 0;
   for (const vec3& p : random_points(3000, 3.0f, 1)) {
     const sdf::Sample r = evaluate_distance(flat.program, p);
     const float a = OperatorScene::a(p), b = OperatorScene::b(p), c = OperatorScene::c(p);
     ASSERT_NEAR(r.distance, std::min(a, std::min(b, c)), 1e-6f);
-    // A union is no new object: the hit names the closest primitive (eq. 3.15, §5.6).
-    const NodeId want = (a <= b && a <= c) ? s.sphere : (b <= c ? s.box : s.cyl);
-    if (std::fabs(a - b) > 1e-5f && std::fabs(b - c) > 1e-5f && std::fabs(a - c) > 1e-5f) {
-      ASSERT_EQ(r.id, want);
-    }
-    from_sphere += r.id == s.sphere;
-    from_box += r.id == s.box;
+    // A union is a group that selects as one (§5.8): every hit names the union.
+    ASSERT_EQ(r.id, s.op);
   }
-  EXPECT_GT(from_sphere, 100);
-  EXPECT_GT(from_box, 100);
 }
 
 TEST(Flatten, IntersectionIsTheMaximum) {
@@ -263,7 +255,7 @@ TEST(Flatten, PickIds) {
   (void)placed;
   (void)at20;
   EXPECT_EQ(pick_target(g, plain), plain);
-  EXPECT_EQ(pick_target(g, a), inter);  // the outermost intersection or difference
+  EXPECT_EQ(pick_target(g, a), inter);  // the outermost Boolean
   EXPECT_EQ(pick_target(g, b), inter);
   EXPECT_EQ(pick_target(g, big), inter);
   const FlatScene flat = flatten_scene(g);
@@ -271,11 +263,19 @@ TEST(Flatten, PickIds) {
   EXPECT_EQ(evaluate_distance(flat.program, vec3(10, 0.6f, 0)).id, plain);
   EXPECT_EQ(evaluate_distance(flat.program, vec3(19, 0, 0)).id, inter);
   EXPECT_EQ(evaluate_distance(flat.program, vec3(20.8f, 0, 0)).id, inter);  // in the cut
-  // Without the intersection the difference is the object. (The intersection keeps two
-  // operands throughout: a third comes in before the union leaves.)
+  // Without the intersection the union (a group) is the object. (The intersection keeps
+  // two operands throughout: a third comes in before the union leaves.)
   must_add(g, NodeKind::kTorus, {}, {}, inter);
   ASSERT_TRUE(g.move_node(un, at20, -1).ok());
   ASSERT_TRUE(g.delete_node(inter, true).ok());
+  EXPECT_EQ(pick_target(g, a), un);
+  EXPECT_EQ(pick_target(g, b), un);
+  EXPECT_EQ(evaluate_distance(flatten_scene(g).program, vec3(19.5f, 0, 0)).id, un);
+  // And without the union, the difference (the union gets a stand-in child first: it
+  // keeps the one child it needs until it goes).
+  must_add(g, NodeKind::kSphere, {}, {}, un);
+  ASSERT_TRUE(g.move_node(diff, at20, -1).ok());
+  ASSERT_TRUE(g.delete_node(un, true).ok());
   EXPECT_EQ(pick_target(g, a), diff);
   EXPECT_EQ(pick_target(g, b), diff);
   EXPECT_EQ(evaluate_distance(flatten_scene(g).program, vec3(19.5f, 0, 0)).id, diff);
