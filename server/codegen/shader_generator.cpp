@@ -176,7 +176,7 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
         out += "  h" + num(hd) + " = vec2(1.0e20, -1.0);\n";
         ++hd;
         break;
-      case OpCode::kPushRigid:
+      case OpCode::kPushRigid: case OpCode::kPushAffine:
         out += next + "tr_rigid_inverse(" + p + ", " + param(ins.slot) + ", " + param(ins.slot + 1) +
                ", " + param(ins.slot + 2) + ");\n";
         ++pd;

@@ -188,6 +188,20 @@ std::vector<KindSpec> build_catalogue() {
                {{"axes", ParamType::kVec3, {1, 0, 0, 0}, 0.0f, 1.0f,
                  "per axis 1 mirrors the positive half onto the negative, 0 leaves it"}},
                1, -1, E::kBound, nullptr, 1, "symmetry by abs() per axis"});
+  k.push_back({NodeKind::kShear,
+               "shear",
+               "Shear",
+               C::kTransform,
+               {{"factor", ParamType::kFloat, {0.5f, 0, 0, 0}, -100.0f, 100.0f,
+                 "shear factor lambda: coordinate `axis` moves by lambda times coordinate `by`"},
+                {"axis", ParamType::kInt, {0, 0, 0, 0}, 0.0f, 2.0f, "the coordinate that moves: 0 x, 1 y, 2 z"},
+                {"by", ParamType::kInt, {1, 0, 0, 0}, 0.0f, 2.0f, "the coordinate it moves with; not `axis`"}},
+               1,
+               -1,
+               E::kBound,
+               nullptr,
+               1,
+               "eq. 3.14, sigma = 1 / largest singular value of the inverse shear"});
   k.push_back({NodeKind::kUnion, "union", "Union", C::kOperator, {}, 1, -1, E::kBound, nullptr,
                1, "eq. 3.15"});
   k.push_back({NodeKind::kIntersection, "intersection", "Intersection", C::kOperator, {}, 2, -1,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cstdio>
+#include <cmath>
 #include <cstdlib>
 
 #include <glm/gtc/quaternion.hpp>
@@ -18,6 +19,7 @@ using sdf::OpCode;
 uint32_t slot_count(NodeKind kind) {
   switch (kind) {
     case NodeKind::kRigidTransform: return 3;
+    case NodeKind::kShear: return 4;  // inverse rows, then the distance factor in .w
     case NodeKind::kRepeatFinite: return 2;
     case NodeKind::kUniformScale: case NodeKind::kScale: case NodeKind::kRepeat:
     case NodeKind::kMirror: case NodeKind::kSmoothUnion: case NodeKind::kSmoothIntersection:
@@ -55,6 +57,7 @@ OpCode push_op(NodeKind kind) {
     case NodeKind::kRepeat: return OpCode::kPushRepeat;
     case NodeKind::kRepeatFinite: return OpCode::kPushRepeatFinite;
     case NodeKind::kMirror: return OpCode::kPushMirror;
+    case NodeKind::kShear: return OpCode::kPushAffine;
     default:
       std::fprintf(stderr, "dfm::scene::push_op(): kind %u is not a transform\n", unsigned(kind));
       std::abort();
@@ -113,6 +116,20 @@ void pack_node(const SceneGraph& g, const Node& n, vec4* s) {
     case NodeKind::kMirror:
       s[0] = vec4(v3(p("axes")), 0);
       break;
+    case NodeKind::kShear: {
+      // eq. 3.14: S moves coordinate `axis` by lambda times coordinate `by`; the domain
+      // gets S^-1 (the same with -lambda). sigma = 1 / ||S^-1||_2, the largest singular
+      // value of a shear: sqrt(1 + l^2/4) + |l|/2. d(S^-1 p) * sigma never overestimates,
+      // since d is 1-Lipschitz and S^-1 stretches no distance by more than ||S^-1||.
+      const float l = p("factor")[0];
+      const int axis = int(p("axis")[0]), by = int(p("by")[0]);
+      glm::mat3 inv(1.0f);
+      inv[by][axis] = -l;  // column `by`, row `axis`
+      for (int i = 0; i < 3; ++i) s[i] = vec4(inv[0][i], inv[1][i], inv[2][i], 0.0f);
+      const float norm = std::sqrt(1.0f + 0.25f * l * l) + 0.5f * std::fabs(l);
+      s[3] = vec4(0, 0, 0, 1.0f / norm);
+      break;
+    }
     case NodeKind::kSmoothUnion: case NodeKind::kSmoothIntersection:
     case NodeKind::kSmoothDifference: case NodeKind::kChamferUnion:
     case NodeKind::kChamferIntersection: case NodeKind::kChamferDifference:
@@ -197,11 +214,13 @@ struct Flattener {
       }
       case NodeCategory::kTransform: {
         const uint32_t slot = allocate(n);
-        const bool scale = n.kind == NodeKind::kScale || n.kind == NodeKind::kUniformScale;
-        code.push_back({push_op(n.kind), slot, 0});
+        const OpCode push = push_op(n.kind);
+        code.push_back({push, slot, 0});
         for (NodeId c : n.children) emit(c);
         fold(OpCode::kUnion, n.children.size());
-        code.push_back({scale ? OpCode::kPopScale : OpCode::kPopPoint, slot, 0});
+        // kPopScale reads its factor from .w of its slot: a shear keeps it in its 4th slot.
+        const uint32_t factor_slot = push == OpCode::kPushAffine ? slot + 3 : slot;
+        code.push_back({sdf::is_scaling_push(push) ? OpCode::kPopScale : OpCode::kPopPoint, factor_slot, 0});
         break;
       }
       case NodeCategory::kOperator: {

@@ -124,6 +124,8 @@ Status validate_node_values(const KindSpec& kind, const std::vector<float>& valu
     for (int c = 0; c < 3; ++c)
       if (values[size_t(3 + c)] != std::floor(values[size_t(3 + c)]))
         return Status::invalid("count must hold integers, got " + fmt(values[size_t(3 + c)]));
+  if (kind.kind == NodeKind::kShear && values[1] == values[2])
+    return Status::invalid("by must differ from axis (both are " + fmt(values[1]) + ")");
   if (kind.kind == NodeKind::kMirror)
     for (int c = 0; c < 3; ++c)
       if (values[size_t(c)] != 0.0f && values[size_t(c)] != 1.0f)

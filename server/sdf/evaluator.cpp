@@ -133,6 +133,11 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
         push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_rigid_inverse(q, r0, r1, r2); });
         break;
       }
+      case OpCode::kPushAffine: {
+        const vec4 r0 = P[k], r1 = P[k + 1], r2 = P[k + 2];
+        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_rigid_inverse(q, r0, r1, r2); });
+        break;
+      }
       case OpCode::kPushScale: {
         const vec3 inv = vec3(P[k]);
         push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_scale_point(q, inv); });
@@ -223,7 +228,7 @@ bool compute_stack_depths(Program& program) {
       ++pd;
     } else if (ins.op == OpCode::kPopPoint || ins.op == OpCode::kPopScale) {
       if (pushes.empty()) return false;
-      if ((ins.op == OpCode::kPopScale) != (pushes.back() == OpCode::kPushScale)) return false;
+      if ((ins.op == OpCode::kPopScale) != is_scaling_push(pushes.back())) return false;
       if (ins.op == OpCode::kPopScale && hd < 1) return false;
       pushes.pop_back();
       --pd;

@@ -30,9 +30,10 @@ enum class OpCode : uint8_t {
   kPushRepeat,       // slot: (period, 0)
   kPushRepeatFinite, // slots: (period, 0), (count, 0)
   kPushMirror,       // slot: (axis flags, 0)
+  kPushAffine,       // slots [slot, slot+2]: inverse affine rows; closed by kPopScale
   // Closers: pop the point pushed by the matching kPush*.
-  kPopPoint,  // after every push but kPushScale
-  kPopScale,  // also multiplies the top hit's distance by the factor in slot.w
+  kPopPoint,  // after every push but kPushScale and kPushAffine
+  kPopScale,  // closes kPushScale or kPushAffine; multiplies the top hit's distance by slot.w
   // Modifiers of the top hit.
   kDilate,  // slot.x: radius
   kShell,   // slot.x: thickness
@@ -50,13 +51,15 @@ enum class OpCode : uint8_t {
 };
 
 constexpr bool is_leaf(OpCode op) { return op <= OpCode::kEmpty; }
-constexpr bool is_push(OpCode op) { return op >= OpCode::kPushRigid && op <= OpCode::kPushMirror; }
+constexpr bool is_push(OpCode op) { return op >= OpCode::kPushRigid && op <= OpCode::kPushAffine; }
+// Pushes closed by kPopScale (they change distances) rather than kPopPoint.
+constexpr bool is_scaling_push(OpCode op) { return op == OpCode::kPushScale || op == OpCode::kPushAffine; }
 constexpr bool is_fold(OpCode op) { return op >= OpCode::kUnion; }
 
 // How many parameter slots an instruction reads, starting at its `slot`.
 constexpr uint32_t slots_read(OpCode op) {
   switch (op) {
-    case OpCode::kPushRigid: return 3;
+    case OpCode::kPushRigid: case OpCode::kPushAffine: return 3;
     case OpCode::kPushRepeatFinite: return 2;
     case OpCode::kEmpty: case OpCode::kPopPoint: case OpCode::kUnion:
     case OpCode::kIntersection: case OpCode::kDifference: return 0;

@@ -90,6 +90,10 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
     if (rng() % 3 == 0) n = add(g, NodeKind::kScale, {{"factors", {size(rng), size(rng), size(rng)}}}, {n});
     if (rng() % 4 == 0) n = add(g, NodeKind::kUniformScale, {{"factor", {size(rng)}}}, {n});
     if (rng() % 5 == 0) n = add(g, NodeKind::kMirror, {{"axes", {float(rng() % 2), 0, 1}}}, {n});
+    if (rng() % 4 == 0) {
+      const float axis = float(rng() % 3);
+      n = add(g, NodeKind::kShear, {{"factor", {2.0f * unit(rng)}}, {"axis", {axis}}, {"by", {float((int(axis) + 1 + rng() % 2) % 3)}}}, {n});
+    }
     if (rng() % 6 == 0)
       n = add(g, NodeKind::kRepeatFinite, {{"period", {3, 3, 3}}, {"count", {float(1 + rng() % 3), 1, 2}}}, {n});
     if (rng() % 7 == 0) n = add(g, NodeKind::kRepeat, {{"period", {0, 0, 4 + size(rng)}}}, {n});

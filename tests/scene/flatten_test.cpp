@@ -190,6 +190,40 @@ struct OperatorScene {
   static float c(vec3 p) { return sdf::glsl::sd_cylinder(p, 0.3f, 5.0f); }
 };
 
+TEST(Flatten, ShearKeepsTheSurfaceAndNeverOverestimates) {
+  // eq. 3.14: a unit cube sheared by lambda = 1.5, x moving with y.
+  SceneGraph g;
+  const NodeId box = must_add(g, NodeKind::kBox, {{"size", {1, 1, 1}}});
+  must_add(g, NodeKind::kShear, {{"factor", {1.5f}}, {"axis", {0}}, {"by", {1}}}, {box});
+  const FlatScene flat = flatten_scene(g);
+  auto d = [&](vec3 p) { return evaluate_distance(flat.program, p).distance; };
+  // The surface is the sheared box's: S applied to points on the cube's faces.
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+  for (int i = 0; i < 500; ++i) {
+    vec3 q(u(rng), u(rng), u(rng));
+    q[i % 3] = (i % 2) ? 0.5f : -0.5f;
+    const vec3 p(q.x + 1.5f * q.y, q.y, q.z);
+    ASSERT_NEAR(d(p), 0.0f, 1e-5f);
+  }
+  // 1-Lipschitz, so never above the true distance; and the factor is tight: some pairs
+  // come close to the limit (a too small sigma would be safe but slow).
+  std::uniform_real_distribution<float> w(-3, 3);
+  float worst = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const vec3 a(w(rng), w(rng), w(rng));
+    const vec3 b = a + 0.01f * vec3(w(rng), w(rng), w(rng));
+    const float ratio = std::fabs(d(a) - d(b)) / glm::length(a - b);
+    ASSERT_LE(ratio, 1.0f + 1e-3f);
+    worst = std::max(worst, ratio);
+  }
+  EXPECT_GT(worst, 0.95f);
+  // by == axis is refused.
+  const auto same = g.add_node({NodeKind::kShear, kNoNode, -1, "", {{"axis", {1}}, {"by", {1}}}, {box}});
+  ASSERT_FALSE(same.ok());
+  EXPECT_NE(same.status().message().find("by must differ from axis"), std::string::npos);
+}
+
 TEST(Flatten, UnionIsTheMinimum) {
   OperatorScene s(NodeKind::kUnion, true);
   const FlatScene flat = flatten_scene(s.g);

@@ -98,7 +98,8 @@ SceneGraph every_kind_scene(uint32_t seed) {
   const NodeId cap = must_add(g, K::kCapsule, {{"radius", {length()}}, {"height", {length()}}});
   const NodeId rbox = must_add(g, K::kRoundedBox, {{"size", {2, 3, 4}}, {"radius", {0.3f}}});
   const NodeId hex = must_add(g, K::kHexPrism, {{"radius", {length()}}, {"height", {length()}}});
-  must_add(g, K::kEllipsoid, {{"radii", {length(), length(), length()}}});
+  const NodeId ell = must_add(g, K::kEllipsoid, {{"radii", {length(), length(), length()}}});
+  must_add(g, K::kShear, {{"factor", {-0.7f}}, {"axis", {2}}, {"by", {0}}}, {ell});
   const NodeId rep = must_add(g, K::kRepeat, {{"period", {0.0f, 1.5f, length()}}}, {cap});
   const NodeId fin = must_add(g, K::kRepeatFinite, {{"period", {1, 2, 3}}, {"count", {4, 1, 7}}}, {rbox});
   const NodeId mir = must_add(g, K::kMirror, {{"axes", {1, 0, 1}}}, {hex});
