@@ -95,7 +95,6 @@ TEST_P(RendererTest, IdTargetHoldsTheSphereInsideAndBackgroundOutside) {
     for (int x = 0; x < kW; ++x) {
       glm::vec3 o, d;
       pixel_ray(c, x, y, &o, &d);
-      const float t = hit_sphere(o, d, s.center, s.radius);
       // Skip the rim, where the tracer's epsilon decides.
       const float t_in = hit_sphere(o, d, s.center, s.radius * 0.97f);
       const float t_out = hit_sphere(o, d, s.center, s.radius * 1.03f);
@@ -107,7 +106,6 @@ TEST_P(RendererTest, IdTargetHoldsTheSphereInsideAndBackgroundOutside) {
         EXPECT_EQ(f.depth_at(x, y), 1.0f);
         ++outside;
       }
-      (void)t;
     }
   }
   EXPECT_GT(inside, 300);
@@ -146,15 +144,15 @@ TEST_P(RendererTest, DepthTargetMatchesEquation51AtTheAnalyticHit) {
 
 TEST_P(RendererTest, ClickOnADifferenceSelectsTheDifference) {
   scene::SceneGraph g;
-  const auto box = testing::add(g, NodeKind::kBox, {{"size", {3, 2, 1}}});
+  const auto box = testing::add(g, NodeKind::kBox, {{"size", {3, 2, 1}}});  // seen off-centre
   const auto hole = testing::add(g, NodeKind::kSphere, {{"radius", {0.7f}}});
   const auto diff = testing::add(g, NodeKind::kDifference, {}, {box, hole});
   const Frame f = render(g, front_camera());
   // Centre of the view sees through the hole's cut face; off-centre the box's front.
   std::set<uint32_t> seen;
   for (uint32_t id : f.ids) seen.insert(id);
-  EXPECT_EQ(seen, (std::set<uint32_t>{0u, diff}));
-  (void)box;
+  EXPECT_EQ(seen, (std::set<uint32_t>{0u, diff}));  // never the box's or the hole's own id
+  EXPECT_EQ(seen.count(box), 0u);
 }
 
 TEST_P(RendererTest, ParameterEditsDoNotRecompileAndChangeTheImage) {

@@ -20,7 +20,6 @@ AddNodeRequest sphere(float radius) {
 TEST(SceneHistory, UndoAndRedoRestoreExactly) {
   SceneGraph g = make_demo_scene();
   SceneHistory h;
-  const std::string s0 = save_scene_json(g);
   auto added = h.apply(g, "Add Sphere", [&](SceneGraph& s) { return s.add_node(sphere(0.5f)); });
   ASSERT_TRUE(added.ok());
   const NodeId id = added.value();
@@ -47,7 +46,6 @@ TEST(SceneHistory, UndoAndRedoRestoreExactly) {
   EXPECT_FALSE(none.ok());
   EXPECT_EQ(none.code(), ErrorCode::kFailedPrecondition);
   EXPECT_NE(none.message().find("nothing to undo"), std::string::npos);
-  (void)s0;
 }
 
 TEST(SceneHistory, UndoNeverReusesAnId) {
