@@ -1,1 +1,1 @@
-dfm_add_test(sdf_library_test SOURCES library_test.cpp LIBS dfm_sdf LABELS pure)
+dfm_add_test(sdf_glsl_test SOURCES glsl_test.cpp LIBS dfm_sdf LABELS pure)
