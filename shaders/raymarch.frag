@@ -134,7 +134,6 @@ vec3 shade(vec3 p, vec3 rd, float leaf) {
 
 void main() {
   dfm_prepare();  // generated: readies the scene function's parameter access
-  dfm_prepare();
   vec2 ndc = (2.0 * gl_FragCoord.xy) / u_resolution - 1.0;
   float aspect = u_resolution.x / u_resolution.y;
   vec3 ro, rd;

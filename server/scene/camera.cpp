@@ -37,6 +37,28 @@ float window_depth(const Camera& camera, float z) {
   return 0.5f * ndc + 0.5f;
 }
 
+float depth_from_window(const Camera& camera, float window) {
+  const float n = camera.near_plane, f = camera.far_plane;
+  const float ndc = 2.0f * window - 1.0f;
+  if (camera.projection == Projection::kPerspective) {
+    return (-2.0f * f * n / (f - n)) / (ndc - (f + n) / (f - n));  // eq. 5.1 solved for z
+  }
+  return 0.5f * (ndc * (f - n) + f + n);
+}
+
+Ray pixel_ray(const Camera& camera, float x, float y, int width, int height) {
+  const CameraBasis b = camera_basis(camera);
+  const glm::vec2 ndc(2.0f * (x + 0.5f) / float(width) - 1.0f,
+                      1.0f - 2.0f * (y + 0.5f) / float(height));
+  const float aspect = float(width) / float(height);
+  if (camera.projection == Projection::kOrthographic) {
+    const float half_h = 0.5f * camera.ortho_height;
+    return {camera.eye + b.right * (ndc.x * aspect * half_h) + b.up * (ndc.y * half_h), b.forward};
+  }
+  const float t = std::tan(glm::radians(camera.fov_y_degrees) * 0.5f);
+  return {camera.eye, glm::normalize(b.forward + b.right * (ndc.x * aspect * t) + b.up * (ndc.y * t))};
+}
+
 glm::mat4 view_matrix(const Camera& camera) {
   const CameraBasis b = camera_basis(camera);
   return glm::lookAt(camera.eye, camera.eye + b.forward, b.up);

@@ -38,6 +38,17 @@ float camera_space_depth(const Camera& camera, glm::vec3 point);
 // eq. 5.1 for perspective, the linear glOrtho mapping for orthographic cameras.
 float window_depth(const Camera& camera, float z);
 
+// Inverse of window_depth: the camera-space depth z of a window depth in [0, 1).
+float depth_from_window(const Camera& camera, float window);
+
+struct Ray {
+  glm::vec3 origin;
+  glm::vec3 direction;  // unit
+};
+// The primary ray through the centre of pixel (x, y) of a width x height image, rows
+// counted from the top, exactly as the ray-marching shader generates it.
+Ray pixel_ray(const Camera& camera, float x, float y, int width, int height);
+
 // View and projection matrices matching the ray generation (for rasterized overlays).
 glm::mat4 view_matrix(const Camera& camera);
 glm::mat4 projection_matrix(const Camera& camera, float aspect);

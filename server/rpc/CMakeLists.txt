@@ -1,0 +1,12 @@
+# The gRPC layer: proto <-> scene at the boundary, viewer sessions, the render thread and
+# frame streams (DESIGN.md "Frames over the wire").
+add_library(dfm_rpc STATIC
+  scene_host.cpp
+  viewer_session.cpp
+  render_engine.cpp
+  proto_convert.cpp
+  modeler_service.cpp)
+target_include_directories(dfm_rpc PUBLIC "${PROJECT_SOURCE_DIR}/server")
+target_link_libraries(dfm_rpc PUBLIC dfm_render dfm_scene dfm_sdf dfm_proto gRPC::grpc++
+  PRIVATE dfm_warnings)
+target_compile_definitions(dfm_rpc PRIVATE DFM_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,593 @@
+#include "rpc/modeler_service.h"
+
+#include <cmath>
+#include <mutex>
+#include <utility>
+
+#include "rpc/proto_convert.h"
+#include "scene/demo_scene.h"
+#include "sdf/evaluator.h"
+
+#ifndef DFM_VERSION
+#define DFM_VERSION "0.0.0"
+#endif
+
+namespace dfm::rpc {
+
+using scene::Result;
+using scene::Status;
+
+namespace {
+
+grpc::Status unauthenticated() {
+  return {grpc::StatusCode::UNAUTHENTICATED,
+          "this server requires a token: send it as call metadata 'dfm-token'"};
+}
+
+grpc::Status invalid(const std::string& message) {
+  return {grpc::StatusCode::INVALID_ARGUMENT, message};
+}
+
+grpc::ServerUnaryReactor* finish(grpc::CallbackServerContext* ctx, const grpc::Status& status) {
+  grpc::ServerUnaryReactor* r = ctx->DefaultReactor();
+  r->Finish(status);
+  return r;
+}
+
+Status check_size(uint32_t width, uint32_t height, const char* what) {
+  if (width < 1 || height < 1 || width > uint32_t(kMaxImageSide) ||
+      height > uint32_t(kMaxImageSide)) {
+    return Status::invalid(std::string(what) + " size " + std::to_string(width) + "x" +
+                           std::to_string(height) + " is outside [1, " +
+                           std::to_string(kMaxImageSide) + "]");
+  }
+  return {};
+}
+
+// Applies the camera list, checking that the layout has a camera for every cell.
+Status set_cameras(ViewerState& s, const google::protobuf::RepeatedPtrField<v1::Camera>& cameras) {
+  if (cameras.size() > 16) return Status::invalid("a viewer holds at most 16 cameras");
+  std::vector<NamedCamera> out;
+  for (const v1::Camera& c : cameras) {
+    Result<NamedCamera> cam = from_proto(c);
+    if (!cam.ok()) return cam.status();
+    out.push_back(cam.value());
+  }
+  s.cameras = std::move(out);
+  return {};
+}
+
+Status check_viewer(const ViewerState& s) {
+  if (int(s.cameras.size()) < layout_cells(s.layout)) {
+    return Status::invalid("the layout shows " + std::to_string(layout_cells(s.layout)) +
+                           " cameras but the viewer has " + std::to_string(s.cameras.size()));
+  }
+  if (s.mode < v1::ViewerMode_MIN || s.mode > v1::ViewerMode_MAX) {
+    return Status::invalid("unknown viewer mode " + std::to_string(s.mode));
+  }
+  return {};
+}
+
+// Writes scene events to one subscriber: a snapshot first, then the log from there.
+class SceneEventReactor final : public grpc::ServerWriteReactor<v1::SceneEvent> {
+ public:
+  SceneEventReactor(SceneHost& host, std::atomic<int>& subscribers)
+      : host_(host), subscribers_(subscribers) {
+    ++subscribers_;
+    link_ = std::make_shared<Link>();
+    link_->reactor = this;
+    host_.add_listener(link_);
+    pump();
+  }
+  void OnWriteDone(bool ok) override {
+    std::lock_guard<std::recursive_mutex> lock(mutex_);
+    writing_ = false;
+    if (!ok) return finish_locked();
+    pump_locked();
+  }
+  void OnCancel() override {
+    std::lock_guard<std::recursive_mutex> lock(mutex_);
+    finish_locked();
+  }
+  void OnDone() override {
+    {
+      std::lock_guard<std::mutex> lock(link_->mutex);
+      link_->reactor = nullptr;
+    }
+    --subscribers_;
+    delete this;
+  }
+  void pump() {
+    std::lock_guard<std::recursive_mutex> lock(mutex_);
+    pump_locked();
+  }
+
+ private:
+  struct Link : SceneListener {
+    std::mutex mutex;
+    SceneEventReactor* reactor = nullptr;
+    void scene_changed() override {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (reactor) reactor->pump();
+    }
+  };
+  void pump_locked() {
+    if (writing_ || finished_) return;
+    std::vector<SceneEvent> events;
+    if (!started_ || !host_.events_after(sequence_, 1, &events)) {
+      events = {host_.snapshot_event()};  // first message, or fell out of the log
+      started_ = true;
+    }
+    if (events.empty()) return;
+    sequence_ = events.front().sequence;
+    message_.Clear();
+    to_proto(events.front(), &message_);
+    writing_ = true;
+    StartWrite(&message_);
+  }
+  void finish_locked() {
+    if (finished_) return;
+    finished_ = true;
+    Finish(grpc::Status::OK);
+  }
+  SceneHost& host_;
+  std::atomic<int>& subscribers_;
+  std::shared_ptr<Link> link_;
+  std::recursive_mutex mutex_;
+  bool started_ = false;
+  bool writing_ = false;
+  bool finished_ = false;
+  uint64_t sequence_ = 0;
+  v1::SceneEvent message_;
+};
+
+// Writes the frames of one viewer; the FrameSink decides when (newest wins).
+class FrameStreamReactor final : public grpc::ServerWriteReactor<v1::Frame>,
+                                 public FrameSink::Writer {
+ public:
+  FrameStreamReactor(ViewerRegistry& viewers, RenderEngine& engine, uint32_t viewer, bool keep)
+      : viewers_(viewers), viewer_(viewer), keep_(keep) {
+    Result<std::shared_ptr<FrameSink>> sink =
+        viewers_.attach_stream(viewer, [&engine] { engine.wake(); });
+    if (!sink.ok()) {
+      finished_ = true;
+      Finish(to_grpc(sink.status()));
+      return;
+    }
+    sink_ = sink.value();
+    sink_->set_writer(this);
+  }
+  void write_frame(const v1::Frame* frame) override { StartWrite(frame); }
+  void OnWriteDone(bool ok) override {
+    if (!ok) return finish();
+    sink_->write_done();
+  }
+  void OnCancel() override { finish(); }
+  void OnDone() override {
+    if (sink_) viewers_.detach_stream(viewer_, sink_, keep_);
+    delete this;
+  }
+
+ private:
+  void finish() {
+    if (finished_.exchange(true)) return;
+    sink_->close();  // no write starts after this
+    Finish(grpc::Status::OK);
+  }
+  ViewerRegistry& viewers_;
+  uint32_t viewer_;
+  bool keep_;
+  std::shared_ptr<FrameSink> sink_;
+  std::atomic<bool> finished_{false};
+};
+
+}  // namespace
+
+ModelerService::ModelerService(SceneHost& host, ViewerRegistry& viewers, RenderEngine& engine,
+                               std::string token)
+    : host_(host), viewers_(viewers), engine_(engine), token_(std::move(token)) {}
+
+ModelerService::~ModelerService() { compute_.shutdown(); }
+
+bool ModelerService::authorized(Ctx* ctx) const {
+  if (token_.empty()) return true;
+  const auto& md = ctx->client_metadata();
+  auto it = md.find(kTokenMetadataKey);
+  if (it == md.end()) return false;
+  const std::string given(it->second.data(), it->second.size());
+  // Constant-time comparison: the token's prefix must not leak through timing.
+  if (given.size() != token_.size()) return false;
+  unsigned char diff = 0;
+  for (size_t i = 0; i < given.size(); ++i) diff |= uint8_t(given[i]) ^ uint8_t(token_[i]);
+  return diff == 0;
+}
+
+void ModelerService::note_origin(const EditOrigin& origin) {
+  if (origin.interactive && origin.viewer) viewers_.mark_interacting(origin.viewer);
+}
+
+#define DFM_REQUIRE_TOKEN(ctx) \
+  if (!authorized(ctx)) return finish(ctx, unauthenticated())
+
+ModelerService::Unary* ModelerService::GetCatalogue(Ctx* ctx, const v1::GetCatalogueRequest*,
+                                                    v1::Catalogue* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  catalogue_to_proto(out);
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::GetScene(Ctx* ctx, const v1::GetSceneRequest*,
+                                                v1::Scene* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  to_proto(*host_.snapshot(), out);
+  out->set_undo_label(host_.undo_label());
+  out->set_redo_label(host_.redo_label());
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::GetNode(Ctx* ctx, const v1::GetNodeRequest* req,
+                                               v1::Node* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  auto snap = host_.snapshot();
+  const scene::Node* n = snap->find(req->id());
+  if (!n) return finish(ctx, {grpc::StatusCode::NOT_FOUND, "no node with id " + std::to_string(req->id())});
+  to_proto(*n, out);
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::AddNode(Ctx* ctx, const v1::AddNodeRequest* req,
+                                               v1::AddNodeResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  scene::AddNodeRequest add;
+  const scene::KindSpec* spec = nullptr;
+  if (req->kind_of_case() == v1::AddNodeRequest::kKindName) {
+    spec = scene::find_kind(req->kind_name());
+    if (!spec) return finish(ctx, invalid("unknown node kind '" + req->kind_name() + "'"));
+  } else if (req->kind_of_case() == v1::AddNodeRequest::kKind) {
+    spec = scene::find_kind(scene::NodeKind(uint32_t(req->kind())));
+    if (!spec) return finish(ctx, invalid("unknown node kind " + std::to_string(int(req->kind()))));
+  } else {
+    return finish(ctx, invalid("AddNode needs a kind or a kind_name"));
+  }
+  add.kind = spec->kind;
+  add.parent = req->parent();
+  add.index = req->index();
+  add.name = req->name();
+  add.params = from_proto(req->params());
+  add.adopt.assign(req->adopt().begin(), req->adopt().end());
+  const EditOrigin origin = from_proto(req->origin());
+  Result<AddResult> r = host_.add_node(add, origin);
+  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
+  note_origin(origin);
+  out->set_revision(r.value().revision);
+  out->set_id(r.value().id);
+  to_proto(r.value().node, out->mutable_node());
+  return finish(ctx, grpc::Status::OK);
+}
+
+namespace {
+grpc::ServerUnaryReactor* finish_edit(grpc::CallbackServerContext* ctx, const Result<uint64_t>& r,
+                                      v1::EditResponse* out) {
+  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
+  out->set_revision(r.value());
+  return finish(ctx, grpc::Status::OK);
+}
+}  // namespace
+
+ModelerService::Unary* ModelerService::DeleteNode(Ctx* ctx, const v1::DeleteNodeRequest* req,
+                                                  v1::EditResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  const EditOrigin origin = from_proto(req->origin());
+  return finish_edit(ctx, host_.delete_node(req->id(), req->subtree(), origin), out);
+}
+
+ModelerService::Unary* ModelerService::SetParams(Ctx* ctx, const v1::SetParamsRequest* req,
+                                                 v1::EditResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  const EditOrigin origin = from_proto(req->origin());
+  Result<uint64_t> r = host_.set_params(req->id(), from_proto(req->params()), origin);
+  if (r.ok()) note_origin(origin);
+  return finish_edit(ctx, r, out);
+}
+
+ModelerService::Unary* ModelerService::RenameNode(Ctx* ctx, const v1::RenameNodeRequest* req,
+                                                  v1::EditResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  return finish_edit(ctx, host_.rename(req->id(), req->name(), from_proto(req->origin())), out);
+}
+
+ModelerService::Unary* ModelerService::MoveNode(Ctx* ctx, const v1::MoveNodeRequest* req,
+                                                v1::EditResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  return finish_edit(
+      ctx, host_.move_node(req->id(), req->new_parent(), req->index(), from_proto(req->origin())),
+      out);
+}
+
+ModelerService::Unary* ModelerService::SetRenderSettings(Ctx* ctx,
+                                                         const v1::SetRenderSettingsRequest* req,
+                                                         v1::EditResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  return finish_edit(
+      ctx, host_.set_render_settings(from_proto(req->settings()), from_proto(req->origin())), out);
+}
+
+ModelerService::Unary* ModelerService::Undo(Ctx* ctx, const v1::UndoRequest* req,
+                                            v1::UndoResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  Result<UndoResult> r = host_.undo(from_proto(req->origin()));
+  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
+  out->set_revision(r.value().revision);
+  out->set_label(r.value().label);
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::Redo(Ctx* ctx, const v1::RedoRequest* req,
+                                            v1::UndoResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  Result<UndoResult> r = host_.redo(from_proto(req->origin()));
+  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
+  out->set_revision(r.value().revision);
+  out->set_label(r.value().label);
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::BeginGroup(Ctx* ctx, const v1::BeginGroupRequest* req,
+                                                  v1::GroupResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  if (req->label().size() > 256) return finish(ctx, invalid("group label longer than 256 bytes"));
+  out->set_revision(host_.begin_group(req->label(), from_proto(req->origin())));
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::EndGroup(Ctx* ctx, const v1::EndGroupRequest* req,
+                                                v1::GroupResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  out->set_revision(host_.end_group(from_proto(req->origin())));
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::SaveScene(Ctx* ctx, const v1::SaveSceneRequest*,
+                                                 v1::SaveSceneResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  uint64_t revision = 0;
+  out->set_content(host_.save(&revision));
+  out->set_revision(revision);
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::LoadScene(Ctx* ctx, const v1::LoadSceneRequest* req,
+                                                 v1::EditResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  return finish_edit(ctx, host_.load(req->content(), from_proto(req->origin())), out);
+}
+
+grpc::ServerWriteReactor<v1::SceneEvent>* ModelerService::SubscribeScene(
+    Ctx* ctx, const v1::SubscribeSceneRequest*) {
+  if (!authorized(ctx)) {
+    auto* r = new grpc::internal::FinishOnlyReactor<grpc::ServerWriteReactor<v1::SceneEvent>>(
+        unauthenticated());
+    return r;
+  }
+  return new SceneEventReactor(host_, scene_subscribers_);
+}
+
+// -- viewers --------------------------------------------------------------------------
+
+ModelerService::Unary* ModelerService::OpenViewer(Ctx* ctx, const v1::OpenViewerRequest* req,
+                                                  v1::ViewerState* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  ViewerState s;
+  s.width = req->width() ? int(req->width()) : 640;
+  s.height = req->height() ? int(req->height()) : 480;
+  if (Status st = check_size(uint32_t(s.width), uint32_t(s.height), "viewer"); !st.ok()) {
+    return finish(ctx, to_grpc(st));
+  }
+  if (req->client_name().size() > 128) return finish(ctx, invalid("client_name longer than 128 bytes"));
+  s.client_name = req->client_name();
+  Result<Layout> layout = layout_from_proto(req->layout());
+  if (!layout.ok()) return finish(ctx, to_grpc(layout.status()));
+  s.layout = layout.value();
+  if (req->cameras_size() > 0) {
+    if (Status st = set_cameras(s, req->cameras()); !st.ok()) return finish(ctx, to_grpc(st));
+  } else {
+    s.cameras = default_cameras();
+  }
+  if (req->has_quality()) {
+    Result<ViewerQuality> q = from_proto(req->quality());
+    if (!q.ok()) return finish(ctx, to_grpc(q.status()));
+    s.quality = q.value();
+  }
+  if (Status st = check_viewer(s); !st.ok()) return finish(ctx, to_grpc(st));
+  to_proto(viewers_.open(std::move(s)), out);
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::CloseViewer(Ctx* ctx, const v1::CloseViewerRequest* req,
+                                                   v1::CloseViewerResponse*) {
+  DFM_REQUIRE_TOKEN(ctx);
+  return finish(ctx, to_grpc(viewers_.close(req->viewer_id())));
+}
+
+ModelerService::Unary* ModelerService::GetViewer(Ctx* ctx, const v1::GetViewerRequest* req,
+                                                 v1::ViewerState* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  Result<ViewerState> s = viewers_.get(req->viewer_id());
+  if (!s.ok()) return finish(ctx, to_grpc(s.status()));
+  to_proto(s.value(), out);
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::UpdateViewer(Ctx* ctx, const v1::UpdateViewerRequest* req,
+                                                    v1::ViewerState* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  if (req->set_selected() && req->selected() != 0 && !host_.snapshot()->find(req->selected())) {
+    return finish(ctx, {grpc::StatusCode::NOT_FOUND,
+                        "cannot select node " + std::to_string(req->selected()) + ": no such node"});
+  }
+  Result<ViewerState> s = viewers_.update(
+      req->viewer_id(),
+      [req](ViewerState& s) -> Status {
+        if (req->set_size()) {
+          if (Status st = check_size(req->width(), req->height(), "viewer"); !st.ok()) return st;
+          s.width = int(req->width());
+          s.height = int(req->height());
+        }
+        if (req->set_layout()) {
+          Result<Layout> l = layout_from_proto(req->layout());
+          if (!l.ok()) return l.status();
+          s.layout = l.value();
+        }
+        if (req->set_cameras()) {
+          if (Status st = set_cameras(s, req->cameras()); !st.ok()) return st;
+        }
+        if (req->set_mode()) s.mode = int(req->mode());
+        if (req->set_selected()) s.selected = req->selected();
+        if (req->set_quality()) {
+          Result<ViewerQuality> q = from_proto(req->quality());
+          if (!q.ok()) return q.status();
+          s.quality = q.value();
+        }
+        return check_viewer(s);
+      },
+      req->interacting());
+  if (!s.ok()) return finish(ctx, to_grpc(s.status()));
+  to_proto(s.value(), out);
+  return finish(ctx, grpc::Status::OK);
+}
+
+grpc::ServerWriteReactor<v1::Frame>* ModelerService::SubscribeFrames(
+    Ctx* ctx, const v1::SubscribeFramesRequest* req) {
+  if (!authorized(ctx)) {
+    return new grpc::internal::FinishOnlyReactor<grpc::ServerWriteReactor<v1::Frame>>(
+        unauthenticated());
+  }
+  return new FrameStreamReactor(viewers_, engine_, req->viewer_id(), req->keep_viewer());
+}
+
+ModelerService::Unary* ModelerService::RenderImage(Ctx* ctx, const v1::RenderImageRequest* req,
+                                                   v1::Frame* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  if (Status st = check_size(req->width(), req->height(), "image"); !st.ok()) {
+    return finish(ctx, to_grpc(st));
+  }
+  scene::Camera camera = scene::demo_camera();
+  if (req->has_camera()) {
+    Result<NamedCamera> c = from_proto(req->camera());
+    if (!c.ok()) return finish(ctx, to_grpc(c.status()));
+    camera = c.value().camera;
+  }
+  Result<Encoding> enc = encoding_from_proto(req->encoding());
+  if (!enc.ok()) return finish(ctx, to_grpc(enc.status()));
+  const int quality = req->jpeg_quality() == 0 ? 90 : req->jpeg_quality();
+  if (quality < 1 || quality > 100) return finish(ctx, invalid("jpeg_quality must be in [1, 100]"));
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  engine_.render_image(camera, int(req->width()), int(req->height()), enc.value(), quality,
+                       [reactor, out](Result<std::shared_ptr<v1::Frame>> r) {
+                         if (!r.ok()) return reactor->Finish(to_grpc(r.status()));
+                         out->Swap(r.value().get());
+                         reactor->Finish(grpc::Status::OK);
+                       });
+  return reactor;
+}
+
+ModelerService::Unary* ModelerService::Pick(Ctx* ctx, const v1::PickRequest* req,
+                                            v1::PickResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  auto done = [reactor, out](Result<PickResult> r) {
+    if (!r.ok()) return reactor->Finish(to_grpc(r.status()));
+    const PickResult& p = r.value();
+    out->set_node_id(p.node);
+    out->mutable_position()->set_x(p.position.x);
+    out->mutable_position()->set_y(p.position.y);
+    out->mutable_position()->set_z(p.position.z);
+    out->set_depth(p.depth);
+    out->set_scene_revision(p.scene_revision);
+    out->set_camera_index(p.cell);
+    reactor->Finish(grpc::Status::OK);
+  };
+  if (req->viewer_id() != 0) {
+    engine_.pick_viewer(req->viewer_id(), int(req->x()), int(req->y()), req->select(),
+                        std::move(done));
+    return reactor;
+  }
+  if (Status st = check_size(req->width(), req->height(), "pick image"); !st.ok()) {
+    reactor->Finish(to_grpc(st));
+    return reactor;
+  }
+  scene::Camera camera = scene::demo_camera();
+  if (req->has_camera()) {
+    Result<NamedCamera> c = from_proto(req->camera());
+    if (!c.ok()) {
+      reactor->Finish(to_grpc(c.status()));
+      return reactor;
+    }
+    camera = c.value().camera;
+  }
+  if (req->x() >= req->width() || req->y() >= req->height()) {
+    reactor->Finish(invalid("pixel (" + std::to_string(req->x()) + ", " + std::to_string(req->y()) +
+                            ") is outside the " + std::to_string(req->width()) + "x" +
+                            std::to_string(req->height()) + " image"));
+    return reactor;
+  }
+  engine_.pick_camera(camera, int(req->width()), int(req->height()), int(req->x()), int(req->y()),
+                      std::move(done));
+  return reactor;
+}
+
+ModelerService::Unary* ModelerService::QueryDistance(Ctx* ctx, const v1::DistanceRequest* req,
+                                                     v1::DistanceResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  if (req->points_size() % 3 != 0) {
+    return finish(ctx, invalid("points must hold x y z triples; got " +
+                               std::to_string(req->points_size()) + " numbers"));
+  }
+  const size_t n = size_t(req->points_size()) / 3;
+  if (n > kMaxDistancePoints) {
+    return finish(ctx, invalid("at most " + std::to_string(kMaxDistancePoints) +
+                               " points per query; got " + std::to_string(n)));
+  }
+  for (int i = 0; i < req->points_size(); ++i) {
+    if (!std::isfinite(req->points(i))) {
+      return finish(ctx, invalid("point " + std::to_string(i / 3) + " has a non-finite coordinate"));
+    }
+  }
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  FlatSnapshot snap = host_.flat_snapshot();
+  compute_.post([reactor, req, out, n, snap = std::move(snap)] {
+    std::vector<glm::vec3> points(n);
+    for (size_t i = 0; i < n; ++i) {
+      points[i] = {req->points(int(3 * i)), req->points(int(3 * i + 1)), req->points(int(3 * i + 2))};
+    }
+    out->mutable_distances()->Resize(int(n), 0.0f);
+    out->mutable_node_ids()->Resize(int(n), 0u);
+    sdf::evaluate_distances(snap.flat->program, points.data(), n,
+                            out->mutable_distances()->mutable_data(),
+                            out->mutable_node_ids()->mutable_data());
+    out->set_scene_revision(snap.revision);
+    reactor->Finish(grpc::Status::OK);
+  });
+  return reactor;
+}
+
+ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServerInfoRequest*,
+                                                     v1::ServerInfo* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  const EngineStats s = engine_.stats();
+  out->set_version(DFM_VERSION);
+  out->set_gl_renderer(s.gl_renderer);
+  out->set_backend(s.backend);
+  out->set_software(s.software);
+  out->set_viewer_count(uint32_t(viewers_.viewer_count()));
+  out->set_frame_stream_count(uint32_t(viewers_.stream_count()));
+  out->set_scene_subscriber_count(uint32_t(scene_subscribers_.load()));
+  out->set_program_generation(s.program_generation);
+  out->set_scene_revision(host_.revision());
+  out->set_frames_rendered(s.frames_rendered);
+  out->set_last_compile_error(s.last_compile_error);
+  out->set_last_compile_ms(s.last_compile_ms);
+  return finish(ctx, grpc::Status::OK);
+}
+
+}  // namespace dfm::rpc

@@ -1,0 +1,78 @@
+// The gRPC service of proto/dfm.proto: a thin adapter (CONVENTIONS.md §6). Each handler
+// checks the token, converts the request, calls the scene host, the viewer registry or the
+// render engine, and converts the answer; nothing here blocks a gRPC thread on GL or on a
+// lock held across callbacks. Streaming reactors own themselves and delete themselves in
+// OnDone, releasing what their client held (its viewer, its open group).
+#pragma once
+
+#include <atomic>
+#include <string>
+
+#include "dfm.grpc.pb.h"
+#include "rpc/render_engine.h"
+#include "rpc/scene_host.h"
+#include "rpc/viewer_session.h"
+#include "rpc/work_queue.h"
+
+namespace dfm::rpc {
+
+constexpr size_t kMaxMessageBytes = 16u << 20;
+constexpr size_t kMaxDistancePoints = 1u << 20;
+constexpr const char* kTokenMetadataKey = "dfm-token";
+
+class ModelerService final : public v1::Modeler::CallbackService {
+ public:
+  // An empty token: no authentication (loopback only; dfm_server.cpp enforces that).
+  ModelerService(SceneHost& host, ViewerRegistry& viewers, RenderEngine& engine,
+                 std::string token);
+  ~ModelerService() override;
+
+  using Ctx = grpc::CallbackServerContext;
+  using Unary = grpc::ServerUnaryReactor;
+
+  Unary* GetCatalogue(Ctx*, const v1::GetCatalogueRequest*, v1::Catalogue*) override;
+  Unary* GetScene(Ctx*, const v1::GetSceneRequest*, v1::Scene*) override;
+  Unary* GetNode(Ctx*, const v1::GetNodeRequest*, v1::Node*) override;
+  Unary* AddNode(Ctx*, const v1::AddNodeRequest*, v1::AddNodeResponse*) override;
+  Unary* DeleteNode(Ctx*, const v1::DeleteNodeRequest*, v1::EditResponse*) override;
+  Unary* SetParams(Ctx*, const v1::SetParamsRequest*, v1::EditResponse*) override;
+  Unary* RenameNode(Ctx*, const v1::RenameNodeRequest*, v1::EditResponse*) override;
+  Unary* MoveNode(Ctx*, const v1::MoveNodeRequest*, v1::EditResponse*) override;
+  Unary* SetRenderSettings(Ctx*, const v1::SetRenderSettingsRequest*, v1::EditResponse*) override;
+  Unary* Undo(Ctx*, const v1::UndoRequest*, v1::UndoResponse*) override;
+  Unary* Redo(Ctx*, const v1::RedoRequest*, v1::UndoResponse*) override;
+  Unary* BeginGroup(Ctx*, const v1::BeginGroupRequest*, v1::GroupResponse*) override;
+  Unary* EndGroup(Ctx*, const v1::EndGroupRequest*, v1::GroupResponse*) override;
+  Unary* SaveScene(Ctx*, const v1::SaveSceneRequest*, v1::SaveSceneResponse*) override;
+  Unary* LoadScene(Ctx*, const v1::LoadSceneRequest*, v1::EditResponse*) override;
+  grpc::ServerWriteReactor<v1::SceneEvent>* SubscribeScene(
+      Ctx*, const v1::SubscribeSceneRequest*) override;
+
+  Unary* OpenViewer(Ctx*, const v1::OpenViewerRequest*, v1::ViewerState*) override;
+  Unary* CloseViewer(Ctx*, const v1::CloseViewerRequest*, v1::CloseViewerResponse*) override;
+  Unary* GetViewer(Ctx*, const v1::GetViewerRequest*, v1::ViewerState*) override;
+  Unary* UpdateViewer(Ctx*, const v1::UpdateViewerRequest*, v1::ViewerState*) override;
+  grpc::ServerWriteReactor<v1::Frame>* SubscribeFrames(Ctx*,
+                                                       const v1::SubscribeFramesRequest*) override;
+  Unary* RenderImage(Ctx*, const v1::RenderImageRequest*, v1::Frame*) override;
+  Unary* Pick(Ctx*, const v1::PickRequest*, v1::PickResponse*) override;
+
+  Unary* QueryDistance(Ctx*, const v1::DistanceRequest*, v1::DistanceResponse*) override;
+  Unary* GetServerInfo(Ctx*, const v1::GetServerInfoRequest*, v1::ServerInfo*) override;
+
+  std::atomic<int>& scene_subscribers() { return scene_subscribers_; }
+
+ private:
+  bool authorized(Ctx* ctx) const;
+  // Marks the origin's viewer interacting when the edit is interactive.
+  void note_origin(const EditOrigin& origin);
+
+  SceneHost& host_;
+  ViewerRegistry& viewers_;
+  RenderEngine& engine_;
+  std::string token_;
+  WorkQueue compute_{1};  // CPU distance queries (the evaluator itself uses every core)
+  std::atomic<int> scene_subscribers_{0};
+};
+
+}  // namespace dfm::rpc

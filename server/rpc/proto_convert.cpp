@@ -1,0 +1,258 @@
+#include "rpc/proto_convert.h"
+
+#include <cmath>
+
+namespace dfm::rpc {
+
+using scene::Result;
+using scene::Status;
+
+grpc::Status to_grpc(const Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  switch (status.code()) {
+    case scene::ErrorCode::kInvalidArgument:
+      return {grpc::StatusCode::INVALID_ARGUMENT, status.message()};
+    case scene::ErrorCode::kNotFound:
+      return {grpc::StatusCode::NOT_FOUND, status.message()};
+    case scene::ErrorCode::kFailedPrecondition:
+      return {grpc::StatusCode::FAILED_PRECONDITION, status.message()};
+  }
+  return {grpc::StatusCode::INTERNAL, status.message()};
+}
+
+void to_proto(const scene::Node& node, v1::Node* out) {
+  const scene::KindSpec& spec = scene::kind_spec(node.kind);
+  out->set_id(node.id);
+  out->set_kind(v1::NodeKind(int(node.kind)));
+  out->set_kind_name(spec.name);
+  out->set_name(node.name);
+  out->set_parent(node.parent);
+  for (scene::NodeId c : node.children) out->add_children(c);
+  for (size_t i = 0; i < spec.params.size(); ++i) {
+    v1::Param* p = out->add_params();
+    p->set_name(spec.params[i].name);
+    const size_t offset = scene::value_offset(spec, int(i));
+    const int n = scene::component_count(spec.params[i].type);
+    for (int k = 0; k < n; ++k) p->add_value(node.values[offset + size_t(k)]);
+  }
+}
+
+void to_proto(const scene::SceneGraph& scene, v1::Scene* out) {
+  out->set_revision(scene.revision());
+  out->set_topology_revision(scene.topology_revision());
+  std::vector<scene::NodeId> stack{scene::kRootId};  // pre-order: parents first
+  while (!stack.empty()) {
+    const scene::Node& n = scene.node(stack.back());
+    stack.pop_back();
+    to_proto(n, out->add_nodes());
+    for (auto it = n.children.rbegin(); it != n.children.rend(); ++it) stack.push_back(*it);
+  }
+  const auto& specs = scene::render_setting_specs();
+  const std::vector<float>& values = scene.render_values();
+  for (size_t i = 0; i < specs.size() && i < values.size(); ++i) {
+    v1::Param* p = out->add_render_settings();
+    p->set_name(specs[i].name);
+    p->add_value(values[i]);
+  }
+}
+
+void to_proto(const SceneEvent& e, v1::SceneEvent* out) {
+  using K = SceneEvent::Kind;
+  v1::SceneEvent::Kind kind = v1::SceneEvent::KIND_UNSPECIFIED;
+  switch (e.kind) {
+    case K::kSnapshot: kind = v1::SceneEvent::SNAPSHOT; break;
+    case K::kNodeAdded: kind = v1::SceneEvent::NODE_ADDED; break;
+    case K::kNodeDeleted: kind = v1::SceneEvent::NODE_DELETED; break;
+    case K::kParamsChanged: kind = v1::SceneEvent::PARAMS_CHANGED; break;
+    case K::kNodeRenamed: kind = v1::SceneEvent::NODE_RENAMED; break;
+    case K::kNodeMoved: kind = v1::SceneEvent::NODE_MOVED; break;
+    case K::kRenderSettingsChanged: kind = v1::SceneEvent::RENDER_SETTINGS_CHANGED; break;
+    case K::kSceneReplaced: kind = v1::SceneEvent::SCENE_REPLACED; break;
+    case K::kCompileFailed: kind = v1::SceneEvent::COMPILE_FAILED; break;
+  }
+  out->set_kind(kind);
+  out->set_revision(e.revision);
+  for (const scene::Node& n : e.nodes) to_proto(n, out->add_nodes());
+  for (scene::NodeId id : e.removed) out->add_removed_ids(id);
+  if (e.scene) {
+    if (e.kind == K::kRenderSettingsChanged) {
+      v1::Scene full;
+      to_proto(*e.scene, &full);
+      *out->mutable_scene()->mutable_render_settings() = full.render_settings();
+      out->mutable_scene()->set_revision(full.revision());
+      out->mutable_scene()->set_topology_revision(full.topology_revision());
+    } else {
+      to_proto(*e.scene, out->mutable_scene());
+    }
+  }
+  out->set_label(e.label);
+  out->set_origin_viewer(e.origin_viewer);
+  out->set_message(e.message);
+}
+
+static void vec_to_proto(glm::vec3 v, v1::Vec3* out) {
+  out->set_x(v.x);
+  out->set_y(v.y);
+  out->set_z(v.z);
+}
+
+void to_proto(const NamedCamera& c, v1::Camera* out) {
+  out->set_name(c.name);
+  vec_to_proto(c.camera.eye, out->mutable_eye());
+  vec_to_proto(c.camera.target, out->mutable_target());
+  vec_to_proto(c.camera.up, out->mutable_up());
+  out->set_fov_y(c.camera.fov_y_degrees);
+  out->set_projection(c.camera.projection == scene::Projection::kOrthographic
+                          ? v1::Camera::ORTHOGRAPHIC
+                          : v1::Camera::PERSPECTIVE);
+  out->set_ortho_height(c.camera.ortho_height);
+}
+
+void to_proto(const ViewerState& s, v1::ViewerState* out) {
+  out->set_viewer_id(s.id);
+  out->set_width(uint32_t(s.width));
+  out->set_height(uint32_t(s.height));
+  out->set_layout(v1::Layout(int(s.layout)));
+  for (const NamedCamera& c : s.cameras) to_proto(c, out->add_cameras());
+  out->set_mode(v1::ViewerMode(s.mode));
+  out->set_selected(s.selected);
+  v1::ViewerQuality* q = out->mutable_quality();
+  q->set_encoding(v1::Encoding(int(s.quality.encoding)));
+  q->set_jpeg_quality(s.quality.jpeg_quality);
+  q->set_subsample_while_interacting(s.quality.subsample_while_interacting);
+  q->set_interactive_scale(s.quality.interactive_scale);
+  q->set_interactive_jpeg_quality(s.quality.interactive_jpeg_quality);
+  q->set_refine_delay_ms(s.quality.refine_delay_ms);
+  out->set_state_revision(s.state_revision);
+  out->set_client_name(s.client_name);
+}
+
+void catalogue_to_proto(v1::Catalogue* out) {
+  auto param = [](const scene::ParamSpec& p, v1::ParamSpec* o) {
+    o->set_name(p.name);
+    o->set_type(scene::param_type_name(p.type));
+    for (int k = 0; k < scene::component_count(p.type); ++k) o->add_default_value(p.value[size_t(k)]);
+    o->set_min(p.min);
+    o->set_max(p.max);
+    o->set_doc(p.doc);
+  };
+  for (const scene::KindSpec& k : scene::catalogue()) {
+    v1::KindSpec* o = out->add_kinds();
+    o->set_kind(v1::NodeKind(int(k.kind)));
+    o->set_name(k.name);
+    o->set_display_name(k.display_name);
+    o->set_category(v1::NodeCategory(int(k.category) + 1));
+    for (const scene::ParamSpec& p : k.params) param(p, o->add_params());
+    o->set_min_children(k.min_children);
+    o->set_max_children(k.max_children);
+    o->set_exact(k.exactness == scene::Exactness::kExact);
+    o->set_exact_param(k.exact_param ? k.exact_param : "");
+    o->set_lipschitz(k.lipschitz);
+    o->set_equation(k.equation ? k.equation : "");
+  }
+  for (const scene::ParamSpec& p : scene::render_setting_specs()) param(p, out->add_render_settings());
+}
+
+scene::ParamList from_proto(const google::protobuf::RepeatedPtrField<v1::Param>& params) {
+  scene::ParamList out;
+  out.reserve(size_t(params.size()));
+  for (const v1::Param& p : params) out.push_back({p.name(), {p.value().begin(), p.value().end()}});
+  return out;
+}
+
+static bool finite(const v1::Vec3& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
+
+Result<NamedCamera> from_proto(const v1::Camera& c) {
+  NamedCamera out;
+  out.name = c.name();
+  if (out.name.size() > 128) return Status::invalid("camera name is longer than 128 bytes");
+  if (!finite(c.eye()) || !finite(c.target()) || !finite(c.up()) || !std::isfinite(c.fov_y()) ||
+      !std::isfinite(c.ortho_height())) {
+    return Status::invalid("camera '" + out.name + "' has a non-finite number");
+  }
+  out.camera.eye = {c.eye().x(), c.eye().y(), c.eye().z()};
+  out.camera.target = {c.target().x(), c.target().y(), c.target().z()};
+  if (c.has_up() && (c.up().x() != 0 || c.up().y() != 0 || c.up().z() != 0)) {
+    out.camera.up = {c.up().x(), c.up().y(), c.up().z()};
+  }
+  if (glm::length(out.camera.target - out.camera.eye) < 1e-6f) {
+    return Status::invalid("camera '" + out.name + "': eye and target coincide");
+  }
+  if (std::abs(glm::dot(glm::normalize(out.camera.up),
+                        glm::normalize(out.camera.target - out.camera.eye))) > 0.9999f) {
+    return Status::invalid("camera '" + out.name + "': up is parallel to the view direction");
+  }
+  out.camera.fov_y_degrees = c.fov_y() == 0.0f ? 45.0f : c.fov_y();
+  if (out.camera.fov_y_degrees < 1.0f || out.camera.fov_y_degrees > 179.0f) {
+    return Status::invalid("camera fov_y must be in [1, 179] degrees, got " +
+                           std::to_string(c.fov_y()));
+  }
+  if (c.projection() != v1::Camera::PERSPECTIVE && c.projection() != v1::Camera::ORTHOGRAPHIC) {
+    return Status::invalid("unknown camera projection " + std::to_string(int(c.projection())));
+  }
+  out.camera.projection = c.projection() == v1::Camera::ORTHOGRAPHIC
+                              ? scene::Projection::kOrthographic
+                              : scene::Projection::kPerspective;
+  out.camera.ortho_height = c.ortho_height() == 0.0f ? 6.0f : c.ortho_height();
+  if (out.camera.ortho_height <= 0.0f || out.camera.ortho_height > 1e5f) {
+    return Status::invalid("camera ortho_height must be in (0, 100000]");
+  }
+  return out;
+}
+
+Result<ViewerQuality> from_proto(const v1::ViewerQuality& q) {
+  ViewerQuality out;
+  Result<Encoding> enc = encoding_from_proto(q.encoding());
+  if (!enc.ok()) return enc.status();
+  out.encoding = enc.value();
+  auto quality = [](int v, int fallback, const char* name, int* dst) -> Status {
+    if (v == 0) v = fallback;
+    if (v < 1 || v > 100) {
+      return Status::invalid(std::string(name) + " must be in [1, 100], got " + std::to_string(v));
+    }
+    *dst = v;
+    return {};
+  };
+  if (Status s = quality(q.jpeg_quality(), 90, "jpeg_quality", &out.jpeg_quality); !s.ok()) return s;
+  if (Status s = quality(q.interactive_jpeg_quality(), 60, "interactive_jpeg_quality",
+                         &out.interactive_jpeg_quality);
+      !s.ok()) {
+    return s;
+  }
+  out.subsample_while_interacting = q.subsample_while_interacting();
+  out.interactive_scale = q.interactive_scale() == 0.0f ? 0.5f : q.interactive_scale();
+  if (!(out.interactive_scale > 0.0f && out.interactive_scale <= 1.0f)) {
+    return Status::invalid("interactive_scale must be in (0, 1]");
+  }
+  out.refine_delay_ms = q.refine_delay_ms() == 0 ? 150 : q.refine_delay_ms();
+  if (out.refine_delay_ms < 1 || out.refine_delay_ms > 10000) {
+    return Status::invalid("refine_delay_ms must be in [1, 10000]");
+  }
+  return out;
+}
+
+Result<Layout> layout_from_proto(int layout) {
+  switch (layout) {
+    case v1::LAYOUT_SINGLE: return Layout::kSingle;
+    case v1::LAYOUT_DUAL: return Layout::kDual;
+    case v1::LAYOUT_QUAD: return Layout::kQuad;
+  }
+  return Status::invalid("unknown layout " + std::to_string(layout));
+}
+
+Result<Encoding> encoding_from_proto(int encoding) {
+  switch (encoding) {
+    case v1::ENCODING_JPEG: return Encoding::kJpeg;
+    case v1::ENCODING_PNG: return Encoding::kPng;
+    case v1::ENCODING_RAW_RGB: return Encoding::kRawRgb;
+  }
+  return Status::invalid("unknown encoding " + std::to_string(encoding));
+}
+
+EditOrigin from_proto(const v1::EditOrigin& origin) {
+  return {origin.viewer_id(), origin.interactive()};
+}
+
+}  // namespace dfm::rpc

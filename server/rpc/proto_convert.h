@@ -1,0 +1,34 @@
+// proto <-> scene at the service boundary (CONVENTIONS.md §6): the only place that knows
+// both the wire messages and the scene types. Conversions from the wire validate and
+// return an INVALID_ARGUMENT Status with the reason; conversions to the wire cannot fail.
+#pragma once
+
+#include <grpcpp/support/status.h>
+
+#include "dfm.pb.h"
+#include "rpc/scene_host.h"
+#include "rpc/viewer_session.h"
+#include "scene/camera.h"
+#include "scene/graph.h"
+
+namespace dfm::rpc {
+
+grpc::Status to_grpc(const scene::Status& status);
+
+void to_proto(const scene::Node& node, v1::Node* out);
+void to_proto(const scene::SceneGraph& scene, v1::Scene* out);
+void to_proto(const SceneEvent& event, v1::SceneEvent* out);
+void to_proto(const ViewerState& state, v1::ViewerState* out);
+void to_proto(const NamedCamera& camera, v1::Camera* out);
+void catalogue_to_proto(v1::Catalogue* out);
+
+scene::ParamList from_proto(const google::protobuf::RepeatedPtrField<v1::Param>& params);
+// Validates: finite numbers, eye != target, fov in (0, 180), ortho height > 0; unset
+// fields take the documented defaults.
+scene::Result<NamedCamera> from_proto(const v1::Camera& camera);
+scene::Result<ViewerQuality> from_proto(const v1::ViewerQuality& quality);
+scene::Result<Layout> layout_from_proto(int layout);
+scene::Result<Encoding> encoding_from_proto(int encoding);
+EditOrigin from_proto(const v1::EditOrigin& origin);
+
+}  // namespace dfm::rpc

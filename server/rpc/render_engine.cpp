@@ -1,0 +1,473 @@
+#include "rpc/render_engine.h"
+
+#include <algorithm>
+#include <chrono>
+#include <future>
+#include <utility>
+
+#include "render/image_io.h"
+
+namespace dfm::rpc {
+
+using scene::Result;
+using scene::Status;
+
+namespace {
+
+class WakeListener : public SceneListener {
+ public:
+  explicit WakeListener(RenderEngine* engine) : engine_(engine) {}
+  void scene_changed() override { engine_->wake(); }
+
+ private:
+  RenderEngine* engine_;
+};
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+std::vector<uint8_t> rgba_to_rgb(const std::vector<uint8_t>& rgba) {
+  std::vector<uint8_t> rgb(rgba.size() / 4 * 3);
+  for (size_t i = 0, j = 0; i + 3 < rgba.size(); i += 4, j += 3) {
+    rgb[j] = rgba[i];
+    rgb[j + 1] = rgba[i + 1];
+    rgb[j + 2] = rgba[i + 2];
+  }
+  return rgb;
+}
+
+// Encodes into frame->data; false with a reason.
+bool encode_into(const std::vector<uint8_t>& rgba, int width, int height, Encoding encoding,
+                 int jpeg_quality, v1::Frame* frame, std::string* error) {
+  const Clock::time_point t0 = Clock::now();
+  render::Image image{width, height, 3, rgba_to_rgb(rgba)};
+  switch (encoding) {
+    case Encoding::kJpeg: {
+      std::vector<uint8_t> jpeg = render::encode_jpeg(image, jpeg_quality, error);
+      if (jpeg.empty()) return false;
+      frame->set_data(jpeg.data(), jpeg.size());
+      frame->set_encoding(v1::ENCODING_JPEG);
+      break;
+    }
+    case Encoding::kPng: {
+      std::vector<uint8_t> png = render::encode_png(image);
+      if (png.empty()) {
+        *error = "PNG encoding failed";
+        return false;
+      }
+      frame->set_data(png.data(), png.size());
+      frame->set_encoding(v1::ENCODING_PNG);
+      break;
+    }
+    case Encoding::kRawRgb:
+      frame->set_data(image.pixels.data(), image.pixels.size());
+      frame->set_encoding(v1::ENCODING_RAW_RGB);
+      break;
+  }
+  frame->set_width(uint32_t(width));
+  frame->set_height(uint32_t(height));
+  frame->set_encode_ms(ms_since(t0));
+  return true;
+}
+
+}  // namespace
+
+RenderEngine::RenderEngine(SceneHost& host, ViewerRegistry& viewers, Options options)
+    : host_(host), viewers_(viewers), options_(options), encoder_(options.encoder_threads) {}
+
+RenderEngine::~RenderEngine() { stop(); }
+
+bool RenderEngine::start(std::string* error) {
+  std::promise<std::string> started;
+  std::future<std::string> result = started.get_future();
+  thread_ = std::thread([this, &started] { run(&started); });
+  std::string failure = result.get();
+  if (!failure.empty()) {
+    thread_.join();
+    *error = failure;
+    return false;
+  }
+  listener_ = std::make_shared<WakeListener>(this);
+  host_.add_listener(listener_);
+  return true;
+}
+
+void RenderEngine::stop() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stop_) return;
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  encoder_.shutdown();
+  listener_.reset();
+}
+
+void RenderEngine::wake() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    dirty_ = true;
+  }
+  cv_.notify_one();
+}
+
+void RenderEngine::post(Task task) {
+  bool rejected = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stop_) {
+      rejected = true;
+    } else {
+      tasks_.push_back(std::move(task));
+    }
+  }
+  if (rejected) {
+    task(false);
+    return;
+  }
+  cv_.notify_one();
+}
+
+EngineStats RenderEngine::stats() const {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  return stats_;
+}
+
+void RenderEngine::run(std::promise<std::string>* started) {
+  std::string error;
+  renderer_ = render::Renderer::create(options_.backend, &error);
+  if (!renderer_) {
+    started->set_value(error.empty() ? "no GL context" : error);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.backend = renderer_->context_info().backend;
+    stats_.gl_renderer = renderer_->context_info().gl_renderer;
+    stats_.software = renderer_->context_info().software;
+  }
+  host_.set_max_param_slots(uint32_t(renderer_->max_param_slots()));
+  sync_scene();
+  started->set_value("");
+
+  Clock::time_point next_deadline = Clock::now() + std::chrono::seconds(1);
+  for (;;) {
+    std::deque<Task> tasks;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait_until(lock, next_deadline, [&] { return stop_ || dirty_ || !tasks_.empty(); });
+      if (stop_) {
+        tasks.swap(tasks_);
+        lock.unlock();
+        for (Task& t : tasks) t(false);
+        break;
+      }
+      tasks.swap(tasks_);
+      dirty_ = false;
+    }
+    sync_scene();
+    for (Task& t : tasks) t(true);
+    const Clock::time_point now = Clock::now();
+    next_deadline = now + std::chrono::seconds(1);
+    viewers_.expire_idle(now);
+    serve_viewers(&next_deadline);
+  }
+  books_.clear();
+  renderer_.reset();
+}
+
+void RenderEngine::sync_scene() {
+  FlatSnapshot snap = host_.flat_snapshot();
+  if (snap.revision == shown_revision_) return;
+  std::string log;
+  if (snap.topology_revision != compiled_topology_) {
+    if (snap.topology_revision == failed_topology_) return;  // reported once; keep serving
+    if (!renderer_->set_scene(*snap.flat, &log)) {
+      failed_topology_ = snap.topology_revision;
+      {
+        std::lock_guard<std::mutex> lock(stats_mutex_);
+        stats_.last_compile_error = log;
+      }
+      host_.report_compile_failure(snap.revision, log);
+      return;
+    }
+    compiled_topology_ = snap.topology_revision;
+  } else if (!renderer_->upload_parameters(snap.flat->program.params, &log)) {
+    return;
+  }
+  shown_revision_ = snap.revision;
+  settings_ = snap.settings;
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  stats_.program_generation = renderer_->program_generation();
+  stats_.last_compile_ms = renderer_->last_compile_ms();
+  stats_.shown_revision = shown_revision_;
+  if (compiled_topology_ == snap.topology_revision) stats_.last_compile_error.clear();
+}
+
+void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
+  std::vector<ViewerSnapshot> snaps = viewers_.snapshots();
+  // Forget viewers that closed.
+  for (auto it = books_.begin(); it != books_.end();) {
+    const bool alive = std::any_of(snaps.begin(), snaps.end(),
+                                   [&](const ViewerSnapshot& s) { return s.state.id == it->first; });
+    it = alive ? std::next(it) : books_.erase(it);
+  }
+  if (snaps.empty()) return;
+  // Start each round one viewer later, so no viewer is always served first.
+  const size_t n = snaps.size();
+  const size_t start = round_robin_++ % n;
+  for (size_t k = 0; k < n; ++k) {
+    const ViewerSnapshot& v = snaps[(start + k) % n];
+    if (!v.sink) continue;
+    Book& book = books_[v.state.id];
+    if (book.sink != v.sink) {  // a new stream: start over with a first frame
+      Composite keep = std::move(book.pick);
+      const bool pick_valid = book.pick_valid;
+      const uint64_t ps = book.pick_scene_revision, pst = book.pick_state_revision;
+      book = Book{};
+      book.sink = v.sink;
+      book.pick = std::move(keep);
+      book.pick_valid = pick_valid;
+      book.pick_scene_revision = ps;
+      book.pick_state_revision = pst;
+    }
+    const ViewerQuality& q = v.state.quality;
+    const bool reduced =
+        v.interacting && q.subsample_while_interacting && q.interactive_scale < 1.0f;
+    if (book.reduced && v.interacting) *next_deadline = std::min(*next_deadline, v.interacting_until);
+    const bool needed = !book.has_frame || book.scene_revision != shown_revision_ ||
+                        book.state_revision != v.state.state_revision ||
+                        (book.reduced && !reduced);
+    if (!needed || !v.sink->ready_for_render()) continue;
+    render_viewer(v, book, reduced);
+    if (reduced) *next_deadline = std::min(*next_deadline, v.interacting_until);
+  }
+}
+
+bool RenderEngine::render_composite(const ViewerState& state, int width, int height,
+                                    Composite* out, std::string* error) {
+  out->width = width;
+  out->height = height;
+  out->cells = layout_rects(state.layout, width, height);
+  out->cameras.clear();
+  out->rgba.assign(size_t(width) * size_t(height) * 4, 0);
+  out->ids.assign(size_t(width) * size_t(height), 0);
+  out->depth.assign(size_t(width) * size_t(height), 1.0f);
+  out->render_ms = 0;
+  render::Frame frame;
+  for (size_t i = 0; i < out->cells.size(); ++i) {
+    const CellRect& r = out->cells[i];
+    const scene::Camera& camera =
+        state.cameras[std::min(i, state.cameras.size() - 1)].camera;
+    out->cameras.push_back(camera);
+    if (!renderer_->render(camera, settings_, r.width, r.height, &frame, error)) return false;
+    out->render_ms += frame.render_ms;
+    for (int y = 0; y < r.height; ++y) {
+      const size_t src = size_t(y) * size_t(r.width);
+      const size_t dst = size_t(r.y + y) * size_t(width) + size_t(r.x);
+      std::copy_n(frame.rgba.begin() + long(src * 4), size_t(r.width) * 4,
+                  out->rgba.begin() + long(dst * 4));
+      std::copy_n(frame.ids.begin() + long(src), size_t(r.width), out->ids.begin() + long(dst));
+      std::copy_n(frame.depth.begin() + long(src), size_t(r.width),
+                  out->depth.begin() + long(dst));
+    }
+  }
+  // Thin dark lines between the cells of dual and quad layouts.
+  if (out->cells.size() > 1) {
+    auto darken = [&](int x, int y) {
+      uint8_t* p = &out->rgba[(size_t(y) * size_t(width) + size_t(x)) * 4];
+      p[0] = p[1] = p[2] = 40;
+    };
+    for (const CellRect& r : out->cells) {
+      if (r.x > 0) for (int y = r.y; y < r.y + r.height; ++y) darken(r.x, y);
+      if (r.y > 0) for (int x = r.x; x < r.x + r.width; ++x) darken(x, r.y);
+    }
+  }
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  stats_.frames_rendered += 1;
+  return true;
+}
+
+// §5.6: the selected object is outlined in yellow where the id target changes between it
+// and anything else (edge detection on the ids), two pixels wide.
+void RenderEngine::draw_outline(Composite& c, uint32_t selected) {
+  if (selected == 0) return;
+  const int w = c.width, h = c.height;
+  std::vector<uint8_t> edge(size_t(w) * size_t(h), 0);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const bool inside = c.ids[size_t(y) * size_t(w) + size_t(x)] == selected;
+      bool border = false;
+      for (int dy = -1; dy <= 1 && !border; ++dy) {
+        for (int dx = -1; dx <= 1 && !border; ++dx) {
+          const int nx = x + dx, ny = y + dy;
+          if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+          border = (c.ids[size_t(ny) * size_t(w) + size_t(nx)] == selected) != inside;
+        }
+      }
+      edge[size_t(y) * size_t(w) + size_t(x)] = border;
+    }
+  }
+  for (size_t i = 0; i < edge.size(); ++i) {
+    if (!edge[i]) continue;
+    c.rgba[i * 4 + 0] = 255;
+    c.rgba[i * 4 + 1] = 221;
+    c.rgba[i * 4 + 2] = 0;
+  }
+}
+
+void RenderEngine::render_viewer(const ViewerSnapshot& v, Book& book, bool reduced) {
+  const ViewerState& s = v.state;
+  const float scale = reduced ? std::clamp(s.quality.interactive_scale, 0.05f, 1.0f) : 1.0f;
+  const int w = std::max(1, int(float(s.width) * scale + 0.5f));
+  const int h = std::max(1, int(float(s.height) * scale + 0.5f));
+  book.has_frame = true;
+  book.scene_revision = shown_revision_;
+  book.state_revision = s.state_revision;
+  book.reduced = reduced;
+
+  Composite c;
+  std::string error;
+  v.sink->begin_render();
+  if (!render_composite(s, w, h, &c, &error)) {
+    v.sink->cancel_render();
+    return;
+  }
+  if (!reduced) {  // keep ids and depth for picks at this state
+    book.pick = c;
+    book.pick.rgba.clear();
+    book.pick_valid = true;
+    book.pick_scene_revision = shown_revision_;
+    book.pick_state_revision = s.state_revision;
+  }
+  draw_outline(c, s.selected);
+
+  auto frame = std::make_unique<v1::Frame>();
+  frame->set_sequence(++book.sequence);
+  frame->set_scene_revision(shown_revision_);
+  frame->set_state_revision(s.state_revision);
+  frame->set_full_width(uint32_t(s.width));
+  frame->set_full_height(uint32_t(s.height));
+  frame->set_reduced(reduced);
+  frame->set_render_ms(c.render_ms);
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    frame->set_program_error(stats_.last_compile_error);
+  }
+  const Encoding encoding = s.quality.encoding;
+  const int quality = reduced ? s.quality.interactive_jpeg_quality : s.quality.jpeg_quality;
+  encoder_.post([sink = v.sink, frame = std::shared_ptr<v1::Frame>(std::move(frame)),
+                 rgba = std::move(c.rgba), w, h, encoding, quality]() mutable {
+    std::string error;
+    if (!encode_into(rgba, w, h, encoding, quality, frame.get(), &error)) {
+      sink->cancel_render();
+      return;
+    }
+    sink->deliver(std::make_unique<v1::Frame>(std::move(*frame)));
+  });
+}
+
+Result<PickResult> RenderEngine::pick_in(const Composite& c, int x, int y) {
+  if (x < 0 || y < 0 || x >= c.width || y >= c.height) {
+    return Status::invalid("pixel (" + std::to_string(x) + ", " + std::to_string(y) +
+                           ") is outside the " + std::to_string(c.width) + "x" +
+                           std::to_string(c.height) + " image");
+  }
+  PickResult r;
+  const size_t i = size_t(y) * size_t(c.width) + size_t(x);
+  r.node = c.ids[i];
+  r.depth = c.depth[i];
+  for (size_t k = 0; k < c.cells.size(); ++k) {
+    const CellRect& cell = c.cells[k];
+    if (x < cell.x || y < cell.y || x >= cell.x + cell.width || y >= cell.y + cell.height) continue;
+    r.cell = uint32_t(k);
+    if (r.node != 0) {
+      const scene::Camera& cam = c.cameras[k];
+      const scene::Ray ray = scene::pixel_ray(cam, float(x - cell.x), float(y - cell.y),
+                                              cell.width, cell.height);
+      const float z = scene::depth_from_window(cam, r.depth);
+      const float along = glm::dot(ray.direction, scene::camera_basis(cam).forward);
+      r.position = ray.origin + ray.direction * (z / along);
+    }
+    break;
+  }
+  return r;
+}
+
+void RenderEngine::pick_viewer(uint32_t viewer, int x, int y, bool select, PickDone done) {
+  post([this, viewer, x, y, select, done = std::move(done)](bool alive) {
+    if (!alive) return done(Status::precondition("the server is shutting down"));
+    std::optional<ViewerSnapshot> v = viewers_.snapshot(viewer);
+    if (!v) return done(Status::not_found("no viewer with id " + std::to_string(viewer)));
+    Book& book = books_[viewer];
+    if (!book.pick_valid || book.pick_scene_revision != shown_revision_ ||
+        book.pick_state_revision != v->state.state_revision) {
+      std::string error;
+      if (!render_composite(v->state, v->state.width, v->state.height, &book.pick, &error)) {
+        book.pick_valid = false;
+        return done(Status::precondition(error));
+      }
+      book.pick.rgba.clear();
+      book.pick_valid = true;
+      book.pick_scene_revision = shown_revision_;
+      book.pick_state_revision = v->state.state_revision;
+    }
+    Result<PickResult> r = pick_in(book.pick, x, y);
+    if (r.ok()) r.value().scene_revision = shown_revision_;
+    if (r.ok() && select) {
+      const uint32_t node = r.value().node;
+      (void)viewers_.update(viewer, [node](ViewerState& s) {
+        s.selected = node;
+        return Status();
+      }, false);
+    }
+    done(std::move(r));
+  });
+}
+
+void RenderEngine::pick_camera(const scene::Camera& camera, int width, int height, int x, int y,
+                               PickDone done) {
+  post([this, camera, width, height, x, y, done = std::move(done)](bool alive) {
+    if (!alive) return done(Status::precondition("the server is shutting down"));
+    ViewerState state;
+    state.cameras = {{"pick", camera}};
+    Composite c;
+    std::string error;
+    if (!render_composite(state, width, height, &c, &error)) return done(Status::precondition(error));
+    Result<PickResult> r = pick_in(c, x, y);
+    if (r.ok()) r.value().scene_revision = shown_revision_;
+    done(std::move(r));
+  });
+}
+
+void RenderEngine::render_image(const scene::Camera& camera, int width, int height,
+                                Encoding encoding, int jpeg_quality, ImageDone done) {
+  post([this, camera, width, height, encoding, jpeg_quality, done = std::move(done)](bool alive) {
+    if (!alive) return done(Status::precondition("the server is shutting down"));
+    ViewerState state;
+    state.cameras = {{"image", camera}};
+    auto c = std::make_shared<Composite>();
+    std::string error;
+    if (!render_composite(state, width, height, c.get(), &error)) {
+      return done(Status::precondition(error));
+    }
+    const uint64_t revision = shown_revision_;
+    encoder_.post([c, revision, encoding, jpeg_quality, done]() {
+      auto frame = std::make_shared<v1::Frame>();
+      frame->set_sequence(1);
+      frame->set_scene_revision(revision);
+      frame->set_full_width(uint32_t(c->width));
+      frame->set_full_height(uint32_t(c->height));
+      frame->set_render_ms(c->render_ms);
+      std::string error;
+      if (!encode_into(c->rgba, c->width, c->height, encoding, jpeg_quality, frame.get(), &error)) {
+        return done(Status::precondition(error));
+      }
+      done(frame);
+    });
+  });
+}
+
+}  // namespace dfm::rpc

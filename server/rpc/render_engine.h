@@ -1,0 +1,139 @@
+// The render thread of the server (DESIGN.md "A frame", "Frames over the wire"). It owns
+// the GL context and the Renderer; every GL call of the process happens here. It keeps the
+// loaded program in step with the scene (a parameter edit uploads numbers, a topology edit
+// recompiles while the previous program keeps serving, a failed compile is reported and
+// the last good program stays), renders a frame for each viewer whose scene revision or
+// state changed and whose mailbox is free, and runs one-shot work (picks, images) posted
+// by the service. Encoding happens on a small pool beside it, so the render thread only
+// renders. Nothing here blocks a gRPC thread: results come back through callbacks.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "render/gl_context.h"
+#include "render/renderer.h"
+#include "rpc/scene_host.h"
+#include "rpc/viewer_session.h"
+#include "rpc/work_queue.h"
+
+namespace dfm::rpc {
+
+struct PickResult {
+  uint32_t node = 0;  // pick target, 0 = background
+  glm::vec3 position{0.0f};
+  float depth = 1.0f;
+  uint64_t scene_revision = 0;
+  uint32_t cell = 0;
+};
+
+struct EngineStats {
+  std::string backend;
+  std::string gl_renderer;
+  bool software = false;
+  uint64_t program_generation = 0;
+  uint64_t frames_rendered = 0;
+  uint64_t shown_revision = 0;
+  std::string last_compile_error;
+  double last_compile_ms = 0;
+};
+
+class RenderEngine {
+ public:
+  struct Options {
+    render::BackendKind backend = render::BackendKind::kAuto;
+    int encoder_threads = 2;
+  };
+  RenderEngine(SceneHost& host, ViewerRegistry& viewers, Options options);
+  ~RenderEngine();
+
+  // Starts the render thread and waits until its GL context exists. False with the
+  // reason (every backend tried) when no context could be made.
+  bool start(std::string* error);
+  void stop();
+  // Something changed (scene, viewer state, a mailbox freed): look for work.
+  void wake();
+
+  // -- one-shot work; `done` runs on the render thread or the encoder pool --
+  using PickDone = std::function<void(scene::Result<PickResult>)>;
+  void pick_viewer(uint32_t viewer, int x, int y, bool select, PickDone done);
+  void pick_camera(const scene::Camera& camera, int width, int height, int x, int y,
+                   PickDone done);
+  using ImageDone = std::function<void(scene::Result<std::shared_ptr<v1::Frame>>)>;
+  void render_image(const scene::Camera& camera, int width, int height, Encoding encoding,
+                    int jpeg_quality, ImageDone done);
+
+  EngineStats stats() const;
+
+ private:
+  struct Composite {
+    int width = 0, height = 0;
+    std::vector<uint8_t> rgba;
+    std::vector<uint32_t> ids;
+    std::vector<float> depth;
+    std::vector<CellRect> cells;
+    std::vector<scene::Camera> cameras;
+    double render_ms = 0;
+  };
+  struct Book {  // per viewer, render thread only
+    std::shared_ptr<FrameSink> sink;
+    bool has_frame = false;
+    uint64_t scene_revision = 0;
+    uint64_t state_revision = 0;
+    bool reduced = false;
+    uint64_t sequence = 0;
+    // The latest full-size composite's ids and depth, for picking without a render.
+    bool pick_valid = false;
+    uint64_t pick_scene_revision = 0;
+    uint64_t pick_state_revision = 0;
+    Composite pick;
+  };
+  using Task = std::function<void(bool alive)>;
+
+  void post(Task task);
+  void run(std::promise<std::string>* started);
+  void sync_scene();
+  void serve_viewers(Clock::time_point* next_deadline);
+  void render_viewer(const ViewerSnapshot& viewer, Book& book, bool reduced);
+  bool render_composite(const ViewerState& state, int width, int height, Composite* out,
+                        std::string* error);
+  static void draw_outline(Composite& c, uint32_t selected);
+  static scene::Result<PickResult> pick_in(const Composite& c, int x, int y);
+
+  SceneHost& host_;
+  ViewerRegistry& viewers_;
+  Options options_;
+  std::unique_ptr<render::Renderer> renderer_;  // render thread only
+  WorkQueue encoder_;
+
+  std::shared_ptr<SceneListener> listener_;
+  std::thread thread_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  bool dirty_ = true;
+  std::deque<Task> tasks_;
+
+  // render thread only
+  uint64_t compiled_topology_ = ~uint64_t(0);
+  uint64_t failed_topology_ = ~uint64_t(0);
+  uint64_t shown_revision_ = ~uint64_t(0);
+  scene::RenderSettings settings_{};
+  std::map<uint32_t, Book> books_;
+  size_t round_robin_ = 0;
+
+  mutable std::mutex stats_mutex_;
+  EngineStats stats_;
+};
+
+}  // namespace dfm::rpc

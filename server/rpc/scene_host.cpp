@@ -1,0 +1,402 @@
+#include "rpc/scene_host.h"
+
+#include <utility>
+
+#include "scene/serialization.h"
+
+namespace dfm::rpc {
+
+using scene::Result;
+using scene::SceneGraph;
+using scene::Status;
+using Kind = SceneEvent::Kind;
+
+SceneHost::SceneHost(SceneGraph initial, SceneLimits limits)
+    : scene_(std::move(initial)), limits_(limits) {}
+
+void SceneHost::add_listener(std::weak_ptr<SceneListener> listener) {
+  std::lock_guard<std::mutex> lock(listeners_mutex_);
+  listeners_.push_back(std::move(listener));
+}
+
+void SceneHost::notify() {
+  std::vector<std::shared_ptr<SceneListener>> alive;
+  {
+    std::lock_guard<std::mutex> lock(listeners_mutex_);
+    for (auto it = listeners_.begin(); it != listeners_.end();) {
+      if (auto l = it->lock()) {
+        alive.push_back(std::move(l));
+        ++it;
+      } else {
+        it = listeners_.erase(it);
+      }
+    }
+  }
+  for (auto& l : alive) l->scene_changed();
+}
+
+void SceneHost::push_event_locked(SceneEvent event) {
+  event.sequence = next_sequence_++;
+  events_.push_back(std::move(event));
+  while (events_.size() > limits_.event_log_length) events_.pop_front();
+}
+
+std::shared_ptr<const SceneGraph> SceneHost::snapshot_locked() const {
+  if (!snapshot_ || snapshot_->revision() != scene_.revision()) {
+    snapshot_ = std::make_shared<const SceneGraph>(scene_);
+  }
+  return snapshot_;
+}
+
+Status SceneHost::check_limits_locked(const SceneGraph& trial) const {
+  if (trial.nodes().size() > limits_.max_nodes) {
+    return Status::precondition("a scene holds at most " + std::to_string(limits_.max_nodes) +
+                                " nodes");
+  }
+  if (limits_.max_param_slots) {
+    const scene::FlatScene flat = scene::flatten_scene(trial);
+    if (flat.program.params.size() > limits_.max_param_slots) {
+      return Status::precondition("the scene would need " +
+                                  std::to_string(flat.program.params.size()) +
+                                  " parameter slots; this renderer holds " +
+                                  std::to_string(limits_.max_param_slots));
+    }
+  }
+  return {};
+}
+
+Result<uint64_t> SceneHost::finish_edit(Status status, SceneEvent event) {
+  if (!status.ok()) return status;
+  notify();
+  return event.revision;
+}
+
+Result<AddResult> SceneHost::add_node(const scene::AddNodeRequest& request, EditOrigin origin) {
+  AddResult out;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const scene::KindSpec* spec = scene::find_kind(request.kind);
+    const std::string label = std::string("Add ") + (spec ? spec->display_name : "node");
+    Result<NodeId> added = history_.apply(scene_, label, [&](SceneGraph& s) -> Result<NodeId> {
+      SceneGraph trial = s;
+      Result<NodeId> r = trial.add_node(request);
+      if (!r.ok()) return r;
+      if (Status st = check_limits_locked(trial); !st.ok()) return st;
+      s = std::move(trial);
+      return r;
+    });
+    if (!added.ok()) return added.status();
+    out.id = added.value();
+    out.revision = scene_.revision();
+    out.node = scene_.node(out.id);
+    SceneEvent e;
+    e.kind = Kind::kNodeAdded;
+    e.revision = out.revision;
+    e.nodes = {out.node, scene_.node(out.node.parent)};
+    for (NodeId c : out.node.children) e.nodes.push_back(scene_.node(c));
+    e.label = "Add " + out.node.name;
+    e.origin_viewer = origin.viewer;
+    push_event_locked(std::move(e));
+  }
+  notify();
+  return out;
+}
+
+Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin origin) {
+  SceneEvent e;
+  Status st;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const scene::Node* node = scene_.find(id);
+    if (!node) return Status::not_found("no node with id " + std::to_string(id));
+    std::vector<NodeId> removed;
+    std::vector<NodeId> stack{id};
+    while (!stack.empty()) {
+      NodeId n = stack.back();
+      stack.pop_back();
+      removed.push_back(n);
+      for (NodeId c : scene_.node(n).children) stack.push_back(c);
+    }
+    const NodeId parent = node->parent;
+    const std::string name = node->name;
+    st = history_.apply(scene_, "Delete " + name,
+                        [&](SceneGraph& s) { return s.delete_node(id, subtree); });
+    if (st.ok()) {
+      e.kind = Kind::kNodeDeleted;
+      e.revision = scene_.revision();
+      e.removed = std::move(removed);
+      if (const scene::Node* p = scene_.find(parent)) e.nodes.push_back(*p);
+      e.label = "Delete " + name;
+      e.origin_viewer = origin.viewer;
+      push_event_locked(e);
+    }
+  }
+  return finish_edit(std::move(st), std::move(e));
+}
+
+Result<uint64_t> SceneHost::set_params(NodeId id, const scene::ParamList& params,
+                                       EditOrigin origin) {
+  SceneEvent e;
+  Status st;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const scene::Node* node = scene_.find(id);
+    if (!node) return Status::not_found("no node with id " + std::to_string(id));
+    const std::string label = "Edit " + node->name;
+    st = history_.apply(scene_, label, [&](SceneGraph& s) { return s.set_params(id, params); });
+    if (st.ok()) {
+      e.kind = Kind::kParamsChanged;
+      e.revision = scene_.revision();
+      e.nodes = {scene_.node(id)};
+      e.label = label;
+      e.origin_viewer = origin.viewer;
+      push_event_locked(e);
+    }
+  }
+  return finish_edit(std::move(st), std::move(e));
+}
+
+Result<uint64_t> SceneHost::rename(NodeId id, const std::string& name, EditOrigin origin) {
+  SceneEvent e;
+  Status st;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const scene::Node* node = scene_.find(id);
+    if (!node) return Status::not_found("no node with id " + std::to_string(id));
+    const std::string label = "Rename " + node->name;
+    st = history_.apply(scene_, label, [&](SceneGraph& s) { return s.rename(id, name); });
+    if (st.ok()) {
+      e.kind = Kind::kNodeRenamed;
+      e.revision = scene_.revision();
+      e.nodes = {scene_.node(id)};
+      e.label = label;
+      e.origin_viewer = origin.viewer;
+      push_event_locked(e);
+    }
+  }
+  return finish_edit(std::move(st), std::move(e));
+}
+
+Result<uint64_t> SceneHost::move_node(NodeId id, NodeId new_parent, int index, EditOrigin origin) {
+  SceneEvent e;
+  Status st;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const scene::Node* node = scene_.find(id);
+    if (!node) return Status::not_found("no node with id " + std::to_string(id));
+    const NodeId old_parent = node->parent;
+    const std::string label = "Move " + node->name;
+    st = history_.apply(scene_, label,
+                        [&](SceneGraph& s) { return s.move_node(id, new_parent, index); });
+    if (st.ok()) {
+      e.kind = Kind::kNodeMoved;
+      e.revision = scene_.revision();
+      e.nodes = {scene_.node(id), scene_.node(old_parent)};
+      if (new_parent != old_parent) e.nodes.push_back(scene_.node(scene_.node(id).parent));
+      e.label = label;
+      e.origin_viewer = origin.viewer;
+      push_event_locked(e);
+    }
+  }
+  return finish_edit(std::move(st), std::move(e));
+}
+
+Result<uint64_t> SceneHost::set_render_settings(const scene::ParamList& settings,
+                                                EditOrigin origin) {
+  SceneEvent e;
+  Status st;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    st = history_.apply(scene_, "Ray marching settings",
+                        [&](SceneGraph& s) { return s.set_render_settings(settings); });
+    if (st.ok()) {
+      e.kind = Kind::kRenderSettingsChanged;
+      e.revision = scene_.revision();
+      e.scene = snapshot_locked();
+      e.label = "Ray marching settings";
+      e.origin_viewer = origin.viewer;
+      push_event_locked(e);
+    }
+  }
+  return finish_edit(std::move(st), std::move(e));
+}
+
+Result<UndoResult> SceneHost::undo(EditOrigin origin) {
+  UndoResult out;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    out.label = history_.undo_label();
+    if (Status st = history_.undo(scene_); !st.ok()) return st;
+    group_owner_ = 0;
+    out.revision = scene_.revision();
+    SceneEvent e;
+    e.kind = Kind::kSceneReplaced;
+    e.revision = out.revision;
+    e.scene = snapshot_locked();
+    e.label = "Undo " + out.label;
+    e.origin_viewer = origin.viewer;
+    push_event_locked(std::move(e));
+  }
+  notify();
+  return out;
+}
+
+Result<UndoResult> SceneHost::redo(EditOrigin origin) {
+  UndoResult out;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    out.label = history_.redo_label();
+    if (Status st = history_.redo(scene_); !st.ok()) return st;
+    group_owner_ = 0;
+    out.revision = scene_.revision();
+    SceneEvent e;
+    e.kind = Kind::kSceneReplaced;
+    e.revision = out.revision;
+    e.scene = snapshot_locked();
+    e.label = "Redo " + out.label;
+    e.origin_viewer = origin.viewer;
+    push_event_locked(std::move(e));
+  }
+  notify();
+  return out;
+}
+
+uint64_t SceneHost::begin_group(const std::string& label, EditOrigin origin) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  history_.begin_group(label.empty() ? std::string("Drag") : label);
+  group_owner_ = origin.viewer;
+  return scene_.revision();
+}
+
+uint64_t SceneHost::end_group(EditOrigin origin) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  history_.end_group();
+  group_owner_ = 0;
+  return scene_.revision();
+}
+
+void SceneHost::viewer_closed(uint32_t viewer) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (viewer != 0 && group_owner_ == viewer && history_.group_open()) {
+    history_.end_group();
+    group_owner_ = 0;
+  }
+}
+
+Result<uint64_t> SceneHost::load(const std::string& content, EditOrigin origin) {
+  if (content.size() > limits_.max_file_bytes) {
+    return Status::invalid("scene file of " + std::to_string(content.size()) +
+                           " bytes is over the limit of " +
+                           std::to_string(limits_.max_file_bytes));
+  }
+  // Parsing and validation happen outside the lock: a large file never stalls edits.
+  Result<SceneGraph> parsed = scene::parse_scene_json(content);
+  if (!parsed.ok()) return parsed.status();
+  uint64_t revision = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (Status st = check_limits_locked(parsed.value()); !st.ok()) return st;
+    Status st = history_.apply(scene_, "Load scene", [&](SceneGraph& s) -> Status {
+      s.replace_with(std::move(parsed.value()));
+      return {};
+    });
+    (void)st;
+    revision = scene_.revision();
+    SceneEvent e;
+    e.kind = Kind::kSceneReplaced;
+    e.revision = revision;
+    e.scene = snapshot_locked();
+    e.label = "Load scene";
+    e.origin_viewer = origin.viewer;
+    push_event_locked(std::move(e));
+  }
+  notify();
+  return revision;
+}
+
+std::string SceneHost::save(uint64_t* revision) const {
+  std::shared_ptr<const SceneGraph> snap = snapshot();
+  if (revision) *revision = snap->revision();
+  return scene::save_scene_json(*snap);  // serialized outside the lock
+}
+
+std::shared_ptr<const SceneGraph> SceneHost::snapshot() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return snapshot_locked();
+}
+
+FlatSnapshot SceneHost::flat_snapshot() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!flat_ || flat_revision_ != scene_.revision()) {
+    if (flat_ && flat_->topology_revision == scene_.topology_revision()) {
+      // Same shader: repack the numbers only (§5.4.2).
+      auto flat = std::make_shared<scene::FlatScene>(*flat_);
+      scene::pack_parameters(scene_, *flat);
+      flat_ = std::move(flat);
+    } else {
+      flat_ = std::make_shared<const scene::FlatScene>(scene::flatten_scene(scene_));
+    }
+    flat_revision_ = scene_.revision();
+  }
+  FlatSnapshot out;
+  out.revision = scene_.revision();
+  out.topology_revision = scene_.topology_revision();
+  out.flat = flat_;
+  out.settings = scene_.render_settings();
+  return out;
+}
+
+uint64_t SceneHost::revision() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return scene_.revision();
+}
+
+std::string SceneHost::undo_label() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return history_.undo_label();
+}
+
+std::string SceneHost::redo_label() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return history_.redo_label();
+}
+
+bool SceneHost::events_after(uint64_t after, size_t max, std::vector<SceneEvent>* out) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (after + 1 >= next_sequence_) return true;  // nothing new
+  if (events_.empty() || events_.front().sequence > after + 1) return false;
+  for (size_t i = size_t(after + 1 - events_.front().sequence); i < events_.size() && max;
+       ++i, --max) {
+    out->push_back(events_[i]);
+  }
+  return true;
+}
+
+SceneEvent SceneHost::snapshot_event() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  SceneEvent e;
+  e.kind = Kind::kSnapshot;
+  e.sequence = next_sequence_ - 1;
+  e.revision = scene_.revision();
+  e.scene = snapshot_locked();
+  return e;
+}
+
+void SceneHost::report_compile_failure(uint64_t revision, const std::string& log) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    SceneEvent e;
+    e.kind = Kind::kCompileFailed;
+    e.revision = revision;
+    e.message = log;
+    push_event_locked(std::move(e));
+  }
+  notify();
+}
+
+void SceneHost::set_max_param_slots(uint32_t slots) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  limits_.max_param_slots = slots;
+}
+
+}  // namespace dfm::rpc

@@ -1,0 +1,154 @@
+// The one authoritative scene of a server, shared by every client: the scene graph, its
+// undo history (scene/history.h) and the log of scene events that keeps every client's
+// tree live. Thread-safe: every method takes the host's mutex for the duration of one
+// edit or copy and never calls out while holding it; listeners are told about changes
+// after the mutex is released. No gRPC here: the service (modeler_service.cpp) converts.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "scene/flatten.h"
+#include "scene/graph.h"
+#include "scene/history.h"
+
+namespace dfm::rpc {
+
+using scene::NodeId;
+
+// Who made an edit: the viewer it comes from (0 = none) and whether it is part of an
+// interactive drag (that viewer then receives reduced frames until input stops).
+struct EditOrigin {
+  uint32_t viewer = 0;
+  bool interactive = false;
+};
+
+struct SceneEvent {
+  enum class Kind {
+    kSnapshot,
+    kNodeAdded,
+    kNodeDeleted,
+    kParamsChanged,
+    kNodeRenamed,
+    kNodeMoved,
+    kRenderSettingsChanged,
+    kSceneReplaced,
+    kCompileFailed,
+  };
+  Kind kind = Kind::kSnapshot;
+  uint64_t sequence = 0;   // position in the event log, from 1
+  uint64_t revision = 0;   // scene revision the event produced (or refers to)
+  std::vector<scene::Node> nodes;  // copies as they were right after the edit
+  std::vector<NodeId> removed;
+  std::shared_ptr<const scene::SceneGraph> scene;  // snapshot / replaced / settings
+  std::string label;
+  uint32_t origin_viewer = 0;
+  std::string message;
+};
+
+// Told, after the fact and without any host lock held, that something changed.
+class SceneListener {
+ public:
+  virtual ~SceneListener() = default;
+  virtual void scene_changed() = 0;
+};
+
+struct SceneLimits {
+  size_t max_nodes = 4096;
+  uint32_t max_param_slots = 0;  // 0: unlimited (set from the GL context's UBO size)
+  size_t max_file_bytes = 8u << 20;
+  size_t event_log_length = 1024;
+};
+
+// The scene as the renderer needs it, for one revision.
+struct FlatSnapshot {
+  uint64_t revision = 0;
+  uint64_t topology_revision = 0;
+  std::shared_ptr<const scene::FlatScene> flat;
+  scene::RenderSettings settings{};
+};
+
+struct AddResult {
+  NodeId id = scene::kNoNode;
+  uint64_t revision = 0;
+  scene::Node node;
+};
+
+struct UndoResult {
+  uint64_t revision = 0;
+  std::string label;
+};
+
+class SceneHost {
+ public:
+  explicit SceneHost(scene::SceneGraph initial, SceneLimits limits = {});
+
+  // -- edits: each returns the new revision, or an error and changes nothing --
+  scene::Result<AddResult> add_node(const scene::AddNodeRequest& request, EditOrigin origin);
+  scene::Result<uint64_t> delete_node(NodeId id, bool subtree, EditOrigin origin);
+  scene::Result<uint64_t> set_params(NodeId id, const scene::ParamList& params, EditOrigin origin);
+  scene::Result<uint64_t> rename(NodeId id, const std::string& name, EditOrigin origin);
+  scene::Result<uint64_t> move_node(NodeId id, NodeId new_parent, int index, EditOrigin origin);
+  scene::Result<uint64_t> set_render_settings(const scene::ParamList& settings, EditOrigin origin);
+  scene::Result<UndoResult> undo(EditOrigin origin);
+  scene::Result<UndoResult> redo(EditOrigin origin);
+  // Groups (history.h): the group belongs to origin.viewer and ends when it closes.
+  uint64_t begin_group(const std::string& label, EditOrigin origin);
+  uint64_t end_group(EditOrigin origin);
+  // Replaces the scene by a scene file's content (an undoable step).
+  scene::Result<uint64_t> load(const std::string& content, EditOrigin origin);
+
+  // -- queries --
+  std::string save(uint64_t* revision) const;
+  std::shared_ptr<const scene::SceneGraph> snapshot() const;
+  FlatSnapshot flat_snapshot() const;
+  uint64_t revision() const;
+  std::string undo_label() const;
+  std::string redo_label() const;
+
+  // -- events --
+  // Appends events with sequence > `after` to *out (at most `max`). False when `after`
+  // has already left the log: the caller must start over from a snapshot.
+  bool events_after(uint64_t after, size_t max, std::vector<SceneEvent>* out) const;
+  // A snapshot event whose sequence is the latest in the log.
+  SceneEvent snapshot_event() const;
+  // The render thread reports a shader that did not link (COMPILE_FAILED event).
+  void report_compile_failure(uint64_t revision, const std::string& log);
+
+  // The viewer closed: its open group ends.
+  void viewer_closed(uint32_t viewer);
+
+  void set_max_param_slots(uint32_t slots);
+  const SceneLimits& limits() const { return limits_; }
+
+  // Listeners are held weakly: one that is gone is dropped.
+  void add_listener(std::weak_ptr<SceneListener> listener);
+
+ private:
+  scene::Result<uint64_t> finish_edit(scene::Status status, SceneEvent event);
+  void push_event_locked(SceneEvent event);
+  std::shared_ptr<const scene::SceneGraph> snapshot_locked() const;
+  void notify();
+  scene::Status check_limits_locked(const scene::SceneGraph& trial) const;
+
+  mutable std::mutex mutex_;
+  scene::SceneGraph scene_;
+  scene::SceneHistory history_;
+  uint32_t group_owner_ = 0;
+  SceneLimits limits_;
+  std::deque<SceneEvent> events_;
+  uint64_t next_sequence_ = 1;
+  mutable std::shared_ptr<const scene::SceneGraph> snapshot_;
+  mutable std::shared_ptr<const scene::FlatScene> flat_;  // of flat_topology_
+  mutable uint64_t flat_revision_ = ~uint64_t(0);
+
+  std::mutex listeners_mutex_;
+  std::vector<std::weak_ptr<SceneListener>> listeners_;
+};
+
+}  // namespace dfm::rpc

@@ -1,0 +1,198 @@
+// dfm-server: the headless daemon (DESIGN.md "Contracts"). Owns the one scene, renders
+// frames for every viewer on one GL thread and serves proto/dfm.proto over gRPC, with the
+// gRPC health checking and reflection services beside it.
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "rpc/modeler_service.h"
+#include "rpc/render_engine.h"
+#include "rpc/scene_host.h"
+#include "rpc/viewer_session.h"
+#include "scene/demo_scene.h"
+#include "scene/serialization.h"
+
+namespace {
+
+void usage(FILE* out) {
+  std::fprintf(out,
+      "usage: dfm-server [--listen HOST:PORT] [--backend B] [--scene FILE] [--token T]\n"
+      "Serves one scene to every client over gRPC (proto/dfm.proto).\n"
+      "  --listen HOST:PORT   address to listen on (default 127.0.0.1:50051; port 0 picks a\n"
+      "                       free port). A non-loopback address requires --token.\n"
+      "  --backend B          GL backend: auto|egl|egl-device|egl-surfaceless|osmesa\n"
+      "                       (default auto: EGL device, EGL surfaceless, OSMesa)\n"
+      "  --scene FILE         scene file to serve (default: the built-in demo scene)\n"
+      "  --token T            clients must send T as call metadata 'dfm-token' (also read\n"
+      "                       from the environment variable DFM_TOKEN)\n"
+      "  --encoder-threads N  threads encoding frames (default 2)\n"
+      "  --viewer-timeout S   close viewers with no stream and no call for S seconds (60)\n"
+      "  -h, --help           this text\n"
+      "Once ready it prints 'dfm-server: listening on HOST:PORT' on stdout.\n");
+}
+
+bool is_loopback(const std::string& host) {
+  return host == "localhost" || host == "[::1]" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+bool split_address(const std::string& address, std::string* host, int* port) {
+  const size_t colon = address.rfind(':');
+  if (colon == std::string::npos || colon == 0) return false;
+  *host = address.substr(0, colon);
+  const std::string p = address.substr(colon + 1);
+  char* end = nullptr;
+  const long v = std::strtol(p.c_str(), &end, 10);
+  if (p.empty() || *end || v < 0 || v > 65535) return false;
+  *port = int(v);
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string listen = "127.0.0.1:50051";
+  std::string backend_name = "auto";
+  std::string scene_path;
+  std::string token = std::getenv("DFM_TOKEN") ? std::getenv("DFM_TOKEN") : "";
+  int encoder_threads = 2;
+  int viewer_timeout_s = 60;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* name) -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "dfm-server: %s needs a value\n", name);
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      usage(stdout);
+      return 0;
+    } else if (a == "--listen") {
+      listen = value("--listen");
+    } else if (a == "--backend") {
+      backend_name = value("--backend");
+    } else if (a == "--scene") {
+      scene_path = value("--scene");
+    } else if (a == "--token") {
+      token = value("--token");
+    } else if (a == "--encoder-threads") {
+      encoder_threads = std::atoi(value("--encoder-threads"));
+      if (encoder_threads < 1 || encoder_threads > 64) {
+        std::fprintf(stderr, "dfm-server: --encoder-threads must be in [1, 64]\n");
+        return 2;
+      }
+    } else if (a == "--viewer-timeout") {
+      viewer_timeout_s = std::atoi(value("--viewer-timeout"));
+      if (viewer_timeout_s < 1) {
+        std::fprintf(stderr, "dfm-server: --viewer-timeout must be at least 1 second\n");
+        return 2;
+      }
+    } else {
+      std::fprintf(stderr, "dfm-server: unknown argument '%s'\n", a.c_str());
+      usage(stderr);
+      return 2;
+    }
+  }
+
+  std::string host;
+  int port = 0;
+  if (!split_address(listen, &host, &port)) {
+    std::fprintf(stderr, "dfm-server: --listen wants HOST:PORT, got '%s'\n", listen.c_str());
+    return 2;
+  }
+  if (!is_loopback(host) && token.empty()) {
+    std::fprintf(stderr,
+                 "dfm-server: refusing to listen on %s without --token: anyone who can reach "
+                 "it could edit the scene\n",
+                 listen.c_str());
+    return 2;
+  }
+  const auto backend = dfm::render::parse_backend_kind(backend_name);
+  if (!backend) {
+    std::fprintf(stderr, "dfm-server: unknown backend '%s'\n", backend_name.c_str());
+    return 2;
+  }
+
+  dfm::scene::SceneGraph initial = dfm::scene::make_demo_scene();
+  if (!scene_path.empty()) {
+    std::ifstream f(scene_path, std::ios::binary);
+    if (!f) {
+      std::fprintf(stderr, "dfm-server: cannot read %s: %s\n", scene_path.c_str(), std::strerror(errno));
+      return 2;
+    }
+    std::stringstream text;
+    text << f.rdbuf();
+    dfm::scene::Result<dfm::scene::SceneGraph> parsed = dfm::scene::parse_scene_json(text.str());
+    if (!parsed.ok()) {
+      std::fprintf(stderr, "dfm-server: %s: %s\n", scene_path.c_str(), parsed.status().message().c_str());
+      return 2;
+    }
+    initial = std::move(parsed.value());
+  }
+
+  // Signals are taken by one thread with sigwait, so no handler runs inside gRPC or GL.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+
+  dfm::rpc::SceneHost scene_host(std::move(initial));
+  dfm::rpc::ViewerRegistry viewers{std::chrono::seconds(viewer_timeout_s)};
+  dfm::rpc::RenderEngine::Options engine_options;
+  engine_options.backend = *backend;
+  engine_options.encoder_threads = encoder_threads;
+  dfm::rpc::RenderEngine engine(scene_host, viewers, engine_options);
+  viewers.set_on_changed([&engine] { engine.wake(); });
+  viewers.set_on_closed([&scene_host](uint32_t id) { scene_host.viewer_closed(id); });
+  std::string error;
+  if (!engine.start(&error)) {
+    std::fprintf(stderr, "dfm-server: no GL context: %s\n", error.c_str());
+    return 1;
+  }
+  const dfm::rpc::EngineStats stats = engine.stats();
+  std::fprintf(stderr, "dfm-server: rendering with %s on %s%s\n", stats.backend.c_str(),
+               stats.gl_renderer.c_str(), stats.software ? " (software)" : "");
+
+  dfm::rpc::ModelerService service(scene_host, viewers, engine, token);
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int selected_port = 0;
+  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &selected_port);
+  builder.RegisterService(&service);
+  builder.SetMaxReceiveMessageSize(int(dfm::rpc::kMaxMessageBytes));
+  // Dead peers (a laptop that went to sleep) are found by keepalive pings and their
+  // streams cancelled, which releases their viewers.
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 20000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 5000);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || selected_port == 0) {
+    std::fprintf(stderr, "dfm-server: cannot listen on %s\n", listen.c_str());
+    return 1;
+  }
+  if (auto* health = server->GetHealthCheckService()) health->SetServingStatus(true);
+  std::printf("dfm-server: listening on %s:%d\n", host.c_str(), selected_port);
+  std::fflush(stdout);
+
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  std::fprintf(stderr, "dfm-server: %s, shutting down\n", strsignal(signal_number));
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  engine.stop();
+  server->Wait();
+  return 0;
+}
