@@ -10,3 +10,8 @@ target_include_directories(dfm_rpc PUBLIC "${PROJECT_SOURCE_DIR}/server")
 target_link_libraries(dfm_rpc PUBLIC dfm_render dfm_scene dfm_sdf dfm_proto gRPC::grpc++
   PRIVATE dfm_warnings)
 target_compile_definitions(dfm_rpc PRIVATE DFM_VERSION="${PROJECT_VERSION}")
+
+# Launching a dfm-server child process (integration tests, bench/, local clients).
+add_library(dfm_server_process STATIC server_process.cpp)
+target_include_directories(dfm_server_process PUBLIC "${PROJECT_SOURCE_DIR}/server")
+target_link_libraries(dfm_server_process PRIVATE dfm_warnings Threads::Threads)

@@ -145,8 +145,14 @@ class SceneEventReactor final : public grpc::ServerWriteReactor<v1::SceneEvent> 
 class FrameStreamReactor final : public grpc::ServerWriteReactor<v1::Frame>,
                                  public FrameSink::Writer {
  public:
-  FrameStreamReactor(ViewerRegistry& viewers, RenderEngine& engine, uint32_t viewer, bool keep)
+  FrameStreamReactor(ViewerRegistry& viewers, RenderEngine& engine, uint32_t viewer, bool keep,
+                     uint32_t max_unacked)
       : viewers_(viewers), viewer_(viewer), keep_(keep) {
+    if (max_unacked > 16) {
+      finished_ = true;
+      Finish({grpc::StatusCode::INVALID_ARGUMENT, "max_unacked must be in [0, 16]"});
+      return;
+    }
     Result<std::shared_ptr<FrameSink>> sink =
         viewers_.attach_stream(viewer, [&engine] { engine.wake(); });
     if (!sink.ok()) {
@@ -155,6 +161,7 @@ class FrameStreamReactor final : public grpc::ServerWriteReactor<v1::Frame>,
       return;
     }
     sink_ = sink.value();
+    sink_->set_window(max_unacked);
     sink_->set_writer(this);
   }
   void write_frame(const v1::Frame* frame) override { StartWrite(frame); }
@@ -462,7 +469,14 @@ grpc::ServerWriteReactor<v1::Frame>* ModelerService::SubscribeFrames(
     return new grpc::internal::FinishOnlyReactor<grpc::ServerWriteReactor<v1::Frame>>(
         unauthenticated());
   }
-  return new FrameStreamReactor(viewers_, engine_, req->viewer_id(), req->keep_viewer());
+  return new FrameStreamReactor(viewers_, engine_, req->viewer_id(), req->keep_viewer(),
+                                req->max_unacked());
+}
+
+ModelerService::Unary* ModelerService::AckFrames(Ctx* ctx, const v1::AckFramesRequest* req,
+                                                 v1::AckFramesResponse*) {
+  DFM_REQUIRE_TOKEN(ctx);
+  return finish(ctx, to_grpc(viewers_.ack(req->viewer_id(), req->sequence())));
 }
 
 ModelerService::Unary* ModelerService::RenderImage(Ctx* ctx, const v1::RenderImageRequest* req,

@@ -54,6 +54,7 @@ class ModelerService final : public v1::Modeler::CallbackService {
   Unary* UpdateViewer(Ctx*, const v1::UpdateViewerRequest*, v1::ViewerState*) override;
   grpc::ServerWriteReactor<v1::Frame>* SubscribeFrames(Ctx*,
                                                        const v1::SubscribeFramesRequest*) override;
+  Unary* AckFrames(Ctx*, const v1::AckFramesRequest*, v1::AckFramesResponse*) override;
   Unary* RenderImage(Ctx*, const v1::RenderImageRequest*, v1::Frame*) override;
   Unary* Pick(Ctx*, const v1::PickRequest*, v1::PickResponse*) override;
 

@@ -70,7 +70,8 @@ bool FrameSink::closed() const {
 
 bool FrameSink::ready_for_render() const {
   std::lock_guard<std::recursive_mutex> lock(mutex_);
-  return !closed_ && !rendering_ && !mailbox_;
+  return !closed_ && !rendering_ && !mailbox_ &&
+         (window_ == 0 || last_delivered_ - acked_ < window_);
 }
 
 void FrameSink::begin_render() {
@@ -88,6 +89,7 @@ void FrameSink::deliver(std::unique_ptr<v1::Frame> frame) {
     std::lock_guard<std::recursive_mutex> lock(mutex_);
     rendering_ = false;
     if (closed_) return;
+    last_delivered_ = frame->sequence();
     mailbox_ = std::move(frame);  // newest wins
     pump_locked();
   }
@@ -99,6 +101,19 @@ void FrameSink::write_done() {
     writing_.reset();
     ++written_;
     pump_locked();
+  }
+  if (on_ready_) on_ready_();
+}
+
+void FrameSink::set_window(uint32_t max_unacked) {
+  std::lock_guard<std::recursive_mutex> lock(mutex_);
+  window_ = max_unacked;
+}
+
+void FrameSink::ack(uint64_t sequence) {
+  {
+    std::lock_guard<std::recursive_mutex> lock(mutex_);
+    acked_ = std::max(acked_, std::min(sequence, last_delivered_));
   }
   if (on_ready_) on_ready_();
 }
@@ -217,6 +232,22 @@ scene::Result<std::shared_ptr<FrameSink>> ViewerRegistry::attach_stream(
   }
   changed();
   return sink;
+}
+
+Status ViewerRegistry::ack(uint32_t id, uint64_t sequence) {
+  std::shared_ptr<FrameSink> sink;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = viewers_.find(id);
+    if (it == viewers_.end()) return Status::not_found("no viewer with id " + std::to_string(id));
+    if (!it->second.sink) {
+      return Status::precondition("viewer " + std::to_string(id) + " has no frame stream");
+    }
+    it->second.last_activity = Clock::now();
+    sink = it->second.sink;
+  }
+  sink->ack(sequence);
+  return {};
 }
 
 void ViewerRegistry::detach_stream(uint32_t id, const std::shared_ptr<FrameSink>& sink,

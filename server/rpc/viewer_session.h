@@ -89,6 +89,9 @@ class FrameSink {
   void deliver(std::unique_ptr<v1::Frame> frame);
   // -- writer: the previous write completed --
   void write_done();
+  // -- pacing by acknowledgement (dfm.proto SubscribeFramesRequest.max_unacked) --
+  void set_window(uint32_t max_unacked);
+  void ack(uint64_t sequence);
   uint64_t frames_written() const;
 
  private:
@@ -100,6 +103,9 @@ class FrameSink {
   std::unique_ptr<v1::Frame> mailbox_;
   std::unique_ptr<v1::Frame> writing_;
   uint64_t written_ = 0;
+  uint32_t window_ = 0;          // 0: no acknowledgements expected
+  uint64_t last_delivered_ = 0;  // sequence of the newest frame handed to the mailbox
+  uint64_t acked_ = 0;
   std::function<void()> on_ready_;
 };
 
@@ -134,6 +140,8 @@ class ViewerRegistry {
   // Attaches a frame stream (FAILED_PRECONDITION when the viewer already has one).
   scene::Result<std::shared_ptr<FrameSink>> attach_stream(uint32_t id,
                                                           std::function<void()> on_ready);
+  // The viewer's client consumed frames up to `sequence` (NOT_FOUND without a stream).
+  scene::Status ack(uint32_t id, uint64_t sequence);
   // The stream ended; closes the viewer unless `keep_viewer`.
   void detach_stream(uint32_t id, const std::shared_ptr<FrameSink>& sink, bool keep_viewer);
 

@@ -1,0 +1,193 @@
+"""Viewers: open_viewer, update, frames, pick, close."""
+
+import io
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import dfm
+from conftest import CAMERA
+
+W, H = 64, 48
+SIDE = dfm.Camera(eye=(6, 0, 0), target=(0, 0, 0))
+
+
+def frame_where(frames, predicate, timeout=30):
+    """The first frame satisfying predicate (newer frames may follow older ones)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        f = frames.get(max(deadline - time.monotonic(), 0.01))
+        if predicate(f):
+            return f
+
+
+def test_open_viewer_state(client):
+    with client.open_viewer(W, H, name="pytest", camera=CAMERA) as viewer:
+        assert isinstance(viewer, dfm.Viewer) and viewer.id > 0
+        state = viewer.state()
+        assert state.viewer_id == viewer.id
+        assert state.size == (W, H) and state.layout == "single" and state.mode == "camera"
+        assert state.client_name == "pytest"
+        assert state.selected is None
+        assert state.cameras[0].eye == pytest.approx(CAMERA.eye)
+        assert client.info()["viewer_count"] >= 1
+    with pytest.raises(dfm.NotFound):
+        viewer.state()
+
+
+def test_default_viewer_has_four_cameras(client):
+    with client.open_viewer(layout="quad") as viewer:
+        state = viewer.state()
+        assert state.size == (640, 480) and state.layout == "quad"
+        assert len(state.cameras) == 4
+        assert state.cameras[1].projection == "orthographic"
+
+
+def test_frames_follow_edits(client):
+    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+        frames = viewer.frames(timeout=30)
+        first = frames.get(30)
+        assert isinstance(first, dfm.Frame)
+        assert (first.width, first.height) == (W, H)
+        assert first.scene_revision == client.scene.revision
+        assert first.sequence >= 1 and not first.reduced
+        assert first.encoding == "JPEG"
+        assert first.image.shape == (H, W, 3) and first.image.dtype == np.uint8
+        background = first.image[H // 2, W // 2].astype(int)
+
+        sphere = client.scene.sphere(radius=1.0)
+        revision = client.scene.revision
+        f = frame_where(frames, lambda f: f.scene_revision >= revision)
+        assert f.scene_revision == revision and f.sequence > first.sequence
+        assert np.abs(f.image[H // 2, W // 2].astype(int) - background).sum() > 60
+        assert f.render_ms >= 0
+
+        sphere.set(radius=0.2)
+        f2 = frame_where(frames, lambda f: f.scene_revision == revision + 1)
+        assert f2.sequence > f.sequence
+        frames.cancel()
+        assert list(frames) == []
+
+
+def test_idle_scene_sends_one_frame(client):
+    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+        frames = list(viewer.frames(timeout=1.5))
+        assert len(frames) == 1
+
+
+def test_frame_png_repr_and_save(client, tmp_path):
+    client.scene.sphere()
+    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+        frame = viewer.frames().get(30)
+        png = frame._repr_png_()
+        with Image.open(io.BytesIO(png)) as im:
+            assert im.format == "PNG" and im.size == (W, H)
+            assert np.abs(np.asarray(im.convert("RGB")).astype(int)
+                          - frame.image.astype(int)).max() == 0
+        frame.save(tmp_path / "f.jpg")
+        frame.save(str(tmp_path / "f.png"))
+        assert (tmp_path / "f.jpg").read_bytes() == frame.data
+        with Image.open(tmp_path / "f.png") as im:
+            assert im.format == "PNG" and im.size == (W, H)
+        assert "JPEG" in repr(frame)
+
+
+@pytest.mark.parametrize("encoding,magic", [("png", b"\x89PNG"), ("raw", None)])
+def test_frame_encodings(client, encoding, magic):
+    client.scene.sphere()
+    with client.open_viewer(W, H, camera=CAMERA, quality={"encoding": encoding}) as viewer:
+        frame = viewer.frames().get(30)
+        assert frame.encoding == {"png": "PNG", "raw": "RAW_RGB"}[encoding]
+        if magic:
+            assert frame.data.startswith(magic)
+        else:
+            assert len(frame.data) == W * H * 3
+        reference = client.render(W, H, CAMERA)
+        assert np.abs(frame.image.astype(int) - reference.astype(int)).max() <= 1
+    with pytest.raises(ValueError):
+        client.open_viewer(W, H, quality={"encodingg": "png"})
+
+
+def test_update_size_layout_cameras_mode_selection(client):
+    sphere = client.scene.sphere()
+    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+        frames = viewer.frames(timeout=30)
+        frames.get(30)
+        rev0 = viewer.state().state_revision
+        state = viewer.update(size=(80, 60))
+        assert state.size == (80, 60) and state.state_revision > rev0
+        f = frame_where(frames, lambda f: f.width == 80)
+        assert (f.width, f.height, f.full_width, f.full_height) == (80, 60, 80, 60)
+        assert f.state_revision >= state.state_revision
+
+        with pytest.raises(dfm.InvalidArgument):
+            viewer.update(layout="dual")  # one camera for two cells: all or nothing
+        assert viewer.state().layout == "single"
+        state = viewer.update(layout="dual", cameras=[CAMERA, SIDE])
+        assert state.layout == "dual" and len(state.cameras) == 2
+        state = viewer.update(camera=dfm.Camera((0, 0, 8), (0, 0, 0)))
+        assert state.cameras[0].eye == pytest.approx((0, 0, 8))
+        assert state.cameras[1].eye == pytest.approx(SIDE.eye)  # the others stay
+
+        assert viewer.update(mode="translate").mode == "translate"
+        assert viewer.update(selected=sphere).selected == sphere
+        assert viewer.state().selected == sphere
+        assert viewer.update(selected=None).selected is None
+        with pytest.raises(ValueError):
+            viewer.update(mode="fly")
+        with pytest.raises(ValueError):
+            viewer.update(layout="triple")
+        with pytest.raises(dfm.NotFound):
+            viewer.update(selected=999999)
+        with pytest.raises(dfm.InvalidArgument):
+            viewer.update(size=(0, 10))
+        assert viewer.state().size == (80, 60)
+
+
+def test_interacting_gives_reduced_frames(client):
+    client.scene.sphere()
+    quality = {"subsample_while_interacting": True, "interactive_scale": 0.5,
+               "refine_delay_ms": 200}
+    with client.open_viewer(W, H, camera=CAMERA, quality=quality) as viewer:
+        frames = viewer.frames(timeout=30)
+        frames.get(30)
+        viewer.update(camera=dfm.Camera((0, 0.5, 6), (0, 0, 0)), interacting=True)
+        reduced = frame_where(frames, lambda f: f.reduced)
+        assert (reduced.width, reduced.height) == (W // 2, H // 2)
+        assert (reduced.full_width, reduced.full_height) == (W, H)
+        full = frame_where(frames, lambda f: not f.reduced)
+        assert (full.width, full.height) == (W, H)
+
+
+def test_viewer_pick_and_select(client):
+    sphere = client.scene.sphere(radius=1.0)
+    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+        assert viewer.pick(W // 2, H // 2) == sphere
+        assert viewer.pick(0, 0) is None
+        assert viewer.state().selected is None
+        assert viewer.pick(W // 2, H // 2, select=True) == sphere
+        assert viewer.state().selected == sphere
+        hit = viewer.pick_hit(W // 2, H // 2)
+        assert hit.camera_index == 0 and np.linalg.norm(hit.position) == pytest.approx(1, abs=0.02)
+        viewer.update(layout="dual", cameras=[SIDE, CAMERA])
+        # right half, its centre: the second camera
+        right = viewer.pick_hit(3 * W // 4, H // 2)
+        assert right.node == sphere and right.camera_index == 1
+
+
+def test_close_ends_streams_and_unknown_viewer_is_not_found(client):
+    viewer = client.open_viewer(W, H)
+    frames = viewer.frames(timeout=30)
+    frames.get(30)
+    viewer.close()
+    viewer.close()  # idempotent
+    assert list(frames) == []
+    with pytest.raises(dfm.NotFound):
+        viewer.update(mode="select")
+    with pytest.raises(dfm.NotFound):
+        viewer.pick(0, 0)
+    ghost = dfm.Viewer(client, dfm._stubs.pb.ViewerState(viewer_id=987654))
+    with pytest.raises(dfm.NotFound):
+        ghost.frames(timeout=10).get(10)

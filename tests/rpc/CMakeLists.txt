@@ -1,0 +1,14 @@
+# The gRPC layer: SceneHost and conversions (no server process), then integration tests
+# against a real dfm-server process on a free loopback port.
+dfm_add_test(scene_host_test SOURCES scene_host_test.cpp LIBS dfm_rpc LABELS pure)
+dfm_add_test(proto_convert_test SOURCES proto_convert_test.cpp LIBS dfm_rpc LABELS pure)
+
+add_executable(dfm-test-viewer test_viewer_client.cpp)
+target_link_libraries(dfm-test-viewer PRIVATE dfm_proto gRPC::grpc++ dfm_warnings)
+
+dfm_add_test(server_test SOURCES server_test.cpp
+  LIBS dfm_server_process dfm_proto gRPC::grpc++ dfm_render LABELS "gl;integration")
+target_compile_definitions(server_test PRIVATE
+  DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>"
+  DFM_TEST_VIEWER_BINARY="$<TARGET_FILE:dfm-test-viewer>")
+add_dependencies(server_test dfm-server dfm-test-viewer)

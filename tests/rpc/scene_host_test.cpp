@@ -1,0 +1,163 @@
+// SceneHost: the shared scene, its history and its event log, without a server process.
+#include "rpc/scene_host.h"
+
+#include <gtest/gtest.h>
+
+#include "scene/demo_scene.h"
+#include "scene/serialization.h"
+
+namespace dfm::rpc {
+namespace {
+
+using scene::AddNodeRequest;
+using scene::NodeKind;
+
+AddNodeRequest sphere(float radius) {
+  AddNodeRequest r;
+  r.kind = NodeKind::kSphere;
+  r.params = {{"radius", {radius}}};
+  return r;
+}
+
+std::string without_next_id(std::string s) {
+  const size_t at = s.find("\"next_id\"");
+  return at == std::string::npos ? s : s.erase(at, s.find('\n', at) - at);
+}
+
+struct CountingListener : SceneListener {
+  int calls = 0;
+  void scene_changed() override { ++calls; }
+};
+
+TEST(SceneHostTest, EditsProduceOneEventEachInRevisionOrder) {
+  SceneHost host{scene::SceneGraph()};
+  auto listener = std::make_shared<CountingListener>();
+  host.add_listener(listener);
+  const SceneEvent snap = host.snapshot_event();
+  auto added = host.add_node(sphere(1.0f), {7, false});
+  ASSERT_TRUE(added.ok());
+  ASSERT_TRUE(host.set_params(added.value().id, {{"radius", {2.0f}}}, {}).ok());
+  ASSERT_TRUE(host.rename(added.value().id, "Ball", {}).ok());
+  ASSERT_TRUE(host.delete_node(added.value().id, false, {}).ok());
+  EXPECT_EQ(listener->calls, 4);
+
+  std::vector<SceneEvent> events;
+  ASSERT_TRUE(host.events_after(snap.sequence, 100, &events));
+  ASSERT_EQ(events.size(), 4u);
+  EXPECT_EQ(events[0].kind, SceneEvent::Kind::kNodeAdded);
+  EXPECT_EQ(events[0].origin_viewer, 7u);
+  EXPECT_EQ(events[0].nodes[0].id, added.value().id);
+  EXPECT_EQ(events[0].nodes[1].id, scene::kDistanceFieldId);  // the parent, with its new child
+  EXPECT_EQ(events[1].kind, SceneEvent::Kind::kParamsChanged);
+  EXPECT_FLOAT_EQ(events[1].nodes[0].values[0], 2.0f);  // the value after the edit
+  EXPECT_EQ(events[2].nodes[0].name, "Ball");
+  EXPECT_EQ(events[3].kind, SceneEvent::Kind::kNodeDeleted);
+  EXPECT_EQ(events[3].removed, std::vector<NodeId>{added.value().id});
+  for (size_t i = 1; i < events.size(); ++i) EXPECT_EQ(events[i].revision, events[i - 1].revision + 1);
+}
+
+TEST(SceneHostTest, RejectedEditChangesNothingAndEmitsNothing) {
+  SceneHost host{scene::make_demo_scene()};
+  const std::string before = host.save(nullptr);
+  const uint64_t rev = host.revision();
+  const uint64_t seq = host.snapshot_event().sequence;
+  EXPECT_FALSE(host.add_node(sphere(-1.0f), {}).ok());
+  EXPECT_EQ(host.set_params(999, {{"radius", {1.0f}}}, {}).status().code(), scene::ErrorCode::kNotFound);
+  EXPECT_FALSE(host.load("{ not json", {}).ok());
+  EXPECT_FALSE(host.undo({}).ok());  // nothing to undo yet
+  EXPECT_EQ(host.save(nullptr), before);
+  EXPECT_EQ(host.revision(), rev);
+  EXPECT_EQ(host.snapshot_event().sequence, seq);
+}
+
+TEST(SceneHostTest, NodeLimitIsEnforced) {
+  SceneLimits limits;
+  limits.max_nodes = 5;  // root, Distance Field, Lighting + 2
+  SceneHost host{scene::SceneGraph(), limits};
+  ASSERT_TRUE(host.add_node(sphere(1.0f), {}).ok());
+  ASSERT_TRUE(host.add_node(sphere(1.0f), {}).ok());
+  auto third = host.add_node(sphere(1.0f), {});
+  ASSERT_FALSE(third.ok());
+  EXPECT_NE(third.status().message().find("at most 5 nodes"), std::string::npos);
+  EXPECT_EQ(host.snapshot()->nodes().size(), 5u);
+}
+
+TEST(SceneHostTest, ParameterSlotLimitIsEnforced) {
+  SceneHost host{scene::SceneGraph()};
+  const uint32_t slots = uint32_t(host.flat_snapshot().flat->program.params.size());
+  host.set_max_param_slots(slots + 1);  // room for a sphere's slots? no: a sphere needs 2
+  EXPECT_EQ(host.add_node(sphere(1.0f), {}).status().code(), scene::ErrorCode::kFailedPrecondition);
+  host.set_max_param_slots(slots + 64);
+  EXPECT_TRUE(host.add_node(sphere(1.0f), {}).ok());
+}
+
+TEST(SceneHostTest, UndoRedoReplaceTheSceneAndReport) {
+  SceneHost host{scene::SceneGraph()};
+  const std::string empty = host.save(nullptr);
+  ASSERT_TRUE(host.add_node(sphere(1.0f), {}).ok());
+  const std::string one = host.save(nullptr);
+  auto undone = host.undo({3, false});
+  ASSERT_TRUE(undone.ok());
+  EXPECT_EQ(undone.value().label, "Add Sphere");
+  // Equal but for next_id: undo never hands the undone node's id out again.
+  EXPECT_EQ(without_next_id(host.save(nullptr)), without_next_id(empty));
+  EXPECT_NE(host.save(nullptr), empty);
+  std::vector<SceneEvent> events;
+  ASSERT_TRUE(host.events_after(host.snapshot_event().sequence - 1, 10, &events));
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].kind, SceneEvent::Kind::kSceneReplaced);
+  EXPECT_EQ(events[0].label, "Undo Add Sphere");
+  ASSERT_TRUE(host.redo({}).ok());
+  EXPECT_EQ(host.save(nullptr), one);
+}
+
+TEST(SceneHostTest, GroupEndsWhenItsViewerCloses) {
+  SceneHost host{scene::SceneGraph()};
+  auto added = host.add_node(sphere(1.0f), {});
+  ASSERT_TRUE(added.ok());
+  const NodeId id = added.value().id;
+  host.begin_group("Drag", {9, true});
+  for (int i = 0; i < 20; ++i) ASSERT_TRUE(host.set_params(id, {{"radius", {1.0f + 0.1f * float(i)}}}, {9, true}).ok());
+  host.viewer_closed(9);  // the dragging client went away mid-drag
+  ASSERT_TRUE(host.set_params(id, {{"radius", {5.0f}}}, {}).ok());  // a separate step
+  ASSERT_TRUE(host.undo({}).ok());
+  EXPECT_FLOAT_EQ(host.snapshot()->param(id, "radius")[0], 1.0f + 0.1f * 19.0f);
+  auto drag = host.undo({});
+  ASSERT_TRUE(drag.ok());
+  EXPECT_EQ(drag.value().label, "Drag");
+  EXPECT_FLOAT_EQ(host.snapshot()->param(id, "radius")[0], 1.0f);
+}
+
+TEST(SceneHostTest, SubscriberThatFellBehindStartsOverFromASnapshot) {
+  SceneLimits limits;
+  limits.event_log_length = 4;
+  SceneHost host{scene::SceneGraph(), limits};
+  const uint64_t seq = host.snapshot_event().sequence;
+  for (int i = 0; i < 6; ++i) ASSERT_TRUE(host.add_node(sphere(1.0f), {}).ok());
+  std::vector<SceneEvent> events;
+  EXPECT_FALSE(host.events_after(seq, 10, &events));  // the first two left the log
+  EXPECT_TRUE(events.empty());
+  const SceneEvent snap = host.snapshot_event();
+  EXPECT_EQ(snap.scene->nodes().size(), 3u + 6u);
+  EXPECT_TRUE(host.events_after(snap.sequence, 10, &events));
+  EXPECT_TRUE(events.empty());
+}
+
+TEST(SceneHostTest, FlatSnapshotRepacksParametersWithoutReflattening) {
+  SceneHost host{scene::make_demo_scene()};
+  const FlatSnapshot a = host.flat_snapshot();
+  const NodeId sphere_id = host.snapshot()->node(scene::kDistanceFieldId).children.front();
+  const auto radius = host.snapshot()->param(sphere_id, "radius");
+  if (!radius.empty()) {
+    ASSERT_TRUE(host.set_params(sphere_id, {{"radius", {radius[0] * 0.5f}}}, {}).ok());
+  } else {
+    ASSERT_TRUE(host.rename(sphere_id, "x", {}).ok());
+  }
+  const FlatSnapshot b = host.flat_snapshot();
+  EXPECT_EQ(a.topology_revision, b.topology_revision);
+  EXPECT_EQ(a.flat->program.code.size(), b.flat->program.code.size());
+  EXPECT_GT(b.revision, a.revision);
+}
+
+}  // namespace
+}  // namespace dfm::rpc

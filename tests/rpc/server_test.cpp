@@ -1,0 +1,544 @@
+// Integration tests against a real dfm-server process: real gRPC over loopback, real GL
+// (llvmpipe here, a GPU where there is one), real JPEG/PNG encoding.
+#include <grpcpp/generic/generic_stub.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+
+#include <glm/glm.hpp>
+
+#include "render/image_io.h"
+#include "rpc/server_process.h"
+#include "rpc_test_util.h"
+
+namespace dfm::rpc {
+namespace {
+
+using namespace test_util;
+using namespace std::chrono_literals;
+
+constexpr uint32_t kMove = 4;  // the rigid transform of one_sphere_scene
+constexpr uint32_t kBall = 5;
+
+render::Image decode(const v1::Frame& f) {
+  render::Image img;
+  std::string error;
+  if (f.encoding() == v1::ENCODING_PNG) {
+    const std::string path = std::string(DFM_TEST_OUTPUT_DIR) + "/decode_tmp.png";
+    FILE* out = std::fopen(path.c_str(), "wb");
+    std::fwrite(f.data().data(), 1, f.data().size(), out);
+    std::fclose(out);
+    EXPECT_TRUE(render::read_image_rgb(path, &img, &error)) << error;
+  } else if (f.encoding() == v1::ENCODING_JPEG) {
+    std::vector<uint8_t> bytes(f.data().begin(), f.data().end());
+    EXPECT_TRUE(render::decode_jpeg(bytes, &img, &error)) << error;
+  } else {
+    img.width = int(f.width());
+    img.height = int(f.height());
+    img.channels = 3;
+    img.pixels.assign(f.data().begin(), f.data().end());
+  }
+  return img;
+}
+
+// Pixels of a and b (same size) that differ by more than `tol` in any channel, within a
+// column range.
+int changed_pixels(const render::Image& a, const render::Image& b, int x0, int x1, int tol = 24) {
+  int n = 0;
+  for (int y = 0; y < a.height; ++y) {
+    for (int x = x0; x < x1; ++x) {
+      const size_t i = (size_t(y) * size_t(a.width) + size_t(x)) * 3;
+      for (int c = 0; c < 3; ++c) {
+        if (std::abs(int(a.pixels[i + size_t(c)]) - int(b.pixels[i + size_t(c)])) > tol) {
+          ++n;
+          break;
+        }
+      }
+    }
+  }
+  return n;
+}
+
+std::string without_next_id(std::string s) {
+  const size_t at = s.find("\"next_id\"");
+  return at == std::string::npos ? s : s.erase(at, s.find('\n', at) - at);
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = start_server();
+    ASSERT_TRUE(server_);
+    a_ = connect(server_->address());
+    b_ = connect(server_->address());
+    load(*a_, one_sphere_scene(-1.5f));
+  }
+  std::unique_ptr<ServerProcess> server_;
+  std::unique_ptr<Stub> a_, b_;
+};
+
+// Two viewers on one scene: A moves the ball; B receives a frame of the new revision whose
+// pixels changed where the ball left and where it arrived, and B's event stream reports
+// the edit.
+TEST_F(ServerTest, EditByOneClientReachesTheOtherViewerAndEventStream) {
+  const v1::ViewerState va = open_viewer(*a_, 160, 120);
+  const v1::ViewerState vb = open_viewer(*b_, 160, 120, v1::ENCODING_PNG);
+  auto frames_a = read_frames(*a_, va.viewer_id());
+  auto frames_b = read_frames(*b_, vb.viewer_id());
+  auto events_b = read_events(*b_);
+  auto first = frames_b->wait_for([](const v1::Frame&) { return true; });
+  ASSERT_TRUE(first);
+  ASSERT_TRUE(events_b->wait_for([](const v1::SceneEvent& e) { return e.kind() == v1::SceneEvent::SNAPSHOT; }));
+
+  const uint64_t rev = set_translation(*a_, kMove, 1.5f, 0.8f, 0.0f, va.viewer_id());
+  auto moved = frames_b->wait_for([rev](const v1::Frame& f) { return f.scene_revision() == rev; });
+  ASSERT_TRUE(moved) << "viewer B never received a frame of revision " << rev;
+  EXPECT_GT(moved->sequence(), first->sequence());
+  EXPECT_EQ(moved->width(), 160u);
+  EXPECT_FALSE(moved->reduced());  // B did not interact
+  const render::Image before = decode(*first), after = decode(*moved);
+  ASSERT_EQ(before.width, 160);
+  ASSERT_EQ(after.width, 160);
+  // The ball moved from x = -1.5 (left half) to x = +1.5 (right half): many pixels change
+  // on both sides; the middle columns between the two positions barely change.
+  EXPECT_GT(changed_pixels(before, after, 0, 70), 150);
+  EXPECT_GT(changed_pixels(before, after, 90, 160), 150);
+  EXPECT_LT(changed_pixels(before, after, 78, 82), 20);
+
+  auto event = events_b->wait_for([rev](const v1::SceneEvent& e) {
+    return e.kind() == v1::SceneEvent::PARAMS_CHANGED && e.revision() == rev;
+  });
+  ASSERT_TRUE(event);
+  ASSERT_EQ(event->nodes_size(), 1);
+  EXPECT_EQ(event->nodes(0).id(), kMove);
+  EXPECT_EQ(event->origin_viewer(), va.viewer_id());
+  EXPECT_FLOAT_EQ(event->nodes(0).params(0).value(0), 1.5f);
+  // A sees its own edit too.
+  EXPECT_TRUE(frames_a->wait_for([rev](const v1::Frame& f) { return f.scene_revision() == rev; }));
+}
+
+// Render on demand: an idle scene sends nothing after the first frame.
+TEST_F(ServerTest, IdleSceneSendsNoFrames) {
+  const v1::ViewerState v = open_viewer(*a_, 96, 72);
+  auto frames = read_frames(*a_, v.viewer_id());
+  ASSERT_TRUE(frames->wait_for([](const v1::Frame&) { return true; }));
+  const uint64_t rendered = info(*a_).frames_rendered();
+  std::this_thread::sleep_for(600ms);
+  EXPECT_EQ(frames->count(), 1u);
+  EXPECT_EQ(info(*a_).frames_rendered(), rendered);
+}
+
+// §5.4.2: parameter edits upload numbers; only topology edits compile a new program.
+TEST_F(ServerTest, ParameterEditsNeverRecompileTopologyEditsDo) {
+  const v1::ViewerState v = open_viewer(*a_, 96, 72);
+  auto frames = read_frames(*a_, v.viewer_id());
+  ASSERT_TRUE(frames->wait_for([](const v1::Frame&) { return true; }));
+  const uint64_t generation = info(*a_).program_generation();
+  for (int i = 0; i < 5; ++i) {
+    const uint64_t rev = set_translation(*a_, kMove, -1.0f + 0.4f * float(i), 0.8f, 0.0f);
+    ASSERT_TRUE(frames->wait_for([rev](const v1::Frame& f) { return f.scene_revision() == rev; }));
+  }
+  EXPECT_EQ(info(*a_).program_generation(), generation);
+
+  grpc::ClientContext ctx;
+  v1::AddNodeRequest add;
+  add.set_kind_name("box");
+  add.set_index(-1);
+  v1::AddNodeResponse added;
+  ASSERT_TRUE(a_->AddNode(&ctx, add, &added).ok());
+  const uint64_t rev = added.revision();
+  auto f = frames->wait_for([rev](const v1::Frame& f) { return f.scene_revision() == rev; });
+  ASSERT_TRUE(f);
+  EXPECT_TRUE(f->program_error().empty());
+  EXPECT_EQ(info(*a_).program_generation(), generation + 1);
+}
+
+// A slow consumer (one frame per second) next to a fast viewer: the fast viewer's frame
+// rate stays within 20% of what it gets alone, and the server's memory stays bounded.
+TEST_F(ServerTest, SlowConsumerDoesNotSlowOthers) {
+  std::atomic<bool> animate{true};
+  std::thread animator([&] {
+    auto c = connect(server_->address());
+    for (int i = 0; animate; ++i) set_translation(*c, kMove, -1.5f + 0.01f * float(i % 300), 0.8f, 0);
+  });
+  const v1::ViewerState fast = open_viewer(*a_, 160, 120);
+  auto fast_frames = read_frames(*a_, fast.viewer_id());
+  auto measure = [&](std::chrono::milliseconds window) {
+    std::this_thread::sleep_for(500ms);  // warm up
+    const size_t n0 = fast_frames->count();
+    std::this_thread::sleep_for(window);
+    return double(fast_frames->count() - n0) / std::chrono::duration<double>(window).count();
+  };
+  const double alone = measure(3000ms);
+  ASSERT_GT(alone, 2.0) << "the fast viewer is not receiving frames";
+
+  const v1::ViewerState slow = open_viewer(*b_, 160, 120);
+  auto slow_frames = read_frames(*b_, slow.viewer_id(), 1000ms);
+  std::this_thread::sleep_for(1500ms);
+  const long rss0 = server_->rss_kib();
+  const double beside_slow = measure(4000ms);
+  const long rss1 = server_->rss_kib();
+  animate = false;
+  animator.join();
+  std::printf("fast viewer: %.1f fps alone, %.1f fps beside a slow one; slow one read %zu; "
+              "server RSS %ld -> %ld KiB\n",
+              alone, beside_slow, slow_frames->count(), rss0, rss1);
+  EXPECT_GE(beside_slow, 0.8 * alone);
+  EXPECT_LE(slow_frames->count(), 8u);  // one per second, plus what was in flight
+  EXPECT_LT(rss1 - rss0, 64 * 1024) << "server memory grew while a client lagged";
+}
+
+// A client killed mid-stream: the server goes on serving the others, and its viewer and
+// stream counts return to what they were.
+TEST_F(ServerTest, KilledClientReleasesItsViewer) {
+  const v1::ViewerState v = open_viewer(*a_, 96, 72);
+  auto frames = read_frames(*a_, v.viewer_id());
+  ASSERT_TRUE(frames->wait_for([](const v1::Frame&) { return true; }));
+  ASSERT_TRUE(eventually([&] { return info(*a_).frame_stream_count() == 1; }));
+
+  int out[2];
+  ASSERT_EQ(pipe(out), 0);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    dup2(out[1], STDOUT_FILENO);
+    close(out[0]);
+    execl(DFM_TEST_VIEWER_BINARY, DFM_TEST_VIEWER_BINARY, server_->address().c_str(), nullptr);
+    _exit(127);
+  }
+  close(out[1]);
+  char buf[128] = {0};
+  ASSERT_GT(read(out[0], buf, sizeof buf - 1), 0) << "dfm-test-viewer printed nothing";
+  close(out[0]);
+  EXPECT_NE(std::strstr(buf, "streaming"), nullptr) << buf;
+  EXPECT_EQ(info(*a_).viewer_count(), 2u);
+  EXPECT_EQ(info(*a_).frame_stream_count(), 2u);
+
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  EXPECT_TRUE(eventually([&] { return info(*a_).viewer_count() == 1; }))
+      << "viewer count stayed at " << info(*a_).viewer_count();
+  EXPECT_EQ(info(*a_).frame_stream_count(), 1u);
+  // The surviving viewer still gets frames.
+  const uint64_t rev = set_translation(*b_, kMove, 0.5f, 0.8f, 0.0f);
+  EXPECT_TRUE(frames->wait_for([rev](const v1::Frame& f) { return f.scene_revision() == rev; }));
+}
+
+// Undo and redo across two clients restore the exact scene (serialized forms equal).
+TEST_F(ServerTest, UndoRedoAcrossClientsRestoreTheExactScene) {
+  const std::string s0 = save(*a_);
+  {
+    grpc::ClientContext ctx;
+    v1::AddNodeRequest add;
+    add.set_kind_name("torus");
+    add.set_index(-1);
+    add.set_name("Ring");
+    v1::AddNodeResponse r;
+    ASSERT_TRUE(a_->AddNode(&ctx, add, &r).ok());
+  }
+  set_translation(*a_, kMove, 0.25f, 1.0f, -0.5f);
+  const std::string s2 = save(*a_);
+  ASSERT_NE(s0, s2);
+
+  for (int i = 0; i < 2; ++i) {  // B undoes both of A's edits
+    grpc::ClientContext ctx;
+    v1::UndoResponse r;
+    ASSERT_TRUE(b_->Undo(&ctx, v1::UndoRequest(), &r).ok());
+    EXPECT_FALSE(r.label().empty());
+  }
+  // Equal but for next_id: undo never hands the undone nodes' ids out again.
+  EXPECT_EQ(without_next_id(save(*b_)), without_next_id(s0));
+  for (int i = 0; i < 2; ++i) {  // A redoes them
+    grpc::ClientContext ctx;
+    v1::UndoResponse r;
+    ASSERT_TRUE(a_->Redo(&ctx, v1::RedoRequest(), &r).ok());
+  }
+  EXPECT_EQ(save(*a_), s2);
+  grpc::ClientContext ctx;
+  v1::UndoResponse r;
+  const grpc::Status st = a_->Redo(&ctx, v1::RedoRequest(), &r);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+// A drag (begin, many interactive edits, end) is one undo step, and the dragging viewer
+// gets reduced frames that refine to full size once input stops.
+TEST_F(ServerTest, DragIsOneUndoStepAndRefinesAfterwards) {
+  const v1::ViewerState v = open_viewer(*a_, 160, 120);
+  auto frames = read_frames(*a_, v.viewer_id());
+  ASSERT_TRUE(frames->wait_for([](const v1::Frame&) { return true; }));
+  const std::string before = save(*a_);
+  {
+    grpc::ClientContext ctx;
+    v1::BeginGroupRequest req;
+    req.set_label("Translate Ball");
+    req.mutable_origin()->set_viewer_id(v.viewer_id());
+    v1::GroupResponse r;
+    ASSERT_TRUE(a_->BeginGroup(&ctx, req, &r).ok());
+  }
+  uint64_t rev = 0;
+  for (int i = 0; i < 40; ++i) {
+    rev = set_translation(*a_, kMove, -1.5f + 0.05f * float(i), 0.8f, 0.0f, v.viewer_id(), true);
+  }
+  auto reduced = frames->wait_for([](const v1::Frame& f) { return f.reduced(); });
+  ASSERT_TRUE(reduced) << "no reduced frame while dragging";
+  EXPECT_EQ(reduced->width(), 80u);
+  EXPECT_EQ(reduced->full_width(), 160u);
+  {
+    grpc::ClientContext ctx;
+    v1::EndGroupRequest req;
+    v1::GroupResponse r;
+    ASSERT_TRUE(a_->EndGroup(&ctx, req, &r).ok());
+  }
+  auto refined = frames->wait_for(
+      [rev](const v1::Frame& f) { return f.scene_revision() == rev && !f.reduced(); });
+  ASSERT_TRUE(refined) << "no full-size frame after the drag";
+  EXPECT_EQ(refined->width(), 160u);
+
+  grpc::ClientContext ctx;
+  v1::UndoResponse r;
+  ASSERT_TRUE(b_->Undo(&ctx, v1::UndoRequest(), &r).ok());
+  EXPECT_EQ(r.label(), "Translate Ball");
+  EXPECT_EQ(save(*a_), before);  // parameter edits only: next_id unchanged too
+}
+
+// Picking through a viewer: the ball under the centre of its cell, nothing in the sky,
+// in a quad layout (cell 0 is the main perspective camera).
+TEST_F(ServerTest, PickInQuadLayout) {
+  load(*a_, one_sphere_scene(0.0f));
+  const v1::ViewerState v = open_viewer(*a_, 320, 240, v1::ENCODING_JPEG, v1::LAYOUT_QUAD);
+  ASSERT_EQ(v.cameras_size(), 4);
+  auto pick = [&](uint32_t x, uint32_t y, bool select = false) {
+    grpc::ClientContext ctx;
+    v1::PickRequest req;
+    req.set_viewer_id(v.viewer_id());
+    req.set_x(x);
+    req.set_y(y);
+    req.set_select(select);
+    v1::PickResponse r;
+    const grpc::Status st = a_->Pick(&ctx, req, &r);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return r;
+  };
+  // Demo camera: eye (0, 2, 8), target (0, 0.5, 0); the ball centre (0, 0.8, 0) projects a
+  // little above the cell's centre.
+  const v1::PickResponse hit = pick(80, 55, true);
+  EXPECT_EQ(hit.node_id(), kBall);
+  EXPECT_EQ(hit.camera_index(), 0u);
+  EXPECT_NEAR(glm::length(glm::vec3(hit.position().x(), hit.position().y() - 0.8f, hit.position().z())),
+              0.8f, 0.05f) << "the hit point is not on the ball's surface";
+  EXPECT_EQ(pick(80, 2).node_id(), 0u);  // sky
+  const v1::PickResponse top = pick(240, 180);  // Top camera, looking down at the ball
+  EXPECT_EQ(top.camera_index(), 3u);
+  EXPECT_EQ(top.node_id(), kBall);
+  grpc::ClientContext ctx;
+  v1::GetViewerRequest req;
+  req.set_viewer_id(v.viewer_id());
+  v1::ViewerState state;
+  ASSERT_TRUE(a_->GetViewer(&ctx, req, &state).ok());
+  EXPECT_EQ(state.selected(), kBall);  // select = true made it the selection
+}
+
+// Bad input gets a clear error and changes nothing.
+TEST_F(ServerTest, BadInputIsRefusedAndChangesNothing) {
+  const std::string s0 = save(*a_);
+  const uint64_t rev0 = info(*a_).scene_revision();
+  {
+    grpc::ClientContext ctx;
+    v1::LoadSceneRequest req;
+    req.set_content("{\"format\": \"dfm-scene\", \"version\": 1, \"root\": ");
+    v1::EditResponse r;
+    const grpc::Status st = a_->LoadScene(&ctx, req, &r);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_FALSE(st.error_message().empty());
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::LoadSceneRequest req;
+    req.set_content(std::string(17u << 20, ' '));  // over the 16 MiB message limit
+    v1::EditResponse r;
+    EXPECT_EQ(a_->LoadScene(&ctx, req, &r).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::SetParamsRequest req;
+    req.set_id(kBall);
+    v1::Param* p = req.add_params();
+    p->set_name("radius");
+    p->add_value(-2.0f);
+    v1::EditResponse r;
+    const grpc::Status st = a_->SetParams(&ctx, req, &r);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("radius"), std::string::npos) << st.error_message();
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::DeleteNodeRequest req;
+    req.set_id(999);
+    v1::EditResponse r;
+    EXPECT_EQ(a_->DeleteNode(&ctx, req, &r).error_code(), grpc::StatusCode::NOT_FOUND);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::AddNodeRequest req;
+    req.set_kind_name("teapot");
+    v1::AddNodeResponse r;
+    const grpc::Status st = a_->AddNode(&ctx, req, &r);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("teapot"), std::string::npos);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::DistanceRequest req;
+    req.add_points(1.0f);
+    req.add_points(2.0f);
+    v1::DistanceResponse r;
+    EXPECT_EQ(a_->QueryDistance(&ctx, req, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::RenderImageRequest req;
+    req.set_width(0);
+    req.set_height(10);
+    v1::Frame r;
+    EXPECT_EQ(a_->RenderImage(&ctx, req, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::OpenViewerRequest req;
+    req.set_layout(v1::LAYOUT_QUAD);
+    req.add_cameras()->mutable_eye()->set_z(5);  // one camera for four cells
+    v1::ViewerState r;
+    EXPECT_EQ(a_->OpenViewer(&ctx, req, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  {
+    // A second frame stream on one viewer is refused; a stream on no viewer is NOT_FOUND.
+    const v1::ViewerState v = open_viewer(*a_, 64, 48);
+    auto first = read_frames(*a_, v.viewer_id());
+    ASSERT_TRUE(first->wait_for([](const v1::Frame&) { return true; }));
+    auto second = read_frames(*b_, v.viewer_id());
+    ASSERT_TRUE(eventually([&] { return second->done(); }));
+    EXPECT_EQ(second->status().error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    auto none = read_frames(*b_, 12345);
+    ASSERT_TRUE(eventually([&] { return none->done(); }));
+    EXPECT_EQ(none->status().error_code(), grpc::StatusCode::NOT_FOUND);
+  }
+  EXPECT_EQ(save(*a_), s0);
+  EXPECT_EQ(info(*a_).scene_revision(), rev0);
+}
+
+// The CPU distance query is the reference: a sphere of radius 0.8 at (-1.5, 0.8, 0).
+TEST_F(ServerTest, DistanceQueryMatchesTheScene) {
+  grpc::ClientContext ctx;
+  v1::DistanceRequest req;
+  for (float v : {-1.5f, 3.8f, 0.0f, /**/ -1.5f, 0.8f, 0.0f, /**/ 3.0f, 5.0f, 0.0f}) req.add_points(v);
+  v1::DistanceResponse r;
+  ASSERT_TRUE(a_->QueryDistance(&ctx, req, &r).ok());
+  ASSERT_EQ(r.distances_size(), 3);
+  EXPECT_NEAR(r.distances(0), 2.2f, 1e-4f);   // 3 above the centre, minus the radius
+  EXPECT_NEAR(r.distances(1), -0.8f, 1e-4f);  // at the centre
+  EXPECT_NEAR(r.distances(2), 5.0f, 1e-4f);   // nearest is the ground plane
+  EXPECT_EQ(r.node_ids(0), kBall);
+  EXPECT_EQ(r.node_ids(2), 7u);
+}
+
+TEST_F(ServerTest, IdleViewerWithoutStreamExpires) {
+  auto server = start_server({"--viewer-timeout", "1"});
+  ASSERT_TRUE(server);
+  auto c = connect(server->address());
+  open_viewer(*c, 64, 48);
+  EXPECT_EQ(info(*c).viewer_count(), 1u);
+  EXPECT_TRUE(eventually([&] { return info(*c).viewer_count() == 0; }, 5s));
+}
+
+// gRPC health checking and reflection are served (generic calls: no generated stubs).
+TEST_F(ServerTest, HealthAndReflectionServices) {
+  auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+  grpc::GenericStub generic(channel);
+  grpc::CompletionQueue cq;
+  {
+    grpc::ClientContext ctx;
+    grpc::ByteBuffer request, response;  // HealthCheckRequest{service: ""} is empty
+    grpc::Slice empty;
+    request = grpc::ByteBuffer(&empty, 1);
+    auto call = generic.PrepareUnaryCall(&ctx, "/grpc.health.v1.Health/Check", request, &cq);
+    call->StartCall();
+    grpc::Status status;
+    call->Finish(&response, &status, reinterpret_cast<void*>(1));
+    void* tag;
+    bool ok;
+    ASSERT_TRUE(cq.Next(&tag, &ok));
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    std::vector<grpc::Slice> slices;
+    ASSERT_TRUE(response.Dump(&slices).ok());
+    std::string bytes;
+    for (auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+    EXPECT_EQ(bytes, std::string("\x08\x01", 2));  // status: SERVING
+  }
+  {
+    grpc::ClientContext ctx;
+    auto call = generic.PrepareCall(&ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+    void* tag;
+    bool ok;
+    call->StartCall(reinterpret_cast<void*>(2));
+    ASSERT_TRUE(cq.Next(&tag, &ok) && ok);
+    grpc::Slice list(std::string("\x3a\x00", 2));  // ServerReflectionRequest{list_services: ""}
+    grpc::ByteBuffer request(&list, 1);
+    call->Write(request, reinterpret_cast<void*>(3));
+    ASSERT_TRUE(cq.Next(&tag, &ok) && ok);
+    grpc::ByteBuffer response;
+    call->Read(&response, reinterpret_cast<void*>(4));
+    ASSERT_TRUE(cq.Next(&tag, &ok) && ok);
+    std::vector<grpc::Slice> slices;
+    ASSERT_TRUE(response.Dump(&slices).ok());
+    std::string bytes;
+    for (auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+    EXPECT_NE(bytes.find("dfm.v1.Modeler"), std::string::npos);
+    ctx.TryCancel();
+    grpc::Status status;
+    call->Finish(&status, reinterpret_cast<void*>(5));
+    while (cq.Next(&tag, &ok) && tag != reinterpret_cast<void*>(5)) {
+    }
+  }
+  cq.Shutdown();
+  void* tag;
+  bool ok;
+  while (cq.Next(&tag, &ok)) {
+  }
+}
+
+// Off loopback a token is required: the server refuses to start without one, and calls
+// without it (or with a wrong one) are UNAUTHENTICATED.
+TEST(ServerTokenTest, TokenRequiredOffLoopback) {
+  {
+    ServerProcess refused;
+    std::string error;
+    EXPECT_FALSE(refused.start(DFM_SERVER_BINARY, {"--listen", "0.0.0.0:0"}, &error, 20000));
+    EXPECT_NE(error.find("--token"), std::string::npos) << error;
+  }
+  auto server = start_server({"--listen", "0.0.0.0:0", "--token", "s3cret"});
+  ASSERT_TRUE(server);
+  const std::string port = server->address().substr(server->address().rfind(':') + 1);
+  auto stub = connect("127.0.0.1:" + port);
+  auto call = [&](const char* token) {
+    grpc::ClientContext ctx;
+    if (token) ctx.AddMetadata("dfm-token", token);
+    v1::Scene scene;
+    return stub->GetScene(&ctx, v1::GetSceneRequest(), &scene).error_code();
+  };
+  EXPECT_EQ(call(nullptr), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(call("wrong"), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(call("s3cret"), grpc::StatusCode::OK);
+  // Streams too.
+  grpc::ClientContext ctx;
+  auto reader = stub->SubscribeScene(&ctx, v1::SubscribeSceneRequest());
+  v1::SceneEvent e;
+  EXPECT_FALSE(reader->Read(&e));
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
+}
+
+}  // namespace
+}  // namespace dfm::rpc
