@@ -3,3 +3,11 @@ add_executable(frame_bench frame_bench.cpp)
 target_link_libraries(frame_bench PRIVATE dfm_render dfm_scene dfm_sdf dfm_warnings)
 target_compile_definitions(frame_bench PRIVATE
   DFM_BENCH_HANDWRITTEN="${CMAKE_CURRENT_SOURCE_DIR}/handwritten_demo.glsl")
+
+# End-to-end figures of dfm-server over loopback gRPC: edit-to-frame latency, frames per
+# second to several viewers, JPEG encode cost. Starts its own dfm-server.
+add_executable(server_bench server_bench.cpp)
+target_link_libraries(server_bench PRIVATE dfm_server_process dfm_proto gRPC::grpc++ dfm_render
+  dfm_scene dfm_warnings)
+target_compile_definitions(server_bench PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
+add_dependencies(server_bench dfm-server)

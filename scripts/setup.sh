@@ -18,7 +18,12 @@ DFM_PACKAGES=(
   libegl1-mesa-dev libegl-mesa0      # Mesa's EGL: device and surfaceless platforms
   libgl1-mesa-dri                    # llvmpipe, the software renderer without a GPU
   libosmesa6 libosmesa6-dev          # OSMesa backend (loaded with dlopen)
+  libgrpc++-dev libprotobuf-dev      # the daemon's API (gRPC, health, reflection)
+  protobuf-compiler protobuf-compiler-grpc  # protoc and its C++/Python gRPC plugins
+  python3 python3-grpcio python3-protobuf   # the Python client `dfm` (Debian's /usr/bin/python3)
+  python3-numpy python3-pil          # its arrays and images
   libgtest-dev googletest            # tests
+  python3-pytest                     # the Python client's tests
 )
 
 dfm_install_packages() {

@@ -20,3 +20,12 @@ add_subdirectory(scene)
 add_subdirectory(codegen)
 add_subdirectory(render)
 add_subdirectory(rpc)
+
+# The Python client's pytest suite, against a real dfm-server (Debian's interpreter,
+# which has python3-grpcio; the stubs come from the build tree).
+find_program(DFM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+add_test(NAME python_client_test
+  COMMAND "${DFM_PYTHON3}" -m pytest -q -p no:cacheprovider "${PROJECT_SOURCE_DIR}/tests/python")
+set_tests_properties(python_client_test PROPERTIES
+  LABELS "python;integration"
+  ENVIRONMENT "DFM_SERVER=$<TARGET_FILE:dfm-server>;DFM_STUBS_DIR=${PROJECT_BINARY_DIR}/python;PYTHONPATH=${PROJECT_SOURCE_DIR}/python_client")

@@ -165,6 +165,12 @@ class FrameStreamReactor final : public grpc::ServerWriteReactor<v1::Frame>,
     sink_->set_writer(this);
   }
   void write_frame(const v1::Frame* frame) override { StartWrite(frame); }
+  // Called with the sink's lock held, by finish() below or by a newer subscription of the
+  // same viewer taking over.
+  void sink_closed() override {
+    if (finished_.exchange(true)) return;
+    Finish(grpc::Status::OK);
+  }
   void OnWriteDone(bool ok) override {
     if (!ok) return finish();
     sink_->write_done();
@@ -177,9 +183,8 @@ class FrameStreamReactor final : public grpc::ServerWriteReactor<v1::Frame>,
 
  private:
   void finish() {
-    if (finished_.exchange(true)) return;
-    sink_->close();  // no write starts after this
-    Finish(grpc::Status::OK);
+    sink_->close();  // no write starts after this; calls sink_closed(), which finishes
+    sink_closed();   // (when the sink was already closed by a takeover)
   }
   ViewerRegistry& viewers_;
   uint32_t viewer_;

@@ -38,10 +38,15 @@ std::vector<uint8_t> rgba_to_rgb(const std::vector<uint8_t>& rgba) {
 }
 
 // Encodes into frame->data; false with a reason.
-bool encode_into(const std::vector<uint8_t>& rgba, int width, int height, Encoding encoding,
+bool encode_into(std::vector<uint8_t> rgba, int width, int height, Encoding encoding,
                  int jpeg_quality, v1::Frame* frame, std::string* error) {
   const Clock::time_point t0 = Clock::now();
-  render::Image image{width, height, 3, rgba_to_rgb(rgba)};
+  render::Image image{width, height, 4, {}};
+  if (encoding == Encoding::kJpeg) {
+    image.pixels = std::move(rgba);  // TurboJPEG reads RGBA and drops alpha: no conversion
+  } else {
+    image = render::Image{width, height, 3, rgba_to_rgb(rgba)};
+  }
   switch (encoding) {
     case Encoding::kJpeg: {
       std::vector<uint8_t> jpeg = render::encode_jpeg(image, jpeg_quality, error);
@@ -222,16 +227,10 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
     const ViewerSnapshot& v = snaps[(start + k) % n];
     if (!v.sink) continue;
     Book& book = books_[v.state.id];
-    if (book.sink != v.sink) {  // a new stream: start over with a first frame
-      Composite keep = std::move(book.pick);
-      const bool pick_valid = book.pick_valid;
-      const uint64_t ps = book.pick_scene_revision, pst = book.pick_state_revision;
-      book = Book{};
+    if (book.sink != v.sink) {  // a new stream: start with a first frame; sequence goes on
       book.sink = v.sink;
-      book.pick = std::move(keep);
-      book.pick_valid = pick_valid;
-      book.pick_scene_revision = ps;
-      book.pick_state_revision = pst;
+      book.has_frame = false;
+      book.reduced = false;
     }
     const ViewerQuality& q = v.state.quality;
     const bool reduced =
@@ -241,6 +240,7 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
                         book.state_revision != v.state.state_revision ||
                         (book.reduced && !reduced);
     if (!needed || !v.sink->ready_for_render()) continue;
+    sync_scene();  // edits that arrived during this round show in its later frames
     render_viewer(v, book, reduced);
     if (reduced) *next_deadline = std::min(*next_deadline, v.interacting_until);
   }
@@ -252,11 +252,22 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
   out->height = height;
   out->cells = layout_rects(state.layout, width, height);
   out->cameras.clear();
+  out->render_ms = 0;
+  render::Frame& frame = scratch_;
+  if (out->cells.size() == 1) {  // the common case: the frame is the composite
+    out->cameras.push_back(state.cameras.front().camera);
+    if (!renderer_->render(out->cameras[0], settings_, width, height, &frame, error)) return false;
+    out->render_ms = frame.render_ms;
+    out->rgba = std::move(frame.rgba);
+    out->ids = std::move(frame.ids);
+    out->depth = std::move(frame.depth);
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.frames_rendered += 1;
+    return true;
+  }
   out->rgba.assign(size_t(width) * size_t(height) * 4, 0);
   out->ids.assign(size_t(width) * size_t(height), 0);
   out->depth.assign(size_t(width) * size_t(height), 1.0f);
-  out->render_ms = 0;
-  render::Frame frame;
   for (size_t i = 0; i < out->cells.size(); ++i) {
     const CellRect& r = out->cells[i];
     const scene::Camera& camera =
@@ -335,14 +346,18 @@ void RenderEngine::render_viewer(const ViewerSnapshot& v, Book& book, bool reduc
     v.sink->cancel_render();
     return;
   }
+  draw_outline(c, s.selected);
   if (!reduced) {  // keep ids and depth for picks at this state
-    book.pick = c;
-    book.pick.rgba.clear();
+    book.pick.width = c.width;
+    book.pick.height = c.height;
+    book.pick.ids = std::move(c.ids);
+    book.pick.depth = std::move(c.depth);
+    book.pick.cells = std::move(c.cells);
+    book.pick.cameras = std::move(c.cameras);
     book.pick_valid = true;
     book.pick_scene_revision = shown_revision_;
     book.pick_state_revision = s.state_revision;
   }
-  draw_outline(c, s.selected);
 
   auto frame = std::make_unique<v1::Frame>();
   frame->set_sequence(++book.sequence);
@@ -361,7 +376,7 @@ void RenderEngine::render_viewer(const ViewerSnapshot& v, Book& book, bool reduc
   encoder_.post([sink = v.sink, frame = std::shared_ptr<v1::Frame>(std::move(frame)),
                  rgba = std::move(c.rgba), w, h, encoding, quality]() mutable {
     std::string error;
-    if (!encode_into(rgba, w, h, encoding, quality, frame.get(), &error)) {
+    if (!encode_into(std::move(rgba), w, h, encoding, quality, frame.get(), &error)) {
       sink->cancel_render();
       return;
     }
@@ -462,7 +477,8 @@ void RenderEngine::render_image(const scene::Camera& camera, int width, int heig
       frame->set_full_height(uint32_t(c->height));
       frame->set_render_ms(c->render_ms);
       std::string error;
-      if (!encode_into(c->rgba, c->width, c->height, encoding, jpeg_quality, frame.get(), &error)) {
+      if (!encode_into(std::move(c->rgba), c->width, c->height, encoding, jpeg_quality, frame.get(),
+                       &error)) {
         return done(Status::precondition(error));
       }
       done(frame);

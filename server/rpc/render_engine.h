@@ -130,6 +130,7 @@ class RenderEngine {
   uint64_t shown_revision_ = ~uint64_t(0);
   scene::RenderSettings settings_{};
   std::map<uint32_t, Book> books_;
+  render::Frame scratch_;  // reused across multi-cell composites
   size_t round_robin_ = 0;
 
   mutable std::mutex stats_mutex_;

@@ -58,9 +58,12 @@ void FrameSink::set_writer(Writer* writer) {
 
 void FrameSink::close() {
   std::lock_guard<std::recursive_mutex> lock(mutex_);
+  if (closed_) return;
   closed_ = true;
+  Writer* w = writer_;
   writer_ = nullptr;
   mailbox_.reset();
+  if (w) w->sink_closed();
 }
 
 bool FrameSink::closed() const {
@@ -218,18 +221,17 @@ void ViewerRegistry::mark_interacting(uint32_t id) {
 
 scene::Result<std::shared_ptr<FrameSink>> ViewerRegistry::attach_stream(
     uint32_t id, std::function<void()> on_ready) {
-  std::shared_ptr<FrameSink> sink;
+  std::shared_ptr<FrameSink> sink, previous;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = viewers_.find(id);
     if (it == viewers_.end()) return Status::not_found("no viewer with id " + std::to_string(id));
-    if (it->second.sink && !it->second.sink->closed()) {
-      return Status::precondition("viewer " + std::to_string(id) + " already has a frame stream");
-    }
+    previous = std::move(it->second.sink);
     sink = std::make_shared<FrameSink>(std::move(on_ready));
     it->second.sink = sink;
     it->second.last_activity = Clock::now();
   }
+  if (previous) previous->close();  // its stream ends; the viewer stays
   changed();
   return sink;
 }

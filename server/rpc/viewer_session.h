@@ -74,6 +74,7 @@ class FrameSink {
    public:
     virtual ~Writer() = default;
     virtual void write_frame(const v1::Frame* frame) = 0;  // starts an asynchronous write
+    virtual void sink_closed() = 0;  // no more frames: end the stream
   };
   explicit FrameSink(std::function<void()> on_ready) : on_ready_(std::move(on_ready)) {}
 
@@ -137,7 +138,9 @@ class ViewerRegistry {
                                     bool interacting);
   void mark_interacting(uint32_t id);
 
-  // Attaches a frame stream (FAILED_PRECONDITION when the viewer already has one).
+  // Attaches a frame stream. One that the viewer already has ends: the newest
+  // subscription takes over (a client reconnecting must not wait for its old, perhaps
+  // half-open, connection to time out).
   scene::Result<std::shared_ptr<FrameSink>> attach_stream(uint32_t id,
                                                           std::function<void()> on_ready);
   // The viewer's client consumed frames up to `sequence` (NOT_FOUND without a stream).

@@ -300,8 +300,12 @@ Result<NodeId> SceneGraph::add_node(const AddNodeRequest& req) {
     return Status::invalid(std::string("a scene has exactly one ") + k->display_name +
                            "; it cannot be added");
   if (next_id_ == UINT32_MAX) return Status::precondition("the scene has run out of node ids");
+  // No parent given: a wrapper goes where the first node it adopts is; anything else
+  // under "Distance Field" (a light under "Lighting").
+  const Node* first_adopted = req.adopt.empty() ? nullptr : find(req.adopt.front());
   const NodeId parent_id =
       req.parent != kNoNode ? req.parent
+      : first_adopted       ? first_adopted->parent
                             : (k->category == NodeCategory::kLight ? kLightingId : kDistanceFieldId);
   const Node* parent = find(parent_id);
   if (!parent) return Status::not_found("parent id " + std::to_string(parent_id) + " does not exist");

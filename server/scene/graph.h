@@ -45,7 +45,9 @@ using ParamList = std::vector<ParamValue>;
 
 struct AddNodeRequest {
   NodeKind kind = NodeKind::kSphere;
-  NodeId parent = kNoNode;  // kNoNode: "Distance Field", or "Lighting" for a light
+  // kNoNode: where the first adopted node is; without `adopt`, "Distance Field" (or
+  // "Lighting" for a light).
+  NodeId parent = kNoNode;
   int index = -1;           // position among the parent's children; -1 = last
   std::string name;         // empty: "<Display> <n>" from the kind's counter
   ParamList params;         // overrides of the defaults

@@ -53,9 +53,12 @@ def test_snapshot_then_one_event_per_edit(client):
 
         b = scene.box()
         assert events.get(20).kind == "NODE_ADDED"
-        b.move(scene.distance_field, 0)
+        b.move(t, 0)
         moved = events.get(20)
-        assert moved.kind == "NODE_MOVED" and moved.nodes[0] == b
+        assert moved.kind == "NODE_MOVED"
+        assert moved.nodes == [b, scene.distance_field, t]  # node, old parent, new parent
+        b.move(scene.distance_field)
+        assert events.get(20).kind == "NODE_MOVED"
 
         b.delete()
         deleted = events.get(20)
@@ -96,7 +99,7 @@ def test_cancel_ends_the_iteration(client):
 
 
 def test_timeout_ends_iteration_of_an_idle_stream(client):
-    events = client.events(timeout=0.3)
+    events = client.events(timeout=1.0)
     kinds = [e.kind for e in events]
     assert kinds == ["SNAPSHOT"]
     assert events.cancelled
@@ -111,3 +114,15 @@ def test_get_times_out(client):
         with pytest.raises(TimeoutError):
             events.get(0.2)
         assert time.monotonic() - start < 5
+
+
+def test_a_dropped_stream_is_cancelled(client):
+    import gc
+    events = client.events()
+    assert next(events).kind == "SNAPSHOT"
+    del events
+    gc.collect()
+    deadline = time.monotonic() + 10
+    while client.info()["scene_subscriber_count"] != 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert client.info()["scene_subscriber_count"] == 0

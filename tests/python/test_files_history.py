@@ -134,9 +134,11 @@ def test_undo_and_redo_restore_exactly(fresh_client):
 def test_undo_never_reuses_ids(fresh_client):
     client = fresh_client
     a = client.scene.sphere()
+    name = a.name
     client.undo()
     b = client.scene.sphere()
     assert b.id != a.id
+    assert b.name == name  # the name counter was restored
 
 
 def test_group_is_one_step(fresh_client):

@@ -51,14 +51,31 @@ def test_nodes_node_and_find(client):
     assert "999999" in e.value.message
 
 
-def test_scene_data(client):
+def test_scene_data_and_revisions(client):
     data = client.scene.get()
     assert data.revision == client.scene.revision
     assert data.node(2).snapshot.kind == "distance_field"
     assert "max_steps" in data.render_settings
-    before = data.revision
-    client.scene.sphere()
-    assert client.scene.revision == before + 1
+    s = client.scene.sphere()
+    after_add = client.scene.get()
+    assert after_add.revision == data.revision + 1
+    assert after_add.topology_revision > data.topology_revision
+    s.set(radius=2)
+    after_set = client.scene.get()
+    assert after_set.revision == after_add.revision + 1
+    assert after_set.topology_revision == after_add.topology_revision  # params only
+
+
+def test_parameter_edits_never_recompile(client):
+    s = client.scene.sphere()
+    client.render(16, 12)
+    generation = client.info()["program_generation"]
+    s.set(radius=1.5, color=(0, 1, 0))
+    client.render(16, 12)
+    assert client.info()["program_generation"] == generation
+    client.scene.box()
+    client.render(16, 12)
+    assert client.info()["program_generation"] > generation
 
 
 # -- primitives ---------------------------------------------------------------------------

@@ -73,8 +73,10 @@ def test_frames_follow_edits(client):
 
 def test_idle_scene_sends_one_frame(client):
     with client.open_viewer(W, H, camera=CAMERA) as viewer:
-        frames = list(viewer.frames(timeout=1.5))
-        assert len(frames) == 1
+        stream = viewer.frames()
+        stream.get(30)
+        stream.timeout = 1.5
+        assert list(stream) == []  # nothing changed: no second frame
 
 
 def test_frame_png_repr_and_save(client, tmp_path):
@@ -191,3 +193,29 @@ def test_close_ends_streams_and_unknown_viewer_is_not_found(client):
     ghost = dfm.Viewer(client, dfm._stubs.pb.ViewerState(viewer_id=987654))
     with pytest.raises(dfm.NotFound):
         ghost.frames(timeout=10).get(10)
+
+
+def test_frame_sequence_is_per_viewer_across_streams(client):
+    """dfm.proto Frame.sequence: per viewer, from 1, grows with every frame rendered."""
+    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+        first_stream = viewer.frames()
+        a = first_stream.get(30)
+        assert a.sequence == 1
+        client.scene.sphere()
+        b = frame_where(first_stream, lambda f: f.scene_revision == client.scene.revision)
+        first_stream.cancel()
+        second = viewer.frames().get(30)
+        assert second.sequence > b.sequence > a.sequence
+
+
+def test_breaking_out_of_frames_ends_the_stream(client):
+    import gc
+    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+        for frame in viewer.frames():
+            break
+        gc.collect()
+        deadline = time.monotonic() + 10
+        while client.info()["frame_stream_count"] != 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert client.info()["frame_stream_count"] == 0
+        assert viewer.state().viewer_id == viewer.id  # the viewer stays open

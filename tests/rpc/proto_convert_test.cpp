@@ -54,7 +54,9 @@ TEST(ProtoConvertTest, SceneIsPreOrderWithParentsFirst) {
   EXPECT_EQ(s.nodes(0).id(), scene::kRootId);
   std::set<uint32_t> seen;
   for (const v1::Node& n : s.nodes()) {
-    if (n.id() != scene::kRootId) EXPECT_TRUE(seen.count(n.parent())) << n.name();
+    if (n.id() != scene::kRootId) {
+      EXPECT_TRUE(seen.count(n.parent())) << n.name();
+    }
     seen.insert(n.id());
   }
 }

@@ -415,13 +415,17 @@ TEST_F(ServerTest, BadInputIsRefusedAndChangesNothing) {
     EXPECT_EQ(a_->OpenViewer(&ctx, req, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   }
   {
-    // A second frame stream on one viewer is refused; a stream on no viewer is NOT_FOUND.
+    // A second frame stream on one viewer takes over (the first ends, the viewer stays);
+    // a stream on no viewer is NOT_FOUND.
     const v1::ViewerState v = open_viewer(*a_, 64, 48);
-    auto first = read_frames(*a_, v.viewer_id());
+    auto first = read_frames(*a_, v.viewer_id(), {}, 0);
     ASSERT_TRUE(first->wait_for([](const v1::Frame&) { return true; }));
     auto second = read_frames(*b_, v.viewer_id());
-    ASSERT_TRUE(eventually([&] { return second->done(); }));
-    EXPECT_EQ(second->status().error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    ASSERT_TRUE(eventually([&] { return first->done(); }));
+    EXPECT_TRUE(first->status().ok()) << first->status().error_message();
+    ASSERT_TRUE(second->wait_for([](const v1::Frame& f) { return f.sequence() > 1; }))
+        << "the new stream got no frame, or the sequence started over";
+    EXPECT_EQ(info(*a_).frame_stream_count(), 1u);
     auto none = read_frames(*b_, 12345);
     ASSERT_TRUE(eventually([&] { return none->done(); }));
     EXPECT_EQ(none->status().error_code(), grpc::StatusCode::NOT_FOUND);

@@ -471,11 +471,11 @@ TEST_F(Populated, OperatorsAndTransformsNeedTheirChildren) {
                        [&] { return g.add_node(request(K::kRigidTransform, d)); }));
   // Wrapping takes children away from their old parent, which must keep its own rule.
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "needs at least 2 children",
-                       [&] { return g.add_node(request(K::kRigidTransform, kNoNode, {}, {s4})); }));
+                       [&] { return g.add_node(request(K::kRigidTransform, kDistanceFieldId, {}, {s4})); }));
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "needs at least 1 child",
-                       [&] { return g.add_node(request(K::kUnion, kNoNode, {}, {s2, u})); }));
+                       [&] { return g.add_node(request(K::kUnion, kDistanceFieldId, {}, {s2, u})); }));
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "needs at least 1 child",
-                       [&] { return g.add_node(request(K::kUnion, kNoNode, {}, {to})); }));
+                       [&] { return g.add_node(request(K::kUnion, kDistanceFieldId, {}, {to})); }));
   // The same wraps that keep every rule are accepted.
   EXPECT_TRUE(g.add_node(request(K::kIntersection, kNoNode, {}, {s1, b1})).ok());
   EXPECT_TRUE(g.add_node(request(K::kRigidTransform, d, {}, {s5})).ok());
@@ -486,14 +486,14 @@ TEST_F(Populated, AdoptRejectsBadChildren) {
   using K = NodeKind;
   using E = ErrorCode;
   EXPECT_TRUE(rejected(g, E::kNotFound, "node id 999 to wrap does not exist",
-                       [&] { return g.add_node(request(K::kUnion, kNoNode, {}, {s1, 999})); }));
+                       [&] { return g.add_node(request(K::kUnion, kDistanceFieldId, {}, {s1, 999})); }));
   for (NodeId fixed : {kRootId, kDistanceFieldId, kLightingId})
     EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "cannot be wrapped",
-                         [&] { return g.add_node(request(K::kUnion, kNoNode, {}, {fixed})); }));
+                         [&] { return g.add_node(request(K::kUnion, kDistanceFieldId, {}, {fixed})); }));
   EXPECT_TRUE(rejected(g, E::kInvalidArgument, "is listed twice",
-                       [&] { return g.add_node(request(K::kUnion, kNoNode, {}, {s1, s1})); }));
+                       [&] { return g.add_node(request(K::kUnion, kDistanceFieldId, {}, {s1, s1})); }));
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "lights may only be children of \"Lighting\"",
-                       [&] { return g.add_node(request(K::kUnion, kNoNode, {}, {l1})); }));
+                       [&] { return g.add_node(request(K::kUnion, kDistanceFieldId, {}, {l1})); }));
   // The new node's parent inside the subtree being wrapped: a cycle.
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "cycle",
                        [&] { return g.add_node(request(K::kUnion, u, {}, {t})); }));
@@ -721,6 +721,20 @@ TEST(SceneGraphAdopt, NewNodeTakesThePlaceOfTheFirstAdopted) {
   EXPECT_TRUE(g.check_invariants().ok());
 }
 
+// Without a parent, a wrapper goes where its first adopted node is, even deep down: a
+// transform around the first operand of a difference keeps the difference whole.
+TEST(SceneGraphAdopt, WithoutParentTheWrapperStaysWhereTheNodeWas) {
+  SceneGraph g;
+  const NodeId a = must_add(g, request(NodeKind::kSphere));
+  const NodeId b = must_add(g, request(NodeKind::kBox));
+  const NodeId dd = must_add(g, request(NodeKind::kDifference, kNoNode, {}, {a, b}));
+  const NodeId t = must_add(g, request(NodeKind::kRigidTransform, kNoNode, {}, {a}));
+  EXPECT_EQ(children(g, dd), (std::vector<NodeId>{t, b}));
+  EXPECT_EQ(children(g, t), (std::vector<NodeId>{a}));
+  EXPECT_EQ(children(g, kDistanceFieldId), (std::vector<NodeId>{dd}));
+  EXPECT_TRUE(g.check_invariants().ok());
+}
+
 TEST(SceneGraphAdopt, OrderOfAdoptionNotOfSiblings) {
   SceneGraph g;
   const NodeId a = must_add(g, request(NodeKind::kSphere));
@@ -766,7 +780,7 @@ TEST(SceneGraphAdopt, FromAnotherParentOrWithAnExplicitIndex) {
   const NodeId un = must_add(g, request(NodeKind::kUnion, kNoNode, {}, {a, b, c}));
   const NodeId x = must_add(g, request(NodeKind::kBox));
   // Adopted from the union into a node under the distance field: appended there.
-  const NodeId i = must_add(g, request(NodeKind::kIntersection, kNoNode, {}, {c, a}));
+  const NodeId i = must_add(g, request(NodeKind::kIntersection, kDistanceFieldId, {}, {c, a}));
   EXPECT_EQ(children(g, un), std::vector<NodeId>{b});
   EXPECT_EQ(children(g, kDistanceFieldId), (std::vector<NodeId>{un, x, i}));
   // An explicit index is the position after the adopted children have left.

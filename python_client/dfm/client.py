@@ -1,0 +1,430 @@
+"""The connection to a dfm-server: :func:`connect` and :class:`Client`."""
+
+import os
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import grpc
+import numpy as np
+
+from dfm._stream import Stream
+from dfm._stubs import pb, pb_grpc
+from dfm.camera import Camera, camera_proto
+from dfm.catalogue import Catalogue
+from dfm.errors import Unavailable, from_rpc_error
+from dfm.events import SceneEvent
+from dfm.scene import Node, Scene, scene_class
+from dfm.viewer import (Frame, Viewer, _enum, _LAYOUTS, _pixel, encoding_value,
+                        quality_proto)
+
+DEFAULT_ADDRESS = "127.0.0.1:50051"
+
+#: The most points one QueryDistance request may hold (dfm.proto); larger queries are
+#: split into several requests.
+MAX_POINTS_PER_REQUEST = 1_048_576
+
+_CHANNEL_OPTIONS = [
+    # Frames (RAW 4096 x 4096 is 48 MiB) and distance replies exceed gRPC's default 4 MiB;
+    # the server enforces its own request limit (16 MiB) and says RESOURCE_EXHAUSTED.
+    ("grpc.max_receive_message_length", -1),
+    ("grpc.max_send_message_length", -1),
+]
+_TIMEOUT_DEFAULT = object()
+
+
+@dataclass
+class PickResult:
+    """The result of a pick: ``node`` (None for the background), ``position`` (world
+    position of the hit), ``depth`` (window depth in [0, 1], 1 = background),
+    ``camera_index`` (the layout cell), ``scene_revision``."""
+
+    node: Optional[Node]
+    position: Tuple[float, float, float]
+    depth: float
+    camera_index: int
+    scene_revision: int
+
+
+class _Group:
+    """``with client.group(label)``. The server's groups do not nest (a new group ends the
+    previous one), so a group inside another of the same client joins the outer one."""
+
+    def __init__(self, client: "Client", label: str):
+        self._client = client
+        self._label = label
+
+    def __enter__(self) -> "_Group":
+        if self._client._group_depth == 0:
+            self._client.begin_group(self._label)
+        self._client._group_depth += 1
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self._client._group_depth -= 1
+        if self._client._group_depth:
+            return
+        try:
+            self._client.end_group()
+        except Exception:
+            if exc_type is None:
+                raise  # otherwise keep the original exception
+
+
+class Client:
+    """A connection to dfm-server (use :func:`connect`).
+
+    ``scene`` is the shared scene; the other methods query, render, pick, save and load,
+    undo and redo, open viewers and subscribe to scene events. Server errors raise
+    :class:`dfm.DfmError` subclasses. ``timeout`` is the deadline of each unary call in
+    seconds (None: none); it may be changed at any time.
+    """
+
+    def __init__(self, address: str = DEFAULT_ADDRESS, token: Optional[str] = None,
+                 timeout: Optional[float] = 10.0):
+        self.address = address
+        self.timeout = timeout
+        self._group_depth = 0
+        self._metadata = (("dfm-token", token),) if token else None
+        self._channel = grpc.insecure_channel(address, options=_CHANNEL_OPTIONS)
+        try:
+            try:
+                grpc.channel_ready_future(self._channel).result(timeout=timeout)
+            except grpc.FutureTimeoutError:
+                raise Unavailable(grpc.StatusCode.UNAVAILABLE,
+                                  f"no dfm-server answered at {address} within "
+                                  f"{timeout} s") from None
+            self._stub = pb_grpc.ModelerStub(self._channel)
+            # QueryDistance travels as raw bytes: numpy packs and unpacks the float arrays
+            # (protobuf's per-element conversion costs ~0.3 s per million points).
+            self._query_distance_raw = self._channel.unary_unary(
+                "/dfm.v1.Modeler/QueryDistance", request_serializer=None,
+                response_deserializer=None)
+            self._catalogue = Catalogue(self._call("GetCatalogue", pb.GetCatalogueRequest()))
+        except BaseException:
+            self._channel.close()
+            raise
+        self.scene: Scene = scene_class(self._catalogue.values())(self)
+        self._closed = False
+
+    # -- plumbing --
+    def _timeout(self, timeout):
+        return self.timeout if timeout is _TIMEOUT_DEFAULT else timeout
+
+    def _call(self, method: str, request, timeout=_TIMEOUT_DEFAULT):
+        self._check_open()
+        try:
+            return getattr(self._stub, method)(request, timeout=self._timeout(timeout),
+                                               metadata=self._metadata)
+        except grpc.RpcError as e:
+            raise from_rpc_error(e) from None
+
+    def _check_open(self) -> None:
+        if getattr(self, "_closed", False):
+            raise RuntimeError(f"this dfm client of {self.address} is closed")
+
+    def _call_async(self, method: str, request) -> None:
+        """Fire and forget (frame acknowledgements): never blocks, errors are dropped,
+        since a lost acknowledgement only delays the next frame until the stream ends."""
+        if getattr(self, "_closed", False):
+            return
+        try:
+            getattr(self._stub, method).future(request, timeout=self.timeout,
+                                               metadata=self._metadata)
+        except (grpc.RpcError, ValueError):
+            pass  # the channel is closing
+
+    def _stream_call(self, method: str, request):
+        self._check_open()
+        return getattr(self._stub, method)(request, metadata=self._metadata)
+
+    # -- lifetime --
+    def close(self) -> None:
+        """Closes the channel (streams and viewers of this client end)."""
+        if not getattr(self, "_closed", True):
+            self._closed = True
+            self._channel.close()
+
+    def __enter__(self) -> "Client":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"<dfm.Client {self.address}{' closed' if self._closed else ''}>"
+
+    # -- catalogue and server --
+    def catalogue(self) -> Catalogue:
+        """The node catalogue (fetched at connect): kind name → :class:`dfm.KindInfo`,
+        with ``.render_settings``."""
+        return self._catalogue
+
+    def info(self) -> dict:
+        """GetServerInfo as a dict: version, gl_renderer, backend, software,
+        viewer_count, frame_stream_count, scene_subscriber_count, program_generation,
+        scene_revision, frames_rendered, last_compile_error, last_compile_ms."""
+        msg = self._call("GetServerInfo", pb.GetServerInfoRequest())
+        return {f.name: getattr(msg, f.name) for f in msg.DESCRIPTOR.fields}
+
+    # -- distance queries --
+    def distance(self, points) -> np.ndarray:
+        """The scene's signed distance at each of ``points`` ((N, 3) array-like), as an
+        (N,) float32 array (the CPU evaluator, the same functions the renderer runs)."""
+        return self._query(points, want_ids=False)[0]
+
+    def distance_and_nodes(self, points) -> Tuple[np.ndarray, np.ndarray]:
+        """Distances ((N,) float32) and the id of the nearest object at each point ((N,)
+        uint32, 0 = none; the object a pick would select)."""
+        return self._query(points, want_ids=True)
+
+    def _query(self, points, want_ids: bool):
+        try:
+            pts = np.asarray(points, dtype=np.float32)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"points must be an (N, 3) array of numbers: {e}") from None
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+        n = pts.shape[0]
+        pts = np.ascontiguousarray(pts, dtype="<f4")
+        distances = np.empty(n, np.float32)
+        ids = np.zeros(n, np.uint32)
+        self._check_open()
+        for start in range(0, n, MAX_POINTS_PER_REQUEST):
+            chunk = pts[start:start + MAX_POINTS_PER_REQUEST]
+            try:
+                raw = self._query_distance_raw(_pack_points(chunk), timeout=self._timeout(
+                    _TIMEOUT_DEFAULT), metadata=self._metadata)
+            except grpc.RpcError as e:
+                raise from_rpc_error(e) from None
+            d, i = _unpack_distances(raw)
+            m = chunk.shape[0]
+            if d.shape[0] != m or (i.shape[0] not in (0, m)):
+                raise RuntimeError(f"QueryDistance answered {d.shape[0]} distances and "
+                                   f"{i.shape[0]} node ids for {m} points")
+            distances[start:start + m] = d
+            if i.shape[0]:
+                ids[start:start + m] = i
+        return (distances, ids) if want_ids else (distances, None)
+
+    # -- images --
+    def render_frame(self, width: int, height: int, camera: Optional[Camera] = None,
+                     encoding: str = "png", jpeg_quality: int = 0) -> Frame:
+        """Renders one image (RenderImage) without a viewer and returns the
+        :class:`dfm.Frame` ("png", "jpeg" or "raw"). ``camera`` None: the demo camera."""
+        request = pb.RenderImageRequest(width=_size(width, "width"),
+                                        height=_size(height, "height"),
+                                        encoding=encoding_value(encoding),
+                                        jpeg_quality=int(jpeg_quality))
+        cam = camera_proto(camera)
+        if cam is not None:
+            request.camera.CopyFrom(cam)
+        return Frame(self._call("RenderImage", request))
+
+    def render(self, width: int, height: int, camera: Optional[Camera] = None) -> np.ndarray:
+        """Renders the scene and returns an H×W×3 uint8 array (rows top to bottom).
+        ``camera`` None: the server's demo camera."""
+        frame = self.render_frame(width, height, camera, encoding="raw")
+        if (frame.width, frame.height) != (width, height):
+            raise RuntimeError(f"RenderImage answered {frame.width}x{frame.height} for "
+                               f"{width}x{height}")
+        return frame.image
+
+    def pick(self, x: int, y: int, width: int = 640, height: int = 480,
+             camera: Optional[Camera] = None) -> Optional[Node]:
+        """The object under pixel (x, y) ((0, 0) top left) of a ``width`` × ``height``
+        image seen by ``camera`` (None: the demo camera), or None for the background."""
+        return self.pick_hit(x, y, width, height, camera).node
+
+    def pick_hit(self, x: int, y: int, width: int = 640, height: int = 480,
+                 camera: Optional[Camera] = None) -> PickResult:
+        """Like :meth:`pick`, with the hit's world position and depth."""
+        request = pb.PickRequest(x=_pixel(x, "x"), y=_pixel(y, "y"),
+                                 width=_size(width, "width"), height=_size(height, "height"))
+        cam = camera_proto(camera)
+        if cam is not None:
+            request.camera.CopyFrom(cam)
+        return self._pick(request)
+
+    def _pick(self, request) -> PickResult:
+        r = self._call("Pick", request)
+        node = self.scene._handle(r.node_id) if r.node_id else None
+        return PickResult(node, (r.position.x, r.position.y, r.position.z), r.depth,
+                          r.camera_index, r.scene_revision)
+
+    # -- files --
+    def dumps(self) -> str:
+        """The scene as the JSON scene file text (SaveScene)."""
+        return self._call("SaveScene", pb.SaveSceneRequest()).content
+
+    def loads(self, content: str) -> int:
+        """Replaces the scene by a scene file's text (LoadScene; one undo step). A
+        damaged or unknown file raises InvalidArgument and changes nothing. Returns the
+        new revision."""
+        if isinstance(content, bytes):
+            content = content.decode("utf-8")
+        return self._call("LoadScene", pb.LoadSceneRequest(content=content)).revision
+
+    def save(self, path) -> int:
+        """Saves the scene to ``path`` on this machine; returns the revision saved."""
+        response = self._call("SaveScene", pb.SaveSceneRequest())
+        with open(os.fspath(path), "w", encoding="utf-8") as f:
+            f.write(response.content)
+        return response.revision
+
+    def load(self, path) -> int:
+        """Loads the scene file at ``path`` on this machine (see :meth:`loads`)."""
+        with open(os.fspath(path), "r", encoding="utf-8") as f:
+            return self.loads(f.read())
+
+    # -- history --
+    def undo(self) -> str:
+        """Takes back the most recent step (whoever made it); returns its label ("Add
+        Sphere 1"). FailedPrecondition when there is nothing to undo."""
+        return self._call("Undo", pb.UndoRequest()).label
+
+    def redo(self) -> str:
+        """Replays the most recently undone step; returns its label."""
+        return self._call("Redo", pb.RedoRequest()).label
+
+    def begin_group(self, label: str) -> int:
+        """Starts an undo group: every edit until :meth:`end_group` is one step."""
+        return self._call("BeginGroup", pb.BeginGroupRequest(label=str(label))).revision
+
+    def end_group(self) -> int:
+        """Ends the undo group."""
+        return self._call("EndGroup", pb.EndGroupRequest()).revision
+
+    def group(self, label: str) -> _Group:
+        """``with client.group("Drag"):`` — the edits inside are one undo step, labelled
+        ``label``. Nested ``group`` blocks join the outermost one."""
+        return _Group(self, label)
+
+    # -- viewers and events --
+    def open_viewer(self, width: int = 640, height: int = 480, layout: str = "single",
+                    name: str = "python", cameras=None, quality: Optional[dict] = None,
+                    camera: Optional[Camera] = None) -> Viewer:
+        """Opens a viewer (its own cameras, size, layout, mode and selection).
+
+        ``cameras`` None: Main Perspective, Front, Left, Top; ``camera`` a single camera;
+        ``quality`` a dict of ViewerQuality fields (e.g. ``{"encoding": "png"}``).
+        """
+        request = pb.OpenViewerRequest(width=_size(width, "width"),
+                                       height=_size(height, "height"), client_name=str(name),
+                                       layout=_enum(layout, _LAYOUTS, "layout", "layout_"))
+        if camera is not None:
+            cameras = [camera] + list(cameras or [])
+        if cameras:
+            request.cameras.extend(camera_proto(c) for c in cameras)
+        q = quality_proto(quality)
+        if q is not None:
+            request.quality.CopyFrom(q)
+        return Viewer(self, self._call("OpenViewer", request))
+
+    def events(self, timeout: Optional[float] = None) -> Stream[SceneEvent]:
+        """The scene's events (SubscribeScene) as :class:`dfm.SceneEvent`: a SNAPSHOT,
+        then one event per accepted edit. Iteration ends when none arrives within
+        ``timeout`` seconds (None: never); ``.cancel()`` ends the stream."""
+        call = self._stream_call("SubscribeScene", pb.SubscribeSceneRequest())
+        return Stream(call, lambda m: SceneEvent(self, m), timeout, name="dfm-events")
+
+
+def connect(address: str = DEFAULT_ADDRESS, token: Optional[str] = None,
+            timeout: Optional[float] = 10.0) -> Client:
+    """Connects to dfm-server at ``address`` ("host:port").
+
+    ``token`` is sent as ``dfm-token`` metadata on every call (required by a server
+    listening off loopback). Waits up to ``timeout`` seconds for the server
+    (:class:`dfm.Unavailable` otherwise), which is also the deadline of each call. Usable
+    as a context manager: ``with dfm.connect(address) as client: ...``.
+    """
+    return Client(address, token, timeout)
+
+
+# -- QueryDistance wire format ------------------------------------------------------
+
+def _varint_bytes(v: int) -> bytes:
+    out = bytearray()
+    while True:
+        b = v & 0x7F
+        v >>= 7
+        if v:
+            out.append(b | 0x80)
+        else:
+            out.append(b)
+            return bytes(out)
+
+
+def _pack_points(points: np.ndarray) -> bytes:
+    """DistanceRequest: field 1, packed floats."""
+    data = points.astype("<f4", copy=False).tobytes()
+    if not data:
+        return b""
+    return b"\x0a" + _varint_bytes(len(data)) + data
+
+
+def _read_varint(buf: bytes, pos: int) -> Tuple[int, int]:
+    result = shift = 0
+    while True:
+        if pos >= len(buf):
+            raise ValueError("truncated varint in DistanceResponse")
+        b = buf[pos]
+        pos += 1
+        result |= (b & 0x7F) << shift
+        if not b & 0x80:
+            return result, pos
+        shift += 7
+
+
+def _decode_varints(chunk: bytes) -> np.ndarray:
+    b = np.frombuffer(chunk, np.uint8)
+    if b.size == 0:
+        return np.zeros(0, np.uint32)
+    last = (b & 0x80) == 0
+    if not last[-1]:
+        raise ValueError("truncated packed varints in DistanceResponse")
+    ends = np.flatnonzero(last)
+    starts = np.concatenate(([0], ends[:-1] + 1))
+    value_index = np.cumsum(last) - last
+    shift = (np.arange(b.size) - starts[value_index]) * 7
+    contrib = (b & 0x7F).astype(np.uint64) << shift.astype(np.uint64)
+    return np.add.reduceat(contrib, starts).astype(np.uint32)
+
+
+def _unpack_distances(raw: bytes) -> Tuple[np.ndarray, np.ndarray]:
+    """(distances, node_ids) of a serialized DistanceResponse."""
+    dist, ids = [], []
+    pos, n = 0, len(raw)
+    while pos < n:
+        key, pos = _read_varint(raw, pos)
+        field, wire = key >> 3, key & 7
+        if wire == 2:
+            length, pos = _read_varint(raw, pos)
+            chunk = raw[pos:pos + length]
+            pos += length
+            if field == 1:
+                dist.append(np.frombuffer(chunk, "<f4"))
+            elif field == 2:
+                ids.append(_decode_varints(chunk))
+        elif wire == 0:
+            value, pos = _read_varint(raw, pos)
+            if field == 2:
+                ids.append(np.array([value], np.uint32))
+        elif wire == 5:
+            if field == 1:
+                dist.append(np.frombuffer(raw[pos:pos + 4], "<f4"))
+            pos += 4
+        elif wire == 1:
+            pos += 8
+        else:
+            raise ValueError(f"unexpected wire type {wire} in DistanceResponse")
+    d = np.concatenate(dist).astype(np.float32) if dist else np.zeros(0, np.float32)
+    i = np.concatenate(ids).astype(np.uint32) if ids else np.zeros(0, np.uint32)
+    return d, i
+
+
+def _size(v, what: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise TypeError(f"{what} must be an integer, got {v!r}")
+    if v < 0:
+        raise ValueError(f"{what} must be positive, got {v}")
+    return int(v)
