@@ -7,7 +7,8 @@
 //      outside render_ms + encode_ms goes: the same edit to a 64x48 viewer and a one-shot
 //      RenderImage;
 //   2. frames per second delivered to 1, 4 and 8 simultaneous 640x480 viewers while an
-//      animator edits a parameter as fast as its calls return;
+//      animator edits a parameter at --edit-rate per second (60, a drag; 0: as fast as
+//      its calls return);
 //   3. JPEG encode time and bytes per frame at 640x480 and 1280x720, in-process
 //      (render::encode_jpeg on a demo frame, and what allocating a frame's buffers costs)
 //      and as the server reports it (Frame.encode_ms), with the edit-to-frame latency there.
@@ -15,7 +16,7 @@
 // thread, read-back and copies, queueing and transport.
 // Prints numbers; asserts nothing.
 //
-//   build/bench/server_bench [--server PATH] [--backend B] [--quick] [--seconds S]
+//   build/bench/server_bench [--server PATH] [--backend B] [--quick] [--seconds S] [--edit-rate HZ]
 //                            [--samples N] [--verbose]
 // --verbose prints every latency sample.
 // Mesa caches compiled shaders on disk, so topology edits that alternate between two
@@ -316,6 +317,7 @@ struct Options {
   std::string server = DFM_SERVER_BINARY;
   std::string backend;
   bool quick = false;
+  double edit_rate = 60;  // animator edits per second in the fps section; 0 = unthrottled
   double seconds = 8;
   int samples = 60;
   bool verbose = false;  // one line per latency sample
@@ -548,9 +550,15 @@ void latency_section(const std::string& address, const Options& opt) {
 }
 
 void fps_section(const std::string& address, const Options& opt) {
-  std::printf("\n== 2. Frames per second delivered, 640x480 JPEG viewers, animator editing as"
-              " fast as its calls return (window %.1f s after 1 s warm-up) ==\n",
-              opt.seconds);
+  if (opt.edit_rate > 0) {
+    std::printf("\n== 2. Frames per second delivered, 640x480 JPEG viewers, animator editing at"
+                " %.0f edits/s like a drag (window %.1f s after 1 s warm-up) ==\n",
+                opt.edit_rate, opt.seconds);
+  } else {
+    std::printf("\n== 2. Frames per second delivered, 640x480 JPEG viewers, animator editing as"
+                " fast as its calls return (window %.1f s after 1 s warm-up) ==\n",
+                opt.seconds);
+  }
   Client animator_client(address);
   const uint32_t sphere = find_sphere(animator_client);
   for (int k : {1, 4, 8}) {
@@ -572,7 +580,16 @@ void fps_section(const std::string& address, const Options& opt) {
     std::vector<std::pair<uint64_t, Clock::time_point>> sent;
     sent.reserve(1 << 16);
     std::thread animator([&] {
+      const auto period = opt.edit_rate > 0
+                              ? std::chrono::duration_cast<Clock::duration>(
+                                    std::chrono::duration<double>(1.0 / opt.edit_rate))
+                              : Clock::duration::zero();
+      auto next = Clock::now();
       for (uint64_t i = 0; !stop.load(); ++i) {
+        if (opt.edit_rate > 0) {
+          next += period;
+          std::this_thread::sleep_until(next);
+        }
         const auto t = Clock::now();
         const uint64_t rev =
             animator_client.set_float(sphere, "radius", 0.6f + 0.15f * float(i % 16) / 15.0f);
@@ -776,7 +793,7 @@ void jpeg_inprocess_section(const Options& opt) {
 
 void usage() {
   std::fprintf(stderr,
-               "usage: server_bench [--server PATH] [--backend B] [--quick] [--seconds S]"
+               "usage: server_bench [--server PATH] [--backend B] [--quick] [--seconds S] [--edit-rate HZ]"
                " [--samples N] [--verbose]\n");
 }
 
@@ -790,6 +807,7 @@ int main(int argc, char** argv) {
     if (a == "--server" && i + 1 < argc) opt.server = argv[++i];
     else if (a == "--backend" && i + 1 < argc) opt.backend = argv[++i];
     else if (a == "--quick") opt.quick = true;
+    else if (a == "--edit-rate" && i + 1 < argc) opt.edit_rate = std::atof(argv[++i]);
     else if (a == "--verbose") opt.verbose = true;
     else if (a == "--seconds" && i + 1 < argc) { opt.seconds = std::atof(argv[++i]); seconds_set = true; }
     else if (a == "--samples" && i + 1 < argc) { opt.samples = std::atoi(argv[++i]); samples_set = true; }
