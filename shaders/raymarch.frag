@@ -26,12 +26,27 @@ uniform int u_ao_samples;
 uniform float u_ao_step;
 uniform float u_ao_k1;
 uniform float u_ao_k2;
+uniform float u_deceleration;  // t of Fig. 4.4; 0 = off
 
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out uint o_id;
 
-// Sphere tracing (§4.2): march by the (bounded) distance, times the step factor of
-// §4.2.2. Returns the hit {t, leaf}; leaf < 0 is a miss. `steps` counts iterations.
+// 1 / L, L the Lipschitz factor of the whole field (§4.2.2, scene/flatten.h): d / L is
+// a distance bound even below twists, displacements and blends. A parameter slot, read
+// once per pixel in main(): editing a twist rate uploads a number and never recompiles.
+float g_inv_lipschitz = 1.0;
+
+// §4.2.2 deceleration (Fig. 4.4): 1 - exp(-t d^2) is near 1 far from surfaces and falls
+// to 0 close to them, so steps shrink drastically where overshooting would tunnel.
+float step_scale(float d) {
+  float s = u_step_factor * g_inv_lipschitz;
+  return u_deceleration > 0.0 ? s * (1.0 - exp(-u_deceleration * d * d)) : s;
+}
+
+// Sphere tracing (§4.2): march by the distance divided by the field's Lipschitz factor,
+// times the step factor and the deceleration of §4.2.2. Returns the hit {t, leaf};
+// leaf < 0 is a miss. `steps` counts iterations. The hit test reads the field itself, so
+// a hit means the same with any L.
 vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps) {
   float t = t_start;
   steps = 0;
@@ -39,7 +54,7 @@ vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps) {
     steps = i + 1;
     vec2 h = dfm_scene(ro + rd * t);
     if (h.x < u_epsilon) return vec2(t, h.y);
-    t += h.x * u_step_factor;
+    t += h.x * step_scale(h.x);
     if (t > u_max_distance) break;
   }
   return vec2(t, -1.0);
@@ -67,7 +82,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
   float previous = 1e20;
   for (int i = 0; i < u_shadow_steps; ++i) {
     if (t >= dist) break;
-    float d = dfm_scene(p + dir * t).x;
+    float d = dfm_scene(p + dir * t).x * g_inv_lipschitz;  // a bound (§4.2.2)
     if (d < u_epsilon) return 0.0;
     if (mode == 2) {
       float y = d * d / (2.0 * previous);
@@ -134,6 +149,7 @@ vec3 shade(vec3 p, vec3 rd, float leaf) {
 
 void main() {
   dfm_prepare();  // generated: readies the scene function's parameter access
+  g_inv_lipschitz = dfm_params[DFM_MARCH_SLOT].y;
   vec2 ndc = (2.0 * gl_FragCoord.xy) / u_resolution - 1.0;
   float aspect = u_resolution.x / u_resolution.y;
   vec3 ro, rd;

@@ -67,6 +67,7 @@ void emit_prolog(std::string& out, uint32_t param_slots, uint32_t light_count) {
   out += "#define DFM_PARAM_SLOTS " + num(param_slots) + "\n";
   out += "#define DFM_LIGHT_COUNT " + num(light_count) + "\n";
   out += "#define DFM_LIGHTING_SLOT " + num(scene::kLightingSlot) + "\n";
+  out += "#define DFM_MARCH_SLOT " + num(scene::kMarchSlot) + "\n";
   out += "#define DFM_FIRST_LIGHT_SLOT " + num(scene::kFirstLightSlot) + "\n";
   out += "#define DFM_SLOTS_PER_LIGHT " + num(scene::kSlotsPerLight) + "\n";
 }
@@ -115,6 +116,7 @@ const char* leaf_function(OpCode op) {
     case OpCode::kRoundedBox: return "sd_rounded_box";
     case OpCode::kHexPrism: return "sd_hex_prism";
     case OpCode::kEllipsoid: return "sd_ellipsoid";
+    case OpCode::kHalfSpace: return "sd_half_space";
     default: return nullptr;
   }
 }
@@ -126,6 +128,7 @@ std::string leaf_arguments(OpCode op, uint32_t slot) {
     case OpCode::kEllipsoid: return p + ".xyz";
     case OpCode::kPlane: return p + ".xyz, " + p + ".w";
     case OpCode::kBox: case OpCode::kRoundedBox: return p + ".xyz, " + p + ".w";
+    case OpCode::kHalfSpace: return p + ".x, " + p + ".y, " + p + ".z";
     default: return p + ".x, " + p + ".y";  // cylinder, cone, torus, capsule, hex prism
   }
 }
@@ -157,6 +160,19 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
     if (is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
       out += "  h" + num(hd) + " = vec2(" + leaf_function(ins.op) + "(" + p + ", " +
              leaf_arguments(ins.op, ins.slot) + "), " + num(ins.arg) + ".0);\n";
+      ++hd;
+      continue;
+    }
+    if (ins.op == OpCode::kMorph || ins.op == OpCode::kBlend) {
+      hd -= ins.arg;
+      const std::string base = "h" + num(hd), second = "h" + num(hd + 1);
+      if (ins.op == OpCode::kMorph) {
+        const std::string third = ins.arg > 2 ? "h" + num(hd + 2) : std::string("vec2(0.0)");
+        out += "  " + base + " = op_morph(" + base + ", " + second + ", " + third + ", " + param(ins.slot) + ");\n";
+      } else {
+        out += "  " + base + " = op_blend(" + base + ", " + second + ", " + p + ", " + param(ins.slot) +
+               ".xyz, " + param(ins.slot) + ".w);\n";
+      }
       ++hd;
       continue;
     }
@@ -197,6 +213,19 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
         out += next + "tr_mirror(" + p + ", " + param(ins.slot) + ".xyz);\n";
         ++pd;
         break;
+      case OpCode::kPushTwist:
+        out += next + "tr_twist(" + p + ", " + param(ins.slot) + ".x);\n";
+        ++pd;
+        break;
+      case OpCode::kPushBend:
+        out += next + "tr_bend(" + p + ", " + param(ins.slot) + ".x);\n";
+        ++pd;
+        break;
+      case OpCode::kPushHyperize:
+        out += next + "tr_hyperize(" + p + ", " + param(ins.slot) + ".xyz, " + param(ins.slot + 1) + ".x, " +
+               param(ins.slot) + ".w);\n";
+        ++pd;
+        break;
       case OpCode::kPopPoint:
         --pd;
         break;
@@ -209,6 +238,10 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
         break;
       case OpCode::kShell:
         out += "  " + top + " = op_shell(" + top + ", " + param(ins.slot) + ".x);\n";
+        break;
+      case OpCode::kDisplace:
+        out += "  " + top + " = op_displace(" + top + ", " + p + ", " + param(ins.slot) + ".x, " +
+               param(ins.slot) + ".y, " + param(ins.slot) + ".z);\n";
         break;
       default:
         break;

@@ -1,5 +1,7 @@
 #include "render/renderer.h"
 
+#include <cstddef>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,6 +9,10 @@
 #include <cstring>
 
 #include "render/gl_api.h"
+
+namespace dfm::shader_sources {
+std::string_view find(std::string_view path);  // embedded at build time (shaders/)
+}
 
 namespace dfm::render {
 namespace {
@@ -36,7 +42,7 @@ struct Program {
   GLint resolution = -1, eye = -1, forward = -1, right = -1, up = -1, tan_half_fov = -1,
         orthographic = -1, ortho_height = -1, near_plane = -1, far_plane = -1, max_steps = -1,
         epsilon = -1, max_distance = -1, step_factor = -1, normal_h = -1, shadow_steps = -1,
-        ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, points = -1;
+        ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, deceleration = -1, points = -1;
 };
 
 }  // namespace
@@ -125,6 +131,7 @@ struct Renderer::Impl {
     r.ao_step = loc("u_ao_step");
     r.ao_k1 = loc("u_ao_k1");
     r.ao_k2 = loc("u_ao_k2");
+    r.deceleration = loc("u_deceleration");
     r.points = loc("u_points");
     *out = r;
     return true;
@@ -158,7 +165,108 @@ struct Renderer::Impl {
     fbo_h = h;
   }
 
+  // -- the overlay pass (grid, manipulators, axes: scene/overlay.h) --
+  GLuint overlay_program = 0, overlay_vao = 0, overlay_vbo = 0;
+  GLint ov_view = -1, ov_projection = -1, ov_orthographic = -1, ov_near = -1, ov_far = -1,
+        ov_bias = -1;
+  std::string overlay_error;  // a failed link is not retried
+
+  bool ensure_overlay_program(std::string* error) {
+    if (overlay_program) return true;
+    if (!overlay_error.empty()) {
+      *error = overlay_error;
+      return false;
+    }
+    Program p;
+    std::string log;
+    if (!link(std::string(shader_sources::find("overlay.vert")),
+              std::string(shader_sources::find("overlay.frag")), &p, &log)) {
+      overlay_error = "overlay shader: " + log;
+      *error = overlay_error;
+      return false;
+    }
+    overlay_program = p.id;
+    ov_view = gl.GetUniformLocation(p.id, "u_view");
+    ov_projection = gl.GetUniformLocation(p.id, "u_projection");
+    ov_orthographic = gl.GetUniformLocation(p.id, "u_orthographic");
+    ov_near = gl.GetUniformLocation(p.id, "u_near");
+    ov_far = gl.GetUniformLocation(p.id, "u_far");
+    ov_bias = gl.GetUniformLocation(p.id, "u_depth_bias");
+    gl.GenVertexArrays(1, &overlay_vao);
+    gl.GenBuffers(1, &overlay_vbo);
+    gl.BindVertexArray(overlay_vao);
+    gl.BindBuffer(GL_ARRAY_BUFFER, overlay_vbo);
+    const GLsizei stride = sizeof(scene::OverlayVertex);
+    gl.EnableVertexAttribArray(0);
+    gl.VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride,
+                           reinterpret_cast<const void*>(offsetof(scene::OverlayVertex, position)));
+    gl.EnableVertexAttribArray(1);
+    gl.VertexAttribPointer(1, 4, GL_UNSIGNED_BYTE, GL_TRUE, stride,
+                           reinterpret_cast<const void*>(offsetof(scene::OverlayVertex, rgba)));
+    gl.EnableVertexAttribArray(2);
+    gl.VertexAttribIPointer(2, 1, GL_UNSIGNED_INT, stride,
+                            reinterpret_cast<const void*>(offsetof(scene::OverlayVertex, id)));
+    gl.BindVertexArray(0);
+    return true;
+  }
+
+  // Rasterizes the overlay draws into the bound frame targets. Depth is tested against
+  // the ray-marched depth but never written, so picking positions stay the scene's.
+  bool draw_overlays(const std::vector<scene::OverlayDraw>& draws, int width, int height,
+                     std::string* error) {
+    if (draws.empty()) return true;
+    if (!ensure_overlay_program(error)) return false;
+    gl.UseProgram(overlay_program);
+    gl.BindVertexArray(overlay_vao);
+    gl.BindBuffer(GL_ARRAY_BUFFER, overlay_vbo);
+    gl.DepthMask(GL_FALSE);
+    gl.Disable(GL_CULL_FACE);
+    for (const scene::OverlayDraw& d : draws) {
+      if (d.triangles.empty()) continue;
+      const int vw = d.viewport[2] ? d.viewport[2] : width;
+      const int vh = d.viewport[3] ? d.viewport[3] : height;
+      gl.Viewport(d.viewport[0], d.viewport[1], vw, vh);
+      const glm::mat4 view = scene::view_matrix(d.camera);
+      const glm::mat4 projection = scene::projection_matrix(d.camera, float(vw) / float(vh));
+      gl.UniformMatrix4fv(ov_view, 1, GL_FALSE, &view[0][0]);
+      gl.UniformMatrix4fv(ov_projection, 1, GL_FALSE, &projection[0][0]);
+      gl.Uniform1i(ov_orthographic, d.camera.projection == scene::Projection::kOrthographic ? 1 : 0);
+      gl.Uniform1f(ov_near, d.camera.near_plane);
+      gl.Uniform1f(ov_far, d.camera.far_plane);
+      gl.Uniform1f(ov_bias, d.depth_bias);
+      if (d.depth_test) {
+        gl.Enable(GL_DEPTH_TEST);
+        gl.DepthFunc(GL_LESS);
+      } else {
+        gl.Disable(GL_DEPTH_TEST);
+      }
+      if (d.blend) {
+        gl.Enable(GL_BLEND);
+        gl.BlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ZERO, GL_ONE);
+      } else {
+        gl.Disable(GL_BLEND);
+      }
+      const GLboolean c = d.write_color ? GL_TRUE : GL_FALSE, i = d.write_id ? GL_TRUE : GL_FALSE;
+      gl.ColorMaski(0, c, c, c, GL_FALSE);
+      gl.ColorMaski(1, i, i, i, i);
+      gl.BufferData(GL_ARRAY_BUFFER, GLsizeiptr(d.triangles.size() * sizeof(scene::OverlayVertex)),
+                    d.triangles.data(), GL_STREAM_DRAW);
+      gl.DrawArrays(GL_TRIANGLES, 0, GLsizei(d.triangles.size()));
+    }
+    gl.ColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    gl.ColorMaski(1, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    gl.Disable(GL_BLEND);
+    gl.Enable(GL_DEPTH_TEST);
+    gl.DepthMask(GL_TRUE);
+    gl.Viewport(0, 0, width, height);
+    gl.BindVertexArray(0);
+    return check_gl_error(gl, "drawing overlays", error);
+  }
+
   void release() {
+    if (overlay_program) gl.DeleteProgram(overlay_program);
+    if (overlay_vbo) gl.DeleteBuffers(1, &overlay_vbo);
+    if (overlay_vao) gl.DeleteVertexArrays(1, &overlay_vao);
     if (raymarch.id) gl.DeleteProgram(raymarch.id);
     if (probe.id) gl.DeleteProgram(probe.id);
     if (fbo) {
@@ -265,7 +373,8 @@ bool Renderer::upload_parameters(const std::vector<glm::vec4>& params, std::stri
 }
 
 bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& s, int width,
-                      int height, Frame* frame, std::string* error) {
+                      int height, Frame* frame, std::string* error,
+                      const std::vector<scene::OverlayDraw>* overlays) {
   if (!impl_->raymarch.id) {
     *error = "no scene program is loaded";
     return false;
@@ -312,6 +421,7 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   gl.Uniform1f(p.ao_step, s.ao_step);
   gl.Uniform1f(p.ao_k1, s.ao_k1);
   gl.Uniform1f(p.ao_k2, s.ao_k2);
+  gl.Uniform1f(p.deceleration, s.deceleration);  // Fig. 4.4, §4.2.2
   gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
   gl.BindVertexArray(impl_->vao);
   const auto start = Clock::now();
@@ -319,6 +429,7 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   gl.Finish();
   frame->render_ms = ms_since(start);
   gl.DepthFunc(GL_LESS);
+  if (overlays && !impl_->draw_overlays(*overlays, width, height, error)) return false;
 
   frame->width = width;
   frame->height = height;

@@ -15,6 +15,7 @@
 #include "render/gl_context.h"
 #include "scene/camera.h"
 #include "scene/catalogue.h"
+#include "scene/overlay.h"
 
 namespace dfm::render {
 
@@ -61,8 +62,10 @@ class Renderer {
   bool upload_parameters(const std::vector<glm::vec4>& params, std::string* error);
 
   // Renders one frame. False (with a reason) if no program is loaded or the size is bad.
+  // `overlays` (grid, manipulators, axes) are rasterized over the ray-marched image.
   bool render(const scene::Camera& camera, const scene::RenderSettings& settings, int width,
-              int height, Frame* frame, std::string* error);
+              int height, Frame* frame, std::string* error,
+              const std::vector<scene::OverlayDraw>* overlays = nullptr);
 
   // Evaluates the loaded scene's distance function on the GPU at `points`: out[i] =
   // (distance, leaf index). For CPU/GPU agreement tests and GPU distance queries.

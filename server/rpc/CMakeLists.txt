@@ -4,6 +4,7 @@ add_library(dfm_rpc STATIC
   scene_host.cpp
   viewer_session.cpp
   render_engine.cpp
+  manipulate.cpp
   proto_convert.cpp
   modeler_service.cpp)
 target_include_directories(dfm_rpc PUBLIC "${PROJECT_SOURCE_DIR}/server")

@@ -1,11 +1,13 @@
 #include "rpc/modeler_service.h"
 
+#include <algorithm>
 #include <cmath>
 #include <mutex>
 #include <utility>
 
 #include "rpc/proto_convert.h"
 #include "scene/demo_scene.h"
+#include "scene/manipulator.h"
 #include "sdf/evaluator.h"
 
 #ifndef DFM_VERSION
@@ -454,6 +456,11 @@ ModelerService::Unary* ModelerService::UpdateViewer(Ctx* ctx, const v1::UpdateVi
           if (Status st = set_cameras(s, req->cameras()); !st.ok()) return st;
         }
         if (req->set_mode()) s.mode = int(req->mode());
+        if (req->set_overlays()) {
+          s.hide_grid = req->overlays().hide_grid();
+          s.hide_axes = req->overlays().hide_axes();
+          s.hide_manipulators = req->overlays().hide_manipulators();
+        }
         if (req->set_selected()) s.selected = req->selected();
         if (req->set_quality()) {
           Result<ViewerQuality> q = from_proto(req->quality());
@@ -553,6 +560,84 @@ ModelerService::Unary* ModelerService::Pick(Ctx* ctx, const v1::PickRequest* req
   engine_.pick_camera(camera, int(req->width()), int(req->height()), int(req->x()), int(req->y()),
                       std::move(done));
   return reactor;
+}
+
+ModelerService::Unary* ModelerService::Manipulate(Ctx* ctx, const v1::ManipulateRequest* req,
+                                                  v1::ManipulateResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  using Phase = RenderEngine::Phase;
+  Phase phase;
+  switch (req->phase()) {
+    case v1::ManipulateRequest::HOVER: phase = Phase::kHover; break;
+    case v1::ManipulateRequest::BEGIN: phase = Phase::kBegin; break;
+    case v1::ManipulateRequest::DRAG: phase = Phase::kDrag; break;
+    case v1::ManipulateRequest::END: phase = Phase::kEnd; break;
+    case v1::ManipulateRequest::CANCEL: phase = Phase::kCancel; break;
+    default: return finish(ctx, invalid("unknown manipulate phase " + std::to_string(int(req->phase()))));
+  }
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  engine_.manipulate(req->viewer_id(), phase, req->x(), req->y(), uint32_t(req->handle()),
+                     [reactor, out](Result<RenderEngine::ManipulateResult> r) {
+    if (!r.ok()) return reactor->Finish(to_grpc(r.status()));
+    const RenderEngine::ManipulateResult& m = r.value();
+    out->set_handle(v1::ManipulatorHandle(m.handle));
+    out->set_node_id(m.node);
+    out->set_revision(m.revision);
+    auto vec = [](glm::vec3 v, v1::Vec3* o) {
+      o->set_x(v.x);
+      o->set_y(v.y);
+      o->set_z(v.z);
+    };
+    vec(m.translation, out->mutable_translation());
+    for (int i = 0; i < 4; ++i) out->add_rotation(m.rotation[i]);
+    vec(m.scale, out->mutable_scale());
+    out->set_angle_degrees(m.angle_degrees);
+    out->set_factor(m.factor);
+    vec(m.center, out->mutable_center());
+    reactor->Finish(grpc::Status::OK);
+  });
+  return reactor;
+}
+
+ModelerService::Unary* ModelerService::FrameSelection(Ctx* ctx,
+                                                      const v1::FrameSelectionRequest* req,
+                                                      v1::ViewerState* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  Result<ViewerState> current = viewers_.get(req->viewer_id());
+  if (!current.ok()) return finish(ctx, to_grpc(current.status()));
+  const uint32_t selected = current.value().selected;
+  if (!selected) return finish(ctx, {grpc::StatusCode::FAILED_PRECONDITION, "nothing is selected"});
+  if (req->camera_index() >= current.value().cameras.size()) {
+    return finish(ctx, invalid("camera_index " + std::to_string(req->camera_index()) +
+                               " is beyond the viewer's " +
+                               std::to_string(current.value().cameras.size()) + " cameras"));
+  }
+  FlatSnapshot snap = host_.flat_snapshot();
+  if (!snap.scene->find(selected)) {
+    return finish(ctx, {grpc::StatusCode::NOT_FOUND, "the selected node no longer exists"});
+  }
+  const glm::vec3 center = scene::manipulator_center(*snap.scene, selected);
+  // The object's size from the field: how deep the centre lies inside it (at least a
+  // little, for thin or hollow objects).
+  const float depth = -sdf::evaluate_distance(snap.flat->program, center).distance;
+  const float radius = std::clamp(depth, 0.5f, 1000.0f) * 1.6f;
+  const uint32_t index = req->camera_index();
+  Result<ViewerState> s = viewers_.update(req->viewer_id(), [&](ViewerState& st) {
+    scene::Camera& c = st.cameras[index].camera;
+    const glm::vec3 forward = scene::camera_basis(c).forward;
+    if (c.projection == scene::Projection::kOrthographic) {
+      c.eye = center - forward * glm::length(c.target - c.eye);
+      c.ortho_height = 2.5f * radius;
+    } else {
+      const float dist = radius / std::tan(glm::radians(c.fov_y_degrees) * 0.5f) * 1.2f;
+      c.eye = center - forward * dist;
+    }
+    c.target = center;
+    return Status();
+  }, false);
+  if (!s.ok()) return finish(ctx, to_grpc(s.status()));
+  to_proto(s.value(), out);
+  return finish(ctx, grpc::Status::OK);
 }
 
 ModelerService::Unary* ModelerService::QueryDistance(Ctx* ctx, const v1::DistanceRequest* req,

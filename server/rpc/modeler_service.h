@@ -57,6 +57,8 @@ class ModelerService final : public v1::Modeler::CallbackService {
   Unary* AckFrames(Ctx*, const v1::AckFramesRequest*, v1::AckFramesResponse*) override;
   Unary* RenderImage(Ctx*, const v1::RenderImageRequest*, v1::Frame*) override;
   Unary* Pick(Ctx*, const v1::PickRequest*, v1::PickResponse*) override;
+  Unary* Manipulate(Ctx*, const v1::ManipulateRequest*, v1::ManipulateResponse*) override;
+  Unary* FrameSelection(Ctx*, const v1::FrameSelectionRequest*, v1::ViewerState*) override;
 
   Unary* QueryDistance(Ctx*, const v1::DistanceRequest*, v1::DistanceResponse*) override;
   Unary* GetServerInfo(Ctx*, const v1::GetServerInfoRequest*, v1::ServerInfo*) override;

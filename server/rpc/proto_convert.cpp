@@ -125,6 +125,11 @@ void to_proto(const ViewerState& s, v1::ViewerState* out) {
   q->set_refine_delay_ms(s.quality.refine_delay_ms);
   out->set_state_revision(s.state_revision);
   out->set_client_name(s.client_name);
+  out->mutable_overlays()->set_hide_grid(s.hide_grid);
+  out->mutable_overlays()->set_hide_axes(s.hide_axes);
+  out->mutable_overlays()->set_hide_manipulators(s.hide_manipulators);
+  out->set_hovered(v1::ManipulatorHandle(s.hovered));
+  out->set_active(v1::ManipulatorHandle(s.active));
 }
 
 void catalogue_to_proto(v1::Catalogue* out) {

@@ -204,6 +204,7 @@ void RenderEngine::sync_scene() {
   }
   shown_revision_ = snap.revision;
   settings_ = snap.settings;
+  scene_ = snap.scene;
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.program_generation = renderer_->program_generation();
   stats_.last_compile_ms = renderer_->last_compile_ms();
@@ -246,8 +247,33 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
   }
 }
 
+std::vector<scene::OverlayDraw> RenderEngine::build_overlays(const ViewerState& state,
+                                                             const scene::Camera& camera,
+                                                             int width, int height) const {
+  std::vector<scene::OverlayDraw> draws;
+  if (!state.hide_grid) draws.push_back(scene::build_grid(camera, width, height));
+  const scene::ManipulatorMode mode = state.mode == v1::MODE_TRANSLATE ? scene::ManipulatorMode::kTranslate
+                                      : state.mode == v1::MODE_ROTATE  ? scene::ManipulatorMode::kRotate
+                                      : state.mode == v1::MODE_SCALE   ? scene::ManipulatorMode::kScale
+                                                                       : scene::ManipulatorMode::kNone;
+  if (!state.hide_manipulators && mode != scene::ManipulatorMode::kNone && state.selected &&
+      scene_ && scene_->find(state.selected)) {
+    scene::ManipulatorLook look;
+    look.mode = mode;
+    const std::optional<NodeId> edited = scene::manipulated_node(*scene_, state.selected, mode);
+    look.center = scene::manipulator_center(*scene_, edited ? *edited : state.selected);
+    look.hovered = scene::Handle(state.hovered);
+    look.active = scene::Handle(state.active);
+    for (scene::OverlayDraw& d : scene::build_manipulator(look, camera, width, height)) {
+      draws.push_back(std::move(d));
+    }
+  }
+  if (!state.hide_axes) draws.push_back(scene::build_axes_inset(camera, width, height));
+  return draws;
+}
+
 bool RenderEngine::render_composite(const ViewerState& state, int width, int height,
-                                    Composite* out, std::string* error) {
+                                    Composite* out, std::string* error, bool overlays) {
   out->width = width;
   out->height = height;
   out->cells = layout_rects(state.layout, width, height);
@@ -256,7 +282,12 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
   render::Frame& frame = scratch_;
   if (out->cells.size() == 1) {  // the common case: the frame is the composite
     out->cameras.push_back(state.cameras.front().camera);
-    if (!renderer_->render(out->cameras[0], settings_, width, height, &frame, error)) return false;
+    const std::vector<scene::OverlayDraw> draws =
+        overlays ? build_overlays(state, out->cameras[0], width, height)
+                 : std::vector<scene::OverlayDraw>();
+    if (!renderer_->render(out->cameras[0], settings_, width, height, &frame, error, &draws)) {
+      return false;
+    }
     out->render_ms = frame.render_ms;
     out->rgba = std::move(frame.rgba);
     out->ids = std::move(frame.ids);
@@ -273,7 +304,12 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
     const scene::Camera& camera =
         state.cameras[std::min(i, state.cameras.size() - 1)].camera;
     out->cameras.push_back(camera);
-    if (!renderer_->render(camera, settings_, r.width, r.height, &frame, error)) return false;
+    const std::vector<scene::OverlayDraw> draws =
+        overlays ? build_overlays(state, camera, r.width, r.height)
+                 : std::vector<scene::OverlayDraw>();
+    if (!renderer_->render(camera, settings_, r.width, r.height, &frame, error, &draws)) {
+      return false;
+    }
     out->render_ms += frame.render_ms;
     for (int y = 0; y < r.height; ++y) {
       const size_t src = size_t(y) * size_t(r.width);
@@ -307,15 +343,21 @@ void RenderEngine::draw_outline(Composite& c, uint32_t selected) {
   if (selected == 0) return;
   const int w = c.width, h = c.height;
   std::vector<uint8_t> edge(size_t(w) * size_t(h), 0);
+  // Manipulator handles (drawn over the object, enlarged in the id target) are neither
+  // inside nor outside: no outline along them.
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
-      const bool inside = c.ids[size_t(y) * size_t(w) + size_t(x)] == selected;
+      const uint32_t id = c.ids[size_t(y) * size_t(w) + size_t(x)];
+      if (scene::is_handle_id(id)) continue;
+      const bool inside = id == selected;
       bool border = false;
       for (int dy = -1; dy <= 1 && !border; ++dy) {
         for (int dx = -1; dx <= 1 && !border; ++dx) {
           const int nx = x + dx, ny = y + dy;
           if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
-          border = (c.ids[size_t(ny) * size_t(w) + size_t(nx)] == selected) != inside;
+          const uint32_t other = c.ids[size_t(ny) * size_t(w) + size_t(nx)];
+          if (scene::is_handle_id(other)) continue;
+          border = (other == selected) != inside;
         }
       }
       edge[size_t(y) * size_t(w) + size_t(x)] = border;
@@ -417,20 +459,12 @@ void RenderEngine::pick_viewer(uint32_t viewer, int x, int y, bool select, PickD
     std::optional<ViewerSnapshot> v = viewers_.snapshot(viewer);
     if (!v) return done(Status::not_found("no viewer with id " + std::to_string(viewer)));
     Book& book = books_[viewer];
-    if (!book.pick_valid || book.pick_scene_revision != shown_revision_ ||
-        book.pick_state_revision != v->state.state_revision) {
-      std::string error;
-      if (!render_composite(v->state, v->state.width, v->state.height, &book.pick, &error)) {
-        book.pick_valid = false;
-        return done(Status::precondition(error));
-      }
-      book.pick.rgba.clear();
-      book.pick_valid = true;
-      book.pick_scene_revision = shown_revision_;
-      book.pick_state_revision = v->state.state_revision;
-    }
+    std::string error;
+    if (!ensure_pick(*v, book, &error)) return done(Status::precondition(error));
     Result<PickResult> r = pick_in(book.pick, x, y);
     if (r.ok()) r.value().scene_revision = shown_revision_;
+    // A manipulator handle belongs to the selected object.
+    if (r.ok() && scene::is_handle_id(r.value().node)) r.value().node = v->state.selected;
     if (r.ok() && select) {
       const uint32_t node = r.value().node;
       (void)viewers_.update(viewer, [node](ViewerState& s) {
@@ -442,6 +476,22 @@ void RenderEngine::pick_viewer(uint32_t viewer, int x, int y, bool select, PickD
   });
 }
 
+bool RenderEngine::ensure_pick(const ViewerSnapshot& v, Book& book, std::string* error) {
+  if (book.pick_valid && book.pick_scene_revision == shown_revision_ &&
+      book.pick_state_revision == v.state.state_revision) {
+    return true;
+  }
+  if (!render_composite(v.state, v.state.width, v.state.height, &book.pick, error)) {
+    book.pick_valid = false;
+    return false;
+  }
+  book.pick.rgba.clear();
+  book.pick_valid = true;
+  book.pick_scene_revision = shown_revision_;
+  book.pick_state_revision = v.state.state_revision;
+  return true;
+}
+
 void RenderEngine::pick_camera(const scene::Camera& camera, int width, int height, int x, int y,
                                PickDone done) {
   post([this, camera, width, height, x, y, done = std::move(done)](bool alive) {
@@ -450,7 +500,9 @@ void RenderEngine::pick_camera(const scene::Camera& camera, int width, int heigh
     state.cameras = {{"pick", camera}};
     Composite c;
     std::string error;
-    if (!render_composite(state, width, height, &c, &error)) return done(Status::precondition(error));
+    if (!render_composite(state, width, height, &c, &error, false)) {
+      return done(Status::precondition(error));
+    }
     Result<PickResult> r = pick_in(c, x, y);
     if (r.ok()) r.value().scene_revision = shown_revision_;
     done(std::move(r));
@@ -465,7 +517,7 @@ void RenderEngine::render_image(const scene::Camera& camera, int width, int heig
     state.cameras = {{"image", camera}};
     auto c = std::make_shared<Composite>();
     std::string error;
-    if (!render_composite(state, width, height, c.get(), &error)) {
+    if (!render_composite(state, width, height, c.get(), &error, false)) {
       return done(Status::precondition(error));
     }
     const uint64_t revision = shown_revision_;

@@ -23,6 +23,7 @@
 
 #include "render/gl_context.h"
 #include "render/renderer.h"
+#include "scene/manipulator.h"
 #include "rpc/scene_host.h"
 #include "rpc/viewer_session.h"
 #include "rpc/work_queue.h"
@@ -73,6 +74,24 @@ class RenderEngine {
   void render_image(const scene::Camera& camera, int width, int height, Encoding encoding,
                     int jpeg_quality, ImageDone done);
 
+  // A manipulator command (dfm.proto Manipulate); runs on the render thread, where the
+  // viewer's id target and its drag state live.
+  struct ManipulateResult {
+    uint32_t handle = 0;
+    uint32_t node = 0;
+    uint64_t revision = 0;
+    glm::vec3 translation{0.0f};
+    glm::vec4 rotation{0, 0, 0, 1};
+    glm::vec3 scale{1.0f};
+    float angle_degrees = 0;
+    float factor = 1;
+    glm::vec3 center{0.0f};
+  };
+  enum class Phase { kHover, kBegin, kDrag, kEnd, kCancel };
+  using ManipulateDone = std::function<void(scene::Result<ManipulateResult>)>;
+  void manipulate(uint32_t viewer, Phase phase, float x, float y, uint32_t handle,
+                  ManipulateDone done);
+
   EngineStats stats() const;
 
  private:
@@ -84,6 +103,26 @@ class RenderEngine {
     std::vector<CellRect> cells;
     std::vector<scene::Camera> cameras;
     double render_ms = 0;
+  };
+  struct Drag {  // a manipulator drag in progress
+    bool active = false;
+    uint32_t handle = 0;
+    NodeId node = 0;      // the transform or scale node being edited
+    bool edited = false;  // something entered the undo group (CANCEL undoes it)
+    size_t cell = 0;
+    CellRect rect{0, 0, 1, 1};
+    scene::Camera camera;
+    glm::vec3 center{0.0f};
+    glm::vec3 axis{0.0f};        // world direction of the handle
+    glm::mat3 to_parent{1.0f};   // world vectors -> the node's parent space
+    float grab_s = 0;            // translate/scale: parameter on the axis at BEGIN
+    glm::vec3 grab_point{0.0f};  // rotate: point on the wheel plane at BEGIN
+    float grab_radius = 0;       // uniform scale: screen distance from the centre
+    glm::vec3 translation0{0.0f};
+    glm::quat rotation0{1, 0, 0, 0};
+    glm::vec3 factors0{1.0f};
+    float last_angle = 0;
+    float last_factor = 1;
   };
   struct Book {  // per viewer, render thread only
     std::shared_ptr<FrameSink> sink;
@@ -97,6 +136,7 @@ class RenderEngine {
     uint64_t pick_scene_revision = 0;
     uint64_t pick_state_revision = 0;
     Composite pick;
+    Drag drag;
   };
   using Task = std::function<void(bool alive)>;
 
@@ -106,7 +146,12 @@ class RenderEngine {
   void serve_viewers(Clock::time_point* next_deadline);
   void render_viewer(const ViewerSnapshot& viewer, Book& book, bool reduced);
   bool render_composite(const ViewerState& state, int width, int height, Composite* out,
-                        std::string* error);
+                        std::string* error, bool overlays = true);
+  // The viewer's full-size ids and depth for its current state (rendered when stale).
+  bool ensure_pick(const ViewerSnapshot& v, Book& book, std::string* error);
+  std::vector<scene::OverlayDraw> build_overlays(const ViewerState& state,
+                                                 const scene::Camera& camera, int width,
+                                                 int height) const;
   static void draw_outline(Composite& c, uint32_t selected);
   static scene::Result<PickResult> pick_in(const Composite& c, int x, int y);
 
@@ -130,6 +175,7 @@ class RenderEngine {
   uint64_t shown_revision_ = ~uint64_t(0);
   scene::RenderSettings settings_{};
   std::map<uint32_t, Book> books_;
+  std::shared_ptr<const scene::SceneGraph> scene_;  // of shown_revision_
   render::Frame scratch_;  // reused across multi-cell composites
   size_t round_robin_ = 0;
 

@@ -342,6 +342,7 @@ FlatSnapshot SceneHost::flat_snapshot() const {
   out.revision = scene_.revision();
   out.topology_revision = scene_.topology_revision();
   out.flat = flat_;
+  out.scene = snapshot_locked();
   out.settings = scene_.render_settings();
   return out;
 }

@@ -70,6 +70,7 @@ struct FlatSnapshot {
   uint64_t revision = 0;
   uint64_t topology_revision = 0;
   std::shared_ptr<const scene::FlatScene> flat;
+  std::shared_ptr<const scene::SceneGraph> scene;  // the graph of the same revision
   scene::RenderSettings settings{};
 };
 

@@ -51,6 +51,11 @@ struct ViewerState {
   std::vector<NamedCamera> cameras;
   int mode = 0;  // v1::ViewerMode
   uint32_t selected = 0;
+  bool hide_grid = false;
+  bool hide_axes = false;
+  bool hide_manipulators = false;
+  uint32_t hovered = 0;  // v1::ManipulatorHandle
+  uint32_t active = 0;
   ViewerQuality quality;
   uint64_t state_revision = 1;
   std::string client_name;

@@ -6,6 +6,8 @@ add_library(dfm_scene STATIC
   camera.cpp
   flatten.cpp
   demo_scene.cpp
-  history.cpp)
+  history.cpp
+  overlay.cpp
+  manipulator.cpp)
 target_include_directories(dfm_scene PUBLIC "${PROJECT_SOURCE_DIR}/server")
 target_link_libraries(dfm_scene PUBLIC dfm_sdf glm::glm PRIVATE dfm_warnings nlohmann_json::nlohmann_json)

@@ -1,10 +1,51 @@
 #include "scene/catalogue.h"
 
+#include <algorithm>
 #include <cassert>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
 namespace dfm::scene {
+
+float twist_lipschitz(float rate, float radius) { return 1.0f + std::fabs(rate) * radius; }
+
+float hyperize_lipschitz(float exponent) {
+  // The map keeps directions in the plane and scales the radius by g(theta), the L^n
+  // radius of the unit vector at angle theta. In polar coordinates its Jacobian is
+  // [[g, g'], [0, g]], whose largest singular value is (sqrt(g'^2 + 4 g^2) + |g'|) / 2.
+  // g is symmetric about every multiple of 45 degrees, so [0, 45] degrees suffice; the
+  // maximum over a fine sampling is raised by 0.5% for what falls between samples.
+  const double n = std::max(1.0, double(exponent));
+  constexpr int kSamples = 4096;
+  double worst = 1.0;
+  for (int i = 0; i <= kSamples; ++i) {
+    const double th = 0.78539816339744831 * double(i) / kSamples;  // pi / 4
+    const double c = std::cos(th), s = std::sin(th);
+    const double sum = std::pow(c, n) + std::pow(s, n);
+    const double g = std::pow(sum, 1.0 / n);
+    const double dg = std::pow(sum, 1.0 / n - 1.0) * (std::pow(s, n - 1.0) * c - std::pow(c, n - 1.0) * s);
+    worst = std::max(worst, 0.5 * (std::sqrt(dg * dg + 4.0 * g * g) + std::fabs(dg)));
+  }
+  return float(worst * 1.005);
+}
+
+float fbm_gradient_bound(float frequency, int octaves) {
+  // noise_fbm (operators.glsl): octave i has amplitude 2^-i and frequency 2^i f, so each
+  // adds at most 3 sqrt(3) f; the sum is divided by the amplitudes' sum 2 - 2^(1 - n).
+  const int n = std::max(1, octaves);
+  return 3.0f * std::sqrt(3.0f) * frequency * float(n) / (2.0f - std::ldexp(1.0f, 1 - n));
+}
+
+float blend_lipschitz(float la, float lb, float gap, float k) {
+  // eq. 3.19: grad d = beta grad dA + (1 - beta) grad dB + (dA - dB) grad beta. The first
+  // two terms are at most max(La, Lb). beta = smoothstep(0, k, r) has slope 6 t (1 - t) / k
+  // at r = t k, where |dA - dB| <= gap + (La + Lb) t k (gap = |dA(c) - dB(c)| at the
+  // centre); 6 t (1 - t) gap / k + 6 t^2 (1 - t) (La + Lb) is at most 1.5 gap / k +
+  // 8/9 (La + Lb) (t = 1/2 and t = 2/3).
+  return std::max(la, lb) + (8.0f / 9.0f) * (la + lb) + 1.5f * gap / k;
+}
+
 namespace {
 
 constexpr float kMaxLength = 1.0e4f;    // largest size or radius accepted (scene units)
@@ -128,6 +169,23 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1,
                "§3.8.1 (bound of eq. 3.13)"});
+  k.push_back({NodeKind::kHalfSpace,
+               "half_space",
+               "Half-Space",
+               C::kPrimitive,
+               {{"axis", ParamType::kInt, {1, 0, 0, 0}, 0.0f, 2.0f,
+                 "the axis the bounding plane is perpendicular to: 0 x, 1 y, 2 z"},
+                {"offset", ParamType::kFloat, {0, 0, 0, 0}, -kMaxPosition, kMaxPosition,
+                 "position of the bounding plane along the axis"},
+                {"flip", ParamType::kBool, {0, 0, 0, 0}, 0.0f, 1.0f,
+                 "0: the solid below the plane (coordinate <= offset); 1: above it"},
+                color_param(0.6f, 0.6f, 0.65f)},
+               0,
+               0,
+               E::kExact,
+               nullptr,
+               1,
+               "eq. 3.2 with an axis normal"});
   k.push_back({NodeKind::kRigidTransform,
                "rigid_transform",
                "Transform",
@@ -202,12 +260,62 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1,
                "eq. 3.14, sigma = 1 / largest singular value of the inverse shear"});
+  // eq. 3.20 and its sibling: the factor is 1 + |rate| * radius (twist_lipschitz).
+  const ParamSpec rate{"rate", ParamType::kFloat, {0.5f, 0, 0, 0}, -50.0f, 50.0f,
+                       "rotation in radians per unit length along the axis"};
+  k.push_back({NodeKind::kTwist,
+               "twist",
+               "Twist",
+               C::kTransform,
+               {rate,
+                length_param("radius", 1.0f,
+                             "the children lie within this distance of the y axis; the step "
+                             "bound 1 + |rate| radius holds for them (§4.2.2)")},
+               1,
+               -1,
+               E::kBound,
+               nullptr,
+               twist_lipschitz(0.5f, 1.0f),
+               "eq. 3.20 about y; Lipschitz 1 + |rate| radius"});
+  k.push_back({NodeKind::kBend,
+               "bend",
+               "Bend",
+               C::kTransform,
+               {rate,
+                length_param("radius", 1.0f,
+                             "the children lie within this distance of the z axis; the step "
+                             "bound 1 + |rate| radius holds for them (§4.2.2)")},
+               1,
+               -1,
+               E::kBound,
+               nullptr,
+               twist_lipschitz(0.5f, 1.0f),
+               "x-y rotation by rate * x (eq. 3.20 turned); Lipschitz 1 + |rate| radius"});
+  k.push_back({NodeKind::kHyperize,
+               "hyperize",
+               "Hyperize",
+               C::kTransform,
+               {{"exponent", ParamType::kFloat, {4, 0, 0, 0}, 1.0f, 32.0f,
+                 "n of the L^n radius: 2 changes nothing, 4 a squircle, large n a square"},
+                {"axis", ParamType::kInt, {1, 0, 0, 0}, 0.0f, 2.0f,
+                 "normal of the squared plane: 0 x, 1 y (the ground plane), 2 z"},
+                {"center", ParamType::kVec3, {0, 0, 0, 0}, -kMaxPosition, kMaxPosition,
+                 "the point the squaring is about"}},
+               1,
+               -1,
+               E::kBound,
+               nullptr,
+               hyperize_lipschitz(4.0f),
+               "§5.8 (Fig. 5.15b); Lipschitz from the exponent"});
   k.push_back({NodeKind::kUnion, "union", "Union", C::kOperator, {}, 1, -1, E::kBound, nullptr,
                1, "eq. 3.15"});
   k.push_back({NodeKind::kIntersection, "intersection", "Intersection", C::kOperator, {}, 2, -1,
                E::kBound, nullptr, 1, "eq. 3.16"});
   k.push_back({NodeKind::kDifference, "difference", "Difference", C::kOperator, {}, 2, -1,
                E::kBound, nullptr, 1, "eq. 3.17 (first child minus the rest)"});
+  // The chamfer's bevel plane (a + b - r) / sqrt(2) grows at up to sqrt(2) where the two
+  // operands' gradients agree, so the chamfers are sqrt(2)-Lipschitz, not 1.
+  constexpr float kSqrt2 = 1.41421356f;
   const ParamSpec blend{"radius", ParamType::kFloat, {0.25f, 0, 0, 0}, kMinLength, kMaxLength,
                         "blend radius k: the width of the fillet or bevel"};
   k.push_back({NodeKind::kSmoothUnion, "smooth_union", "Smooth Union", C::kOperator, {blend}, 2, -1,
@@ -217,11 +325,11 @@ std::vector<KindSpec> build_catalogue() {
   k.push_back({NodeKind::kSmoothDifference, "smooth_difference", "Smooth Difference", C::kOperator,
                {blend}, 2, -1, E::kBound, nullptr, 1, "first child minus the rest, smoothed"});
   k.push_back({NodeKind::kChamferUnion, "chamfer_union", "Chamfer Union", C::kOperator, {blend}, 2,
-               -1, E::kBound, nullptr, 1, "union with a 45-degree bevel"});
+               -1, E::kBound, nullptr, kSqrt2, "union with a 45-degree bevel"});
   k.push_back({NodeKind::kChamferIntersection, "chamfer_intersection", "Chamfer Intersection",
-               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, 1, "intersection with a bevel"});
+               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, kSqrt2, "intersection with a bevel"});
   k.push_back({NodeKind::kChamferDifference, "chamfer_difference", "Chamfer Difference",
-               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, 1, "difference with a bevel"});
+               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, kSqrt2, "difference with a bevel"});
   k.push_back({NodeKind::kDilate, "dilate", "Dilate", C::kOperator,
                {{"radius", ParamType::kFloat, {0.1f, 0, 0, 0}, -kMaxLength, kMaxLength,
                  "dilation by a sphere of this radius; negative erodes"}},
@@ -229,6 +337,48 @@ std::vector<KindSpec> build_catalogue() {
   k.push_back({NodeKind::kShell, "shell", "Shell", C::kOperator,
                {length_param("thickness", 0.05f, "thickness of the hollow skin")}, 1, -1, E::kBound,
                nullptr, 1, "onion: abs(d) - thickness / 2"});
+  k.push_back({NodeKind::kMorph,
+               "morph",
+               "Morph",
+               C::kOperator,
+               {{"weights", ParamType::kVec3, {1, 1, 1, 0}, 0.0f, 1000.0f,
+                 "weight of the first, second and third child, normalized by their sum over "
+                 "the children present (all zero: equal weights)"}},
+               2,
+               3,
+               E::kBound,
+               nullptr,
+               1,
+               "eq. 3.18, weighted mean of two or three children"});
+  k.push_back({NodeKind::kBlend,
+               "blend",
+               "Blend",
+               C::kOperator,
+               {{"center", ParamType::kVec3, {0, 0, 0, 0}, -kMaxPosition, kMaxPosition,
+                 "the point near which the second child shows"},
+                length_param("radius", 1.0f,
+                             "threshold k: from this distance on only the first child shows")},
+               2,
+               2,
+               E::kBound,
+               nullptr,
+               blend_lipschitz(1.0f, 1.0f, 0.0f, 1.0f),
+               "eq. 3.19; Lipschitz max(La, Lb) + 8/9 (La + Lb) + 1.5 |dA(c) - dB(c)| / k"});
+  k.push_back({NodeKind::kDisplace,
+               "displace",
+               "Displace",
+               C::kOperator,
+               {{"amplitude", ParamType::kFloat, {0.1f, 0, 0, 0}, -kMaxLength, kMaxLength,
+                 "largest displacement of the surface (scene units)"},
+                length_param("frequency", 2.0f, "lattice cells of the first octave per unit"),
+                {"octaves", ParamType::kInt, {4, 0, 0, 0}, 1.0f, 8.0f,
+                 "octaves of value noise summed (lacunarity 2, gain 1/2)"}},
+               1,
+               -1,
+               E::kBound,
+               nullptr,
+               1.0f + 0.1f * fbm_gradient_bound(2.0f, 4),
+               "§3.7.3 fBm displacement; Lipschitz L + |amplitude| G(frequency, octaves)"});
   k.push_back({NodeKind::kPointLight,
                "point_light",
                "Point Light",
@@ -337,6 +487,10 @@ const std::vector<ParamSpec>& render_setting_specs() {
       {"ao_step", ParamType::kFloat, {0.1f, 0, 0, 0}, 1e-4f, 10.0f, "delta in eq. 4.3"},
       {"ao_k1", ParamType::kFloat, {3.0f, 0, 0, 0}, 0.0f, 100.0f, "k1 in eq. 4.3"},
       {"ao_k2", ParamType::kFloat, {1.0f, 0, 0, 0}, 0.0f, 10.0f, "k2 in eq. 4.3"},
+      {"deceleration", ParamType::kFloat, {0.0f, 0, 0, 0}, 0.0f, 1e8f,
+       "t of Fig. 4.4: steps are multiplied by 1 - exp(-t d^2), slowing down near "
+       "surfaces (d in scene units; t near 1 / epsilon^2 slows within a few epsilon); "
+       "0 disables"},
   };
   return kSpecs;
 }
@@ -344,7 +498,7 @@ const std::vector<ParamSpec>& render_setting_specs() {
 RenderSettings unpack_render_settings(const std::vector<float>& v) {
   // Order of render_setting_specs(); every setting has one component.
   return RenderSettings{int(v.at(0)), v.at(1), v.at(2), v.at(3), v.at(4),
-                        int(v.at(5)), int(v.at(6)), v.at(7), v.at(8), v.at(9)};
+                        int(v.at(5)), int(v.at(6)), v.at(7), v.at(8), v.at(9), v.at(10)};
 }
 
 }  // namespace dfm::scene

@@ -65,11 +65,25 @@ struct KindSpec {
   int max_children;  // -1 = unlimited
   Exactness exactness;
   const char* exact_param;  // for kExactIfParam
-  // Lipschitz factor of the node's own mapping (1 for everything in this catalogue; the
-  // renderer divides steps by the product along a path for bound nodes with factors > 1).
+  // Lipschitz factor of the node's own mapping at its default parameters, for children
+  // that are 1-Lipschitz (§4.2.2). The renderer divides every step by the factor of the
+  // whole tree, which flatten.cpp composes from the current parameters: the product along
+  // each path, the largest over paths. For twist, bend, hyperize, blend and displace it
+  // depends on parameters (the functions below); for the rest it is this constant.
   float lipschitz;
   const char* equation;  // where the thesis defines it
 };
+
+// Lipschitz factors that depend on parameters (derivations in catalogue.cpp).
+// Twist (eq. 3.20) and bend, for children within `radius` of their axis: 1 + |rate| r.
+float twist_lipschitz(float rate, float radius);
+// Hyperize's domain map for an L^n exponent (1 at n = 2).
+float hyperize_lipschitz(float exponent);
+// The largest gradient of noise_fbm(p * frequency, octaves) (operators.glsl).
+float fbm_gradient_bound(float frequency, int octaves);
+// Blend (eq. 3.19) of children with factors la, lb whose distances differ by `gap` at
+// the centre, threshold k.
+float blend_lipschitz(float la, float lb, float gap, float k);
 
 // All kinds, in catalogue order.
 const std::vector<KindSpec>& catalogue();
@@ -106,6 +120,7 @@ struct RenderSettings {
   float ao_step;        // delta in eq. 4.3
   float ao_k1;          // k1 in eq. 4.3
   float ao_k2;          // k2 in eq. 4.3
+  float deceleration;   // t of Fig. 4.4: steps times 1 - exp(-t d^2); 0 = off (§4.2.2)
 };
 
 RenderSettings unpack_render_settings(const std::vector<float>& values);

@@ -8,6 +8,8 @@
 
 #include <glm/gtc/quaternion.hpp>
 
+#include "sdf/evaluator.h"
+
 namespace dfm::scene {
 namespace {
 
@@ -20,7 +22,10 @@ uint32_t slot_count(NodeKind kind) {
   switch (kind) {
     case NodeKind::kRigidTransform: return 3;
     case NodeKind::kShear: return 4;  // inverse rows, then the distance factor in .w
-    case NodeKind::kRepeatFinite: return 2;
+    case NodeKind::kRepeatFinite: case NodeKind::kHyperize: return 2;
+    case NodeKind::kTwist: case NodeKind::kBend: case NodeKind::kMorph: case NodeKind::kBlend:
+    case NodeKind::kDisplace:
+      return 1;
     case NodeKind::kUniformScale: case NodeKind::kScale: case NodeKind::kRepeat:
     case NodeKind::kMirror: case NodeKind::kSmoothUnion: case NodeKind::kSmoothIntersection:
     case NodeKind::kSmoothDifference: case NodeKind::kChamferUnion:
@@ -44,6 +49,7 @@ OpCode leaf_op(NodeKind kind) {
     case NodeKind::kRoundedBox: return OpCode::kRoundedBox;
     case NodeKind::kHexPrism: return OpCode::kHexPrism;
     case NodeKind::kEllipsoid: return OpCode::kEllipsoid;
+    case NodeKind::kHalfSpace: return OpCode::kHalfSpace;
     default:
       std::fprintf(stderr, "dfm::scene::leaf_op(): kind %u is not a primitive\n", unsigned(kind));
       std::abort();
@@ -58,6 +64,9 @@ OpCode push_op(NodeKind kind) {
     case NodeKind::kRepeatFinite: return OpCode::kPushRepeatFinite;
     case NodeKind::kMirror: return OpCode::kPushMirror;
     case NodeKind::kShear: return OpCode::kPushAffine;
+    case NodeKind::kTwist: return OpCode::kPushTwist;
+    case NodeKind::kBend: return OpCode::kPushBend;
+    case NodeKind::kHyperize: return OpCode::kPushHyperize;
     default:
       std::fprintf(stderr, "dfm::scene::push_op(): kind %u is not a transform\n", unsigned(kind));
       std::abort();
@@ -75,6 +84,8 @@ OpCode fold_op(NodeKind kind) {
     case NodeKind::kChamferUnion: return OpCode::kChamferUnion;
     case NodeKind::kChamferIntersection: return OpCode::kChamferIntersection;
     case NodeKind::kChamferDifference: return OpCode::kChamferDifference;
+    case NodeKind::kMorph: return OpCode::kMorph;
+    case NodeKind::kBlend: return OpCode::kBlend;
     default:
       std::fprintf(stderr, "dfm::scene::fold_op(): kind %u is not a Boolean\n", unsigned(kind));
       std::abort();
@@ -82,6 +93,33 @@ OpCode fold_op(NodeKind kind) {
 }
 
 vec3 v3(const std::vector<float>& v) { return vec3(v.at(0), v.at(1), v.at(2)); }
+
+// Effects that modify their children's union (§3.7): picks pass through them.
+bool is_effect(NodeKind kind) {
+  return kind == NodeKind::kDilate || kind == NodeKind::kShell || kind == NodeKind::kDisplace;
+}
+
+OpCode effect_op(NodeKind kind) {
+  return kind == NodeKind::kDilate ? OpCode::kDilate
+         : kind == NodeKind::kShell ? OpCode::kShell
+                                    : OpCode::kDisplace;
+}
+
+// eq. 3.18 weights of a morph over `count` children, normalized to sum 1 (all zero: equal
+// weights), in xyz; in w the index of the heaviest child (the first of equals), whose leaf
+// the morph reports.
+vec4 morph_weights(vec3 weights, size_t count) {
+  float w[3] = {weights.x, count > 1 ? weights.y : 0.0f, count > 2 ? weights.z : 0.0f};
+  float sum = w[0] + w[1] + w[2];
+  if (!(sum > 0.0f)) {
+    for (size_t i = 0; i < 3; ++i) w[i] = i < count ? 1.0f : 0.0f;
+    sum = float(count);
+  }
+  int heaviest = 0;
+  for (int i = 1; i < 3; ++i)
+    if (w[i] > w[heaviest]) heaviest = i;
+  return vec4(w[0] / sum, w[1] / sum, w[2] / sum, float(heaviest));
+}
 
 // Writes the derived values of one node into its slots (see flatten.h).
 void pack_node(const SceneGraph& g, const Node& n, vec4* s) {
@@ -139,6 +177,25 @@ void pack_node(const SceneGraph& g, const Node& n, vec4* s) {
     case NodeKind::kShell:
       s[0] = vec4(p("thickness")[0], 0, 0, 0);
       break;
+    case NodeKind::kHalfSpace:
+      s[0] = vec4(p("axis")[0], p("offset")[0], p("flip")[0], 0);
+      break;
+    case NodeKind::kTwist: case NodeKind::kBend:
+      s[0] = vec4(p("rate")[0], p("radius")[0], 0, 0);
+      break;
+    case NodeKind::kHyperize:
+      s[0] = vec4(v3(p("center")), p("exponent")[0]);
+      s[1] = vec4(p("axis")[0], 0, 0, 0);
+      break;
+    case NodeKind::kMorph:
+      s[0] = morph_weights(v3(p("weights")), n.children.size());
+      break;
+    case NodeKind::kBlend:
+      s[0] = vec4(v3(p("center")), p("radius")[0]);
+      break;
+    case NodeKind::kDisplace:
+      s[0] = vec4(p("amplitude")[0], p("frequency")[0], p("octaves")[0], 0);
+      break;
     case NodeKind::kTorus:
       s[0] = vec4(p("outer_radius")[0], p("inner_radius")[0], 0, 0);
       break;
@@ -174,7 +231,7 @@ void pack_lighting(const SceneGraph& g, const std::vector<NodeId>& lights, vec4*
   s[0] = vec4(v3(ambient), g.param(kLightingId, "specular_exponent")[0]);
   s[1] = vec4(v3(background), float(lights.size()));
   for (size_t i = 0; i < lights.size(); ++i) {
-    vec4* l = s + kLightingSlots + kSlotsPerLight * i;
+    vec4* l = s + (kFirstLightSlot - kLightingSlot) + kSlotsPerLight * i;
     const NodeId id = lights[i];
     l[0] = vec4(v3(g.param(id, "position")), g.param(id, "intensity")[0]);
     l[1] = vec4(v3(g.param(id, "color")), g.param(id, "shadow")[0]);
@@ -225,10 +282,22 @@ struct Flattener {
       }
       case NodeCategory::kOperator: {
         const uint32_t slot = allocate(n);
-        for (NodeId c : n.children) emit(c);
-        if (n.kind == NodeKind::kDilate || n.kind == NodeKind::kShell) {
+        if (n.kind != NodeKind::kBlend)
+          for (NodeId c : n.children) emit(c);
+        if (is_effect(n.kind)) {
           fold(OpCode::kUnion, n.children.size());
-          code.push_back({n.kind == NodeKind::kDilate ? OpCode::kDilate : OpCode::kShell, slot, 0});
+          code.push_back({effect_op(n.kind), slot, 0});
+        } else if (n.kind == NodeKind::kBlend) {
+          // The children's code ranges let pack_parameters evaluate them at the centre
+          // for the blend's Lipschitz factor.
+          BlendProbe probe{id, {}};
+          for (size_t i = 0; i < 2; ++i) {
+            probe.ranges[i][0] = uint32_t(code.size());
+            emit(n.children[i]);
+            probe.ranges[i][1] = uint32_t(code.size());
+          }
+          flat.blends.push_back(probe);
+          fold(OpCode::kBlend, 2, slot);
         } else {
           fold(fold_op(n.kind), n.children.size(), slot);
         }
@@ -247,14 +316,73 @@ struct Flattener {
   }
 };
 
+// The distance of one of a blend's children at the blend's centre: its code range run as
+// a program of its own over the packed parameters.
+float probe_child(const FlatScene& flat, const uint32_t range[2], glm::vec3 point) {
+  sdf::Program sub;
+  sub.code.assign(flat.program.code.begin() + long(range[0]), flat.program.code.begin() + long(range[1]));
+  sub.params = flat.program.params;
+  if (!sdf::compute_stack_depths(sub)) {
+    std::fprintf(stderr, "dfm::scene::probe_child(): a blend child's code is not self-contained\n");
+    std::abort();
+  }
+  return sdf::evaluate_distance(sub, point).distance;
+}
+
+// §4.2.2: the Lipschitz factor of the field below `id`, so that the renderer's step
+// d / L never passes a surface. Children of a transform or operator are combined by
+// their largest factor (a union is as steep as its steepest part); the node's own
+// factor multiplies it (a domain map) or adds to it (a displacement).
+float node_lipschitz(const SceneGraph& g, const FlatScene& flat, NodeId id) {
+  const Node& n = g.node(id);
+  const KindSpec& k = kind_spec(n.kind);
+  if (k.category == NodeCategory::kPrimitive) return k.lipschitz;
+  std::vector<float> child(n.children.size());
+  float largest = 1.0f;
+  for (size_t i = 0; i < n.children.size(); ++i) {
+    child[i] = node_lipschitz(g, flat, n.children[i]);
+    largest = std::max(largest, child[i]);
+  }
+  auto p = [&](const char* name) { return g.param(id, name)[0]; };
+  switch (n.kind) {
+    case NodeKind::kDistanceField:
+      return largest;
+    case NodeKind::kTwist: case NodeKind::kBend:
+      return twist_lipschitz(p("rate"), p("radius")) * largest;
+    case NodeKind::kHyperize:
+      return hyperize_lipschitz(p("exponent")) * largest;
+    case NodeKind::kDisplace:
+      return largest + std::fabs(p("amplitude")) * fbm_gradient_bound(p("frequency"), int(p("octaves")));
+    case NodeKind::kMorph: {
+      // A convex combination: at most the weighted mean of the children's factors.
+      const vec4 w = morph_weights(v3(g.param(id, "weights")), n.children.size());
+      float sum = 0.0f;
+      for (size_t i = 0; i < child.size(); ++i) sum += w[int(i)] * child[i];
+      return std::max(1.0f, sum);
+    }
+    case NodeKind::kBlend: {
+      const auto probe = std::find_if(flat.blends.begin(), flat.blends.end(),
+                                      [&](const BlendProbe& b) { return b.node == id; });
+      assert(probe != flat.blends.end() && "node_lipschitz(): blend without a probe");
+      const vec3 center = v3(g.param(id, "center"));
+      const float gap = std::fabs(probe_child(flat, probe->ranges[0], center) -
+                                  probe_child(flat, probe->ranges[1], center));
+      return blend_lipschitz(child[0], child[1], gap, p("radius"));
+    }
+    default:
+      return k.lipschitz * largest;
+  }
+}
+
 }  // namespace
+
+float scene_lipschitz(const FlatScene& flat) { return flat.program.params.at(kMarchSlot).x; }
 
 NodeId pick_target(const SceneGraph& scene, NodeId leaf_node) {
   NodeId target = leaf_node;
   for (const Node* n = scene.find(scene.node(leaf_node).parent); n && n->id != kDistanceFieldId;
        n = scene.find(n->parent))
-    if (kind_spec(n->kind).category == NodeCategory::kOperator && n->kind != NodeKind::kDilate &&
-        n->kind != NodeKind::kShell)
+    if (kind_spec(n->kind).category == NodeCategory::kOperator && !is_effect(n->kind))
       target = n->id;
   return target;
 }
@@ -280,6 +408,9 @@ void pack_parameters(const SceneGraph& scene, FlatScene& flat) {
   vec4* s = flat.program.params.data();
   pack_lighting(scene, flat.lights, s);
   for (const NodeSlots& ns : flat.slots) pack_node(scene, scene.node(ns.node), s + ns.first);
+  // Last: the blend probes read the packed parameters.
+  const float lipschitz = node_lipschitz(scene, flat, kDistanceFieldId);
+  s[kMarchSlot] = vec4(lipschitz, 1.0f / lipschitz, 0.0f, 0.0f);
 }
 
 }  // namespace dfm::scene

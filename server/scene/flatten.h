@@ -4,7 +4,9 @@
 // Layout of the parameter buffer (vec4 slots):
 //   [0, 2)                      Lighting: (ambient.rgb, specular exponent),
 //                               (background.rgb, light count)
-//   [2, 2 + 3 * lights)         per point light: (position, intensity),
+//   2                           marching: (L, 1 / L, 0, 0) with L the Lipschitz factor of
+//                               the distance field (§4.2.2), a parameter like any other
+//   [3, 3 + 3 * lights)         per point light: (position, intensity),
 //                               (colour, shadow mode), (penumbra k, 0, 0, 0)
 //   then the distance field's nodes in depth-first order, each with the slots its
 //   kind packs (flatten.cpp). Slots depend only on the topology, so a parameter edit
@@ -21,7 +23,8 @@ namespace dfm::scene {
 
 constexpr uint32_t kLightingSlot = 0;
 constexpr uint32_t kLightingSlots = 2;
-constexpr uint32_t kFirstLightSlot = kLightingSlot + kLightingSlots;
+constexpr uint32_t kMarchSlot = kLightingSlot + kLightingSlots;
+constexpr uint32_t kFirstLightSlot = kMarchSlot + 1;
 constexpr uint32_t kSlotsPerLight = 3;
 
 struct LeafInfo {
@@ -35,11 +38,19 @@ struct NodeSlots {
   uint32_t count;  // number of slots (0 for nodes without parameters)
 };
 
+// The code of a blend's two children (half-open instruction ranges), evaluated at its
+// centre when parameters are packed: its Lipschitz factor depends on their difference.
+struct BlendProbe {
+  NodeId node;
+  uint32_t ranges[2][2];
+};
+
 struct FlatScene {
   sdf::Program program;           // instruction stream, packed parameters, leaf pick ids
   std::vector<LeafInfo> leaves;   // by leaf index (the hit's second component)
   std::vector<NodeId> lights;     // in order; light i uses kFirstLightSlot + 3 i
   std::vector<NodeSlots> slots;   // every node with parameters, in slot order
+  std::vector<BlendProbe> blends; // every blend node, in code order
   uint64_t topology_revision = 0; // of the graph this was flattened from
 };
 
@@ -50,9 +61,15 @@ FlatScene flatten_scene(const SceneGraph& scene);
 // come from a graph with the same topology revision (asserted).
 void pack_parameters(const SceneGraph& scene, FlatScene& flat);
 
+// The Lipschitz factor L of the flattened distance field (§4.2.2): every node's factor
+// for its current parameters, composed along paths (catalogue.h), the largest over the
+// tree. The shader divides each sphere-tracing step by it. Packed into kMarchSlot.
+float scene_lipschitz(const FlatScene& flat);
+
 // The object a click on `leaf_node` selects: the outermost Boolean above it (CSG results
 // are new objects, §5.4.2, and a union is a group that selects as one, §5.8), else the
-// primitive itself. Transforms and dilate/shell pass the pick through.
+// primitive itself. Transforms and the effects (dilate, shell, displace) pass the pick
+// through.
 NodeId pick_target(const SceneGraph& scene, NodeId leaf_node);
 
 }  // namespace dfm::scene

@@ -108,6 +108,11 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
         push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_ellipsoid(q, vec3(P[k])); });
         ++hd;
         break;
+      case OpCode::kHalfSpace:
+        push_leaf(h, p, n, leaf,
+                  [&](vec3 q) { return glsl::sd_half_space(q, P[k].x, P[k].y, P[k].z); });
+        ++hd;
+        break;
       case OpCode::kEmpty:
         for (size_t i = 0; i < n; ++i) h[i] = vec2(kEmptyDistance, -1.0f);
         ++hd;
@@ -122,6 +127,46 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
       case OpCode::kPushMirror:
         push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_mirror(q, vec3(P[k])); });
         break;
+      case OpCode::kPushTwist:
+        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_twist(q, P[k].x); });
+        break;
+      case OpCode::kPushBend:
+        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_bend(q, P[k].x); });
+        break;
+      case OpCode::kPushHyperize: {
+        const vec3 center = vec3(P[k]);
+        const float exponent = P[k].w, axis = P[k + 1].x;
+        push_point(s, pd, p, n,
+                   [&](vec3 q) { return glsl::tr_hyperize(q, center, axis, exponent); });
+        break;
+      }
+      case OpCode::kDisplace: {
+        // The point the displaced hits were computed at: the top of the point stack.
+        vec2* top = &s.hits[(hd - 1) * kBlock];
+        for (size_t i = 0; i < n; ++i) top[i] = glsl::op_displace(top[i], p[i], P[k].x, P[k].y, P[k].z);
+        break;
+      }
+      case OpCode::kMorph: {
+        hd -= ins.arg;
+        vec2* base = &s.hits[hd * kBlock];
+        const vec2* b = base + kBlock;
+        const vec2* c = ins.arg > 2 ? base + 2 * kBlock : nullptr;
+        const vec4 w = P[k];
+        for (size_t i = 0; i < n; ++i)
+          base[i] = glsl::op_morph(base[i], b[i], c ? c[i] : vec2(0.0f), w);
+        ++hd;
+        break;
+      }
+      case OpCode::kBlend: {
+        hd -= ins.arg;
+        vec2* base = &s.hits[hd * kBlock];
+        const vec2* b = base + kBlock;
+        const vec3 center = vec3(P[k]);
+        const float radius = P[k].w;
+        for (size_t i = 0; i < n; ++i) base[i] = glsl::op_blend(base[i], b[i], p[i], center, radius);
+        ++hd;
+        break;
+      }
       case OpCode::kDilate:
         modify_top(s, hd, n, [&](vec2 t) { return glsl::op_dilate(t, P[k].x); });
         break;
@@ -232,10 +277,13 @@ bool compute_stack_depths(Program& program) {
       if (ins.op == OpCode::kPopScale && hd < 1) return false;
       pushes.pop_back();
       --pd;
-    } else if (ins.op == OpCode::kDilate || ins.op == OpCode::kShell) {
+    } else if (is_modifier(ins.op)) {
       if (hd < 1) return false;
     } else {  // folds
       if (ins.arg < 1 || long(ins.arg) > hd) return false;
+      // Morph folds two or three operands (its weights), the blend exactly two (eq. 3.19).
+      if (ins.op == OpCode::kMorph && (ins.arg < 2 || ins.arg > 3)) return false;
+      if (ins.op == OpCode::kBlend && ins.arg != 2) return false;
       hd -= long(ins.arg) - 1;
     }
     max_pd = std::max(max_pd, pd);

@@ -29,6 +29,12 @@ using glm::sqrt;
 using glm::sign;
 using glm::floor;
 using glm::round;
+using glm::cos;
+using glm::sin;
+using glm::pow;
+// GLSL's unsigned integer (the noise hash in operators.glsl); arithmetic wraps modulo
+// 2^32 in both languages.
+using uint = unsigned int;
 
 // GLSL has no `inline`; internal linkage gives every translation unit its own copy
 // (which the optimizer inlines) without multiple-definition errors.

@@ -23,6 +23,7 @@ enum class OpCode : uint8_t {
   kRoundedBox,
   kHexPrism,
   kEllipsoid,
+  kHalfSpace,
   kEmpty,  // the empty field: distance kEmptyDistance, leaf -1 (background)
   // Point transforms: push a transformed copy of the current point.
   kPushRigid,        // slots [slot, slot+2]: inverse rigid rows
@@ -30,6 +31,9 @@ enum class OpCode : uint8_t {
   kPushRepeat,       // slot: (period, 0)
   kPushRepeatFinite, // slots: (period, 0), (count, 0)
   kPushMirror,       // slot: (axis flags, 0)
+  kPushTwist,        // slot: (rate, radius, 0, 0); eq. 3.20
+  kPushBend,         // slot: (rate, radius, 0, 0)
+  kPushHyperize,     // slots: (centre, exponent), (axis, 0, 0, 0)
   kPushAffine,       // slots [slot, slot+2]: inverse affine rows; closed by kPopScale
   // Closers: pop the point pushed by the matching kPush*.
   kPopPoint,  // after every push but kPushScale and kPushAffine
@@ -37,6 +41,7 @@ enum class OpCode : uint8_t {
   // Modifiers of the top hit.
   kDilate,  // slot.x: radius
   kShell,   // slot.x: thickness
+  kDisplace,  // slot: (amplitude, frequency, octaves, 0); reads the current point (§3.7.3)
   // Boolean folds over the top `arg` hits, left to right in child order; the smooth and
   // chamfered ones read their radius from slot.x.
   kUnion,
@@ -48,6 +53,9 @@ enum class OpCode : uint8_t {
   kChamferUnion,
   kChamferIntersection,
   kChamferDifference,
+  // Folds with operand-specific behaviour, whole rather than pairwise.
+  kMorph,  // 2 or 3 operands; slot: (normalized weights, index of the heaviest operand)
+  kBlend,  // 2 operands; slot: (centre, k); reads the current point (eq. 3.19)
 };
 
 constexpr bool is_leaf(OpCode op) { return op <= OpCode::kEmpty; }
@@ -55,12 +63,16 @@ constexpr bool is_push(OpCode op) { return op >= OpCode::kPushRigid && op <= OpC
 // Pushes closed by kPopScale (they change distances) rather than kPopPoint.
 constexpr bool is_scaling_push(OpCode op) { return op == OpCode::kPushScale || op == OpCode::kPushAffine; }
 constexpr bool is_fold(OpCode op) { return op >= OpCode::kUnion; }
+// Modifiers of the top hit (no operands of their own).
+constexpr bool is_modifier(OpCode op) {
+  return op == OpCode::kDilate || op == OpCode::kShell || op == OpCode::kDisplace;
+}
 
 // How many parameter slots an instruction reads, starting at its `slot`.
 constexpr uint32_t slots_read(OpCode op) {
   switch (op) {
     case OpCode::kPushRigid: case OpCode::kPushAffine: return 3;
-    case OpCode::kPushRepeatFinite: return 2;
+    case OpCode::kPushRepeatFinite: case OpCode::kPushHyperize: return 2;
     case OpCode::kEmpty: case OpCode::kPopPoint: case OpCode::kUnion:
     case OpCode::kIntersection: case OpCode::kDifference: return 0;
     default: return 1;

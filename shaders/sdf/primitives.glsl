@@ -97,3 +97,11 @@ float sd_hex_prism(vec3 p, float radius, float height) {
 float sd_ellipsoid(vec3 p, vec3 radii) {
   return (length(p / radii) - 1.0f) * min(radii.x, min(radii.y, radii.z));
 }
+
+// An axis-aligned half-space: the solid p[axis] <= offset, or p[axis] >= offset when
+// `flip` is set. Exact. The plane node (eq. 3.2) is the same solid with any normal; this
+// form is for cuts in CSG, where the axis is an enumeration and no normal can be zero.
+float sd_half_space(vec3 p, float axis, float offset, float flip) {
+  float c = axis < 0.5f ? p.x : (axis < 1.5f ? p.y : p.z);
+  return (flip > 0.5f) ? offset - c : c - offset;
+}

@@ -43,3 +43,52 @@ vec3 tr_mirror(vec3 p, vec3 axes) {
   return vec3(axes.x > 0.5f ? abs(p.x) : p.x, axes.y > 0.5f ? abs(p.y) : p.y,
               axes.z > 0.5f ? abs(p.z) : p.z);
 }
+
+// eq. 3.20 twist about the y axis: x and z rotate by a(y) = rate * y. Distances are not
+// preserved: the domain map stretches by at most 1 + |rate| * r at distance r from the
+// axis, so the flattener divides steps by 1 + |rate| * radius for a child that lies
+// within `radius` of the axis (scene/flatten.cpp, §4.2.2).
+vec3 tr_twist(vec3 p, float rate) {
+  float a = rate * p.y;
+  float c = cos(a);
+  float s = sin(a);
+  return vec3(c * p.x - s * p.z, p.y, s * p.x + c * p.z);
+}
+
+// Bend: the twist's sibling in the x-y plane, which rotates by a(x) = rate * x about the
+// z axis, so a bar along x curls up (rate > 0) or down. The same step bound as the
+// twist, 1 + |rate| * radius, for a child within `radius` of the z axis.
+vec3 tr_bend(vec3 p, float rate) {
+  float a = rate * p.x;
+  float c = cos(a);
+  float s = sin(a);
+  return vec3(c * p.x - s * p.y, s * p.x + c * p.y, p.z);
+}
+
+// The L^n norm of a vector (any n >= 1), scaled by its largest component so that
+// |x|^n cannot overflow for large n.
+float lp_norm(vec3 v, float n) {
+  vec3 a = abs(v);
+  float m = max(a.x, max(a.y, a.z));
+  if (m <= 0.0f) return 0.0f;
+  vec3 q = a / m;
+  return m * pow(pow(q.x, n) + pow(q.y, n) + pow(q.z, n), 1.0f / n);
+}
+
+// Hyperize (§5.8, the cup's handle): "squaring the domain of the ground plane". In the
+// plane through `center` perpendicular to `axis` (0 x, 1 y, 2 z; 1 is the ground plane),
+// the point keeps its direction from the centre but its Euclidean radius is replaced by
+// its L^n radius. A child that is round about the axis (a torus, a cylinder) turns into
+// a rounded square: n = 2 changes nothing, n = 4 is a squircle, large n a square; n < 2
+// gives a rounded diamond. The map's Lipschitz factor depends on n only
+// (scene/flatten.cpp, hyperize_lipschitz).
+vec3 tr_hyperize(vec3 p, vec3 center, float axis, float exponent) {
+  vec3 q = p - center;
+  vec3 e = vec3(axis < 0.5f ? 1.0f : 0.0f, (axis > 0.5f && axis < 1.5f) ? 1.0f : 0.0f,
+                axis > 1.5f ? 1.0f : 0.0f);
+  vec3 along = dot(q, e) * e;
+  vec3 plane = q - along;
+  float r2 = length(plane);
+  float s = r2 > 0.0f ? lp_norm(plane, exponent) / r2 : 1.0f;
+  return center + along + plane * s;
+}

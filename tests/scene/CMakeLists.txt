@@ -7,3 +7,4 @@ dfm_add_test(scene_serialization_test SOURCES serialization_test.cpp
 dfm_add_test(scene_flatten_test SOURCES flatten_test.cpp LIBS dfm_scene LABELS pure)
 dfm_add_test(scene_graph_fuzz_test SOURCES graph_fuzz_test.cpp LIBS dfm_scene LABELS pure)
 dfm_add_test(scene_history_test SOURCES history_test.cpp LIBS dfm_scene LABELS pure)
+dfm_add_test(scene_manipulator_test SOURCES manipulator_test.cpp LIBS dfm_scene LABELS pure)
