@@ -15,7 +15,7 @@ from dfm.errors import Unavailable, from_rpc_error
 from dfm.events import SceneEvent
 from dfm.scene import Node, Scene, scene_class
 from dfm.viewer import (Frame, Viewer, _enum, _LAYOUTS, _pixel, encoding_value,
-                        quality_proto)
+                        overlays_proto, quality_proto)
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 
@@ -105,6 +105,7 @@ class Client:
             raise
         self.scene: Scene = scene_class(self._catalogue.values())(self)
         self._closed = False
+        self._pending = set()  # fire-and-forget calls in flight (_call_async)
 
     # -- plumbing --
     def _timeout(self, timeout):
@@ -128,10 +129,13 @@ class Client:
         if getattr(self, "_closed", False):
             return
         try:
-            getattr(self._stub, method).future(request, timeout=self.timeout,
-                                               metadata=self._metadata)
+            future = getattr(self._stub, method).future(request, timeout=self.timeout,
+                                                        metadata=self._metadata)
         except (grpc.RpcError, ValueError):
-            pass  # the channel is closing
+            return  # the channel is closing
+        # gRPC cancels a call whose future is garbage-collected: keep it until it is done.
+        self._pending.add(future)
+        future.add_done_callback(self._pending.discard)
 
     def _stream_call(self, method: str, request):
         self._check_open()
@@ -302,11 +306,13 @@ class Client:
     # -- viewers and events --
     def open_viewer(self, width: int = 640, height: int = 480, layout: str = "single",
                     name: str = "python", cameras=None, quality: Optional[dict] = None,
-                    camera: Optional[Camera] = None) -> Viewer:
+                    camera: Optional[Camera] = None, overlays=True) -> Viewer:
         """Opens a viewer (its own cameras, size, layout, mode and selection).
 
         ``cameras`` None: Main Perspective, Front, Left, Top; ``camera`` a single camera;
-        ``quality`` a dict of ViewerQuality fields (e.g. ``{"encoding": "png"}``).
+        ``quality`` a dict of ViewerQuality fields (e.g. ``{"encoding": "png"}``);
+        ``overlays`` True (grid, axes and manipulators drawn), False (none: frames equal
+        :meth:`render`), or a dict such as ``{"grid": False}``.
         """
         request = pb.OpenViewerRequest(width=_size(width, "width"),
                                        height=_size(height, "height"), client_name=str(name),
@@ -318,6 +324,7 @@ class Client:
         q = quality_proto(quality)
         if q is not None:
             request.quality.CopyFrom(q)
+        request.overlays.CopyFrom(overlays_proto(overlays))
         return Viewer(self, self._call("OpenViewer", request))
 
     def events(self, timeout: Optional[float] = None) -> Stream[SceneEvent]:

@@ -212,15 +212,16 @@ class Viewer:
                cameras: Optional[Sequence[Camera]] = None,
                size: Optional[Sequence[int]] = None, layout: Optional[str] = None,
                mode: Optional[str] = None, selected=_UNSET, interacting: bool = False,
-               quality: Optional[dict] = None) -> ViewerState:
+               quality: Optional[dict] = None, overlays=None) -> ViewerState:
         """Changes some of the viewer's state; what is not given stays (all or nothing).
 
         ``camera`` replaces the first camera (keeping the others), ``cameras`` all of
         them; ``size`` is (width, height); ``layout`` "single", "dual" or "quad"; ``mode``
         "camera", "select", "translate", "rotate" or "scale"; ``selected`` a Node, an id
         or None (nothing); ``interacting=True`` marks the change as part of a drag
-        (reduced frames follow); ``quality`` a dict of ViewerQuality fields. Returns the
-        new :class:`ViewerState`.
+        (reduced frames follow); ``quality`` a dict of ViewerQuality fields; ``overlays``
+        True, False or a dict such as ``{"grid": False}`` (see :meth:`Client.open_viewer`).
+        Returns the new :class:`ViewerState`.
         """
         request = pb.UpdateViewerRequest(viewer_id=self.id, interacting=bool(interacting))
         if camera is not None and cameras is not None:
@@ -237,6 +238,9 @@ class Viewer:
                 raise ValueError(f"size must be positive, got {tuple(size)}")
             request.set_size = True
             request.width, request.height = width, height
+        if overlays is not None:
+            request.set_overlays = True
+            request.overlays.CopyFrom(overlays_proto(overlays))
         if layout is not None:
             request.set_layout = True
             request.layout = _enum(layout, _LAYOUTS, "layout", "layout_")
@@ -316,3 +320,20 @@ def _pixel(v, what: str) -> int:
     if v < 0:
         raise ValueError(f"pixel {what} must be >= 0, got {v}")
     return v
+
+
+def overlays_proto(overlays) -> "pb.ViewerOverlays":
+    """ViewerOverlays from True (all shown), False (none) or a dict with any of the keys
+    "grid", "axes", "manipulators" (True: shown; missing keys are shown)."""
+    if overlays is True or overlays is False:
+        shown = {"grid": overlays, "axes": overlays, "manipulators": overlays}
+    elif isinstance(overlays, dict):
+        unknown = set(overlays) - {"grid", "axes", "manipulators"}
+        if unknown:
+            raise ValueError(f"unknown overlays {sorted(unknown)}; "
+                             "known: grid, axes, manipulators")
+        shown = {k: bool(overlays.get(k, True)) for k in ("grid", "axes", "manipulators")}
+    else:
+        raise TypeError(f"overlays must be True, False or a dict, got {overlays!r}")
+    return pb.ViewerOverlays(hide_grid=not shown["grid"], hide_axes=not shown["axes"],
+                             hide_manipulators=not shown["manipulators"])

@@ -412,6 +412,9 @@ ModelerService::Unary* ModelerService::OpenViewer(Ctx* ctx, const v1::OpenViewer
     if (!q.ok()) return finish(ctx, to_grpc(q.status()));
     s.quality = q.value();
   }
+  s.hide_grid = req->overlays().hide_grid();
+  s.hide_axes = req->overlays().hide_axes();
+  s.hide_manipulators = req->overlays().hide_manipulators();
   if (Status st = check_viewer(s); !st.ok()) return finish(ctx, to_grpc(st));
   to_proto(viewers_.open(std::move(s)), out);
   return finish(ctx, grpc::Status::OK);

@@ -1,5 +1,6 @@
 """client.scene: adding nodes by kind, operators, finding, editing, manipulators."""
 
+import os
 import math
 
 import numpy as np
@@ -81,9 +82,13 @@ def test_parameter_edits_never_recompile(client):
 # -- primitives ---------------------------------------------------------------------------
 
 def primitive_kinds():
-    # The catalogue of this source tree; the server's is checked against it below.
-    return ["sphere", "plane", "box", "cylinder", "cone", "torus", "capsule", "rounded_box",
-            "hex_prism", "ellipsoid"]
+    # The catalogue of this source tree (node_kinds.def: primitives are numbered 10-39);
+    # the server's is checked against it below.
+    import re
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "server", "scene", "node_kinds.def")
+    with open(path) as f:
+        kinds = re.findall(r'^DFM_NODE_KIND\(\w+, (\d+), "(\w+)"\)', f.read(), re.M)
+    return [name for number, name in kinds if 10 <= int(number) < 40]
 
 
 @pytest.mark.parametrize("kind", primitive_kinds())

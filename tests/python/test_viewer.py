@@ -46,7 +46,8 @@ def test_default_viewer_has_four_cameras(client):
 
 
 def test_frames_follow_edits(client):
-    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+    # Without overlays: from this camera the grid's lines run through the image centre.
+    with client.open_viewer(W, H, camera=CAMERA, overlays=False) as viewer:
         frames = viewer.frames(timeout=30)
         first = frames.get(30)
         assert isinstance(first, dfm.Frame)
@@ -99,7 +100,8 @@ def test_frame_png_repr_and_save(client, tmp_path):
 @pytest.mark.parametrize("encoding,magic", [("png", b"\x89PNG"), ("raw", None)])
 def test_frame_encodings(client, encoding, magic):
     client.scene.sphere()
-    with client.open_viewer(W, H, camera=CAMERA, quality={"encoding": encoding}) as viewer:
+    with client.open_viewer(W, H, camera=CAMERA, quality={"encoding": encoding},
+                            overlays=False) as viewer:
         frame = viewer.frames().get(30)
         assert frame.encoding == {"png": "PNG", "raw": "RAW_RGB"}[encoding]
         if magic:
@@ -219,3 +221,25 @@ def test_breaking_out_of_frames_ends_the_stream(client):
             time.sleep(0.05)
         assert client.info()["frame_stream_count"] == 0
         assert viewer.state().viewer_id == viewer.id  # the viewer stays open
+
+
+def test_overlays_are_drawn_and_can_be_hidden(client):
+    """The server draws the grid, the axes inset and the manipulator into frames."""
+    sphere = client.scene.sphere(radius=0.8)
+    camera = dfm.Camera(eye=(0, 3, 6), target=(0, 0, 0), fov_y=45)
+    with client.open_viewer(W, H, camera=camera, quality={"encoding": "png"}) as viewer:
+        plain = client.render(W, H, camera).astype(int)
+        frames = viewer.frames(timeout=30)
+        with_overlays = frames.get(30).image.astype(int)
+        assert np.abs(with_overlays - plain).max() > 40  # grid and axes are there
+        viewer.update(overlays=False)
+        hidden = frame_where(frames, lambda f: f.state_revision == viewer.state().state_revision)
+        assert np.abs(hidden.image.astype(int) - plain).max() <= 1
+        viewer.update(overlays={"grid": False, "axes": False}, mode="translate", selected=sphere)
+        handle = frame_where(frames, lambda f: f.state_revision == viewer.state().state_revision)
+        # The x arrow is red, drawn on top of the sphere and the ground.
+        red = (handle.image[..., 0] > 180) & (handle.image[..., 1] < 90) & (handle.image[..., 2] < 90)
+        assert red.sum() > 20
+        frames.cancel()
+    with pytest.raises(ValueError):
+        client.open_viewer(W, H, overlays={"grids": False})

@@ -14,6 +14,8 @@
 
 #include "render/image_io.h"
 #include "rpc/server_process.h"
+#include "scene/demo_scene.h"
+#include "scene/manipulator.h"
 #include "rpc_test_util.h"
 
 namespace dfm::rpc {
@@ -340,6 +342,123 @@ TEST_F(ServerTest, PickInQuadLayout) {
   v1::ViewerState state;
   ASSERT_TRUE(a_->GetViewer(&ctx, req, &state).ok());
   EXPECT_EQ(state.selected(), kBall);  // select = true made it the selection
+}
+
+glm::vec2 project_px(const scene::Camera& camera, glm::vec3 p, int width, int height) {
+  const glm::vec4 clip = scene::projection_matrix(camera, float(width) / float(height)) *
+                         scene::view_matrix(camera) * glm::vec4(p, 1.0f);
+  const glm::vec2 ndc = glm::vec2(clip) / clip.w;
+  return {(ndc.x * 0.5f + 0.5f) * float(width) - 0.5f, (0.5f - ndc.y * 0.5f) * float(height) - 0.5f};
+}
+
+v1::ManipulateResponse manipulate(Stub& stub, uint32_t viewer, v1::ManipulateRequest::Phase phase,
+                                  glm::vec2 px, v1::ManipulatorHandle handle = v1::HANDLE_NONE) {
+  grpc::ClientContext ctx;
+  v1::ManipulateRequest req;
+  req.set_viewer_id(viewer);
+  req.set_phase(phase);
+  req.set_x(px.x);
+  req.set_y(px.y);
+  req.set_handle(handle);
+  v1::ManipulateResponse r;
+  const grpc::Status st = stub.Manipulate(&ctx, req, &r);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return r;
+}
+
+void update(Stub& stub, v1::UpdateViewerRequest req) {
+  grpc::ClientContext ctx;
+  v1::ViewerState s;
+  const grpc::Status st = stub.UpdateViewer(&ctx, req, &s);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+}
+
+// §5.7 through the server: grabbing the x arrow and dragging it one unit along its screen
+// line moves the node by one unit along x, as one undo step; a click off the handles is
+// not a drag.
+TEST_F(ServerTest, TranslateDragMovesAlongTheArrow) {
+  constexpr int W = 320, H = 240;
+  const v1::ViewerState v = open_viewer(*a_, W, H);
+  v1::UpdateViewerRequest up;
+  up.set_viewer_id(v.viewer_id());
+  up.set_set_mode(true);
+  up.set_mode(v1::MODE_TRANSLATE);
+  up.set_set_selected(true);
+  up.set_selected(kBall);
+  update(*a_, up);
+  const std::string before = save(*a_);
+  const scene::Camera cam = scene::demo_camera();  // the viewer's Main Perspective
+  const glm::vec3 center(-1.5f, 0.8f, 0.0f);
+  const float size = scene::manipulator_size(cam, center, H);
+  const glm::vec2 grab = project_px(cam, center + glm::vec3(0.6f * size, 0, 0), W, H);
+  EXPECT_EQ(manipulate(*a_, v.viewer_id(), v1::ManipulateRequest::HOVER, grab).handle(),
+            v1::HANDLE_TRANSLATE_X);
+  EXPECT_EQ(manipulate(*a_, v.viewer_id(), v1::ManipulateRequest::BEGIN, {5, 5}).handle(),
+            v1::HANDLE_NONE);  // the sky: a pick, not a drag
+  const v1::ManipulateResponse begun = manipulate(*a_, v.viewer_id(), v1::ManipulateRequest::BEGIN, grab);
+  ASSERT_EQ(begun.handle(), v1::HANDLE_TRANSLATE_X);
+  EXPECT_EQ(begun.node_id(), kMove);  // the transform above the ball, no new one
+  EXPECT_NEAR(begun.center().x(), -1.5f, 1e-4f);
+  v1::ManipulateResponse dragged;
+  for (int i = 1; i <= 10; ++i) {
+    const glm::vec2 px = project_px(cam, center + glm::vec3(0.6f * size + 0.1f * float(i), 0, 0), W, H);
+    dragged = manipulate(*a_, v.viewer_id(), v1::ManipulateRequest::DRAG, px);
+  }
+  EXPECT_NEAR(dragged.translation().x(), -0.5f, 0.03f);  // moved by one unit along x
+  EXPECT_NEAR(dragged.translation().y(), 0.8f, 1e-5f);
+  EXPECT_NEAR(dragged.translation().z(), 0.0f, 1e-5f);
+  manipulate(*a_, v.viewer_id(), v1::ManipulateRequest::END, grab);
+  grpc::ClientContext ctx;
+  v1::UndoResponse r;
+  ASSERT_TRUE(b_->Undo(&ctx, v1::UndoRequest(), &r).ok());
+  EXPECT_EQ(r.label(), "Translate Ball");
+  EXPECT_EQ(save(*a_), before);  // ten drag steps, one undo
+}
+
+// Scaling an object that has no scale node inserts one (inside the drag's undo step); the
+// uniform handle scales by the ratio of screen distances from the centre.
+TEST_F(ServerTest, UniformScaleDragInsertsAScaleNode) {
+  constexpr int W = 320, H = 240;
+  grpc::ClientContext ctx;
+  v1::AddNodeRequest add;
+  add.set_kind_name("box");
+  add.set_index(-1);
+  v1::AddNodeResponse box;
+  ASSERT_TRUE(a_->AddNode(&ctx, add, &box).ok());
+  const std::string before = save(*a_);
+  const v1::ViewerState v = open_viewer(*a_, W, H);
+  v1::UpdateViewerRequest up;
+  up.set_viewer_id(v.viewer_id());
+  up.set_set_mode(true);
+  up.set_mode(v1::MODE_SCALE);
+  up.set_set_selected(true);
+  up.set_selected(box.id());
+  update(*a_, up);
+  const scene::Camera cam = scene::demo_camera();
+  const glm::vec2 c = project_px(cam, glm::vec3(0.0f), W, H);
+  const glm::vec2 grab = c + glm::vec2(20, 0);
+  const v1::ManipulateResponse begun =
+      manipulate(*a_, v.viewer_id(), v1::ManipulateRequest::BEGIN, grab, v1::HANDLE_SCALE_UNIFORM);
+  ASSERT_EQ(begun.handle(), v1::HANDLE_SCALE_UNIFORM);
+  EXPECT_NE(begun.node_id(), box.id());
+  const v1::ManipulateResponse dragged =
+      manipulate(*a_, v.viewer_id(), v1::ManipulateRequest::DRAG, c + glm::vec2(50, 0));
+  EXPECT_NEAR(dragged.factor(), 2.5f, 0.1f);
+  EXPECT_NEAR(dragged.scale().x(), 2.5f, 0.1f);
+  EXPECT_NEAR(dragged.scale().y(), dragged.scale().x(), 1e-5f);
+  manipulate(*a_, v.viewer_id(), v1::ManipulateRequest::END, c);
+  {
+    grpc::ClientContext g;
+    v1::GetNodeRequest req;
+    req.set_id(box.id());
+    v1::Node n;
+    ASSERT_TRUE(a_->GetNode(&g, req, &n).ok());
+    EXPECT_EQ(n.parent(), begun.node_id());  // the box now sits in the new scale node
+  }
+  grpc::ClientContext u;
+  v1::UndoResponse r;
+  ASSERT_TRUE(a_->Undo(&u, v1::UndoRequest(), &r).ok());
+  EXPECT_EQ(without_next_id(save(*a_)), without_next_id(before));  // insertion and drag, one step
 }
 
 // Bad input gets a clear error and changes nothing.
