@@ -291,6 +291,60 @@ class Viewer:
         return self._client._pick(pb.PickRequest(viewer_id=self.id, x=_pixel(x, "x"),
                                                  y=_pixel(y, "y"), select=bool(select)))
 
+    # -- manipulators (§5.7): the server does the math, as for dfm-gui --
+    def manipulate(self, phase: str, x: float, y: float, handle: Optional[str] = None) -> dict:
+        """One manipulator command (Manipulate in dfm.proto) at pixel (x, y) of the
+        viewer's full-size frame. ``phase``: "hover", "begin", "drag", "end" or "cancel";
+        ``handle`` (begin only) e.g. "translate_x", "rotate_y", "scale_uniform"; None
+        grabs the handle under the cursor. Acts on the selection in the viewer's mode.
+
+        Returns a dict: ``handle`` (name, or None when there is none under the cursor),
+        ``node`` (the transform or scale node being edited), ``translation``, ``rotation``
+        (x, y, z, w), ``scale``, ``angle_degrees``, ``factor``, ``center``, ``revision``.
+        """
+        phases = {"hover": pb.ManipulateRequest.HOVER, "begin": pb.ManipulateRequest.BEGIN,
+                  "drag": pb.ManipulateRequest.DRAG, "end": pb.ManipulateRequest.END,
+                  "cancel": pb.ManipulateRequest.CANCEL}
+        if phase not in phases:
+            raise ValueError(f"unknown phase {phase!r}; known: {', '.join(phases)}")
+        handle_value = pb.HANDLE_NONE
+        if handle is not None:
+            try:
+                handle_value = pb.ManipulatorHandle.Value("HANDLE_" + str(handle).upper())
+            except ValueError:
+                raise ValueError(f"unknown handle {handle!r}") from None
+        r = self._client._call("Manipulate", pb.ManipulateRequest(
+            viewer_id=self.id, phase=phases[phase], x=float(x), y=float(y), handle=handle_value))
+        v3 = lambda v: (v.x, v.y, v.z)  # noqa: E731
+        name = pb.ManipulatorHandle.Name(r.handle)[len("HANDLE_"):].lower()
+        return {"handle": None if r.handle == pb.HANDLE_NONE else name,
+                "node": self._client.scene.node(r.node_id) if r.node_id else None,
+                "translation": v3(r.translation), "rotation": tuple(r.rotation),
+                "scale": v3(r.scale), "angle_degrees": r.angle_degrees, "factor": r.factor,
+                "center": v3(r.center), "revision": r.revision}
+
+    def drag(self, start: Sequence[float], end: Sequence[float], steps: int = 10,
+             handle: Optional[str] = None) -> Optional[dict]:
+        """A whole manipulator drag from pixel ``start`` to ``end`` in ``steps`` moves:
+        begin, drags, end (one undo step). None when no handle was grabbed at ``start``."""
+        begun = self.manipulate("begin", start[0], start[1], handle)
+        if begun["handle"] is None:
+            return None
+        result = begun
+        for i in range(1, max(int(steps), 1) + 1):
+            t = i / max(int(steps), 1)
+            result = self.manipulate("drag", start[0] + (end[0] - start[0]) * t,
+                                     start[1] + (end[1] - start[1]) * t)
+        self.manipulate("end", end[0], end[1])
+        return result
+
+    def frame_selection(self, camera_index: int = 0) -> ViewerState:
+        """Points camera ``camera_index`` at the selected object so it shows whole (F in
+        dfm-gui). FailedPrecondition when nothing is selected."""
+        return ViewerState(self._client, self._client._call(
+            "FrameSelection", pb.FrameSelectionRequest(viewer_id=self.id,
+                                                       camera_index=int(camera_index))))
+
     def close(self) -> None:
         """Closes the viewer on the server and ends its frame streams. Idempotent."""
         if self.closed:

@@ -243,3 +243,35 @@ def test_overlays_are_drawn_and_can_be_hidden(client):
         frames.cancel()
     with pytest.raises(ValueError):
         client.open_viewer(W, H, overlays={"grids": False})
+
+
+def test_manipulator_drag_from_a_script(client):
+    """The same manipulators as dfm-gui, driven by pixels: grab the x arrow of a sphere
+    at the origin and drag it right; the inserted transform moves along +x only, and the
+    whole drag is one undo step."""
+    sphere = client.scene.sphere(radius=0.5)
+    camera = dfm.Camera(eye=(0, 1.5, 8), target=(0, 0, 0), fov_y=45)
+    with client.open_viewer(W, H, camera=camera, overlays={"grid": False}) as viewer:
+        viewer.update(mode="translate", selected=sphere)
+        # The x arrow starts at the centre of the image and points right: find it.
+        row = [viewer.manipulate("hover", x, H / 2 + 1)["handle"] for x in range(W // 2, W)]
+        assert "translate_x" in row
+        grab_x = W // 2 + row.index("translate_x") + 3
+        assert viewer.manipulate("begin", 2, 2)["handle"] is None  # the sky: no handle
+        result = viewer.drag((grab_x, H / 2 + 1), (grab_x + 20, H / 2 + 1), steps=4)
+        assert result is not None and result["handle"] == "translate_x"
+        tx, ty, tz = result["translation"]
+        assert tx > 0.2 and abs(ty) < 1e-4 and abs(tz) < 1e-4
+        assert result["node"].kind == "rigid_transform"
+        assert sphere.parent == result["node"]
+        assert client.undo().startswith("Translate")
+        assert sphere.parent == client.scene.distance_field  # insertion undone with the drag
+        with pytest.raises(ValueError):
+            viewer.manipulate("twist", 0, 0)
+        viewer.update(selected=None)
+        with pytest.raises(dfm.FailedPrecondition):
+            viewer.frame_selection()
+        viewer.update(selected=sphere)
+        state = viewer.frame_selection()
+        target = state.message.cameras[0].target
+        assert abs(target.x) < 1e-4 and abs(target.y) < 1e-4 and abs(target.z) < 1e-4
