@@ -326,24 +326,26 @@ ModelerService::Unary* ModelerService::SetRenderSettings(Ctx* ctx,
       ctx, host_.set_render_settings(from_proto(req->settings()), from_proto(req->origin())), out);
 }
 
-ModelerService::Unary* ModelerService::Undo(Ctx* ctx, const v1::UndoRequest* req,
-                                            v1::UndoResponse* out) {
-  DFM_REQUIRE_TOKEN(ctx);
-  Result<UndoResult> r = host_.undo(from_proto(req->origin()));
+namespace {
+grpc::ServerUnaryReactor* finish_undo(grpc::CallbackServerContext* ctx,
+                                      const Result<UndoResult>& r, v1::UndoResponse* out) {
   if (!r.ok()) return finish(ctx, to_grpc(r.status()));
   out->set_revision(r.value().revision);
   out->set_label(r.value().label);
   return finish(ctx, grpc::Status::OK);
 }
+}  // namespace
+
+ModelerService::Unary* ModelerService::Undo(Ctx* ctx, const v1::UndoRequest* req,
+                                            v1::UndoResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  return finish_undo(ctx, host_.undo(from_proto(req->origin())), out);
+}
 
 ModelerService::Unary* ModelerService::Redo(Ctx* ctx, const v1::RedoRequest* req,
                                             v1::UndoResponse* out) {
   DFM_REQUIRE_TOKEN(ctx);
-  Result<UndoResult> r = host_.redo(from_proto(req->origin()));
-  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
-  out->set_revision(r.value().revision);
-  out->set_label(r.value().label);
-  return finish(ctx, grpc::Status::OK);
+  return finish_undo(ctx, host_.redo(from_proto(req->origin())), out);
 }
 
 ModelerService::Unary* ModelerService::BeginGroup(Ctx* ctx, const v1::BeginGroupRequest* req,

@@ -221,39 +221,23 @@ Result<uint64_t> SceneHost::set_render_settings(const scene::ParamList& settings
   return finish_edit(std::move(st), std::move(e));
 }
 
-Result<UndoResult> SceneHost::undo(EditOrigin origin) {
-  UndoResult out;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    out.label = history_.undo_label();
-    if (Status st = history_.undo(scene_); !st.ok()) return st;
-    group_owner_ = 0;
-    out.revision = scene_.revision();
-    SceneEvent e;
-    e.kind = Kind::kSceneReplaced;
-    e.revision = out.revision;
-    e.scene = snapshot_locked();
-    e.label = "Undo " + out.label;
-    e.origin_viewer = origin.viewer;
-    push_event_locked(std::move(e));
-  }
-  notify();
-  return out;
-}
+Result<UndoResult> SceneHost::undo(EditOrigin origin) { return travel(true, origin); }
 
-Result<UndoResult> SceneHost::redo(EditOrigin origin) {
+Result<UndoResult> SceneHost::redo(EditOrigin origin) { return travel(false, origin); }
+
+Result<UndoResult> SceneHost::travel(bool back, EditOrigin origin) {
   UndoResult out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    out.label = history_.redo_label();
-    if (Status st = history_.redo(scene_); !st.ok()) return st;
+    out.label = back ? history_.undo_label() : history_.redo_label();
+    if (Status st = back ? history_.undo(scene_) : history_.redo(scene_); !st.ok()) return st;
     group_owner_ = 0;
     out.revision = scene_.revision();
     SceneEvent e;
     e.kind = Kind::kSceneReplaced;
     e.revision = out.revision;
     e.scene = snapshot_locked();
-    e.label = "Redo " + out.label;
+    e.label = (back ? "Undo " : "Redo ") + out.label;
     e.origin_viewer = origin.viewer;
     push_event_locked(std::move(e));
   }

@@ -132,6 +132,7 @@ class SceneHost {
 
  private:
   scene::Result<uint64_t> finish_edit(scene::Status status, SceneEvent event);
+  scene::Result<UndoResult> travel(bool back, EditOrigin origin);  // undo or redo
   void push_event_locked(SceneEvent event);
   std::shared_ptr<const scene::SceneGraph> snapshot_locked() const;
   void notify();
