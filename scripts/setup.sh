@@ -24,6 +24,9 @@ DFM_PACKAGES=(
   python3-numpy python3-pil          # its arrays and images
   libgtest-dev googletest            # tests
   python3-pytest                     # the Python client's tests
+  libglfw3-dev libimgui-dev          # dfm-gui: window and input; Dear ImGui (static, GLFW + GL3 backends)
+  libglx-mesa0                       # dfm-gui: GLX on Mesa (llvmpipe) for its window
+  xvfb                               # gui_test: a real X server without a display
 )
 
 dfm_install_packages() {

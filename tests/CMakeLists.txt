@@ -20,6 +20,9 @@ add_subdirectory(scene)
 add_subdirectory(codegen)
 add_subdirectory(render)
 add_subdirectory(rpc)
+if(DFM_BUILD_GUI)
+  add_subdirectory(gui)
+endif()
 
 # The Python client's pytest suite, against a real dfm-server (Debian's interpreter,
 # which has python3-grpcio; the stubs come from the build tree).

@@ -1,0 +1,460 @@
+#include "commands.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace dfm::gui {
+namespace {
+
+using Code = grpc::StatusCode;
+
+uint32_t pixel(float v) { return v <= 0.0f ? 0u : uint32_t(std::floor(v)); }
+
+bool is_structural(uint32_t id) { return id == kRootId || id == kDistanceFieldId || id == kLightingId; }
+
+}  // namespace
+
+Commands::Commands(Connection& connection, ViewerModel& viewer, SceneMirror& scene,
+                   CatalogueIndex& catalogue)
+    : connection_(connection), viewer_(viewer), scene_(scene), catalogue_(catalogue) {}
+
+void Commands::notify(std::string text, bool error) {
+  if (error) std::fprintf(stderr, "dfm-gui: %s\n", text.c_str());
+  notice_ = {std::move(text), error, std::chrono::steady_clock::now()};
+}
+
+void Commands::on_new_session() {
+  manipulators_supported_ = true;
+  frame_selection_supported_ = true;
+  known_scene_revision_ = 0;
+}
+
+v1::EditOrigin Commands::origin(bool interactive) const {
+  v1::EditOrigin o;
+  o.set_viewer_id(viewer_.viewer_id);
+  o.set_interactive(interactive);
+  return o;
+}
+
+v1::UpdateViewerRequest Commands::update_request() const {
+  v1::UpdateViewerRequest req;
+  req.set_viewer_id(viewer_.viewer_id);
+  return req;
+}
+
+void Commands::send_update(const std::string& key, v1::UpdateViewerRequest req) {
+  if (!viewer_.viewer_id) return;  // not connected: the state is sent on (re)connect
+  connection_.call(key, &Stub::UpdateViewer, std::move(req),
+                   [this](const grpc::Status& st, const v1::ViewerState& state) {
+                     if (st.ok()) {
+                       if (state.viewer_id() == viewer_.viewer_id) viewer_.take_server_state(state);
+                     } else if (st.error_code() != Code::UNAVAILABLE) {
+                       notify("UpdateViewer: " + describe_status(st), true);
+                     }
+                   });
+}
+
+void Commands::set_mode(v1::ViewerMode mode) {
+  viewer_.mode = mode;
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_mode(true);
+  req.set_mode(mode);
+  send_update("mode", std::move(req));
+}
+
+void Commands::select(uint32_t id) {
+  viewer_.selected = id;
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_selected(true);
+  req.set_selected(id);
+  send_update("select", std::move(req));
+}
+
+void Commands::send_cameras(bool interacting) {
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_cameras(true);
+  for (const v1::Camera& c : viewer_.cell_cameras()) *req.add_cameras() = c;
+  req.set_interacting(interacting);
+  // One key for both: the release (interacting = false) replaces a drag step still queued.
+  send_update("cameras", std::move(req));
+}
+
+void Commands::send_layout(v1::Layout layout) {
+  viewer_.layout = layout;
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_layout(true);
+  req.set_layout(layout);
+  // Cameras travel with the layout: a quad layout needs four.
+  req.set_set_cameras(true);
+  for (const v1::Camera& c : viewer_.cell_cameras()) *req.add_cameras() = c;
+  send_update("layout", std::move(req));
+}
+
+void Commands::send_overlays() {
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_overlays(true);
+  *req.mutable_overlays() = viewer_.overlays;
+  send_update("overlays", std::move(req));
+}
+
+void Commands::send_size(int width, int height) {
+  viewer_.width = width;
+  viewer_.height = height;
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_size(true);
+  req.set_width(uint32_t(width));
+  req.set_height(uint32_t(height));
+  send_update("size", std::move(req));
+}
+
+void Commands::restore_viewer_state() {
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_size(true);
+  req.set_width(uint32_t(std::max(1, viewer_.width)));
+  req.set_height(uint32_t(std::max(1, viewer_.height)));
+  req.set_set_layout(true);
+  req.set_layout(viewer_.layout);
+  req.set_set_cameras(true);
+  for (const v1::Camera& c : viewer_.cell_cameras()) *req.add_cameras() = c;
+  req.set_set_mode(true);
+  req.set_mode(viewer_.mode);
+  req.set_set_overlays(true);
+  *req.mutable_overlays() = viewer_.overlays;
+  send_update("restore", std::move(req));
+}
+
+// ---------------------------------------------------------------------------------------
+
+void Commands::manipulate_failed(const grpc::Status& st) {
+  if (st.error_code() == Code::UNIMPLEMENTED) {
+    if (manipulators_supported_)
+      notify("this server does not implement Manipulate yet: clicks only pick", true);
+    manipulators_supported_ = false;
+  } else if (st.error_code() != Code::UNAVAILABLE) {
+    notify("Manipulate: " + describe_status(st), true);
+  }
+}
+
+void Commands::click(glm::vec2 p, bool try_manipulator,
+                     std::function<void(const ClickResult&)> done) {
+  if (!viewer_.viewer_id) {
+    done(ClickResult{false});
+    return;
+  }
+  v1::ManipulateRequest begin;
+  begin.set_viewer_id(viewer_.viewer_id);
+  begin.set_phase(v1::ManipulateRequest::BEGIN);
+  begin.set_x(p.x);
+  begin.set_y(p.y);
+  v1::PickRequest pick;
+  pick.set_viewer_id(viewer_.viewer_id);
+  pick.set_x(pixel(p.x));
+  pick.set_y(pixel(p.y));
+  pick.set_select(true);
+  try_manipulator = try_manipulator && manipulators_supported_;
+  connection_.submit("", [this, begin, pick, try_manipulator, done](Stub& stub) {
+    grpc::Status manip_status;
+    v1::ManipulateResponse grabbed;
+    if (try_manipulator) {
+      manip_status = connection_.invoke(stub, &Stub::Manipulate, begin, &grabbed);
+      if (manip_status.ok() && grabbed.handle() != v1::HANDLE_NONE) {
+        connection_.post_ui([this, grabbed, done] {
+          viewer_.active = grabbed.handle();
+          saw_scene_revision(grabbed.revision());
+          done(ClickResult{true, grabbed.handle(), 0});
+        });
+        return;
+      }
+    }
+    v1::PickResponse picked;
+    const grpc::Status st = connection_.invoke(stub, &Stub::Pick, pick, &picked);
+    connection_.post_ui([this, manip_status, st, picked, done] {
+      if (!manip_status.ok()) manipulate_failed(manip_status);
+      ClickResult r;
+      r.ok = st.ok();
+      if (st.ok()) {
+        viewer_.selected = picked.node_id();
+        r.picked = picked.node_id();
+      } else if (st.error_code() != Code::UNAVAILABLE) {
+        notify("Pick: " + describe_status(st), true);
+      }
+      done(r);
+    });
+  });
+}
+
+void Commands::manipulate(v1::ManipulateRequest::Phase phase, glm::vec2 p) {
+  if (!viewer_.viewer_id || !manipulators_supported_) return;
+  v1::ManipulateRequest req;
+  req.set_viewer_id(viewer_.viewer_id);
+  req.set_phase(phase);
+  req.set_x(p.x);
+  req.set_y(p.y);
+  // Only drag steps and hovers may be merged; BEGIN, END and CANCEL are each kept.
+  const char* key = phase == v1::ManipulateRequest::DRAG    ? "manipulate-drag"
+                    : phase == v1::ManipulateRequest::HOVER ? "manipulate-hover"
+                                                            : "";
+  connection_.call(key, &Stub::Manipulate, std::move(req),
+                   [this, phase](const grpc::Status& st, const v1::ManipulateResponse& r) {
+                     if (!st.ok()) {
+                       manipulate_failed(st);
+                       return;
+                     }
+                     saw_scene_revision(r.revision());
+                     if (phase == v1::ManipulateRequest::HOVER) viewer_.hovered = r.handle();
+                     if (phase == v1::ManipulateRequest::END || phase == v1::ManipulateRequest::CANCEL)
+                       viewer_.active = v1::HANDLE_NONE;
+                   });
+}
+
+void Commands::hover(glm::vec2 p) { manipulate(v1::ManipulateRequest::HOVER, p); }
+
+void Commands::frame_selection() {
+  if (!viewer_.viewer_id) return;
+  if (!viewer_.selected) {
+    notify("F frames the selection: nothing is selected", false);
+    return;
+  }
+  v1::FrameSelectionRequest req;
+  req.set_viewer_id(viewer_.viewer_id);
+  req.set_camera_index(uint32_t(std::clamp(viewer_.active_cell, 0, ViewerModel::kMaxCells - 1)));
+  const int cell = int(req.camera_index());
+  connection_.call("", &Stub::FrameSelection, std::move(req),
+                   [this, cell](const grpc::Status& st, const v1::ViewerState& state) {
+                     if (!st.ok()) {
+                       if (st.error_code() == Code::UNIMPLEMENTED)
+                         notify("this server does not implement FrameSelection yet", true);
+                       else
+                         notify("FrameSelection: " + describe_status(st), true);
+                       return;
+                     }
+                     viewer_.take_server_state(state);
+                     if (cell < state.cameras_size()) {
+                       if (v1::Camera* c = viewer_.cell_camera_ptr(cell)) *c = state.cameras(cell);
+                     }
+                   });
+}
+
+// ---------------------------------------------------------------------------------------
+
+void Commands::edit_done(const std::string& what, const grpc::Status& st, uint64_t revision) {
+  if (st.ok()) {
+    saw_scene_revision(revision);
+    return;
+  }
+  notify(what + ": " + describe_status(st), true);
+}
+
+void Commands::undo() {
+  v1::UndoRequest req;
+  *req.mutable_origin() = origin(false);
+  connection_.call("", &Stub::Undo, std::move(req),
+                   [this](const grpc::Status& st, const v1::UndoResponse& r) {
+                     if (st.ok()) {
+                       saw_scene_revision(r.revision());
+                       notify("Undo " + r.label(), false);
+                     } else {
+                       notify("Undo: " + describe_status(st), st.error_code() != Code::FAILED_PRECONDITION);
+                     }
+                   });
+}
+
+void Commands::redo() {
+  v1::RedoRequest req;
+  *req.mutable_origin() = origin(false);
+  connection_.call("", &Stub::Redo, std::move(req),
+                   [this](const grpc::Status& st, const v1::UndoResponse& r) {
+                     if (st.ok()) {
+                       saw_scene_revision(r.revision());
+                       notify("Redo " + r.label(), false);
+                     } else {
+                       notify("Redo: " + describe_status(st), st.error_code() != Code::FAILED_PRECONDITION);
+                     }
+                   });
+}
+
+void Commands::delete_selected() {
+  if (!viewer_.selected) {
+    notify("Delete: nothing is selected", false);
+    return;
+  }
+  // Deleting an object takes the transforms and operators that exist only for it along
+  // (a rigid transform may not be left without children): the user deletes "the ball",
+  // not "the ball but keep its empty placement".
+  uint32_t target = viewer_.selected;
+  for (const v1::Node* n = scene_.find(target); n;) {
+    const v1::Node* parent = scene_.find(n->parent());
+    if (!parent || is_structural(parent->id())) break;
+    const v1::KindSpec* kind = catalogue_.find(parent->kind());
+    if (!kind || parent->children_size() > kind->min_children()) break;
+    target = parent->id();
+    n = parent;
+  }
+  delete_node(target);
+}
+
+void Commands::delete_node(uint32_t id) {
+  if (is_structural(id)) {
+    notify("the scene root, Distance Field and Lighting cannot be deleted", true);
+    return;
+  }
+  v1::DeleteNodeRequest req;
+  req.set_id(id);
+  req.set_subtree(true);
+  *req.mutable_origin() = origin(false);
+  const uint32_t selected = viewer_.selected;
+  const v1::Node* doomed = scene_.find(id);
+  const std::string name = doomed ? doomed->name() : "node " + std::to_string(id);
+  const bool takes_selection = selected && scene_.is_ancestor_or_self(id, selected);
+  connection_.call("", &Stub::DeleteNode, std::move(req),
+                   [this, selected, takes_selection, name](const grpc::Status& st, const v1::EditResponse& r) {
+                     edit_done("Delete", st, r.revision());
+                     if (st.ok()) notify("deleted " + name, false);
+                     if (st.ok() && takes_selection && viewer_.selected == selected) select(0);
+                   });
+}
+
+void Commands::save_scene(const std::string& path) {
+  // The file is written on the command thread too: a slow disk must not stall the UI.
+  connection_.submit("", [this, path](Stub& stub) {
+    v1::SaveSceneResponse resp;
+    const grpc::Status st = connection_.invoke(stub, &Stub::SaveScene, v1::SaveSceneRequest(), &resp);
+    std::string error;
+    if (st.ok()) {
+      FILE* f = std::fopen(path.c_str(), "wb");
+      if (!f || std::fwrite(resp.content().data(), 1, resp.content().size(), f) != resp.content().size())
+        error = "cannot write " + path;
+      if (f && std::fclose(f) != 0 && error.empty()) error = "cannot write " + path;
+    } else {
+      error = "SaveScene: " + describe_status(st);
+    }
+    connection_.post_ui([this, path, error] {
+      if (error.empty()) {
+        last_saved_path_ = path;
+        notify("saved " + path, false);
+      } else {
+        notify(error, true);
+      }
+    });
+  });
+}
+
+void Commands::add_node(const v1::KindSpec& kind) {
+  v1::AddNodeRequest req;
+  req.set_kind(kind.kind());
+  req.set_index(-1);
+  *req.mutable_origin() = origin(false);
+  const bool wraps = kind.category() == v1::NODE_CATEGORY_TRANSFORM ||
+                     kind.category() == v1::NODE_CATEGORY_OPERATOR;
+  // A transform or operator added with an object selected wraps it (§5.4.2); otherwise the
+  // server puts the node under "Distance Field" (or "Lighting" for a light).
+  if (wraps && viewer_.selected && !is_structural(viewer_.selected) &&
+      scene_.is_ancestor_or_self(kDistanceFieldId, viewer_.selected))
+    req.add_adopt(viewer_.selected);
+  connection_.call("", &Stub::AddNode, std::move(req),
+                   [this](const grpc::Status& st, const v1::AddNodeResponse& r) {
+                     edit_done("Add", st, r.revision());
+                     if (!st.ok()) return;
+                     notify("added " + r.node().name(), false);
+                     select(r.id());
+                   });
+}
+
+void Commands::move_node(uint32_t id, uint32_t new_parent, int index) {
+  v1::MoveNodeRequest req;
+  req.set_id(id);
+  req.set_new_parent(new_parent);
+  req.set_index(index);
+  *req.mutable_origin() = origin(false);
+  move_error_.clear();
+  connection_.call("", &Stub::MoveNode, std::move(req),
+                   [this](const grpc::Status& st, const v1::EditResponse& r) {
+                     if (st.ok()) {
+                       saw_scene_revision(r.revision());
+                       return;
+                     }
+                     // A refused move is the user's rule violation, explained in the
+                     // server's words (§5.4.3).
+                     move_error_ = st.error_message().empty() ? describe_status(st) : st.error_message();
+                     notify("Move refused: " + move_error_, true);
+                   });
+}
+
+void Commands::rename_node(uint32_t id, const std::string& name) {
+  v1::RenameNodeRequest req;
+  req.set_id(id);
+  req.set_name(name);
+  *req.mutable_origin() = origin(false);
+  connection_.call("", &Stub::RenameNode, std::move(req),
+                   [this](const grpc::Status& st, const v1::EditResponse& r) {
+                     edit_done("Rename", st, r.revision());
+                   });
+}
+
+void Commands::set_param(uint32_t id, const std::string& name, const std::vector<float>& value,
+                         bool interactive) {
+  scene_.set_param_local(id, name, value);
+  v1::SetParamsRequest req;
+  req.set_id(id);
+  v1::Param* p = req.add_params();
+  p->set_name(name);
+  for (float v : value) p->add_value(v);
+  *req.mutable_origin() = origin(interactive);
+  connection_.call("param:" + std::to_string(id) + ":" + name, &Stub::SetParams, std::move(req),
+                   [this, name](const grpc::Status& st, const v1::EditResponse& r) {
+                     edit_done(name, st, r.revision());
+                   });
+}
+
+void Commands::set_render_setting(const std::string& name, const std::vector<float>& value,
+                                  bool interactive) {
+  v1::SetRenderSettingsRequest req;
+  v1::Param* p = req.add_settings();
+  p->set_name(name);
+  for (float v : value) p->add_value(v);
+  *req.mutable_origin() = origin(interactive);
+  connection_.call("render:" + name, &Stub::SetRenderSettings, std::move(req),
+                   [this, name](const grpc::Status& st, const v1::EditResponse& r) {
+                     edit_done(name, st, r.revision());
+                   });
+}
+
+void Commands::begin_group(const std::string& label) {
+  v1::BeginGroupRequest req;
+  req.set_label(label);
+  *req.mutable_origin() = origin(true);
+  connection_.call("", &Stub::BeginGroup, std::move(req),
+                   [this](const grpc::Status& st, const v1::GroupResponse&) {
+                     if (!st.ok()) notify("BeginGroup: " + describe_status(st), true);
+                   });
+}
+
+void Commands::end_group() {
+  v1::EndGroupRequest req;
+  *req.mutable_origin() = origin(false);
+  connection_.call("", &Stub::EndGroup, std::move(req),
+                   [this](const grpc::Status& st, const v1::GroupResponse& r) {
+                     if (st.ok()) saw_scene_revision(r.revision());
+                     else notify("EndGroup: " + describe_status(st), true);
+                   });
+}
+
+void Commands::sync(std::function<void()> done) {
+  const uint32_t viewer = viewer_.viewer_id;
+  connection_.submit("", [this, viewer, done](Stub& stub) {
+    v1::GetViewerRequest req;
+    req.set_viewer_id(viewer);
+    v1::ViewerState state;
+    const grpc::Status st = connection_.invoke(stub, &Stub::GetViewer, req, &state);
+    v1::ServerInfo info;
+    const grpc::Status st2 = connection_.invoke(stub, &Stub::GetServerInfo, v1::GetServerInfoRequest(), &info);
+    connection_.post_ui([this, st, state, st2, info, done] {
+      if (st.ok() && state.viewer_id() == viewer_.viewer_id) viewer_.take_server_state(state);
+      if (st2.ok()) saw_scene_revision(info.scene_revision());
+      done();
+    });
+  });
+}
+
+}  // namespace dfm::gui

@@ -1,0 +1,90 @@
+// The ImGui parts of the main window (§5.2, Fig. 5.1b): the tool bar on top, the settings
+// panel on the right with its pages (Viewport & Camera, Scene, Ray Marching, Lighting) and
+// the status bar at the bottom. What remains in the middle is the modeling view, drawn by
+// App. Panels only read the models and call Commands; they own the state of widgets in
+// mid-edit (a slider being dragged is one undo group, §5.4.2).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "commands.h"
+#include "connection.h"
+#include "scene_mirror.h"
+#include "viewer_model.h"
+#include "viewport.h"
+
+namespace dfm::gui {
+
+// What the status bar shows about the stream.
+struct FrameStats {
+  double fps = 0.0;           // frames shown per second, over the last second
+  int width = 0, height = 0;  // of the last frame (smaller while interacting)
+  bool reduced = false;
+  double render_ms = 0.0;
+  uint64_t frames = 0;
+  std::string program_error;
+};
+
+class Panels {
+ public:
+  Panels(Commands& commands, ViewerModel& viewer, SceneMirror& scene, CatalogueIndex& catalogue,
+         std::string& save_path);
+
+  // Draws everything for one UI frame; returns the rectangle left for the modeling view.
+  Rect draw(const glm::vec2& window_size, const LinkStatus& link, const std::string& address,
+            const FrameStats& stats, v1::ViewerMode effective_mode);
+  // Brings a settings page to the front on the next frame (0 Viewport & Camera, 1 Scene,
+  // 2 Ray Marching, 3 Lighting).
+  void show_page(int page) { page_request_ = page; }
+
+ private:
+  // Which server value a parameter widget edits.
+  struct Target {
+    bool render_setting = false;
+    uint32_t node = 0;
+    std::string node_name;
+  };
+
+  float draw_toolbar(float width);
+  float draw_status_bar(const glm::vec2& window_size, const LinkStatus& link,
+                        const std::string& address, const FrameStats& stats,
+                        v1::ViewerMode effective_mode);
+  void draw_settings(const Rect& area);
+  void draw_viewport_page();
+  void draw_scene_page();
+  void draw_tree(uint32_t id, int depth);
+  void draw_properties(uint32_t id);
+  void draw_render_page();
+  void draw_lighting_page();
+  void draw_add_menu();
+  // One parameter, with the widget its catalogue type asks for; edits go live.
+  void param_widget(const v1::ParamSpec& spec, const v1::Param* current, const Target& target);
+  void finish_stale_edit();
+
+  Commands& commands_;
+  ViewerModel& viewer_;
+  SceneMirror& scene_;
+  CatalogueIndex& catalogue_;
+  std::string& save_path_;
+
+  float panel_width_ = 400.0f;
+  int page_request_ = -1;
+  char save_path_buf_[512] = {};
+  char rename_buf_[129] = {};
+  uint32_t rename_for_ = 0;
+
+  // The widget being dragged: its value is the client's until release, so late echoes
+  // of earlier steps from the event stream cannot pull the slider back.
+  std::string edit_key_;
+  std::vector<float> edit_value_;
+  glm::vec3 edit_euler_{0.0f};
+  bool edit_seen_ = false;  // the edited widget was drawn this frame
+  bool group_open_ = false;
+  bool camera_edit_ = false;  // a camera widget is being dragged
+};
+
+}  // namespace dfm::gui

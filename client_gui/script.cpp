@@ -1,0 +1,168 @@
+#include "script.h"
+
+#include <GLFW/glfw3.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <map>
+#include <sstream>
+
+namespace dfm::gui {
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return s;
+}
+
+bool parse_float(const std::string& s, float* out) {
+  // strtof of the C locale: the GUI never calls setlocale, so "1.5" means 1.5.
+  char* end = nullptr;
+  *out = std::strtof(s.c_str(), &end);
+  return end && *end == '\0' && !s.empty();
+}
+
+bool parse_button(const std::string& s, MouseButton* out) {
+  const std::string b = lower(s);
+  if (b == "left") *out = MouseButton::kLeft;
+  else if (b == "right") *out = MouseButton::kRight;
+  else if (b == "middle") *out = MouseButton::kMiddle;
+  else return false;
+  return true;
+}
+
+int key_code(const std::string& name) {
+  static const std::map<std::string, int> kNamed = {
+      {"delete", GLFW_KEY_DELETE}, {"escape", GLFW_KEY_ESCAPE}, {"esc", GLFW_KEY_ESCAPE},
+      {"enter", GLFW_KEY_ENTER},   {"space", GLFW_KEY_SPACE},   {"tab", GLFW_KEY_TAB},
+      {"backspace", GLFW_KEY_BACKSPACE}, {"ctrl", GLFW_KEY_LEFT_CONTROL},
+      {"shift", GLFW_KEY_LEFT_SHIFT}, {"alt", GLFW_KEY_LEFT_ALT}};
+  if (name.size() == 1) {
+    const char c = char(std::toupper(static_cast<unsigned char>(name[0])));
+    if (c >= 'A' && c <= 'Z') return GLFW_KEY_A + (c - 'A');
+    if (c >= '0' && c <= '9') return GLFW_KEY_0 + (c - '0');
+  }
+  const auto it = kNamed.find(name);
+  return it == kNamed.end() ? 0 : it->second;
+}
+
+}  // namespace
+
+bool parse_key_chord(const std::string& text, KeyChord* out) {
+  KeyChord chord;
+  std::string rest = lower(text);
+  for (;;) {
+    const size_t plus = rest.find('+');
+    if (plus == std::string::npos || plus + 1 >= rest.size()) break;
+    const std::string mod = rest.substr(0, plus);
+    if (mod == "ctrl" || mod == "control") chord.mods |= GLFW_MOD_CONTROL;
+    else if (mod == "shift") chord.mods |= GLFW_MOD_SHIFT;
+    else if (mod == "alt") chord.mods |= GLFW_MOD_ALT;
+    else return false;
+    rest = rest.substr(plus + 1);
+  }
+  chord.key = key_code(rest);
+  if (!chord.key) return false;
+  *out = chord;
+  return true;
+}
+
+bool parse_script_line(const std::string& line, ScriptCommand* out, std::string* error) {
+  ScriptCommand cmd;
+  cmd.line = line;
+  while (!cmd.line.empty() && (cmd.line.back() == '\r' || cmd.line.back() == ' '))
+    cmd.line.pop_back();
+  std::istringstream in(cmd.line);
+  std::vector<std::string> words;
+  for (std::string w; in >> w;) words.push_back(w);
+  if (words.empty() || words[0][0] == '#') {
+    *out = cmd;
+    return true;
+  }
+  const std::string op = lower(words[0]);
+  struct Shape {
+    ScriptOp op;
+    size_t min_numbers, max_numbers;
+    bool button, chord, text;
+  };
+  static const std::map<std::string, Shape> kOps = {
+      {"wait_frame", {ScriptOp::kWaitFrame, 0, 1, false, false, false}},
+      {"wait_idle", {ScriptOp::kWaitIdle, 0, 1, false, false, false}},
+      {"click", {ScriptOp::kClick, 2, 2, true, false, false}},
+      {"down", {ScriptOp::kDown, 2, 2, true, false, false}},
+      {"up", {ScriptOp::kUp, 2, 2, true, false, false}},
+      {"move", {ScriptOp::kMove, 2, 2, false, false, false}},
+      {"drag", {ScriptOp::kDrag, 5, 5, true, false, false}},
+      {"scroll", {ScriptOp::kScroll, 3, 3, false, false, false}},
+      {"key", {ScriptOp::kKey, 0, 0, false, true, false}},
+      {"key_down", {ScriptOp::kKeyDown, 0, 0, false, true, false}},
+      {"key_up", {ScriptOp::kKeyUp, 0, 0, false, true, false}},
+      {"screenshot", {ScriptOp::kScreenshot, 0, 0, false, false, true}},
+      {"sleep", {ScriptOp::kSleep, 1, 1, false, false, false}},
+      {"coords", {ScriptOp::kCoords, 0, 0, false, false, true}},
+      {"layout", {ScriptOp::kLayout, 0, 0, false, false, true}},
+      {"page", {ScriptOp::kPage, 0, 0, false, false, true}},
+      {"print", {ScriptOp::kPrint, 0, 0, false, false, false}},
+      {"quit", {ScriptOp::kQuit, 0, 0, false, false, false}},
+  };
+  const auto it = kOps.find(op);
+  if (it == kOps.end()) {
+    *error = "unknown command '" + words[0] + "'";
+    return false;
+  }
+  const Shape& shape = it->second;
+  cmd.op = shape.op;
+  size_t i = 1;
+  if (shape.chord || shape.text) {
+    if (words.size() != 2) {
+      *error = words[0] + " takes one argument";
+      return false;
+    }
+    if (shape.chord && !parse_key_chord(words[1], &cmd.chord)) {
+      *error = "unknown key '" + words[1] + "'";
+      return false;
+    }
+    cmd.text = words[1];
+    if (cmd.op == ScriptOp::kCoords && cmd.text != "frame" && cmd.text != "window") {
+      *error = "coords takes frame or window";
+      return false;
+    }
+    if (cmd.op == ScriptOp::kLayout && cmd.text != "single" && cmd.text != "dual" && cmd.text != "quad") {
+      *error = "layout takes single, dual or quad";
+      return false;
+    }
+    if (cmd.op == ScriptOp::kPage && cmd.text != "viewport" && cmd.text != "scene" &&
+        cmd.text != "raymarching" && cmd.text != "lighting") {
+      *error = "page takes viewport, scene, raymarching or lighting";
+      return false;
+    }
+    *out = cmd;
+    return true;
+  }
+  for (; i < words.size(); ++i) {
+    float v;
+    if (!parse_float(words[i], &v)) break;
+    cmd.numbers.push_back(v);
+  }
+  if (cmd.numbers.size() < shape.min_numbers || cmd.numbers.size() > shape.max_numbers) {
+    *error = words[0] + " takes " + std::to_string(shape.min_numbers) +
+             (shape.max_numbers != shape.min_numbers ? "-" + std::to_string(shape.max_numbers) : "") +
+             " numbers";
+    return false;
+  }
+  if (i < words.size()) {
+    if (!shape.button || i + 1 != words.size() || !parse_button(words[i], &cmd.button)) {
+      *error = "unexpected '" + words[i] + "'";
+      return false;
+    }
+  }
+  if (cmd.op == ScriptOp::kDrag && cmd.numbers[4] < 1) {
+    *error = "drag needs at least one step";
+    return false;
+  }
+  *out = cmd;
+  return true;
+}
+
+}  // namespace dfm::gui

@@ -1,0 +1,89 @@
+// Runs a --script (client_gui/README.md, "Scripts") on the UI thread, one command at a
+// time across UI frames. Lines are read on a thread of their own (a script may be a pipe
+// that a test writes into as it goes); every finished command is acknowledged on stdout
+// ("ok LINE" or "error LINE: reason") so a driver can wait for it.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "input.h"
+#include "script.h"
+#include "viewport.h"
+
+namespace dfm::gui {
+
+// What the runner needs from the application.
+class ScriptHost {
+ public:
+  virtual ~ScriptHost() = default;
+  virtual FrameMapping frame_mapping() const = 0;
+  // Into the same path as GLFW's callbacks.
+  virtual void inject(const InputEvent& event) = 0;
+  virtual uint64_t frames_shown() const = 0;
+  // Nothing queued or in flight, no gesture going on.
+  virtual bool quiet() const = 0;
+  // Asks the server for its revisions; `done` on the UI thread.
+  virtual void sync(std::function<void()> done) = 0;
+  // The frame on screen is full size and shows the newest viewer state and scene known.
+  virtual bool frame_current() const = 0;
+  // Writes the window as drawn at the end of this UI frame; `done(error)` afterwards
+  // (empty error on success).
+  virtual void screenshot(const std::string& path, std::function<void(const std::string&)> done) = 0;
+  virtual std::string state_line() const = 0;
+  // The tool bar's layout buttons; the settings panel's pages (0..3).
+  virtual void set_layout(int layout) = 0;
+  virtual void show_page(int page) = 0;
+  virtual void quit() = 0;
+};
+
+class ScriptRunner {
+ public:
+  using Clock = std::chrono::steady_clock;
+  // `source`: a file, or "-" for standard input.
+  ScriptRunner(const std::string& source, ScriptHost& host);
+  ~ScriptRunner();
+  ScriptRunner(const ScriptRunner&) = delete;
+  ScriptRunner& operator=(const ScriptRunner&) = delete;
+
+  // Advances the current command; once per UI frame.
+  void tick(Clock::time_point now);
+  // Lines are waiting or a command is running (the UI loop then polls instead of waiting).
+  bool busy() const;
+
+ private:
+  enum class Phase { kStart, kRunning, kSyncing, kAfterSync, kWaitingScreenshot };
+
+  void read_lines(int fd);
+  void finish(bool ok, const std::string& reason = "");
+  InputEvent mouse_event(InputEvent::Type type, glm::vec2 p) const;
+  glm::vec2 to_window(float x, float y) const;
+
+  ScriptHost& host_;
+  std::thread reader_;
+  std::atomic<bool> stop_{false};
+  mutable std::mutex mutex_;
+  std::deque<std::string> lines_;
+  bool eof_ = false;
+  bool reported_eof_ = false;
+  std::string open_error_;
+
+  std::optional<ScriptCommand> current_;
+  Phase phase_ = Phase::kStart;
+  int step_ = 0;
+  uint64_t frames_at_start_ = 0;
+  Clock::time_point started_{}, deadline_{}, quiet_since_{};
+  bool quiet_seen_ = false;
+  bool window_coords_ = false;  // `coords window`; frame pixels by default
+  int held_mods_ = 0;           // modifiers held by key_down
+  std::string screenshot_error_;
+  bool screenshot_done_ = false;
+};
+
+}  // namespace dfm::gui

@@ -1,0 +1,526 @@
+// dfm-gui under a real X server (Xvfb, Mesa GL) against a real dfm-server: the GUI is
+// driven through its scripted input mode (--script -, one line at a time on stdin), which
+// injects events into the same path as GLFW's callbacks, and the test checks the outcome
+// on the server (selection, node transforms) and in the GUI's own screenshots.
+#include <gtest/gtest.h>
+#include <stb_image.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <netinet/in.h>
+#include <arpa/inet.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <optional>
+
+#include <glm/glm.hpp>
+
+#include "gui/gui_process.h"
+#include "rpc/rpc_test_util.h"
+#include "scene/camera.h"
+
+namespace dfm::gui::test {
+namespace {
+
+using namespace dfm::rpc::test_util;
+using namespace std::chrono_literals;
+
+constexpr uint32_t kMove = 4;  // one_sphere_scene: the rigid transform above the ball
+constexpr uint32_t kBall = 5;  // radius 0.8 at (x, 0.8, 0)
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;
+  const uint8_t* at(int x, int y) const { return &rgb[(size_t(y) * size_t(width) + size_t(x)) * 3]; }
+};
+
+Image load_png(const std::string& path) {
+  Image img;
+  int channels = 0;
+  unsigned char* p = stbi_load(path.c_str(), &img.width, &img.height, &channels, 3);
+  if (!p) {
+    ADD_FAILURE() << "cannot read " << path;
+    return img;
+  }
+  img.rgb.assign(p, p + size_t(img.width) * size_t(img.height) * 3);
+  stbi_image_free(p);
+  return img;
+}
+
+struct Region {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+};
+
+// The selection outline is pure yellow (§5.6); nothing else in one_sphere_scene is: the
+// ball is red, the ground grey, the sky blue-grey.
+bool yellowish(const uint8_t* p) { return p[0] > 190 && p[1] > 190 && p[2] < 90; }
+
+int count_yellow(const Image& img, const Region& r) {
+  int n = 0;
+  for (int y = r.y0; y < r.y1; ++y)
+    for (int x = r.x0; x < r.x1; ++x) n += yellowish(img.at(x, y));
+  return n;
+}
+
+// Pixels that differ by more than `tol` in some channel; `saturated` counts those of them
+// whose new colour is vivid (a manipulator's red, green, blue or yellow, not shading).
+int count_changed(const Image& a, const Image& b, const Region& r, int tol, int* saturated) {
+  int n = 0;
+  *saturated = 0;
+  for (int y = r.y0; y < r.y1; ++y) {
+    for (int x = r.x0; x < r.x1; ++x) {
+      const uint8_t *p = a.at(x, y), *q = b.at(x, y);
+      bool diff = false;
+      for (int c = 0; c < 3; ++c) diff |= std::abs(int(p[c]) - int(q[c])) > tol;
+      if (!diff) continue;
+      ++n;
+      const int hi = std::max({q[0], q[1], q[2]}), lo = std::min({q[0], q[1], q[2]});
+      *saturated += hi - lo > 120;
+    }
+  }
+  return n;
+}
+
+scene::Camera to_scene(const v1::Camera& c) {
+  scene::Camera s;
+  s.eye = {c.eye().x(), c.eye().y(), c.eye().z()};
+  s.target = {c.target().x(), c.target().y(), c.target().z()};
+  const glm::vec3 up(c.up().x(), c.up().y(), c.up().z());
+  s.up = glm::dot(up, up) > 0 ? up : glm::vec3(0, 1, 0);
+  s.fov_y_degrees = c.fov_y() > 0 ? c.fov_y() : 45.0f;
+  s.ortho_height = c.ortho_height() > 0 ? c.ortho_height() : 6.0f;
+  s.projection = c.projection() == v1::Camera::ORTHOGRAPHIC ? scene::Projection::kOrthographic
+                                                             : scene::Projection::kPerspective;
+  return s;
+}
+
+// The pixel whose centre the world point projects to (inverse of scene::pixel_ray).
+glm::vec2 project(const scene::Camera& cam, glm::vec3 p, int w, int h) {
+  const glm::vec4 clip = scene::projection_matrix(cam, float(w) / float(h)) * scene::view_matrix(cam) *
+                         glm::vec4(p, 1.0f);
+  const glm::vec2 ndc(clip.x / clip.w, clip.y / clip.w);
+  return {(ndc.x + 1.0f) * 0.5f * float(w) - 0.5f, (1.0f - ndc.y) * 0.5f * float(h) - 0.5f};
+}
+
+// The parameter s of the point o + s d (d unit) closest to the ray: the translation drag of
+// §5.7.1 keeps this point under the cursor.
+float closest_on_line(glm::vec3 o, glm::vec3 d, const scene::Ray& r) {
+  const glm::vec3 w0 = o - r.origin;
+  const float b = glm::dot(d, r.direction), dd = glm::dot(d, w0), e = glm::dot(r.direction, w0);
+  return (b * e - dd) / (1.0f - b * b);
+}
+
+// World position of a node's origin: the translations of its rigid-transform ancestors
+// (the scene has no rotations).
+glm::vec3 world_origin(Stub& stub, uint32_t id) {
+  grpc::ClientContext ctx;
+  v1::Scene scene;
+  EXPECT_TRUE(stub.GetScene(&ctx, v1::GetSceneRequest(), &scene).ok());
+  std::map<uint32_t, v1::Node> nodes;
+  for (const v1::Node& n : scene.nodes()) nodes[n.id()] = n;
+  glm::vec3 p(0.0f);
+  for (uint32_t at = id; at && nodes.count(at); at = nodes[at].parent()) {
+    const v1::Node& n = nodes[at];
+    if (n.kind() != v1::NODE_KIND_RIGID_TRANSFORM) continue;
+    for (const v1::Param& q : n.params()) {
+      if (q.name() == "translation" && q.value_size() == 3) p += glm::vec3(q.value(0), q.value(1), q.value(2));
+      if (q.name() == "rotation" && q.value_size() == 4) {
+        EXPECT_NEAR(std::fabs(q.value(3)), 1.0f, 1e-4f) << n.name() << " has a rotation";
+      }
+    }
+  }
+  return p;
+}
+
+int free_port() {
+  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  socklen_t len = sizeof a;
+  if (::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
+      ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+    ::close(s);
+    return 0;
+  }
+  ::close(s);
+  return ntohs(a.sin_port);
+}
+
+class GuiTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    out_ = std::string(DFM_TEST_OUTPUT_DIR) + "/gui";
+    ::mkdir(out_.c_str(), 0755);
+    std::string error;
+    ASSERT_TRUE(xvfb_.start(out_ + "/xvfb.stderr", &error)) << error;
+  }
+
+  void TearDown() override {
+    if (HasFailure()) {
+      std::printf("--- dfm-gui transcript ---\n%s--- dfm-gui stderr ---\n%s\n", gui_.transcript().c_str(),
+                  gui_.stderr_text().c_str());
+    }
+  }
+
+  void start_gui(const std::string& address) {
+    std::string error;
+    ASSERT_TRUE(gui_.start({DFM_GUI_BINARY, "--server", address, "--size", "1100x760", "--script", "-",
+                            "--save-path", out_ + "/gui_scene.json"},
+                           {"DISPLAY=" + xvfb_.display(), "LIBGL_ALWAYS_SOFTWARE=1"},
+                           out_ + "/dfm-gui.stderr", &error))
+        << error;
+  }
+
+  // Sends one script line and waits for its acknowledgement; false on "error" or timeout.
+  bool run(const std::string& line, std::chrono::milliseconds timeout = 120s, std::string* reply = nullptr) {
+    if (!gui_.send(line)) {
+      ADD_FAILURE() << "cannot write to dfm-gui: " << line;
+      return false;
+    }
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    std::string got;
+    while (gui_.read_line(&got, std::chrono::duration_cast<std::chrono::milliseconds>(
+                                    deadline - std::chrono::steady_clock::now()))) {
+      if (reply && got.rfind("state ", 0) == 0) *reply = got;
+      if (got == "ok " + line) return true;
+      if (got.rfind("error " + line, 0) == 0) {
+        ADD_FAILURE() << got;
+        return false;
+      }
+    }
+    ADD_FAILURE() << "no answer to '" << line << "' (dfm-gui " << (gui_.running() ? "running" : "exited")
+                  << ")";
+    return false;
+  }
+
+  // The modeling view's image rectangle in window pixels, from `print`.
+  Region view_region() {
+    std::string state;
+    if (!run("print", 30s, &state)) return {};
+    float x = 0, y = 0, w = 0, h = 0;
+    const size_t at = state.find("image=");
+    if (at == std::string::npos || std::sscanf(state.c_str() + at, "image=%f,%f,%fx%f", &x, &y, &w, &h) != 4) {
+      ADD_FAILURE() << "no image rectangle in " << state;
+      return {};
+    }
+    return {int(std::ceil(x)), int(std::ceil(y)), int(x + w), int(y + h)};
+  }
+
+  // The GUI's viewer on `stub`'s server, found by its client name.
+  std::optional<v1::ViewerState> gui_viewer(Stub& stub) {
+    for (uint32_t id = 1; id <= 64; ++id) {
+      grpc::ClientContext ctx;
+      v1::GetViewerRequest req;
+      req.set_viewer_id(id);
+      v1::ViewerState s;
+      if (stub.GetViewer(&ctx, req, &s).ok() && s.client_name() == "dfm-gui") return s;
+    }
+    return std::nullopt;
+  }
+
+  std::string out_;
+  XvfbDisplay xvfb_;
+  ChildProcess gui_;
+};
+
+// Click the sphere: the server reports it selected and the frame outlines it in yellow.
+// W: the translation manipulator appears. Drag its x arrow: the node moves along x by
+// exactly what keeps the grabbed point under the cursor (§5.7.1), in one undo step. Then the
+// keys: Delete, Ctrl+Z, Ctrl+Shift+Z, Ctrl+S.
+TEST_F(GuiTest, PickOutlineAndTranslateDrag) {
+  std::unique_ptr<rpc::ServerProcess> server = start_server();
+  ASSERT_TRUE(server);
+  std::unique_ptr<Stub> stub = connect(server->address());
+  load(*stub, one_sphere_scene(0.0f));
+  start_gui(server->address());
+  ASSERT_TRUE(run("wait_idle"));
+  const std::optional<v1::ViewerState> viewer = gui_viewer(*stub);
+  ASSERT_TRUE(viewer) << "no viewer with client_name dfm-gui";
+  const int w = int(viewer->width()), h = int(viewer->height());
+  ASSERT_GT(w, 200);
+  ASSERT_GT(h, 200);
+  const scene::Camera cam = to_scene(viewer->cameras(0));
+  const Region view = view_region();
+  ASSERT_EQ(view.x1 - view.x0, w) << "the frame is shown 1:1 once the viewer follows the view's size";
+
+  const glm::vec3 centre(0.0f, 0.8f, 0.0f);
+  const glm::vec2 c = project(cam, centre, w, h);
+  ASSERT_TRUE(run("screenshot " + out_ + "/0_unselected.png"));
+
+  // -- pick --
+  ASSERT_TRUE(run("key Q"));
+  ASSERT_TRUE(run("click " + std::to_string(c.x) + " " + std::to_string(c.y)));
+  ASSERT_TRUE(run("wait_idle"));
+  {
+    const std::optional<v1::ViewerState> s = gui_viewer(*stub);
+    ASSERT_TRUE(s);
+    EXPECT_EQ(s->selected(), kBall) << "a click on the sphere selects it on the server";
+    EXPECT_EQ(s->mode(), v1::MODE_SELECT);
+  }
+  ASSERT_TRUE(run("screenshot " + out_ + "/1_selected.png"));
+  const Image unselected = load_png(out_ + "/0_unselected.png");
+  const Image selected = load_png(out_ + "/1_selected.png");
+  // The ball's silhouette is a circle of about r = 0.8 / (d tan 22.5°) * h/2 pixels; its
+  // one-pixel outline has at least a few hundred pixels at this size.
+  const int yellow_before = count_yellow(unselected, view), yellow_after = count_yellow(selected, view);
+  EXPECT_LT(yellow_before, 20) << "nothing is selected yet";
+  EXPECT_GT(yellow_after - yellow_before, 150) << "the selection outline is yellow";
+
+  // -- the manipulator --
+  ASSERT_TRUE(run("key W"));
+  ASSERT_TRUE(run("wait_idle"));
+  {
+    const std::optional<v1::ViewerState> s = gui_viewer(*stub);
+    ASSERT_TRUE(s);
+    EXPECT_EQ(s->mode(), v1::MODE_TRANSLATE);
+  }
+  ASSERT_TRUE(run("screenshot " + out_ + "/2_translate.png"));
+  const Image translate = load_png(out_ + "/2_translate.png");
+  int vivid = 0;
+  const int changed = count_changed(selected, translate, view, 60, &vivid);
+  EXPECT_GT(changed, 150) << "translate mode draws the manipulator at the ball";
+  EXPECT_GT(vivid, 100) << "the arrows are drawn in vivid colours";
+  EXPECT_GT(count_yellow(translate, view), 150) << "the outline stays";
+
+  // Find the x arrow along the projection of +x from the centre: the server's hover test
+  // (id target, enlarged handles) tells which pixels grab it.
+  const glm::vec2 along = glm::normalize(project(cam, centre + glm::vec3(1, 0, 0), w, h) - c);
+  float first = -1.0f, last = -1.0f;
+  bool manipulate_works = true;
+  for (float t = 6.0f; t < 320.0f && manipulate_works; t += 3.0f) {
+    const glm::vec2 p = c + along * t;
+    grpc::ClientContext ctx;
+    v1::ManipulateRequest req;
+    req.set_viewer_id(viewer->viewer_id());
+    req.set_phase(v1::ManipulateRequest::HOVER);
+    req.set_x(p.x);
+    req.set_y(p.y);
+    v1::ManipulateResponse r;
+    const grpc::Status st = stub->Manipulate(&ctx, req, &r);
+    if (!st.ok()) {
+      ADD_FAILURE() << "Manipulate HOVER: " << st.error_message() << " (code " << int(st.error_code())
+                    << "): the server side of manipulators is missing";
+      manipulate_works = false;
+      break;
+    }
+    if (r.handle() == v1::HANDLE_TRANSLATE_X) {
+      if (first < 0) first = t;
+      last = t;
+    } else if (first >= 0) {
+      break;
+    }
+  }
+  if (manipulate_works) {
+    grpc::ClientContext ctx;  // hover nothing again, so the drag starts from a clean state
+    v1::ManipulateRequest req;
+    req.set_viewer_id(viewer->viewer_id());
+    req.set_phase(v1::ManipulateRequest::HOVER);
+    req.set_x(1);
+    req.set_y(1);
+    v1::ManipulateResponse r;
+    (void)stub->Manipulate(&ctx, req, &r);
+  }
+  EXPECT_GE(first, 0.0f) << "no pixel along the projected x axis grabs HANDLE_TRANSLATE_X";
+  // Without the server's answer, grab where an arrow would usually be, so the drag and
+  // the assertions on its outcome still run (and fail visibly).
+  const float grab_t = first >= 0 ? 0.5f * (first + last) : 60.0f;
+  const glm::vec2 a = c + along * grab_t, b = a + along * 90.0f;
+  const glm::vec3 before = world_origin(*stub, kBall);
+  ASSERT_TRUE(run("drag " + std::to_string(a.x) + " " + std::to_string(a.y) + " " + std::to_string(b.x) + " " +
+                  std::to_string(b.y) + " 12"));
+  ASSERT_TRUE(run("wait_idle"));
+  const glm::vec3 after = world_origin(*stub, kBall);
+  const float expected = closest_on_line(centre, glm::vec3(1, 0, 0), scene::pixel_ray(cam, b.x, b.y, w, h)) -
+                         closest_on_line(centre, glm::vec3(1, 0, 0), scene::pixel_ray(cam, a.x, a.y, w, h));
+  // One pixel at the ball's depth, in world units: the tolerance of §5.7.1's promise.
+  const float pixel = 2.0f * glm::length(cam.eye - centre) * std::tan(glm::radians(cam.fov_y_degrees) * 0.5f) / float(h);
+  EXPECT_GT(expected, 0.3f) << "the test's drag is long enough to mean something";
+  EXPECT_NEAR(after.x - before.x, expected, pixel) << "the x arrow drag moved the ball along x";
+  EXPECT_NEAR(after.y, before.y, 1e-3f) << "an x drag leaves y alone";
+  EXPECT_NEAR(after.z, before.z, 1e-3f) << "an x drag leaves z alone";
+  ASSERT_TRUE(run("screenshot " + out_ + "/3_dragged.png"));
+  const Image dragged = load_png(out_ + "/3_dragged.png");
+  EXPECT_GT(count_yellow(dragged, view), 150) << "the outline follows the ball";
+
+  // The whole drag is one undo step (BEGIN ... END is one group).
+  ASSERT_TRUE(run("key ctrl+z"));
+  ASSERT_TRUE(run("wait_idle"));
+  const glm::vec3 undone = world_origin(*stub, kBall);
+  EXPECT_NEAR(undone.x, before.x, 1e-4f) << "Ctrl+Z takes the whole drag back";
+
+  // Delete removes the selection; Ctrl+Z brings it back, Ctrl+Shift+Z removes it again.
+  auto ball_exists = [&] {
+    grpc::ClientContext ctx;
+    v1::GetNodeRequest req;
+    req.set_id(kBall);
+    v1::Node n;
+    return stub->GetNode(&ctx, req, &n).ok();
+  };
+  ASSERT_TRUE(run("key delete"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_FALSE(ball_exists()) << "Delete removed the selected ball";
+  EXPECT_EQ(gui_viewer(*stub)->selected(), 0u) << "and nothing is selected any more";
+  ASSERT_TRUE(run("key ctrl+z"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_TRUE(ball_exists()) << "Ctrl+Z restored it";
+  ASSERT_TRUE(run("key ctrl+shift+z"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_FALSE(ball_exists()) << "Ctrl+Shift+Z deleted it again";
+
+  // Ctrl+S saves the server's scene into the client's file.
+  const std::string saved = out_ + "/gui_scene.json";
+  std::remove(saved.c_str());
+  ASSERT_TRUE(run("key ctrl+s"));
+  ASSERT_TRUE(run("wait_idle"));
+  std::ifstream f(saved);
+  std::stringstream content;
+  content << f.rdbuf();
+  EXPECT_EQ(content.str(), save(*stub)) << "the file holds what SaveScene answers";
+
+  ASSERT_TRUE(run("quit"));
+  EXPECT_EQ(gui_.wait_exit(15s), 0) << "dfm-gui exits cleanly";
+}
+
+// No server yet: the GUI runs, says so, and retries; once a server listens it connects;
+// when that server dies and another takes its place, it reconnects and opens a new viewer.
+TEST_F(GuiTest, RetriesUntilAServerListensAndReconnects) {
+  const int port = free_port();
+  ASSERT_GT(port, 0);
+  const std::string address = "127.0.0.1:" + std::to_string(port);
+  start_gui(address);
+  ASSERT_TRUE(run("sleep 1500"));
+  std::string state;
+  ASSERT_TRUE(run("print", 30s, &state));
+  EXPECT_NE(state.find("viewer=0 "), std::string::npos) << state;
+  EXPECT_EQ(state.find("link=connected"), std::string::npos) << state;
+  ASSERT_TRUE(run("screenshot " + out_ + "/4_no_server.png"));
+  EXPECT_TRUE(gui_.running()) << "an unreachable server is not fatal";
+
+  for (int round = 0; round < 2; ++round) {
+    std::unique_ptr<rpc::ServerProcess> server = start_server({"--listen", address});
+    ASSERT_TRUE(server);
+    std::unique_ptr<Stub> stub = connect(server->address());
+    ASSERT_TRUE(run("wait_idle 60000")) << "round " << round;
+    EXPECT_TRUE(gui_viewer(*stub)) << "the GUI opened a viewer on server " << round;
+    server->stop();
+  }
+  ASSERT_TRUE(run("quit"));
+  EXPECT_EQ(gui_.wait_exit(15s), 0);
+}
+
+glm::vec3 eye_of(const v1::Camera& c) { return {c.eye().x(), c.eye().y(), c.eye().z()}; }
+glm::vec3 target_of(const v1::Camera& c) { return {c.target().x(), c.target().y(), c.target().z()}; }
+
+// Camera control is client-side math sent with UpdateViewer (§5.2.1): a left drag orbits
+// around the centre of interest, the wheel zooms, Ctrl swaps the mode's meaning; in the
+// quad layout each cell has its own camera, the fixed Front camera pans but never orbits,
+// a click in the Top cell picks through the Top camera and F frames it there.
+TEST_F(GuiTest, CameraControlAndQuadLayout) {
+  std::unique_ptr<rpc::ServerProcess> server = start_server();
+  ASSERT_TRUE(server);
+  std::unique_ptr<Stub> stub = connect(server->address());
+  load(*stub, one_sphere_scene(0.0f));
+  start_gui(server->address());
+  ASSERT_TRUE(run("wait_idle"));
+  std::optional<v1::ViewerState> v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  const float w = float(v->width()), h = float(v->height());
+  const v1::Camera main0 = v->cameras(0);
+  const float d0 = glm::length(eye_of(main0) - target_of(main0));
+  const std::string centre = std::to_string(w * 0.5f) + " " + std::to_string(h * 0.5f);
+
+  // Orbit: 100 pixels to the right in camera mode.
+  ASSERT_TRUE(run("drag " + centre + " " + std::to_string(w * 0.5f + 100.0f) + " " +
+                  std::to_string(h * 0.5f) + " 10"));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  const v1::Camera main1 = v->cameras(0);
+  EXPECT_EQ(target_of(main1), target_of(main0)) << "orbiting keeps the centre of interest";
+  EXPECT_NEAR(glm::length(eye_of(main1) - target_of(main1)), d0, 1e-3f) << "and the distance to it";
+  EXPECT_NEAR(main1.eye().y(), main0.eye().y(), 1e-3f) << "a horizontal drag keeps the elevation";
+  const glm::vec3 o0 = eye_of(main0) - target_of(main0), o1 = eye_of(main1) - target_of(main1);
+  const float turned = std::fabs(std::atan2(o1.x, o1.z) - std::atan2(o0.x, o0.z));
+  EXPECT_NEAR(turned, 0.8f, 0.01f) << "100 pixels at the GUI's 0.008 rad per pixel";
+  EXPECT_FALSE(v->selected()) << "a camera drag selects nothing";
+
+  // Wheel: two notches in, 15 % each.
+  ASSERT_TRUE(run("scroll " + centre + " 2"));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  EXPECT_NEAR(glm::length(eye_of(v->cameras(0)) - target_of(v->cameras(0))), d0 * 0.85f * 0.85f, 1e-3f);
+
+  // Ctrl in translate mode: the left button orbits instead of picking or grabbing.
+  ASSERT_TRUE(run("key W"));
+  const glm::vec3 eye_before_ctrl = eye_of(v->cameras(0));
+  ASSERT_TRUE(run("key_down ctrl"));
+  ASSERT_TRUE(run("drag " + centre + " " + std::to_string(w * 0.5f) + " " + std::to_string(h * 0.5f + 40.0f) + " 5"));
+  ASSERT_TRUE(run("key_up ctrl"));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  EXPECT_GT(glm::length(eye_of(v->cameras(0)) - eye_before_ctrl), 0.1f) << "Ctrl + drag orbits";
+  EXPECT_EQ(v->selected(), 0u) << "Ctrl + click in translate mode did not pick";
+  EXPECT_EQ(v->mode(), v1::MODE_TRANSLATE);
+
+  // Quad layout: Main Perspective, Front / Left, Top.
+  ASSERT_TRUE(run("key C"));
+  ASSERT_TRUE(run("layout quad"));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  ASSERT_EQ(v->layout(), v1::LAYOUT_QUAD);
+  ASSERT_GE(v->cameras_size(), 4);
+  EXPECT_EQ(v->cameras(1).name(), "Front");
+  EXPECT_EQ(v->cameras(3).name(), "Top");
+  const int hw = int(v->width()) / 2, hh = int(v->height()) / 2;
+  const int rw = int(v->width()) - hw, rh = int(v->height()) - hh;
+  const v1::Camera front0 = v->cameras(1);
+  const std::string front_centre = std::to_string(hw + rw / 2) + " " + std::to_string(hh / 2);
+  ASSERT_TRUE(run("drag " + front_centre + " " + std::to_string(hw + rw / 2 + 60) + " " +
+                  std::to_string(hh / 2 + 30) + " 6"));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->cameras(1).SerializeAsString(), front0.SerializeAsString()) << "the Front camera does not orbit";
+  ASSERT_TRUE(run("drag " + front_centre + " " + std::to_string(hw + rw / 2 + 50) + " " +
+                  std::to_string(hh / 2) + " 5 right"));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  const float ortho = front0.ortho_height() > 0 ? front0.ortho_height() : 6.0f;
+  EXPECT_NEAR(v->cameras(1).target().x() - front0.target().x(), -50.0f * ortho / float(hh), 1e-3f)
+      << "a right drag pans the Front camera with the cursor";
+  EXPECT_NEAR(v->cameras(1).eye().z(), front0.eye().z(), 1e-4f) << "keeping its direction";
+
+  // Pick through the Top camera (bottom-right cell).
+  const scene::Camera top = to_scene(v->cameras(3));
+  const glm::vec2 in_cell = project(top, glm::vec3(0.0f, 0.8f, 0.0f), rw, rh);
+  ASSERT_TRUE(run("key Q"));
+  ASSERT_TRUE(run("click " + std::to_string(float(hw) + in_cell.x) + " " + std::to_string(float(hh) + in_cell.y)));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->selected(), kBall) << "a click in the Top cell picks through the Top camera";
+  // F frames the selection in the viewport clicked last (the Top cell), and only there.
+  const v1::Camera main_before_f = v->cameras(0);
+  ASSERT_TRUE(run("key F"));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  EXPECT_NEAR(glm::length(target_of(v->cameras(3)) - glm::vec3(0.0f, 0.8f, 0.0f)), 0.0f, 1e-3f)
+      << "the Top camera looks at the ball's centre";
+  EXPECT_EQ(v->cameras(0).SerializeAsString(), main_before_f.SerializeAsString());
+  ASSERT_TRUE(run("page scene"));
+  ASSERT_TRUE(run("wait_idle"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/5_quad.png"));
+  ASSERT_TRUE(run("quit"));
+  EXPECT_EQ(gui_.wait_exit(15s), 0);
+}
+
+}  // namespace
+}  // namespace dfm::gui::test
