@@ -51,7 +51,8 @@ struct ParamSpec {
 
 enum class Exactness {
   kExact,         // the Euclidean distance
-  kBound,         // never above the Euclidean distance (safe for sphere tracing)
+  kBound,         // divided by its Lipschitz factor (1 for most), never above the Euclidean
+                  // distance: safe for sphere tracing (§4.2.2)
   kExactIfParam,  // exact when the bool parameter `exact_param` is set, a bound otherwise
 };
 

@@ -95,9 +95,12 @@ uint noise_hash(uint x) {
   return x;
 }
 
-// The value at lattice point (x, y, z) of octave `seed`, in [-1, 1).
+// The value at lattice point (x, y, z) of octave `seed`, in [-1, 1): the coordinates
+// spread by odd constants (Teschner-style spatial hashing), then one full mix. One mix per
+// lattice point keeps the generated shader small; it inlines into every dfm_scene call.
 float noise_lattice(int x, int y, int z, int seed) {
-  uint h = noise_hash(uint(x) + noise_hash(uint(y) + noise_hash(uint(z) + noise_hash(uint(seed)))));
+  uint h = noise_hash((uint(x) * 0x8da6b343u) ^ (uint(y) * 0xd8163841u) ^ (uint(z) * 0xcb1ab31fu) ^
+                      (uint(seed) * 0x165667b1u));
   return float(h >> 8u) * (2.0f / 16777216.0f) - 1.0f;
 }
 

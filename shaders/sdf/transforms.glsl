@@ -56,8 +56,9 @@ vec3 tr_twist(vec3 p, float rate) {
 }
 
 // Bend: the twist's sibling in the x-y plane, which rotates by a(x) = rate * x about the
-// z axis, so a bar along x curls up (rate > 0) or down. The same step bound as the
-// twist, 1 + |rate| * radius, for a child within `radius` of the z axis.
+// z axis, so a bar along x bends into an arch, its ends down for rate > 0 (up for
+// rate < 0). The same step bound as the twist, 1 + |rate| * radius, for a child within
+// `radius` of the z axis.
 vec3 tr_bend(vec3 p, float rate) {
   float a = rate * p.x;
   float c = cos(a);

@@ -146,6 +146,69 @@ TEST(ShaderGenerator, PrivateCopyHoldsExactlyTheSlotsTheSceneFunctionReads) {
   EXPECT_NE(u.find("#define dfm_p dfm_params"), std::string::npos);
 }
 
+// Issue 5's nodes, every one under another so the generated calls nest.
+SceneGraph effects_scene() {
+  SceneGraph g;
+  auto add = [&](NodeKind k, scene::ParamList p, std::vector<scene::NodeId> adopt = {}) {
+    auto id = g.add_node({k, scene::kNoNode, -1, "", std::move(p), std::move(adopt)});
+    EXPECT_TRUE(id.ok()) << (id.ok() ? "" : id.status().message());
+    return id.ok() ? id.value() : scene::kNoNode;
+  };
+  const auto box = add(NodeKind::kBox, {});
+  const auto twist = add(NodeKind::kTwist, {{"rate", {1.0f}}}, {box});
+  const auto torus = add(NodeKind::kTorus, {});
+  const auto hyper = add(NodeKind::kHyperize, {}, {torus});
+  const auto bend = add(NodeKind::kBend, {}, {hyper});
+  const auto half = add(NodeKind::kHalfSpace, {});
+  const auto ball = add(NodeKind::kSphere, {});
+  const auto morph3 = add(NodeKind::kMorph, {{"weights", {1, 2, 3}}}, {twist, bend, half});
+  const auto morph2 = add(NodeKind::kMorph, {}, {morph3, ball});
+  const auto cone = add(NodeKind::kCone, {});
+  const auto blend = add(NodeKind::kBlend, {}, {morph2, cone});
+  add(NodeKind::kDisplace, {}, {blend});
+  return g;
+}
+
+TEST(ShaderGenerator, EffectNodesBecomeLibraryCallsOnTheCurrentPoint) {
+  const SceneGraph g = effects_scene();
+  const std::string s = source(g);
+  const std::string body = s.substr(s.find("vec2 dfm_scene(vec3 p0) {"));
+  for (const char* call : {"tr_twist(p", "tr_bend(p", "tr_hyperize(p", "sd_half_space(p", "op_displace(h",
+                           "op_blend(h"})
+    EXPECT_NE(body.find(call), std::string::npos) << call;
+  // The three-operand morph passes three hits, the two-operand one a zero third.
+  EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_morph\(h\d+, h\d+, h\d+, dfm_p\[\d+\]\))")));
+  EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_morph\(h\d+, h\d+, vec2\(0\.0\), dfm_p\[\d+\]\))")));
+  // The blend and the displacement read the point of their own frame (the distance
+  // field's, p0, here); the twist's child reads the twisted point.
+  EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_blend\(h\d+, h\d+, p0, )")));
+  EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_displace\(h\d+, p0, )")));
+  EXPECT_TRUE(std::regex_search(body, std::regex(R"(p1 = tr_twist\(p0, .*\n.*sd_box\(p1, )")));
+  // The Lipschitz factor's slot is named for the frame code (§4.2.2).
+  EXPECT_NE(s.find("#define DFM_MARCH_SLOT " + std::to_string(scene::kMarchSlot) + "\n"), std::string::npos);
+  EXPECT_NE(s.find("dfm_params[DFM_MARCH_SLOT]"), std::string::npos);
+  EXPECT_NE(s.find("u_deceleration"), std::string::npos);
+}
+
+TEST(ShaderGenerator, EffectParameterEditsLeaveTheSourceByteForByte) {
+  // Twist rates, weights, centres, octaves: all through the parameter buffer, and with
+  // them the Lipschitz factor they change.
+  for (ParamAccess a : {ParamAccess::kUniformBlock, ParamAccess::kPrivateCopy}) {
+    SceneGraph g = effects_scene();
+    const std::string before = source(g, ShaderVariant::kRaymarch, a);
+    const scene::FlatScene flat_before = scene::flatten_scene(g);
+    ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kTwist), {{"rate", {-7.5f}}, {"radius", {3.0f}}}).ok());
+    ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kHyperize), {{"exponent", {9.0f}}, {"axis", {2}}}).ok());
+    ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kMorph), {{"weights", {0, 0, 1}}}).ok());
+    ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kBlend), {{"center", {1, 2, 3}}, {"radius", {0.3f}}}).ok());
+    ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kDisplace), {{"octaves", {8}}, {"amplitude", {-1}}}).ok());
+    ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kHalfSpace), {{"axis", {0}}, {"flip", {1}}}).ok());
+    ASSERT_TRUE(g.set_render_settings({{"deceleration", {1e4f}}}).ok());
+    EXPECT_EQ(source(g, ShaderVariant::kRaymarch, a), before);
+    EXPECT_NE(scene::scene_lipschitz(scene::flatten_scene(g)), scene::scene_lipschitz(flat_before));
+  }
+}
+
 TEST(ShaderGenerator, GlslFloatsReadBackBitForBit) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(-1e4f, 1e4f);

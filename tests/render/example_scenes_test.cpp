@@ -1,8 +1,9 @@
 // The example scenes in examples/ load, evaluate as their geometry says, and render:
-// the Menger sponge of Fig. 3.24a (a cube minus four levels of infinitely repeated bars)
-// and the infinite grid of spheres of Fig. 3.24b.
+// the Menger sponge of Fig. 3.24a (a cube minus four levels of infinitely repeated bars),
+// the infinite grid of spheres of Fig. 3.24b, and the effects of §3.7 (Figs. 3.22, 3.23).
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -60,11 +61,30 @@ TEST(ExampleScenes, SphereGridRepeatsForever) {
   }
 }
 
-TEST(ExampleScenes, BothRender) {
+TEST(ExampleScenes, EffectsSceneShowsEveryEffect) {
+  const scene::SceneGraph g = load("effects.json");
+  std::set<scene::NodeKind> kinds;
+  for (const auto& [id, n] : g.nodes()) kinds.insert(n.kind);
+  for (scene::NodeKind k : {scene::NodeKind::kTwist, scene::NodeKind::kBend, scene::NodeKind::kDisplace,
+                            scene::NodeKind::kBlend, scene::NodeKind::kMorph, scene::NodeKind::kHyperize})
+    EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+  // The twisted bar (0.9 x 2.4 x 0.9, rate 1.2, at (-3, 1.2, 0)): at its centre height
+  // it is unturned, 0.45 from the axis along x; a quarter turn higher (y = pi / 2.4) its
+  // faces face the diagonals, so the corner direction along x reaches 0.45 sqrt 2.
+  EXPECT_NEAR(distance(g, {-3.0f + 0.45f, 1.2f, 0}), 0.0f, 1e-5f);
+  EXPECT_NEAR(distance(g, {-3.0f + 0.45f * std::sqrt(2.0f), 1.2f + 3.14159265f / 4.8f, 0}), 0.0f, 1e-5f);
+  // The hyperized torus (n = 6, ring 0.6) reaches its squared corner on the diagonal.
+  const float corner = 0.6f * std::pow(2.0f, -1.0f / 6.0f);
+  EXPECT_NEAR(distance(g, {0.9f + corner, 0.15f, 2.4f + corner}), -0.15f, 1e-4f);
+  // The whole field is bounded by factors: the fBm displacement is the steepest.
+  EXPECT_GT(scene::scene_lipschitz(scene::flatten_scene(g)), 3.0f);
+}
+
+TEST(ExampleScenes, AllRender) {
   std::string error;
   auto r = Renderer::create(BackendKind::kAuto, &error);
   ASSERT_TRUE(r) << error;
-  for (const char* name : {"menger_sponge.json", "sphere_grid.json"}) {
+  for (const char* name : {"menger_sponge.json", "sphere_grid.json", "effects.json"}) {
     const scene::SceneGraph g = load(name);
     ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &error)) << error;
     scene::Camera c;

@@ -1,6 +1,7 @@
 // Scenes and helpers shared by the GL tests.
 #pragma once
 
+#include <cmath>
 #include <random>
 #include <string>
 
@@ -74,10 +75,10 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
   scene::SceneGraph g;
   const NodeKind prims[] = {NodeKind::kSphere, NodeKind::kBox, NodeKind::kCylinder, NodeKind::kCone,
                             NodeKind::kTorus, NodeKind::kCapsule, NodeKind::kRoundedBox,
-                            NodeKind::kHexPrism, NodeKind::kEllipsoid};
+                            NodeKind::kHexPrism, NodeKind::kEllipsoid, NodeKind::kHalfSpace};
   std::vector<scene::NodeId> roots;
   for (int i = 0; i < objects; ++i) {
-    const NodeKind k = prims[rng() % 9];
+    const NodeKind k = prims[rng() % 10];
     scene::ParamList p;
     if (k == NodeKind::kSphere) p = {{"radius", {size(rng)}}};
     if (k == NodeKind::kBox) p = {{"size", {size(rng), size(rng), size(rng)}}, {"exact", {float(rng() % 2)}}};
@@ -86,7 +87,12 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
     if (k == NodeKind::kTorus) p = {{"outer_radius", {size(rng)}}, {"inner_radius", {0.5f * size(rng)}}};
     if (k == NodeKind::kRoundedBox) p = {{"size", {size(rng), size(rng), size(rng)}}, {"radius", {0.09f}}};
     if (k == NodeKind::kEllipsoid) p = {{"radii", {size(rng), size(rng), size(rng)}}};
+    if (k == NodeKind::kHalfSpace)
+      p = {{"axis", {float(rng() % 3)}}, {"offset", {0.5f * unit(rng)}}, {"flip", {float(rng() % 2)}}};
     scene::NodeId n = add(g, k, p);
+    // A half-space is infinite: cut it down to a sphere's worth so it hides nothing else.
+    if (k == NodeKind::kHalfSpace)
+      n = add(g, NodeKind::kIntersection, {}, {n, add(g, NodeKind::kSphere, {{"radius", {size(rng)}}})});
     if (rng() % 3 == 0) n = add(g, NodeKind::kScale, {{"factors", {size(rng), size(rng), size(rng)}}}, {n});
     if (rng() % 4 == 0) n = add(g, NodeKind::kUniformScale, {{"factor", {size(rng)}}}, {n});
     if (rng() % 5 == 0) n = add(g, NodeKind::kMirror, {{"axes", {float(rng() % 2), 0, 1}}}, {n});
@@ -97,6 +103,17 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
     if (rng() % 6 == 0)
       n = add(g, NodeKind::kRepeatFinite, {{"period", {3, 3, 3}}, {"count", {float(1 + rng() % 3), 1, 2}}}, {n});
     if (rng() % 7 == 0) n = add(g, NodeKind::kRepeat, {{"period", {0, 0, 4 + size(rng)}}}, {n});
+    // Issue 5's domain maps and the displacement.
+    if (rng() % 5 == 0) n = add(g, NodeKind::kTwist, {{"rate", {1.5f * unit(rng)}}, {"radius", {2.0f}}}, {n});
+    if (rng() % 6 == 0) n = add(g, NodeKind::kBend, {{"rate", {unit(rng)}}, {"radius", {2.0f}}}, {n});
+    if (rng() % 6 == 0)
+      n = add(g, NodeKind::kHyperize,
+              {{"exponent", {1.0f + 7.0f * std::fabs(unit(rng))}}, {"axis", {float(rng() % 3)}},
+               {"center", {0.3f * unit(rng), 0.3f * unit(rng), 0.3f * unit(rng)}}}, {n});
+    if (rng() % 6 == 0)
+      n = add(g, NodeKind::kDisplace,
+              {{"amplitude", {0.2f * unit(rng)}}, {"frequency", {size(rng) * 2.0f}}, {"octaves", {float(1 + rng() % 5)}}},
+              {n});
     if (rng() % 5 == 0) n = add(g, NodeKind::kDilate, {{"radius", {0.2f * unit(rng)}}}, {n});
     if (rng() % 6 == 0) n = add(g, NodeKind::kShell, {{"thickness", {0.1f}}}, {n});
     n = rigid(g, {pos(rng), pos(rng), pos(rng)}, {unit(rng), unit(rng), unit(rng), unit(rng) + 1.5f}, n);
@@ -105,13 +122,22 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
       const NodeKind ops[] = {NodeKind::kUnion, NodeKind::kIntersection, NodeKind::kDifference,
                               NodeKind::kSmoothUnion, NodeKind::kSmoothIntersection,
                               NodeKind::kSmoothDifference, NodeKind::kChamferUnion,
-                              NodeKind::kChamferIntersection, NodeKind::kChamferDifference};
-      const NodeKind op = ops[rng() % 9];
+                              NodeKind::kChamferIntersection, NodeKind::kChamferDifference,
+                              NodeKind::kMorph, NodeKind::kBlend};
+      const NodeKind op = ops[rng() % 11];
       scene::ParamList params;
-      if (scene::find_param(scene::kind_spec(op), "radius") >= 0) params = {{"radius", {0.5f * size(rng)}}};
-      const scene::NodeId a = roots[roots.size() - 2], b = roots.back();
-      roots.resize(roots.size() - 2);
-      roots.push_back(add(g, op, params, {a, b}));
+      if (op == NodeKind::kMorph) {
+        params = {{"weights", {std::fabs(unit(rng)), std::fabs(unit(rng)), std::fabs(unit(rng))}}};
+      } else if (op == NodeKind::kBlend) {
+        params = {{"center", {pos(rng), pos(rng), pos(rng)}}, {"radius", {2.0f * size(rng)}}};
+      } else if (scene::find_param(scene::kind_spec(op), "radius") >= 0) {
+        params = {{"radius", {0.5f * size(rng)}}};
+      }
+      // The morph takes a third operand when there is one (one weight per child).
+      const size_t take = (op == NodeKind::kMorph && roots.size() >= 3 && rng() % 2 == 0) ? 3 : 2;
+      std::vector<scene::NodeId> operands(roots.end() - long(take), roots.end());
+      roots.resize(roots.size() - take);
+      roots.push_back(add(g, op, params, operands));
     }
   }
   return g;

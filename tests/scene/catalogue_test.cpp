@@ -149,7 +149,20 @@ TEST(Catalogue, ChildrenRulesByCategory) {
         break;
       case NodeCategory::kOperator:
         EXPECT_GE(s.min_children, 1) << s.name;
-        EXPECT_EQ(s.max_children, -1) << s.name;
+        // Unlimited, but for the operators whose equation fixes the operands: the blend
+        // of eq. 3.19 has two, the morph one weight per child in a vec3.
+        if (s.kind == NodeKind::kBlend) {
+          EXPECT_EQ(s.min_children, 2);
+          EXPECT_EQ(s.max_children, 2);
+        } else if (s.kind == NodeKind::kMorph) {
+          EXPECT_EQ(s.min_children, 2);
+          EXPECT_EQ(s.max_children, 3);
+          const int w = find_param(s, "weights");
+          ASSERT_GE(w, 0);
+          EXPECT_EQ(component_count(s.params[size_t(w)].type), s.max_children);
+        } else {
+          EXPECT_EQ(s.max_children, -1) << s.name;
+        }
         break;
       case NodeCategory::kRoot:
         EXPECT_EQ(s.min_children, 2) << s.name;  // "Distance Field" and "Lighting", §5.4
@@ -273,7 +286,8 @@ TEST(RenderSettings, UnpackMapsEverySettingByName) {
   EXPECT_EQ(r.ao_step, value_of("ao_step"));
   EXPECT_EQ(r.ao_k1, value_of("ao_k1"));
   EXPECT_EQ(r.ao_k2, value_of("ao_k2"));
-  EXPECT_EQ(specs.size(), 10u);  // one per RenderSettings field
+  EXPECT_EQ(r.deceleration, value_of("deceleration"));
+  EXPECT_EQ(specs.size(), 11u);  // one per RenderSettings field
 }
 
 TEST(ValidateParam, RejectsNonFiniteOutOfRangeAndMalformedValues) {

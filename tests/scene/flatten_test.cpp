@@ -496,5 +496,270 @@ TEST(Flatten, StackDepthsOfDeepNesting) {
   EXPECT_NEAR(evaluate_distance(flat.program, vec3(3, 0, 0)).distance, 2.0f, 1e-5f);
 }
 
+// ---- issue 5: the rest of chapter 3 and the step-size safety of §4.2.2 ----
+
+namespace lipschitz {
+
+float factor(const SceneGraph& g) { return scene_lipschitz(flatten_scene(g)); }
+
+// The largest |d(a) - d(b)| / |a - b| over `pairs` close pairs with a in the box
+// [lo, hi]: a lower estimate of the field's Lipschitz constant there.
+float measured(const SceneGraph& g, vec3 lo, vec3 hi, int pairs, uint32_t seed) {
+  const FlatScene flat = flatten_scene(g);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0, 1), e(-1, 1);
+  std::vector<vec3> points;
+  for (int i = 0; i < pairs; ++i) {
+    const vec3 a = lo + (hi - lo) * vec3(u(rng), u(rng), u(rng));
+    points.push_back(a);
+    points.push_back(a + 2e-3f * vec3(e(rng), e(rng), e(rng)));
+  }
+  std::vector<float> d(points.size());
+  sdf::evaluate_distances(flat.program, points.data(), points.size(), d.data(), nullptr);
+  float worst = 0;
+  for (size_t i = 0; i < points.size(); i += 2)
+    worst = std::max(worst, std::fabs(d[i] - d[i + 1]) / glm::length(points[i] - points[i + 1]));
+  return worst;
+}
+
+}  // namespace lipschitz
+
+TEST(Flatten, LipschitzOfExactAndOneLipschitzScenesIsOne) {
+  EXPECT_EQ(lipschitz::factor(make_demo_scene()), 1.0f);
+  SceneGraph g;
+  const NodeId a = must_add(g, NodeKind::kSphere);
+  const NodeId b = must_add(g, NodeKind::kBox);
+  const NodeId sh = must_add(g, NodeKind::kShear, {{"factor", {3.0f}}}, {b});  // corrected by sigma
+  must_add(g, NodeKind::kSmoothUnion, {}, {a, sh});
+  EXPECT_EQ(lipschitz::factor(g), 1.0f);
+  // The chamfer's bevel plane is steeper than either operand.
+  const NodeId c = must_add(g, NodeKind::kSphere);
+  const NodeId d = must_add(g, NodeKind::kTorus);
+  must_add(g, NodeKind::kChamferUnion, {}, {c, d});
+  EXPECT_FLOAT_EQ(lipschitz::factor(g), std::sqrt(2.0f));
+  // ... and it really is: two concentric spheres' gradients agree everywhere.
+  SceneGraph h;
+  const NodeId s1 = must_add(h, NodeKind::kSphere, {{"radius", {1.0f}}});
+  const NodeId s2 = must_add(h, NodeKind::kSphere, {{"radius", {1.2f}}});
+  must_add(h, NodeKind::kChamferUnion, {{"radius", {0.5f}}}, {s1, s2});
+  EXPECT_GT(lipschitz::measured(h, vec3(-2), vec3(2), 20000, 7), 1.35f);
+  EXPECT_LE(lipschitz::measured(h, vec3(-2), vec3(2), 20000, 7), std::sqrt(2.0f) * 1.001f);
+}
+
+TEST(Flatten, LipschitzIsTheProductAlongPathsAndTheLargestOverThem) {
+  SceneGraph g;
+  const NodeId ball = must_add(g, NodeKind::kSphere, {{"radius", {0.3f}}});
+  const NodeId bend = must_add(g, NodeKind::kBend, {{"rate", {-1.0f}}, {"radius", {2.0f}}}, {ball});  // 3
+  const NodeId twist = must_add(g, NodeKind::kTwist, {{"rate", {2.0f}}, {"radius", {0.5f}}}, {bend});  // 2
+  const NodeId placed = must_add(g, NodeKind::kRigidTransform, {{"translation", {4, 0, 0}}}, {twist});
+  const NodeId other = must_add(g, NodeKind::kSphere);
+  const NodeId hyper = must_add(g, NodeKind::kHyperize, {}, {other});
+  must_add(g, NodeKind::kUnion, {}, {placed, hyper});
+  FlatScene flat = flatten_scene(g);
+  EXPECT_FLOAT_EQ(scene_lipschitz(flat), 6.0f);  // 2 * 3 beats the hyperize's 1.1
+  EXPECT_FLOAT_EQ(flat.program.params[kMarchSlot].y, 1.0f / 6.0f);
+  // A parameter edit repacks the factor into its slot; the code stays (no recompile).
+  const FlatScene original = flat;
+  ASSERT_TRUE(g.set_params(twist, {{"rate", {-4.0f}}}).ok());  // 1 + 4 * 0.5 = 3
+  pack_parameters(g, flat);
+  EXPECT_TRUE(same_code(flat.program, original.program));
+  EXPECT_FLOAT_EQ(scene_lipschitz(flat), 9.0f);
+  ASSERT_TRUE(g.set_params(twist, {{"rate", {0.0f}}}).ok());
+  ASSERT_TRUE(g.set_params(bend, {{"rate", {0.0f}}}).ok());
+  ASSERT_TRUE(g.set_params(hyper, {{"exponent", {8.0f}}}).ok());
+  pack_parameters(g, flat);
+  EXPECT_FLOAT_EQ(scene_lipschitz(flat), hyperize_lipschitz(8.0f));
+  // Hyperize's factor: 1 at n = 2 (up to the margin), about 1.1015 at n = 4 (the largest
+  // singular value of [[g, g'], [0, g]] for the L4 circle, worked out numerically once),
+  // growing with n toward the square's and largest for the diamond-like n = 1.
+  EXPECT_NEAR(hyperize_lipschitz(2.0f), 1.0f, 0.006f);
+  EXPECT_NEAR(hyperize_lipschitz(4.0f), 1.1015f * 1.005f, 1e-3f);
+  EXPECT_GT(hyperize_lipschitz(32.0f), hyperize_lipschitz(8.0f));
+  EXPECT_NEAR(hyperize_lipschitz(1.0f), 1.633f * 1.005f, 2e-3f);
+}
+
+TEST(Flatten, CatalogueFactorsAreTheFlattenedFactorsAtTheDefaults) {
+  // The catalogue's `lipschitz` (sent to clients) is what flatten computes for default
+  // parameters over exact children, so the two cannot drift apart.
+  for (NodeKind kind : {NodeKind::kTwist, NodeKind::kBend, NodeKind::kHyperize, NodeKind::kDisplace,
+                        NodeKind::kMorph, NodeKind::kBlend, NodeKind::kChamferDifference,
+                        NodeKind::kHalfSpace, NodeKind::kShear}) {
+    SceneGraph g;
+    const KindSpec& k = kind_spec(kind);
+    if (k.category == NodeCategory::kPrimitive) {
+      must_add(g, kind);
+    } else {
+      std::vector<NodeId> children;
+      for (int i = 0; i < std::max(1, k.min_children); ++i) children.push_back(must_add(g, NodeKind::kSphere));
+      must_add(g, kind, {}, children);
+    }
+    EXPECT_NEAR(lipschitz::factor(g), k.lipschitz, 1e-5f) << k.name;
+    EXPECT_GE(k.lipschitz, 1.0f) << k.name;
+  }
+  EXPECT_NEAR(kind_spec(NodeKind::kTwist).lipschitz, 1.5f, 1e-6f);       // 1 + 0.5 * 1
+  EXPECT_NEAR(kind_spec(NodeKind::kBlend).lipschitz, 1.0f + 16.0f / 9.0f, 1e-6f);  // no gap
+  EXPECT_NEAR(kind_spec(NodeKind::kDisplace).lipschitz, 1.0f + 0.1f * 22.170250f, 1e-4f);
+}
+
+TEST(Flatten, TwistAndBendStayWithinTheirFactorInsideTheirRadius) {
+  // A box 1.6 x 2 x 0.5 inside radius 1 of the twist axis (half diagonal 0.84), rate 2.
+  SceneGraph g;
+  const NodeId box = must_add(g, NodeKind::kBox, {{"size", {1.6f, 2.0f, 0.5f}}});
+  must_add(g, NodeKind::kTwist, {{"rate", {2.0f}}, {"radius", {1.0f}}}, {box});
+  const float l = lipschitz::factor(g);
+  EXPECT_FLOAT_EQ(l, 3.0f);
+  // Steeper than 1 (a bound is needed) and never steeper than the factor. Pairs are
+  // drawn where |x|, |z| <= 0.7, within the radius.
+  const float seen = lipschitz::measured(g, vec3(-0.7f, -1.5f, -0.7f), vec3(0.7f, 1.5f, 0.7f), 30000, 3);
+  EXPECT_GT(seen, 1.2f);
+  EXPECT_LE(seen, l);
+  // Eq. 3.20 through the flattener: a quarter turn at y = pi/4 (rate 2) puts the box's
+  // 1.6-wide side along z.
+  const FlatScene flat = flatten_scene(g);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0, 0.78539816f, 0.8f)).distance, 0.0f, 1e-5f);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0.8f, 0.78539816f, 0)).distance, 0.55f, 1e-5f);
+  // The bend, likewise about z for a bar along x.
+  SceneGraph b;
+  const NodeId bar = must_add(b, NodeKind::kBox, {{"size", {3.0f, 0.3f, 0.3f}}});
+  must_add(b, NodeKind::kBend, {{"rate", {0.6f}}, {"radius", {1.6f}}}, {bar});
+  const float lb = lipschitz::factor(b);
+  EXPECT_FLOAT_EQ(lb, 1.96f);
+  const float seen_b = lipschitz::measured(b, vec3(-1.1f, -0.8f, -0.3f), vec3(1.1f, 0.8f, 0.3f), 30000, 4);
+  EXPECT_GT(seen_b, 1.05f);
+  EXPECT_LE(seen_b, lb);
+  // x = 0 is unbent: the bar's top face at y = 0.15.
+  EXPECT_NEAR(evaluate_distance(flatten_scene(b).program, vec3(0, 1.15f, 0)).distance, 1.0f, 1e-5f);
+}
+
+TEST(Flatten, HyperizeSquaresATorusAndKeepsItsFactor) {
+  SceneGraph g;
+  const NodeId torus = must_add(g, NodeKind::kTorus, {{"outer_radius", {1.0f}}, {"inner_radius", {0.2f}}});
+  const NodeId h = must_add(g, NodeKind::kHyperize, {{"exponent", {4.0f}}}, {torus});
+  const FlatScene flat = flatten_scene(g);
+  auto d = [&](vec3 p) { return evaluate_distance(flat.program, p).distance; };
+  // On the axes the ring is where it was; on the diagonal it reaches out to the L4 circle.
+  EXPECT_NEAR(d(vec3(1.2f, 0, 0)), 0.0f, 1e-6f);
+  EXPECT_NEAR(d(vec3(0, 0, -0.8f)), 0.0f, 1e-6f);
+  const float c = std::pow(2.0f, -0.25f);
+  EXPECT_NEAR(d(vec3(c, 0, c)), -0.2f, 1e-5f);
+  EXPECT_LT(d(vec3(0.86f, 0, 0.86f)), 0.0f);  // outside the plain torus, inside this one
+  EXPECT_GT(sdf::glsl::sd_torus(vec3(0.86f, 0, 0.86f), 1.0f, 0.2f), 0.0f);
+  EXPECT_LE(lipschitz::measured(g, vec3(-2), vec3(2), 30000, 5), scene_lipschitz(flat));
+  // The domain map itself stretches by up to the factor, and close to it somewhere.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-2, 2), e(-1, 1);
+  float stretch = 0;
+  for (int i = 0; i < 50000; ++i) {
+    const vec3 p(u(rng), u(rng), u(rng));
+    const vec3 q = p + 1e-3f * vec3(e(rng), e(rng), e(rng));
+    const vec3 o(0.0f);
+    stretch = std::max(stretch, glm::length(sdf::glsl::tr_hyperize(p, o, 1.0f, 4.0f) -
+                                            sdf::glsl::tr_hyperize(q, o, 1.0f, 4.0f)) /
+                                    glm::length(p - q));
+  }
+  EXPECT_LE(stretch, scene_lipschitz(flat));
+  EXPECT_GT(stretch, 1.08f);
+  // Centre and axis move the squaring: about x through (0, 5, 0), the y-z plane.
+  ASSERT_TRUE(g.set_params(h, {{"axis", {0}}, {"center", {0, 5, 0}}}).ok());
+  const FlatScene moved = flatten_scene(g);
+  // The torus's ring (x-z plane, radius 1 about the origin) is far from (0, 5, 0): the
+  // point (1, 0, 0) is on the y-z-plane line through the centre, unchanged.
+  EXPECT_NEAR(evaluate_distance(moved.program, vec3(1.2f, 0, 0)).distance,
+              sdf::glsl::sd_torus(sdf::glsl::tr_hyperize(vec3(1.2f, 0, 0), vec3(0, 5, 0), 0.0f, 4.0f), 1.0f, 0.2f),
+              1e-6f);
+}
+
+TEST(Flatten, MorphNormalizesItsWeightsOverThePresentChildren) {
+  // eq. 3.18 between concentric spheres of radius 1 and 2: at the centre alpha (-1) +
+  // (1 - alpha) (-2).
+  SceneGraph g;
+  const NodeId a = must_add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+  const NodeId b = must_add(g, NodeKind::kBox, {{"size", {4, 4, 4}}});
+  const NodeId m = must_add(g, NodeKind::kMorph, {{"weights", {1, 3, 50}}}, {a, b});  // third ignored
+  FlatScene flat = flatten_scene(g);
+  const NodeSlots& slots = *std::find_if(flat.slots.begin(), flat.slots.end(),
+                                         [&](const NodeSlots& s) { return s.node == m; });
+  EXPECT_EQ(flat.program.params[slots.first], glm::vec4(0.25f, 0.75f, 0.0f, 1.0f));
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0)).distance, 0.25f * -1.0f + 0.75f * -2.0f, 1e-6f);
+  // Along x at 3: sphere 2, box 1.
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(3, 0, 0)).distance, 0.25f * 2.0f + 0.75f * 1.0f, 1e-6f);
+  // The colour is the heavier child's, the pick the morph's (a CSG result).
+  int32_t leaf = -1;
+  float dist_out = 0;
+  uint32_t id = 0;
+  const vec3 origin(0);
+  sdf::evaluate_distances(flat.program, &origin, 1, &dist_out, &id, 1, &leaf);
+  EXPECT_EQ(flat.leaves.at(size_t(leaf)).node, b);
+  EXPECT_EQ(id, m);
+  // All weights zero: the plain mean. A third child takes the third weight.
+  ASSERT_TRUE(g.set_params(m, {{"weights", {0, 0, 0}}}).ok());
+  pack_parameters(g, flat);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(0)).distance, -1.5f, 1e-6f);
+  must_add(g, NodeKind::kSphere, {{"radius", {4.0f}}}, {}, m);
+  ASSERT_TRUE(g.set_params(m, {{"weights", {1, 1, 2}}}).ok());
+  EXPECT_NEAR(dist(g, vec3(0)), 0.25f * -1.0f + 0.25f * -2.0f + 0.5f * -4.0f, 1e-6f);
+  // A fourth child is refused: one weight per child.
+  const auto fourth = g.add_node({NodeKind::kSphere, m, -1, "", {}, {}});
+  EXPECT_FALSE(fourth.ok());
+}
+
+TEST(Flatten, BlendFactorReadsTheChildrenAtItsCentreInItsOwnFrame) {
+  // eq. 3.19: a unit sphere (A) and a box of half size 0.5 (B) blended about c, k = 2,
+  // the whole blend moved to x = 10 (the centre is in the blend's frame).
+  SceneGraph g;
+  const NodeId a = must_add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+  const NodeId b = must_add(g, NodeKind::kBox, {{"size", {1, 1, 1}}});
+  const NodeId bl = must_add(g, NodeKind::kBlend, {{"center", {0, 0, 0}}, {"radius", {2.0f}}}, {a, b});
+  must_add(g, NodeKind::kRigidTransform, {{"translation", {10, 0, 0}}}, {bl});
+  FlatScene flat = flatten_scene(g);
+  // At the centre B alone: -0.5; k away, A alone.
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(10, 0, 0)).distance, -0.5f, 1e-6f);
+  EXPECT_NEAR(evaluate_distance(flat.program, vec3(10, 3, 0)).distance, 2.0f, 1e-6f);
+  // gap = |(-1) - (-0.5)| = 0.5: 1 + 16/9 + 1.5 * 0.5 / 2.
+  EXPECT_NEAR(scene_lipschitz(flat), 1.0f + 16.0f / 9.0f + 0.375f, 1e-5f);
+  // Moving the centre is a parameter edit that changes the gap: at (2, 2, 0) the sphere
+  // is 2 sqrt 2 - 1 away, the box sqrt(1.5^2 + 1.5^2).
+  ASSERT_TRUE(g.set_params(bl, {{"center", {2, 2, 0}}}).ok());
+  pack_parameters(g, flat);
+  const float gap = std::fabs((2.0f * std::sqrt(2.0f) - 1.0f) - std::sqrt(4.5f));
+  EXPECT_NEAR(scene_lipschitz(flat), 1.0f + 16.0f / 9.0f + 1.5f * gap / 2.0f, 1e-5f);
+  // The factor holds: measured slopes stay below it (k = 0.5 makes the blend steep).
+  ASSERT_TRUE(g.set_params(bl, {{"center", {0.8f, 0, 0}}, {"radius", {0.5f}}}).ok());
+  const float l = lipschitz::factor(g);
+  const float seen = lipschitz::measured(g, vec3(9, -1, -1), vec3(11.5f, 1, 1), 40000, 6);
+  EXPECT_GT(seen, 1.1f);
+  EXPECT_LE(seen, l);
+}
+
+TEST(Flatten, DisplaceAddsAmplitudeTimesTheFbmGradientBound) {
+  SceneGraph g;
+  const NodeId s = must_add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+  const NodeId d = must_add(g, NodeKind::kDisplace,
+                            {{"amplitude", {-0.2f}}, {"frequency", {3.0f}}, {"octaves", {2}}}, {s});
+  // G = 3 sqrt 3 * 3 * 2 / 1.5; the factor 1 + |amplitude| G.
+  const float g2 = 3.0f * std::sqrt(3.0f) * 3.0f * 2.0f / 1.5f;
+  EXPECT_NEAR(fbm_gradient_bound(3.0f, 2), g2, 1e-4f);
+  EXPECT_NEAR(lipschitz::factor(g), 1.0f + 0.2f * g2, 1e-4f);
+  // At the origin fBm is (-1 + 0.5 * lattice(0,0,0, octave 1)) / 1.5 (see the sdf tests).
+  const float fbm0 = (-1.0f + 0.5f * -0.009672999f) / 1.5f;
+  EXPECT_NEAR(dist(g, vec3(0)), -1.0f - 0.2f * fbm0, 1e-6f);
+  const float seen = lipschitz::measured(g, vec3(-1.5f), vec3(1.5f), 30000, 8);
+  EXPECT_GT(seen, 1.5f);
+  EXPECT_LE(seen, lipschitz::factor(g));
+  // Displacement is an effect: the pick passes through it to the sphere.
+  EXPECT_EQ(pick_target(g, s), s);
+  (void)d;
+}
+
+TEST(Flatten, HalfSpacePacksAxisOffsetAndSide) {
+  SceneGraph g;
+  const NodeId h = must_add(g, NodeKind::kHalfSpace, {{"axis", {0}}, {"offset", {2.0f}}});
+  EXPECT_NEAR(dist(g, vec3(5, 1, 1)), 3.0f, 1e-6f);
+  EXPECT_NEAR(dist(g, vec3(-1, 7, 7)), -3.0f, 1e-6f);
+  ASSERT_TRUE(g.set_params(h, {{"axis", {2}}, {"flip", {1}}}).ok());
+  EXPECT_NEAR(dist(g, vec3(5, 1, 1)), 1.0f, 1e-6f);  // solid where z >= 2
+  EXPECT_NEAR(dist(g, vec3(0, 0, 2.5f)), -0.5f, 1e-6f);
+}
+
 }  // namespace
 }  // namespace dfm::scene

@@ -115,6 +115,17 @@ SceneGraph every_kind_scene(uint32_t seed) {
   const NodeId cd = must_add(g, K::kChamferDifference, {}, {ci, e4});
   const NodeId di = must_add(g, K::kDilate, {{"radius", {-0.05f}}}, {cd});
   must_add(g, K::kShell, {{"thickness", {length()}}}, {di});
+  // The rest of chapter 3 (issue 5).
+  const NodeId hs = must_add(g, K::kHalfSpace, {{"axis", {2}}, {"offset", {-0.1f}}, {"flip", {1}}});
+  const NodeId tw = must_add(g, K::kTwist, {{"rate", {uniform(rng, -50, 50)}}, {"radius", {length()}}}, {hs});
+  const NodeId t2 = must_add(g, K::kCylinder, {});
+  const NodeId hy = must_add(g, K::kHyperize, {{"exponent", {uniform(rng, 1, 32)}}, {"axis", {0}},
+                                               {"center", position()}}, {t2});
+  const NodeId bd = must_add(g, K::kBend, {{"rate", {-0.3f}}, {"radius", {length()}}}, {hy});
+  const NodeId mo = must_add(g, K::kMorph, {{"weights", {0.1f, uniform(rng, 0, 1000), 0}}}, {tw, bd});
+  const NodeId c2 = must_add(g, K::kCone, {});
+  const NodeId bl = must_add(g, K::kBlend, {{"center", position()}, {"radius", {length()}}}, {mo, c2});
+  must_add(g, K::kDisplace, {{"amplitude", {-0.03f}}, {"frequency", {length()}}, {"octaves", {7}}}, {bl});
   for (float shadow : {0.0f, 1.0f, 2.0f})
     must_add(g, K::kPointLight,
              {{"position", position()}, {"color", color()}, {"intensity", {uniform(rng, 0, 100)}},

@@ -223,5 +223,149 @@ TEST(Morphological, DilateErodeAndShell) {
   EXPECT_FLOAT_EQ(op_shell(vec2(0.05f, 0), 0.2f).x, -0.05f);
 }
 
+
+// ---- issue 5: the rest of chapter 3 ----
+
+TEST(HalfSpace, SignedDistanceToAnAxisPlane) {
+  const vec3 p(1, 2, 3);
+  EXPECT_FLOAT_EQ(sd_half_space(p, 1.0f, 0.5f, 0.0f), 1.5f);    // below y = 0.5 is solid
+  EXPECT_FLOAT_EQ(sd_half_space(p, 1.0f, 0.5f, 1.0f), -1.5f);   // flipped: above is solid
+  EXPECT_FLOAT_EQ(sd_half_space(p, 0.0f, -1.0f, 0.0f), 2.0f);
+  EXPECT_FLOAT_EQ(sd_half_space(p, 2.0f, 3.5f, 0.0f), -0.5f);   // inside, 0.5 from the plane
+}
+
+TEST(Twist, Equation320RotatesXzByRateTimesY) {
+  const float half_pi = 1.5707963f;
+  // y = 0: no rotation; y = pi/2 at rate 1: a quarter turn, (x, z) -> (-z, x).
+  EXPECT_EQ(tr_twist(vec3(1, 0, 2), 1.0f), vec3(1, 0, 2));
+  const vec3 q = tr_twist(vec3(0, half_pi, 1), 1.0f);
+  EXPECT_NEAR(q.x, -1.0f, 1e-6f);
+  EXPECT_FLOAT_EQ(q.y, half_pi);
+  EXPECT_NEAR(q.z, 0.0f, 1e-6f);
+  // A slab 2 wide (x) and 0.2 thin (z), twisted: a quarter turn up it is 2 wide along z.
+  const vec3 slab(2, 10, 0.2f);
+  EXPECT_NEAR(sd_box_exact(tr_twist(vec3(0, half_pi, 1), 1.0f), slab), 0.0f, 1e-6f);
+  EXPECT_NEAR(sd_box_exact(tr_twist(vec3(1, half_pi, 0), 1.0f), slab), 0.9f, 1e-6f);
+  EXPECT_NEAR(sd_box_exact(tr_twist(vec3(1, 0, 0), 1.0f), slab), 0.0f, 1e-6f);
+  // Radii about the axis are kept.
+  const vec3 r = tr_twist(vec3(0.3f, 2.7f, -1.1f), 3.0f);
+  EXPECT_NEAR(length(vec2(r.x, r.z)), length(vec2(0.3f, -1.1f)), 1e-6f);
+}
+
+TEST(Bend, RotatesXyByRateTimesX) {
+  const float half_pi = 1.5707963f;
+  const vec3 q = tr_bend(vec3(half_pi, 0, 0.5f), 1.0f);
+  EXPECT_NEAR(q.x, 0.0f, 1e-6f);
+  EXPECT_NEAR(q.y, half_pi, 1e-6f);
+  EXPECT_FLOAT_EQ(q.z, 0.5f);
+  EXPECT_EQ(tr_bend(vec3(0, 1, 2), 5.0f), vec3(0, 1, 2));  // x = 0 stays
+  // The bend keeps distances from the z axis, like the twist those from y.
+  const vec3 r = tr_bend(vec3(0.8f, -0.4f, 3.0f), -2.0f);
+  EXPECT_NEAR(length(vec2(r.x, r.y)), length(vec2(0.8f, -0.4f)), 1e-6f);
+}
+
+TEST(Hyperize, SquaresTheGroundPlaneAboutTheCentre) {
+  const vec3 o(0.0f);
+  // n = 2 is the identity.
+  const vec3 p(0.7f, -1.3f, 0.4f);
+  const vec3 same = tr_hyperize(p, o, 1.0f, 2.0f);
+  EXPECT_NEAR(same.x, p.x, 1e-6f);
+  EXPECT_NEAR(same.y, p.y, 1e-6f);
+  EXPECT_NEAR(same.z, p.z, 1e-6f);
+  // n = 4 about y: (1, y, 1) has L4 radius 2^(1/4), so it moves to 2^(1/4) / sqrt(2).
+  const float s = std::pow(2.0f, 0.25f) / std::sqrt(2.0f);
+  const vec3 q = tr_hyperize(vec3(1, 5, 1), o, 1.0f, 4.0f);
+  EXPECT_NEAR(q.x, s, 1e-6f);
+  EXPECT_FLOAT_EQ(q.y, 5.0f);
+  EXPECT_NEAR(q.z, s, 1e-6f);
+  // On the axes nothing moves.
+  EXPECT_EQ(tr_hyperize(vec3(3, 2, 0), o, 1.0f, 4.0f), vec3(3, 2, 0));
+  // A unit torus hyperized: the ring is the L4 unit circle, so its diagonal point
+  // (2^-1/4, 0, 2^-1/4) lies on the ring's axis, inner_radius deep inside.
+  const float c = std::pow(2.0f, -0.25f);
+  EXPECT_NEAR(sd_torus(tr_hyperize(vec3(c, 0, c), o, 1.0f, 4.0f), 1.0f, 0.2f), -0.2f, 1e-5f);
+  // The axis and the centre: about z through (1, 1, 0), the x-y plane is squared.
+  const vec3 r = tr_hyperize(vec3(2, 2, 7), vec3(1, 1, 0), 2.0f, 4.0f);
+  EXPECT_NEAR(r.x, 1.0f + s, 1e-6f);
+  EXPECT_NEAR(r.y, 1.0f + s, 1e-6f);
+  EXPECT_FLOAT_EQ(r.z, 7.0f);
+  // Large exponents stay finite far away (the norm is scaled by the largest component).
+  const vec3 far = tr_hyperize(vec3(1e4f, 0, 1e4f), o, 1.0f, 32.0f);
+  EXPECT_NEAR(far.x, 1e4f * std::pow(2.0f, 1.0f / 32.0f) / std::sqrt(2.0f), 1.0f);
+  EXPECT_EQ(tr_hyperize(vec3(0, 3, 0), o, 1.0f, 4.0f), vec3(0, 3, 0));  // on the axis
+}
+
+TEST(Morph, Equation318WeightedMeanAndTheHeaviestLeaf) {
+  // alpha = 0.25: 0.25 * 1 + 0.75 * 3 = 2.5; the second operand weighs more.
+  EXPECT_EQ(op_morph(vec2(1, 0), vec2(3, 1), vec2(0), vec4(0.25f, 0.75f, 0, 1)), vec2(2.5f, 1));
+  EXPECT_EQ(op_morph(vec2(1, 0), vec2(3, 1), vec2(0), vec4(1, 0, 0, 0)), vec2(1, 0));  // alpha = 1: A
+  // Three operands.
+  const vec2 m = op_morph(vec2(-1, 4), vec2(2, 5), vec2(5, 6), vec4(0.5f, 0.25f, 0.25f, 0));
+  EXPECT_FLOAT_EQ(m.x, -0.5f + 0.5f + 1.25f);
+  EXPECT_EQ(m.y, 4.0f);
+  EXPECT_EQ(op_morph(vec2(-1, 4), vec2(2, 5), vec2(5, 6), vec4(0.2f, 0.2f, 0.6f, 2)).y, 6.0f);
+}
+
+TEST(Blend, Equation319SmoothstepOfTheDistanceToTheCentre) {
+  const vec2 a(2, 0), b(-1, 1);
+  const vec3 c(1, 1, 1);
+  EXPECT_EQ(op_blend(a, b, c, c, 2.0f), b);                        // at the centre: B
+  EXPECT_EQ(op_blend(a, b, c + vec3(0, 2, 0), c, 2.0f), a);        // from k on: A
+  EXPECT_EQ(op_blend(a, b, c + vec3(0, 0, 5), c, 2.0f), a);
+  // Halfway, smoothstep is 1/2: 0.5 * 2 + 0.5 * -1, with A's leaf.
+  EXPECT_EQ(op_blend(a, b, c + vec3(1, 0, 0), c, 2.0f), vec2(0.5f, 0));
+  // A quarter of the way: smoothstep(0.25) = 0.15625.
+  EXPECT_NEAR(op_blend(a, b, c + vec3(0, 0.5f, 0), c, 2.0f).x, 0.15625f * 2 - 0.84375f, 1e-6f);
+  EXPECT_EQ(op_blend(a, b, c + vec3(0, 0.5f, 0), c, 2.0f).y, 1.0f);
+}
+
+TEST(Noise, LatticeValuesAreTheHashOfTheirCoordinates) {
+  // lowbias32 maps 0 to 0 and 1 to 0x688990c0 (worked out from the constants).
+  EXPECT_EQ(noise_hash(0u), 0u);
+  EXPECT_EQ(noise_hash(1u), 0x688990c0u);
+  // Lattice point (0, 0, 0) of octave 0 hashes to 0: the value -1.
+  EXPECT_EQ(noise_lattice(0, 0, 0, 0), -1.0f);
+  EXPECT_EQ(noise_value(vec3(0.0f), 0), -1.0f);
+  EXPECT_EQ(noise_fbm(vec3(0.0f), 1), -1.0f);
+  // Other points and octaves (values from the same hash, computed independently).
+  EXPECT_FLOAT_EQ(noise_lattice(1, 0, 0, 0), 0.38228929f);
+  EXPECT_FLOAT_EQ(noise_lattice(0, 0, 0, 1), -0.009672999f);
+  EXPECT_FLOAT_EQ(noise_lattice(-1, 2, 3, 0), -0.76706314f);
+  EXPECT_FLOAT_EQ(noise_value(vec3(1, 0, 0), 0), 0.38228929f);   // at lattice points
+  EXPECT_FLOAT_EQ(noise_value(vec3(-1, 2, 3), 0), -0.76706314f);  // negative coordinates
+  // Halfway between (0,0,0) and (1,0,0) the fade is 1/2.
+  EXPECT_FLOAT_EQ(noise_value(vec3(0.5f, 0, 0), 0), 0.5f * (-1.0f + 0.38228929f));
+  // Two octaves at the origin: (v0 + 0.5 v1) / 1.5 with v1 from octave 1.
+  EXPECT_FLOAT_EQ(noise_fbm(vec3(0.0f), 2), (-1.0f + 0.5f * -0.009672999f) / 1.5f);
+}
+
+TEST(Noise, FbmStaysInRangeAndWithinItsGradientBound) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-20, 20), e(-1, 1);
+  const float g = 3.0f * std::sqrt(3.0f);  // value noise's gradient bound (operators.glsl)
+  float worst = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const vec3 p(u(rng), u(rng), u(rng));
+    const vec3 q = p + 1e-3f * vec3(e(rng), e(rng), e(rng));
+    const float a = noise_fbm(p, 4), b = noise_fbm(q, 4);
+    ASSERT_GE(a, -1.0f);
+    ASSERT_LE(a, 1.0f);
+    // Four octaves: at most g * 4 / 1.875 per unit.
+    const float ratio = std::fabs(a - b) / length(p - q);
+    ASSERT_LE(ratio, g * 4.0f / 1.875f * 1.01f);
+    worst = std::max(worst, ratio);
+  }
+  EXPECT_GT(worst, 1.0f);  // and it is not flat
+  // Deterministic: the same point gives the same value.
+  EXPECT_EQ(noise_fbm(vec3(1.3f, -2.7f, 9.1f), 5), noise_fbm(vec3(1.3f, -2.7f, 9.1f), 5));
+}
+
+TEST(Displace, AddsAmplitudeTimesFbm) {
+  // At the origin fBm of one octave is -1: 1 + 0.5 * -1.
+  EXPECT_EQ(op_displace(vec2(1, 2), vec3(0), 0.5f, 1.0f, 1.0f), vec2(0.5f, 2));
+  // Frequency scales the point: at (0.5, 0, 0) with frequency 2 the noise reads (1, 0, 0).
+  EXPECT_FLOAT_EQ(op_displace(vec2(1, 2), vec3(0.5f, 0, 0), 0.5f, 2.0f, 1.0f).x, 1.0f + 0.5f * 0.38228929f);
+}
+
 }  // namespace
 }  // namespace dfm::sdf::glsl

@@ -1,0 +1,312 @@
+// Step-size safety (§4.2.2): below every bound node the shader's sphere tracing, which
+// divides steps by the field's Lipschitz factor (scene/flatten.h), finds the first
+// surface along each ray and never steps through it. For each bound node, 10,000 rays
+// (four random cameras, 50 x 50 pixels each) are traced by the shader; the hit distance
+// comes back through the depth target (eq. 5.1, scene::depth_from_window) and is held
+// against the first sign change of the field found by fine stepping on the CPU
+// (sdf::evaluate_distances in one batch per camera, then bisection).
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "render/test_scenes.h"
+#include "scene/camera.h"
+#include "scene/flatten.h"
+#include "sdf/evaluator.h"
+
+namespace dfm::render {
+namespace {
+
+using glm::vec3;
+using scene::NodeKind;
+using scene::SceneGraph;
+
+constexpr int kSide = 50;           // pixels per camera side
+constexpr int kCameras = 4;         // 4 x 50 x 50 = 10,000 rays per node
+constexpr float kEpsilon = 1e-3f;   // the hit threshold (render setting epsilon)
+constexpr float kFineStep = 4e-3f;  // CPU stepping; thinner than every feature below
+// A GPU hit may lie at most this far (along the ray) beyond the first crossing: float
+// rounding of the hit point, the depth target and its inversion, a few 1e-5 here.
+constexpr float kBeyond = 1e-3f;
+// "Within epsilon": the hit test of §4.2 stops where the field drops below epsilon, so
+// the hit lies short of the crossing by up to epsilon / s, s the field's slope along the
+// ray there (1 / cos of the incidence for an exact field, less below a bound). A hit
+// counts as at the crossing if it is within 1.5 epsilon / s (and never closer than
+// 2 epsilon is asked for); the others must graze a surface: the field below 2 epsilon.
+constexpr float kAgree = 2.0f * kEpsilon;
+
+struct BoundCase {
+  std::string name;
+  SceneGraph graph;
+  vec3 center;   // a sphere holding the whole object
+  float radius;
+};
+
+struct Outcome {
+  int rays = 0;
+  int cpu_hits = 0;
+  int agree = 0;      // GPU hit within kAgree of the CPU's first crossing
+  int grazing = 0;    // GPU hit short of the crossing where the field is below 2 epsilon
+  int tunnelled = 0;  // GPU hit beyond the first crossing: stepped through a surface
+  int missed = 0;     // the CPU finds a surface the GPU missed
+  int false_hits = 0; // GPU hit where the field is not near zero
+  float worst_beyond = 0;
+};
+
+// The entry and exit of a ray through the bounding sphere; false if it misses.
+bool sphere_span(vec3 o, vec3 d, vec3 c, float r, float* t0, float* t1) {
+  const vec3 oc = o - c;
+  const float b = glm::dot(oc, d), disc = b * b - (glm::dot(oc, oc) - r * r);
+  if (disc <= 0) return false;
+  *t0 = -b - std::sqrt(disc);
+  *t1 = -b + std::sqrt(disc);
+  return *t1 > 0;
+}
+
+// Renders `g` from `cameras` and compares every pixel with the CPU. With `honest` false
+// the Lipschitz slot is overwritten with 1, as a renderer without §4.2.2 would march.
+Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<scene::Camera>& cameras,
+                          bool honest = true, float deceleration = 0.0f) {
+  Outcome out;
+  scene::FlatScene flat = scene::flatten_scene(c.graph);
+  std::string log;
+  EXPECT_TRUE(r.set_scene(flat, &log)) << log;
+  if (!honest) {
+    flat.program.params[scene::kMarchSlot] = glm::vec4(1, 1, 0, 0);
+    EXPECT_TRUE(r.upload_parameters(flat.program.params, &log)) << log;
+  }
+  scene::RenderSettings settings = c.graph.render_settings();
+  settings.epsilon = kEpsilon;
+  settings.max_steps = 3000;  // enough for L up to ~6 at grazing angles
+  settings.max_distance = 40.0f;
+  settings.ao_samples = 0;
+  settings.deceleration = deceleration;
+  for (const scene::Camera& cam : cameras) {
+    Frame frame;
+    std::string error;
+    EXPECT_TRUE(r.render(cam, settings, kSide, kSide, &frame, &error)) << error;
+    if (frame.depth.size() != size_t(kSide * kSide)) return out;
+    const vec3 forward = scene::camera_basis(cam).forward;
+    // Fine stepping through the bounding sphere for every ray, in one batch.
+    struct RaySpan {
+      scene::Ray ray;
+      float t0 = 0, t1 = 0;
+      size_t first = 0, count = 0;
+    };
+    std::vector<RaySpan> spans(size_t(kSide * kSide));
+    std::vector<vec3> points;
+    for (int y = 0; y < kSide; ++y)
+      for (int x = 0; x < kSide; ++x) {
+        RaySpan& s = spans[size_t(y * kSide + x)];
+        s.ray = scene::pixel_ray(cam, float(x), float(y), kSide, kSide);
+        const float t_near = cam.near_plane / glm::dot(s.ray.direction, forward);  // as the shader
+        if (!sphere_span(s.ray.origin, s.ray.direction, c.center, c.radius, &s.t0, &s.t1)) continue;
+        s.t0 = std::max(s.t0, t_near);
+        s.first = points.size();
+        for (float t = s.t0; t <= s.t1; t += kFineStep) points.push_back(s.ray.origin + s.ray.direction * t);
+        s.count = points.size() - s.first;
+      }
+    std::vector<float> d(points.size());
+    sdf::evaluate_distances(flat.program, points.data(), points.size(), d.data(), nullptr);
+    auto field = [&](vec3 p) { return sdf::evaluate_distance(flat.program, p).distance; };
+    // How fast the field falls along the ray just before the crossing at t.
+    auto slope = [&](float t, const scene::Ray& ray) {
+      const float h = 0.5f * kEpsilon;
+      return std::max(1e-6f, field(ray.origin + ray.direction * (t - h)) / h);
+    };
+    for (int y = 0; y < kSide; ++y)
+      for (int x = 0; x < kSide; ++x) {
+        const RaySpan& s = spans[size_t(y * kSide + x)];
+        ++out.rays;
+        // The CPU's first sign change, refined by bisection.
+        float t_cpu = -1;
+        for (size_t i = 0; i < s.count; ++i) {
+          if (d[s.first + i] >= 0) continue;
+          EXPECT_GT(i, 0u) << c.name << ": a ray starts inside the object";
+          float lo = s.t0 + kFineStep * float(i == 0 ? 0 : i - 1), hi = s.t0 + kFineStep * float(i);
+          for (int k = 0; k < 30; ++k) {
+            const float mid = 0.5f * (lo + hi);
+            (field(s.ray.origin + s.ray.direction * mid) < 0 ? hi : lo) = mid;
+          }
+          t_cpu = hi;
+          break;
+        }
+        if (t_cpu >= 0) ++out.cpu_hits;
+        const float depth = frame.depth_at(x, y);
+        if (depth >= 1.0f) {  // the GPU saw nothing
+          if (t_cpu >= 0) ++out.missed;
+          continue;
+        }
+        const float t_gpu = scene::depth_from_window(cam, depth) / glm::dot(s.ray.direction, forward);
+        const float f_gpu = field(s.ray.origin + s.ray.direction * t_gpu);
+        if (t_cpu >= 0 && t_gpu > t_cpu + kBeyond) {
+          ++out.tunnelled;
+          out.worst_beyond = std::max(out.worst_beyond, t_gpu - t_cpu);
+        } else if (t_cpu >= 0 && t_cpu - t_gpu <= std::max(kAgree, 1.5f * kEpsilon / slope(t_cpu, s.ray))) {
+          ++out.agree;
+        } else if (f_gpu < 2.0f * kEpsilon) {
+          ++out.grazing;  // short of the crossing (or none), at the surface all the same
+        } else {
+          ++out.false_hits;
+        }
+      }
+  }
+  return out;
+}
+
+// Four cameras on a sphere of radius `distance` about the object, in random directions
+// (above the equator more often than not), framing its bounding sphere.
+std::vector<scene::Camera> random_cameras(const BoundCase& c, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1, 1);
+  std::vector<scene::Camera> cams;
+  for (int i = 0; i < kCameras; ++i) {
+    vec3 dir;
+    do dir = vec3(u(rng), u(rng) * 0.8f + 0.2f, u(rng));
+    while (glm::length(dir) < 0.3f || glm::length(dir) > 1.0f);
+    scene::Camera cam;
+    const float distance = 4.0f * c.radius;
+    cam.eye = c.center + glm::normalize(dir) * distance;
+    cam.target = c.center + 0.15f * c.radius * vec3(u(rng), u(rng), u(rng));
+    cam.fov_y_degrees = 2.0f * glm::degrees(std::asin(c.radius / distance)) * 0.9f;
+    cam.near_plane = 0.5f;  // depth precision where the object is
+    cam.far_plane = 50.0f;
+    cams.push_back(cam);
+  }
+  return cams;
+}
+
+// One scene per bound node, each made hard to trace: strong deformations of thin parts.
+std::vector<BoundCase> bound_cases() {
+  using testing::add;
+  std::vector<BoundCase> cases;
+  {
+    // A thin slab twisted three times faster than a radian per unit: L = 1 + 3 * 0.85.
+    SceneGraph g;
+    const auto slab = add(g, NodeKind::kBox, {{"size", {1.6f, 2.6f, 0.2f}}});
+    add(g, NodeKind::kTwist, {{"rate", {3.0f}}, {"radius", {0.85f}}}, {slab});
+    cases.push_back({"twist", std::move(g), vec3(0), 1.6f});
+  }
+  {
+    // A thin bar along x bent hard: L = 1 + 1.2 * 1.3.
+    SceneGraph g;
+    const auto bar = add(g, NodeKind::kBox, {{"size", {2.5f, 0.15f, 0.8f}}});
+    add(g, NodeKind::kBend, {{"rate", {1.2f}}, {"radius", {1.3f}}}, {bar});
+    cases.push_back({"bend", std::move(g), vec3(0), 1.5f});
+  }
+  {
+    // A torus hyperized into a rounded diamond (n = 1.2, near the steepest end).
+    SceneGraph g;
+    const auto ring = add(g, NodeKind::kTorus, {{"outer_radius", {1.0f}}, {"inner_radius", {0.15f}}});
+    add(g, NodeKind::kHyperize, {{"exponent", {1.2f}}}, {ring});
+    cases.push_back({"hyperize", std::move(g), vec3(0), 1.3f});
+  }
+  {
+    // A sphere displaced by three octaves of fBm, amplitude 0.15: L about 5.
+    SceneGraph g;
+    const auto ball = add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+    add(g, NodeKind::kDisplace, {{"amplitude", {0.15f}}, {"frequency", {3.0f}}, {"octaves", {3}}}, {ball});
+    cases.push_back({"displace", std::move(g), vec3(0), 1.3f});
+  }
+  {
+    // eq. 3.19 with a small threshold: a thin plate shows near the centre, a ball away
+    // from it; the blend is steep where the two differ most.
+    SceneGraph g;
+    const auto ball = add(g, NodeKind::kSphere, {{"radius", {0.9f}}});
+    const auto plate = add(g, NodeKind::kBox, {{"size", {2.2f, 0.1f, 2.2f}}});
+    add(g, NodeKind::kBlend, {{"center", {0.6f, 0, 0}}, {"radius", {0.7f}}}, {ball, plate});
+    cases.push_back({"blend", std::move(g), vec3(0), 1.8f});
+  }
+  {
+    // eq. 3.18 between a hollow thin shell and a box: a bound with factor 1.
+    SceneGraph g;
+    const auto ball = add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+    const auto skin = add(g, NodeKind::kShell, {{"thickness", {0.08f}}}, {ball});
+    const auto box = add(g, NodeKind::kBox, {{"size", {1.4f, 1.4f, 1.4f}}});
+    add(g, NodeKind::kMorph, {{"weights", {0.7f, 0.3f, 0}}}, {skin, box});
+    cases.push_back({"morph", std::move(g), vec3(0), 1.4f});
+  }
+  {
+    // Shear (eq. 3.14) and non-uniform scale (eq. 3.13): bounds by their own correction.
+    SceneGraph g;
+    const auto plate = add(g, NodeKind::kBox, {{"size", {0.8f, 1.2f, 0.12f}}});
+    add(g, NodeKind::kShear, {{"factor", {2.5f}}, {"axis", {2}}, {"by", {1}}}, {plate});
+    cases.push_back({"shear", std::move(g), vec3(0), 1.8f});
+  }
+  {
+    SceneGraph g;
+    const auto ball = add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
+    add(g, NodeKind::kScale, {{"factors", {1.5f, 0.08f, 1.0f}}}, {ball});
+    cases.push_back({"scale", std::move(g), vec3(0), 1.6f});
+  }
+  return cases;
+}
+
+class StepSafety : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // One backend: the shader is the same on every one (the agreement tests run all).
+    renderer_ = testing::make_renderer(testing::kBackends[0]);
+    ASSERT_TRUE(renderer_);
+  }
+  std::unique_ptr<Renderer> renderer_;
+};
+
+TEST_F(StepSafety, EveryBoundNodeHitsTheFirstSurfaceAndNeverTunnels) {
+  uint32_t seed = 100;
+  for (const BoundCase& c : bound_cases()) {
+    SCOPED_TRACE(c.name);
+    const Outcome o = trace_and_compare(*renderer_, c, random_cameras(c, seed++));
+    EXPECT_EQ(o.rays, kCameras * kSide * kSide);
+    EXPECT_GT(o.cpu_hits, o.rays / 10) << "the object is out of view";
+    EXPECT_EQ(o.tunnelled, 0) << "worst overshoot " << o.worst_beyond;
+    EXPECT_EQ(o.missed, 0);
+    EXPECT_EQ(o.false_hits, 0);
+    // Nearly every hit is at the crossing itself; the rest graze the surface.
+    EXPECT_GE(o.agree, int(0.98 * o.cpu_hits)) << o.grazing << " grazing of " << o.cpu_hits;
+    std::printf("[ %-8s ] L = %.3f: %d rays, %d hit, %d agree, %d grazing\n", c.name.c_str(),
+                scene::scene_lipschitz(scene::flatten_scene(c.graph)), o.rays, o.cpu_hits, o.agree,
+                o.grazing);
+  }
+}
+
+TEST_F(StepSafety, WithoutTheLipschitzFactorTheSameRaysTunnel) {
+  // The check above can fail: marching the twist and the displacement with L = 1 (the
+  // slot overwritten) overshoots surfaces and skips thin parts.
+  const std::vector<BoundCase> cases = bound_cases();
+  for (const char* name : {"twist", "displace"}) {
+    SCOPED_TRACE(name);
+    const BoundCase& c = *std::find_if(cases.begin(), cases.end(), [&](const BoundCase& b) { return b.name == name; });
+    const Outcome o = trace_and_compare(*renderer_, c, random_cameras(c, 7), /*honest=*/false);
+    EXPECT_GT(o.tunnelled + o.missed, 20) << o.agree << " agree of " << o.cpu_hits;
+    std::printf("[ %-8s ] with L = 1: %d tunnelled, %d missed of %d hits\n", name, o.tunnelled, o.missed,
+                o.cpu_hits);
+  }
+}
+
+TEST_F(StepSafety, DecelerationOfFigure44OnlyEverShortensSteps) {
+  // 1 - exp(-t d^2) multiplies every step: it never makes a safe march unsafe, it slows
+  // the approach (at t = 1000 most rays run out of steps before the hit threshold, the
+  // trade-off §4.2.2 warns of), and without the Lipschitz factor it avoids part of the
+  // tunnelling, at the price of misses.
+  const std::vector<BoundCase> cases = bound_cases();
+  const BoundCase& c = *std::find_if(cases.begin(), cases.end(), [](const BoundCase& b) { return b.name == "displace"; });
+  const std::vector<scene::Camera> cams = random_cameras(c, 7);
+  const Outcome safe = trace_and_compare(*renderer_, c, cams, true, 1e4f);
+  EXPECT_EQ(safe.tunnelled, 0);
+  EXPECT_EQ(safe.false_hits, 0);
+  EXPECT_GE(safe.agree, int(0.98 * safe.cpu_hits));
+  const Outcome slow = trace_and_compare(*renderer_, c, cams, true, 1e3f);
+  EXPECT_EQ(slow.tunnelled, 0);
+  EXPECT_GT(slow.missed, slow.cpu_hits / 2);  // the steps really shrank: the uniform is read
+  const Outcome plain = trace_and_compare(*renderer_, c, cams, false, 0.0f);
+  const Outcome decelerated = trace_and_compare(*renderer_, c, cams, false, 1e3f);
+  EXPECT_LT(decelerated.tunnelled, plain.tunnelled * 3 / 4);
+}
+
+}  // namespace
+}  // namespace dfm::render
