@@ -243,7 +243,7 @@ void App::draw_view(const Rect& view) {
     // The server composes the cells into one frame; outline the active one so the user
     // knows which camera the settings page and F act on.
     if (viewer_.layout != v1::LAYOUT_SINGLE) {
-      const std::vector<CellRect> cells = layout_cells(viewer_.layout, m.frame_width, m.frame_height);
+      const std::vector<CellRect> cells = layout_cells(viewer_.layout, m.frame_width, m.frame_height, viewer_.split_x, viewer_.split_y);
       for (size_t i = 0; i < cells.size(); ++i) {
         const CellRect& c = cells[i];
         const glm::vec2 a = m.to_window({float(c.x), float(c.y)});

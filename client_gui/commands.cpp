@@ -91,6 +91,14 @@ void Commands::send_layout(v1::Layout layout) {
   send_update("layout", std::move(req));
 }
 
+void Commands::send_split() {
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_split(true);
+  req.set_split_x(viewer_.split_x);
+  req.set_split_y(viewer_.split_y);
+  send_update("split", std::move(req));
+}
+
 void Commands::send_overlays() {
   v1::UpdateViewerRequest req = update_request();
   req.set_set_overlays(true);
@@ -121,6 +129,9 @@ void Commands::restore_viewer_state() {
   req.set_mode(viewer_.mode);
   req.set_set_overlays(true);
   *req.mutable_overlays() = viewer_.overlays;
+  req.set_set_split(true);
+  req.set_split_x(viewer_.split_x);
+  req.set_split_y(viewer_.split_y);
   send_update("restore", std::move(req));
 }
 

@@ -44,6 +44,7 @@ class Commands {
   // Sends the cells' cameras; `interacting` during a drag (subsampled frames).
   void send_cameras(bool interacting);
   void send_layout(v1::Layout layout);
+  void send_split();  // viewer_.split_x/y: where dual and quad cells divide
   void send_overlays();
   void send_size(int width, int height);
   // After a reconnect: the client's cameras, layout, mode and overlays onto the new viewer.

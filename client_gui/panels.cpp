@@ -299,6 +299,14 @@ void Panels::draw_viewport_page() {
   }
   camera_edit_ = active;
 
+  if (viewer_.layout != v1::LAYOUT_SINGLE) {
+    // Viewport sizes of the dual and quad layouts (the server divides the frame there).
+    bool split_changed = ImGui::SliderFloat("Split width", &viewer_.split_x, 0.1f, 0.9f, "%.2f");
+    if (viewer_.layout == v1::LAYOUT_QUAD) {
+      split_changed |= ImGui::SliderFloat("Split height", &viewer_.split_y, 0.1f, 0.9f, "%.2f");
+    }
+    if (split_changed) commands_.send_split();
+  }
   ImGui::Separator();
   bool hide_grid = viewer_.overlays.hide_grid(), hide_axes = viewer_.overlays.hide_axes(),
        hide_manip = viewer_.overlays.hide_manipulators();

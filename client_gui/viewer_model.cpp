@@ -15,6 +15,8 @@ void ViewerModel::adopt(const v1::ViewerState& state, bool keep_local) {
     layout = state.layout();
     mode = state.mode();
     overlays = state.overlays();
+    split_x = state.split_x() > 0.0f ? state.split_x() : 0.5f;
+    split_y = state.split_y() > 0.0f ? state.split_y() : 0.5f;
   }
   take_server_state(state);
   // A new viewer starts its revisions afresh.

@@ -29,6 +29,7 @@ struct ViewerModel {
   v1::ManipulatorHandle hovered = v1::HANDLE_NONE;
   v1::ManipulatorHandle active = v1::HANDLE_NONE;
   int width = 0, height = 0;  // the size last asked for
+  float split_x = 0.5f, split_y = 0.5f;  // where dual/quad cells divide (dfm.proto)
   uint64_t state_revision = 0;  // newest the server reported
 
   // Takes what a freshly opened viewer reports. `keep_local`: a reconnect keeps the

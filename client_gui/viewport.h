@@ -26,7 +26,10 @@ int layout_cell_count(v1::Layout layout);
 // The cells of a layout in a width x height frame, as dfm.proto's Layout comments and the
 // server split it: halves of width/2 and height/2 (integer division), the remainder to the
 // right and bottom cells.
-std::vector<CellRect> layout_cells(v1::Layout layout, int width, int height);
+// The server's layout_rects (server/rpc/viewer_session.cpp): cells divided at split_x of
+// the width and split_y of the height.
+std::vector<CellRect> layout_cells(v1::Layout layout, int width, int height,
+                                   float split_x = 0.5f, float split_y = 0.5f);
 
 // The index of the cell holding frame pixel p, or -1 outside the frame.
 int cell_at(const std::vector<CellRect>& cells, glm::vec2 p);

@@ -461,6 +461,15 @@ ModelerService::Unary* ModelerService::UpdateViewer(Ctx* ctx, const v1::UpdateVi
           if (Status st = set_cameras(s, req->cameras()); !st.ok()) return st;
         }
         if (req->set_mode()) s.mode = int(req->mode());
+        if (req->set_split()) {
+          const float sx = req->split_x() == 0.0f ? 0.5f : req->split_x();
+          const float sy = req->split_y() == 0.0f ? 0.5f : req->split_y();
+          if (!(sx >= 0.1f && sx <= 0.9f) || !(sy >= 0.1f && sy <= 0.9f)) {
+            return Status::invalid("split_x and split_y must be in [0.1, 0.9]");
+          }
+          s.split_x = sx;
+          s.split_y = sy;
+        }
         if (req->set_overlays()) {
           s.hide_grid = req->overlays().hide_grid();
           s.hide_axes = req->overlays().hide_axes();

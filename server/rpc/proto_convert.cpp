@@ -130,6 +130,8 @@ void to_proto(const ViewerState& s, v1::ViewerState* out) {
   out->mutable_overlays()->set_hide_manipulators(s.hide_manipulators);
   out->set_hovered(v1::ManipulatorHandle(s.hovered));
   out->set_active(v1::ManipulatorHandle(s.active));
+  out->set_split_x(s.split_x);
+  out->set_split_y(s.split_y);
 }
 
 void catalogue_to_proto(v1::Catalogue* out) {

@@ -276,7 +276,7 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
                                     Composite* out, std::string* error, bool overlays) {
   out->width = width;
   out->height = height;
-  out->cells = layout_rects(state.layout, width, height);
+  out->cells = layout_rects(state.layout, width, height, state.split_x, state.split_y);
   out->cameras.clear();
   out->render_ms = 0;
   render::Frame& frame = scratch_;

@@ -35,8 +35,10 @@ int layout_cells(Layout layout) {
   return 1;
 }
 
-std::vector<CellRect> layout_rects(Layout layout, int width, int height) {
-  const int hw = std::max(1, width / 2), hh = std::max(1, height / 2);
+std::vector<CellRect> layout_rects(Layout layout, int width, int height, float split_x,
+                                   float split_y) {
+  const int hw = std::clamp(int(float(width) * split_x), 1, std::max(1, width - 1));
+  const int hh = std::clamp(int(float(height) * split_y), 1, std::max(1, height - 1));
   switch (layout) {
     case Layout::kSingle: return {{0, 0, width, height}};
     case Layout::kDual: return {{0, 0, hw, height}, {hw, 0, std::max(1, width - hw), height}};

@@ -56,6 +56,8 @@ struct ViewerState {
   bool hide_manipulators = false;
   uint32_t hovered = 0;  // v1::ManipulatorHandle
   uint32_t active = 0;
+  float split_x = 0.5f;  // dual and quad layouts: where the cells divide (dfm.proto)
+  float split_y = 0.5f;
   ViewerQuality quality;
   uint64_t state_revision = 1;
   std::string client_name;
@@ -68,8 +70,10 @@ int layout_cells(Layout layout);
 struct CellRect {
   int x, y, width, height;  // rows from the top
 };
-// The layout's cells in an image of width x height, in camera order.
-std::vector<CellRect> layout_rects(Layout layout, int width, int height);
+// The layout's cells in an image of width x height, in camera order, divided at the
+// fractions split_x of the width and split_y of the height.
+std::vector<CellRect> layout_rects(Layout layout, int width, int height, float split_x = 0.5f,
+                                   float split_y = 0.5f);
 
 // The mailbox of one frame stream. Writer methods are called with the sink's mutex held
 // (a recursive one, so a reaction that runs inline cannot deadlock).

@@ -342,6 +342,27 @@ TEST_F(ServerTest, PickInQuadLayout) {
   v1::ViewerState state;
   ASSERT_TRUE(a_->GetViewer(&ctx, req, &state).ok());
   EXPECT_EQ(state.selected(), kBall);  // select = true made it the selection
+  EXPECT_FLOAT_EQ(state.split_x(), 0.5f);
+
+  // Cell sizes are adjustable: with the left column at 0.75 of the width, x = 200 (the
+  // Front cell at 0.5) lies in the main perspective cell.
+  v1::UpdateViewerRequest up;
+  up.set_viewer_id(v.viewer_id());
+  up.set_set_split(true);
+  up.set_split_x(0.75f);
+  up.set_split_y(0.5f);
+  {
+    grpc::ClientContext c;
+    v1::ViewerState s;
+    ASSERT_TRUE(a_->UpdateViewer(&c, up, &s).ok());
+    EXPECT_FLOAT_EQ(s.split_x(), 0.75f);
+  }
+  EXPECT_EQ(pick(200, 60).camera_index(), 0u);
+  EXPECT_EQ(pick(250, 60).camera_index(), 1u);
+  up.set_split_x(0.95f);
+  grpc::ClientContext c;
+  v1::ViewerState s;
+  EXPECT_EQ(a_->UpdateViewer(&c, up, &s).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 }
 
 glm::vec2 project_px(const scene::Camera& camera, glm::vec3 p, int width, int height) {
