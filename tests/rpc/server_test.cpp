@@ -171,27 +171,34 @@ TEST_F(ServerTest, SlowConsumerDoesNotSlowOthers) {
   const v1::ViewerState fast = open_viewer(*a_, 160, 120);
   auto fast_frames = read_frames(*a_, fast.viewer_id());
   auto measure = [&](std::chrono::milliseconds window) {
-    std::this_thread::sleep_for(500ms);  // warm up
     const size_t n0 = fast_frames->count();
     std::this_thread::sleep_for(window);
     return double(fast_frames->count() - n0) / std::chrono::duration<double>(window).count();
   };
-  const double alone = measure(3000ms);
-  ASSERT_GT(alone, 2.0) << "the fast viewer is not receiving frames";
-
-  const v1::ViewerState slow = open_viewer(*b_, 160, 120);
-  auto slow_frames = read_frames(*b_, slow.viewer_id(), 1000ms);
-  std::this_thread::sleep_for(1500ms);
-  const long rss0 = server_->rss_kib();
-  const double beside_slow = measure(4000ms);
-  const long rss1 = server_->rss_kib();
+  std::this_thread::sleep_for(500ms);  // warm up
+  // Alone and beside a slow consumer in alternation, so that load from anything else on
+  // the machine (other tests) weighs on both alike.
+  double alone = 0, beside_slow = 0;
+  size_t slow_read = 0;
+  long rss0 = 0, rss1 = 0;
+  for (int round = 0; round < 3; ++round) {
+    alone += measure(1200ms) / 3;
+    const v1::ViewerState slow = open_viewer(*b_, 160, 120);
+    auto slow_frames = read_frames(*b_, slow.viewer_id(), 1000ms);
+    std::this_thread::sleep_for(300ms);  // its first frame
+    if (round == 0) rss0 = server_->rss_kib();
+    beside_slow += measure(1500ms) / 3;
+    if (round == 2) rss1 = server_->rss_kib();
+    slow_read = std::max(slow_read, slow_frames->count());
+    EXPECT_LE(slow_frames->count(), 4u);  // one per second, plus what was in flight
+  }
   animate = false;
   animator.join();
-  std::printf("fast viewer: %.1f fps alone, %.1f fps beside a slow one; slow one read %zu; "
-              "server RSS %ld -> %ld KiB\n",
-              alone, beside_slow, slow_frames->count(), rss0, rss1);
+  ASSERT_GT(alone, 2.0) << "the fast viewer is not receiving frames";
+  std::printf("fast viewer: %.1f fps alone, %.1f fps beside a slow one; slow one read at most "
+              "%zu in 1.8 s; server RSS %ld -> %ld KiB\n",
+              alone, beside_slow, slow_read, rss0, rss1);
   EXPECT_GE(beside_slow, 0.8 * alone);
-  EXPECT_LE(slow_frames->count(), 8u);  // one per second, plus what was in flight
   EXPECT_LT(rss1 - rss0, 64 * 1024) << "server memory grew while a client lagged";
 }
 
@@ -281,11 +288,14 @@ TEST_F(ServerTest, DragIsOneUndoStepAndRefinesAfterwards) {
     v1::GroupResponse r;
     ASSERT_TRUE(a_->BeginGroup(&ctx, req, &r).ok());
   }
+  // Drag until a reduced frame arrives (under load the render thread may take a while;
+  // every interactive edit extends the interaction).
   uint64_t rev = 0;
-  for (int i = 0; i < 40; ++i) {
-    rev = set_translation(*a_, kMove, -1.5f + 0.05f * float(i), 0.8f, 0.0f, v.viewer_id(), true);
+  std::optional<v1::Frame> reduced;
+  for (int i = 0; i < 400 && !reduced; ++i) {
+    rev = set_translation(*a_, kMove, -1.5f + 0.005f * float(i), 0.8f, 0.0f, v.viewer_id(), true);
+    reduced = frames->wait_for([](const v1::Frame& f) { return f.reduced(); }, 20ms);
   }
-  auto reduced = frames->wait_for([](const v1::Frame& f) { return f.reduced(); });
   ASSERT_TRUE(reduced) << "no reduced frame while dragging";
   EXPECT_EQ(reduced->width(), 80u);
   EXPECT_EQ(reduced->full_width(), 160u);
