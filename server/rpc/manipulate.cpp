@@ -111,8 +111,8 @@ void RenderEngine::manipulate(uint32_t viewer, Phase phase, float x, float y, ui
         const uint32_t under = handle_under(&cell);
         const uint32_t h = handle ? handle : under;
         if (!h || scene::mode_of(Handle(h)) != mode) return done(out);  // a click, not a drag
-        if (!handle) {
-          // cell from the pixel; with an explicit handle, from the pixel too
+        if (book.pick.cells.empty()) {
+          return done(Status::precondition("the viewer has no rendered frame to drag in"));
         }
         std::shared_ptr<const scene::SceneGraph> g = host_.snapshot();
         const scene::Node* selected = g->find(v->state.selected);

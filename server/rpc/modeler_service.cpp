@@ -637,6 +637,7 @@ ModelerService::Unary* ModelerService::FrameSelection(Ctx* ctx,
   const float radius = std::clamp(depth, 0.5f, 1000.0f) * 1.6f;
   const uint32_t index = req->camera_index();
   Result<ViewerState> s = viewers_.update(req->viewer_id(), [&](ViewerState& st) {
+    if (index >= st.cameras.size()) return Status::invalid("the viewer's cameras changed");
     scene::Camera& c = st.cameras[index].camera;
     const glm::vec3 forward = scene::camera_basis(c).forward;
     if (c.projection == scene::Projection::kOrthographic) {
