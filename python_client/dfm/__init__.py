@@ -9,6 +9,7 @@
 See python_client/README.md for the whole API.
 """
 
+from dfm.analysis import Slice
 from dfm.camera import Camera
 from dfm.catalogue import Catalogue, KindInfo, ParamInfo
 from dfm.client import (DEFAULT_ADDRESS, MAX_POINTS_PER_REQUEST, Client, PickResult,
@@ -26,7 +27,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "connect", "Client", "Camera", "Node", "NodeSnapshot", "Scene", "SceneData",
-    "Viewer", "ViewerState", "Frame", "SceneEvent", "Stream", "PickResult",
+    "Viewer", "ViewerState", "Frame", "Slice", "SceneEvent", "Stream", "PickResult",
     "Catalogue", "KindInfo", "ParamInfo", "DEFAULT_ADDRESS", "MAX_POINTS_PER_REQUEST",
     "DfmError", "Cancelled", "Unknown", "InvalidArgument", "DeadlineExceeded", "NotFound",
     "AlreadyExists", "PermissionDenied", "ResourceExhausted", "FailedPrecondition",

@@ -327,6 +327,19 @@ class Client:
         request.overlays.CopyFrom(overlays_proto(overlays))
         return Viewer(self, self._call("OpenViewer", request))
 
+    def slice(self, origin=(0, 0, 0), u=(2, 0, 0), v=(0, 2, 0), width: int = 256,
+              height: int = 256, transfer: Optional[str] = None, contour_spacing: float = 0.25,
+              range: float = 2.0) -> "Slice":  # noqa: A002 — the thesis's word
+        """The scene's distance on the plane origin ± u ± v (§5.10), sampled width×height
+        by the CPU evaluator, as a :class:`dfm.Slice` (``.distances`` H×W numpy array).
+        ``transfer``: None (distances only), "isocontours", "inside_outside" (red outside,
+        blue inside, fading over ``range``) or "stepped" (bands of ``contour_spacing``) adds
+        an image (``.image``, ``.save_png(path)``); ``.save_matrix(path)`` writes the raw
+        distances for gnuplot."""
+        from dfm.analysis import Slice, slice_request
+        request = slice_request(origin, u, v, width, height, transfer, contour_spacing, range)
+        return Slice(self._call("Slice", request), origin, u, v, transfer)
+
     def events(self, timeout: Optional[float] = None) -> Stream[SceneEvent]:
         """The scene's events (SubscribeScene) as :class:`dfm.SceneEvent`: a SNAPSHOT,
         then one event per accepted edit. Iteration ends when none arrives within

@@ -6,7 +6,9 @@
 #include <utility>
 
 #include "rpc/proto_convert.h"
+#include "render/image_io.h"
 #include "scene/demo_scene.h"
+#include "scene/distance_slice.h"
 #include "scene/manipulator.h"
 #include "sdf/evaluator.h"
 
@@ -684,6 +686,62 @@ ModelerService::Unary* ModelerService::QueryDistance(Ctx* ctx, const v1::Distanc
     sdf::evaluate_distances(snap.flat->program, points.data(), n,
                             out->mutable_distances()->mutable_data(),
                             out->mutable_node_ids()->mutable_data());
+    out->set_scene_revision(snap.revision);
+    reactor->Finish(grpc::Status::OK);
+  });
+  return reactor;
+}
+
+ModelerService::Unary* ModelerService::Slice(Ctx* ctx, const v1::SliceRequest* req,
+                                             v1::SliceResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  scene::SliceSpec spec;
+  auto vec = [](const v1::Vec3& v) { return glm::vec3(v.x(), v.y(), v.z()); };
+  spec.origin = vec(req->origin());
+  spec.u = vec(req->u());
+  spec.v = vec(req->v());
+  spec.width = int(req->width());
+  spec.height = int(req->height());
+  spec.contour_spacing = req->contour_spacing() == 0.0f ? 0.25f : req->contour_spacing();
+  spec.range = req->range() == 0.0f ? 2.0f : req->range();
+  for (glm::vec3 p : {spec.origin, spec.u, spec.v}) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+      return finish(ctx, invalid("the slice has a non-finite coordinate"));
+    }
+  }
+  if (glm::length(glm::cross(spec.u, spec.v)) < 1e-8f) {
+    return finish(ctx, invalid("the slice's u and v must be non-zero and not parallel"));
+  }
+  if (req->width() < 1 || req->height() < 1 || req->width() > 4096 || req->height() > 4096 ||
+      uint64_t(req->width()) * req->height() > kMaxDistancePoints) {
+    return finish(ctx, invalid("a slice has 1..4096 samples a side and at most " +
+                               std::to_string(kMaxDistancePoints) + " in all"));
+  }
+  if (!(spec.contour_spacing > 0.0f) || !std::isfinite(spec.contour_spacing) ||
+      !(spec.range > 0.0f) || !std::isfinite(spec.range)) {
+    return finish(ctx, invalid("contour_spacing and range must be positive"));
+  }
+  switch (req->transfer()) {
+    case v1::SliceRequest::TRANSFER_NONE: spec.transfer = scene::SliceTransfer::kNone; break;
+    case v1::SliceRequest::ISOCONTOURS: spec.transfer = scene::SliceTransfer::kIsocontours; break;
+    case v1::SliceRequest::INSIDE_OUTSIDE: spec.transfer = scene::SliceTransfer::kInsideOutside; break;
+    case v1::SliceRequest::STEPPED: spec.transfer = scene::SliceTransfer::kStepped; break;
+    default: return finish(ctx, invalid("unknown transfer function " + std::to_string(int(req->transfer()))));
+  }
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  FlatSnapshot snap = host_.flat_snapshot();
+  compute_.post([reactor, out, spec, snap = std::move(snap)] {
+    const std::vector<glm::vec3> points = scene::slice_points(spec);
+    std::vector<float> d(points.size());
+    sdf::evaluate_distances(snap.flat->program, points.data(), points.size(), d.data(), nullptr);
+    out->set_width(uint32_t(spec.width));
+    out->set_height(uint32_t(spec.height));
+    out->mutable_distances()->Add(d.begin(), d.end());
+    if (spec.transfer != scene::SliceTransfer::kNone) {
+      const std::vector<uint8_t> png =
+          render::encode_png(render::Image{spec.width, spec.height, 3, scene::slice_image(spec, d)});
+      out->set_png(png.data(), png.size());
+    }
     out->set_scene_revision(snap.revision);
     reactor->Finish(grpc::Status::OK);
   });

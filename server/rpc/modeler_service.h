@@ -61,6 +61,7 @@ class ModelerService final : public v1::Modeler::CallbackService {
   Unary* FrameSelection(Ctx*, const v1::FrameSelectionRequest*, v1::ViewerState*) override;
 
   Unary* QueryDistance(Ctx*, const v1::DistanceRequest*, v1::DistanceResponse*) override;
+  Unary* Slice(Ctx*, const v1::SliceRequest*, v1::SliceResponse*) override;
   Unary* GetServerInfo(Ctx*, const v1::GetServerInfoRequest*, v1::ServerInfo*) override;
 
   std::atomic<int>& scene_subscribers() { return scene_subscribers_; }

@@ -8,6 +8,7 @@ add_library(dfm_scene STATIC
   demo_scene.cpp
   history.cpp
   overlay.cpp
-  manipulator.cpp)
+  manipulator.cpp
+  distance_slice.cpp)
 target_include_directories(dfm_scene PUBLIC "${PROJECT_SOURCE_DIR}/server")
 target_link_libraries(dfm_scene PUBLIC dfm_sdf glm::glm PRIVATE dfm_warnings nlohmann_json::nlohmann_json)

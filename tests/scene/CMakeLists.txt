@@ -8,3 +8,4 @@ dfm_add_test(scene_flatten_test SOURCES flatten_test.cpp LIBS dfm_scene LABELS p
 dfm_add_test(scene_graph_fuzz_test SOURCES graph_fuzz_test.cpp LIBS dfm_scene LABELS pure)
 dfm_add_test(scene_history_test SOURCES history_test.cpp LIBS dfm_scene LABELS pure)
 dfm_add_test(scene_manipulator_test SOURCES manipulator_test.cpp LIBS dfm_scene LABELS pure)
+dfm_add_test(scene_distance_slice_test SOURCES distance_slice_test.cpp LIBS dfm_scene LABELS pure)
