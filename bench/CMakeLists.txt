@@ -11,3 +11,8 @@ target_link_libraries(server_bench PRIVATE dfm_server_process dfm_proto gRPC::gr
   dfm_scene dfm_warnings)
 target_compile_definitions(server_bench PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
 add_dependencies(server_bench dfm-server)
+
+# Mesh export (Delaunay and dual contouring) and mesh import figures (issue "Meshes").
+add_executable(mesh_bench mesh_bench.cpp)
+target_link_libraries(mesh_bench PRIVATE dfm_mesh dfm_scene dfm_sdf dfm_warnings)
+target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")

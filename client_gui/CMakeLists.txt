@@ -33,6 +33,7 @@ add_executable(dfm-gui
   commands.cpp
   view_controller.cpp
   panels.cpp
+  analysis_pages.cpp
   scene_panel.cpp
   script_runner.cpp)
 target_link_libraries(dfm-gui PRIVATE

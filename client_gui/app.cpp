@@ -182,6 +182,11 @@ void App::scene_event(const v1::SceneEvent& event) {
   if (!scene_.apply(event)) return;  // before the snapshot; the stream starts with one
   if (event.kind() == v1::SceneEvent::COMPILE_FAILED)
     commands_.notify("the shader did not compile (see Scene page)", true);
+  if (event.kind() == v1::SceneEvent::SHADER_CHANGED) {
+    commands_.set_custom_shader_active(event.message().find("custom shader is serving") !=
+                                       std::string::npos);
+    commands_.notify(event.message(), false);
+  }
 }
 
 // ---------------------------------------------------------------------------------------

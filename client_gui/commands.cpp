@@ -305,10 +305,63 @@ void Commands::delete_selected() {
   delete_node(target);
 }
 
+void Commands::topology_edit(const std::string& label, std::function<void()> edit) {
+  if (!custom_shader_active_) return edit();
+  pending_edit_label_ = label;
+  pending_topology_edit_ = std::move(edit);
+}
+
+void Commands::confirm_pending_edit(bool go) {
+  std::function<void()> edit = std::move(pending_topology_edit_);
+  pending_topology_edit_ = nullptr;
+  if (go && edit) edit();
+  if (!go) notify(pending_edit_label_ + ": cancelled, the custom shader stays", false);
+}
+
+void Commands::request_slice(
+    v1::SliceRequest req, std::function<void(const grpc::Status&, const v1::SliceResponse&)> done) {
+  connection_.call("slice", &Stub::Slice, std::move(req), std::move(done));
+}
+
+void Commands::fetch_shader(std::function<void(const grpc::Status&, const v1::ShaderInfo&)> done) {
+  connection_.call("shader", &Stub::GetShader, v1::GetShaderRequest(),
+                   [this, done](const grpc::Status& st, const v1::ShaderInfo& info) {
+                     if (st.ok()) custom_shader_active_ = info.custom_active();
+                     done(st, info);
+                   });
+}
+
+void Commands::set_custom_shader(
+    std::string source, uint64_t topology,
+    std::function<void(const grpc::Status&, const v1::SetCustomShaderResponse&)> done) {
+  v1::SetCustomShaderRequest req;
+  req.set_source(std::move(source));
+  req.set_topology_revision(topology);
+  connection_.call("", &Stub::SetCustomShader, std::move(req),
+                   [this, done](const grpc::Status& st, const v1::SetCustomShaderResponse& r) {
+                     if (st.ok()) custom_shader_active_ = r.shader().custom_active();
+                     done(st, r);
+                   }, std::chrono::milliseconds(60000));
+}
+
+void Commands::regenerate_shader(std::function<void(const grpc::Status&, const v1::ShaderInfo&)> done) {
+  connection_.call("", &Stub::RegenerateShader, v1::RegenerateShaderRequest(),
+                   [this, done](const grpc::Status& st, const v1::ShaderInfo& info) {
+                     if (st.ok()) custom_shader_active_ = info.custom_active();
+                     done(st, info);
+                   });
+}
+
 void Commands::delete_node(uint32_t id) {
   if (is_structural(id)) {
     notify("the scene root, Distance Field and Lighting cannot be deleted", true);
     return;
+  }
+  if (custom_shader_active_) {
+    return topology_edit("Delete", [this, id] {
+      custom_shader_active_ = false;  // the server replaces it with this edit
+      delete_node(id);
+    });
   }
   v1::DeleteNodeRequest req;
   req.set_id(id);
@@ -352,6 +405,12 @@ void Commands::save_scene(const std::string& path) {
 }
 
 void Commands::add_node(const v1::KindSpec& kind) {
+  if (custom_shader_active_) {
+    return topology_edit("Add " + kind.display_name(), [this, kind] {
+      custom_shader_active_ = false;
+      add_node(kind);
+    });
+  }
   v1::AddNodeRequest req;
   req.set_kind(kind.kind());
   req.set_index(-1);
@@ -373,6 +432,12 @@ void Commands::add_node(const v1::KindSpec& kind) {
 }
 
 void Commands::move_node(uint32_t id, uint32_t new_parent, int index) {
+  if (custom_shader_active_) {
+    return topology_edit("Move", [this, id, new_parent, index] {
+      custom_shader_active_ = false;
+      move_node(id, new_parent, index);
+    });
+  }
   v1::MoveNodeRequest req;
   req.set_id(id);
   req.set_new_parent(new_parent);

@@ -76,6 +76,22 @@ class Commands {
   void begin_group(const std::string& label);
   void end_group();
 
+  // -- distance analysis and the shader panel (§5.10, §5.2.4) --
+  void request_slice(v1::SliceRequest req,
+                     std::function<void(const grpc::Status&, const v1::SliceResponse&)> done);
+  void fetch_shader(std::function<void(const grpc::Status&, const v1::ShaderInfo&)> done);
+  void set_custom_shader(std::string source, uint64_t topology,
+                         std::function<void(const grpc::Status&, const v1::SetCustomShaderResponse&)> done);
+  void regenerate_shader(std::function<void(const grpc::Status&, const v1::ShaderInfo&)> done);
+  // Whether a custom shader serves (from the shader calls and SHADER_CHANGED events).
+  bool custom_shader_active() const { return custom_shader_active_; }
+  void set_custom_shader_active(bool active) { custom_shader_active_ = active; }
+  // A topology edit replaces a custom shader: while one serves, such edits wait for the
+  // user's answer to a warning (Panels draws it) instead of going out at once.
+  bool confirmation_pending() const { return bool(pending_topology_edit_); }
+  const std::string& pending_edit_label() const { return pending_edit_label_; }
+  void confirm_pending_edit(bool go);
+
   // -- state for the idle check of scripts --
   // Asks the server for the viewer's state revision and the scene revision, so a frame can
   // be checked against the truth rather than against what this client sent.
@@ -109,6 +125,11 @@ class Commands {
   Notice notice_;
   std::string move_error_;
   std::string last_saved_path_;
+  bool custom_shader_active_ = false;
+  std::function<void()> pending_topology_edit_;
+  std::string pending_edit_label_;
+  // Runs `edit` now, or after the warning when a custom shader serves.
+  void topology_edit(const std::string& label, std::function<void()> edit);
 };
 
 }  // namespace dfm::gui

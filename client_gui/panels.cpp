@@ -55,6 +55,8 @@ Rect Panels::draw(const glm::vec2& window_size, const LinkStatus& link, const st
   panel_width_ = std::clamp(panel_width_, kMinPanelWidth, std::max(kMinPanelWidth, window_size.x * 0.6f));
   const Rect settings{window_size.x - panel_width_, top, panel_width_, std::max(1.0f, bottom - top)};
   draw_settings(settings);
+  draw_slice_window();
+  draw_topology_warning();
   finish_stale_edit();
   return {0.0f, top, std::max(1.0f, settings.x - kSplitterWidth), std::max(1.0f, bottom - top)};
 }
@@ -207,6 +209,14 @@ void Panels::draw_settings(const Rect& area) {
     }
     if (ImGui::BeginTabItem("Lighting", nullptr, flags(3))) {
       draw_lighting_page();
+      ImGui::EndTabItem();
+    }
+    if (ImGui::BeginTabItem("Distance Analysis", nullptr, flags(4))) {
+      draw_analysis_page();
+      ImGui::EndTabItem();
+    }
+    if (ImGui::BeginTabItem("Shader", nullptr, flags(5))) {
+      draw_shader_page();
       ImGui::EndTabItem();
     }
     ImGui::EndTabBar();

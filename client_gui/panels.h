@@ -38,7 +38,7 @@ class Panels {
   Rect draw(const glm::vec2& window_size, const LinkStatus& link, const std::string& address,
             const FrameStats& stats, v1::ViewerMode effective_mode);
   // Brings a settings page to the front on the next frame (0 Viewport & Camera, 1 Scene,
-  // 2 Ray Marching, 3 Lighting).
+  // 2 Ray Marching, 3 Lighting, 4 Distance Analysis, 5 Shader).
   void show_page(int page) { page_request_ = page; }
 
  private:
@@ -60,6 +60,14 @@ class Panels {
   void draw_properties(uint32_t id);
   void draw_render_page();
   void draw_lighting_page();
+  // analysis_pages.cpp: the Distance Analysis page with its slice window (§5.10), the
+  // Shader page (§5.2.4) and the warning before a topology edit replaces a custom shader.
+  void draw_analysis_page();
+  void draw_slice_window();
+  void send_slice_overlay();
+  v1::SliceRequest slice_request() const;
+  void draw_shader_page();
+  void draw_topology_warning();
   void draw_add_menu();
   // One parameter, with the widget its catalogue type asks for; edits go live.
   void param_widget(const v1::ParamSpec& spec, const v1::Param* current, const Target& target);
@@ -85,6 +93,36 @@ class Panels {
   bool edit_seen_ = false;  // the edited widget was drawn this frame
   bool group_open_ = false;
   bool camera_edit_ = false;  // a camera widget is being dragged
+
+  struct SliceUi {
+    int plane = 0;                 // 0 x-y (front), 1 y-z (side), 2 x-z (ground)
+    float origin[3] = {0, 0.5f, 0};
+    float yaw = 0, pitch = 0;      // degrees, turning the plane from its preset
+    float half_size = 3.0f;
+    int resolution = 256;
+    int transfer = 2;              // SliceRequest.Transfer: 1 isocontours .. 3 stepped
+    float spacing = 0.25f, range = 2.0f;
+    bool in_view = true;           // the plane drawn in the 3D view
+    bool window = true;            // the slice view window
+    bool dirty = true, in_flight = false;
+    uint64_t revision = 0;         // scene revision of the slice shown
+    unsigned int texture = 0;
+    int tex_w = 0, tex_h = 0;
+    v1::SliceResponse last;
+    char png_path[512] = "slice.png";
+    char matrix_path[512] = "slice.txt";
+    std::string status;
+    bool overlay_sent = false;
+  } slice_;
+  struct ShaderUi {
+    bool fetched = false, in_flight = false;
+    uint64_t topology = 0;         // of the generated source shown
+    v1::ShaderInfo info;
+    std::vector<char> text;        // the editor's buffer
+    std::vector<v1::ShaderDiagnostic> diagnostics;
+    std::string status;
+    bool status_error = false;
+  } shader_;
 };
 
 }  // namespace dfm::gui

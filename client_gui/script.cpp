@@ -133,8 +133,9 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
       return false;
     }
     if (cmd.op == ScriptOp::kPage && cmd.text != "viewport" && cmd.text != "scene" &&
-        cmd.text != "raymarching" && cmd.text != "lighting") {
-      *error = "page takes viewport, scene, raymarching or lighting";
+        cmd.text != "raymarching" && cmd.text != "lighting" && cmd.text != "analysis" &&
+        cmd.text != "shader") {
+      *error = "page takes viewport, scene, raymarching, lighting, analysis or shader";
       return false;
     }
     *out = cmd;

@@ -281,7 +281,8 @@ void ScriptRunner::tick(Clock::time_point now) {
       finish(true);
       return;
     case ScriptOp::kPage:
-      host_.show_page(c.text == "viewport" ? 0 : c.text == "scene" ? 1 : c.text == "raymarching" ? 2 : 3);
+      host_.show_page(c.text == "viewport" ? 0 : c.text == "scene" ? 1 : c.text == "raymarching" ? 2
+                      : c.text == "lighting" ? 3 : c.text == "analysis" ? 4 : 5);
       finish(true);
       return;
     case ScriptOp::kPrint:

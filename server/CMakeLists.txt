@@ -1,5 +1,6 @@
 add_subdirectory(sdf)
 add_subdirectory(scene)
+add_subdirectory(mesh)
 add_subdirectory(codegen)
 add_subdirectory(render)
 add_subdirectory(rpc)

@@ -17,6 +17,7 @@ file(MAKE_DIRECTORY "${PROJECT_BINARY_DIR}/test_output")
 
 add_subdirectory(sdf)
 add_subdirectory(scene)
+add_subdirectory(mesh)
 add_subdirectory(codegen)
 add_subdirectory(render)
 add_subdirectory(rpc)

@@ -340,6 +340,37 @@ class Client:
         request = slice_request(origin, u, v, width, height, transfer, contour_spacing, range)
         return Slice(self._call("Slice", request), origin, u, v, transfer)
 
+    # -- the shader panel (§5.2.4) --
+    def shader(self) -> "ShaderInfo":
+        """The generated fragment shader and the custom-shader state, as a
+        :class:`dfm.ShaderInfo`."""
+        from dfm.shader import ShaderInfo
+        return ShaderInfo.from_proto(self._call("GetShader", pb.GetShaderRequest()))
+
+    def set_custom_shader(self, source: str, topology_revision: int = 0) -> "CustomShaderResult":
+        """Compiles ``source`` (a whole fragment shader; start from
+        ``client.shader().generated_source``) and serves it to every viewer instead of the
+        generated one. Needs a server started with ``--allow-custom-shaders``
+        (:class:`dfm.PermissionDenied` otherwise). A shader that does not compile raises
+        :class:`dfm.ShaderCompileError` with ``.diagnostics`` by line, and the previous
+        shader keeps serving. The next topology edit replaces a custom shader with the
+        generated one (a SHADER_CHANGED event says so). ``topology_revision``: that of the
+        :class:`dfm.ShaderInfo` the source came from; if the scene's shader changed since,
+        :class:`dfm.FailedPrecondition` is raised instead of compiling a stale shader."""
+        from dfm.shader import (CustomShaderResult, ShaderCompileError, ShaderInfo,
+                                diagnostics_from_proto)
+        reply = self._call("SetCustomShader", pb.SetCustomShaderRequest(
+            source=source, topology_revision=topology_revision))
+        diagnostics = diagnostics_from_proto(reply)
+        if not reply.ok:
+            raise ShaderCompileError(diagnostics, reply.log)
+        return CustomShaderResult(diagnostics, ShaderInfo.from_proto(reply.shader))
+
+    def regenerate_shader(self) -> "ShaderInfo":
+        """Serves the generated shader again (nothing happens when none is custom)."""
+        from dfm.shader import ShaderInfo
+        return ShaderInfo.from_proto(self._call("RegenerateShader", pb.RegenerateShaderRequest()))
+
     def events(self, timeout: Optional[float] = None) -> Stream[SceneEvent]:
         """The scene's events (SubscribeScene) as :class:`dfm.SceneEvent`: a SNAPSHOT,
         then one event per accepted edit. Iteration ends when none arrives within

@@ -14,12 +14,13 @@ class SceneEvent:
 
     ``kind`` is the proto's name: "SNAPSHOT" (always first), "NODE_ADDED",
     "NODE_DELETED", "PARAMS_CHANGED", "NODE_RENAMED", "NODE_MOVED",
-    "RENDER_SETTINGS_CHANGED", "SCENE_REPLACED" or "COMPILE_FAILED". ``revision`` is the
-    revision the edit produced; ``nodes`` the affected :class:`dfm.Node` handles, each
+    "RENDER_SETTINGS_CHANGED", "SCENE_REPLACED", "COMPILE_FAILED" or "SHADER_CHANGED".
+    ``revision`` is the revision the edit produced; ``nodes`` the affected :class:`dfm.Node` handles, each
     with its ``snapshot`` as of the event (NODE_ADDED: the new node, then its parent);
     ``removed_ids``; ``scene`` (:class:`dfm.SceneData` for SNAPSHOT and SCENE_REPLACED,
     render settings only for RENDER_SETTINGS_CHANGED, else None); ``label`` ("Add Sphere
-    1"); ``origin_viewer``; ``message`` (the compiler log of COMPILE_FAILED).
+    1"); ``origin_viewer``; ``message`` (the compiler log of COMPILE_FAILED; what changed,
+    and why, for SHADER_CHANGED).
     """
 
     def __init__(self, client: "Client", msg: "pb.SceneEvent"):

@@ -77,7 +77,10 @@ class Frame:
     Fields: ``sequence``, ``scene_revision``, ``state_revision``, ``width``, ``height``
     (of this image, reduced while interacting), ``full_width``, ``full_height``,
     ``encoding`` ("JPEG", "PNG" or "RAW_RGB"), ``data`` (the encoded bytes), ``reduced``,
-    ``render_ms``, ``encode_ms``, ``program_error``. ``image`` decodes to an H×W×3 uint8
+    ``render_ms``, ``encode_ms``, ``program_error``; ``custom_shader`` (drawn by a
+    client's custom shader), ``abandoned`` and ``abandoned_at_row`` (cut short by the
+    server's frame budget: rows from there down are black) and ``notice`` (a sentence for
+    the viewer, e.g. why it was abandoned). ``image`` decodes to an H×W×3 uint8
     array; in Jupyter a frame displays itself (``_repr_png_``).
     """
 
@@ -95,6 +98,10 @@ class Frame:
         self.render_ms: float = msg.render_ms
         self.encode_ms: float = msg.encode_ms
         self.program_error: str = msg.program_error
+        self.custom_shader: bool = msg.custom_shader
+        self.abandoned: bool = msg.abandoned
+        self.abandoned_at_row: int = msg.abandoned_at_row
+        self.notice: str = msg.notice
         self._image: Optional[np.ndarray] = None
 
     @property
@@ -378,16 +385,33 @@ def _pixel(v, what: str) -> int:
 
 def overlays_proto(overlays) -> "pb.ViewerOverlays":
     """ViewerOverlays from True (all shown), False (none) or a dict with any of the keys
-    "grid", "axes", "manipulators" (True: shown; missing keys are shown)."""
+    "grid", "axes", "manipulators" (True: shown; missing keys are shown) and
+    "slice_plane": a dict of :meth:`Client.slice`'s plane arguments (``origin``, ``u``,
+    ``v``, ``transfer``, ``contour_spacing``, ``range``) to draw the distance-analysis
+    plane in the 3D view (missing: none)."""
+    plane = None
     if overlays is True or overlays is False:
         shown = {"grid": overlays, "axes": overlays, "manipulators": overlays}
     elif isinstance(overlays, dict):
-        unknown = set(overlays) - {"grid", "axes", "manipulators"}
+        unknown = set(overlays) - {"grid", "axes", "manipulators", "slice_plane"}
         if unknown:
             raise ValueError(f"unknown overlays {sorted(unknown)}; "
-                             "known: grid, axes, manipulators")
+                             "known: grid, axes, manipulators, slice_plane")
         shown = {k: bool(overlays.get(k, True)) for k in ("grid", "axes", "manipulators")}
+        plane = overlays.get("slice_plane")
     else:
         raise TypeError(f"overlays must be True, False or a dict, got {overlays!r}")
-    return pb.ViewerOverlays(hide_grid=not shown["grid"], hide_axes=not shown["axes"],
-                             hide_manipulators=not shown["manipulators"])
+    msg = pb.ViewerOverlays(hide_grid=not shown["grid"], hide_axes=not shown["axes"],
+                            hide_manipulators=not shown["manipulators"])
+    if plane is not None:
+        from dfm.analysis import slice_request
+        p = dict(origin=(0, 0, 0), u=(2, 0, 0), v=(0, 2, 0), transfer="inside_outside",
+                 contour_spacing=0.25, range=2.0)
+        bad = set(plane) - set(p)
+        if bad:
+            raise ValueError(f"unknown slice_plane keys {sorted(bad)}; known: {sorted(p)}")
+        p.update(plane)
+        msg.show_slice_plane = True
+        msg.slice_plane.CopyFrom(slice_request(p["origin"], p["u"], p["v"], 0, 0, p["transfer"],
+                                               p["contour_spacing"], p["range"]))
+    return msg

@@ -117,6 +117,7 @@ const char* leaf_function(OpCode op) {
     case OpCode::kHexPrism: return "sd_hex_prism";
     case OpCode::kEllipsoid: return "sd_ellipsoid";
     case OpCode::kHalfSpace: return "sd_half_space";
+    case OpCode::kGrid: return "sd_grid";
     default: return nullptr;
   }
 }
@@ -129,6 +130,7 @@ std::string leaf_arguments(OpCode op, uint32_t slot) {
     case OpCode::kPlane: return p + ".xyz, " + p + ".w";
     case OpCode::kBox: case OpCode::kRoundedBox: return p + ".xyz, " + p + ".w";
     case OpCode::kHalfSpace: return p + ".x, " + p + ".y, " + p + ".z";
+    case OpCode::kGrid: return p + ", " + param(slot + 1) + ", " + param(slot + 2);
     default: return p + ".x, " + p + ".y";  // cylinder, cone, torus, capsule, hex prism
   }
 }
@@ -145,6 +147,15 @@ const char* fold_function(OpCode op) {
     case OpCode::kChamferIntersection: return "op_chamfer_intersection";
     default: return "op_chamfer_difference";
   }
+}
+
+// shaders/sdf/grid.glsl (the atlas sampler and sd_grid), only for scenes with grids: the
+// others keep their source, and no sampler that nothing binds.
+void emit_grid_library(std::string& out, const scene::FlatScene& flat) {
+  if (flat.program.grids.empty()) return;
+  out += "// ---- shaders/sdf/grid.glsl ----\n";
+  out += embedded("sdf/grid.glsl");
+  out += "\n";
 }
 
 // Straight-line code over a symbolic stack: hit stack depth d lives in h<d>, point
@@ -263,6 +274,7 @@ std::string glsl_float(float value) {
 std::string generate_scene_function(const scene::FlatScene& flat, const GeneratorOptions& options) {
   std::string out;
   emit_param_access(out, flat, options);
+  emit_grid_library(out, flat);
   emit_leaf_tables(out, flat);
   emit_scene_function(out, flat);
   return out;

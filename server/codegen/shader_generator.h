@@ -49,6 +49,9 @@ struct GeneratedShader {
 // Name of the uniform block the parameters live in, and its std140 array member.
 constexpr const char* kParamBlockName = "DfmParams";
 constexpr const char* kParamArrayName = "dfm_params";
+// The sampler3D of the grid atlas (shaders/sdf/grid.glsl), declared only by programs with
+// grids; the renderer binds the atlas to it (render/grid_textures.h).
+constexpr const char* kGridAtlasName = "dfm_grid_atlas";
 
 GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant variant,
                                 const GeneratorOptions& options = {});

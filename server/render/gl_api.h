@@ -55,6 +55,7 @@ class GlContext;
   X(PFNGLDETACHSHADERPROC, DetachShader)                     \
   X(PFNGLLINKPROGRAMPROC, LinkProgram)                       \
   X(PFNGLGETPROGRAMIVPROC, GetProgramiv)                     \
+  X(PFNGLGETACTIVEUNIFORMBLOCKIVPROC, GetActiveUniformBlockiv) \
   X(PFNGLGETPROGRAMINFOLOGPROC, GetProgramInfoLog)           \
   X(PFNGLDELETEPROGRAMPROC, DeleteProgram)                   \
   X(PFNGLUSEPROGRAMPROC, UseProgram)                         \

@@ -9,6 +9,7 @@
 #include <cstring>
 
 #include "render/gl_api.h"
+#include "render/grid_textures.h"
 
 namespace dfm::shader_sources {
 std::string_view find(std::string_view path);  // embedded at build time (shaders/)
@@ -49,10 +50,12 @@ struct Program {
 
 struct Renderer::Impl {
   GlApi gl;
+  GridTextures grids{gl};  // the distance-grid atlas of the scene program (grid_textures.h)
   GLuint vao = 0;
   GLuint param_buffer = 0;
   uint32_t param_slots = 0;
   Program raymarch, probe;
+  std::string vertex_source, raymarch_source;  // of the programs now serving
   // Frame targets, resized on demand.
   GLuint fbo = 0, color_tex = 0, id_tex = 0, depth_tex = 0;
   int fbo_w = 0, fbo_h = 0;
@@ -264,6 +267,7 @@ struct Renderer::Impl {
   }
 
   void release() {
+    grids.release();
     if (overlay_program) gl.DeleteProgram(overlay_program);
     if (overlay_vbo) gl.DeleteBuffers(1, &overlay_vbo);
     if (overlay_vao) gl.DeleteVertexArrays(1, &overlay_vao);
@@ -331,9 +335,48 @@ bool Renderer::set_programs(const ProgramSources& sources, std::string* log) {
   impl_->raymarch = raymarch;
   impl_->probe = probe;
   impl_->param_slots = sources.param_slots;
+  impl_->raymarch_source = sources.raymarch_fragment;
+  impl_->vertex_source = sources.vertex;
   ++program_generation_;
   return true;
 }
+
+bool Renderer::set_raymarch_fragment(const std::string& fragment, std::string* log) {
+  log->clear();
+  if (!impl_->raymarch.id) {
+    *log = "no scene program is loaded";
+    return false;
+  }
+  if (!context_->make_current(log)) return false;
+  const auto start = Clock::now();
+  Program raymarch;
+  if (!impl_->link(impl_->vertex_source, fragment, &raymarch, log)) return false;
+  // A custom shader must read the parameter block the scene uploads, no more: one written
+  // for another topology would read past the buffer.
+  GlApi& gl = impl_->gl;
+  const GLuint block = gl.GetUniformBlockIndex(raymarch.id, codegen::kParamBlockName);
+  if (block != GL_INVALID_INDEX) {
+    GLint bytes = 0;
+    gl.GetActiveUniformBlockiv(raymarch.id, block, GL_UNIFORM_BLOCK_DATA_SIZE, &bytes);
+    const GLint expected = GLint(impl_->param_slots * sizeof(glm::vec4));
+    if (bytes != expected) {
+      *log = "the shader's parameter block " + std::string(codegen::kParamBlockName) + " is " +
+             std::to_string(bytes) + " bytes; the scene's is " + std::to_string(expected) +
+             " (was the shader generated for another version of the scene?)";
+      gl.DeleteProgram(raymarch.id);
+      return false;
+    }
+  }
+  gl.Finish();
+  last_compile_ms_ = ms_since(start);
+  impl_->gl.DeleteProgram(impl_->raymarch.id);
+  impl_->raymarch = raymarch;
+  impl_->raymarch_source = fragment;
+  ++program_generation_;
+  return true;
+}
+
+const std::string& Renderer::raymarch_fragment_source() const { return impl_->raymarch_source; }
 
 codegen::GeneratorOptions Renderer::generator_options() const {
   codegen::GeneratorOptions o;
@@ -354,7 +397,14 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
       codegen::generate_shader(flat, codegen::ShaderVariant::kProbe, options);
   ProgramSources sources{raymarch.vertex_source, raymarch.fragment_source, probe.fragment_source,
                          raymarch.param_slots};
-  if (!set_programs(sources, log)) return false;
+  // The grid atlas is staged first (an atlas that cannot fit fails like a compile error)
+  // and only takes over with the new programs, so a failure keeps the previous pair.
+  if (!impl_->grids.stage(flat.program, log)) return false;
+  if (!set_programs(sources, log)) {
+    impl_->grids.discard();
+    return false;
+  }
+  impl_->grids.commit();
   return upload_parameters(flat.program.params, log);
 }
 
@@ -371,6 +421,9 @@ bool Renderer::upload_parameters(const std::vector<glm::vec4>& params, std::stri
   gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
   return true;
 }
+
+size_t Renderer::grid_memory_bytes() const { return impl_->grids.memory_bytes(); }
+uint64_t Renderer::grid_uploads() const { return impl_->grids.upload_count(); }
 
 bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& s, int width,
                       int height, Frame* frame, std::string* error,
@@ -423,10 +476,33 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   gl.Uniform1f(p.ao_k2, s.ao_k2);
   gl.Uniform1f(p.deceleration, s.deceleration);  // Fig. 4.4, §4.2.2
   gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
+  impl_->grids.bind(p.id);
   gl.BindVertexArray(impl_->vao);
   const auto start = Clock::now();
-  gl.DrawArrays(GL_TRIANGLES, 0, 3);
-  gl.Finish();
+  frame->abandoned = false;
+  frame->abandoned_at_row = 0;
+  if (frame_budget_ms_ <= 0) {
+    gl.DrawArrays(GL_TRIANGLES, 0, 3);
+    gl.Finish();
+  } else {
+    // Bands from the top of the image down (GL rows run bottom-up), so an abandoned frame
+    // shows its finished part where the viewer expects the picture to start.
+    constexpr int kBands = 16;
+    const int band = std::max(1, (height + kBands - 1) / kBands);
+    gl.Enable(GL_SCISSOR_TEST);
+    for (int top = 0; top < height; top += band) {
+      if (ms_since(start) > frame_budget_ms_) {
+        frame->abandoned = true;
+        frame->abandoned_at_row = top;
+        break;
+      }
+      const int rows = std::min(band, height - top);
+      gl.Scissor(0, height - top - rows, width, rows);
+      gl.DrawArrays(GL_TRIANGLES, 0, 3);
+      gl.Finish();
+    }
+    gl.Disable(GL_SCISSOR_TEST);
+  }
   frame->render_ms = ms_since(start);
   gl.DepthFunc(GL_LESS);
   if (overlays && !impl_->draw_overlays(*overlays, width, height, error)) return false;
@@ -502,6 +578,7 @@ bool Renderer::probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2
   gl.BindTexture(GL_TEXTURE_2D, tex[0]);
   gl.Uniform1i(impl_->probe.points, 0);
   gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
+  impl_->grids.bind(impl_->probe.id);
   gl.BindVertexArray(impl_->vao);
   gl.DrawArrays(GL_TRIANGLES, 0, 3);
   std::vector<float> result(size_t(w) * size_t(h) * 4);

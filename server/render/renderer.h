@@ -26,6 +26,10 @@ struct Frame {
   std::vector<uint32_t> ids;   // object id per pixel, 0 = background
   std::vector<float> depth;    // window depth in [0, 1] per pixel (eq. 5.1), 1 = background
   double render_ms = 0;        // GPU time of the ray-marching pass (glFinish-bounded)
+  // The ray-marching pass ran past the frame budget (set_frame_budget_ms) and was cut
+  // short: rows below `abandoned_at_row` (from the top) are black.
+  bool abandoned = false;
+  int abandoned_at_row = 0;
 
   uint32_t id_at(int x, int y) const { return ids[size_t(y) * size_t(width) + size_t(x)]; }
   float depth_at(int x, int y) const { return depth[size_t(y) * size_t(width) + size_t(x)]; }
@@ -58,6 +62,20 @@ class Renderer {
   // render).
   bool set_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options,
                  std::string* log);
+  // Replaces only the ray-marching fragment shader (a custom shader, §5.2.4), keeping the
+  // vertex and probe programs and the parameter layout. On failure returns false with the
+  // compiler's log and keeps serving the previous program.
+  bool set_raymarch_fragment(const std::string& fragment, std::string* log);
+  // The fragment source of the ray-marching program now serving (generated or custom).
+  const std::string& raymarch_fragment_source() const;
+  // A time budget for the ray-marching pass, 0 = none. With a budget the pass is drawn
+  // in horizontal bands, each finished before the next starts; once the budget is spent
+  // the remaining bands are skipped and the frame comes back marked `abandoned`. Meant
+  // for custom shaders, whose cost the server cannot know; one band is the most a frame
+  // overruns by.
+  void set_frame_budget_ms(double ms) { frame_budget_ms_ = ms; }
+  double frame_budget_ms() const { return frame_budget_ms_; }
+
   // Uploads a parameter buffer with the current layout (a parameter edit: no compile).
   bool upload_parameters(const std::vector<glm::vec4>& params, std::string* error);
 
@@ -74,6 +92,11 @@ class Renderer {
 
   // Grows by one with every successful set_programs: parameter edits never change it.
   uint64_t program_generation() const { return program_generation_; }
+  // GPU memory held by the scene's distance-grid atlas (render/grid_textures.h), in bytes;
+  // 0 for scenes without grids. What the server reports as grid memory.
+  size_t grid_memory_bytes() const;
+  // Grows by one with every atlas upload: only when the set of grids changes.
+  uint64_t grid_uploads() const;
   double last_compile_ms() const { return last_compile_ms_; }
   int max_param_slots() const { return max_param_slots_; }
 
@@ -85,6 +108,7 @@ class Renderer {
   std::unique_ptr<Impl> impl_;
   uint64_t program_generation_ = 0;
   double last_compile_ms_ = 0;
+  double frame_budget_ms_ = 0;
   int max_param_slots_ = 0;
 };
 

@@ -419,6 +419,12 @@ ModelerService::Unary* ModelerService::OpenViewer(Ctx* ctx, const v1::OpenViewer
   s.hide_grid = req->overlays().hide_grid();
   s.hide_axes = req->overlays().hide_axes();
   s.hide_manipulators = req->overlays().hide_manipulators();
+  s.show_slice = req->overlays().show_slice_plane();
+  if (s.show_slice) {
+    Result<scene::SliceSpec> slice = slice_from_proto(req->overlays().slice_plane(), false);
+    if (!slice.ok()) return finish(ctx, to_grpc(slice.status()));
+    s.slice = slice.value();
+  }
   if (Status st = check_viewer(s); !st.ok()) return finish(ctx, to_grpc(st));
   to_proto(viewers_.open(std::move(s)), out);
   return finish(ctx, grpc::Status::OK);
@@ -476,6 +482,12 @@ ModelerService::Unary* ModelerService::UpdateViewer(Ctx* ctx, const v1::UpdateVi
           s.hide_grid = req->overlays().hide_grid();
           s.hide_axes = req->overlays().hide_axes();
           s.hide_manipulators = req->overlays().hide_manipulators();
+          s.show_slice = req->overlays().show_slice_plane();
+          if (s.show_slice) {
+            Result<scene::SliceSpec> slice = slice_from_proto(req->overlays().slice_plane(), false);
+            if (!slice.ok()) return slice.status();
+            s.slice = slice.value();
+          }
         }
         if (req->set_selected()) s.selected = req->selected();
         if (req->set_quality()) {
@@ -695,39 +707,9 @@ ModelerService::Unary* ModelerService::QueryDistance(Ctx* ctx, const v1::Distanc
 ModelerService::Unary* ModelerService::Slice(Ctx* ctx, const v1::SliceRequest* req,
                                              v1::SliceResponse* out) {
   DFM_REQUIRE_TOKEN(ctx);
-  scene::SliceSpec spec;
-  auto vec = [](const v1::Vec3& v) { return glm::vec3(v.x(), v.y(), v.z()); };
-  spec.origin = vec(req->origin());
-  spec.u = vec(req->u());
-  spec.v = vec(req->v());
-  spec.width = int(req->width());
-  spec.height = int(req->height());
-  spec.contour_spacing = req->contour_spacing() == 0.0f ? 0.25f : req->contour_spacing();
-  spec.range = req->range() == 0.0f ? 2.0f : req->range();
-  for (glm::vec3 p : {spec.origin, spec.u, spec.v}) {
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
-      return finish(ctx, invalid("the slice has a non-finite coordinate"));
-    }
-  }
-  if (glm::length(glm::cross(spec.u, spec.v)) < 1e-8f) {
-    return finish(ctx, invalid("the slice's u and v must be non-zero and not parallel"));
-  }
-  if (req->width() < 1 || req->height() < 1 || req->width() > 4096 || req->height() > 4096 ||
-      uint64_t(req->width()) * req->height() > kMaxDistancePoints) {
-    return finish(ctx, invalid("a slice has 1..4096 samples a side and at most " +
-                               std::to_string(kMaxDistancePoints) + " in all"));
-  }
-  if (!(spec.contour_spacing > 0.0f) || !std::isfinite(spec.contour_spacing) ||
-      !(spec.range > 0.0f) || !std::isfinite(spec.range)) {
-    return finish(ctx, invalid("contour_spacing and range must be positive"));
-  }
-  switch (req->transfer()) {
-    case v1::SliceRequest::TRANSFER_NONE: spec.transfer = scene::SliceTransfer::kNone; break;
-    case v1::SliceRequest::ISOCONTOURS: spec.transfer = scene::SliceTransfer::kIsocontours; break;
-    case v1::SliceRequest::INSIDE_OUTSIDE: spec.transfer = scene::SliceTransfer::kInsideOutside; break;
-    case v1::SliceRequest::STEPPED: spec.transfer = scene::SliceTransfer::kStepped; break;
-    default: return finish(ctx, invalid("unknown transfer function " + std::to_string(int(req->transfer()))));
-  }
+  Result<scene::SliceSpec> parsed = slice_from_proto(*req, true);
+  if (!parsed.ok()) return finish(ctx, to_grpc(parsed.status()));
+  const scene::SliceSpec spec = parsed.value();
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
   FlatSnapshot snap = host_.flat_snapshot();
   compute_.post([reactor, out, spec, snap = std::move(snap)] {
@@ -765,6 +747,75 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
   out->set_last_compile_error(s.last_compile_error);
   out->set_last_compile_ms(s.last_compile_ms);
   return finish(ctx, grpc::Status::OK);
+}
+
+namespace {
+
+void to_proto(const RenderEngine& engine, v1::ShaderInfo* out) {
+  const RenderEngine::ShaderState st = engine.shader_state();
+  out->set_generated_source(st.generated_source);
+  out->set_custom_source(st.custom_source);
+  out->set_custom_active(st.custom_active);
+  out->set_custom_allowed(engine.options().allow_custom_shaders);
+  out->set_topology_revision(st.topology_revision);
+  out->set_program_generation(st.program_generation);
+  out->set_frame_budget_ms(engine.options().frame_budget_ms);
+  out->set_loop_cap(codegen::kCustomLoopCap);
+}
+
+}  // namespace
+
+ModelerService::Unary* ModelerService::GetShader(Ctx* ctx, const v1::GetShaderRequest*,
+                                                 v1::ShaderInfo* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  to_proto(engine_, out);
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::SetCustomShader(Ctx* ctx,
+                                                       const v1::SetCustomShaderRequest* req,
+                                                       v1::SetCustomShaderResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  if (!engine_.options().allow_custom_shaders) {
+    return finish(ctx, grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
+                                    "custom shaders are off: start dfm-server with "
+                                    "--allow-custom-shaders to allow them"));
+  }
+  if (req->source().empty()) return finish(ctx, invalid("source is empty"));
+  if (req->source().size() > codegen::kMaxCustomShaderBytes) {
+    return finish(ctx, invalid("source is " + std::to_string(req->source().size()) +
+                               " bytes; the limit is " +
+                               std::to_string(codegen::kMaxCustomShaderBytes)));
+  }
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  engine_.set_custom_shader(req->source(), req->topology_revision(),
+                            [this, reactor, out](RenderEngine::CustomShaderResult r) {
+    if (!r.status.ok()) return reactor->Finish(to_grpc(r.status));
+    out->set_ok(r.ok);
+    out->set_log(r.log);
+    for (const codegen::ShaderDiagnostic& d : r.diagnostics) {
+      v1::ShaderDiagnostic* p = out->add_diagnostics();
+      p->set_line(uint32_t(std::max(d.line, 0)));
+      p->set_column(uint32_t(std::max(d.column, 0)));
+      p->set_severity(d.severity);
+      p->set_message(d.message);
+    }
+    to_proto(engine_, out->mutable_shader());
+    reactor->Finish(grpc::Status::OK);
+  });
+  return reactor;
+}
+
+ModelerService::Unary* ModelerService::RegenerateShader(Ctx* ctx,
+                                                        const v1::RegenerateShaderRequest*,
+                                                        v1::ShaderInfo* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  engine_.regenerate_shader([this, reactor, out] {
+    to_proto(engine_, out);
+    reactor->Finish(grpc::Status::OK);
+  });
+  return reactor;
 }
 
 }  // namespace dfm::rpc

@@ -64,6 +64,11 @@ class ModelerService final : public v1::Modeler::CallbackService {
   Unary* Slice(Ctx*, const v1::SliceRequest*, v1::SliceResponse*) override;
   Unary* GetServerInfo(Ctx*, const v1::GetServerInfoRequest*, v1::ServerInfo*) override;
 
+  Unary* GetShader(Ctx*, const v1::GetShaderRequest*, v1::ShaderInfo*) override;
+  Unary* SetCustomShader(Ctx*, const v1::SetCustomShaderRequest*,
+                         v1::SetCustomShaderResponse*) override;
+  Unary* RegenerateShader(Ctx*, const v1::RegenerateShaderRequest*, v1::ShaderInfo*) override;
+
   std::atomic<int>& scene_subscribers() { return scene_subscribers_; }
 
  private:

@@ -69,6 +69,7 @@ void to_proto(const SceneEvent& e, v1::SceneEvent* out) {
     case K::kRenderSettingsChanged: kind = v1::SceneEvent::RENDER_SETTINGS_CHANGED; break;
     case K::kSceneReplaced: kind = v1::SceneEvent::SCENE_REPLACED; break;
     case K::kCompileFailed: kind = v1::SceneEvent::COMPILE_FAILED; break;
+    case K::kShaderChanged: kind = v1::SceneEvent::SHADER_CHANGED; break;
   }
   out->set_kind(kind);
   out->set_revision(e.revision);
@@ -128,6 +129,8 @@ void to_proto(const ViewerState& s, v1::ViewerState* out) {
   out->mutable_overlays()->set_hide_grid(s.hide_grid);
   out->mutable_overlays()->set_hide_axes(s.hide_axes);
   out->mutable_overlays()->set_hide_manipulators(s.hide_manipulators);
+  out->mutable_overlays()->set_show_slice_plane(s.show_slice);
+  if (s.show_slice) to_proto(s.slice, out->mutable_overlays()->mutable_slice_plane());
   out->set_hovered(v1::ManipulatorHandle(s.hovered));
   out->set_active(v1::ManipulatorHandle(s.active));
   out->set_split_x(s.split_x);
@@ -260,6 +263,68 @@ Result<Encoding> encoding_from_proto(int encoding) {
 
 EditOrigin from_proto(const v1::EditOrigin& origin) {
   return {origin.viewer_id(), origin.interactive()};
+}
+
+Result<scene::SliceSpec> slice_from_proto(const v1::SliceRequest& req, bool samples) {
+  scene::SliceSpec spec;
+  auto vec = [](const v1::Vec3& v) { return glm::vec3(v.x(), v.y(), v.z()); };
+  spec.origin = vec(req.origin());
+  spec.u = vec(req.u());
+  spec.v = vec(req.v());
+  spec.contour_spacing = req.contour_spacing() == 0.0f ? 0.25f : req.contour_spacing();
+  spec.range = req.range() == 0.0f ? 2.0f : req.range();
+  for (glm::vec3 p : {spec.origin, spec.u, spec.v}) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+      return Status::invalid("the slice has a non-finite coordinate");
+    }
+  }
+  if (!(glm::length(glm::cross(spec.u, spec.v)) >= 1e-8f)) {
+    return Status::invalid("the slice's u and v must be non-zero and not parallel");
+  }
+  if (samples) {
+    constexpr uint64_t kMaxSamples = 1u << 20;
+    if (req.width() < 1 || req.height() < 1 || req.width() > 4096 || req.height() > 4096 ||
+        uint64_t(req.width()) * req.height() > kMaxSamples) {
+      return Status::invalid("a slice has 1..4096 samples a side and at most " +
+                             std::to_string(kMaxSamples) + " in all");
+    }
+    spec.width = int(req.width());
+    spec.height = int(req.height());
+  } else {
+    spec.width = spec.height = scene::kSliceOverlaySamples;
+  }
+  if (!(spec.contour_spacing > 0.0f) || !std::isfinite(spec.contour_spacing) ||
+      !(spec.range > 0.0f) || !std::isfinite(spec.range)) {
+    return Status::invalid("contour_spacing and range must be positive");
+  }
+  switch (req.transfer()) {
+    case v1::SliceRequest::TRANSFER_NONE: spec.transfer = scene::SliceTransfer::kNone; break;
+    case v1::SliceRequest::ISOCONTOURS: spec.transfer = scene::SliceTransfer::kIsocontours; break;
+    case v1::SliceRequest::INSIDE_OUTSIDE: spec.transfer = scene::SliceTransfer::kInsideOutside; break;
+    case v1::SliceRequest::STEPPED: spec.transfer = scene::SliceTransfer::kStepped; break;
+    default:
+      return Status::invalid("unknown transfer function " + std::to_string(int(req.transfer())));
+  }
+  return spec;
+}
+
+void to_proto(const scene::SliceSpec& spec, v1::SliceRequest* out) {
+  auto vec = [](glm::vec3 p, v1::Vec3* o) {
+    o->set_x(p.x);
+    o->set_y(p.y);
+    o->set_z(p.z);
+  };
+  vec(spec.origin, out->mutable_origin());
+  vec(spec.u, out->mutable_u());
+  vec(spec.v, out->mutable_v());
+  out->set_contour_spacing(spec.contour_spacing);
+  out->set_range(spec.range);
+  switch (spec.transfer) {
+    case scene::SliceTransfer::kNone: out->set_transfer(v1::SliceRequest::TRANSFER_NONE); break;
+    case scene::SliceTransfer::kIsocontours: out->set_transfer(v1::SliceRequest::ISOCONTOURS); break;
+    case scene::SliceTransfer::kInsideOutside: out->set_transfer(v1::SliceRequest::INSIDE_OUTSIDE); break;
+    case scene::SliceTransfer::kStepped: out->set_transfer(v1::SliceRequest::STEPPED); break;
+  }
 }
 
 }  // namespace dfm::rpc

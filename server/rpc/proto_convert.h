@@ -30,5 +30,9 @@ scene::Result<ViewerQuality> from_proto(const v1::ViewerQuality& quality);
 scene::Result<Layout> layout_from_proto(int layout);
 scene::Result<Encoding> encoding_from_proto(int encoding);
 EditOrigin from_proto(const v1::EditOrigin& origin);
+// A slice plane (Slice, ViewerOverlays.slice_plane), validated; `samples`: check and keep
+// width and height (the Slice call), else they are ignored.
+scene::Result<scene::SliceSpec> slice_from_proto(const v1::SliceRequest& req, bool samples);
+void to_proto(const scene::SliceSpec& spec, v1::SliceRequest* out);
 
 }  // namespace dfm::rpc

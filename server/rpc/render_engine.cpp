@@ -5,6 +5,8 @@
 #include <future>
 #include <utility>
 
+#include "scene/distance_slice.h"
+#include "sdf/evaluator.h"
 #include "render/image_io.h"
 
 namespace dfm::rpc {
@@ -199,17 +201,113 @@ void RenderEngine::sync_scene() {
       return;
     }
     compiled_topology_ = snap.topology_revision;
+    generated_source_ = renderer_->raymarch_fragment_source();
+    const bool replaced = custom_active_;  // it was written for the old topology
+    custom_active_ = false;
+    custom_source_.clear();
+    renderer_->set_frame_budget_ms(0);
+    publish_shader_state();  // before the event, so a client reacting to it sees the state
+    if (replaced) {
+      host_.report_shader_changed(
+          snap.revision,
+          "the custom shader was replaced by the generated shader, because a topology "
+          "edit changed the scene's shader");
+    }
   } else if (!renderer_->upload_parameters(snap.flat->program.params, &log)) {
     return;
   }
   shown_revision_ = snap.revision;
   settings_ = snap.settings;
   scene_ = snap.scene;
+  flat_ = snap.flat;
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.program_generation = renderer_->program_generation();
   stats_.last_compile_ms = renderer_->last_compile_ms();
   stats_.shown_revision = shown_revision_;
   if (compiled_topology_ == snap.topology_revision) stats_.last_compile_error.clear();
+}
+
+void RenderEngine::publish_shader_state() {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  shader_state_.generated_source = generated_source_;
+  shader_state_.custom_source = custom_source_;
+  shader_state_.custom_active = custom_active_;
+  shader_state_.topology_revision = compiled_topology_;
+  shader_state_.program_generation = renderer_->program_generation();
+  stats_.program_generation = renderer_->program_generation();
+}
+
+RenderEngine::ShaderState RenderEngine::shader_state() const {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  return shader_state_;
+}
+
+void RenderEngine::invalidate_frames() {
+  for (auto& [id, book] : books_) {
+    book.has_frame = false;
+    book.pick_valid = false;
+  }
+}
+
+void RenderEngine::set_custom_shader(std::string source, uint64_t based_on_topology,
+                                     CustomShaderDone done) {
+  post([this, source = std::move(source), based_on_topology, done = std::move(done)](bool alive) {
+    CustomShaderResult result;
+    if (!alive) {
+      result.log = "the server is shutting down";
+      return done(std::move(result));
+    }
+    sync_scene();  // compile against the newest topology, so the shader isn't stale at once
+    if (based_on_topology != 0 && based_on_topology != compiled_topology_) {
+      result.status = scene::Status::precondition(
+          "the scene's shader changed since this source was fetched (topology " +
+          std::to_string(based_on_topology) + ", now " + std::to_string(compiled_topology_) +
+          "): fetch the generated shader again");
+      return done(std::move(result));
+    }
+    Result<std::string> guarded = codegen::guard_custom_shader(source);
+    if (!guarded.ok()) {
+      result.log = guarded.status().message();
+      codegen::ShaderDiagnostic d;
+      d.severity = "error";
+      d.message = result.log;
+      // "custom shader line N: ..." names the line the guard stopped at.
+      const std::string prefix = "custom shader line ";
+      if (result.log.rfind(prefix, 0) == 0) d.line = std::atoi(result.log.c_str() + prefix.size());
+      result.diagnostics.push_back(std::move(d));
+      return done(std::move(result));
+    }
+    std::string log;
+    result.ok = renderer_->set_raymarch_fragment(guarded.value(), &log);
+    result.log = log;
+    result.diagnostics = codegen::parse_compile_log(log);
+    if (result.ok) {
+      custom_active_ = true;
+      custom_source_ = source;
+      renderer_->set_frame_budget_ms(options_.frame_budget_ms);
+      invalidate_frames();
+      publish_shader_state();
+      host_.report_shader_changed(shown_revision_, "a custom shader is serving frames");
+    }
+    done(std::move(result));
+  });
+}
+
+void RenderEngine::regenerate_shader(std::function<void()> done) {
+  post([this, done = std::move(done)](bool alive) {
+    if (alive && custom_active_) {
+      std::string log;
+      if (renderer_->set_raymarch_fragment(generated_source_, &log)) {
+        custom_active_ = false;
+        custom_source_.clear();
+        renderer_->set_frame_budget_ms(0);
+        invalidate_frames();
+        publish_shader_state();
+        host_.report_shader_changed(shown_revision_, "the generated shader is serving again");
+      }
+    }
+    done();
+  });
 }
 
 void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
@@ -268,6 +366,22 @@ std::vector<scene::OverlayDraw> RenderEngine::build_overlays(const ViewerState& 
       draws.push_back(std::move(d));
     }
   }
+  if (state.show_slice && flat_) {
+    const scene::SliceSpec& spec = state.slice;
+    SliceCache& cache = slice_cache_;
+    const bool same = cache.revision == shown_revision_ && cache.spec.origin == spec.origin &&
+                      cache.spec.u == spec.u && cache.spec.v == spec.v &&
+                      cache.spec.width == spec.width && cache.spec.height == spec.height;
+    if (!same) {
+      const std::vector<glm::vec3> points = scene::slice_vertex_points(spec);
+      cache.distances.resize(points.size());
+      sdf::evaluate_distances(flat_->program, points.data(), points.size(),
+                              cache.distances.data(), nullptr);
+      cache.revision = shown_revision_;
+      cache.spec = spec;
+    }
+    draws.push_back(scene::build_slice_overlay(spec, cache.distances, camera, width, height));
+  }
   if (!state.hide_axes) draws.push_back(scene::build_axes_inset(camera, width, height));
   return draws;
 }
@@ -279,7 +393,16 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
   out->cells = layout_rects(state.layout, width, height, state.split_x, state.split_y);
   out->cameras.clear();
   out->render_ms = 0;
+  out->abandoned = false;
+  out->abandoned_at_row = 0;
   render::Frame& frame = scratch_;
+  // A custom shader's budget covers the whole composite: each cell gets what is left.
+  const auto start = Clock::now();
+  auto budget_left = [&] {
+    const double spent = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    return std::max(0.001, options_.frame_budget_ms - spent);
+  };
+  if (custom_active_) renderer_->set_frame_budget_ms(options_.frame_budget_ms);
   if (out->cells.size() == 1) {  // the common case: the frame is the composite
     out->cameras.push_back(state.cameras.front().camera);
     const std::vector<scene::OverlayDraw> draws =
@@ -289,6 +412,8 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
       return false;
     }
     out->render_ms = frame.render_ms;
+    out->abandoned = frame.abandoned;
+    out->abandoned_at_row = frame.abandoned_at_row;
     out->rgba = std::move(frame.rgba);
     out->ids = std::move(frame.ids);
     out->depth = std::move(frame.depth);
@@ -299,7 +424,7 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
   out->rgba.assign(size_t(width) * size_t(height) * 4, 0);
   out->ids.assign(size_t(width) * size_t(height), 0);
   out->depth.assign(size_t(width) * size_t(height), 1.0f);
-  for (size_t i = 0; i < out->cells.size(); ++i) {
+  for (size_t i = 0; i < out->cells.size() && !out->abandoned; ++i) {
     const CellRect& r = out->cells[i];
     const scene::Camera& camera =
         state.cameras[std::min(i, state.cameras.size() - 1)].camera;
@@ -307,10 +432,15 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
     const std::vector<scene::OverlayDraw> draws =
         overlays ? build_overlays(state, camera, r.width, r.height)
                  : std::vector<scene::OverlayDraw>();
+    if (custom_active_) renderer_->set_frame_budget_ms(budget_left());
     if (!renderer_->render(camera, settings_, r.width, r.height, &frame, error, &draws)) {
       return false;
     }
     out->render_ms += frame.render_ms;
+    if (frame.abandoned && !out->abandoned) {
+      out->abandoned = true;
+      out->abandoned_at_row = r.y + frame.abandoned_at_row;
+    }
     for (int y = 0; y < r.height; ++y) {
       const size_t src = size_t(y) * size_t(r.width);
       const size_t dst = size_t(r.y + y) * size_t(width) + size_t(r.x);
@@ -409,6 +539,17 @@ void RenderEngine::render_viewer(const ViewerSnapshot& v, Book& book, bool reduc
   frame->set_full_height(uint32_t(s.height));
   frame->set_reduced(reduced);
   frame->set_render_ms(c.render_ms);
+  frame->set_custom_shader(custom_active_);
+  if (c.abandoned) {
+    frame->set_abandoned(true);
+    frame->set_abandoned_at_row(uint32_t(reduced ? c.abandoned_at_row : c.abandoned_at_row));
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "frame abandoned after %.0f ms (budget %.0f ms): the custom shader is too "
+                  "slow for this view; fix it or regenerate",
+                  c.render_ms, options_.frame_budget_ms);
+    frame->set_notice(text);
+  }
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     frame->set_program_error(stats_.last_compile_error);

@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "codegen/custom_shader.h"
 #include "render/gl_context.h"
 #include "render/renderer.h"
 #include "scene/manipulator.h"
@@ -54,6 +55,25 @@ class RenderEngine {
   struct Options {
     render::BackendKind backend = render::BackendKind::kAuto;
     int encoder_threads = 2;
+    // Custom shaders (§5.2.4) only with this set (dfm-server --allow-custom-shaders).
+    bool allow_custom_shaders = false;
+    // While a custom shader serves, a frame's ray-marching passes stop after this long.
+    double frame_budget_ms = 1000;
+  };
+
+  // The shader panel's view of the programs (GetShader).
+  struct ShaderState {
+    std::string generated_source;  // for the current topology
+    std::string custom_source;     // as the client sent it; empty when none serves
+    bool custom_active = false;
+    uint64_t topology_revision = 0;
+    uint64_t program_generation = 0;
+  };
+  struct CustomShaderResult {
+    scene::Status status;  // a refusal before compiling (stale topology)
+    bool ok = false;
+    std::vector<codegen::ShaderDiagnostic> diagnostics;
+    std::string log;
   };
   RenderEngine(SceneHost& host, ViewerRegistry& viewers, Options options);
   ~RenderEngine();
@@ -94,6 +114,17 @@ class RenderEngine {
 
   EngineStats stats() const;
 
+  // -- the shader panel --
+  const Options& options() const { return options_; }
+  ShaderState shader_state() const;
+  // Guards, compiles and (on success) serves `source` instead of the generated shader.
+  // The caller checks options().allow_custom_shaders. `done` runs on the render thread.
+  using CustomShaderDone = std::function<void(CustomShaderResult)>;
+  // `based_on_topology` (0 = any) must be the topology the shader is generated for now.
+  void set_custom_shader(std::string source, uint64_t based_on_topology, CustomShaderDone done);
+  // Serves the generated shader again; `done` runs on the render thread.
+  void regenerate_shader(std::function<void()> done);
+
  private:
   struct Composite {
     int width = 0, height = 0;
@@ -103,6 +134,8 @@ class RenderEngine {
     std::vector<CellRect> cells;
     std::vector<scene::Camera> cameras;
     double render_ms = 0;
+    bool abandoned = false;  // ran past the frame budget (custom shaders)
+    int abandoned_at_row = 0;
   };
   struct Drag {  // a manipulator drag in progress
     bool active = false;
@@ -143,6 +176,9 @@ class RenderEngine {
   void post(Task task);
   void run(std::promise<std::string>* started);
   void sync_scene();
+  // After the serving program changed outside sync_scene: every viewer gets a new frame.
+  void invalidate_frames();
+  void publish_shader_state();
   void serve_viewers(Clock::time_point* next_deadline);
   void render_viewer(const ViewerSnapshot& viewer, Book& book, bool reduced);
   bool render_composite(const ViewerState& state, int width, int height, Composite* out,
@@ -176,11 +212,23 @@ class RenderEngine {
   scene::RenderSettings settings_{};
   std::map<uint32_t, Book> books_;
   std::shared_ptr<const scene::SceneGraph> scene_;  // of shown_revision_
+  std::shared_ptr<const scene::FlatScene> flat_;    // of shown_revision_
+  // The slice plane's distances (CPU evaluator), kept while scene and plane stay.
+  struct SliceCache {
+    uint64_t revision = ~uint64_t(0);
+    scene::SliceSpec spec;
+    std::vector<float> distances;
+  };
+  mutable SliceCache slice_cache_;
   render::Frame scratch_;  // reused across multi-cell composites
   size_t round_robin_ = 0;
+  bool custom_active_ = false;
+  std::string custom_source_;     // as the client sent it
+  std::string generated_source_;  // the raymarch fragment of compiled_topology_
 
   mutable std::mutex stats_mutex_;
   EngineStats stats_;
+  ShaderState shader_state_;  // under stats_mutex_
 };
 
 }  // namespace dfm::rpc

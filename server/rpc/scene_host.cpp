@@ -379,6 +379,18 @@ void SceneHost::report_compile_failure(uint64_t revision, const std::string& log
   notify();
 }
 
+void SceneHost::report_shader_changed(uint64_t revision, const std::string& message) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    SceneEvent e;
+    e.kind = Kind::kShaderChanged;
+    e.revision = revision;
+    e.message = message;
+    push_event_locked(std::move(e));
+  }
+  notify();
+}
+
 void SceneHost::set_max_param_slots(uint32_t slots) {
   std::lock_guard<std::mutex> lock(mutex_);
   limits_.max_param_slots = slots;

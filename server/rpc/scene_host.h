@@ -39,6 +39,7 @@ struct SceneEvent {
     kRenderSettingsChanged,
     kSceneReplaced,
     kCompileFailed,
+    kShaderChanged,
   };
   Kind kind = Kind::kSnapshot;
   uint64_t sequence = 0;   // position in the event log, from 1
@@ -120,6 +121,8 @@ class SceneHost {
   SceneEvent snapshot_event() const;
   // The render thread reports a shader that did not link (COMPILE_FAILED event).
   void report_compile_failure(uint64_t revision, const std::string& log);
+  // A custom shader started or stopped serving (render engine): a SHADER_CHANGED event.
+  void report_shader_changed(uint64_t revision, const std::string& message);
 
   // The viewer closed: its open group ends.
   void viewer_closed(uint32_t viewer);

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "dfm.pb.h"
+#include "scene/distance_slice.h"
 #include "scene/camera.h"
 #include "scene/status.h"
 
@@ -54,6 +55,8 @@ struct ViewerState {
   bool hide_grid = false;
   bool hide_axes = false;
   bool hide_manipulators = false;
+  bool show_slice = false;    // the distance-analysis plane in the 3D view
+  scene::SliceSpec slice;     // its plane and transfer function (sample counts unused)
   uint32_t hovered = 0;  // v1::ManipulatorHandle
   uint32_t active = 0;
   float split_x = 0.5f;  // dual and quad layouts: where the cells divide (dfm.proto)

@@ -1,5 +1,6 @@
 # Scene graph, node catalogue, validation, (de)serialization, flattening. No GL, no gRPC.
 add_library(dfm_scene STATIC
+  assets.cpp
   catalogue.cpp
   graph.cpp
   serialization.cpp

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "scene/assets.h"
+
 namespace dfm::scene {
 
 float twist_lipschitz(float rate, float radius) { return 1.0f + std::fabs(rate) * radius; }
@@ -186,6 +188,30 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1,
                "eq. 3.2 with an axis normal"});
+  // A bound with Lipschitz factor sqrt(2), not 1 (§4.2.2). Inside the box trilinear
+  // interpolation of a sampled distance field is 1-Lipschitz up to the curvature the
+  // samples resolve. Outside, §3.9's |p - q| + field(q) grows by 1 normal to a face plus
+  // the boundary field's slope along it, at right angles: up to sqrt(2) where the field's
+  // gradient lies in the face (measured in tests/sdf/distance_grid_test.cpp), so it can
+  // exceed the distance by that factor. With a factor of 1, rays could step that much too
+  // far, and the soft shadows' closest-approach estimate (raymarch.frag), which assumes
+  // the field grows no faster than the step, broke down into false shadows over the
+  // object's faces (seen on a sampled box). Dividing by sqrt(2) makes both sound.
+  k.push_back({NodeKind::kDistanceGrid,
+               "distance_grid",
+               "Distance Grid",
+               C::kPrimitive,
+               {{"grid", ParamType::kInt, {0, 0, 0, 0}, 0.0f, float(kMaxAssetId),
+                 "id of the scene's grid asset whose samples this node shows (in the grid's "
+                 "own coordinates; place it with a transform); 0: none, the empty field. "
+                 "Must name an existing grid asset"},
+                color_param(0.75f, 0.7f, 0.6f)},
+               0,
+               0,
+               E::kBound,
+               nullptr,
+               1.41421356f,
+               "§3.9, §5.11.1 (trilinear inside the box, box distance plus boundary value outside)"});
   k.push_back({NodeKind::kRigidTransform,
                "rigid_transform",
                "Transform",

@@ -76,4 +76,55 @@ std::vector<uint8_t> slice_image(const SliceSpec& s, const std::vector<float>& d
   return rgb;
 }
 
+std::vector<glm::vec3> slice_vertex_points(const SliceSpec& s) {
+  std::vector<glm::vec3> out;
+  if (s.width < 2 || s.height < 2) return out;
+  out.reserve(size_t(s.width) * size_t(s.height));
+  for (int j = 0; j < s.height; ++j) {
+    const float b = 1.0f - 2.0f * float(j) / float(s.height - 1);
+    for (int i = 0; i < s.width; ++i) {
+      const float a = 2.0f * float(i) / float(s.width - 1) - 1.0f;
+      out.push_back(s.origin + a * s.u + b * s.v);
+    }
+  }
+  return out;
+}
+
+OverlayDraw build_slice_overlay(const SliceSpec& spec, const std::vector<float>& distances,
+                                const Camera& camera, int width, int height) {
+  OverlayDraw draw;
+  draw.camera = camera;
+  draw.viewport[2] = width;
+  draw.viewport[3] = height;
+  draw.depth_test = true;
+  draw.blend = true;
+  const int nx = spec.width, ny = spec.height;
+  if (nx < 2 || ny < 2 || distances.size() != size_t(nx) * size_t(ny)) return draw;
+  const std::vector<glm::vec3> points = slice_vertex_points(spec);
+  // Through the transfer function, then translucent so the scene shows through.
+  std::vector<uint32_t> colors(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    const glm::u8vec3 c = slice_color(spec, distances[i]);
+    colors[i] = rgba(c.r / 255.0f, c.g / 255.0f, c.b / 255.0f, 0.7f);
+  }
+  draw.triangles.reserve(size_t(nx - 1) * size_t(ny - 1) * 6 + 24);
+  auto vertex = [&](int x, int y) {
+    const size_t i = size_t(y) * size_t(nx) + size_t(x);
+    return OverlayVertex{points[i], colors[i], 0};
+  };
+  for (int y = 0; y + 1 < ny; ++y) {
+    for (int x = 0; x + 1 < nx; ++x) {
+      const OverlayVertex a = vertex(x, y), b = vertex(x + 1, y), c = vertex(x + 1, y + 1),
+                          d = vertex(x, y + 1);
+      draw.triangles.insert(draw.triangles.end(), {a, b, c, a, c, d});
+    }
+  }
+  const glm::vec3 corners[4] = {spec.origin - spec.u + spec.v, spec.origin + spec.u + spec.v,
+                                spec.origin + spec.u - spec.v, spec.origin - spec.u - spec.v};
+  for (int k = 0; k < 4; ++k) {
+    add_line(draw, corners[k], corners[(k + 1) % 4], 2.0f, rgba(1, 1, 1, 0.9f), 0, height);
+  }
+  return draw;
+}
+
 }  // namespace dfm::scene

@@ -8,6 +8,8 @@
 
 #include <glm/glm.hpp>
 
+#include "scene/overlay.h"
+
 namespace dfm::scene {
 
 enum class SliceTransfer { kNone, kIsocontours, kInsideOutside, kStepped };
@@ -31,5 +33,17 @@ glm::u8vec3 slice_color(const SliceSpec& spec, float distance);
 
 // RGB image (width * height * 3) of the distances.
 std::vector<uint8_t> slice_image(const SliceSpec& spec, const std::vector<float>& distances);
+
+// Samples a side of the slice plane drawn in the 3D view (its spec's width and height).
+constexpr int kSliceOverlaySamples = 65;
+
+// Vertex positions of the drawn plane, row-major from the +v edge: unlike slice_points
+// (pixel centres) they include the plane's edges and corners.
+std::vector<glm::vec3> slice_vertex_points(const SliceSpec& spec);
+
+// The slice plane in a 3D view: a grid of kSliceOverlaySamples² vertices coloured by the
+// transfer function from `distances` (of slice_vertex_points(spec)), translucent and depth-tested, with a white outline.
+OverlayDraw build_slice_overlay(const SliceSpec& spec, const std::vector<float>& distances,
+                                const Camera& camera, int width, int height);
 
 }  // namespace dfm::scene

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <climits>
 #include <cstdio>
 #include <cmath>
 #include <cstdlib>
@@ -20,6 +21,7 @@ using sdf::OpCode;
 
 uint32_t slot_count(NodeKind kind) {
   switch (kind) {
+    case NodeKind::kDistanceGrid: return 4;  // (origin, spacing), (size, index), atlas offset, colour
     case NodeKind::kRigidTransform: return 3;
     case NodeKind::kShear: return 4;  // inverse rows, then the distance factor in .w
     case NodeKind::kRepeatFinite: case NodeKind::kHyperize: return 2;
@@ -37,6 +39,10 @@ uint32_t slot_count(NodeKind kind) {
   }
 }
 
+// The slot of a primitive's colour, after its geometry: the second for every primitive but
+// the grid, whose three slots of geometry stay contiguous (what its instruction reads).
+uint32_t color_offset(NodeKind kind) { return kind == NodeKind::kDistanceGrid ? 3 : 1; }
+
 OpCode leaf_op(NodeKind kind) {
   switch (kind) {
     case NodeKind::kSphere: return OpCode::kSphere;
@@ -50,6 +56,7 @@ OpCode leaf_op(NodeKind kind) {
     case NodeKind::kHexPrism: return OpCode::kHexPrism;
     case NodeKind::kEllipsoid: return OpCode::kEllipsoid;
     case NodeKind::kHalfSpace: return OpCode::kHalfSpace;
+    case NodeKind::kDistanceGrid: return OpCode::kGrid;
     default:
       std::fprintf(stderr, "dfm::scene::leaf_op(): kind %u is not a primitive\n", unsigned(kind));
       std::abort();
@@ -121,10 +128,35 @@ vec4 morph_weights(vec3 weights, size_t count) {
   return vec4(w[0] / sum, w[1] / sum, w[2] / sum, float(heaviest));
 }
 
+// Index of `grid` in program.grids; -1 when absent.
+int grid_index(const sdf::Program& program, const std::shared_ptr<const sdf::DistanceGrid>& grid) {
+  for (size_t i = 0; i < program.grids.size(); ++i)
+    if (program.grids[i] == grid) return int(i);
+  return -1;
+}
+
 // Writes the derived values of one node into its slots (see flatten.h).
-void pack_node(const SceneGraph& g, const Node& n, vec4* s) {
+void pack_node(const SceneGraph& g, const sdf::Program& program, const Node& n, vec4* s) {
   auto p = [&](const char* name) { return g.param(n.id, name); };
   switch (n.kind) {
+    case NodeKind::kDistanceGrid: {
+      // Only nodes naming a grid have slots (flatten.h); which grid is topology, so it is in
+      // program.grids whenever the code is current (pack_parameters asserts that).
+      const std::shared_ptr<const sdf::DistanceGrid> grid = g.node_grid(n.id);
+      const int index = grid ? grid_index(program, grid) : -1;
+      if (index < 0) {
+        std::fprintf(stderr, "dfm::scene::pack_node(): %s names a grid the program lacks\n",
+                     describe_node(n).c_str());
+        std::abort();
+      }
+      // Integers (sample counts, the index, atlas texels: all below 2^24, see flatten.h) are
+      // stored as plain floats, exact; bit-cast integers would be denormals or NaNs, which
+      // GPUs may flush and ParamAccess::kLiterals cannot print.
+      s[0] = vec4(grid->origin, grid->spacing);
+      s[1] = vec4(vec3(grid->size), float(index));
+      s[2] = vec4(vec3(program.grid_atlas.offsets.at(size_t(index))), 0.0f);
+      break;
+    }
     case NodeKind::kSphere:
       s[0] = vec4(p("radius")[0], 0, 0, 0);
       break;
@@ -222,7 +254,7 @@ void pack_node(const SceneGraph& g, const Node& n, vec4* s) {
     default:
       break;
   }
-  if (kind_spec(n.kind).category == NodeCategory::kPrimitive) s[1] = vec4(v3(p("color")), 0);
+  if (kind_spec(n.kind).category == NodeCategory::kPrimitive) s[color_offset(n.kind)] = vec4(v3(p("color")), 0);
 }
 
 void pack_lighting(const SceneGraph& g, const std::vector<NodeId>& lights, vec4* s) {
@@ -244,6 +276,23 @@ struct Flattener {
   FlatScene& flat;
   uint32_t next_slot;
 
+  // The grids of the scene in asset-id order, each once (two assets may share data), so
+  // the list and the atlas layout do not depend on the order of nodes: moving a node never
+  // re-uploads the atlas.
+  void collect_grids() {
+    std::vector<AssetId> used;
+    for (const auto& [id, n] : g.nodes())
+      if (n.kind == NodeKind::kDistanceGrid) used.push_back(AssetId(g.param(id, "grid").at(0)));
+    std::sort(used.begin(), used.end());
+    for (AssetId a : used) {
+      const Asset* asset = g.find_asset(a);
+      if (asset && asset->grid && grid_index(flat.program, asset->grid) < 0) flat.program.grids.push_back(asset->grid);
+    }
+    std::vector<glm::ivec3> sizes;
+    for (const auto& grid : flat.program.grids) sizes.push_back(grid->size);
+    flat.program.grid_atlas = pack_grid_atlas(sizes);
+  }
+
   uint32_t allocate(const Node& n) {
     const uint32_t count = slot_count(n.kind);
     const uint32_t first = next_slot;
@@ -262,9 +311,14 @@ struct Flattener {
     auto& code = flat.program.code;
     switch (k.category) {
       case NodeCategory::kPrimitive: {
+        if (n.kind == NodeKind::kDistanceGrid && !g.node_grid(id)) {
+          // grid 0: the empty field, with no slots and no leaf (nothing to colour or pick).
+          code.push_back({OpCode::kEmpty, 0, 0});
+          break;
+        }
         const uint32_t slot = allocate(n);
         const uint32_t leaf = uint32_t(flat.leaves.size());
-        flat.leaves.push_back({id, slot + 1});
+        flat.leaves.push_back({id, slot + color_offset(n.kind)});
         flat.program.leaf_pick_ids.push_back(pick_target(g, id));
         code.push_back({leaf_op(n.kind), slot, leaf});
         break;
@@ -322,6 +376,7 @@ float probe_child(const FlatScene& flat, const uint32_t range[2], glm::vec3 poin
   sdf::Program sub;
   sub.code.assign(flat.program.code.begin() + long(range[0]), flat.program.code.begin() + long(range[1]));
   sub.params = flat.program.params;
+  sub.grids = flat.program.grids;  // pointers: the samples are shared, not copied
   if (!sdf::compute_stack_depths(sub)) {
     std::fprintf(stderr, "dfm::scene::probe_child(): a blend child's code is not self-contained\n");
     std::abort();
@@ -336,6 +391,8 @@ float probe_child(const FlatScene& flat, const uint32_t range[2], glm::vec3 poin
 float node_lipschitz(const SceneGraph& g, const FlatScene& flat, NodeId id) {
   const Node& n = g.node(id);
   const KindSpec& k = kind_spec(n.kind);
+  // A grid node naming nothing is the empty field: no reason to slow the marching down.
+  if (n.kind == NodeKind::kDistanceGrid && !g.node_grid(id)) return 1.0f;
   if (k.category == NodeCategory::kPrimitive) return k.lipschitz;
   std::vector<float> child(n.children.size());
   float largest = 1.0f;
@@ -378,6 +435,71 @@ float node_lipschitz(const SceneGraph& g, const FlatScene& flat, NodeId id) {
 
 float scene_lipschitz(const FlatScene& flat) { return flat.program.params.at(kMarchSlot).x; }
 
+namespace {
+
+// Shelf packing for one footprint limit: rows along x up to `limit`, rows stacked along z
+// up to `limit` into a layer, layers stacked along y; blocks sorted tallest first, so each
+// layer is as tall as its first block.
+sdf::GridAtlas shelf_pack(const std::vector<glm::ivec3>& blocks, const std::vector<size_t>& order, int limit) {
+  sdf::GridAtlas atlas;
+  atlas.offsets.assign(blocks.size(), glm::ivec3(0));
+  int x = 0, z0 = 0, y0 = 0, row_depth = 0, layer_height = 0;
+  for (size_t i : order) {
+    const glm::ivec3 b = blocks[i];
+    if (x > 0 && x + b.x > limit) {  // next row
+      z0 += row_depth;
+      x = 0;
+      row_depth = 0;
+    }
+    if (z0 > 0 && z0 + std::max(row_depth, b.z) > limit) {  // next layer
+      y0 += layer_height;
+      z0 = 0;
+      x = 0;
+      row_depth = 0;
+      layer_height = 0;
+    }
+    atlas.offsets[i] = glm::ivec3(x, y0, z0) + sdf::kGridAtlasPadding;
+    x += b.x;
+    row_depth = std::max(row_depth, b.z);
+    layer_height = std::max(layer_height, b.y);
+    atlas.size = glm::max(atlas.size, glm::ivec3(x, y0 + b.y, z0 + b.z));
+  }
+  return atlas;
+}
+
+}  // namespace
+
+sdf::GridAtlas pack_grid_atlas(const std::vector<glm::ivec3>& sizes) {
+  if (sizes.empty()) return {};
+  std::vector<glm::ivec3> blocks;
+  int lo = 1;
+  for (glm::ivec3 s : sizes) {
+    blocks.push_back(s + 2 * sdf::kGridAtlasPadding);
+    lo = std::max(lo, std::max(blocks.back().x, blocks.back().z));
+  }
+  std::vector<size_t> order(blocks.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    if (blocks[a].y != blocks[b].y) return blocks[a].y > blocks[b].y;
+    if (blocks[a].z != blocks[b].z) return blocks[a].z > blocks[b].z;
+    return blocks[a].x > blocks[b].x;
+  });
+  // Footprints from the widest block up, 25% apart: the smallest largest side wins (GL
+  // limits each side, GL_MAX_3D_TEXTURE_SIZE), then the fewest texels.
+  sdf::GridAtlas best;
+  auto side = [](const sdf::GridAtlas& a) { return std::max(a.size.x, std::max(a.size.y, a.size.z)); };
+  for (double limit = lo;; limit *= 1.25) {
+    const int l = int(std::min(limit, double(INT_MAX / 2)));
+    sdf::GridAtlas a = shelf_pack(blocks, order, l);
+    const bool one_layer = a.size.y == blocks[order[0]].y;  // wider footprints only add waste
+    if (best.offsets.empty() || side(a) < side(best) ||
+        (side(a) == side(best) && a.texel_count() < best.texel_count()))
+      best = std::move(a);
+    if (one_layer) break;
+  }
+  return best;
+}
+
 NodeId pick_target(const SceneGraph& scene, NodeId leaf_node) {
   NodeId target = leaf_node;
   for (const Node* n = scene.find(scene.node(leaf_node).parent); n && n->id != kDistanceFieldId;
@@ -392,6 +514,7 @@ FlatScene flatten_scene(const SceneGraph& scene) {
   flat.topology_revision = scene.topology_revision();
   flat.lights = scene.node(kLightingId).children;
   Flattener f{scene, flat, kFirstLightSlot + kSlotsPerLight * uint32_t(flat.lights.size())};
+  f.collect_grids();
   f.emit(kDistanceFieldId);
   flat.program.params.assign(std::max<uint32_t>(f.next_slot, 1), vec4(0.0f));
   pack_parameters(scene, flat);
@@ -407,7 +530,7 @@ void pack_parameters(const SceneGraph& scene, FlatScene& flat) {
          "pack_parameters(): topology changed; flatten again");
   vec4* s = flat.program.params.data();
   pack_lighting(scene, flat.lights, s);
-  for (const NodeSlots& ns : flat.slots) pack_node(scene, scene.node(ns.node), s + ns.first);
+  for (const NodeSlots& ns : flat.slots) pack_node(scene, flat.program, scene.node(ns.node), s + ns.first);
   // Last: the blend probes read the packed parameters.
   const float lipschitz = node_lipschitz(scene, flat, kDistanceFieldId);
   s[kMarchSlot] = vec4(lipschitz, 1.0f / lipschitz, 0.0f, 0.0f);

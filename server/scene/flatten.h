@@ -11,6 +11,16 @@
 //   then the distance field's nodes in depth-first order, each with the slots its
 //   kind packs (flatten.cpp). Slots depend only on the topology, so a parameter edit
 //   repacks numbers into the same slots and the shader source stays byte for byte.
+//
+// A primitive's colour follows its geometry: the second slot, but for a distance_grid
+// node naming a grid, which packs 4 (sdf::OpCode::kGrid reads the first 3):
+//   (origin.xyz, spacing), (samples per axis, index in program.grids),
+//   (atlas texel of sample (0, 0, 0), 0), (colour, 0)
+// The integers are exact in floats: sides <= kMaxGridSide, atlas sides well below 2^24.
+// One naming grid 0 compiles to the empty field (no slots, no leaf). program.grids holds
+// each grid the nodes name once, in asset-id order, and program.grid_atlas their place in
+// the renderer's atlas (pack_grid_atlas); both follow from the topology (graph.h counts a
+// change of `grid` as one), so parameter edits never move a grid.
 #pragma once
 
 #include <cstdint>
@@ -60,6 +70,13 @@ FlatScene flatten_scene(const SceneGraph& scene);
 // Re-packs the parameters of `scene` into `flat` without touching the code; `flat` must
 // come from a graph with the same topology revision (asserted).
 void pack_parameters(const SceneGraph& scene, FlatScene& flat);
+
+// Places grids of these sample counts in one 3D texture (sdf::GridAtlas): each with
+// sdf::kGridAtlasPadding texels around it, shelf-packed (rows along x, rows stacked along z,
+// layers along y), trying footprints from the widest grid up and keeping the layout whose
+// largest side is smallest (GL limits every side), then the one with the fewest texels.
+// Deterministic: the same sizes always give the same layout. Empty for no grids.
+sdf::GridAtlas pack_grid_atlas(const std::vector<glm::ivec3>& sizes);
 
 // The Lipschitz factor L of the flattened distance field (§4.2.2): every node's factor
 // for its current parameters, composed along paths (catalogue.h), the largest over the

@@ -25,6 +25,13 @@ bool holds_children(NodeCategory c) {
 
 bool is_fixed(NodeId id) { return id == kRootId || id == kDistanceFieldId || id == kLightingId; }
 
+// The asset a distance_grid node names (its `grid` parameter, an integer in a float, the
+// first value of the kind); kNoAsset for every other node.
+AssetId grid_reference(const Node& n) {
+  if (n.kind != NodeKind::kDistanceGrid || n.values.empty()) return kNoAsset;
+  return AssetId(n.values[0]);
+}
+
 // The placement rule: may a node of category `child` sit under one of `parent`?
 // Returns the broken rule, or nullptr.
 const char* placement_error(NodeCategory parent, NodeCategory child) {
@@ -241,6 +248,9 @@ Status SceneGraph::check_structure(const std::map<NodeId, Node>& nodes) const {
         return Status::invalid(describe_node(n) + ": name contains a control character");
     Status vs = validate_node_values(*k, n.values);
     if (!vs.ok()) return Status(Error{vs.code(), describe_node(n) + ": " + vs.message()});
+    // After the values: only a validated `grid` (an integer in range) is read as an id.
+    Status rs = check_asset_reference(n);
+    if (!rs.ok()) return rs;
     const int count = int(n.children.size());
     if (!holds_children(k->category) && count > 0)
       return Status::precondition(describe_node(n) + ": " +
@@ -286,10 +296,88 @@ Status SceneGraph::check_structure(const std::map<NodeId, Node>& nodes) const {
   return {};
 }
 
+Status SceneGraph::check_asset_reference(const Node& n) const {
+  const AssetId ref = grid_reference(n);
+  if (ref == kNoAsset) return {};
+  const Asset* a = find_asset(ref);
+  if (!a) return Status::not_found(describe_node(n) + ": grid " + std::to_string(ref) + " names no asset");
+  if (a->kind != AssetKind::kGrid)
+    return Status::precondition(describe_node(n) + ": " + describe_asset(*a) + " is not a grid");
+  return {};
+}
+
+Status SceneGraph::check_assets() const {
+  if (next_asset_id_ < 1 || next_asset_id_ > kMaxAssetId + 1)
+    return Status::invalid("the next asset id must be in [1, " + std::to_string(kMaxAssetId + 1) + "]");
+  size_t bytes = 0;
+  for (const auto& [id, a] : assets_) {
+    if (id == kNoAsset || a.id != id) return Status::precondition("asset ids must be non-zero and match");
+    if (id >= next_asset_id_)
+      return Status::precondition("asset id " + std::to_string(id) + " was never allocated");
+    Status s = validate_asset(a);
+    if (!s.ok()) return s;
+    bytes += a.byte_size();
+  }
+  if (bytes > kMaxAssetBytes)
+    return Status::invalid("the scene's assets hold " + std::to_string(bytes) + " bytes; at most " +
+                           std::to_string(kMaxAssetBytes) + " are allowed");
+  return {};
+}
+
 Status SceneGraph::check_invariants() const {
   for (const auto& [name, count] : counters_)
     if (!find_kind(name)) return Status::invalid("name counter for unknown kind " + name);
+  // Assets first: check_structure checks the nodes' references against them.
+  Status s = check_assets();
+  if (!s.ok()) return s;
   return check_structure(nodes_);
+}
+
+const Asset* SceneGraph::find_asset(AssetId id) const {
+  auto it = assets_.find(id);
+  return it == assets_.end() ? nullptr : &it->second;
+}
+
+size_t SceneGraph::asset_bytes() const {
+  size_t bytes = 0;
+  for (const auto& [id, a] : assets_) bytes += a.byte_size();
+  return bytes;
+}
+
+std::shared_ptr<const sdf::DistanceGrid> SceneGraph::node_grid(NodeId id) const {
+  const Node* n = find(id);
+  const Asset* a = n ? find_asset(grid_reference(*n)) : nullptr;
+  return a ? a->grid : nullptr;
+}
+
+Result<AssetId> SceneGraph::add_asset(Asset asset) {
+  if (next_asset_id_ > kMaxAssetId) return Status::precondition("the scene has run out of asset ids");
+  asset.id = next_asset_id_;
+  if (asset.name.empty()) asset.name = "Grid " + std::to_string(asset.id);
+  Status s = validate_asset(asset);
+  if (!s.ok()) return s;
+  const size_t bytes = asset_bytes();
+  if (bytes + asset.byte_size() > kMaxAssetBytes)
+    return Status::invalid("cannot add " + describe_asset(asset) + " (" + std::to_string(asset.byte_size()) +
+                           " bytes): the scene's assets would exceed " + std::to_string(kMaxAssetBytes) +
+                           " bytes (" + std::to_string(bytes) + " in use)");
+  const AssetId id = asset.id;
+  assets_.emplace(id, std::move(asset));
+  ++next_asset_id_;
+  ++revision_;  // no node names it yet: not a topology change
+  return id;
+}
+
+Status SceneGraph::remove_asset(AssetId id) {
+  const Asset* a = find_asset(id);
+  if (!a) return Status::not_found("asset id " + std::to_string(id) + " does not exist");
+  for (const auto& [nid, n] : nodes_)
+    if (grid_reference(n) == id)
+      return Status::precondition("cannot remove " + describe_asset(*a) + ": " + describe_node(n) +
+                                  " uses it");
+  assets_.erase(id);
+  ++revision_;
+  return {};
 }
 
 Result<NodeId> SceneGraph::add_node(const AddNodeRequest& req) {
@@ -425,8 +513,16 @@ Status SceneGraph::set_params(NodeId id, const ParamList& params) {
   }
   Status vs = validate_node_values(k, values);
   if (!vs.ok()) return vs;
+  Node candidate = *n;
+  candidate.values = values;
+  Status rs = check_asset_reference(candidate);
+  if (!rs.ok()) return rs;
+  // Naming another grid changes what the program samples and the GPU atlas (flatten.h):
+  // a topology change, though the value is a parameter. Every other edit here is numbers.
+  const bool regrid = grid_reference(candidate) != grid_reference(*n);
   nodes_[id].values = std::move(values);
-  ++revision_;  // parameters only: the topology revision stays
+  ++revision_;
+  if (regrid) ++topology_revision_;
   return {};
 }
 
@@ -471,10 +567,16 @@ Status SceneGraph::move_node(NodeId id, NodeId new_parent, int index) {
 
 bool SceneGraph::same_topology(const SceneGraph& other) const {
   if (nodes_.size() != other.nodes_.size()) return false;
-  for (auto a = nodes_.begin(), b = other.nodes_.begin(); a != nodes_.end(); ++a, ++b)
+  for (auto a = nodes_.begin(), b = other.nodes_.begin(); a != nodes_.end(); ++a, ++b) {
     if (a->first != b->first || a->second.kind != b->second.kind ||
         a->second.parent != b->second.parent || a->second.children != b->second.children)
       return false;
+    // The same id may hold other samples in a loaded file: compare the data by identity
+    // (within one scene's life an id always holds the same immutable grid).
+    if (grid_reference(a->second) != grid_reference(b->second) ||
+        node_grid(a->first) != other.node_grid(b->first))
+      return false;
+  }
   return true;
 }
 
@@ -483,14 +585,20 @@ void SceneGraph::replace_with(SceneGraph other) {
   const bool same = same_topology(other);
   const uint64_t topology = same ? topology_revision_
                                  : std::max(topology_revision_, other.topology_revision_) + 1;
+  // Unlike node ids (whose reservation SceneHistory makes), asset ids are kept unique here
+  // for every replacement: a client holding an asset id from before an undo or a load can
+  // never address other data by it.
+  const AssetId next_asset = std::max(next_asset_id_, other.next_asset_id_);
   *this = std::move(other);
   revision_ = revision;
   topology_revision_ = topology;
+  next_asset_id_ = next_asset;
 }
 
 Result<SceneGraph> SceneGraph::from_parts(std::map<NodeId, Node> nodes, NodeId next_id,
                                           std::map<std::string, uint32_t> counters,
-                                          std::vector<float> render_values) {
+                                          std::vector<float> render_values,
+                                          std::map<AssetId, Asset> assets, AssetId next_asset_id) {
   SceneGraph g;
   const auto& specs = render_setting_specs();
   if (render_values.size() != specs.size())
@@ -504,6 +612,10 @@ Result<SceneGraph> SceneGraph::from_parts(std::map<NodeId, Node> nodes, NodeId n
   g.nodes_ = std::move(nodes);
   g.next_id_ = std::max(next_id, kFirstUserId);
   g.counters_ = std::move(counters);
+  AssetId least = 1;
+  for (const auto& [id, a] : assets) least = std::max<AssetId>(least, id == UINT32_MAX ? id : id + 1);
+  g.next_asset_id_ = std::max(next_asset_id, least);
+  g.assets_ = std::move(assets);
   Status s = g.check_invariants();
   if (!s.ok()) return s;
   return g;

@@ -2,15 +2,22 @@
 // (primitives, transforms, operators) and "Lighting" (lights). Every edit is validated
 // against the node catalogue and the scene rules; a rejected edit returns an Error that
 // names the rule and leaves the graph exactly as it was.
+//
+// Beside the tree the graph holds the scene's assets (assets.h): immutable shared data such
+// as sampled distance grids, which distance_grid nodes name by id through their `grid`
+// parameter. A node may only name an existing grid asset (or 0), and an asset cannot be
+// removed while a node names it.
 #pragma once
 
 #include <algorithm>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "scene/assets.h"
 #include "scene/catalogue.h"
 #include "scene/status.h"
 
@@ -73,13 +80,25 @@ class SceneGraph {
   Status move_node(NodeId id, NodeId new_parent, int index);
   // Sets some ray-marching settings (render_setting_specs()); all or none.
   Status set_render_settings(const ParamList& settings);
+  // Adds an asset (its `id` is ignored) and returns the id it gets: the next unused one,
+  // never one handed out before in this scene's life. Validated by validate_asset and the
+  // scene-wide kMaxAssetBytes; an empty name becomes "Grid <id>". The revision grows; the
+  // topology revision does not (no node uses the asset yet).
+  Result<AssetId> add_asset(Asset asset);
+  // Removes an asset no node names (FAILED_PRECONDITION naming the node otherwise). The
+  // revision grows. Its data lives on in undo snapshots that still hold it.
+  Status remove_asset(AssetId id);
   // Replaces the whole scene by `other` (a loaded file, an undo step); the revision keeps
   // growing, and so does the topology revision unless `other` has the same tree shape and
-  // kinds (same_topology), so that undoing a parameter edit never recompiles.
+  // kinds (same_topology), so that undoing a parameter edit never recompiles. The asset id
+  // counter keeps the larger of the two, so asset ids stay unique over undo and loads.
   void replace_with(SceneGraph other);
   // Never hands out ids below `next` again (undo keeps ids unique over the scene's life).
   void reserve_ids_below(NodeId next) { next_id_ = std::max(next_id_, next); }
-  // True when both graphs have the same ids, kinds, parents and child order.
+  // True when both graphs have the same ids, kinds, parents and child order, and every
+  // distance_grid node names the same asset holding the very same grid (pointer identity)
+  // in both: which grids a program samples, and where in the GPU atlas, is topology
+  // (flatten.h), while assets no node names are not.
   bool same_topology(const SceneGraph& other) const;
 
   // -- queries --
@@ -89,7 +108,8 @@ class SceneGraph {
   // Grows by one with every accepted edit.
   uint64_t revision() const { return revision_; }
   // Grows with every edit that changes the tree's shape or kinds (add, delete, move,
-  // replace): the shader depends on this only, never on parameter values.
+  // replace), and with a set_params that changes which grid a distance_grid node names:
+  // the shader and the grid atlas depend on this only, never on parameter values.
   uint64_t topology_revision() const { return topology_revision_; }
   NodeId next_id() const { return next_id_; }
   const std::map<std::string, uint32_t>& name_counters() const { return counters_; }
@@ -99,25 +119,41 @@ class SceneGraph {
   RenderSettings render_settings() const { return unpack_render_settings(render_values_); }
   // True when `ancestor` is `id` or lies on its path to the root.
   bool is_ancestor(NodeId ancestor, NodeId id) const;
+  // Assets, by id.
+  const std::map<AssetId, Asset>& assets() const { return assets_; }
+  const Asset* find_asset(AssetId id) const;
+  AssetId next_asset_id() const { return next_asset_id_; }
+  // Bytes of sample data held by all assets (what kMaxAssetBytes limits).
+  size_t asset_bytes() const;
+  // The grid a distance_grid node shows: null for grid 0 (or any other node).
+  std::shared_ptr<const sdf::DistanceGrid> node_grid(NodeId id) const;
 
   // Checks every invariant of the scene (structure, children rules, values). Always
   // ok() for a graph built through the edits above; for tests and for loaded files.
   Status check_invariants() const;
 
   // -- restoring saved scenes (serialization.cpp); validated by check_invariants --
+  // `next_asset_id` below 1 + the largest asset id is raised to it.
   static Result<SceneGraph> from_parts(std::map<NodeId, Node> nodes, NodeId next_id,
                                        std::map<std::string, uint32_t> counters,
-                                       std::vector<float> render_values);
+                                       std::vector<float> render_values,
+                                       std::map<AssetId, Asset> assets = {},
+                                       AssetId next_asset_id = 1);
 
  private:
   Status check_structure(const std::map<NodeId, Node>& nodes) const;
+  // A distance_grid node names grid 0 or an existing grid asset of this graph.
+  Status check_asset_reference(const Node& node) const;
+  Status check_assets() const;
   std::string describe(NodeId id) const;
   void commit(std::map<NodeId, Node> nodes, bool topology);
 
   std::map<NodeId, Node> nodes_;
   std::map<std::string, uint32_t> counters_;  // per-kind name counters, by kind name
   std::vector<float> render_values_;
+  std::map<AssetId, Asset> assets_;
   NodeId next_id_ = kFirstUserId;
+  AssetId next_asset_id_ = 1;
   uint64_t revision_ = 0;
   uint64_t topology_revision_ = 0;
 };

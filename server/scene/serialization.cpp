@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -93,6 +95,132 @@ Status read_param(const ParamSpec& spec, const json& j, std::vector<float>& out)
   return validate_param(spec, out);
 }
 
+// -- asset data: base64 (RFC 4648, standard alphabet, padded) of little-endian float32 --
+
+constexpr char kBase64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+std::string encode_floats(const std::vector<float>& values) {
+  std::vector<uint8_t> bytes(values.size() * 4);
+  for (size_t i = 0; i < values.size(); ++i) {
+    uint32_t u;
+    std::memcpy(&u, &values[i], 4);
+    for (int b = 0; b < 4; ++b) bytes[i * 4 + size_t(b)] = uint8_t(u >> (8 * b));  // little-endian on any host
+  }
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const size_t n = std::min<size_t>(3, bytes.size() - i);
+    const uint32_t v = uint32_t(bytes[i]) << 16 | uint32_t(n > 1 ? bytes[i + 1] : 0) << 8 | (n > 2 ? bytes[i + 2] : 0);
+    out += kBase64[(v >> 18) & 63];
+    out += kBase64[(v >> 12) & 63];
+    out += n > 1 ? kBase64[(v >> 6) & 63] : '=';
+    out += n > 2 ? kBase64[v & 63] : '=';
+  }
+  return out;
+}
+
+// Strict: only the alphabet, padding only at the end, the unused bits of the last group
+// zero (so every accepted text is the one encode_floats writes), exactly `count` floats.
+Status decode_floats(const std::string& text, size_t count, std::vector<float>* out) {
+  if (text.size() % 4 != 0) return Status::invalid("data is not base64: its length is not a multiple of 4");
+  int8_t value[256];
+  std::memset(value, -1, sizeof value);
+  for (int i = 0; i < 64; ++i) value[uint8_t(kBase64[i])] = int8_t(i);
+  const size_t pad = text.size() >= 4 ? size_t(text[text.size() - 1] == '=') + size_t(text[text.size() - 2] == '=') : 0;
+  const size_t bytes = text.size() / 4 * 3 - pad;
+  if (bytes != count * 4)
+    return Status::invalid("data holds " + std::to_string(bytes) + " bytes; the size needs " +
+                           std::to_string(count * 4) + " (" + std::to_string(count) + " float32)");
+  std::vector<uint8_t> raw(bytes + 2);
+  for (size_t i = 0, o = 0; i < text.size(); i += 4, o += 3) {
+    uint32_t v = 0;
+    for (size_t k = 0; k < 4; ++k) {
+      const char c = text[i + k];
+      const bool padding = c == '=' && i + 4 == text.size() && k >= 4 - pad;
+      if (!padding && value[uint8_t(c)] < 0)
+        return Status::invalid("data is not base64: bad character at offset " + std::to_string(i + k));
+      v = v << 6 | uint32_t(padding ? 0 : value[uint8_t(c)]);
+    }
+    if (i + 4 == text.size() && ((pad == 1 && (v & 0xff)) || (pad == 2 && (v & 0xffff))))
+      return Status::invalid("data is not base64: non-zero bits after the last byte");
+    raw[o] = uint8_t(v >> 16);
+    raw[o + 1] = uint8_t(v >> 8);
+    raw[o + 2] = uint8_t(v);
+  }
+  out->resize(count);
+  for (size_t i = 0; i < count; ++i) {
+    const uint32_t u = uint32_t(raw[i * 4]) | uint32_t(raw[i * 4 + 1]) << 8 | uint32_t(raw[i * 4 + 2]) << 16 |
+                       uint32_t(raw[i * 4 + 3]) << 24;
+    std::memcpy(&(*out)[i], &u, 4);
+  }
+  return {};
+}
+
+json asset_json(const Asset& a) {
+  json j;
+  j["id"] = a.id;
+  j["name"] = a.name;
+  j["kind"] = asset_kind_name(a.kind);
+  const sdf::DistanceGrid& g = *a.grid;  // kGrid is the only kind so far
+  j["size"] = {g.size.x, g.size.y, g.size.z};
+  j["origin"] = {readable(g.origin.x), readable(g.origin.y), readable(g.origin.z)};
+  j["spacing"] = readable(g.spacing);
+  j["data"] = encode_floats(g.values);
+  return j;
+}
+
+// One entry of "assets"; validate_asset (through from_parts) checks the rest.
+Status read_asset(const json& j, size_t index, Asset* out) {
+  const std::string where = "asset " + std::to_string(index);
+  if (!j.is_object()) return Status::invalid(where + ": an asset must be an object");
+  for (const auto& [key, value] : j.items())
+    if (key != "id" && key != "name" && key != "kind" && key != "size" && key != "origin" &&
+        key != "spacing" && key != "data")
+      return Status::invalid(where + ": unknown field '" + key + "'");
+  if (!j.contains("id") || !j["id"].is_number_unsigned() || j["id"].get<uint64_t>() == 0 ||
+      j["id"].get<uint64_t>() > kMaxAssetId)
+    return Status::invalid(where + ": 'id' must be an integer in [1, " + std::to_string(kMaxAssetId) + "]");
+  out->id = AssetId(j["id"].get<uint64_t>());
+  const std::string here = "asset id " + std::to_string(out->id);
+  if (!j.contains("name") || !j["name"].is_string()) return Status::invalid(here + ": 'name' must be a string");
+  out->name = j["name"].get<std::string>();
+  if (!j.contains("kind") || !j["kind"].is_string()) return Status::invalid(here + ": 'kind' must be a string");
+  const std::optional<AssetKind> kind = parse_asset_kind(j["kind"].get<std::string>());
+  if (!kind) return Status::invalid(here + ": unknown asset kind '" + j["kind"].get<std::string>() + "'");
+  out->kind = *kind;
+  auto grid = std::make_shared<sdf::DistanceGrid>();
+  const json* size = j.contains("size") ? &j["size"] : nullptr;
+  if (!size || !size->is_array() || size->size() != 3)
+    return Status::invalid(here + ": 'size' must be an array of 3 integers");
+  size_t samples = 1;
+  for (int c = 0; c < 3; ++c) {
+    const json& e = (*size)[size_t(c)];
+    // Checked before the data is decoded, so a huge size cannot make the reader allocate.
+    if (!e.is_number_unsigned() || e.get<uint64_t>() < 2 || e.get<uint64_t>() > uint64_t(kMaxGridSide))
+      return Status::invalid(here + ": 'size' must hold integers in [2, " + std::to_string(kMaxGridSide) + "]");
+    grid->size[c] = int(e.get<uint64_t>());
+    samples *= size_t(grid->size[c]);
+  }
+  if (samples > kMaxGridSamples)
+    return Status::invalid(here + ": a grid holds at most " + std::to_string(kMaxGridSamples) + " samples");
+  const json* origin = j.contains("origin") ? &j["origin"] : nullptr;
+  if (!origin || !origin->is_array() || origin->size() != 3)
+    return Status::invalid(here + ": 'origin' must be an array of 3 numbers");
+  for (int c = 0; c < 3; ++c) {
+    if (!(*origin)[size_t(c)].is_number()) return Status::invalid(here + ": 'origin' must hold numbers");
+    grid->origin[c] = to_float((*origin)[size_t(c)]);
+  }
+  if (!j.contains("spacing") || !j["spacing"].is_number()) return Status::invalid(here + ": 'spacing' must be a number");
+  grid->spacing = to_float(j["spacing"]);
+  if (!j.contains("data") || !j["data"].is_string()) return Status::invalid(here + ": 'data' must be a string");
+  Status s = decode_floats(j["data"].get_ref<const std::string&>(), samples, &grid->values);
+  if (!s.ok()) return Status::invalid(here + ": " + s.message());
+  out->grid = std::move(grid);
+  s = validate_asset(*out);
+  if (!s.ok()) return Status::invalid(s.message());
+  return {};
+}
+
 struct Reader {
   std::map<NodeId, Node> nodes;
 
@@ -159,12 +287,16 @@ std::string save_scene_json(const SceneGraph& scene) {
   j["format"] = "dfm-scene";
   j["version"] = kSceneFormatVersion;
   j["next_id"] = scene.next_id();
+  j["next_asset_id"] = scene.next_asset_id();
   j["name_counters"] = scene.name_counters();
   json r = json::object();
   const auto& specs = render_setting_specs();
   for (size_t i = 0; i < specs.size(); ++i)
     r[specs[i].name] = param_json(specs[i], &scene.render_values()[i]);
   j["render"] = r;
+  json assets = json::array();
+  for (const auto& [id, a] : scene.assets()) assets.push_back(asset_json(a));
+  j["assets"] = assets;
   j["root"] = node_json(scene, scene.node(kRootId));
   return j.dump(2) + "\n";
 }
@@ -175,16 +307,19 @@ Result<SceneGraph> parse_scene_json(std::string_view text) {
   if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||
       j["format"].get<std::string>() != "dfm-scene")
     return Status::invalid("not a scene file: 'format' must be \"dfm-scene\"");
-  for (const auto& [key, value] : j.items())
-    if (key != "format" && key != "version" && key != "next_id" && key != "name_counters" &&
-        key != "render" && key != "root")
-      return Status::invalid("scene file: unknown field '" + key + "'");
   if (!j.contains("version") || !j["version"].is_number_integer())
     return Status::invalid("scene file has no integer 'version'");
-  const int version = j["version"].get<int>();
-  if (version != kSceneFormatVersion)
+  const int64_t version = j["version"].get<int64_t>();
+  if (version < kOldestSceneFormatVersion || version > kSceneFormatVersion)
     return Status::invalid("unsupported scene file version " + std::to_string(version) +
-                           " (this build reads version " + std::to_string(kSceneFormatVersion) + ")");
+                           " (this build reads versions " + std::to_string(kOldestSceneFormatVersion) +
+                           " to " + std::to_string(kSceneFormatVersion) + ")");
+  for (const auto& [key, value] : j.items()) {
+    const bool v1 = key == "format" || key == "version" || key == "next_id" || key == "name_counters" ||
+                    key == "render" || key == "root";
+    const bool v2 = key == "next_asset_id" || key == "assets";  // version 2: assets
+    if (!v1 && !(v2 && version >= 2)) return Status::invalid("scene file: unknown field '" + key + "'");
+  }
   if (!j.contains("next_id") || !j["next_id"].is_number_unsigned() ||
       j["next_id"].get<uint64_t>() >= UINT32_MAX)
     return Status::invalid("scene file: 'next_id' must be a positive 32-bit integer");
@@ -212,12 +347,34 @@ Result<SceneGraph> parse_scene_json(std::string_view text) {
       render[size_t(it - specs.begin())] = v[0];
     }
   }
+  AssetId next_asset_id = 1;
+  if (j.contains("next_asset_id")) {
+    if (!j["next_asset_id"].is_number_unsigned() || j["next_asset_id"].get<uint64_t>() == 0 ||
+        j["next_asset_id"].get<uint64_t>() > kMaxAssetId + 1)
+      return Status::invalid("scene file: 'next_asset_id' must be an integer in [1, " +
+                             std::to_string(kMaxAssetId + 1) + "]");
+    next_asset_id = AssetId(j["next_asset_id"].get<uint64_t>());
+  }
+  std::map<AssetId, Asset> assets;
+  if (j.contains("assets")) {
+    if (!j["assets"].is_array()) return Status::invalid("'assets' must be an array");
+    size_t index = 0;
+    for (const json& a : j["assets"]) {
+      Asset asset;
+      Status s = read_asset(a, index++, &asset);
+      if (!s.ok()) return s;
+      const AssetId id = asset.id;
+      if (!assets.emplace(id, std::move(asset)).second)
+        return Status::invalid("asset id " + std::to_string(id) + ": duplicate id");
+    }
+  }
   if (!j.contains("root")) return Status::invalid("scene file has no 'root'");
   Reader reader;
   Status s = reader.read(j["root"], kNoNode, 0, "root");
   if (!s.ok()) return s;
   Result<SceneGraph> g = SceneGraph::from_parts(std::move(reader.nodes), NodeId(j["next_id"].get<uint64_t>()),
-                                                std::move(counters), std::move(render));
+                                                std::move(counters), std::move(render), std::move(assets),
+                                                next_asset_id);
   // Whatever rule the file breaks, for the caller it is a damaged file: invalid input.
   if (!g.ok()) return Status::invalid("invalid scene: " + g.status().message());
   return g;

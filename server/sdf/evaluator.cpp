@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cmath>
 #include <thread>
 #include <vector>
 
@@ -113,6 +114,14 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
                   [&](vec3 q) { return glsl::sd_half_space(q, P[k].x, P[k].y, P[k].z); });
         ++hd;
         break;
+      case OpCode::kGrid: {
+        // §3.9 through the same sample_grid the mesh exporter and tests use; slot + 1 .w
+        // holds the grid's index (checked by compute_stack_depths).
+        const DistanceGrid& grid = *program.grids[size_t(P[k + 1].w)];
+        push_leaf(h, p, n, leaf, [&](vec3 q) { return sample_grid(grid, q); });
+        ++hd;
+        break;
+      }
       case OpCode::kEmpty:
         for (size_t i = 0; i < n; ++i) h[i] = vec2(kEmptyDistance, -1.0f);
         ++hd;
@@ -289,6 +298,12 @@ bool compute_stack_depths(Program& program) {
     max_pd = std::max(max_pd, pd);
     max_hd = std::max(max_hd, hd);
     if (size_t(ins.slot) + slots_read(ins.op) > program.params.size()) return false;
+    if (ins.op == OpCode::kGrid) {
+      const float index = program.params[ins.slot + 1].w;
+      if (!(index >= 0.0f) || index != std::floor(index) || size_t(index) >= program.grids.size() ||
+          !program.grids[size_t(index)])
+        return false;
+    }
   }
   if (hd != 1 || pd != 1 || !pushes.empty()) return false;
   program.max_point_depth = uint32_t(max_pd);

@@ -5,8 +5,10 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
+#include "sdf/distance_grid.h"
 #include "sdf/glsl.h"
 
 namespace dfm::sdf {
@@ -24,6 +26,9 @@ enum class OpCode : uint8_t {
   kHexPrism,
   kEllipsoid,
   kHalfSpace,
+  // A sampled field (§3.9): slots (origin, spacing), (samples per axis, index into
+  // Program::grids), (atlas texel of sample (0, 0, 0), 0). See scene/flatten.h.
+  kGrid,
   kEmpty,  // the empty field: distance kEmptyDistance, leaf -1 (background)
   // Point transforms: push a transformed copy of the current point.
   kPushRigid,        // slots [slot, slot+2]: inverse rigid rows
@@ -72,6 +77,7 @@ constexpr bool is_modifier(OpCode op) {
 constexpr uint32_t slots_read(OpCode op) {
   switch (op) {
     case OpCode::kPushRigid: case OpCode::kPushAffine: return 3;
+    case OpCode::kGrid: return 3;
     case OpCode::kPushRepeatFinite: case OpCode::kPushHyperize: return 2;
     case OpCode::kEmpty: case OpCode::kPopPoint: case OpCode::kUnion:
     case OpCode::kIntersection: case OpCode::kDifference: return 0;
@@ -89,16 +95,36 @@ struct Instruction {
 // products in the renderer stay finite; far beyond any max-distance setting.
 constexpr float kEmptyDistance = 1.0e20f;
 
+// Where a program's grids lie in the renderer's one 3D texture (render/grid_textures.h):
+// every grid is a block of its samples plus one texel of padding on each side (copies of
+// its border samples), so a filter footprint that rounding pushes past a border sample
+// reads the grid's own value, never a neighbour's. Computed by the flattener (pure), so
+// the placement can travel in the parameter slots.
+struct GridAtlas {
+  glm::ivec3 size{0};               // texels per axis; zero when the program has no grids
+  std::vector<glm::ivec3> offsets;  // by grid index: the texel holding sample (0, 0, 0)
+  size_t texel_count() const { return size_t(size.x) * size_t(size.y) * size_t(size.z); }
+};
+
+// Texels of padding around every grid in the atlas (see GridAtlas).
+constexpr int kGridAtlasPadding = 1;
+
 struct Program {
   std::vector<Instruction> code;
   std::vector<glm::vec4> params;        // the parameter buffer, by slot
   std::vector<uint32_t> leaf_pick_ids;  // leaf index -> object id reported for picking
   uint32_t max_point_depth = 1;         // stack depths needed by `code`
   uint32_t max_hit_depth = 1;
+  // The sampled fields kGrid instructions read, each once however many nodes use it.
+  // Immutable and shared with the scene's assets: copying a program copies pointers, and
+  // the renderer compares them by identity to upload only when the set changes.
+  std::vector<std::shared_ptr<const DistanceGrid>> grids;
+  GridAtlas grid_atlas;                 // their placement in the GPU atlas
 };
 
 // Computes the stack depths of `program.code`; returns false if the stream is malformed
-// (a fold over more hits than exist, unbalanced pushes, not exactly one final hit).
+// (a fold over more hits than exist, unbalanced pushes, not exactly one final hit, a
+// kGrid naming a grid the program does not hold).
 bool compute_stack_depths(Program& program);
 
 }  // namespace dfm::sdf

@@ -36,6 +36,11 @@ void usage(FILE* out) {
       "                       from the environment variable DFM_TOKEN)\n"
       "  --encoder-threads N  threads encoding frames (default 2)\n"
       "  --viewer-timeout S   close viewers with no stream and no call for S seconds (60)\n"
+      "  --allow-custom-shaders\n"
+      "                       let clients replace the generated fragment shader with their\n"
+      "                       own (SetCustomShader; refused with PERMISSION_DENIED without)\n"
+      "  --frame-budget-ms MS while a custom shader serves, cut a frame short after MS\n"
+      "                       milliseconds of ray marching (default 1000)\n"
       "  -h, --help           this text\n"
       "Once ready it prints 'dfm-server: listening on HOST:PORT' on stdout.\n");
 }
@@ -65,6 +70,8 @@ int main(int argc, char** argv) {
   std::string token = std::getenv("DFM_TOKEN") ? std::getenv("DFM_TOKEN") : "";
   int encoder_threads = 2;
   int viewer_timeout_s = 60;
+  bool allow_custom_shaders = false;
+  double frame_budget_ms = 1000;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -95,6 +102,14 @@ int main(int argc, char** argv) {
       viewer_timeout_s = std::atoi(value("--viewer-timeout"));
       if (viewer_timeout_s < 1) {
         std::fprintf(stderr, "dfm-server: --viewer-timeout must be at least 1 second\n");
+        return 2;
+      }
+    } else if (a == "--allow-custom-shaders") {
+      allow_custom_shaders = true;
+    } else if (a == "--frame-budget-ms") {
+      frame_budget_ms = std::atof(value("--frame-budget-ms"));
+      if (!(frame_budget_ms >= 1 && frame_budget_ms <= 600000)) {
+        std::fprintf(stderr, "dfm-server: --frame-budget-ms must be in [1, 600000]\n");
         return 2;
       }
     } else {
@@ -153,6 +168,8 @@ int main(int argc, char** argv) {
   dfm::rpc::RenderEngine::Options engine_options;
   engine_options.backend = *backend;
   engine_options.encoder_threads = encoder_threads;
+  engine_options.allow_custom_shaders = allow_custom_shaders;
+  engine_options.frame_budget_ms = frame_budget_ms;
   dfm::rpc::RenderEngine engine(scene_host, viewers, engine_options);
   viewers.set_on_changed([&engine] { engine.wake(); });
   viewers.set_on_closed([&scene_host](uint32_t id) { scene_host.viewer_closed(id); });

@@ -235,5 +235,75 @@ TEST(ShaderGenerator, LiteralSpecializationPrintsTheCurrentValues) {
   EXPECT_NE(after.find("vec4(1.2345, 0.0, 0.0, 0.0)"), std::string::npos);
 }
 
+// ---------------------------------------------------------------------------------------
+// Distance grids (§3.9): shaders/sdf/grid.glsl and sd_grid calls, only where grids are.
+
+std::shared_ptr<sdf::DistanceGrid> flat_grid(float value) {
+  auto g = std::make_shared<sdf::DistanceGrid>();
+  g->size = {3, 4, 5};
+  g->spacing = 0.5f;
+  g->values.assign(60, value);
+  return g;
+}
+
+scene::AssetId add_grid(SceneGraph& g, float value) {
+  scene::Asset a;
+  a.name = "G";
+  a.grid = flat_grid(value);
+  auto id = g.add_asset(a);
+  EXPECT_TRUE(id.ok());
+  return id.ok() ? id.value() : scene::kNoAsset;
+}
+
+TEST(ShaderGenerator, TheGridLibraryIsEmittedOnlyForScenesWithGrids) {
+  SceneGraph g = scene::make_demo_scene();
+  EXPECT_EQ(source(g).find(kGridAtlasName), std::string::npos);
+  // A grid node naming nothing is the empty field: still no sampler.
+  auto none = g.add_node({NodeKind::kDistanceGrid, scene::kNoNode, -1, "", {}, {}});
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(source(g).find(kGridAtlasName), std::string::npos);
+  const scene::AssetId a = add_grid(g, 0.25f);
+  ASSERT_TRUE(g.set_params(none.value(), {{"grid", {float(a)}}}).ok());
+  for (ShaderVariant v : {ShaderVariant::kRaymarch, ShaderVariant::kProbe}) {
+    const std::string s = source(g, v);
+    const size_t lib = s.find("uniform sampler3D dfm_grid_atlas;");
+    ASSERT_NE(lib, std::string::npos);
+    EXPECT_EQ(s.find("float sd_grid(", s.find("float sd_grid(") + 1), std::string::npos);  // once
+    EXPECT_LT(s.find("float sd_grid("), s.find("vec2 dfm_scene(vec3 p0)"));
+    EXPECT_NE(s.find("textureLod(dfm_grid_atlas"), std::string::npos);
+    // The call reads the node's three contiguous geometry slots (flatten.h).
+    const scene::FlatScene flat = scene::flatten_scene(g);
+    uint32_t slot = 0;
+    for (const sdf::Instruction& ins : flat.program.code)
+      if (ins.op == sdf::OpCode::kGrid) slot = ins.slot;
+    const std::string call = "sd_grid(p0, dfm_p[" + std::to_string(slot) + "], dfm_p[" + std::to_string(slot + 1) +
+                             "], dfm_p[" + std::to_string(slot + 2) + "])";
+    EXPECT_NE(s.find(call), std::string::npos) << call;
+  }
+}
+
+TEST(ShaderGenerator, GridColourAndOtherGridsLeaveTheSource) {
+  SceneGraph g;
+  const scene::AssetId a = add_grid(g, 0.25f), b = add_grid(g, -1.0f);
+  auto n = g.add_node({NodeKind::kDistanceGrid, scene::kNoNode, -1, "", {{"grid", {float(a)}}}, {}});
+  ASSERT_TRUE(n.ok());
+  const std::string before = source(g, ShaderVariant::kRaymarch, ParamAccess::kPrivateCopy);
+  ASSERT_TRUE(g.set_params(n.value(), {{"color", {0.1f, 0.9f, 0.1f}}}).ok());
+  EXPECT_EQ(source(g, ShaderVariant::kRaymarch, ParamAccess::kPrivateCopy), before);
+  // Another grid of the same count is other numbers in the same slots and another atlas:
+  // the graph calls it a topology change (the atlas must follow), the source is the same.
+  ASSERT_TRUE(g.set_params(n.value(), {{"grid", {float(b)}}}).ok());
+  EXPECT_EQ(source(g, ShaderVariant::kRaymarch, ParamAccess::kPrivateCopy), before);
+  // The private copy holds the three geometry slots, not the colour.
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  ASSERT_EQ(flat.leaves.size(), 1u);
+  const std::string color = "dfm_p[" + std::to_string(flat.leaves[0].color_slot) + "] = ";
+  EXPECT_EQ(before.find(color), std::string::npos);
+  for (uint32_t k = 0; k < 3; ++k) {
+    const std::string copied = "dfm_p[" + std::to_string(flat.slots[0].first + k) + "] = ";
+    EXPECT_NE(before.find(copied), std::string::npos) << copied;
+  }
+}
+
 }  // namespace
 }  // namespace dfm::codegen

@@ -522,5 +522,81 @@ TEST_F(GuiTest, CameraControlAndQuadLayout) {
   EXPECT_EQ(gui_.wait_exit(15s), 0);
 }
 
+// The Distance Analysis page puts the slice plane into the 3D view (on the server, as an
+// overlay of this viewer) and opens the slice view; the Shader page shows the generated
+// shader; while a custom shader serves, a Delete waits for the user's answer to the
+// warning instead of replacing it at once.
+TEST_F(GuiTest, AnalysisAndShaderPages) {
+  std::unique_ptr<rpc::ServerProcess> server = start_server({"--allow-custom-shaders"});
+  ASSERT_TRUE(server);
+  std::unique_ptr<Stub> stub = connect(server->address());
+  load(*stub, one_sphere_scene(0.0f));
+  start_gui(server->address());
+  ASSERT_TRUE(run("wait_idle"));
+  std::optional<v1::ViewerState> v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  const int w = int(v->width()), h = int(v->height());
+  const glm::vec2 c = project(to_scene(v->cameras(0)), glm::vec3(0.0f, 0.8f, 0.0f), w, h);
+  ASSERT_TRUE(run("key Q"));
+  ASSERT_TRUE(run("click " + std::to_string(c.x) + " " + std::to_string(c.y)));
+  ASSERT_TRUE(run("wait_idle"));
+
+  ASSERT_TRUE(run("page analysis"));
+  ASSERT_TRUE(run("sleep 1"));
+  ASSERT_TRUE(run("wait_idle"));
+  v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->selected(), kBall);
+  ASSERT_TRUE(v->overlays().show_slice_plane()) << "the page shows the plane in the 3D view";
+  const v1::SliceRequest& plane = v->overlays().slice_plane();
+  EXPECT_NEAR(glm::length(glm::vec3(plane.u().x(), plane.u().y(), plane.u().z())), 3.0f, 1e-4f);
+  EXPECT_EQ(plane.transfer(), v1::SliceRequest::INSIDE_OUTSIDE);
+  ASSERT_TRUE(run("screenshot " + out_ + "/analysis.png"));
+  // The slice window (top left): red outside, blue inside the ball and the ground.
+  const Image shot = load_png(out_ + "/analysis.png");
+  int red = 0, blue = 0;
+  for (int y = 90; y < 400 && y < shot.height; ++y) {
+    for (int x = 30; x < 340 && x < shot.width; ++x) {
+      const uint8_t* p = shot.at(x, y);
+      red += p[0] > 200 && p[2] < 150 && p[1] < 150;
+      blue += p[2] > 200 && p[0] < 120;
+    }
+  }
+  EXPECT_GT(red, 2000) << "no red (outside) in the slice view";
+  EXPECT_GT(blue, 2000) << "no blue (inside) in the slice view";
+
+  ASSERT_TRUE(run("page shader"));
+  ASSERT_TRUE(run("sleep 1"));
+  ASSERT_TRUE(run("wait_idle"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/shader.png"));
+  // A custom shader, set by another client: the GUI learns it from the event stream.
+  grpc::ClientContext ctx;
+  v1::ShaderInfo info;
+  ASSERT_TRUE(stub->GetShader(&ctx, v1::GetShaderRequest(), &info).ok());
+  {
+    grpc::ClientContext ctx2;
+    v1::SetCustomShaderRequest req;
+    req.set_source(info.generated_source());
+    v1::SetCustomShaderResponse out;
+    ASSERT_TRUE(stub->SetCustomShader(&ctx2, req, &out).ok());
+    ASSERT_TRUE(out.ok()) << out.log();
+  }
+  ASSERT_TRUE(run("sleep 1"));
+  ASSERT_TRUE(run("wait_idle"));
+  ASSERT_TRUE(run("key delete"));
+  ASSERT_TRUE(run("sleep 1"));
+  ASSERT_TRUE(run("wait_idle"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/topology_warning.png"));
+  grpc::ClientContext ctx3;
+  v1::GetNodeRequest req;
+  req.set_id(kBall);
+  v1::Node node;
+  EXPECT_TRUE(stub->GetNode(&ctx3, req, &node).ok()) << "Delete went out despite the custom shader";
+  grpc::ClientContext ctx4;
+  v1::ShaderInfo still;
+  ASSERT_TRUE(stub->GetShader(&ctx4, v1::GetShaderRequest(), &still).ok());
+  EXPECT_TRUE(still.custom_active());
+}
+
 }  // namespace
 }  // namespace dfm::gui::test

@@ -1,6 +1,7 @@
 // The field sampled through the generated shader matches the CPU evaluator (DESIGN.md
 // "One source of truth"): >= 10,000 random points per scene, on every backend.
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <set>
 #include <random>
@@ -30,7 +31,7 @@ struct Mismatch {
 };
 
 Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
-                 std::optional<codegen::ParamAccess> access = std::nullopt) {
+                 std::optional<codegen::ParamAccess> access = std::nullopt, float tolerance = kTolerance) {
   const scene::FlatScene flat = scene::flatten_scene(g);
   std::string log;
   codegen::GeneratorOptions options = r.generator_options();
@@ -52,7 +53,7 @@ Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
   for (size_t i = 0; i < kPoints; ++i) {
     const float diff = std::fabs(gpu[i].x - cpu[i]);
     m.worst = std::max(m.worst, diff);
-    if (!(diff <= kTolerance)) ++m.distance;
+    if (!(diff <= tolerance)) ++m.distance;
     const float leaf = gpu[i].y;
     const uint32_t gpu_id = leaf < 0 ? 0u : flat.program.leaf_pick_ids.at(size_t(leaf));
     // The winning leaf (the colour) and the pick id must both agree. Where two leaves'
@@ -91,6 +92,8 @@ TEST_P(GpuCpuAgreement, RandomScenes) {
   std::vector<scene::SceneGraph> scenes;
   for (unsigned seed : seeds) scenes.push_back(testing::make_random_scene(seed, 14));
   scenes.push_back(testing::make_csg_scene());
+  // The distance grid, compared with its own tolerance in GridScenes below.
+  scenes.push_back(testing::make_grid_scene().graph);
   for (const scene::SceneGraph& g : scenes)
     for (const auto& [id, n] : g.nodes()) kinds.insert(n.kind);
   for (const scene::KindSpec& k : scene::catalogue()) {
@@ -139,6 +142,54 @@ TEST_P(GpuCpuAgreement, ParameterUploadIsSeenWithoutRecompiling) {
   ASSERT_TRUE(r->probe({{-3.0f, 0.75f, 0.0f}}, &out, &log)) << log;
   ASSERT_EQ(out.size(), 1u);
   EXPECT_NEAR(out[0].x, -1.25f, 1e-5f);
+}
+
+// Two sampled fields (a sphere and a box evaluated on grids), moved, rotated, scaled,
+// smooth-unioned and cut by an analytic sphere. The GPU interpolates with the texture
+// unit, whose weights are fixed point: 8 bits below the texel on common hardware, so each
+// of the three weights may be off by up to 1/256 (rounding: 1/512), and each moves the
+// value by at most the difference of neighbouring samples, at most one spacing. Hence 3 /
+// 256 of the largest world spacing (the scaled box's), plus the analytic tolerance; the
+// agreement is far closer where the texture unit filters in float (llvmpipe).
+TEST_P(GpuCpuAgreement, GridScenesWithinTheTrilinearTolerance) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  constexpr float kGridTolerance = 3.0f / 256.0f * testing::kGridSceneSpacing + kTolerance;
+  const testing::GridScene grids = testing::make_grid_scene();
+  ASSERT_EQ(scene::flatten_scene(grids.graph).program.grids.size(), 2u);
+  for (codegen::ParamAccess a : {codegen::ParamAccess::kUniformBlock, codegen::ParamAccess::kPrivateCopy,
+                                 codegen::ParamAccess::kLiterals}) {
+    const Mismatch m = compare(*r, grids.graph, 21, a, kGridTolerance);
+    EXPECT_EQ(m.distance, 0u) << "mode " << int(a) << " worst difference " << m.worst;
+    // Grid leaves tie with their neighbours within the grid tolerance, not just rounding:
+    // a few more ties than the analytic scenes', still far below what a wrong table gives.
+    EXPECT_LE(m.ids, 8u) << "mode " << int(a);
+    std::printf("[ info ] %s, mode %d: worst GPU/CPU difference %.3g (tolerance %.3g)\n",
+                backend_kind_name(GetParam()), int(a), double(m.worst), double(kGridTolerance));
+  }
+  // Points inside the grids' boxes, where interpolation happens (the random points
+  // above mostly fall outside them).
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(-1.9f, 1.9f);
+  const scene::FlatScene flat = scene::flatten_scene(grids.graph);
+  std::string log;
+  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  std::vector<glm::vec3> points(kPoints);
+  for (auto& p : points) p = {u(rng), 0.2f + 0.6f * u(rng), u(rng)};
+  std::vector<glm::vec2> gpu;
+  ASSERT_TRUE(r->probe(points, &gpu, &log)) << log;
+  std::vector<float> cpu(kPoints);
+  sdf::evaluate_distances(flat.program, points.data(), kPoints, cpu.data(), nullptr);
+  float worst = 0;
+  size_t bad = 0;
+  for (size_t i = 0; i < kPoints; ++i) {
+    const float diff = std::fabs(gpu.at(i).x - cpu[i]);
+    worst = std::max(worst, diff);
+    bad += !(diff <= kGridTolerance);
+  }
+  EXPECT_EQ(bad, 0u) << "worst difference " << worst;
+  EXPECT_GT(worst, 0.0f);  // the GPU really sampled the atlas, not the CPU's numbers
+  std::printf("[ info ] inside the boxes: worst difference %.3g\n", double(worst));
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, GpuCpuAgreement, ::testing::ValuesIn(kBackends),

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <memory>
 #include <random>
 #include <string>
 
@@ -141,6 +142,49 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
     }
   }
   return g;
+}
+
+// Two sampled fields (§3.9), each made by evaluating an analytic scene on a grid as the
+// mesh importer would: a sphere and a box, under transforms (one rotated and uniformly
+// scaled) and combined by a smooth union, minus an analytic sphere, on a ground plane.
+// The grids' world spacing is at most kGridSceneSpacing.
+constexpr float kGridSceneSpacing = 0.05f * 1.25f;  // 0.05 samples, scaled by 1.25
+
+struct GridScene {
+  scene::SceneGraph graph;
+  std::shared_ptr<const sdf::DistanceGrid> sphere_grid, box_grid;
+  scene::NodeId sphere_node = 0, box_node = 0;
+};
+
+inline GridScene make_grid_scene() {
+  using scene::NodeKind;
+  GridScene out;
+  {
+    scene::SceneGraph analytic;
+    add(analytic, NodeKind::kSphere, {{"radius", {0.9f}}});
+    out.sphere_grid = scene::test_util::sample_scene(analytic, glm::vec3(-1.2f), 0.05f, glm::ivec3(49));
+  }
+  {
+    scene::SceneGraph analytic;
+    add(analytic, NodeKind::kBox, {{"size", {1.4f, 1.0f, 1.2f}}});
+    out.box_grid = scene::test_util::sample_scene(analytic, glm::vec3(-1.0f, -0.8f, -0.9f), 0.05f,
+                                                  glm::ivec3(41, 33, 37));
+  }
+  scene::SceneGraph& g = out.graph;
+  const scene::AssetId sa = scene::test_util::must_add_grid(g, out.sphere_grid, "Sampled sphere");
+  const scene::AssetId ba = scene::test_util::must_add_grid(g, out.box_grid, "Sampled box");
+  add(g, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {-0.8f}}});
+  out.sphere_node = add(g, NodeKind::kDistanceGrid, {{"grid", {float(sa)}}, {"color", {0.85f, 0.3f, 0.25f}}});
+  out.box_node = add(g, NodeKind::kDistanceGrid, {{"grid", {float(ba)}}, {"color", {0.25f, 0.5f, 0.85f}}});
+  const auto sphere = rigid(g, {-0.75f, 0.2f, 0.0f}, {0, 0, 0, 1}, out.sphere_node);
+  const auto scaled = add(g, NodeKind::kUniformScale, {{"factor", {1.25f}}}, {out.box_node});
+  const auto box = rigid(g, {0.7f, 0.1f, 0.1f}, {0.1f, 0.35f, 0.05f, 0.93f}, scaled);
+  const auto blend = add(g, NodeKind::kSmoothUnion, {{"radius", {0.3f}}}, {sphere, box});
+  const auto ball = add(g, NodeKind::kSphere, {{"radius", {0.55f}}, {"color", {0.9f, 0.8f, 0.3f}}});
+  const auto hole = rigid(g, {-0.2f, 0.75f, 0.6f}, {0, 0, 0, 1}, ball);
+  add(g, NodeKind::kDifference, {}, {blend, hole});
+  add(g, NodeKind::kPointLight, {{"position", {3, 5, 4}}});
+  return out;
 }
 
 }  // namespace dfm::render::testing

@@ -9,3 +9,4 @@ dfm_add_test(scene_graph_fuzz_test SOURCES graph_fuzz_test.cpp LIBS dfm_scene LA
 dfm_add_test(scene_history_test SOURCES history_test.cpp LIBS dfm_scene LABELS pure)
 dfm_add_test(scene_manipulator_test SOURCES manipulator_test.cpp LIBS dfm_scene LABELS pure)
 dfm_add_test(scene_distance_slice_test SOURCES distance_slice_test.cpp LIBS dfm_scene LABELS pure)
+dfm_add_test(scene_assets_test SOURCES assets_test.cpp LIBS dfm_scene LABELS pure)

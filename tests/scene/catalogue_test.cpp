@@ -216,7 +216,7 @@ TEST(Catalogue, ExactnessFollowsTheThesis) {
 }
 
 TEST(Catalogue, EveryPrimitiveHasAColourTheRendererCanRead) {
-  // The flattener packs each leaf's "color" into its second slot (flatten.h).
+  // The flattener packs each leaf's "color" into a slot of its own (flatten.h).
   for (const KindSpec& s : catalogue()) {
     if (s.category != NodeCategory::kPrimitive) continue;
     const int i = find_param(s, "color");

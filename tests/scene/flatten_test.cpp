@@ -761,5 +761,184 @@ TEST(Flatten, HalfSpacePacksAxisOffsetAndSide) {
   EXPECT_NEAR(dist(g, vec3(0, 0, 2.5f)), -0.5f, 1e-6f);
 }
 
+// ---------------------------------------------------------------------------------------
+// Distance grids (§3.9): the kGrid leaf, its slots, the grid list and the atlas layout.
+
+std::shared_ptr<sdf::DistanceGrid> constant_grid(glm::ivec3 size, float value, vec3 origin = vec3(0),
+                                                 float spacing = 0.5f) {
+  auto g = std::make_shared<sdf::DistanceGrid>();
+  g->size = size;
+  g->origin = origin;
+  g->spacing = spacing;
+  g->values.assign(size_t(size.x) * size_t(size.y) * size_t(size.z), value);
+  return g;
+}
+
+NodeId add_grid_node(SceneGraph& g, AssetId asset) {
+  return must_add(g, NodeKind::kDistanceGrid, {{"grid", {float(asset)}}});
+}
+
+TEST(Flatten, GridNodesPackTheirGridAndShareOneCopyOfEach) {
+  SceneGraph g;
+  const auto ga = constant_grid({4, 5, 6}, 0.25f, vec3(1, 2, 3), 0.5f);
+  const auto gb = constant_grid({3, 3, 3}, -0.5f, vec3(-1), 1.0f);
+  const AssetId a = test_util::must_add_grid(g, ga);
+  const AssetId b = test_util::must_add_grid(g, gb);
+  // Nodes in the order b, a, a (again), none: the grid list follows asset ids, each once.
+  const NodeId nb = add_grid_node(g, b);
+  const NodeId na = add_grid_node(g, a);
+  const NodeId na2 = add_grid_node(g, a);
+  must_add(g, NodeKind::kRigidTransform, {{"translation", {10, 0, 0}}}, {na2});
+  const NodeId none = must_add(g, NodeKind::kDistanceGrid);
+  const FlatScene flat = flatten_scene(g);
+  ASSERT_EQ(flat.program.grids.size(), 2u);
+  EXPECT_EQ(flat.program.grids[0].get(), ga.get());
+  EXPECT_EQ(flat.program.grids[1].get(), gb.get());
+  ASSERT_EQ(flat.program.grid_atlas.offsets.size(), 2u);
+  // Three leaves: grid 0 is the empty field, with no leaf and no slots.
+  ASSERT_EQ(flat.leaves.size(), 3u);
+  int grids = 0, empties = 0;
+  for (const sdf::Instruction& ins : flat.program.code) {
+    grids += ins.op == sdf::OpCode::kGrid;
+    empties += ins.op == sdf::OpCode::kEmpty;
+  }
+  EXPECT_EQ(grids, 3);
+  EXPECT_EQ(empties, 1);
+  for (const NodeSlots& ns : flat.slots) EXPECT_NE(ns.node, none);
+  // The slots of flatten.h: (origin, spacing), (size, index), atlas offset, colour.
+  const auto slots_of = [&](NodeId n) {
+    for (const NodeSlots& ns : flat.slots)
+      if (ns.node == n) return ns;
+    ADD_FAILURE() << "no slots for " << n;
+    return NodeSlots{};
+  };
+  const auto& P = flat.program.params;
+  const NodeSlots sa = slots_of(na), sb = slots_of(nb);
+  EXPECT_EQ(sa.count, 4u);
+  EXPECT_EQ(P[sa.first], glm::vec4(1, 2, 3, 0.5f));
+  EXPECT_EQ(P[sa.first + 1], glm::vec4(4, 5, 6, 0));
+  EXPECT_EQ(P[sa.first + 2], glm::vec4(glm::vec3(flat.program.grid_atlas.offsets[0]), 0));
+  EXPECT_EQ(glm::vec3(P[sa.first + 3]), glm::vec3(0.75f, 0.7f, 0.6f));  // the default colour
+  EXPECT_EQ(P[sb.first + 1], glm::vec4(3, 3, 3, 1));
+  EXPECT_EQ(P[sb.first + 2], glm::vec4(glm::vec3(flat.program.grid_atlas.offsets[1]), 0));
+  for (const LeafInfo& leaf : flat.leaves) EXPECT_EQ(leaf.color_slot, slots_of(leaf.node).first + 3);
+  // The evaluator: the union of the three (b's -0.5 inside its box wins there), the
+  // copy moved by 10 in x, and the empty field hiding nothing.
+  EXPECT_FLOAT_EQ(dist(g, vec3(0)), -0.5f);
+  EXPECT_FLOAT_EQ(dist(g, vec3(12, 3, 4)), 0.25f);
+  EXPECT_FLOAT_EQ(dist(g, vec3(2, 3, 4)), 0.25f);
+  EXPECT_EQ(evaluate_distance(flat.program, vec3(12, 3, 4)).id, na2);
+}
+
+TEST(Flatten, AGridNodeNamingNothingIsTheEmptyField) {
+  SceneGraph g;
+  must_add(g, NodeKind::kDistanceGrid);
+  const FlatScene flat = flatten_scene(g);
+  EXPECT_TRUE(flat.program.grids.empty());
+  EXPECT_EQ(flat.program.grid_atlas.size, glm::ivec3(0));
+  const sdf::Sample s = evaluate_distance(flat.program, vec3(0));
+  EXPECT_EQ(s.distance, sdf::kEmptyDistance);
+  EXPECT_EQ(s.id, 0u);
+}
+
+TEST(Flatten, GridParameterEditsRepackAndRegridsReflatten) {
+  SceneGraph g;
+  const AssetId a = test_util::must_add_grid(g, constant_grid({4, 4, 4}, 1.0f));
+  const AssetId b = test_util::must_add_grid(g, constant_grid({5, 4, 4}, 2.0f));
+  const NodeId n = add_grid_node(g, a);
+  FlatScene flat = flatten_scene(g);
+  const FlatScene original = flat;
+  ASSERT_TRUE(g.set_params(n, {{"color", {0, 0, 1}}}).ok());
+  pack_parameters(g, flat);  // same topology: the code, grids and atlas stay
+  EXPECT_TRUE(same_code(flat.program, original.program));
+  EXPECT_EQ(flat.program.grids, original.program.grids);
+  EXPECT_EQ(flat.program.grid_atlas.offsets, original.program.grid_atlas.offsets);
+  EXPECT_EQ(glm::vec3(flat.program.params[flat.leaves[0].color_slot]), glm::vec3(0, 0, 1));
+  // Naming b is a topology change: flattened afresh, the program holds b instead.
+  ASSERT_TRUE(g.set_params(n, {{"grid", {float(b)}}}).ok());
+  EXPECT_NE(g.topology_revision(), flat.topology_revision);
+  const FlatScene regrid = flatten_scene(g);
+  ASSERT_EQ(regrid.program.grids.size(), 1u);
+  EXPECT_EQ(regrid.program.grids[0], g.find_asset(b)->grid);
+  EXPECT_FLOAT_EQ(evaluate_distance(regrid.program, vec3(0.5f)).distance, 2.0f);
+}
+
+TEST(Flatten, ABlendOverAGridProbesItsChildWithTheGrids) {
+  // The blend's Lipschitz factor evaluates its children at the centre (probe_child): the
+  // sub-program must carry the grids, or the probe would read none.
+  SceneGraph g;
+  const AssetId a = test_util::must_add_grid(g, constant_grid({4, 4, 4}, 0.5f, vec3(-1), 2.0f / 3.0f));
+  const NodeId grid = add_grid_node(g, a);
+  const NodeId sphere = must_add(g, NodeKind::kSphere, {{"radius", {0.5f}}});
+  must_add(g, NodeKind::kBlend, {{"center", {0, 0, 0}}, {"radius", {1.0f}}}, {grid, sphere});
+  // |0.5 - (-0.5)| = 1 at the centre: max(1, 1) + 16/9 + 1.5.
+  EXPECT_NEAR(lipschitz::factor(g), 1.0f + 16.0f / 9.0f + 1.5f, 1e-5f);
+}
+
+TEST(Flatten, StackDepthsRejectAGridIndexTheProgramLacks) {
+  SceneGraph g;
+  const AssetId a = test_util::must_add_grid(g, constant_grid({4, 4, 4}, 0.5f));
+  add_grid_node(g, a);
+  FlatScene flat = flatten_scene(g);
+  EXPECT_TRUE(sdf::compute_stack_depths(flat.program));
+  sdf::Program broken = flat.program;
+  broken.grids.clear();
+  EXPECT_FALSE(sdf::compute_stack_depths(broken));
+  broken = flat.program;
+  for (const sdf::Instruction& ins : broken.code)
+    if (ins.op == sdf::OpCode::kGrid) broken.params[ins.slot + 1].w = 1.5f;
+  EXPECT_FALSE(sdf::compute_stack_depths(broken));
+}
+
+// No two padded blocks overlap, each lies inside the atlas, offsets point past the padding.
+void expect_valid_atlas(const std::vector<glm::ivec3>& sizes, const sdf::GridAtlas& atlas) {
+  ASSERT_EQ(atlas.offsets.size(), sizes.size());
+  const int pad = sdf::kGridAtlasPadding;
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    const glm::ivec3 lo = atlas.offsets[i] - pad, hi = atlas.offsets[i] + sizes[i] + pad;
+    EXPECT_TRUE(glm::all(glm::greaterThanEqual(lo, glm::ivec3(0)))) << i;
+    EXPECT_TRUE(glm::all(glm::lessThanEqual(hi, atlas.size))) << i;
+    for (size_t j = 0; j < i; ++j) {
+      const glm::ivec3 lo2 = atlas.offsets[j] - pad, hi2 = atlas.offsets[j] + sizes[j] + pad;
+      const bool apart = glm::any(glm::lessThanEqual(hi, lo2)) || glm::any(glm::lessThanEqual(hi2, lo));
+      EXPECT_TRUE(apart) << "blocks " << i << " and " << j << " overlap";
+    }
+  }
+}
+
+TEST(Flatten, GridAtlasPacksWithPaddingAndSmallSides) {
+  EXPECT_TRUE(pack_grid_atlas({}).offsets.empty());
+  // One grid: its block, one texel of padding on each side.
+  const sdf::GridAtlas one = pack_grid_atlas({{10, 20, 30}});
+  EXPECT_EQ(one.size, glm::ivec3(12, 22, 32));
+  EXPECT_EQ(one.offsets[0], glm::ivec3(1));
+  // Eight 100^3 grids: 2 x 2 x 2 blocks of 102, not a row of 816.
+  const std::vector<glm::ivec3> eight(8, glm::ivec3(100));
+  const sdf::GridAtlas cube = pack_grid_atlas(eight);
+  expect_valid_atlas(eight, cube);
+  EXPECT_EQ(std::max(cube.size.x, std::max(cube.size.y, cube.size.z)), 204);
+  EXPECT_EQ(cube.texel_count(), size_t(204) * 204 * 204);
+  // Many grids of mixed sizes: valid, deterministic, and far smaller than their sum.
+  std::mt19937 rng(17);
+  std::uniform_int_distribution<int> side(2, 200);
+  std::vector<glm::ivec3> sizes;
+  size_t volume = 0;
+  int sum_x = 0;
+  for (int i = 0; i < 60; ++i) {
+    sizes.push_back({side(rng), side(rng), side(rng)});
+    volume += size_t(sizes.back().x + 2) * size_t(sizes.back().y + 2) * size_t(sizes.back().z + 2);
+    sum_x += sizes.back().x + 2;
+  }
+  const sdf::GridAtlas mixed = pack_grid_atlas(sizes);
+  expect_valid_atlas(sizes, mixed);
+  EXPECT_EQ(pack_grid_atlas(sizes).offsets, mixed.offsets);
+  EXPECT_LT(std::max(mixed.size.x, std::max(mixed.size.y, mixed.size.z)), 1000);  // fits 2048-texel GLs
+  EXPECT_LT(mixed.size.x, sum_x);
+  EXPECT_LT(mixed.texel_count(), 4 * volume);  // shelf waste stays moderate
+  // The largest grids a scene accepts still fit alone.
+  const sdf::GridAtlas largest = pack_grid_atlas({{1024, 256, 512}});
+  EXPECT_EQ(largest.size, glm::ivec3(1026, 258, 514));
+}
+
 }  // namespace
 }  // namespace dfm::scene

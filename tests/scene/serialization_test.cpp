@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <iterator>
 #include <limits>
+#include <memory>
 #include <random>
 #include <string>
 #include <utility>
@@ -16,8 +18,10 @@
 #include <nlohmann/json.hpp>
 
 #include "scene/demo_scene.h"
+#include "scene/flatten.h"
 #include "scene/graph.h"
 #include "scene/serialization.h"
+#include "sdf/distance_grid.h"
 
 namespace dfm::scene {
 namespace {
@@ -46,6 +50,40 @@ void expect_same_scene(const SceneGraph& a, const SceneGraph& b) {
     EXPECT_EQ(m->children, n.children) << id;
     EXPECT_TRUE(same_bits(m->values, n.values)) << describe_node(n);
   }
+  EXPECT_EQ(a.next_asset_id(), b.next_asset_id());
+  ASSERT_EQ(a.assets().size(), b.assets().size());
+  for (const auto& [id, x] : a.assets()) {
+    const Asset* y = b.find_asset(id);
+    ASSERT_NE(y, nullptr) << "asset " << id;
+    EXPECT_EQ(y->name, x.name);
+    EXPECT_EQ(y->kind, x.kind);
+    ASSERT_TRUE(x.grid && y->grid);
+    EXPECT_EQ(y->grid->size, x.grid->size);
+    EXPECT_TRUE(same_bits({x.grid->origin.x, x.grid->origin.y, x.grid->origin.z, x.grid->spacing},
+                          {y->grid->origin.x, y->grid->origin.y, y->grid->origin.z, y->grid->spacing}));
+    EXPECT_TRUE(same_bits(x.grid->values, y->grid->values)) << "asset " << id;
+  }
+}
+
+// A grid of awkward samples: every exponent, both zeros, subnormals, the largest float.
+std::shared_ptr<sdf::DistanceGrid> awkward_grid(uint32_t seed, glm::ivec3 size) {
+  std::mt19937 rng(seed);
+  auto g = std::make_shared<sdf::DistanceGrid>();
+  g->size = size;
+  g->origin = {-0.1f, 1e-30f, 123456.789f};
+  g->spacing = 0.1f;
+  std::uniform_int_distribution<uint32_t> bits;
+  const size_t n = size_t(size.x) * size_t(size.y) * size_t(size.z);
+  while (g->values.size() < n) {
+    uint32_t u = bits(rng);
+    float f;
+    std::memcpy(&f, &u, 4);
+    if (std::isfinite(f)) g->values.push_back(f);
+  }
+  const float special[] = {0.0f, -0.0f, std::numeric_limits<float>::denorm_min(), -1e-40f,
+                           std::numeric_limits<float>::max(), -std::numeric_limits<float>::max(), 0.1f};
+  for (size_t i = 0; i < std::size(special) && i < n; ++i) g->values[i] = special[i];
+  return g;
 }
 
 float uniform(std::mt19937& rng, float lo, float hi) {
@@ -126,6 +164,16 @@ SceneGraph every_kind_scene(uint32_t seed) {
   const NodeId c2 = must_add(g, K::kCone, {});
   const NodeId bl = must_add(g, K::kBlend, {{"center", position()}, {"radius", {length()}}}, {mo, c2});
   must_add(g, K::kDisplace, {{"amplitude", {-0.03f}}, {"frequency", {length()}}, {"octaves", {7}}}, {bl});
+  // Sampled fields (§3.9): two grid assets, one shown twice, one unused, and a node
+  // naming none.
+  const AssetId ga = test_util::must_add_grid(g, awkward_grid(seed, {3, 4, 5}), "Grid \"a\" \xc3\xa9");
+  const AssetId gb = test_util::must_add_grid(g, awkward_grid(seed + 1, {2, 2, 7}));
+  test_util::must_add_grid(g, awkward_grid(seed + 2, {2, 3, 2}), "Unused");
+  const NodeId dg = must_add(g, K::kDistanceGrid, {{"grid", {float(ga)}}, {"color", color()}});
+  must_add(g, K::kRigidTransform, {{"translation", position()}, {"rotation", quat()}}, {dg});
+  must_add(g, K::kDistanceGrid, {{"grid", {float(ga)}}});
+  must_add(g, K::kDistanceGrid, {{"grid", {float(gb)}}});
+  must_add(g, K::kDistanceGrid);
   for (float shadow : {0.0f, 1.0f, 2.0f})
     must_add(g, K::kPointLight,
              {{"position", position()}, {"color", color()}, {"intensity", {uniform(rng, 0, 100)}},
@@ -355,8 +403,8 @@ TEST_F(DamagedFile, NotASceneFile) {
 }
 
 TEST_F(DamagedFile, WrongVersion) {
-  file["version"] = 2;
-  EXPECT_TRUE(fails_json(file, "unsupported scene file version 2"));
+  file["version"] = 3;
+  EXPECT_TRUE(fails_json(file, "unsupported scene file version 3 (this build reads versions 1 to 2)"));
   file["version"] = 0;
   EXPECT_TRUE(fails_json(file, "unsupported scene file version 0"));
   file["version"] = -1;
@@ -602,6 +650,155 @@ TEST(SceneFile, ParseNeverTouchesAnExistingScene) {
   ASSERT_TRUE(other.ok());
   EXPECT_EQ(save_scene_json(g), text);
   EXPECT_EQ(g.revision(), revision);
+}
+
+// ---------------------------------------------------------------------------------------
+// Assets (format version 2).
+
+std::shared_ptr<sdf::DistanceGrid> cell_grid(std::vector<float> values) {
+  auto g = std::make_shared<sdf::DistanceGrid>();
+  g->size = glm::ivec3(2);
+  g->origin = {0.5f, -1.0f, 2.0f};
+  g->spacing = 0.25f;
+  g->values = std::move(values);
+  return g;
+}
+
+TEST(SceneFile, GridDataIsLittleEndianFloat32InBase64) {
+  SceneGraph g;
+  const AssetId a = test_util::must_add_grid(g, cell_grid({0.5f, -0.25f, 1, 2, 3, 4, 5, 6}), "Cell");
+  must_add(g, NodeKind::kDistanceGrid, {{"grid", {float(a)}}});
+  const json j = json::parse(save_scene_json(g));
+  EXPECT_EQ(j["version"], 2);
+  EXPECT_EQ(j["next_asset_id"], 2);
+  ASSERT_EQ(j["assets"].size(), 1u);
+  const json& asset = j["assets"][0];
+  EXPECT_EQ(asset["id"], 1);
+  EXPECT_EQ(asset["name"], "Cell");
+  EXPECT_EQ(asset["kind"], "grid");
+  EXPECT_EQ(asset["size"], json::array({2, 2, 2}));
+  EXPECT_EQ(asset["origin"], json::array({0.5, -1.0, 2.0}));
+  EXPECT_EQ(asset["spacing"], 0.25);
+  // 0.5f = 00 00 00 3f, -0.25f = 00 00 80 be, ... (worked out with Python's struct '<8f').
+  EXPECT_EQ(asset["data"], "AAAAPwAAgL4AAIA/AAAAQAAAQEAAAIBAAACgQAAAwEA=");
+  EXPECT_EQ(find_param(kind_spec(NodeKind::kDistanceGrid), "grid"), 0);
+}
+
+TEST(SceneFile, GridsRoundTripByteIdentical) {
+  SceneGraph g = every_kind_scene(11);
+  // A removed asset's id stays used across save and load.
+  const AssetId gone = test_util::must_add_grid(g, awkward_grid(5, {2, 2, 2}));
+  ASSERT_TRUE(g.remove_asset(gone).ok());
+  const std::string text = save_scene_json(g);
+  Result<SceneGraph> loaded = parse_scene_json(text);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().message();
+  expect_same_scene(g, loaded.value());
+  EXPECT_EQ(save_scene_json(loaded.value()), text);
+  EXPECT_EQ(loaded.value().next_asset_id(), gone + 1);
+  EXPECT_TRUE(loaded.value().check_invariants().ok());
+  // The loaded grid holds its own copy, equal bit for bit, and evaluates the same.
+  const FlatScene a = flatten_scene(g), b = flatten_scene(loaded.value());
+  ASSERT_EQ(a.program.grids.size(), 2u);
+  ASSERT_EQ(b.program.grids.size(), 2u);
+  EXPECT_NE(a.program.grids[0].get(), b.program.grids[0].get());
+  EXPECT_TRUE(same_bits(a.program.grids[0]->values, b.program.grids[0]->values));
+}
+
+TEST(SceneFile, VersionOneFilesStillLoadButHoldNoAssets) {
+  const std::string v1 = R"({"format": "dfm-scene", "version": 1, "next_id": 5,
+    "root": {"id": 1, "kind": "root", "name": "Scene", "children": [
+      {"id": 2, "kind": "distance_field", "name": "Distance Field", "children": [
+        {"id": 4, "kind": "sphere", "name": "S"}]},
+      {"id": 3, "kind": "lighting", "name": "Lighting"}]}})";
+  Result<SceneGraph> r = parse_scene_json(v1);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_TRUE(r.value().assets().empty());
+  EXPECT_EQ(r.value().next_asset_id(), 1u);
+  EXPECT_EQ(json::parse(save_scene_json(r.value()))["version"], kSceneFormatVersion);  // written as 2
+  json with_assets = json::parse(v1);
+  with_assets["assets"] = json::array();
+  Result<SceneGraph> refused = parse_scene_json(with_assets.dump());
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("unknown field 'assets'"), std::string::npos);
+  with_assets["version"] = 2;
+  EXPECT_TRUE(parse_scene_json(with_assets.dump()).ok());
+}
+
+TEST_F(DamagedFile, BadAssets) {
+  // The target now holds a grid shown by a node, so a damaged file must leave that too.
+  const AssetId a = test_util::must_add_grid(target, cell_grid({1, 1, 1, 1, 1, 1, 1, 1}), "Cell");
+  must_add(target, NodeKind::kDistanceGrid, {{"grid", {float(a)}}});
+  before = save_scene_json(target);
+  file = json::parse(before);
+  ASSERT_EQ(file["assets"][0]["data"], "AACAPwAAgD8AAIA/AACAPwAAgD8AAIA/AACAPwAAgD8=");
+  json j = file;
+  auto data = [&](const std::string& d) {
+    j = file;
+    j["assets"][0]["data"] = d;
+    return j;
+  };
+  // Damaged or short base64.
+  EXPECT_TRUE(fails_json(data("AACAPwAAgD8AAIA/AACAPwAAgD8AAIA/AACAPwAAgD"), "not a multiple of 4"));
+  EXPECT_TRUE(fails_json(data("AACAPwAAgD8AAIA/AACAPwAAgD8AAIA/AACAPw=="), "data holds 28 bytes; the size needs 32"));
+  EXPECT_TRUE(fails_json(data(""), "data holds 0 bytes"));
+  EXPECT_TRUE(fails_json(data("AACAPwAAgD8AAIA/AACAPwAAgD8AAIA/AACAP!AAgD8="), "bad character at offset 37"));
+  EXPECT_TRUE(fails_json(data("AACAPwAAgD8AAIA/AACAPwAA\nD8AAIA/AACAPwAAgD8="), "bad character at offset 24"));
+  EXPECT_TRUE(fails_json(data("AACAPwAA=D8AAIA/AACAPwAAgD8AAIA/AACAPwAAgD8="), "bad character at offset 8"));
+  EXPECT_TRUE(fails_json(data("AACAPwAAgD8AAIA/AACAPwAAgD8AAIA/AACAPwAAgD9="), "non-zero bits"));
+  // NaN and infinite samples (1.0 x 7, then 0x7fc00000 and 0x7f800000).
+  EXPECT_TRUE(fails_json(data("AACAPwAAgD8AAIA/AACAPwAAgD8AAIA/AACAPwAAwH8="), "sample 7 is NaN"));
+  EXPECT_TRUE(fails_json(data("AACAPwAAgD8AAIA/AACAPwAAgD8AAIA/AACAPwAAgH8="), "sample 7 is infinite"));
+  // The size and the data disagree; sizes out of range (checked before decoding).
+  j = file;
+  j["assets"][0]["size"] = json::array({2, 2, 3});
+  EXPECT_TRUE(fails_json(j, "the size needs 48"));
+  j["assets"][0]["size"] = json::array({2, 2, 1});
+  EXPECT_TRUE(fails_json(j, "'size' must hold integers in [2, 1024]"));
+  j["assets"][0]["size"] = json::array({2, 2, 5000});
+  EXPECT_TRUE(fails_json(j, "'size' must hold integers"));
+  j["assets"][0]["size"] = json::array({1024, 1024, 1024});
+  EXPECT_TRUE(fails_json(j, "at most 134217728 samples"));
+  j["assets"][0]["size"] = json::array({2, 2});
+  EXPECT_TRUE(fails_json(j, "'size' must be an array of 3 integers"));
+  // Other fields.
+  j = file;
+  j["assets"][0]["spacing"] = 0;
+  EXPECT_TRUE(fails_json(j, "spacing must be in"));
+  j = file;
+  j["assets"][0]["origin"] = json::array({0, "1", 0});
+  EXPECT_TRUE(fails_json(j, "'origin' must hold numbers"));
+  j = file;
+  j["assets"][0]["kind"] = "image";
+  EXPECT_TRUE(fails_json(j, "unknown asset kind 'image'"));
+  j = file;
+  j["assets"][0]["texels"] = 1;
+  EXPECT_TRUE(fails_json(j, "unknown field 'texels'"));
+  j = file;
+  j["assets"][0].erase("data");
+  EXPECT_TRUE(fails_json(j, "'data' must be a string"));
+  j = file;
+  j["assets"][0]["name"] = "";
+  EXPECT_TRUE(fails_json(j, "names are 1 to 128 bytes"));
+  j = file;
+  j["assets"] = json::object();
+  EXPECT_TRUE(fails_json(j, "'assets' must be an array"));
+  // Ids: duplicates, never allocated, out of range.
+  j = file;
+  j["assets"].push_back(j["assets"][0]);
+  EXPECT_TRUE(fails_json(j, "asset id 1: duplicate id"));
+  j = file;
+  j["assets"][0]["id"] = 0;
+  EXPECT_TRUE(fails_json(j, "'id' must be an integer in [1, 16777216]"));
+  j = file;
+  j["next_asset_id"] = 0;
+  EXPECT_TRUE(fails_json(j, "'next_asset_id'"));
+  // A node naming an asset the file lacks, or a removed one.
+  j = file;
+  (*find_node(j["root"], "distance_grid"))["params"]["grid"] = 2;
+  EXPECT_TRUE(fails_json(j, "grid 2 names no asset"));
+  j = file;
+  j["assets"] = json::array();
+  EXPECT_TRUE(fails_json(j, "grid 1 names no asset"));
 }
 
 }  // namespace

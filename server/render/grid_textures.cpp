@@ -1,0 +1,146 @@
+#include "render/grid_textures.h"
+
+#include <algorithm>
+
+#include "codegen/shader_generator.h"
+
+namespace dfm::render {
+namespace {
+
+std::string extent(glm::ivec3 s) {
+  return std::to_string(s.x) + " x " + std::to_string(s.y) + " x " + std::to_string(s.z);
+}
+
+}  // namespace
+
+bool GridTextures::Atlas::holds(const sdf::Program& program) const {
+  return grids == program.grids && offsets == program.grid_atlas.offsets && size == program.grid_atlas.size;
+}
+
+void GridTextures::drop(Atlas& atlas) {
+  if (atlas.texture) gl_.DeleteTextures(1, &atlas.texture);
+  atlas = Atlas{};
+}
+
+bool GridTextures::stage(const sdf::Program& program, std::string* error) {
+  discard();  // a stage never committed is superseded
+  if (current_.holds(program)) {
+    staged_pending_ = false;  // commit() keeps what is in use
+    return true;
+  }
+  Atlas next;
+  if (!program.grids.empty() && !upload(program, &next, error)) return false;
+  staged_ = std::move(next);
+  staged_pending_ = true;
+  return true;
+}
+
+void GridTextures::commit() {
+  if (!staged_pending_) return;
+  drop(current_);
+  current_ = std::move(staged_);
+  staged_ = Atlas{};
+  staged_pending_ = false;
+}
+
+void GridTextures::discard() {
+  if (staged_pending_) drop(staged_);
+  staged_pending_ = false;
+}
+
+void GridTextures::release() {
+  discard();
+  drop(current_);
+}
+
+void GridTextures::bind(uint32_t program_id) {
+  if (!current_.texture) return;
+  gl_.ActiveTexture(GL_TEXTURE0 + kGridTextureUnit);
+  gl_.BindTexture(GL_TEXTURE_3D, current_.texture);
+  gl_.ActiveTexture(GL_TEXTURE0);
+  const GLint location = gl_.GetUniformLocation(program_id, codegen::kGridAtlasName);
+  if (location >= 0) gl_.Uniform1i(location, kGridTextureUnit);
+}
+
+bool GridTextures::upload(const sdf::Program& program, Atlas* out, std::string* error) {
+  const sdf::GridAtlas& layout = program.grid_atlas;
+  if (layout.offsets.size() != program.grids.size()) {
+    *error = "dfm::render::GridTextures::upload(): the program's atlas layout does not match its grids";
+    return false;
+  }
+  GLint max_side = 0;
+  gl_.GetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_side);
+  const std::string what = std::to_string(program.grids.size()) + " distance grid" +
+                           (program.grids.size() == 1 ? "" : "s");
+  if (layout.size.x > max_side || layout.size.y > max_side || layout.size.z > max_side) {
+    *error = "the scene's " + what + " need a 3D texture atlas of " + extent(layout.size) +
+             " texels; this GL allows at most " + std::to_string(max_side) +
+             " per side (GL_MAX_3D_TEXTURE_SIZE): use fewer or smaller grids";
+    return false;
+  }
+  // Errors recorded earlier would be taken for ours below; they were reported already
+  // (or never looked at) by the draw calls that made them.
+  for (int i = 0; i < 64 && gl_.GetError() != GL_NO_ERROR; ++i) {
+  }
+  Atlas a;
+  a.size = layout.size;
+  a.grids = program.grids;
+  a.offsets = layout.offsets;
+  gl_.GenTextures(1, &a.texture);
+  gl_.ActiveTexture(GL_TEXTURE0 + kGridTextureUnit);
+  gl_.BindTexture(GL_TEXTURE_3D, a.texture);
+  // Hardware trilinear inside one level; clamping keeps the atlas's outer faces from
+  // wrapping (the shader clamps each grid to its own region anyway).
+  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_BASE_LEVEL, 0);
+  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+  gl_.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  // Texels between the grids' blocks stay undefined: the shader never reads them.
+  gl_.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, a.size.x, a.size.y, a.size.z, 0, GL_RED, GL_FLOAT, nullptr);
+  GLenum e = gl_.GetError();
+  bool ok = e == GL_NO_ERROR;
+  if (!ok) {
+    *error = std::string(e == GL_OUT_OF_MEMORY ? "out of GPU memory for" : "GL error while allocating") +
+             " the 3D texture atlas of the scene's " + what + " (" + extent(a.size) + " texels, " +
+             std::to_string(a.bytes() >> 20) + " MiB)";
+  }
+  // Each grid as its block: samples plus a border of copies of the outermost samples
+  // (sdf::GridAtlas), one z slice at a time to bound the staging memory.
+  const int pad = sdf::kGridAtlasPadding;
+  std::vector<float> slice;
+  for (size_t g = 0; ok && g < program.grids.size(); ++g) {
+    const sdf::DistanceGrid& grid = *program.grids[g];
+    const glm::ivec3 n = grid.size, block = n + 2 * pad, corner = layout.offsets[g] - pad;
+    slice.resize(size_t(block.x) * size_t(block.y));
+    for (int bz = 0; bz < block.z; ++bz) {
+      const int z = std::clamp(bz - pad, 0, n.z - 1);
+      for (int by = 0; by < block.y; ++by) {
+        const int y = std::clamp(by - pad, 0, n.y - 1);
+        float* row = &slice[size_t(by) * size_t(block.x)];
+        for (int bx = 0; bx < block.x; ++bx) row[bx] = grid.at(std::clamp(bx - pad, 0, n.x - 1), y, z);
+      }
+      gl_.TexSubImage3D(GL_TEXTURE_3D, 0, corner.x, corner.y, corner.z + bz, block.x, block.y, 1, GL_RED,
+                        GL_FLOAT, slice.data());
+    }
+  }
+  if (ok && (e = gl_.GetError()) != GL_NO_ERROR) {
+    ok = false;
+    *error = std::string(e == GL_OUT_OF_MEMORY ? "out of GPU memory" : "GL error") +
+             " while uploading the scene's " + what + " to the 3D texture atlas";
+  }
+  gl_.BindTexture(GL_TEXTURE_3D, 0);
+  gl_.ActiveTexture(GL_TEXTURE0);
+  if (!ok) {
+    drop(a);
+    return false;
+  }
+  ++uploads_;
+  *out = std::move(a);
+  return true;
+}
+
+}  // namespace dfm::render

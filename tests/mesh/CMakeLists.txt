@@ -1,0 +1,14 @@
+# Pure tier (CONVENTIONS.md §12): the mesh layer (CGAL, no GL).
+# The public test meshes live beside the repository (../shared/data/meshes, see its
+# README); tests that need one skip, saying so, when it is absent.
+set(DFM_MESH_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data/meshes" CACHE PATH
+    "Folder holding stanford-bunny.obj, teapot.obj, ... for the mesh tests")
+set(_dfm_mesh_test_libs dfm_mesh dfm_scene dfm_sdf)
+dfm_add_test(mesh_io_test SOURCES mesh_io_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)
+dfm_add_test(mesh_query_test SOURCES mesh_query_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)
+dfm_add_test(mesh_export_test SOURCES mesh_export_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)
+dfm_add_test(mesh_import_test SOURCES mesh_import_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)
+dfm_add_test(mesh_df_file_test SOURCES df_file_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)
+foreach(t mesh_io_test mesh_query_test mesh_export_test mesh_import_test mesh_df_file_test)
+  target_compile_definitions(${t} PRIVATE DFM_MESH_DATA_DIR="${DFM_MESH_DATA_DIR}")
+endforeach()
