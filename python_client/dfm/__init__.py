@@ -20,6 +20,7 @@ from dfm.errors import (Aborted, AlreadyExists, Cancelled, DataLoss, DeadlineExc
                         Unavailable, Unimplemented, Unknown)
 from dfm.events import SceneEvent
 from dfm._stream import Stream
+from dfm.meshes import ImportResult, MeshReport
 from dfm.shader import CustomShaderResult, ShaderCompileError, ShaderDiagnostic, ShaderInfo
 from dfm.scene import Node, NodeSnapshot, Scene, SceneData
 from dfm.viewer import Frame, Viewer, ViewerState
@@ -29,7 +30,7 @@ __version__ = "0.1.0"
 __all__ = [
     "connect", "Client", "Camera", "Node", "NodeSnapshot", "Scene", "SceneData",
     "Viewer", "ViewerState", "Frame", "Slice", "ShaderInfo", "ShaderDiagnostic",
-    "ShaderCompileError", "CustomShaderResult", "SceneEvent", "Stream", "PickResult",
+    "ShaderCompileError", "CustomShaderResult", "MeshReport", "ImportResult", "SceneEvent", "Stream", "PickResult",
     "Catalogue", "KindInfo", "ParamInfo", "DEFAULT_ADDRESS", "MAX_POINTS_PER_REQUEST",
     "DfmError", "Cancelled", "Unknown", "InvalidArgument", "DeadlineExceeded", "NotFound",
     "AlreadyExists", "PermissionDenied", "ResourceExhausted", "FailedPrecondition",

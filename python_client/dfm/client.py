@@ -340,6 +340,38 @@ class Client:
         request = slice_request(origin, u, v, width, height, transfer, contour_spacing, range)
         return Slice(self._call("Slice", request), origin, u, v, transfer)
 
+    # -- meshes in and out (§5.11) --
+    def import_mesh(self, path, resolution: int = 128, margin: float = 0.1,
+                    name: Optional[str] = None, parent=None, progress=None,
+                    timeout: Optional[float] = None) -> "ImportResult":
+        """Uploads a mesh file (OFF, PLY, OBJ, STL; or a .df grid) and turns it into a
+        distance_grid node: signed distances sampled on a grid with ``resolution`` samples
+        along the box's longest side, over the mesh's bounding box plus ``margin`` (a
+        fraction of the longest side) each side. The sign comes from the generalized
+        winding number, so meshes with holes work. Returns a :class:`dfm.ImportResult`
+        (``.node``, ``.grid_size``, ``.grid_bytes``). ``progress(fraction, stage)`` sees
+        the job's progress; returning False cancels it (:class:`dfm.Cancelled`)."""
+        from dfm.meshes import import_mesh
+        return import_mesh(self, str(path), resolution, margin, name, parent, progress, timeout)
+
+    def export_mesh(self, path, bounds, format: Optional[str] = None, mode: str = "delaunay",
+                    facet_angle: float = 30.0, facet_size: float = 0.0,
+                    facet_distance: float = 0.0, preview_resolution: int = 128,
+                    samples_per_unit: int = 32, node=None, progress=None,
+                    timeout: Optional[float] = None) -> "MeshReport":
+        """Meshes the scene (or ``node``'s subtree, in place) inside ``bounds`` =
+        (box_min, box_max) and writes ``path``; the format follows its extension ("off",
+        "ply", "obj", "stl", "ply_ascii", "stl_ascii", or "df" for the sampled field) unless
+        ``format`` says. ``mode`` "delaunay": CGAL's Mesh_3 with the facet criteria (angle
+        in degrees, size and distance in world units; 0 = from the box); "preview": dual
+        contouring on a ``preview_resolution`` grid, fast and with sharp edges. Returns the
+        :class:`dfm.MeshReport` (counts, closed, manifold, self-intersecting, the field's
+        largest |distance| at vertices and face centres). ``progress`` as for import_mesh."""
+        from dfm.meshes import export_mesh
+        return export_mesh(self, str(path), bounds, format, mode, facet_angle, facet_size,
+                           facet_distance, preview_resolution, samples_per_unit, node, progress,
+                           timeout)
+
     # -- the shader panel (§5.2.4) --
     def shader(self) -> "ShaderInfo":
         """The generated fragment shader and the custom-shader state, as a

@@ -6,9 +6,10 @@ add_library(dfm_rpc STATIC
   render_engine.cpp
   manipulate.cpp
   proto_convert.cpp
+  mesh_jobs.cpp
   modeler_service.cpp)
 target_include_directories(dfm_rpc PUBLIC "${PROJECT_SOURCE_DIR}/server")
-target_link_libraries(dfm_rpc PUBLIC dfm_render dfm_scene dfm_sdf dfm_proto gRPC::grpc++
+target_link_libraries(dfm_rpc PUBLIC dfm_render dfm_mesh dfm_scene dfm_sdf dfm_proto gRPC::grpc++
   PRIVATE dfm_warnings)
 target_compile_definitions(dfm_rpc PRIVATE DFM_VERSION="${PROJECT_VERSION}")
 

@@ -818,4 +818,40 @@ ModelerService::Unary* ModelerService::RegenerateShader(Ctx* ctx,
   return reactor;
 }
 
+ModelerService::Unary* ModelerService::BeginUpload(Ctx* ctx, const v1::BeginUploadRequest* req,
+                                                   v1::BeginUploadResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  Result<std::string> id = mesh_jobs_.uploads().begin(req->file_name(), req->total_bytes());
+  if (!id.ok()) return finish(ctx, to_grpc(id.status()));
+  out->set_upload_id(id.value());
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::UploadChunk(Ctx* ctx, const v1::UploadChunkRequest* req,
+                                                   v1::UploadChunkResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  Result<uint64_t> got = mesh_jobs_.uploads().append(req->upload_id(), req->offset(), req->data());
+  if (!got.ok()) return finish(ctx, to_grpc(got.status()));
+  out->set_received(got.value());
+  return finish(ctx, grpc::Status::OK);
+}
+
+grpc::ServerWriteReactor<v1::JobUpdate>* ModelerService::ImportMesh(Ctx* ctx,
+                                                                   const v1::ImportMeshRequest* req) {
+  if (!authorized(ctx)) {
+    return new grpc::internal::FinishOnlyReactor<grpc::ServerWriteReactor<v1::JobUpdate>>(
+        unauthenticated());
+  }
+  return mesh_jobs_.import_mesh(*req);
+}
+
+grpc::ServerWriteReactor<v1::JobUpdate>* ModelerService::ExportMesh(Ctx* ctx,
+                                                                   const v1::ExportMeshRequest* req) {
+  if (!authorized(ctx)) {
+    return new grpc::internal::FinishOnlyReactor<grpc::ServerWriteReactor<v1::JobUpdate>>(
+        unauthenticated());
+  }
+  return mesh_jobs_.export_mesh(*req);
+}
+
 }  // namespace dfm::rpc

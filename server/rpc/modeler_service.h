@@ -9,6 +9,7 @@
 #include <string>
 
 #include "dfm.grpc.pb.h"
+#include "rpc/mesh_jobs.h"
 #include "rpc/render_engine.h"
 #include "rpc/scene_host.h"
 #include "rpc/viewer_session.h"
@@ -69,6 +70,11 @@ class ModelerService final : public v1::Modeler::CallbackService {
                          v1::SetCustomShaderResponse*) override;
   Unary* RegenerateShader(Ctx*, const v1::RegenerateShaderRequest*, v1::ShaderInfo*) override;
 
+  Unary* BeginUpload(Ctx*, const v1::BeginUploadRequest*, v1::BeginUploadResponse*) override;
+  Unary* UploadChunk(Ctx*, const v1::UploadChunkRequest*, v1::UploadChunkResponse*) override;
+  grpc::ServerWriteReactor<v1::JobUpdate>* ImportMesh(Ctx*, const v1::ImportMeshRequest*) override;
+  grpc::ServerWriteReactor<v1::JobUpdate>* ExportMesh(Ctx*, const v1::ExportMeshRequest*) override;
+
   std::atomic<int>& scene_subscribers() { return scene_subscribers_; }
 
  private:
@@ -82,6 +88,7 @@ class ModelerService final : public v1::Modeler::CallbackService {
   std::string token_;
   WorkQueue compute_{1};  // CPU distance queries (the evaluator itself uses every core)
   std::atomic<int> scene_subscribers_{0};
+  MeshJobs mesh_jobs_{host_};
 };
 
 }  // namespace dfm::rpc

@@ -102,6 +102,41 @@ Result<AddResult> SceneHost::add_node(const scene::AddNodeRequest& request, Edit
   return out;
 }
 
+Result<AddResult> SceneHost::add_grid(scene::Asset asset, scene::AddNodeRequest request,
+                                      EditOrigin origin) {
+  AddResult out;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const std::string label = "Import " + asset.name;
+    Result<NodeId> added = history_.apply(scene_, label, [&](SceneGraph& s) -> Result<NodeId> {
+      SceneGraph trial = s;
+      Result<scene::AssetId> id = trial.add_asset(asset);
+      if (!id.ok()) return id.status();
+      request.kind = scene::NodeKind::kDistanceGrid;
+      request.params.push_back({"grid", {float(id.value())}});
+      Result<NodeId> r = trial.add_node(request);
+      if (!r.ok()) return r;
+      if (Status st = check_limits_locked(trial); !st.ok()) return st;
+      s = std::move(trial);
+      return r;
+    });
+    if (!added.ok()) return added.status();
+    out.id = added.value();
+    out.revision = scene_.revision();
+    out.node = scene_.node(out.id);
+    // Clients learn of the new asset through the whole scene.
+    SceneEvent e;
+    e.kind = Kind::kSceneReplaced;
+    e.revision = out.revision;
+    e.scene = snapshot_locked();
+    e.label = label;
+    e.origin_viewer = origin.viewer;
+    push_event_locked(std::move(e));
+  }
+  notify();
+  return out;
+}
+
 Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin origin) {
   SceneEvent e;
   Status st;

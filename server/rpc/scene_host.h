@@ -92,6 +92,10 @@ class SceneHost {
 
   // -- edits: each returns the new revision, or an error and changes nothing --
   scene::Result<AddResult> add_node(const scene::AddNodeRequest& request, EditOrigin origin);
+  // Adds a grid asset and a distance_grid node naming it (`request` gives the parent and
+  // name; its kind and grid parameter are set here), as one undo step.
+  scene::Result<AddResult> add_grid(scene::Asset asset, scene::AddNodeRequest request,
+                                    EditOrigin origin);
   scene::Result<uint64_t> delete_node(NodeId id, bool subtree, EditOrigin origin);
   scene::Result<uint64_t> set_params(NodeId id, const scene::ParamList& params, EditOrigin origin);
   scene::Result<uint64_t> rename(NodeId id, const std::string& name, EditOrigin origin);

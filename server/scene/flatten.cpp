@@ -391,8 +391,6 @@ float probe_child(const FlatScene& flat, const uint32_t range[2], glm::vec3 poin
 float node_lipschitz(const SceneGraph& g, const FlatScene& flat, NodeId id) {
   const Node& n = g.node(id);
   const KindSpec& k = kind_spec(n.kind);
-  // A grid node naming nothing is the empty field: no reason to slow the marching down.
-  if (n.kind == NodeKind::kDistanceGrid && !g.node_grid(id)) return 1.0f;
   if (k.category == NodeCategory::kPrimitive) return k.lipschitz;
   std::vector<float> child(n.children.size());
   float largest = 1.0f;

@@ -1,7 +1,7 @@
 # Pure tier (CONVENTIONS.md §12): the mesh layer (CGAL, no GL).
-# The public test meshes live beside the repository (../shared/data/meshes, see its
-# README); tests that need one skip, saying so, when it is absent.
-set(DFM_MESH_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data/meshes" CACHE PATH
+# The public test meshes (Stanford bunny, teapot, fandisk, ...) are copied into
+# tests/data/meshes, so a clean clone tests with them.
+set(DFM_MESH_DATA_DIR "${PROJECT_SOURCE_DIR}/tests/data/meshes" CACHE PATH
     "Folder holding stanford-bunny.obj, teapot.obj, ... for the mesh tests")
 set(_dfm_mesh_test_libs dfm_mesh dfm_scene dfm_sdf)
 dfm_add_test(mesh_io_test SOURCES mesh_io_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)

@@ -121,8 +121,13 @@ TEST(DfFile, SampleTheSceneAndReadItBack) {
   const Result<sdf::DistanceGrid> back = read_df(write_df(g.value()).value());
   ASSERT_TRUE(back.ok());
   // The box was centred on the origin, so the read-back grid lands where it was.
-  for (const glm::vec3& p : test_util::random_points(1000, glm::vec3(-2.0f), glm::vec3(2.0f), 3)) {
-    EXPECT_NEAR(sdf::sample_grid(back.value(), p), glm::length(p) - 1.0f, 0.02f);
+  // Trilinear interpolation errs by at most h^2 / 8 times the sum of the field's second
+  // derivatives, 2 / |p| for |p| - 1: h^2 / (4 |p|).
+  EXPECT_EQ(back.value().box_min(), glm::vec3(-1.5f));
+  for (const glm::vec3& p : test_util::random_points(1000, glm::vec3(-1.5f), glm::vec3(1.5f), 3)) {
+    if (glm::length(p) < 0.3f) continue;
+    EXPECT_NEAR(sdf::sample_grid(back.value(), p), glm::length(p) - 1.0f,
+                0.125f * 0.125f / (4.0f * glm::length(p)) + 1e-5f);
   }
 }
 

@@ -75,8 +75,12 @@ TEST(MeshQuery, WindingNumberOfAnOpenHemisphereIsHalfAtItsCentre) {
   }
   const MeshQuery q = build(cap);
   EXPECT_NEAR(q.exact_winding_number({0.0, 0.0, 0.0}), 0.5, 5e-3);
-  EXPECT_NEAR(q.exact_winding_number({0.0, 0.9, 0.0}), 1.0, 0.05);
-  EXPECT_NEAR(q.exact_winding_number({0.0, -20.0, 0.0}), 0.0, 1e-3);
+  // Elsewhere on the axis, w = 1/2 +- half the base disk's solid angle over 4 pi
+  // (closing the cap with the disk gives 1 inside, 0 outside):
+  // at height y, w = 1/2 + y / (2 sqrt(1 + y^2)).
+  for (double y : {0.9, 0.3, -0.5, -20.0}) {
+    EXPECT_NEAR(q.exact_winding_number({0.0, y, 0.0}), 0.5 + y / (2.0 * std::sqrt(1.0 + y * y)), 5e-3) << y;
+  }
   // The centre is the fast approximation's worst case (every face equally far).
   EXPECT_NEAR(q.winding_number({0.0, 0.0, 0.0}), q.exact_winding_number({0.0, 0.0, 0.0}),
               MeshQuery::kWindingError);

@@ -583,7 +583,7 @@ TEST(Flatten, CatalogueFactorsAreTheFlattenedFactorsAtTheDefaults) {
   // parameters over exact children, so the two cannot drift apart.
   for (NodeKind kind : {NodeKind::kTwist, NodeKind::kBend, NodeKind::kHyperize, NodeKind::kDisplace,
                         NodeKind::kMorph, NodeKind::kBlend, NodeKind::kChamferDifference,
-                        NodeKind::kHalfSpace, NodeKind::kShear}) {
+                        NodeKind::kHalfSpace, NodeKind::kShear, NodeKind::kDistanceGrid}) {
     SceneGraph g;
     const KindSpec& k = kind_spec(kind);
     if (k.category == NodeCategory::kPrimitive) {
@@ -871,8 +871,23 @@ TEST(Flatten, ABlendOverAGridProbesItsChildWithTheGrids) {
   const NodeId grid = add_grid_node(g, a);
   const NodeId sphere = must_add(g, NodeKind::kSphere, {{"radius", {0.5f}}});
   must_add(g, NodeKind::kBlend, {{"center", {0, 0, 0}}, {"radius", {1.0f}}}, {grid, sphere});
-  // |0.5 - (-0.5)| = 1 at the centre: max(1, 1) + 16/9 + 1.5.
-  EXPECT_NEAR(lipschitz::factor(g), 1.0f + 16.0f / 9.0f + 1.5f, 1e-5f);
+  // |0.5 - (-0.5)| = 1 at the centre, the grid's factor sqrt(2), the sphere's 1:
+  // max(sqrt 2, 1) + 8/9 (sqrt 2 + 1) + 1.5 / 1.
+  const float r2 = std::sqrt(2.0f);
+  EXPECT_NEAR(lipschitz::factor(g), r2 + 8.0f / 9.0f * (r2 + 1.0f) + 1.5f, 1e-5f);
+}
+
+TEST(Flatten, GridsMarchWithTheFactorOfTheirOutsidePart) {
+  // sqrt(2) (catalogue.cpp): |p - q| + field(q) outside the box, measured in the sdf tests.
+  SceneGraph g;
+  must_add(g, NodeKind::kSphere);
+  EXPECT_FLOAT_EQ(lipschitz::factor(g), 1.0f);
+  const AssetId a = test_util::must_add_grid(g, constant_grid({4, 4, 4}, 0.5f));
+  const NodeId n = add_grid_node(g, a);
+  EXPECT_NEAR(lipschitz::factor(g), std::sqrt(2.0f), 1e-6f);
+  // Under a uniform scale it is still sqrt(2): the scale's factor is 1 (eq. 3.11).
+  must_add(g, NodeKind::kUniformScale, {{"factor", {3.0f}}}, {n});
+  EXPECT_NEAR(lipschitz::factor(g), std::sqrt(2.0f), 1e-6f);
 }
 
 TEST(Flatten, StackDepthsRejectAGridIndexTheProgramLacks) {

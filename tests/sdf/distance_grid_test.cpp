@@ -175,8 +175,8 @@ TEST(DistanceGrid, LipschitzInsideAndOutsideTheBox) {
   EXPECT_GT(inside, 0.9f);
   // Outside, §3.9's |p - q| + field(q) grows by 1 away from a face and by the boundary
   // field's slope along it, at right angles: up to sqrt(2) where the sphere's gradient
-  // lies in the face. (So it may exceed the distance by up to that factor there; the
-  // catalogue's factor of 1 accepts this, see catalogue.cpp.)
+  // lies in the face. So it may exceed the distance by up to that factor there, which is
+  // why distance_grid's Lipschitz factor is sqrt(2) (scene/catalogue.cpp).
   EXPECT_GT(outside, 1.1f);
   EXPECT_LE(outside, std::sqrt(2.0f) + 0.01f);
 }
