@@ -15,4 +15,4 @@ add_dependencies(server_bench dfm-server)
 # Mesh export (Delaunay and dual contouring) and mesh import figures (issue "Meshes").
 add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE dfm_mesh dfm_scene dfm_sdf dfm_warnings)
-target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
+target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data/meshes")

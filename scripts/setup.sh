@@ -22,6 +22,7 @@ DFM_PACKAGES=(
   protobuf-compiler protobuf-compiler-grpc  # protoc and its C++/Python gRPC plugins
   python3 python3-grpcio python3-protobuf   # the Python client `dfm` (Debian's /usr/bin/python3)
   python3-numpy python3-pil          # its arrays and images
+  libcgal-dev libgmp-dev libmpfr-dev # meshes: CGAL Mesh_3 export, AABB-tree import, PMP checks
   libgtest-dev googletest            # tests
   python3-pytest                     # the Python client's tests
   libglfw3-dev libimgui-dev          # dfm-gui: window and input; Dear ImGui (static, GLFW + GL3 backends)

@@ -1,7 +1,7 @@
 # Mesh layer (DESIGN.md): CGAL mesh export, mesh -> distance grid import, .df files.
 # Pure: no GL, no network. CGAL is header-only and slow to compile, so only the .cpp files
-# that need it include it (mesh_io, mesh_query, mesh_quality, mesh_export); no header of
-# this layer includes CGAL.
+# that need it include it (mesh_io, mesh_quality, mesh_export); no header of this layer
+# includes CGAL.
 find_package(CGAL 5.5 REQUIRED)
 add_library(dfm_mesh STATIC
   mesh_io.cpp

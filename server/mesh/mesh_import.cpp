@@ -103,8 +103,8 @@ struct Job {
       distances(z0, z1);
       if (stop.load()) return;
       for (int y0 = 0; y0 < n.y; y0 += kSlab) {
-        if (cancelled(cancel)) { stop.store(true); return; }
         for (int x0 = 0; x0 < n.x; x0 += kSlab) {
+          if (cancelled(cancel)) { stop.store(true); return; }  // a block: at most ~2 ms
           sign_block({x0, y0, z0}, {std::min(n.x, x0 + kSlab), std::min(n.y, y0 + kSlab), z1});
         }
       }

@@ -1,8 +1,8 @@
 // Triangle mesh -> sampled signed distance field (§5.11.1, §3.9). Where the thesis used
-// ply2vri, this computes the grid itself: the unsigned distance exactly (CGAL's AABB
-// tree), the sign by the generalized winding number (inside where |w| > 1/2) rather than
-// by ray parity, so meshes with holes (the Stanford bunny's open bottom) and open meshes
-// (the teapot) get sensible inside/outside.
+// ply2vri, this computes the grid itself: the unsigned distance exactly (closest point
+// on the mesh, mesh_query.h), the sign by the generalized winding number (inside where
+// |w| > 1/2) rather than by ray parity, so meshes with holes (the Stanford bunny's open
+// bottom) and open meshes (the teapot) get sensible inside/outside.
 #pragma once
 
 #include <atomic>

@@ -1,25 +1,18 @@
+// Both queries walk one bounding-volume hierarchy of our own. CGAL's AABB tree was the
+// first choice for distances, but its traversal is not nearest-first: on the bunny's
+// 128^3 grid it took 14-17 us per query (hinted or not, Epick or Simple_cartesian),
+// this one about 1 us, with the same answers (mesh_query_test holds them equal).
 #include "mesh/mesh_query.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <vector>
 
-#include <CGAL/AABB_traits.h>
-#include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_triangle_primitive.h>
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-
 namespace dfm::mesh {
 namespace {
-
-using K = CGAL::Exact_predicates_inexact_constructions_kernel;
-using Point = K::Point_3;
-using Triangle = K::Triangle_3;
-using TriangleIterator = std::vector<Triangle>::const_iterator;
-using Primitive = CGAL::AABB_triangle_primitive<K, TriangleIterator>;
-using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
 
 constexpr double kInvFourPi = 0.25 / 3.14159265358979323846;
 
@@ -34,11 +27,43 @@ double solid_angle_fraction(const glm::dvec3& a, const glm::dvec3& b, const glm:
   return 2.0 * std::atan2(det, den) * kInvFourPi;
 }
 
-// A node of the winding-number hierarchy (Barill et al. 2018, §3): the triangles
-// [begin, end) of the permuted order, and the far-field expansion of their dipole
-// field about `center`: first order N = sum a_t n_t, second order
-// M = sum a_t n_t (c_t - center)^T (exact per triangle, n_t being constant on it).
+// The point of triangle (a, b, c) nearest to p, by the Voronoi regions of its corners,
+// edges and face (Ericson, Real-Time Collision Detection, §5.1.5).
+glm::dvec3 closest_on_triangle(const glm::dvec3& p, const glm::dvec3& a, const glm::dvec3& b,
+                               const glm::dvec3& c) {
+  const glm::dvec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return a;
+  const glm::dvec3 bp = p - b;
+  const double d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
+  if (d3 >= 0.0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return a + ab * (d1 / (d1 - d3));
+  const glm::dvec3 cp = p - c;
+  const double d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
+  if (d6 >= 0.0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return a + ac * (d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) {
+    return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+double box_distance2(const glm::dvec3& p, const glm::dvec3& lo, const glm::dvec3& hi) {
+  const glm::dvec3 d = glm::max(glm::max(lo - p, p - hi), glm::dvec3(0.0));
+  return glm::dot(d, d);
+}
+
+// A node of the hierarchy over the triangles [begin, end) of the permuted order, for
+// both queries: its bounding box (closest points), and the far-field expansion of its
+// dipole field about `center` (winding numbers, Barill et al. 2018, §3): first order
+// N = sum a_t n_t, second order M = sum a_t n_t (c_t - center)^T (exact per triangle,
+// n_t being constant on it).
 struct WindingNode {
+  glm::dvec3 lo{0.0}, hi{0.0};
   glm::dvec3 center{0.0};
   double radius = 0.0;  // farthest triangle corner from center
   glm::dvec3 normal_sum{0.0};
@@ -47,14 +72,12 @@ struct WindingNode {
   uint32_t begin = 0, end = 0;
 };
 
-constexpr uint32_t kLeafSize = 8;
+constexpr uint32_t kLeafSize = 2;  // small leaves: less bounding-box slack for distances
 
 }  // namespace
 
 struct MeshQuery::Impl {
-  std::vector<Triangle> triangles;        // the AABB tree refers into this; never resized
-  std::vector<std::array<glm::dvec3, 3>> corners;  // same order, for winding numbers
-  Tree tree;
+  std::vector<std::array<glm::dvec3, 3>> corners;  // the kept (non-degenerate) faces
   std::vector<WindingNode> nodes;          // nodes[0] is the root
   std::vector<uint32_t> order;             // triangle indices, permuted by the hierarchy
   double area = 0.0;
@@ -68,6 +91,8 @@ struct MeshQuery::Impl {
     node.end = end;
     double total = 0.0;
     glm::dvec3 weighted(0.0), lo(1e300), hi(-1e300);
+    node.lo = glm::dvec3(1e300);
+    node.hi = glm::dvec3(-1e300);
     for (uint32_t k = begin; k < end; ++k) {
       const uint32_t t = order[k];
       total += areas[t];
@@ -82,7 +107,11 @@ struct MeshQuery::Impl {
       const glm::dvec3 an = 0.5 * glm::cross(v[1] - v[0], v[2] - v[0]);  // area * normal
       node.normal_sum += an;
       node.moment += glm::outerProduct(centroid[t] - node.center, an);  // [j][i] = an_i d_j
-      for (const glm::dvec3& p : v) node.radius = std::max(node.radius, glm::length(p - node.center));
+      for (const glm::dvec3& p : v) {
+        node.radius = std::max(node.radius, glm::length(p - node.center));
+        node.lo = glm::min(node.lo, p);
+        node.hi = glm::max(node.hi, p);
+      }
     }
     if (end - begin > kLeafSize) {
       const glm::dvec3 ext = hi - lo;
@@ -95,6 +124,51 @@ struct MeshQuery::Impl {
     }
     nodes[index] = node;
     return index;
+  }
+
+  // Nearest face by branch and bound, nearer child first, so the bound shrinks fast and
+  // most of the tree is never opened; `best` starts from the hinted face when there is
+  // one. Exact up to double rounding.
+  glm::dvec3 closest(const glm::dvec3& q, int64_t& face) const {
+    double best = std::numeric_limits<double>::infinity();
+    glm::dvec3 best_point(0.0);
+    int64_t best_face = -1;
+    auto try_face = [&](uint32_t t) {
+      const auto& v = corners[t];
+      const glm::dvec3 c = closest_on_triangle(q, v[0], v[1], v[2]);
+      const double d2 = glm::dot(c - q, c - q);
+      if (d2 < best) {
+        best = d2;
+        best_point = c;
+        best_face = t;
+      }
+    };
+    if (face >= 0 && size_t(face) < corners.size()) try_face(uint32_t(face));
+    struct Entry {
+      uint32_t node;
+      double d2;
+    };
+    Entry stack[128];
+    int top = 0;
+    stack[top++] = {0, box_distance2(q, nodes[0].lo, nodes[0].hi)};
+    while (top > 0) {
+      const Entry e = stack[--top];
+      if (e.d2 >= best) continue;
+      const WindingNode& n = nodes[e.node];
+      if (n.left < 0) {
+        for (uint32_t k = n.begin; k < n.end; ++k) try_face(order[k]);
+        continue;
+      }
+      const WindingNode& l = nodes[uint32_t(n.left)];
+      const WindingNode& r = nodes[uint32_t(n.right)];
+      Entry el{uint32_t(n.left), box_distance2(q, l.lo, l.hi)};
+      Entry er{uint32_t(n.right), box_distance2(q, r.lo, r.hi)};
+      if (el.d2 < er.d2) std::swap(el, er);  // push the farther first: the nearer pops first
+      if (el.d2 < best) stack[top++] = el;
+      if (er.d2 < best) stack[top++] = er;
+    }
+    face = best_face;
+    return best_point;
   }
 
   double exact_sum(const glm::dvec3& q, uint32_t begin, uint32_t end) const {
@@ -146,7 +220,6 @@ MeshQuery::~MeshQuery() = default;
 Result<MeshQuery> MeshQuery::build(const TriangleMesh& mesh) {
   if (Status s = check_mesh(mesh); !s.ok()) return s;
   auto impl = std::make_unique<Impl>();
-  impl->triangles.reserve(mesh.faces.size());
   impl->corners.reserve(mesh.faces.size());
   std::vector<glm::dvec3> centroid;
   std::vector<double> areas;
@@ -154,46 +227,29 @@ Result<MeshQuery> MeshQuery::build(const TriangleMesh& mesh) {
     const glm::dvec3 a(mesh.vertices[f.x]), b(mesh.vertices[f.y]), c(mesh.vertices[f.z]);
     const double area = 0.5 * glm::length(glm::cross(b - a, c - a));
     if (!(area > 0.0)) continue;
-    impl->triangles.emplace_back(Point(a.x, a.y, a.z), Point(b.x, b.y, b.z), Point(c.x, c.y, c.z));
     impl->corners.push_back({a, b, c});
     centroid.push_back((a + b + c) / 3.0);
     areas.push_back(area);
     impl->area += area;
   }
-  if (impl->triangles.empty()) {
+  if (impl->corners.empty()) {
     return Status::invalid("mesh: every face has zero area (a degenerate mesh)");
   }
-  try {
-    impl->tree.insert(impl->triangles.cbegin(), impl->triangles.cend());
-    impl->tree.build();
-    impl->tree.accelerate_distance_queries();
-  } catch (const std::exception& e) {
-    return Status::invalid(std::string("mesh: cannot index the mesh (") + e.what() + ")");
-  }
-  impl->order.resize(impl->triangles.size());
+  impl->order.resize(impl->corners.size());
   std::iota(impl->order.begin(), impl->order.end(), 0u);
-  impl->nodes.reserve(2 * impl->triangles.size() / kLeafSize + 2);
+  impl->nodes.reserve(2 * impl->corners.size() / kLeafSize + 2);
   impl->build_node(0, uint32_t(impl->order.size()), centroid, areas);
   return MeshQuery(std::move(impl));
 }
 
-size_t MeshQuery::face_count() const { return impl_->triangles.size(); }
+size_t MeshQuery::face_count() const { return impl_->corners.size(); }
 double MeshQuery::area() const { return impl_->area; }
 
 glm::dvec3 MeshQuery::closest_point(glm::dvec3 p, Hint* hint) const {
-  const Point q(p.x, p.y, p.z);
-  Tree::Point_and_primitive_id result;
-  if (hint != nullptr && hint->face >= 0 && size_t(hint->face) < impl_->triangles.size()) {
-    // Any point of the hinted face bounds the search; its closest point bounds it best.
-    const Triangle& t = impl_->triangles[size_t(hint->face)];
-    const Point start = K().construct_projected_point_3_object()(t, q);
-    result = impl_->tree.closest_point_and_primitive(
-        q, Tree::Point_and_primitive_id(start, impl_->triangles.cbegin() + hint->face));
-  } else {
-    result = impl_->tree.closest_point_and_primitive(q);
-  }
-  if (hint != nullptr) hint->face = int64_t(result.second - impl_->triangles.cbegin());
-  return {result.first.x(), result.first.y(), result.first.z()};
+  int64_t face = hint != nullptr ? hint->face : -1;
+  const glm::dvec3 c = impl_->closest(p, face);
+  if (hint != nullptr) hint->face = face;
+  return c;
 }
 
 double MeshQuery::distance(glm::dvec3 p, Hint* hint) const {

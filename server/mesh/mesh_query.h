@@ -1,8 +1,8 @@
-// Geometric queries against a triangle mesh: exact unsigned distance and closest point
-// (CGAL's AABB tree) and the generalized winding number (Jacobson et al. 2013), exact or
-// by the hierarchical approximation of Barill et al. 2018 ("Fast winding numbers for
-// soups and clouds"). The importer's engine (mesh_import.h); tests use it to measure
-// meshes against each other. CGAL stays in mesh_query.cpp.
+// Geometric queries against a triangle mesh: exact unsigned distance and closest point,
+// and the generalized winding number (Jacobson et al. 2013), exact or by the
+// hierarchical approximation of Barill et al. 2018 ("Fast winding numbers for soups and
+// clouds"), over one bounding-volume hierarchy. The importer's engine (mesh_import.h);
+// tests use it to measure meshes against each other.
 #pragma once
 
 #include <cstdint>
@@ -15,8 +15,8 @@ namespace dfm::mesh {
 class MeshQuery {
  public:
   // Indexes `mesh` (copied; the query does not refer to it afterwards). Faces of zero
-  // area are left out: they add nothing to a winding number, and a segment-like triangle
-  // is not worth a special case in distance queries. Errors: check_mesh's, and a mesh
+  // area are left out: they add nothing to a winding number, and their points lie on
+  // the edges of neighbouring faces in any mesh that is not itself degenerate there. Errors: check_mesh's, and a mesh
   // whose faces all have zero area.
   static Result<MeshQuery> build(const TriangleMesh& mesh);
 
@@ -29,8 +29,8 @@ class MeshQuery {
   double area() const;
 
   // A hint for distance queries: the face found by an earlier query near this one.
-  // Passing the previous answer for a neighbouring point makes the tree search start
-  // with a tight bound (the answer is exact either way).
+  // Passing the previous answer for a neighbouring point starts the search with a tight
+  // bound (the answer is exact either way).
   struct Hint {
     int64_t face = -1;  // -1: none
   };

@@ -746,6 +746,10 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
   out->set_frames_rendered(s.frames_rendered);
   out->set_last_compile_error(s.last_compile_error);
   out->set_last_compile_ms(s.last_compile_ms);
+  out->set_grid_gpu_bytes(s.grid_gpu_bytes);
+  const std::shared_ptr<const scene::SceneGraph> scene = host_.snapshot();
+  out->set_asset_bytes(scene->asset_bytes());
+  out->set_grid_count(uint32_t(scene->assets().size()));
   return finish(ctx, grpc::Status::OK);
 }
 

@@ -48,6 +48,7 @@ struct EngineStats {
   uint64_t shown_revision = 0;
   std::string last_compile_error;
   double last_compile_ms = 0;
+  uint64_t grid_gpu_bytes = 0;
 };
 
 class RenderEngine {

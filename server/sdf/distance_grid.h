@@ -36,7 +36,8 @@ namespace dfm::sdf {
 
 // The grid's field at `p` (world units): trilinear between the eight samples around p
 // inside the box; outside, |p - q| + field(q) with q the nearest point of the box. This
-// is 1-Lipschitz wherever the samples are (a bound, §4.2.2).
+// is 1-Lipschitz inside the box wherever the samples are; outside it grows by up to √2
+// per unit (a face plus the field's slope along it), so the catalogue gives the kind √2.
 float sample_grid(const DistanceGrid& grid, glm::vec3 p);
 
 }  // namespace dfm::sdf

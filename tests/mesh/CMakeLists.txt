@@ -9,6 +9,9 @@ dfm_add_test(mesh_query_test SOURCES mesh_query_test.cpp LIBS ${_dfm_mesh_test_l
 dfm_add_test(mesh_export_test SOURCES mesh_export_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)
 dfm_add_test(mesh_import_test SOURCES mesh_import_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)
 dfm_add_test(mesh_df_file_test SOURCES df_file_test.cpp LIBS ${_dfm_mesh_test_libs} LABELS pure)
+# CGAL's AABB tree is the reference the distance queries are held against.
+find_package(CGAL 5.5 REQUIRED)
+target_link_libraries(mesh_query_test PRIVATE CGAL::CGAL)
 foreach(t mesh_io_test mesh_query_test mesh_export_test mesh_import_test mesh_df_file_test)
   target_compile_definitions(${t} PRIVATE DFM_MESH_DATA_DIR="${DFM_MESH_DATA_DIR}")
 endforeach()

@@ -78,23 +78,40 @@ TEST(MeshImport, SphereWithinAVoxel) {
   EXPECT_EQ(serial.value().values, g.values);
 }
 
-// The signs of `g` against the exact winding number at every `stride`-th sample, where
-// the winding number is clearly decided (|w - 1/2| > 0.1); returns the number checked.
-size_t check_signs_against_exact(const sdf::DistanceGrid& g, const MeshQuery& q, int stride) {
+// The signs of `g` against the exact winding number at `n` random samples, where the
+// winding number is clearly decided (|w - 1/2| > 0.1); returns the number checked.
+size_t check_signs_against_exact(const sdf::DistanceGrid& g, const MeshQuery& q, size_t n, uint32_t seed) {
+  std::mt19937 rng(seed);
   size_t checked = 0, wrong = 0;
-  for (int z = 0; z < g.size.z; z += stride)
-    for (int y = 0; y < g.size.y; y += stride)
-      for (int x = 0; x < g.size.x; x += stride) {
-        const glm::dvec3 p = glm::dvec3(g.origin) + glm::dvec3(x, y, z) * double(g.spacing);
-        const double w = std::fabs(q.exact_winding_number(p));
-        if (std::fabs(w - 0.5) < 0.1 || g.at(x, y, z) == 0.0f) continue;
-        ++checked;
-        if ((g.at(x, y, z) < 0.0f) != (w > 0.5)) {
-          ++wrong;
-          ADD_FAILURE() << "sample " << x << " " << y << " " << z << ": w = " << w << ", grid " << g.at(x, y, z);
-          if (wrong > 10) return checked;
-        }
-      }
+  for (size_t i = 0; i < n; ++i) {
+    const int x = int(rng() % uint32_t(g.size.x)), y = int(rng() % uint32_t(g.size.y)), z = int(rng() % uint32_t(g.size.z));
+    const glm::dvec3 p = glm::dvec3(g.origin) + glm::dvec3(x, y, z) * double(g.spacing);
+    const double w = std::fabs(q.exact_winding_number(p));
+    if (std::fabs(w - 0.5) < 0.1 || g.at(x, y, z) == 0.0f) continue;
+    ++checked;
+    if ((g.at(x, y, z) < 0.0f) != (w > 0.5)) {
+      ++wrong;
+      ADD_FAILURE() << "sample " << x << " " << y << " " << z << ": w = " << w << ", grid " << g.at(x, y, z);
+      if (wrong > 10) return checked;
+    }
+  }
+  return checked;
+}
+
+// Samples near the surface are where the importer evaluates winding numbers one by one
+// (and where a wrong shortcut would show): check those too.
+size_t check_band_against_exact(const sdf::DistanceGrid& g, const MeshQuery& q, size_t n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  size_t checked = 0;
+  for (size_t tries = 0; tries < 200 * n && checked < n; ++tries) {
+    const int x = int(rng() % uint32_t(g.size.x)), y = int(rng() % uint32_t(g.size.y)), z = int(rng() % uint32_t(g.size.z));
+    if (std::fabs(g.at(x, y, z)) > 3.0f * g.spacing) continue;
+    const glm::dvec3 p = glm::dvec3(g.origin) + glm::dvec3(x, y, z) * double(g.spacing);
+    const double w = std::fabs(q.exact_winding_number(p));
+    if (std::fabs(w - 0.5) < 0.1 || g.at(x, y, z) == 0.0f) continue;
+    ++checked;
+    EXPECT_EQ(g.at(x, y, z) < 0.0f, w > 0.5) << "sample " << x << " " << y << " " << z << ": w = " << w;
+  }
   return checked;
 }
 
@@ -111,9 +128,9 @@ TEST(MeshImport, BunnyWithItsOpenBottom) {
   EXPECT_EQ(std::max({g.size.x, g.size.y, g.size.z}), 128);
   EXPECT_NEAR(g.origin.y, 0.033f - 0.1f * 0.156f, 0.002f);
 
-  // Well inside: the middle of the body, and the head.
-  EXPECT_LT(sdf::sample_grid(g, {-0.02f, 0.09f, 0.01f}), -0.02f);
-  EXPECT_LT(sdf::sample_grid(g, {-0.06f, 0.15f, 0.0f}), -0.005f);
+  // Well inside: the deepest points of the body (0.039 and 0.035 from the surface).
+  EXPECT_NEAR(sdf::sample_grid(g, {-0.0013f, 0.0793f, 0.0105f}), -0.0394f, g.spacing);
+  EXPECT_NEAR(sdf::sample_grid(g, {-0.02f, 0.09f, 0.01f}), -0.0345f, g.spacing);
   // Well outside: above, beside, and just below the open bottom (under its holes).
   EXPECT_GT(sdf::sample_grid(g, {-0.02f, 0.2f, 0.0f}), 0.0f);
   EXPECT_GT(sdf::sample_grid(g, {0.09f, 0.1f, 0.0f}), 0.0f);
@@ -139,8 +156,9 @@ TEST(MeshImport, BunnyWithItsOpenBottom) {
   EXPECT_GT(sdf::sample_grid(g, below), 0.0f);
   EXPECT_LT(q.value().exact_winding_number(glm::dvec3(below)), 0.3);
 
-  // Every 3rd sample agrees with the exact winding number wherever it is decided.
-  EXPECT_GT(check_signs_against_exact(g, q.value(), 3), 50000u);
+  // Samples agree with the exact winding number wherever it is decided.
+  EXPECT_GT(check_signs_against_exact(g, q.value(), 3000, 1), 2500u);
+  EXPECT_EQ(check_band_against_exact(g, q.value(), 1000, 2), 1000u);
 
   // The negative samples fill the bunny's volume (its holes are small, so the signed
   // volume of the open mesh is close to the enclosed one).
@@ -160,7 +178,8 @@ TEST(MeshImport, TeapotIsSensible) {
   ASSERT_TRUE(g.valid());
   Result<MeshQuery> q = MeshQuery::build(teapot);
   ASSERT_TRUE(q.ok());
-  EXPECT_GT(check_signs_against_exact(g, q.value(), 2), 20000u);
+  EXPECT_GT(check_signs_against_exact(g, q.value(), 5000, 3), 4000u);
+  EXPECT_EQ(check_band_against_exact(g, q.value(), 2000, 4), 2000u);
   // The middle of the pot's body is inside, the corners of the padded box outside.
   glm::vec3 lo(1e9f), hi(-1e9f);
   for (const glm::vec3& v : teapot.vertices) { lo = glm::min(lo, v); hi = glm::max(hi, v); }

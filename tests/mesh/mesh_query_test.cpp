@@ -6,6 +6,10 @@
 #include <cmath>
 #include <vector>
 
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <gtest/gtest.h>
 
 #include "mesh_test_util.h"
@@ -49,6 +53,59 @@ TEST(MeshQuery, HintsNeverChangeTheAnswer) {
   }
   MeshQuery::Hint far{0};
   EXPECT_NEAR(q.distance({0.0, 0.0, -3.0}, &far), q.distance({0.0, 0.0, -3.0}), 1e-12);
+}
+
+// The distance to the mesh by CGAL's AABB tree: the reference.
+class CgalDistance {
+ public:
+  explicit CgalDistance(const TriangleMesh& m) {
+    for (const glm::uvec3& f : m.faces) {
+      const glm::vec3 a = m.vertices[f.x], b = m.vertices[f.y], c = m.vertices[f.z];
+      const K::Triangle_3 t(K::Point_3(a.x, a.y, a.z), K::Point_3(b.x, b.y, b.z), K::Point_3(c.x, c.y, c.z));
+      if (!t.is_degenerate()) triangles_.push_back(t);
+    }
+    tree_.insert(triangles_.cbegin(), triangles_.cend());
+    tree_.build();
+    tree_.accelerate_distance_queries();
+  }
+  double operator()(glm::dvec3 p) const {
+    return std::sqrt(CGAL::to_double(tree_.squared_distance(K::Point_3(p.x, p.y, p.z))));
+  }
+
+ private:
+  using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+  using Primitive = CGAL::AABB_triangle_primitive<K, std::vector<K::Triangle_3>::const_iterator>;
+  std::vector<K::Triangle_3> triangles_;
+  CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>> tree_;
+};
+
+void expect_distances_match_cgal(const TriangleMesh& m, size_t n, uint32_t seed) {
+  const MeshQuery q = build(m);
+  const CgalDistance reference(m);
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  for (const glm::vec3& v : m.vertices) { lo = glm::min(lo, v); hi = glm::max(hi, v); }
+  const glm::vec3 pad = 0.3f * (hi - lo);
+  MeshQuery::Hint hint;
+  for (const glm::vec3& p : random_points(n, lo - pad, hi + pad, seed)) {
+    const double expected = reference(glm::dvec3(p));
+    ASSERT_NEAR(q.distance(glm::dvec3(p)), expected, 1e-9 * (1.0 + expected)) << p.x << " " << p.y << " " << p.z;
+    ASSERT_NEAR(q.distance(glm::dvec3(p), &hint), expected, 1e-9 * (1.0 + expected));
+  }
+  // Points on the surface itself: distance zero.
+  for (size_t f = 0; f < m.faces.size(); f += 97) {
+    const glm::dvec3 c = (glm::dvec3(m.vertices[m.faces[f].x]) + glm::dvec3(m.vertices[m.faces[f].y]) +
+                          glm::dvec3(m.vertices[m.faces[f].z])) / 3.0;
+    ASSERT_NEAR(q.distance(c), 0.0, 1e-9);
+  }
+}
+
+TEST(MeshQuery, DistancesMatchCgalsAabbTree) {
+  expect_distances_match_cgal(icosphere(4), 3000, 41);
+  const std::string path = test_util::data_mesh("stanford-bunny.obj");
+  if (!test_util::have_file(path)) GTEST_SKIP() << "no " << path;
+  const Result<TriangleMesh> bunny = read_mesh_file(path);
+  ASSERT_TRUE(bunny.ok()) << bunny.status().message();
+  expect_distances_match_cgal(bunny.value(), 3000, 43);
 }
 
 TEST(MeshQuery, WindingNumberOfAClosedMesh) {

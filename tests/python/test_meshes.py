@@ -23,6 +23,10 @@ def test_sphere_export_then_import_round_trip(client, tmp_path):
     result = client.import_mesh(tmp_path / "ball.off", resolution=48)
     assert result.node.kind == "distance_grid" and result.grid_size == (48, 48, 48)
     assert result.grid_bytes == 48 ** 3 * 4
+    client.render(16, 12)  # the render thread has the grid on the GPU once it rendered
+    info = client.info()
+    assert info["asset_bytes"] == result.grid_bytes and info["grid_count"] == 1
+    assert info["grid_gpu_bytes"] >= result.grid_bytes  # the atlas, with its borders
     spacing = 1.2 * 2 / 47  # the mesh's box, 10 % margin a side, over 47 intervals
     points = np.random.default_rng(3).uniform(-1.3, 1.3, (500, 3))
     error = np.abs(client.distance(points) - (np.linalg.norm(points, axis=1) - 1.0))

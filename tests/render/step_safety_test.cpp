@@ -243,6 +243,19 @@ std::vector<BoundCase> bound_cases() {
     add(g, NodeKind::kScale, {{"factors", {1.5f, 0.08f, 1.0f}}}, {ball});
     cases.push_back({"scale", std::move(g), vec3(0), 1.6f});
   }
+  {
+    // A sampled thin plate (§3.9), tilted: outside its grid's box the field is the box
+    // distance plus the boundary value, up to sqrt(2) too large where rays graze a face
+    // of the box (catalogue.cpp), and L = sqrt(2) must keep them from tunnelling.
+    SceneGraph analytic;
+    add(analytic, NodeKind::kBox, {{"size", {1.6f, 0.12f, 1.2f}}});
+    SceneGraph g;
+    const auto asset = scene::test_util::must_add_grid(
+        g, scene::test_util::sample_scene(analytic, vec3(-1.0f, -0.26f, -0.8f), 0.04f, glm::ivec3(51, 14, 41)));
+    const auto plate = add(g, NodeKind::kDistanceGrid, {{"grid", {float(asset)}}});
+    testing::rigid(g, vec3(0), {0.3f, 0.1f, 0.2f, 0.9f}, plate);
+    cases.push_back({"grid", std::move(g), vec3(0), 1.2f});
+  }
   return cases;
 }
 
