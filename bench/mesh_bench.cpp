@@ -6,6 +6,7 @@
 //   build/bench/mesh_bench [--skip-fine] [--bunny PATH]
 // Peak RSS is the process's high-water mark (VmHWM) after each step, so it only grows.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -93,6 +94,33 @@ int main(int argc, char** argv) {
   o.facet_distance = 0.01;
   print_export("  Delaunay, size 0.1, distance 0.01", box, o);
   o.facet_distance = 0.0;
+  // The diagonal rays that seed Mesh_3 from the box's centre land exactly on its corners,
+  // which flatters the axis-aligned box; the same box turned and moved has no such luck.
+  {
+    scene::SceneGraph g;
+    scene::AddNodeRequest r;
+    r.kind = scene::NodeKind::kBox;
+    r.params = {{"size", {1, 1, 1}}, {"exact", {1}}};
+    const scene::NodeId b = g.add_node(r).value();
+    scene::AddNodeRequest t;
+    t.kind = scene::NodeKind::kRigidTransform;
+    // 30 degrees about (1, 1, 0)/sqrt(2), then a small offset.
+    const float s30 = std::sin(0.2617994f) / std::sqrt(2.0f), c30 = std::cos(0.2617994f);
+    t.params = {{"rotation", {s30, s30, 0.0f, c30}}, {"translation", {0.05f, 0.03f, -0.02f}}};
+    t.adopt = {b};
+    if (!g.add_node(t).ok()) return 1;
+    const sdf::Program turned = scene::flatten_scene(g).program;
+    mesh::ExportOptions tr = o;
+    tr.box_min = glm::vec3(-1.0f);
+    tr.box_max = glm::vec3(1.0f);
+    tr.facet_size = 0.1;
+    print_export("  turned box, Delaunay, size 0.1", turned, tr);
+    tr.facet_size = 0.01;
+    if (fine) print_export("  turned box, Delaunay, size 0.01", turned, tr);
+    tr.mode = mesh::ExportMode::kPreview;
+    tr.preview_resolution = 128;
+    print_export("  turned box, dual contouring, 128", turned, tr);
+  }
   o.mode = mesh::ExportMode::kPreview;
   o.preview_resolution = 128;
   print_export("  dual contouring, 128", box, o);

@@ -34,6 +34,8 @@ add_executable(dfm-gui
   view_controller.cpp
   panels.cpp
   analysis_pages.cpp
+  mesh_page.cpp
+  gui_jobs.cpp
   scene_panel.cpp
   script_runner.cpp)
 target_link_libraries(dfm-gui PRIVATE

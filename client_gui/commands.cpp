@@ -106,6 +106,20 @@ void Commands::send_overlays() {
   send_update("overlays", std::move(req));
 }
 
+void Commands::send_view_modes() {
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_view_modes(true);
+  for (v1::ViewMode m : viewer_.cell_view_mode) req.add_view_modes(m);
+  send_update("view_modes", std::move(req));
+}
+
+void Commands::send_quality() {
+  v1::UpdateViewerRequest req = update_request();
+  req.set_set_quality(true);
+  *req.mutable_quality() = viewer_.quality;
+  send_update("quality", std::move(req));
+}
+
 void Commands::send_size(int width, int height) {
   viewer_.width = width;
   viewer_.height = height;
@@ -132,6 +146,12 @@ void Commands::restore_viewer_state() {
   req.set_set_split(true);
   req.set_split_x(viewer_.split_x);
   req.set_split_y(viewer_.split_y);
+  req.set_set_view_modes(true);
+  for (v1::ViewMode m : viewer_.cell_view_mode) req.add_view_modes(m);
+  if (viewer_.quality.supersample() > 1) {  // else the server's default is the same
+    req.set_set_quality(true);
+    *req.mutable_quality() = viewer_.quality;
+  }
   send_update("restore", std::move(req));
 }
 

@@ -46,6 +46,8 @@ class Commands {
   void send_layout(v1::Layout layout);
   void send_split();  // viewer_.split_x/y: where dual and quad cells divide
   void send_overlays();
+  void send_view_modes();  // viewer_.cell_view_mode, all cells
+  void send_quality();     // viewer_.quality (anti-aliasing)
   void send_size(int width, int height);
   // After a reconnect: the client's cameras, layout, mode and overlays onto the new viewer.
   void restore_viewer_state();
@@ -75,6 +77,8 @@ class Commands {
                           bool interactive);
   void begin_group(const std::string& label);
   void end_group();
+
+  Connection& connection() { return connection_; }
 
   // -- distance analysis and the shader panel (§5.10, §5.2.4) --
   void request_slice(v1::SliceRequest req,

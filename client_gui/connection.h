@@ -106,6 +106,7 @@ class Connection {
 
   LinkStatus status() const;
   const std::string& address() const { return options_.address; }
+  const std::string& token() const { return options_.token; }
   std::optional<DecodedFrame> take_frame() { return frames_.take(); }
   // The frame `sequence` of `viewer` was shown: acknowledged on the ack thread.
   void ack(uint32_t viewer, uint64_t sequence);

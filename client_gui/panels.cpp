@@ -219,6 +219,10 @@ void Panels::draw_settings(const Rect& area) {
       draw_shader_page();
       ImGui::EndTabItem();
     }
+    if (ImGui::BeginTabItem("Meshes", nullptr, flags(6))) {
+      draw_mesh_page();
+      ImGui::EndTabItem();
+    }
     ImGui::EndTabBar();
   }
   page_request_ = -1;
@@ -333,12 +337,31 @@ void Panels::draw_viewport_page() {
     commands_.send_overlays();
   }
   ImGui::TextDisabled("Overlays apply to every viewport of this viewer.");
-  ImGui::BeginDisabled();
-  bool work_image = false;
-  ImGui::Checkbox("Thermographic (work image)", &work_image);
-  ImGui::EndDisabled();
-  if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
-    ImGui::SetTooltip("the server's renderer has no work image yet");
+  // §5.3.2: the view mode belongs to the viewport (two cells can show one camera shaded
+  // and as a work image); anti-aliasing to the whole viewer.
+  v1::ViewMode& view_mode = viewer_.cell_view_mode[size_t(viewer_.active_cell)];
+  bool work_image = view_mode == v1::VIEW_WORK_IMAGE;
+  if (ImGui::Checkbox("Thermographic (work image)", &work_image)) {
+    view_mode = work_image ? v1::VIEW_WORK_IMAGE : v1::VIEW_SHADED;
+    commands_.send_view_modes();
+  }
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("sphere-tracing steps per pixel: black, blue, cyan, green, yellow, red\n"
+                      "for 0 up to the Render page's max steps (linear)");
+  static const char* const kViewModes[] = {"Shaded", "Work image", "Shadows & AO"};
+  int mode_index = std::clamp(int(view_mode), 0, 2);
+  if (ImGui::Combo("View mode", &mode_index, kViewModes, 3)) {
+    view_mode = v1::ViewMode(mode_index);
+    commands_.send_view_modes();
+  }
+  bool antialias = viewer_.quality.supersample() >= 2;
+  if (ImGui::Checkbox("Anti-aliasing (2x2 supersampling)", &antialias)) {
+    viewer_.quality.set_supersample(antialias ? 2 : 1);
+    commands_.send_quality();
+  }
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("every viewport of this viewer; about four times the frame cost\n"
+                      "(frames while dragging stay plain)");
 }
 
 void Panels::draw_render_page() {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 
 #include "commands.h"
 #include "connection.h"
+#include "gui_jobs.h"
 #include "scene_mirror.h"
 #include "viewer_model.h"
 #include "viewport.h"
@@ -38,7 +40,7 @@ class Panels {
   Rect draw(const glm::vec2& window_size, const LinkStatus& link, const std::string& address,
             const FrameStats& stats, v1::ViewerMode effective_mode);
   // Brings a settings page to the front on the next frame (0 Viewport & Camera, 1 Scene,
-  // 2 Ray Marching, 3 Lighting, 4 Distance Analysis, 5 Shader).
+  // 2 Ray Marching, 3 Lighting, 4 Distance Analysis, 5 Shader, 6 Meshes).
   void show_page(int page) { page_request_ = page; }
 
  private:
@@ -68,6 +70,7 @@ class Panels {
   v1::SliceRequest slice_request() const;
   void draw_shader_page();
   void draw_topology_warning();
+  void draw_mesh_page();  // mesh_page.cpp: import and export (§5.11)
   void draw_add_menu();
   // One parameter, with the widget its catalogue type asks for; edits go live.
   void param_widget(const v1::ParamSpec& spec, const v1::Param* current, const Target& target);
@@ -123,6 +126,19 @@ class Panels {
     std::string status;
     bool status_error = false;
   } shader_;
+  struct MeshUi {
+    float box_min[3] = {-3, -0.5f, -3}, box_max[3] = {3, 3, 3};
+    int format = 0;              // ExportMeshRequest.Format
+    int mode = 0;                // ExportMeshRequest.Mode
+    float facet_angle = 30, facet_size = 0, facet_distance = 0;
+    int preview_resolution = 128, samples_per_unit = 32;
+    bool selected_only = false;
+    char export_path[512] = "scene.off";
+    char import_path[512] = "";
+    int resolution = 128;
+    float margin = 0.1f;
+  } mesh_;
+  std::unique_ptr<MeshJob> mesh_job_;
 };
 
 }  // namespace dfm::gui

@@ -134,8 +134,8 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
     }
     if (cmd.op == ScriptOp::kPage && cmd.text != "viewport" && cmd.text != "scene" &&
         cmd.text != "raymarching" && cmd.text != "lighting" && cmd.text != "analysis" &&
-        cmd.text != "shader") {
-      *error = "page takes viewport, scene, raymarching, lighting, analysis or shader";
+        cmd.text != "shader" && cmd.text != "meshes") {
+      *error = "page takes viewport, scene, raymarching, lighting, analysis, shader or meshes";
       return false;
     }
     *out = cmd;

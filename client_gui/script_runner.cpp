@@ -282,7 +282,8 @@ void ScriptRunner::tick(Clock::time_point now) {
       return;
     case ScriptOp::kPage:
       host_.show_page(c.text == "viewport" ? 0 : c.text == "scene" ? 1 : c.text == "raymarching" ? 2
-                      : c.text == "lighting" ? 3 : c.text == "analysis" ? 4 : 5);
+                      : c.text == "lighting" ? 3 : c.text == "analysis" ? 4
+                      : c.text == "shader" ? 5 : 6);
       finish(true);
       return;
     case ScriptOp::kPrint:

@@ -17,6 +17,10 @@ void ViewerModel::adopt(const v1::ViewerState& state, bool keep_local) {
     overlays = state.overlays();
     split_x = state.split_x() > 0.0f ? state.split_x() : 0.5f;
     split_y = state.split_y() > 0.0f ? state.split_y() : 0.5f;
+    quality = state.quality();
+    const int modes = state.view_modes_size();
+    for (int i = 0; i < kMaxCells; ++i)
+      cell_view_mode[size_t(i)] = modes ? state.view_modes(std::min(i, modes - 1)) : v1::VIEW_SHADED;
   }
   take_server_state(state);
   // A new viewer starts its revisions afresh.

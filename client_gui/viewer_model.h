@@ -25,6 +25,11 @@ struct ViewerModel {
   v1::Layout layout = v1::LAYOUT_SINGLE;
   v1::ViewerMode mode = v1::MODE_CAMERA;
   v1::ViewerOverlays overlays;
+  // What each cell shows (§5.3.2: a viewport setting, like its camera); sent as
+  // UpdateViewer view_modes, one entry per cell.
+  std::array<v1::ViewMode, kMaxCells> cell_view_mode{
+      {v1::VIEW_SHADED, v1::VIEW_SHADED, v1::VIEW_SHADED, v1::VIEW_SHADED}};
+  v1::ViewerQuality quality;  // as opened; the GUI changes only supersample (anti-aliasing)
   uint32_t selected = 0;
   v1::ManipulatorHandle hovered = v1::HANDLE_NONE;
   v1::ManipulatorHandle active = v1::HANDLE_NONE;

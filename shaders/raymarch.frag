@@ -27,6 +27,10 @@ uniform float u_ao_step;
 uniform float u_ao_k1;
 uniform float u_ao_k2;
 uniform float u_deceleration;  // t of Fig. 4.4; 0 = off
+// What the colour target shows (render/renderer.h ViewMode): 0 shaded, 1 the work image of
+// Fig. 4.14, 2 shadows and ambient occlusion only (Fig. 5.6e). A uniform, so switching
+// never recompiles; ids and depth are the same in every mode, so picking works in all.
+uniform int u_view_mode;
 
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out uint o_id;
@@ -108,6 +112,48 @@ float ambient_occlusion(vec3 p, vec3 n) {
   return clamp(1.0 - u_ao_k1 * occlusion, 0.0, 1.0);
 }
 
+// The work image (Fig. 4.14, §5.3.2): f = steps / max_steps, linear, through black, blue,
+// cyan, green, yellow and red at f = 0, 0.2, 0.4, 0.6, 0.8, 1, each channel a ramp between
+// neighbouring stops. Written without the display gamma, so a pixel's 8-bit colour maps
+// back to its step count exactly (render/work_image.h holds the same map for the CPU).
+vec3 work_image_color(int steps) {
+  float f = clamp(float(steps) / float(max(u_max_steps, 1)), 0.0, 1.0) * 5.0;
+  if (f < 1.0) return vec3(0.0, 0.0, f);
+  if (f < 2.0) return vec3(0.0, f - 1.0, 1.0);
+  if (f < 3.0) return vec3(0.0, 1.0, 3.0 - f);
+  if (f < 4.0) return vec3(f - 3.0, 1.0, 0.0);
+  return vec3(1.0, 5.0 - f, 0.0);
+}
+
+// Fig. 5.6e: white surfaces lit only by the shadow and ambient-occlusion terms, no albedo,
+// no diffuse falloff, no specular. Each light contributes its shadow factor weighted by its
+// intensity (a surface facing away from it is in its shadow; a light without shadows lights
+// every surface facing it); a quarter of the light stays where every light is blocked, and
+// eq. 4.3's AO scales the whole. Returns a grey level in linear space.
+float shadows_and_ao(vec3 p) {
+  vec3 n = estimate_normal(p);
+  float ao = u_ao_samples > 0 ? ambient_occlusion(p, n) : 1.0;
+  vec3 offset_p = p + n * (2.0 * u_epsilon);
+  float lit_sum = 0.0;
+  float weight = 0.0;
+  for (int i = 0; i < DFM_LIGHT_COUNT; ++i) {
+    int slot = DFM_FIRST_LIGHT_SLOT + DFM_SLOTS_PER_LIGHT * i;
+    vec4 pos_intensity = dfm_params[slot];
+    int mode = int(dfm_params[slot + 1].w + 0.5);
+    float penumbra = dfm_params[slot + 2].x;
+    vec3 to_light = pos_intensity.xyz - p;
+    float dist = length(to_light);
+    vec3 l = to_light / max(dist, 1e-6);
+    float lit = dot(n, l) <= 0.0 ? 0.0
+                : (mode > 0 ? shadow_factor(offset_p, l, dist, mode, penumbra) : 1.0);
+    float w = max(pos_intensity.w, 0.0);
+    lit_sum += w * lit;
+    weight += w;
+  }
+  float shadow = weight > 0.0 ? lit_sum / weight : 1.0;
+  return ao * mix(0.25, 1.0, shadow);
+}
+
 float window_depth(float z) {
   float n = u_near, f = u_far;
   float ndc = (u_orthographic == 1) ? (2.0 * z - f - n) / (f - n)
@@ -169,14 +215,23 @@ void main() {
   vec2 hit = trace(ro, rd, t_start, steps);
   vec4 bg_slot = dfm_params[DFM_LIGHTING_SLOT + 1];
   vec3 background = mix(bg_slot.rgb * 1.08, bg_slot.rgb * 0.72, 0.5 + 0.5 * rd.y);
+  // The shadows-and-AO view is grey throughout: its background is the gradient's luminance.
+  if (u_view_mode == 2) background = vec3(dot(background, vec3(0.2126, 0.7152, 0.0722)));
   if (hit.y < 0.0) {
     o_color = vec4(pow(background, vec3(1.0 / 2.2)), 1.0);
+    if (u_view_mode == 1) o_color = vec4(work_image_color(steps), 1.0);  // misses too
     o_id = 0u;
     gl_FragDepth = 1.0;
     return;
   }
   vec3 p = ro + rd * hit.x;
-  vec3 color = shade(p, rd, hit.y);
+  if (u_view_mode == 1) {
+    o_color = vec4(work_image_color(steps), 1.0);
+    o_id = dfm_leaf_id(hit.y);
+    gl_FragDepth = window_depth(dot(p - u_eye, u_forward));
+    return;
+  }
+  vec3 color = u_view_mode == 2 ? vec3(shadows_and_ao(p)) : shade(p, rd, hit.y);
   // Distance haze toward the background hides the ground plane's aliasing at the horizon.
   float haze = 1.0 - exp(-0.00012 * hit.x * hit.x);
   color = mix(color, background, haze);

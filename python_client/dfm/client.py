@@ -306,13 +306,16 @@ class Client:
     # -- viewers and events --
     def open_viewer(self, width: int = 640, height: int = 480, layout: str = "single",
                     name: str = "python", cameras=None, quality: Optional[dict] = None,
-                    camera: Optional[Camera] = None, overlays=True) -> Viewer:
+                    camera: Optional[Camera] = None, overlays=True,
+                    view_mode=None) -> Viewer:
         """Opens a viewer (its own cameras, size, layout, mode and selection).
 
         ``cameras`` None: Main Perspective, Front, Left, Top; ``camera`` a single camera;
         ``quality`` a dict of ViewerQuality fields (e.g. ``{"encoding": "png"}``);
         ``overlays`` True (grid, axes and manipulators drawn), False (none: frames equal
-        :meth:`render`), or a dict such as ``{"grid": False}``.
+        :meth:`render`), or a dict such as ``{"grid": False}``; ``view_mode`` "shaded"
+        (None: the default), "work_image" or "shadows_ao", or a list, one per layout cell
+        (see :meth:`Viewer.update`). Anti-aliasing is ``quality={"supersample": 2}``.
         """
         request = pb.OpenViewerRequest(width=_size(width, "width"),
                                        height=_size(height, "height"), client_name=str(name),
@@ -325,6 +328,9 @@ class Client:
         if q is not None:
             request.quality.CopyFrom(q)
         request.overlays.CopyFrom(overlays_proto(overlays))
+        if view_mode is not None:
+            from dfm.viewer import view_modes_value
+            request.view_modes.extend(view_modes_value(view_mode))
         return Viewer(self, self._call("OpenViewer", request))
 
     def slice(self, origin=(0, 0, 0), u=(2, 0, 0), v=(0, 2, 0), width: int = 256,

@@ -20,6 +20,8 @@ _ENCODINGS = {"jpeg": pb.ENCODING_JPEG, "jpg": pb.ENCODING_JPEG, "png": pb.ENCOD
 _ENCODING_NAMES = {pb.ENCODING_JPEG: "JPEG", pb.ENCODING_PNG: "PNG",
                    pb.ENCODING_RAW_RGB: "RAW_RGB"}
 _LAYOUTS = {"single": pb.LAYOUT_SINGLE, "dual": pb.LAYOUT_DUAL, "quad": pb.LAYOUT_QUAD}
+_VIEW_MODES = {"shaded": pb.VIEW_SHADED, "work_image": pb.VIEW_WORK_IMAGE,
+               "shadows_ao": pb.VIEW_SHADOWS_AO}
 _MODES = {"camera": pb.MODE_CAMERA, "select": pb.MODE_SELECT,
           "translate": pb.MODE_TRANSLATE, "rotate": pb.MODE_ROTATE, "scale": pb.MODE_SCALE}
 
@@ -50,7 +52,8 @@ def _name_of(value: int, table: Dict[str, int]) -> str:
 
 
 _QUALITY_FIELDS = ("encoding", "jpeg_quality", "subsample_while_interacting",
-                   "interactive_scale", "interactive_jpeg_quality", "refine_delay_ms")
+                   "interactive_scale", "interactive_jpeg_quality", "refine_delay_ms",
+                   "supersample")
 
 
 def quality_proto(quality: Optional[dict]) -> Optional["pb.ViewerQuality"]:
@@ -68,6 +71,14 @@ def quality_proto(quality: Optional[dict]) -> Optional["pb.ViewerQuality"]:
     if "encoding" in q:
         q["encoding"] = encoding_value(q["encoding"])
     return pb.ViewerQuality(**q)
+
+
+def view_modes_value(view_mode) -> List[int]:
+    """The proto ViewMode list of ``view_mode``: "shaded", "work_image" or "shadows_ao"
+    (one for every layout cell), or a list of them, one per cell in camera order (the last
+    entry also covers the cells after it)."""
+    modes = [view_mode] if isinstance(view_mode, (str, int)) else list(view_mode)
+    return [_enum(m, _VIEW_MODES, "view mode", "view_") for m in modes]
 
 
 class Frame:
@@ -159,7 +170,8 @@ class ViewerState:
     """A viewer's state (GetViewer/UpdateViewer): ``viewer_id``, ``width``, ``height``,
     ``layout`` ("single", "dual", "quad"), ``cameras`` (:class:`dfm.Camera` list),
     ``mode`` ("camera", "select", "translate", "rotate", "scale"), ``selected`` (a
-    :class:`dfm.Node` or None), ``quality`` (dict), ``state_revision``,
+    :class:`dfm.Node` or None), ``quality`` (dict), ``view_modes`` (one name per layout
+    cell, the last covering the rest; empty: all "shaded"), ``state_revision``,
     ``client_name``."""
 
     def __init__(self, client: "Client", msg: "pb.ViewerState"):
@@ -179,7 +191,9 @@ class ViewerState:
             "interactive_scale": q.interactive_scale,
             "interactive_jpeg_quality": q.interactive_jpeg_quality,
             "refine_delay_ms": q.refine_delay_ms,
+            "supersample": q.supersample,
         }
+        self.view_modes: List[str] = [_name_of(m, _VIEW_MODES) for m in msg.view_modes]
         self.state_revision: int = msg.state_revision
         self.client_name: str = msg.client_name
         self.message = msg
@@ -219,7 +233,8 @@ class Viewer:
                cameras: Optional[Sequence[Camera]] = None,
                size: Optional[Sequence[int]] = None, layout: Optional[str] = None,
                mode: Optional[str] = None, selected=_UNSET, interacting: bool = False,
-               quality: Optional[dict] = None, overlays=None) -> ViewerState:
+               quality: Optional[dict] = None, overlays=None,
+               view_mode=None) -> ViewerState:
         """Changes some of the viewer's state; what is not given stays (all or nothing).
 
         ``camera`` replaces the first camera (keeping the others), ``cameras`` all of
@@ -227,8 +242,10 @@ class Viewer:
         "camera", "select", "translate", "rotate" or "scale"; ``selected`` a Node, an id
         or None (nothing); ``interacting=True`` marks the change as part of a drag
         (reduced frames follow); ``quality`` a dict of ViewerQuality fields; ``overlays``
-        True, False or a dict such as ``{"grid": False}`` (see :meth:`Client.open_viewer`).
-        Returns the new :class:`ViewerState`.
+        True, False or a dict such as ``{"grid": False}`` (see :meth:`Client.open_viewer`);
+        ``view_mode`` "shaded", "work_image" (sphere-tracing steps per pixel, Fig. 4.14) or
+        "shadows_ao" (shadow and AO terms only, Fig. 5.6e), or a list with one per layout
+        cell. Switching modes never recompiles. Returns the new :class:`ViewerState`.
         """
         request = pb.UpdateViewerRequest(viewer_id=self.id, interacting=bool(interacting))
         if camera is not None and cameras is not None:
@@ -261,6 +278,9 @@ class Viewer:
         if quality is not None:
             request.set_quality = True
             request.quality.CopyFrom(quality_proto(quality))
+        if view_mode is not None:
+            request.set_view_modes = True
+            request.view_modes.extend(view_modes_value(view_mode))
         return ViewerState(self._client, self._client._call("UpdateViewer", request))
 
     def frames(self, timeout: Optional[float] = None) -> Stream[Frame]:

@@ -1,7 +1,10 @@
 #include "mesh/dual_contouring.h"
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
+#include <memory>
 #include <unordered_map>
 #include <vector>
 
@@ -95,6 +98,135 @@ glm::dvec3 solve_qef(const Qef& q) {
   return c + y;
 }
 
+// The QEF's minimizer within the cell [lo, hi] when the free minimizer lies outside it:
+// projected gradient descent on the convex quadratic x^T A x - 2 b^T x, plus a small pull
+// toward the mass point so the minimum is unique. Along a sharp edge whose line crosses
+// the cell this finds a point of the line inside the cell, where clamping the free
+// solution coordinate-wise would step off the line (and off the surface).
+glm::dvec3 solve_qef_in_cell(const Qef& q, glm::dvec3 x, const glm::dvec3& lo, const glm::dvec3& hi) {
+  const glm::dvec3 m = q.mass / double(q.count);
+  const double trace = q.ata[0] + q.ata[3] + q.ata[5];
+  const double reg = 1e-3 * trace;
+  // The step 1 / L with L >= the largest eigenvalue of A + reg I (trace bounds it).
+  const double step = 1.0 / (trace + reg);
+  x = glm::clamp(x, lo, hi);
+  for (int it = 0; it < 256; ++it) {
+    const glm::dvec3 ax(q.ata[0] * x.x + q.ata[1] * x.y + q.ata[2] * x.z,
+                        q.ata[1] * x.x + q.ata[3] * x.y + q.ata[4] * x.z,
+                        q.ata[2] * x.x + q.ata[4] * x.y + q.ata[5] * x.z);
+    const glm::dvec3 grad = ax - q.atb + reg * (x - m);
+    const glm::dvec3 next = glm::clamp(x - step * grad, lo, hi);
+    if (glm::dot(next - x, next - x) < 1e-24 * glm::dot(hi - lo, hi - lo)) break;
+    x = next;
+  }
+  return x;
+}
+
+// -- one vertex per surface patch of a cell --
+//
+// Plain dual contouring gives each cell one vertex, which makes the mesh non-manifold
+// wherever a cell holds two separate pieces of surface (near a turned box's corners, or
+// two objects a cell apart). Here, as in Nielsen's dual marching cubes (2004), a cell
+// gets one vertex per marching-cubes patch: its crossed edges are grouped by walking
+// around its faces, and a face with four crossed edges (inside corners diagonal) is
+// always resolved the same way — its inside corners kept apart — so the two cells
+// sharing it agree on which edges are joined, every mesh edge has exactly two faces.
+//
+// Cell corners are numbered x + 2y + 4z (0/1 offsets); the 4 edges along axis a are
+// numbered 4a + bu + 2bv, bu and bv being the offsets along (a+1)%3 and (a+2)%3.
+
+struct PatchTable {
+  int8_t patch[256][12];  // sign configuration (bit i: corner i inside) -> edge -> patch
+  int8_t count[256];      // patches per configuration
+};
+
+int corner_index(const int b[3]) { return b[0] + 2 * b[1] + 4 * b[2]; }
+
+// The two corners of cell edge e.
+void edge_corners(int e, int& c0, int& c1) {
+  const int a = e / 4, u = (a + 1) % 3, v = (a + 2) % 3;
+  int b[3] = {0, 0, 0};
+  b[u] = e & 1;
+  b[v] = (e >> 1) & 1;
+  c0 = corner_index(b);
+  b[a] = 1;
+  c1 = corner_index(b);
+}
+
+// The cell edge between corners that differ along one axis.
+int edge_between(int c0, int c1) {
+  const int diff = c0 ^ c1;
+  const int a = diff == 1 ? 0 : (diff == 2 ? 1 : 2);
+  const int lo = std::min(c0, c1);
+  const int b[3] = {lo & 1, (lo >> 1) & 1, (lo >> 2) & 1};
+  return 4 * a + b[(a + 1) % 3] + 2 * b[(a + 2) % 3];
+}
+
+PatchTable make_patch_table() {
+  PatchTable t;
+  for (int config = 0; config < 256; ++config) {
+    auto inside = [&](int c) { return (config >> c) & 1; };
+    int parent[12];
+    for (int e = 0; e < 12; ++e) parent[e] = e;
+    auto find = [&](int e) {
+      while (parent[e] != e) e = parent[e];
+      return e;
+    };
+    auto crossed = [&](int e) {
+      int c0, c1;
+      edge_corners(e, c0, c1);
+      return inside(c0) != inside(c1);
+    };
+    for (int f = 0; f < 3; ++f) {
+      for (int side = 0; side < 2; ++side) {
+        // The face's corners in cyclic order.
+        const int u = (f + 1) % 3, v = (f + 2) % 3;
+        int ring[4];
+        const int offs[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+        for (int k = 0; k < 4; ++k) {
+          int b[3];
+          b[f] = side;
+          b[u] = offs[k][0];
+          b[v] = offs[k][1];
+          ring[k] = corner_index(b);
+        }
+        int edges[4], n = 0;
+        for (int k = 0; k < 4; ++k) {
+          const int e = edge_between(ring[k], ring[(k + 1) % 4]);
+          if (crossed(e)) edges[n++] = e;
+        }
+        if (n == 2) {
+          parent[find(edges[0])] = find(edges[1]);
+        } else if (n == 4) {
+          // Ambiguous: join the two edges at each inside corner.
+          for (int k = 0; k < 4; ++k) {
+            if (!inside(ring[k])) continue;
+            const int before = edge_between(ring[(k + 3) % 4], ring[k]);
+            const int after = edge_between(ring[k], ring[(k + 1) % 4]);
+            parent[find(before)] = find(after);
+          }
+        }
+      }
+    }
+    int label[12];
+    int count = 0;
+    for (int e = 0; e < 12; ++e) label[e] = -1;
+    for (int e = 0; e < 12; ++e) {
+      if (!crossed(e)) { t.patch[config][e] = -1; continue; }
+      const int r = find(e);
+      if (label[r] < 0) label[r] = count++;
+      t.patch[config][e] = int8_t(label[r]);
+    }
+    t.count[config] = int8_t(count);
+  }
+  return t;
+}
+
+const PatchTable& patch_table() {
+  static const PatchTable table = make_patch_table();
+  return table;
+}
+
 Status cancelled_status() { return Status::precondition("export cancelled"); }
 
 }  // namespace
@@ -124,7 +256,9 @@ Result<TriangleMesh> dual_contour(const ClippedField& field, const DualContourGr
   auto position = [&](int x, int y, int z) { return grid.origin + glm::vec3(x, y, z) * h; };
 
   // 1. Samples, a slab of z-slices per batch so cancellation and progress stay live.
-  std::vector<float> d(total);
+  // Not a zero-filled vector: touching hundreds of megabytes up front (512^3 samples are
+  // 512 MiB) would delay the first cancellation check by as long as the filling takes.
+  std::unique_ptr<float[]> d(new float[total]);
   {
     std::vector<glm::vec3> pts;
     const int slab = std::max(1, int(262144 / sz));
@@ -135,7 +269,7 @@ Result<TriangleMesh> dual_contour(const ClippedField& field, const DualContourGr
       for (int z = z0; z < z1; ++z)
         for (int y = 0; y < n.y; ++y)
           for (int x = 0; x < n.x; ++x) pts.push_back(position(x, y, z));
-      field.evaluate(pts.data(), pts.size(), d.data() + size_t(z0) * sz);
+      field.evaluate(pts.data(), pts.size(), d.get() + size_t(z0) * sz);
       report(0.6f * float(z1) / float(n.z));
     }
   }
@@ -145,6 +279,7 @@ Result<TriangleMesh> dual_contour(const ClippedField& field, const DualContourGr
   std::vector<Crossing> crossings;
   const size_t stride[3] = {sx, sy, sz};
   for (int z = 0; z < n.z; ++z) {
+    if (cancelled(cancel)) return cancelled_status();
     for (int y = 0; y < n.y; ++y) {
       for (int x = 0; x < n.x; ++x) {
         const size_t i = x * sx + y * sy + z * sz;
@@ -224,32 +359,57 @@ Result<TriangleMesh> dual_contour(const ClippedField& field, const DualContourGr
     report(0.85f);
   }
 
-  // 5. One vertex per active cell (cells keyed by their lower sample's index).
+  // 5. Vertices: one per patch of each active cell (cells keyed by their lower sample's
+  // index; `first` is the cell's first vertex, its patches follow).
   auto cell_of = [&](size_t sample, int a, int du, int dv) {
     const int u = (a + 1) % 3, v = (a + 2) % 3;
     return sample - size_t(du) * stride[u] - size_t(dv) * stride[v];
   };
-  std::unordered_map<size_t, uint32_t> cell_vertex;
+  const PatchTable& table = patch_table();
+  struct Cell {
+    uint32_t first;
+    uint8_t config;
+  };
+  std::unordered_map<size_t, Cell> cells;
   std::vector<Qef> qefs;
-  cell_vertex.reserve(crossings.size());
-  for (const Crossing& c : crossings) {
-    for (int du = 0; du < 2; ++du) {
-      for (int dv = 0; dv < 2; ++dv) {
-        const size_t cell = cell_of(c.sample, c.axis, du, dv);
-        auto [it, inserted] = cell_vertex.emplace(cell, uint32_t(qefs.size()));
-        if (inserted) qefs.emplace_back();
-        qefs[it->second].add(c.point, c.normal);
+  std::vector<size_t> vertex_cell;  // the cell each vertex belongs to
+  cells.reserve(crossings.size());
+  auto cell_vertex = [&](const Crossing& c, int du, int dv) -> uint32_t {
+    const size_t cell = cell_of(c.sample, c.axis, du, dv);
+    auto it = cells.find(cell);
+    if (it == cells.end()) {
+      uint8_t config = 0;
+      for (int k = 0; k < 8; ++k) {
+        const size_t corner = cell + size_t(k & 1) * sx + size_t((k >> 1) & 1) * sy + size_t((k >> 2) & 1) * sz;
+        if (d[corner] < 0.0f) config = uint8_t(config | (1u << k));
       }
+      it = cells.emplace(cell, Cell{uint32_t(qefs.size()), config}).first;
+      qefs.resize(qefs.size() + size_t(table.count[config]));
+      vertex_cell.resize(qefs.size(), cell);
     }
+    const int local = 4 * c.axis + du + 2 * dv;  // this edge in that cell
+    return it->second.first + uint32_t(table.patch[it->second.config][local]);
+  };
+  std::vector<std::array<uint32_t, 4>> quads(crossings.size());
+  for (size_t k = 0; k < crossings.size(); ++k) {
+    const Crossing& c = crossings[k];
+    // Counter-clockwise about +axis: cells at (u, v) offsets (-,-), (+,-), (+,+), (-,+).
+    quads[k] = {cell_vertex(c, 1, 1), cell_vertex(c, 0, 1), cell_vertex(c, 0, 0), cell_vertex(c, 1, 0)};
+    for (uint32_t vi : quads[k]) qefs[vi].add(c.point, c.normal);
   }
   if (cancelled(cancel)) return cancelled_status();
   TriangleMesh mesh;
   mesh.vertices.resize(qefs.size());
-  for (const auto& [cell, vi] : cell_vertex) {
+  for (size_t vi = 0; vi < qefs.size(); ++vi) {
+    const size_t cell = vertex_cell[vi];
     const int x = int(cell % sy), y = int((cell / sy) % size_t(n.y)), z = int(cell / sz);
     const glm::dvec3 lo(position(x, y, z)), hi = lo + glm::dvec3(h);
-    // Clamped to the cell: a vertex that strays out of its cell folds the quads around it.
-    mesh.vertices[vi] = glm::vec3(glm::clamp(solve_qef(qefs[vi]), lo, hi));
+    // Kept in its cell: a vertex that strays out folds the quads around it.
+    glm::dvec3 v = solve_qef(qefs[vi]);
+    if (glm::any(glm::lessThan(v, lo)) || glm::any(glm::greaterThan(v, hi))) {
+      v = solve_qef_in_cell(qefs[vi], v, lo, hi);
+    }
+    mesh.vertices[vi] = glm::vec3(v);
   }
   report(0.93f);
 
@@ -257,15 +417,13 @@ Result<TriangleMesh> dual_contour(const ClippedField& field, const DualContourGr
   // the lower sample is inside (the outward normal then points along +axis), split along
   // the diagonal that leaves the two triangles closer to coplanar.
   mesh.faces.reserve(crossings.size() * 2);
-  auto add_triangle = [&](uint32_t a, uint32_t b, uint32_t c) {
-    if (a == b || b == c || a == c) return;
-    const glm::vec3 nrm = glm::cross(mesh.vertices[b] - mesh.vertices[a], mesh.vertices[c] - mesh.vertices[a]);
-    if (!(glm::dot(nrm, nrm) > 0.0f)) return;
-    mesh.faces.emplace_back(a, b, c);
-  };
-  for (const Crossing& c : crossings) {
-    uint32_t q[4] = {cell_vertex[cell_of(c.sample, c.axis, 1, 1)], cell_vertex[cell_of(c.sample, c.axis, 0, 1)],
-                     cell_vertex[cell_of(c.sample, c.axis, 0, 0)], cell_vertex[cell_of(c.sample, c.axis, 1, 0)]};
+  // The four cells of a quad are distinct, so its corners have distinct indices; two may
+  // still sit at the same point (both solved onto one corner of the shape). The
+  // zero-area triangle is kept: dropping it would open the mesh there.
+  auto add_triangle = [&](uint32_t a, uint32_t b, uint32_t c) { mesh.faces.emplace_back(a, b, c); };
+  for (size_t k = 0; k < crossings.size(); ++k) {
+    const Crossing& c = crossings[k];
+    uint32_t q[4] = {quads[k][0], quads[k][1], quads[k][2], quads[k][3]};
     if (!c.inside_first) std::swap(q[1], q[3]);
     const glm::vec3 &p0 = mesh.vertices[q[0]], &p1 = mesh.vertices[q[1]], &p2 = mesh.vertices[q[2]],
                     &p3 = mesh.vertices[q[3]];

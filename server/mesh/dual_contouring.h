@@ -1,10 +1,12 @@
 // Dual contouring (Ju, Losasso, Schaefer and Warren 2002) of a sampled distance field:
-// the preview exporter. One vertex per grid cell the surface crosses, placed by a
-// quadric error function built from the surface's crossings of the cell's edges and the
-// field's normals there, so flat faces meeting at an edge or corner put the vertex on the
-// edge or corner — the sharp features CGAL's Delaunay refinement rounds off (Fig. 5.26).
-// One quad per crossed grid edge joins the four cells around it. Internal to the mesh
-// layer (export_mesh's kPreview).
+// the preview exporter. A vertex per piece of surface in a grid cell (one per
+// marching-cubes patch, as in Nielsen's dual marching cubes, so the mesh stays manifold
+// where a cell holds two pieces), placed by a quadric error function built from the
+// surface's crossings of the cell's edges and the field's normals there: flat faces
+// meeting at an edge or corner put the vertex on the edge or corner — the sharp
+// features CGAL's Delaunay refinement rounds off (Fig. 5.26). One quad per crossed grid
+// edge joins the four cells around it. Internal to the mesh layer (export_mesh's
+// kPreview).
 #pragma once
 
 #include <atomic>

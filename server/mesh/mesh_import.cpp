@@ -148,7 +148,10 @@ Result<sdf::DistanceGrid> grid_from_mesh(const TriangleMesh& mesh, const ImportO
   for (int a = 0; a < 3; ++a) {
     grid.size[a] = std::clamp(int(std::ceil(padded[a] / grid.spacing - 1e-4f)) + 1, 2, options.resolution);
   }
+  // Zero-filled up front (DistanceGrid owns a std::vector): the one step that does not
+  // poll the cancel flag, a 64 MiB memory fill at 256^3.
   grid.values.assign(size_t(grid.size.x) * grid.size.y * grid.size.z, 0.0f);
+  if (cancelled(cancel)) return Status::precondition("import cancelled");
 
   Job job{query, grid, cancel};
   job.slabs = (grid.size.z + kSlab - 1) / kSlab;

@@ -70,6 +70,16 @@ void split(std::string_view line, std::vector<std::string_view>& out) {
   }
 }
 
+// A file's own text quoted in a message: at most `max` bytes, anything unprintable as '?'.
+std::string quoted(std::string_view s, size_t max = 32) {
+  std::string r(s.substr(0, max));
+  for (char& c : r) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 32 || u > 126) c = '?';
+  }
+  return "'" + r + (s.size() > max ? "...'" : "'");
+}
+
 bool parse_double(std::string_view s, double& v) {
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);  // from_chars rejects '+'
   const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
@@ -139,8 +149,8 @@ Result<Soup> parse_obj(std::string_view bytes) {
         const std::string_view t = tok[k].substr(0, tok[k].find('/'));
         long long i = 0;
         if (!parse_int(t, i) || i == 0) {
-          return invalid("OBJ line " + std::to_string(lines.number()) + ": '" +
-                         std::string(tok[k]) + "' is not a vertex index (they count from 1)");
+          return invalid("OBJ line " + std::to_string(lines.number()) + ": " + quoted(tok[k]) +
+                       " is not a vertex index (they count from 1)");
         }
         as_written.push_back(i);
         // Negative indices count back from the latest vertex (-1 = the last one so far).
@@ -280,7 +290,7 @@ Result<Soup> parse_ascii_stl(std::string_view bytes) {
     } else if (key == "endsolid") {
       saw_endsolid = true;
     } else if (key != "solid" && key != "facet" && key != "endfacet") {
-      return invalid(where + "unexpected '" + std::string(key.substr(0, 32)) + "'");
+      return invalid(where + "unexpected " + quoted(key));
     }
   }
   if (in_loop) return invalid("ASCII STL file ends inside a facet (truncated?)");
@@ -338,19 +348,17 @@ Status check_off_header(std::string_view bytes, size_t& nv, size_t& nf) {
   if (words.empty()) return invalid("OFF file has no header");
   const std::string_view magic = words[0];
   if (magic.size() < 3 || magic.substr(magic.size() - 3) != "OFF") {
-    return invalid("not an OFF file: it starts with '" + std::string(magic.substr(0, 16)) +
-                   "' instead of 'OFF'");
+    return invalid("not an OFF file: it starts with " + quoted(magic, 16) + " instead of 'OFF'");
   }
   if (magic.find_first_of("n4") != std::string_view::npos && magic != "OFF") {
-    return invalid("OFF variant '" + std::string(magic) + "' is not supported (only 3D)");
+    return invalid("OFF variant " + quoted(magic) + " is not supported (only 3D)");
   }
   if (words.size() < 4) return invalid("OFF header is incomplete: it needs vertex, face and edge counts");
   long long v = -1, f = -1, e = -1;
   if (!parse_int(words[1], v) || !parse_int(words[2], f) || !parse_int(words[3], e) || v < 0 ||
       f < 0 || e < 0) {
-    return invalid("OFF header counts must be non-negative integers, got '" +
-                   std::string(words[1]) + " " + std::string(words[2]) + " " +
-                   std::string(words[3]) + "'");
+    return invalid("OFF header counts must be non-negative integers, got " + quoted(words[1]) + " " +
+                   quoted(words[2]) + " " + quoted(words[3]));
   }
   const size_t rest = bytes.size() > consumed ? bytes.size() - consumed : 0;
   // At least "x y z\n" per vertex, "3 a b c\n" per face.
@@ -401,7 +409,7 @@ Status check_ply_header(std::string_view bytes, PlyHeader& h) {
       if (tok.size() < 2) return invalid(where + "'format' without an encoding");
       if (tok[1] == "ascii") h.binary = false;
       else if (tok[1] == "binary_little_endian" || tok[1] == "binary_big_endian") h.binary = true;
-      else return invalid(where + "unknown encoding '" + std::string(tok[1]) + "'");
+      else return invalid(where + "unknown encoding " + quoted(tok[1]));
       have_format = true;
     } else if (tok[0] == "element") {
       long long n = -1;

@@ -43,7 +43,7 @@ struct Program {
   GLint resolution = -1, eye = -1, forward = -1, right = -1, up = -1, tan_half_fov = -1,
         orthographic = -1, ortho_height = -1, near_plane = -1, far_plane = -1, max_steps = -1,
         epsilon = -1, max_distance = -1, step_factor = -1, normal_h = -1, shadow_steps = -1,
-        ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, deceleration = -1, points = -1;
+        ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, deceleration = -1, view_mode = -1, points = -1;
 };
 
 }  // namespace
@@ -56,9 +56,13 @@ struct Renderer::Impl {
   uint32_t param_slots = 0;
   Program raymarch, probe;
   std::string vertex_source, raymarch_source;  // of the programs now serving
-  // Frame targets, resized on demand.
-  GLuint fbo = 0, color_tex = 0, id_tex = 0, depth_tex = 0;
-  int fbo_w = 0, fbo_h = 0;
+  // Frame targets, resized on demand: `targets` at the frame's size, `supersampled` at
+  // twice it (ViewOptions::supersample), created only when first asked for.
+  struct Targets {
+    GLuint fbo = 0, color_tex = 0, id_tex = 0, depth_tex = 0;
+    int w = 0, h = 0;
+  };
+  Targets targets, supersampled;
 
   std::string shader_log(GLuint shader) {
     GLint len = 0;
@@ -135,18 +139,19 @@ struct Renderer::Impl {
     r.ao_k1 = loc("u_ao_k1");
     r.ao_k2 = loc("u_ao_k2");
     r.deceleration = loc("u_deceleration");
+    r.view_mode = loc("u_view_mode");
     r.points = loc("u_points");
     *out = r;
     return true;
   }
 
-  void ensure_targets(int w, int h) {
-    if (fbo && w == fbo_w && h == fbo_h) return;
-    if (!fbo) {
-      gl.GenFramebuffers(1, &fbo);
-      gl.GenTextures(1, &color_tex);
-      gl.GenTextures(1, &id_tex);
-      gl.GenTextures(1, &depth_tex);
+  void ensure_targets(Targets& t, int w, int h) {
+    if (t.fbo && w == t.w && h == t.h) return;
+    if (!t.fbo) {
+      gl.GenFramebuffers(1, &t.fbo);
+      gl.GenTextures(1, &t.color_tex);
+      gl.GenTextures(1, &t.id_tex);
+      gl.GenTextures(1, &t.depth_tex);
     }
     auto setup = [&](GLuint tex, GLint internal, GLenum format, GLenum type) {
       gl.BindTexture(GL_TEXTURE_2D, tex);
@@ -155,17 +160,41 @@ struct Renderer::Impl {
       gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
       gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     };
-    setup(color_tex, GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE);
-    setup(id_tex, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT);
-    setup(depth_tex, GL_DEPTH_COMPONENT32F, GL_DEPTH_COMPONENT, GL_FLOAT);
-    gl.BindFramebuffer(GL_FRAMEBUFFER, fbo);
-    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, color_tex, 0);
-    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, id_tex, 0);
-    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, depth_tex, 0);
+    setup(t.color_tex, GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE);
+    setup(t.id_tex, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT);
+    setup(t.depth_tex, GL_DEPTH_COMPONENT32F, GL_DEPTH_COMPONENT, GL_FLOAT);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, t.fbo);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, t.color_tex, 0);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, t.id_tex, 0);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, t.depth_tex, 0);
     const GLenum buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
     gl.DrawBuffers(2, buffers);
-    fbo_w = w;
-    fbo_h = h;
+    t.w = w;
+    t.h = h;
+  }
+
+  // The supersampling resolve (§5.5), from `supersampled` (2w x 2h) into `targets` (w x h).
+  // At exactly 2:1 a linear blit samples each destination pixel at the shared corner of
+  // its 2x2 source block, so colour is the block's mean; ids (an integer format, where
+  // only nearest is allowed) and depth take one sample of the block, never a blend: a
+  // blended id would name another object, a blended depth lies between surfaces.
+  void resolve_supersampled() {
+    const Targets& s = supersampled;
+    const Targets& d = targets;
+    gl.BindFramebuffer(GL_READ_FRAMEBUFFER, s.fbo);
+    gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, d.fbo);
+    const GLenum color_only[2] = {GL_COLOR_ATTACHMENT0, GL_NONE};
+    const GLenum id_only[2] = {GL_NONE, GL_COLOR_ATTACHMENT1};
+    const GLenum both[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+    gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+    gl.DrawBuffers(2, color_only);
+    gl.BlitFramebuffer(0, 0, s.w, s.h, 0, 0, d.w, d.h, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+    gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
+    gl.DrawBuffers(2, id_only);
+    gl.BlitFramebuffer(0, 0, s.w, s.h, 0, 0, d.w, d.h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    gl.BlitFramebuffer(0, 0, s.w, s.h, 0, 0, d.w, d.h, GL_DEPTH_BUFFER_BIT, GL_NEAREST);
+    gl.DrawBuffers(2, both);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, d.fbo);
   }
 
   // -- the overlay pass (grid, manipulators, axes: scene/overlay.h) --
@@ -273,9 +302,10 @@ struct Renderer::Impl {
     if (overlay_vao) gl.DeleteVertexArrays(1, &overlay_vao);
     if (raymarch.id) gl.DeleteProgram(raymarch.id);
     if (probe.id) gl.DeleteProgram(probe.id);
-    if (fbo) {
-      gl.DeleteFramebuffers(1, &fbo);
-      GLuint texs[3] = {color_tex, id_tex, depth_tex};
+    for (Targets* t : {&targets, &supersampled}) {
+      if (!t->fbo) continue;
+      gl.DeleteFramebuffers(1, &t->fbo);
+      GLuint texs[3] = {t->color_tex, t->id_tex, t->depth_tex};
       gl.DeleteTextures(3, texs);
     }
     if (param_buffer) gl.DeleteBuffers(1, &param_buffer);
@@ -427,7 +457,7 @@ uint64_t Renderer::grid_uploads() const { return impl_->grids.upload_count(); }
 
 bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& s, int width,
                       int height, Frame* frame, std::string* error,
-                      const std::vector<scene::OverlayDraw>* overlays) {
+                      const std::vector<scene::OverlayDraw>* overlays, const ViewOptions& view) {
   if (!impl_->raymarch.id) {
     *error = "no scene program is loaded";
     return false;
@@ -439,9 +469,14 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   }
   if (!context_->make_current(error)) return false;
   GlApi& gl = impl_->gl;
-  impl_->ensure_targets(width, height);
-  gl.BindFramebuffer(GL_FRAMEBUFFER, impl_->fbo);
-  gl.Viewport(0, 0, width, height);
+  // Ray-marched at (rw, rh): the frame's size, or twice it when supersampling.
+  const int ss = (view.supersample >= 2 && 2 * width <= kMaxFrameSide &&
+                  2 * height <= kMaxFrameSide) ? 2 : 1;
+  const int rw = width * ss, rh = height * ss;
+  impl_->ensure_targets(impl_->targets, width, height);
+  if (ss > 1) impl_->ensure_targets(impl_->supersampled, rw, rh);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, ss > 1 ? impl_->supersampled.fbo : impl_->targets.fbo);
+  gl.Viewport(0, 0, rw, rh);
   const GLuint zero_id[4] = {0, 0, 0, 0};
   const GLfloat black[4] = {0, 0, 0, 1};
   gl.ClearBufferfv(GL_COLOR, 0, black);
@@ -454,7 +489,7 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   const Program& p = impl_->raymarch;
   const scene::CameraBasis b = scene::camera_basis(camera);
   gl.UseProgram(p.id);
-  gl.Uniform2f(p.resolution, float(width), float(height));
+  gl.Uniform2f(p.resolution, float(rw), float(rh));
   gl.Uniform3f(p.eye, camera.eye.x, camera.eye.y, camera.eye.z);
   gl.Uniform3f(p.forward, b.forward.x, b.forward.y, b.forward.z);
   gl.Uniform3f(p.right, b.right.x, b.right.y, b.right.z);
@@ -475,6 +510,7 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   gl.Uniform1f(p.ao_k1, s.ao_k1);
   gl.Uniform1f(p.ao_k2, s.ao_k2);
   gl.Uniform1f(p.deceleration, s.deceleration);  // Fig. 4.4, §4.2.2
+  gl.Uniform1i(p.view_mode, int(view.mode));      // -1 (a custom shader without it): no-op
   gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
   impl_->grids.bind(p.id);
   gl.BindVertexArray(impl_->vao);
@@ -488,20 +524,25 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
     // Bands from the top of the image down (GL rows run bottom-up), so an abandoned frame
     // shows its finished part where the viewer expects the picture to start.
     constexpr int kBands = 16;
-    const int band = std::max(1, (height + kBands - 1) / kBands);
+    const int band = std::max(1, (rh + kBands - 1) / kBands);
     gl.Enable(GL_SCISSOR_TEST);
-    for (int top = 0; top < height; top += band) {
+    for (int top = 0; top < rh; top += band) {
       if (ms_since(start) > frame_budget_ms_) {
         frame->abandoned = true;
-        frame->abandoned_at_row = top;
+        frame->abandoned_at_row = top / ss;
         break;
       }
-      const int rows = std::min(band, height - top);
-      gl.Scissor(0, height - top - rows, width, rows);
+      const int rows = std::min(band, rh - top);
+      gl.Scissor(0, rh - top - rows, rw, rows);
       gl.DrawArrays(GL_TRIANGLES, 0, 3);
       gl.Finish();
     }
     gl.Disable(GL_SCISSOR_TEST);
+  }
+  if (ss > 1) {
+    impl_->resolve_supersampled();
+    gl.Viewport(0, 0, width, height);
+    gl.Finish();
   }
   frame->render_ms = ms_since(start);
   gl.DepthFunc(GL_LESS);

@@ -35,6 +35,24 @@ struct Frame {
   float depth_at(int x, int y) const { return depth[size_t(y) * size_t(width) + size_t(x)]; }
 };
 
+// What a frame's colour target shows (raymarch.frag u_view_mode). A uniform: switching
+// modes never recompiles. The id and depth targets are the same in every mode.
+enum class ViewMode : int {
+  kShaded = 0,        // the lit, coloured image
+  kWorkImage = 1,     // sphere-tracing steps of each primary ray (Fig. 4.14, work_image.h)
+  kShadowsAndAo = 2,  // white surfaces lit only by shadow and AO terms (Fig. 5.6e)
+};
+
+// Per-frame options of a viewer (dfm.proto ViewerState.view_modes, ViewerQuality.supersample).
+struct ViewOptions {
+  ViewMode mode = ViewMode::kShaded;
+  // Anti-aliasing by supersampling (§5.5): 2 ray-marches at twice the width and height and
+  // resolves colour by averaging each 2x2 block; ids and depth take one sample of the block
+  // (nearest neighbour), so a pick always names a real object. Four times the cost; 1 = off.
+  // Falls back to 1 when twice the size would exceed the largest frame side.
+  int supersample = 1;
+};
+
 struct ProgramSources {
   std::string vertex;
   std::string raymarch_fragment;
@@ -81,9 +99,11 @@ class Renderer {
 
   // Renders one frame. False (with a reason) if no program is loaded or the size is bad.
   // `overlays` (grid, manipulators, axes) are rasterized over the ray-marched image.
+  // Overlays are drawn at the frame's size after any supersampling resolve.
   bool render(const scene::Camera& camera, const scene::RenderSettings& settings, int width,
               int height, Frame* frame, std::string* error,
-              const std::vector<scene::OverlayDraw>* overlays = nullptr);
+              const std::vector<scene::OverlayDraw>* overlays = nullptr,
+              const ViewOptions& view = {});
 
   // Evaluates the loaded scene's distance function on the GPU at `points`: out[i] =
   // (distance, leaf index). For CPU/GPU agreement tests and GPU distance queries.

@@ -20,14 +20,14 @@ using scene::Status;
 using Clock = std::chrono::steady_clock;
 
 grpc::Status status_of(const Status& st) {
+  if (st.message() == "export cancelled" || st.message() == "import cancelled") {
+    return {grpc::StatusCode::CANCELLED, st.message()};
+  }
   switch (st.code()) {
     case scene::ErrorCode::kNotFound: return {grpc::StatusCode::NOT_FOUND, st.message()};
     case scene::ErrorCode::kFailedPrecondition:
       return {grpc::StatusCode::FAILED_PRECONDITION, st.message()};
     default: break;
-  }
-  if (st.message().find("cancelled") != std::string::npos) {
-    return {grpc::StatusCode::CANCELLED, st.message()};
   }
   return {grpc::StatusCode::INVALID_ARGUMENT, st.message()};
 }

@@ -416,6 +416,9 @@ ModelerService::Unary* ModelerService::OpenViewer(Ctx* ctx, const v1::OpenViewer
     if (!q.ok()) return finish(ctx, to_grpc(q.status()));
     s.quality = q.value();
   }
+  Result<std::vector<int>> view_modes = view_modes_from_proto(req->view_modes());
+  if (!view_modes.ok()) return finish(ctx, to_grpc(view_modes.status()));
+  s.view_modes = view_modes.value();
   s.hide_grid = req->overlays().hide_grid();
   s.hide_axes = req->overlays().hide_axes();
   s.hide_manipulators = req->overlays().hide_manipulators();
@@ -494,6 +497,11 @@ ModelerService::Unary* ModelerService::UpdateViewer(Ctx* ctx, const v1::UpdateVi
           Result<ViewerQuality> q = from_proto(req->quality());
           if (!q.ok()) return q.status();
           s.quality = q.value();
+        }
+        if (req->set_view_modes()) {
+          Result<std::vector<int>> modes = view_modes_from_proto(req->view_modes());
+          if (!modes.ok()) return modes.status();
+          s.view_modes = modes.value();
         }
         return check_viewer(s);
       },

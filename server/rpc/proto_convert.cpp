@@ -124,6 +124,7 @@ void to_proto(const ViewerState& s, v1::ViewerState* out) {
   q->set_interactive_scale(s.quality.interactive_scale);
   q->set_interactive_jpeg_quality(s.quality.interactive_jpeg_quality);
   q->set_refine_delay_ms(s.quality.refine_delay_ms);
+  q->set_supersample(s.quality.supersample);
   out->set_state_revision(s.state_revision);
   out->set_client_name(s.client_name);
   out->mutable_overlays()->set_hide_grid(s.hide_grid);
@@ -135,6 +136,7 @@ void to_proto(const ViewerState& s, v1::ViewerState* out) {
   out->set_active(v1::ManipulatorHandle(s.active));
   out->set_split_x(s.split_x);
   out->set_split_y(s.split_y);
+  for (int m : s.view_modes) out->add_view_modes(v1::ViewMode(m));
 }
 
 void catalogue_to_proto(v1::Catalogue* out) {
@@ -239,6 +241,27 @@ Result<ViewerQuality> from_proto(const v1::ViewerQuality& q) {
   out.refine_delay_ms = q.refine_delay_ms() == 0 ? 150 : q.refine_delay_ms();
   if (out.refine_delay_ms < 1 || out.refine_delay_ms > 10000) {
     return Status::invalid("refine_delay_ms must be in [1, 10000]");
+  }
+  out.supersample = q.supersample() == 0 ? 1 : q.supersample();
+  if (out.supersample != 1 && out.supersample != 2) {
+    return Status::invalid("supersample must be 1 (off) or 2 (2x2), got " +
+                           std::to_string(q.supersample()));
+  }
+  return out;
+}
+
+Result<std::vector<int>> view_modes_from_proto(const google::protobuf::RepeatedField<int>& modes) {
+  if (modes.size() > 4) {
+    return Status::invalid("view_modes has " + std::to_string(modes.size()) +
+                           " entries; a layout has at most 4 cells");
+  }
+  std::vector<int> out;
+  for (int m : modes) {
+    if (m != v1::VIEW_SHADED && m != v1::VIEW_WORK_IMAGE && m != v1::VIEW_SHADOWS_AO) {
+      return Status::invalid("unknown view mode " + std::to_string(m) +
+                             " (VIEW_SHADED, VIEW_WORK_IMAGE or VIEW_SHADOWS_AO)");
+    }
+    out.push_back(m);
   }
   return out;
 }

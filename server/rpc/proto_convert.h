@@ -28,6 +28,9 @@ scene::ParamList from_proto(const google::protobuf::RepeatedPtrField<v1::Param>&
 scene::Result<NamedCamera> from_proto(const v1::Camera& camera);
 scene::Result<ViewerQuality> from_proto(const v1::ViewerQuality& quality);
 scene::Result<Layout> layout_from_proto(int layout);
+// ViewerState.view_modes: at most 4 entries, each a known v1::ViewMode.
+scene::Result<std::vector<int>> view_modes_from_proto(
+    const google::protobuf::RepeatedField<int>& modes);
 scene::Result<Encoding> encoding_from_proto(int encoding);
 EditOrigin from_proto(const v1::EditOrigin& origin);
 // A slice plane (Slice, ViewerOverlays.slice_plane), validated; `samples`: check and keep

@@ -25,6 +25,17 @@ class WakeListener : public SceneListener {
   RenderEngine* engine_;
 };
 
+// The view mode and anti-aliasing of layout cell `cell` (dfm.proto ViewerState.view_modes,
+// ViewerQuality.supersample).
+render::ViewOptions view_options(const ViewerState& state, size_t cell) {
+  render::ViewOptions o;
+  if (!state.view_modes.empty()) {
+    o.mode = render::ViewMode(state.view_modes[std::min(cell, state.view_modes.size() - 1)]);
+  }
+  o.supersample = state.quality.supersample;
+  return o;
+}
+
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -409,7 +420,8 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
     const std::vector<scene::OverlayDraw> draws =
         overlays ? build_overlays(state, out->cameras[0], width, height)
                  : std::vector<scene::OverlayDraw>();
-    if (!renderer_->render(out->cameras[0], settings_, width, height, &frame, error, &draws)) {
+    if (!renderer_->render(out->cameras[0], settings_, width, height, &frame, error, &draws,
+                           view_options(state, 0))) {
       return false;
     }
     out->render_ms = frame.render_ms;
@@ -434,7 +446,8 @@ bool RenderEngine::render_composite(const ViewerState& state, int width, int hei
         overlays ? build_overlays(state, camera, r.width, r.height)
                  : std::vector<scene::OverlayDraw>();
     if (custom_active_) renderer_->set_frame_budget_ms(budget_left());
-    if (!renderer_->render(camera, settings_, r.width, r.height, &frame, error, &draws)) {
+    if (!renderer_->render(camera, settings_, r.width, r.height, &frame, error, &draws,
+                           view_options(state, i))) {
       return false;
     }
     out->render_ms += frame.render_ms;
@@ -515,7 +528,13 @@ void RenderEngine::render_viewer(const ViewerSnapshot& v, Book& book, bool reduc
   Composite c;
   std::string error;
   v.sink->begin_render();
-  if (!render_composite(s, w, h, &c, &error)) {
+  // Frames reduced while interacting are never supersampled: they are meant to be cheap.
+  ViewerState plain;
+  if (reduced && s.quality.supersample > 1) {
+    plain = s;
+    plain.quality.supersample = 1;
+  }
+  if (!render_composite(reduced && s.quality.supersample > 1 ? plain : s, w, h, &c, &error)) {
     v.sink->cancel_render();
     return;
   }

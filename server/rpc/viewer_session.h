@@ -35,6 +35,7 @@ struct ViewerQuality {
   float interactive_scale = 0.5f;
   int interactive_jpeg_quality = 60;
   int refine_delay_ms = 150;
+  int supersample = 1;  // 1 or 2: 2x2 supersampling of full frames (render::ViewOptions)
 };
 
 struct NamedCamera {
@@ -61,6 +62,9 @@ struct ViewerState {
   uint32_t active = 0;
   float split_x = 0.5f;  // dual and quad layouts: where the cells divide (dfm.proto)
   float split_y = 0.5f;
+  // v1::ViewMode per layout cell in camera order: cell i shows view_modes[min(i, n - 1)];
+  // empty = all shaded (dfm.proto ViewerState.view_modes).
+  std::vector<int> view_modes;
   ViewerQuality quality;
   uint64_t state_revision = 1;
   std::string client_name;

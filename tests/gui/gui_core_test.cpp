@@ -220,6 +220,30 @@ TEST(ViewerModel, CellsShareCamerasAndDefaultsStay) {
   EXPECT_EQ(m.cell_camera[1], 0);
 }
 
+// §5.3.2: the view mode is a setting of each viewport; the server's list has one entry per
+// cell, the last covering the cells after it.
+TEST(ViewerModel, AdoptsViewModesPerCellAndQuality) {
+  ViewerModel m;
+  v1::ViewerState s;
+  s.set_viewer_id(3);
+  *s.add_cameras() = perspective({0, 2, 8}, {0, 0.5f, 0});
+  s.add_view_modes(v1::VIEW_SHADED);
+  s.add_view_modes(v1::VIEW_WORK_IMAGE);
+  s.mutable_quality()->set_supersample(2);
+  m.adopt(s, false);
+  EXPECT_EQ(m.cell_view_mode[0], v1::VIEW_SHADED);
+  EXPECT_EQ(m.cell_view_mode[1], v1::VIEW_WORK_IMAGE);
+  EXPECT_EQ(m.cell_view_mode[3], v1::VIEW_WORK_IMAGE);
+  EXPECT_EQ(m.quality.supersample(), 2);
+  // A reconnect keeps the client's own choice.
+  m.cell_view_mode[0] = v1::VIEW_SHADOWS_AO;
+  m.adopt(v1::ViewerState(), true);
+  EXPECT_EQ(m.cell_view_mode[0], v1::VIEW_SHADOWS_AO);
+  ViewerModel fresh;
+  fresh.adopt(v1::ViewerState(), false);
+  EXPECT_EQ(fresh.cell_view_mode[2], v1::VIEW_SHADED) << "no list: every cell shaded";
+}
+
 TEST(Script, ParsesEveryCommand) {
   ScriptCommand c;
   std::string error;

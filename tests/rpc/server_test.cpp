@@ -609,6 +609,124 @@ TEST_F(ServerTest, IdleViewerWithoutStreamExpires) {
 }
 
 // gRPC health checking and reflection are served (generic calls: no generated stubs).
+// §5.3.2: each layout cell has its own view mode (a uniform: switching never recompiles),
+// and 2x2 supersampling keeps picks exact. A dual layout with one camera in both cells:
+// shaded left, the work image right.
+TEST_F(ServerTest, ViewModesPerCellNeverRecompile) {
+  load(*a_, one_sphere_scene(0.0f));
+  const v1::ViewerState v = open_viewer(*a_, 320, 120, v1::ENCODING_PNG, v1::LAYOUT_DUAL);
+  auto frames = read_frames(*a_, v.viewer_id());
+  ASSERT_TRUE(frames->wait_for([](const v1::Frame&) { return true; }));
+  const uint64_t generation = info(*a_).program_generation();
+  auto state_of = [&](const v1::UpdateViewerRequest& req) {
+    grpc::ClientContext ctx;
+    v1::ViewerState s;
+    const grpc::Status st = a_->UpdateViewer(&ctx, req, &s);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return s;
+  };
+  v1::UpdateViewerRequest req;
+  req.set_viewer_id(v.viewer_id());
+  req.set_set_cameras(true);
+  *req.add_cameras() = v.cameras(0);
+  *req.add_cameras() = v.cameras(0);
+  req.set_set_overlays(true);
+  req.mutable_overlays()->set_hide_grid(true);
+  req.mutable_overlays()->set_hide_axes(true);
+  req.mutable_overlays()->set_hide_manipulators(true);
+  req.set_set_view_modes(true);
+  req.add_view_modes(v1::VIEW_SHADED);
+  req.add_view_modes(v1::VIEW_WORK_IMAGE);
+  const v1::ViewerState work = state_of(req);
+  ASSERT_EQ(work.view_modes_size(), 2);
+  EXPECT_EQ(work.view_modes(1), v1::VIEW_WORK_IMAGE);
+  const uint64_t rev = work.state_revision();
+  auto f = frames->wait_for([rev](const v1::Frame& f) { return f.state_revision() == rev; });
+  ASSERT_TRUE(f);
+  render::Image img = decode(*f);
+  ASSERT_EQ(img.width, 320);
+  // A work-image pixel has one channel at 0 and, past the first fifth, one at 255
+  // (work_image.h); the shaded sky and ball never do.
+  auto on_map = [&](int x, int y) {
+    const uint8_t* p = &img.pixels[(size_t(y) * size_t(img.width) + size_t(x)) * 3];
+    const uint8_t lo = std::min({p[0], p[1], p[2]}), hi = std::max({p[0], p[1], p[2]});
+    return lo <= 1 && (hi >= 254 || (p[0] <= 1 && p[1] <= 1));
+  };
+  int left_on = 0, right_on = 0, right_n = 0, left_n = 0;
+  for (int y = 0; y < 120; ++y) {
+    for (int x = 0; x < 158; ++x) left_on += on_map(x, y), ++left_n;
+    for (int x = 162; x < 320; ++x) right_on += on_map(x, y), ++right_n;
+  }
+  EXPECT_EQ(right_on, right_n) << "the work image cell has pixels off the map";
+  EXPECT_LT(left_on, left_n / 20) << "the shaded cell looks like a work image";
+  EXPECT_EQ(info(*a_).program_generation(), generation);
+
+  // One entry sets every cell: both grey in the shadows-and-AO view.
+  v1::UpdateViewerRequest ao;
+  ao.set_viewer_id(v.viewer_id());
+  ao.set_set_view_modes(true);
+  ao.add_view_modes(v1::VIEW_SHADOWS_AO);
+  const uint64_t ao_rev = state_of(ao).state_revision();
+  f = frames->wait_for([ao_rev](const v1::Frame& f) { return f.state_revision() == ao_rev; });
+  ASSERT_TRUE(f);
+  img = decode(*f);
+  int coloured = 0;
+  for (size_t i = 0; i + 2 < img.pixels.size(); i += 3) {
+    coloured += img.pixels[i] != img.pixels[i + 1] || img.pixels[i] != img.pixels[i + 2];
+  }
+  EXPECT_EQ(coloured, 0);
+  EXPECT_EQ(info(*a_).program_generation(), generation);
+
+  // Supersampling: picks across the ball's edge name the ball or what lies around it,
+  // never a blend of ids.
+  v1::UpdateViewerRequest ss;
+  ss.set_viewer_id(v.viewer_id());
+  ss.set_set_quality(true);
+  ss.mutable_quality()->set_encoding(v1::ENCODING_PNG);
+  ss.mutable_quality()->set_supersample(2);
+  const v1::ViewerState sst = state_of(ss);
+  EXPECT_EQ(sst.quality().supersample(), 2);
+  int ball = 0;
+  for (uint32_t x = 40; x < 120; ++x) {
+    grpc::ClientContext ctx;
+    v1::PickRequest pick;
+    pick.set_viewer_id(v.viewer_id());
+    pick.set_x(x);
+    pick.set_y(55);
+    v1::PickResponse r;
+    ASSERT_TRUE(a_->Pick(&ctx, pick, &r).ok());
+    EXPECT_TRUE(r.node_id() == 0 || r.node_id() == kBall || r.node_id() == 7u) << r.node_id();
+    ball += r.node_id() == kBall;
+  }
+  EXPECT_GT(ball, 10);
+  EXPECT_EQ(info(*a_).program_generation(), generation);
+
+  // Bad values are refused and change nothing.
+  v1::UpdateViewerRequest bad;
+  bad.set_viewer_id(v.viewer_id());
+  bad.set_set_view_modes(true);
+  bad.add_view_modes(v1::ViewMode(7));
+  {
+    grpc::ClientContext ctx;
+    v1::ViewerState s;
+    EXPECT_EQ(a_->UpdateViewer(&ctx, bad, &s).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  ss.mutable_quality()->set_supersample(3);
+  {
+    grpc::ClientContext ctx;
+    v1::ViewerState s;
+    EXPECT_EQ(a_->UpdateViewer(&ctx, ss, &s).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  grpc::ClientContext ctx;
+  v1::GetViewerRequest get;
+  get.set_viewer_id(v.viewer_id());
+  v1::ViewerState now;
+  ASSERT_TRUE(a_->GetViewer(&ctx, get, &now).ok());
+  ASSERT_EQ(now.view_modes_size(), 1);
+  EXPECT_EQ(now.view_modes(0), v1::VIEW_SHADOWS_AO);
+  EXPECT_EQ(now.quality().supersample(), 2);
+}
+
 TEST_F(ServerTest, HealthAndReflectionServices) {
   auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
   grpc::GenericStub generic(channel);

@@ -1,0 +1,273 @@
+// Per-viewer view modes (§5.3.2) and supersampling (§5.5): the work image of Fig. 4.14
+// read back to step counts through its documented map (render/work_image.h), the
+// shadows-and-AO view of Fig. 5.6e, and 2x2 supersampling that averages colour while ids
+// stay exact. Each mode is also written as a PNG under the test output directory.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "render/image_io.h"
+#include "render/test_scenes.h"
+#include "render/work_image.h"
+#include "scene/flatten.h"
+
+namespace dfm::render {
+namespace {
+
+using scene::Camera;
+using scene::NodeKind;
+
+constexpr int kW = 160, kH = 120;
+
+struct Scene {
+  scene::SceneGraph graph;
+  scene::NodeId sphere = 0, plane = 0, light = 0;
+  glm::vec3 center{0.0f, 1.0f, 0.0f};
+  float radius = 1.0f;
+};
+
+// A unit sphere resting on the ground plane y = 0 (so the crease around the contact is a
+// concave corner), lit from above.
+Scene sphere_on_plane() {
+  Scene s;
+  s.plane = testing::add(s.graph, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0}}});
+  s.sphere = testing::add(s.graph, NodeKind::kSphere,
+                          {{"radius", {s.radius}}, {"color", {0.9f, 0.2f, 0.1f}}});
+  testing::rigid(s.graph, s.center, {0, 0, 0, 1}, s.sphere);
+  s.light = testing::add(s.graph, NodeKind::kPointLight, {{"position", {3, 6, 4}}});
+  return s;
+}
+
+// A sphere alone against the background.
+Scene lone_sphere() {
+  Scene s;
+  s.center = {0.3f, 0.2f, -0.5f};
+  s.radius = 1.2f;
+  s.sphere = testing::add(s.graph, NodeKind::kSphere, {{"radius", {s.radius}}});
+  testing::rigid(s.graph, s.center, {0, 0, 0, 1}, s.sphere);
+  return s;
+}
+
+Camera front_camera() {
+  Camera c;
+  c.eye = {0, 1.5f, 5};
+  c.target = {0, 0.7f, 0};
+  return c;
+}
+
+// The primary ray through the centre of pixel (x, y) of a w x h image (raymarch.frag).
+void pixel_ray(const Camera& c, int w, int h, int x, int y, glm::vec3* o, glm::vec3* d) {
+  const scene::CameraBasis b = scene::camera_basis(c);
+  const float nx = 2.0f * (float(x) + 0.5f) / float(w) - 1.0f;
+  const float ny = 2.0f * (float(h - 1 - y) + 0.5f) / float(h) - 1.0f;
+  const float t = std::tan(glm::radians(c.fov_y_degrees) * 0.5f);
+  *o = c.eye;
+  *d = glm::normalize(b.forward + b.right * (nx * float(w) / float(h) * t) + b.up * (ny * t));
+}
+
+// The pixel (x, y from the top) where a world point appears.
+glm::ivec2 project(const Camera& c, int w, int h, glm::vec3 p) {
+  const glm::vec4 clip =
+      scene::projection_matrix(c, float(w) / float(h)) * scene::view_matrix(c) * glm::vec4(p, 1.0f);
+  const glm::vec2 ndc = glm::vec2(clip) / clip.w;
+  return {int((ndc.x * 0.5f + 0.5f) * float(w)), int((0.5f - ndc.y * 0.5f) * float(h))};
+}
+
+const uint8_t* pixel(const Frame& f, int x, int y) {
+  return &f.rgba[(size_t(y) * size_t(f.width) + size_t(x)) * 4];
+}
+
+void write(const Frame& f, const std::string& name, BackendKind backend) {
+  Image img{f.width, f.height, 3, {}};
+  for (size_t i = 0; i < f.rgba.size(); i += 4)
+    img.pixels.insert(img.pixels.end(), {f.rgba[i], f.rgba[i + 1], f.rgba[i + 2]});
+  const std::string path = std::string(DFM_TEST_OUTPUT_DIR) + "/view_mode_" + name + "_" +
+                           backend_kind_name(backend) + ".png";
+  std::string error;
+  EXPECT_TRUE(write_png(path, img, &error)) << error;
+  std::printf("[ info ] wrote %s\n", path.c_str());
+}
+
+class ViewModesTest : public ::testing::TestWithParam<BackendKind> {
+ protected:
+  void SetUp() override {
+    renderer_ = testing::make_renderer(GetParam());
+    ASSERT_TRUE(renderer_);
+  }
+  void load(const scene::SceneGraph& g) {
+    std::string log;
+    ASSERT_TRUE(renderer_->set_scene(scene::flatten_scene(g), &log)) << log;
+  }
+  Frame render(const scene::SceneGraph& g, const Camera& c, ViewOptions view, int w = kW,
+               int h = kH) {
+    Frame f;
+    std::string log;
+    EXPECT_TRUE(renderer_->render(c, g.render_settings(), w, h, &f, &log, nullptr, view)) << log;
+    return f;
+  }
+  std::unique_ptr<Renderer> renderer_;
+};
+
+TEST_P(ViewModesTest, WorkImageShowsMoreStepsAtTheSilhouetteThanHeadOn) {
+  const Scene s = lone_sphere();
+  load(s.graph);
+  const Camera c = front_camera();
+  const int max_steps = s.graph.render_settings().max_steps;
+  const Frame shaded = render(s.graph, c, {});
+  const Frame work = render(s.graph, c, {ViewMode::kWorkImage, 1});
+  write(work, "work_image", GetParam());
+  EXPECT_EQ(work.ids, shaded.ids);  // picking is the same in every mode
+  EXPECT_EQ(work.depth, shaded.depth);
+  double head_on = 0, grazing = 0;
+  int head_on_n = 0, grazing_n = 0, off_map = 0;
+  for (int y = 0; y < kH; ++y) {
+    for (int x = 0; x < kW; ++x) {
+      const uint8_t* p = pixel(work, x, y);
+      const WorkImageSample w = work_image_fraction(p[0], p[1], p[2]);
+      if (w.error > 1.5f) ++off_map;
+      const double steps = double(w.fraction) * max_steps;
+      glm::vec3 o, d;
+      pixel_ray(c, kW, kH, x, y, &o, &d);
+      // Closest approach of the ray to the centre, relative to the radius.
+      const glm::vec3 oc = s.center - o;
+      const float miss = glm::length(oc - d * glm::dot(oc, d)) / s.radius;
+      if (miss < 0.3f) {  // the face seen head-on: normal within ~17 degrees of the ray
+        head_on += steps;
+        ++head_on_n;
+      } else if (miss > 0.97f && miss < 1.03f) {  // rays that graze the silhouette
+        grazing += steps;
+        ++grazing_n;
+      }
+    }
+  }
+  EXPECT_EQ(off_map, 0) << "pixels whose colour is not on the work image's map";
+  ASSERT_GT(head_on_n, 50);
+  ASSERT_GT(grazing_n, 50);
+  head_on /= head_on_n;
+  grazing /= grazing_n;
+  std::printf("[ info ] mean steps: head-on %.1f, grazing %.1f (max %d)\n", head_on, grazing,
+              max_steps);
+  EXPECT_GE(head_on, 1.0);  // every ray takes a step: black would mean a broken map
+  EXPECT_GT(grazing, 3.0 * head_on);
+  EXPECT_GT(grazing, head_on + 10.0);
+}
+
+TEST_P(ViewModesTest, SwitchingModesNeverRecompilesAndShadedStaysTheSame) {
+  const Scene s = sphere_on_plane();
+  load(s.graph);
+  const uint64_t generation = renderer_->program_generation();
+  const Camera c = front_camera();
+  const Frame first = render(s.graph, c, {});
+  const Frame work = render(s.graph, c, {ViewMode::kWorkImage, 1});
+  const Frame ao = render(s.graph, c, {ViewMode::kShadowsAndAo, 1});
+  const Frame again = render(s.graph, c, {ViewMode::kShaded, 1});
+  EXPECT_EQ(renderer_->program_generation(), generation);
+  EXPECT_NE(work.rgba, first.rgba);
+  EXPECT_NE(ao.rgba, first.rgba);
+  EXPECT_EQ(again.rgba, first.rgba);
+  write(first, "shaded", GetParam());
+  write(work, "work_image_scene", GetParam());
+}
+
+TEST_P(ViewModesTest, ShadowsAndAoViewIsGreyAndDarkInTheConcaveCorner) {
+  Scene s = sphere_on_plane();
+  load(s.graph);
+  const Camera c = front_camera();
+  const Frame with_shadows = render(s.graph, c, {ViewMode::kShadowsAndAo, 1});
+  write(with_shadows, "shadows_ao", GetParam());
+  for (size_t i = 0; i < with_shadows.rgba.size(); i += 4) {
+    ASSERT_EQ(with_shadows.rgba[i], with_shadows.rgba[i + 1]) << "pixel " << i / 4;
+    ASSERT_EQ(with_shadows.rgba[i], with_shadows.rgba[i + 2]) << "pixel " << i / 4;
+  }
+  // The sphere's shadow (light at (3, 6, 4)) falls on the plane behind-left of it.
+  // Without shadows only AO darkens: the crease where the sphere meets the plane against
+  // open ground and the sphere's open top.
+  ASSERT_TRUE(s.graph.set_params(s.light, {{"shadow", {0}}}).ok());
+  load(s.graph);
+  const Frame ao = render(s.graph, c, {ViewMode::kShadowsAndAo, 1});
+  write(ao, "ao_only", GetParam());
+  const glm::ivec2 corner = project(c, kW, kH, {0.0f, 0.0f, 0.5f});
+  const glm::ivec2 ground = project(c, kW, kH, {2.2f, 0.0f, 1.5f});
+  const glm::ivec2 top = project(c, kW, kH, {0.0f, 1.9f, 0.45f});
+  ASSERT_EQ(ao.id_at(corner.x, corner.y), s.plane);
+  ASSERT_EQ(ao.id_at(ground.x, ground.y), s.plane);
+  ASSERT_EQ(ao.id_at(top.x, top.y), s.sphere);
+  const int corner_grey = pixel(ao, corner.x, corner.y)[0];
+  const int ground_grey = pixel(ao, ground.x, ground.y)[0];
+  const int top_grey = pixel(ao, top.x, top.y)[0];
+  std::printf("[ info ] grey: corner %d, open ground %d, sphere top %d\n", corner_grey,
+              ground_grey, top_grey);
+  EXPECT_LT(corner_grey + 40, ground_grey);
+  EXPECT_LT(corner_grey + 40, top_grey);
+  EXPECT_GT(ground_grey, 200);  // open, facing the light: near white
+  // The shaded image of the same scene is coloured (the sphere is red): mode 2 drops it.
+  const Frame shaded = render(s.graph, c, {});
+  const uint8_t* red = pixel(shaded, top.x, top.y);
+  EXPECT_GT(int(red[0]), int(red[1]) + 40);
+}
+
+TEST_P(ViewModesTest, SupersamplingAveragesColourAndKeepsIdsExact) {
+  const Scene s = sphere_on_plane();
+  load(s.graph);
+  const Camera c = front_camera();
+  const Frame plain = render(s.graph, c, {});
+  const Frame ss = render(s.graph, c, {ViewMode::kShaded, 2});
+  const Frame big = render(s.graph, c, {}, 2 * kW, 2 * kH);  // the samples themselves
+  write(plain, "aa_off", GetParam());
+  write(ss, "aa_2x2", GetParam());
+  ASSERT_EQ(ss.width, kW);
+  ASSERT_EQ(ss.height, kH);
+  const std::set<uint32_t> allowed{0u, s.sphere, s.plane};
+  int edges = 0, intermediate = 0, bad_mean = 0, bad_id = 0;
+  for (int y = 0; y < kH; ++y) {
+    for (int x = 0; x < kW; ++x) {
+      const uint32_t id = ss.id_at(x, y);
+      EXPECT_TRUE(allowed.count(id)) << "id " << id << " at " << x << "," << y;
+      std::set<uint32_t> sample_ids;
+      bool id_is_a_sample = false;
+      int mean[3] = {0, 0, 0};
+      for (int dy = 0; dy < 2; ++dy) {
+        for (int dx = 0; dx < 2; ++dx) {
+          const uint32_t sid = big.id_at(2 * x + dx, 2 * y + dy);
+          sample_ids.insert(sid);
+          id_is_a_sample |= sid == id;
+          for (int k = 0; k < 3; ++k) mean[k] += pixel(big, 2 * x + dx, 2 * y + dy)[k];
+        }
+      }
+      if (!id_is_a_sample) ++bad_id;
+      for (int k = 0; k < 3; ++k) {
+        if (std::abs(mean[k] - 4 * int(pixel(ss, x, y)[k])) > 6) ++bad_mean;  // rounding
+      }
+      if (sample_ids.size() > 1) {
+        ++edges;
+        // Intermediate: unlike every sample by more than a trace of noise.
+        bool unlike_all = true;
+        for (int dy = 0; dy < 2; ++dy)
+          for (int dx = 0; dx < 2; ++dx) {
+            const uint8_t* q = pixel(big, 2 * x + dx, 2 * y + dy);
+            const uint8_t* p = pixel(ss, x, y);
+            int diff = 0;
+            for (int k = 0; k < 3; ++k) diff += std::abs(int(q[k]) - int(p[k]));
+            unlike_all &= diff > 12;
+          }
+        intermediate += unlike_all;
+      }
+    }
+  }
+  EXPECT_EQ(bad_id, 0) << "ids not taken from one of their pixel's samples";
+  EXPECT_EQ(bad_mean, 0) << "colours that are not the mean of their 2x2 samples";
+  EXPECT_GT(edges, 100);
+  EXPECT_GT(intermediate, edges / 4) << "of " << edges << " edge pixels";
+  // The plain frame has no such pixels at the sphere's edge against the background: each
+  // pixel is one sample.
+  EXPECT_NE(plain.rgba, ss.rgba);
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, ViewModesTest, ::testing::ValuesIn(testing::kBackends),
+                         testing::backend_test_name);
+
+}  // namespace
+}  // namespace dfm::render
