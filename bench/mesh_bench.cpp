@@ -3,8 +3,9 @@
 // 128, a unit sphere for comparison, and the Stanford bunny imported at 64^3, 128^3 and
 // 256^3. Prints numbers; asserts nothing.
 //
-//   build/bench/mesh_bench [--skip-fine] [--bunny PATH]
-// Peak RSS is the process's high-water mark (VmHWM) after each step, so it only grows.
+//   build/bench/mesh_bench [--skip-fine] [--import-only] [--bunny PATH]
+// Peak RSS is the process's high-water mark (VmHWM) after each step, so it only grows;
+// --import-only leaves out the exports, so it shows what the imports alone need.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -61,22 +62,34 @@ void print_export(const char* what, const sdf::Program& program, const mesh::Exp
               q.max_vertex_error, q.max_face_center_error, q.volume);
 }
 
+void run_exports(bool fine);
+void import_bunny(const std::string& bunny_path);
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool fine = true;
+  bool fine = true, exports = true;
   std::string bunny_path = std::string(DFM_MESH_DATA_DIR) + "/stanford-bunny.obj";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--skip-fine") fine = false;
+    else if (a == "--import-only") exports = false;
     else if (a == "--bunny" && i + 1 < argc) bunny_path = argv[++i];
     else {
-      std::fprintf(stderr, "usage: mesh_bench [--skip-fine] [--bunny PATH]\n");
+      std::fprintf(stderr, "usage: mesh_bench [--skip-fine] [--import-only] [--bunny PATH]\n");
       return 2;
     }
   }
   std::printf("mesh_bench: %u hardware threads\n\n", std::thread::hardware_concurrency());
 
+  if (exports) run_exports(fine);
+  import_bunny(bunny_path);
+  return 0;
+}
+
+namespace {
+
+void run_exports(bool fine) {
   const sdf::Program box = program_of(scene::NodeKind::kBox, {{"size", {1, 1, 1}}, {"exact", {1}}});
   const sdf::Program sphere = program_of(scene::NodeKind::kSphere, {{"radius", {1}}});
   mesh::ExportOptions o;
@@ -108,7 +121,7 @@ int main(int argc, char** argv) {
     const float s30 = std::sin(0.2617994f) / std::sqrt(2.0f), c30 = std::cos(0.2617994f);
     t.params = {{"rotation", {s30, s30, 0.0f, c30}}, {"translation", {0.05f, 0.03f, -0.02f}}};
     t.adopt = {b};
-    if (!g.add_node(t).ok()) return 1;
+    if (!g.add_node(t).ok()) std::exit(1);
     const sdf::Program turned = scene::flatten_scene(g).program;
     mesh::ExportOptions tr = o;
     tr.box_min = glm::vec3(-1.0f);
@@ -135,11 +148,14 @@ int main(int argc, char** argv) {
   s.mode = mesh::ExportMode::kPreview;
   print_export("  dual contouring, 128", sphere, s);
 
+}
+
+void import_bunny(const std::string& bunny_path) {
   std::printf("\nimport, %s\n", bunny_path.c_str());
   const mesh::Result<mesh::TriangleMesh> bunny = mesh::read_mesh_file(bunny_path);
   if (!bunny.ok()) {
     std::printf("  skipped: %s\n", bunny.status().message().c_str());
-    return 0;
+    return;
   }
   std::printf("  %zu vertices, %zu faces; peak RSS after reading %.0f MiB\n", bunny.value().vertices.size(),
               bunny.value().faces.size(), proc_mib("VmHWM"));
@@ -158,5 +174,6 @@ int main(int argc, char** argv) {
                 grid.size.x, grid.size.y, grid.size.z, grid.byte_size() / 1048576.0, secs,
                 secs * 1e6 / double(grid.values.size()), proc_mib("VmHWM"));
   }
-  return 0;
 }
+
+}  // namespace

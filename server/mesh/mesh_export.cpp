@@ -292,7 +292,7 @@ Result<TriangleMesh> delaunay_export(const ClippedField& field, const ExportOpti
   if (cancelled(cancel)) return cancelled_status();
 
   // The oracle. Mesh_3 is sequential here, so it runs on this thread and may report
-  // progress. It only needs the sign (inside = label 1), but takes the distance.
+  // progress. The implicit domain labels points by its sign (< 0: subdomain 1, inside).
   std::atomic<bool> stop{false};
   size_t calls = 0;
   // Rough size of the job for the progress bar: surface area over facet area, estimated

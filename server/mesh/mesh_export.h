@@ -59,9 +59,11 @@ struct ExportResult {
 };
 
 // Meshes the zero set of `program` inside the box. `progress` and `cancel` may be null;
-// stages are "sampling", "meshing", "checking". A set cancel flag ends the export within
-// a few milliseconds with kFailedPrecondition "export cancelled". Errors: bad options
-// (named), a malformed program, a field without surface in the box.
+// stages are "sampling", "meshing", "checking". The cancel flag is polled between
+// sampling batches and Mesh_3 refinement steps; once set, the export returns
+// kFailedPrecondition "export cancelled" (promptly; mesh_export_test allows seconds
+// under load).
+// Errors: bad options (named), a malformed program, a field without surface in the box.
 Result<ExportResult> export_mesh(const sdf::Program& program, const ExportOptions& options,
                                  const ProgressFn& progress = nullptr,
                                  const std::atomic<bool>* cancel = nullptr);
