@@ -304,6 +304,15 @@ void App::ui_frame() {
 
   ImGui_ImplOpenGL3_NewFrame();
   ImGui_ImplGlfw_NewFrame();
+  if (ui_click_phase_ > 0) {
+    // A scripted click on a widget: over what the backend read from the real mouse,
+    // hover first, then press, then release, one UI frame each.
+    ImGuiIO& io = ImGui::GetIO();
+    io.MousePos = ImVec2(ui_click_pos_.x, ui_click_pos_.y);
+    io.MouseDown[0] = ui_click_phase_ == 2;
+    --ui_click_phase_;
+    glfwPostEmptyEvent();  // the next phase needs the next frame
+  }
   ImGui::NewFrame();
   int ww = 0, wh = 0;
   glfwGetWindowSize(window_, &ww, &wh);

@@ -54,6 +54,10 @@ class App : public ScriptHost {
   void quit() override { quit_ = true; }
   void set_layout(int layout) override { commands_.send_layout(v1::Layout(layout)); }
   void show_page(int page) override { panels_.show_page(page); }
+  void ui_click(float x, float y) override {
+    ui_click_pos_ = glm::vec2(x, y);
+    ui_click_phase_ = 3;
+  }
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -104,6 +108,8 @@ class App : public ScriptHost {
   int desired_width_ = 0, desired_height_ = 0;  // the view in framebuffer pixels
   int frames_since_open_request_ = 0;
   bool quit_ = false;
+  glm::vec2 ui_click_pos_{0.0f};  // a scripted click for ImGui (ui_click)
+  int ui_click_phase_ = 0;         // 3 move, 2 press, 1 release, 0 none
   std::string screenshot_path_;
   std::function<void(const std::string&)> screenshot_done_;
 };

@@ -27,7 +27,15 @@ v1::Vec3 vec3(const float* v) {
 }  // namespace
 
 void Panels::draw_mesh_page() {
-  if (!mesh_job_) mesh_job_ = std::make_unique<MeshJob>(commands_.connection());
+  if (!mesh_job_) {
+    mesh_job_ = std::make_unique<MeshJob>(commands_.connection());
+    // Exports go beside the scene file (--save-path) until the user names a file.
+    const size_t slash = save_path_.find_last_of('/');
+    if (slash != std::string::npos) {
+      std::snprintf(mesh_.export_path, sizeof mesh_.export_path, "%s/scene.off",
+                    save_path_.substr(0, slash).c_str());
+    }
+  }
   MeshUi& m = mesh_;
   const JobState& job = mesh_job_->state();
   ImGui::BeginDisabled(job.running);

@@ -105,6 +105,7 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
       {"page", {ScriptOp::kPage, 0, 0, false, false, true}},
       {"print", {ScriptOp::kPrint, 0, 0, false, false, false}},
       {"quit", {ScriptOp::kQuit, 0, 0, false, false, false}},
+      {"ui_click", {ScriptOp::kUiClick, 2, 2, false, false, false}},
   };
   const auto it = kOps.find(op);
   if (it == kOps.end()) {

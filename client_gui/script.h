@@ -29,6 +29,7 @@ enum class ScriptOp {
   kPage,       // page viewport|scene|raymarching|lighting: show a settings page
   kPrint,      // print: one line of state (viewer id, size, mode, selection) on stdout
   kQuit,       // quit
+  kUiClick,    // ui_click X Y: a left click on the panels' widgets at window pixel X Y
 };
 
 enum class MouseButton { kLeft = 0, kRight = 1, kMiddle = 2 };

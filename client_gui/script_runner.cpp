@@ -294,6 +294,10 @@ void ScriptRunner::tick(Clock::time_point now) {
       finish(true);
       host_.quit();
       return;
+    case ScriptOp::kUiClick:
+      host_.ui_click(float(n[0]), float(n[1]));
+      finish(true);
+      return;
   }
 }
 

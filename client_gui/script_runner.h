@@ -41,6 +41,9 @@ class ScriptHost {
   virtual void set_layout(int layout) = 0;
   virtual void show_page(int page) = 0;
   virtual void quit() = 0;
+  // A left click that ImGui sees (panel widgets), at window pixels: move, press, release
+  // over the next three UI frames.
+  virtual void ui_click(float x, float y) = 0;
 };
 
 class ScriptRunner {

@@ -598,5 +598,49 @@ TEST_F(GuiTest, AnalysisAndShaderPages) {
   EXPECT_TRUE(still.custom_active());
 }
 
+// The Meshes page: Export (pressed with a scripted click that ImGui sees) runs the job,
+// shows its progress bar, and writes the mesh beside the scene file with its report.
+TEST_F(GuiTest, MeshesPageExports) {
+  std::unique_ptr<rpc::ServerProcess> server = start_server();
+  ASSERT_TRUE(server);
+  std::unique_ptr<Stub> stub = connect(server->address());
+  load(*stub, one_sphere_scene(0.0f));
+  const std::string mesh = out_ + "/scene.off";
+  ::unlink(mesh.c_str());
+  start_gui(server->address());
+  ASSERT_TRUE(run("wait_idle"));
+  ASSERT_TRUE(run("page meshes"));
+  ASSERT_TRUE(run("sleep 0.5"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/meshes_page.png"));
+  // The Export button, below the export settings (see meshes_page.png): the panel's left
+  // edge plus a few pixels, at the 12th widget row.
+  ASSERT_TRUE(run("ui_click 732 300"));
+  ASSERT_TRUE(run("sleep 0.2"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/meshes_running.png"));
+  bool written = false;
+  for (int i = 0; i < 120 && !written; ++i) {
+    ASSERT_TRUE(run("sleep 0.5"));
+    FILE* f = std::fopen(mesh.c_str(), "rb");
+    if (f) {
+      char head[4] = {};
+      written = std::fread(head, 1, 3, f) == 3 && std::string(head, 3) == "OFF";
+      std::fclose(f);
+    }
+  }
+  ASSERT_TRUE(written) << "no OFF file at " << mesh;
+  ASSERT_TRUE(run("sleep 0.5"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/meshes_done.png"));
+  // The report line is green on the page: some bright green text appeared.
+  const Image done = load_png(out_ + "/meshes_done.png");
+  int green = 0;
+  for (int y = 300; y < std::min(done.height, 460); ++y) {
+    for (int x = 700; x < done.width; ++x) {
+      const uint8_t* p = done.at(x, y);
+      green += p[1] > 200 && p[0] < 180 && p[2] < 180;
+    }
+  }
+  EXPECT_GT(green, 30) << "no report line under the buttons";
+}
+
 }  // namespace
 }  // namespace dfm::gui::test
