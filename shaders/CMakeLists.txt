@@ -4,6 +4,8 @@ set(DFM_SHADER_FILES
   "${CMAKE_CURRENT_SOURCE_DIR}/sdf/transforms.glsl"
   "${CMAKE_CURRENT_SOURCE_DIR}/sdf/operators.glsl"
   "${CMAKE_CURRENT_SOURCE_DIR}/sdf/grid.glsl"
+  "${CMAKE_CURRENT_SOURCE_DIR}/sdf/texturing.glsl"
+  "${CMAKE_CURRENT_SOURCE_DIR}/sdf/materials.glsl"
   "${CMAKE_CURRENT_SOURCE_DIR}/raymarch.frag"
   "${CMAKE_CURRENT_SOURCE_DIR}/fullscreen.vert"
   "${CMAKE_CURRENT_SOURCE_DIR}/probe.frag"

@@ -1,6 +1,7 @@
 // The sphere-tracing frame (§4.2-§4.6, §5.5, §5.6). Requires, from the generator: the
 // parameter block dfm_params, the distance library, dfm_scene(), dfm_leaf_id(),
-// dfm_leaf_color() and the DFM_* layout defines (scene/flatten.h).
+// dfm_leaf_color_slots, dfm_leaf_point(), the material library (sdf/materials.glsl) and
+// the DFM_* layout defines (scene/flatten.h).
 //
 // Targets: 0 colour (RGBA8), 1 object id (R32UI, 0 = background), and the depth of the
 // hit written per eq. 5.1 so rasterized overlays depth-test against the scene.
@@ -161,9 +162,54 @@ float window_depth(float z) {
   return clamp(0.5 * ndc + 0.5, 0.0, 1.0);
 }
 
+// The diffuse colour of the hit (§4.5, §5.9): the leaf's own colour, or its material's
+// (scene/flatten.h lays out the slots). Image textures are looked up through the leaf's
+// parameterization at its own point (shaders/sdf/texturing.glsl); solid textures at that
+// point scaled and offset. Every choice here is a parameter, so assigning a material or
+// editing one never recompiles.
+vec3 dfm_surface_albedo(vec3 p, float leaf) {
+  if (leaf < 0.0) return vec3(0.0);
+  int s = dfm_leaf_color_slots[int(leaf)];
+  vec4 own = dfm_params[s];
+  if (own.w < 0.0 || DFM_MATERIAL_COUNT == 0) return own.rgb;
+  int m = DFM_FIRST_MATERIAL_SLOT + DFM_SLOTS_PER_MATERIAL * int(own.w + 0.5);
+  vec4 m0 = dfm_params[m];
+  vec4 m1 = dfm_params[m + 1];
+  vec4 m2 = dfm_params[m + 2];
+  int type = int(m0.w + 0.5);
+  if (type == 0) return m0.rgb;
+  vec4 placement = dfm_params[s + 1];  // (offset, mapping)
+  vec4 scale = dfm_params[s + 2];
+  vec3 q = dfm_leaf_point(p, int(leaf));
+  if (type == 1) {
+    if (m2.x < 0.0) return m0.rgb;
+    vec2 st = tex_coords(int(placement.w + 0.5), q - dfm_params[s + 3].xyz, dfm_params[s + 4].xyz,
+                         placement.xyz, scale.xyz);
+    return m0.rgb * dfm_srgb_to_linear(dfm_image(m2.x, st).rgb);
+  }
+  vec3 solid = q * scale.xyz + placement.xyz;
+  if (type == 2) return dfm_checker(solid, m0.rgb, m1.rgb, m1.w);
+  if (type == 3) return dfm_wood(solid, m0.rgb, m1.rgb, m1.w, m2.y);
+  return dfm_marble(solid, m0.rgb, m1.rgb, m1.w, m2.y);
+}
+
+// The background (§3.6.3): Lighting's colour as a gentle vertical gradient, or an
+// environment image on an inside-out sphere (longitude and latitude of the ray) or box
+// (planar per face), seen from inside, so s runs mirrored against texturing.glsl's.
+vec3 dfm_background(vec3 rd) {
+  vec4 env = dfm_params[DFM_ENVIRONMENT_SLOT];
+  if (env.x > 0.5 && env.y >= 0.0) {
+    vec3 d = vec3(-rd.x, rd.y, rd.z);
+    vec2 st = env.x < 1.5 ? tex_sphere(d) : tex_box(d, vec3(1.0));
+    return dfm_srgb_to_linear(dfm_image(env.y, st).rgb);
+  }
+  vec4 bg_slot = dfm_params[DFM_LIGHTING_SLOT + 1];
+  return mix(bg_slot.rgb * 1.08, bg_slot.rgb * 0.72, 0.5 + 0.5 * rd.y);
+}
+
 vec3 shade(vec3 p, vec3 rd, float leaf) {
   vec3 n = estimate_normal(p);
-  vec3 albedo = dfm_leaf_color(leaf);
+  vec3 albedo = dfm_surface_albedo(p, leaf);
   vec4 lighting = dfm_params[DFM_LIGHTING_SLOT];
   vec3 ambient = lighting.rgb;
   float shininess = lighting.a;
@@ -213,8 +259,7 @@ void main() {
   }
   int steps;
   vec2 hit = trace(ro, rd, t_start, steps);
-  vec4 bg_slot = dfm_params[DFM_LIGHTING_SLOT + 1];
-  vec3 background = mix(bg_slot.rgb * 1.08, bg_slot.rgb * 0.72, 0.5 + 0.5 * rd.y);
+  vec3 background = dfm_background(rd);
   // The shadows-and-AO view is grey throughout: its background is the gradient's luminance.
   if (u_view_mode == 2) background = vec3(dot(background, vec3(0.2126, 0.7152, 0.0722)));
   if (hit.y < 0.0) {

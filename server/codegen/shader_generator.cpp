@@ -70,6 +70,8 @@ void emit_prolog(std::string& out, uint32_t param_slots, uint32_t light_count) {
   out += "#define DFM_MARCH_SLOT " + num(scene::kMarchSlot) + "\n";
   out += "#define DFM_FIRST_LIGHT_SLOT " + num(scene::kFirstLightSlot) + "\n";
   out += "#define DFM_SLOTS_PER_LIGHT " + num(scene::kSlotsPerLight) + "\n";
+  out += "#define DFM_ENVIRONMENT_SLOT " + num(scene::kEnvironmentSlot) + "\n";
+  out += "#define DFM_SLOTS_PER_MATERIAL " + num(scene::kSlotsPerMaterial) + "\n";
 }
 
 void emit_param_block(std::string& out, uint32_t param_slots) {
@@ -78,7 +80,8 @@ void emit_param_block(std::string& out, uint32_t param_slots) {
 }
 
 void emit_library(std::string& out) {
-  for (const char* file : {"sdf/primitives.glsl", "sdf/transforms.glsl", "sdf/operators.glsl"}) {
+  for (const char* file : {"sdf/primitives.glsl", "sdf/transforms.glsl", "sdf/operators.glsl",
+                           "sdf/texturing.glsl"}) {
     out += "// ---- shaders/";
     out += file;
     out += " ----\n";
@@ -158,6 +161,59 @@ void emit_grid_library(std::string& out, const scene::FlatScene& flat) {
   out += "\n";
 }
 
+// shaders/sdf/materials.glsl with the scene's counts: the image sampler (only for scenes
+// with images) and the solid textures. Before the scene function, whose displacement maps
+// read images.
+void emit_material_library(std::string& out, const scene::FlatScene& flat) {
+  out += "#define DFM_IMAGE_COUNT " + num(flat.program.images.size()) + "\n";
+  out += "#define DFM_MATERIAL_COUNT " + num(flat.materials.size()) + "\n";
+  out += "#define DFM_FIRST_MATERIAL_SLOT " + num(flat.first_material_slot) + "\n";
+  out += "// ---- shaders/sdf/materials.glsl ----\n";
+  out += embedded("sdf/materials.glsl");
+  out += "\n";
+}
+
+// A point transform: the expression of the pushed point, or empty for other instructions.
+std::string push_expression(const Instruction& ins, const std::string& p) {
+  switch (ins.op) {
+    case OpCode::kPushRigid: case OpCode::kPushAffine:
+      return "tr_rigid_inverse(" + p + ", " + param(ins.slot) + ", " + param(ins.slot + 1) + ", " +
+             param(ins.slot + 2) + ")";
+    case OpCode::kPushScale: return "tr_scale_point(" + p + ", " + param(ins.slot) + ".xyz)";
+    case OpCode::kPushRepeat: return "tr_repeat(" + p + ", " + param(ins.slot) + ".xyz)";
+    case OpCode::kPushRepeatFinite:
+      return "tr_repeat_finite(" + p + ", " + param(ins.slot) + ".xyz, " + param(ins.slot + 1) + ".xyz)";
+    case OpCode::kPushMirror: return "tr_mirror(" + p + ", " + param(ins.slot) + ".xyz)";
+    case OpCode::kPushTwist: return "tr_twist(" + p + ", " + param(ins.slot) + ".x)";
+    case OpCode::kPushBend: return "tr_bend(" + p + ", " + param(ins.slot) + ".x)";
+    case OpCode::kPushHyperize:
+      return "tr_hyperize(" + p + ", " + param(ins.slot) + ".xyz, " + param(ins.slot + 1) + ".x, " +
+             param(ins.slot) + ".w)";
+    default: return "";
+  }
+}
+
+// `vec3 dfm_leaf_point(vec3 p0, int leaf)`: the point in the leaf's own frame, through the
+// same transforms as dfm_scene, for texturing the hit (§4.5.1) in object space.
+void emit_leaf_point_function(std::string& out, const scene::FlatScene& flat) {
+  const sdf::Program& prog = flat.program;
+  out += "vec3 dfm_leaf_point(vec3 p0, int leaf) {\n";
+  for (uint32_t i = 1; i < prog.max_point_depth; ++i) out += "  vec3 p" + num(i) + ";\n";
+  uint32_t pd = 0;
+  for (const Instruction& ins : prog.code) {
+    const std::string p = "p" + num(pd);
+    if (is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
+      out += "  if (leaf == " + num(ins.arg) + ") return " + p + ";\n";
+    } else if (sdf::is_push(ins.op)) {
+      out += "  p" + num(pd + 1) + " = " + push_expression(ins, p) + ";\n";
+      ++pd;
+    } else if (ins.op == OpCode::kPopPoint || ins.op == OpCode::kPopScale) {
+      --pd;
+    }
+  }
+  out += "  return p0;\n}\n";
+}
+
 // Straight-line code over a symbolic stack: hit stack depth d lives in h<d>, point
 // stack depth d in p<d>; p0 is the argument.
 void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
@@ -196,46 +252,16 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
       ++hd;
       continue;
     }
-    const std::string next = "  p" + num(pd + 1) + " = ";
     const std::string top = "h" + num(hd ? hd - 1 : 0);
+    if (sdf::is_push(ins.op)) {
+      out += "  p" + num(pd + 1) + " = " + push_expression(ins, p) + ";\n";
+      ++pd;
+      continue;
+    }
     switch (ins.op) {
       case OpCode::kEmpty:
         out += "  h" + num(hd) + " = vec2(1.0e20, -1.0);\n";
         ++hd;
-        break;
-      case OpCode::kPushRigid: case OpCode::kPushAffine:
-        out += next + "tr_rigid_inverse(" + p + ", " + param(ins.slot) + ", " + param(ins.slot + 1) +
-               ", " + param(ins.slot + 2) + ");\n";
-        ++pd;
-        break;
-      case OpCode::kPushScale:
-        out += next + "tr_scale_point(" + p + ", " + param(ins.slot) + ".xyz);\n";
-        ++pd;
-        break;
-      case OpCode::kPushRepeat:
-        out += next + "tr_repeat(" + p + ", " + param(ins.slot) + ".xyz);\n";
-        ++pd;
-        break;
-      case OpCode::kPushRepeatFinite:
-        out += next + "tr_repeat_finite(" + p + ", " + param(ins.slot) + ".xyz, " + param(ins.slot + 1) + ".xyz);\n";
-        ++pd;
-        break;
-      case OpCode::kPushMirror:
-        out += next + "tr_mirror(" + p + ", " + param(ins.slot) + ".xyz);\n";
-        ++pd;
-        break;
-      case OpCode::kPushTwist:
-        out += next + "tr_twist(" + p + ", " + param(ins.slot) + ".x);\n";
-        ++pd;
-        break;
-      case OpCode::kPushBend:
-        out += next + "tr_bend(" + p + ", " + param(ins.slot) + ".x);\n";
-        ++pd;
-        break;
-      case OpCode::kPushHyperize:
-        out += next + "tr_hyperize(" + p + ", " + param(ins.slot) + ".xyz, " + param(ins.slot + 1) + ".x, " +
-               param(ins.slot) + ".w);\n";
-        ++pd;
         break;
       case OpCode::kPopPoint:
         --pd;
@@ -253,6 +279,11 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
       case OpCode::kDisplace:
         out += "  " + top + " = op_displace(" + top + ", " + p + ", " + param(ins.slot) + ".x, " +
                param(ins.slot) + ".y, " + param(ins.slot) + ".z);\n";
+        break;
+      case OpCode::kDisplaceMap:
+        out += "  " + top + ".x -= " + param(ins.slot + 1) + ".w * dfm_image_height(" + param(ins.slot + 3) +
+               ".w, displace_coords(" + p + ", " + param(ins.slot) + ", " + param(ins.slot + 1) + ", " +
+               param(ins.slot + 2) + ", " + param(ins.slot + 3) + "));\n";
         break;
       default:
         break;
@@ -275,8 +306,10 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
   std::string out;
   emit_param_access(out, flat, options);
   emit_grid_library(out, flat);
+  emit_material_library(out, flat);
   emit_leaf_tables(out, flat);
   emit_scene_function(out, flat);
+  emit_leaf_point_function(out, flat);
   return out;
 }
 

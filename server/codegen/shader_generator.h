@@ -52,6 +52,9 @@ constexpr const char* kParamArrayName = "dfm_params";
 // The sampler3D of the grid atlas (shaders/sdf/grid.glsl), declared only by programs with
 // grids; the renderer binds the atlas to it (render/grid_textures.h).
 constexpr const char* kGridAtlasName = "dfm_grid_atlas";
+// The sampler2DArray of the scene's images (shaders/sdf/materials.glsl), declared only by
+// programs with images; the renderer binds the texture array to it.
+constexpr const char* kImageArrayName = "dfm_images";
 
 GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant variant,
                                 const GeneratorOptions& options = {});

@@ -19,6 +19,7 @@ endif()
 add_library(dfm_render STATIC
   renderer.cpp
   grid_textures.cpp
+  image_textures.cpp
   image_io.cpp)
 target_include_directories(dfm_render PUBLIC "${PROJECT_SOURCE_DIR}/server")
 target_link_libraries(dfm_render PUBLIC dfm_gl dfm_codegen PRIVATE dfm_warnings PkgConfig::STB PkgConfig::TURBOJPEG dfm_shader_sources)

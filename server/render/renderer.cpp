@@ -10,6 +10,7 @@
 
 #include "render/gl_api.h"
 #include "render/grid_textures.h"
+#include "render/image_textures.h"
 
 namespace dfm::shader_sources {
 std::string_view find(std::string_view path);  // embedded at build time (shaders/)
@@ -51,6 +52,7 @@ struct Program {
 struct Renderer::Impl {
   GlApi gl;
   GridTextures grids{gl};  // the distance-grid atlas of the scene program (grid_textures.h)
+  ImageTextures images{gl};  // its images' texture array (image_textures.h)
   GLuint vao = 0;
   GLuint param_buffer = 0;
   uint32_t param_slots = 0;
@@ -297,6 +299,7 @@ struct Renderer::Impl {
 
   void release() {
     grids.release();
+    images.release();
     if (overlay_program) gl.DeleteProgram(overlay_program);
     if (overlay_vbo) gl.DeleteBuffers(1, &overlay_vbo);
     if (overlay_vao) gl.DeleteVertexArrays(1, &overlay_vao);
@@ -430,11 +433,17 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
   // The grid atlas is staged first (an atlas that cannot fit fails like a compile error)
   // and only takes over with the new programs, so a failure keeps the previous pair.
   if (!impl_->grids.stage(flat.program, log)) return false;
-  if (!set_programs(sources, log)) {
+  if (!impl_->images.stage(flat.program, log)) {
     impl_->grids.discard();
     return false;
   }
+  if (!set_programs(sources, log)) {
+    impl_->grids.discard();
+    impl_->images.discard();
+    return false;
+  }
   impl_->grids.commit();
+  impl_->images.commit();
   return upload_parameters(flat.program.params, log);
 }
 
@@ -454,6 +463,8 @@ bool Renderer::upload_parameters(const std::vector<glm::vec4>& params, std::stri
 
 size_t Renderer::grid_memory_bytes() const { return impl_->grids.memory_bytes(); }
 uint64_t Renderer::grid_uploads() const { return impl_->grids.upload_count(); }
+size_t Renderer::image_memory_bytes() const { return impl_->images.memory_bytes(); }
+uint64_t Renderer::image_uploads() const { return impl_->images.upload_count(); }
 
 bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& s, int width,
                       int height, Frame* frame, std::string* error,
@@ -513,6 +524,7 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   gl.Uniform1i(p.view_mode, int(view.mode));      // -1 (a custom shader without it): no-op
   gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
   impl_->grids.bind(p.id);
+  impl_->images.bind(p.id);
   gl.BindVertexArray(impl_->vao);
   const auto start = Clock::now();
   frame->abandoned = false;
@@ -620,6 +632,7 @@ bool Renderer::probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2
   gl.Uniform1i(impl_->probe.points, 0);
   gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
   impl_->grids.bind(impl_->probe.id);
+  impl_->images.bind(impl_->probe.id);
   gl.BindVertexArray(impl_->vao);
   gl.DrawArrays(GL_TRIANGLES, 0, 3);
   std::vector<float> result(size_t(w) * size_t(h) * 4);

@@ -117,6 +117,9 @@ class Renderer {
   size_t grid_memory_bytes() const;
   // Grows by one with every atlas upload: only when the set of grids changes.
   uint64_t grid_uploads() const;
+  // The same for the images' texture array (image_textures.h).
+  size_t image_memory_bytes() const;
+  uint64_t image_uploads() const;
   double last_compile_ms() const { return last_compile_ms_; }
   int max_param_slots() const { return max_param_slots_; }
 

@@ -9,6 +9,7 @@
 #include "render/image_io.h"
 #include "scene/demo_scene.h"
 #include "scene/distance_slice.h"
+#include "scene/image_asset.h"
 #include "scene/manipulator.h"
 #include "sdf/evaluator.h"
 
@@ -757,7 +758,47 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
   out->set_grid_gpu_bytes(s.grid_gpu_bytes);
   const std::shared_ptr<const scene::SceneGraph> scene = host_.snapshot();
   out->set_asset_bytes(scene->asset_bytes());
-  out->set_grid_count(uint32_t(scene->assets().size()));
+  out->set_grid_count(uint32_t(scene->assets().size() - scene->image_count()));
+  return finish(ctx, grpc::Status::OK);
+}
+
+// Decoding (at most 8 MiB of file) runs before the scene lock is taken; nothing is stored
+// unless the file decodes and the edit is accepted.
+ModelerService::Unary* ModelerService::AddImage(Ctx* ctx, const v1::AddImageRequest* req,
+                                                v1::AddNodeResponse* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  Result<scene::Asset> asset = scene::decode_image_asset(req->data(), req->name());
+  if (!asset.ok()) return finish(ctx, to_grpc(asset.status()));
+  scene::AddNodeRequest add;
+  add.parent = req->parent();
+  add.name = req->name();
+  add.params = from_proto(req->params());
+  const EditOrigin origin = from_proto(req->origin());
+  Result<AddResult> r = host_.add_image(std::move(asset.value()), std::move(add), origin);
+  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
+  note_origin(origin);
+  out->set_revision(r.value().revision);
+  out->set_id(r.value().id);
+  to_proto(r.value().node, out->mutable_node());
+  return finish(ctx, grpc::Status::OK);
+}
+
+ModelerService::Unary* ModelerService::GetImage(Ctx* ctx, const v1::GetImageRequest* req, v1::ImageData* out) {
+  DFM_REQUIRE_TOKEN(ctx);
+  const std::shared_ptr<const scene::SceneGraph> scene = host_.snapshot();
+  const scene::Asset* a = scene->find_asset(req->asset_id());
+  if (!a || a->kind != scene::AssetKind::kImage)
+    return finish(ctx, {grpc::StatusCode::NOT_FOUND, "no image asset with id " + std::to_string(req->asset_id())});
+  render::Image image;
+  int side = 0;
+  image.pixels = scene::image_thumbnail(*a->image, int(std::min<uint32_t>(req->max_size(), 1u << 16)), &side);
+  image.width = side;
+  image.height = side;
+  image.channels = 4;
+  const std::vector<uint8_t> png = render::encode_png(image);
+  out->set_width(uint32_t(side));
+  out->set_height(uint32_t(side));
+  out->set_png(png.data(), png.size());
   return finish(ctx, grpc::Status::OK);
 }
 

@@ -70,6 +70,8 @@ class ModelerService final : public v1::Modeler::CallbackService {
                          v1::SetCustomShaderResponse*) override;
   Unary* RegenerateShader(Ctx*, const v1::RegenerateShaderRequest*, v1::ShaderInfo*) override;
 
+  Unary* AddImage(Ctx*, const v1::AddImageRequest*, v1::AddNodeResponse*) override;
+  Unary* GetImage(Ctx*, const v1::GetImageRequest*, v1::ImageData*) override;
   Unary* BeginUpload(Ctx*, const v1::BeginUploadRequest*, v1::BeginUploadResponse*) override;
   Unary* UploadChunk(Ctx*, const v1::UploadChunkRequest*, v1::UploadChunkResponse*) override;
   grpc::ServerWriteReactor<v1::JobUpdate>* ImportMesh(Ctx*, const v1::ImportMeshRequest*) override;

@@ -54,6 +54,22 @@ void to_proto(const scene::SceneGraph& scene, v1::Scene* out) {
     p->set_name(specs[i].name);
     p->add_value(values[i]);
   }
+  for (const auto& [id, a] : scene.assets()) {
+    v1::AssetInfo* info = out->add_assets();
+    info->set_id(id);
+    info->set_kind(scene::asset_kind_name(a.kind));
+    info->set_name(a.name);
+    info->set_byte_size(a.byte_size());
+    if (a.grid) {
+      info->set_width(uint32_t(a.grid->size.x));
+      info->set_height(uint32_t(a.grid->size.y));
+      info->set_depth(uint32_t(a.grid->size.z));
+    } else {
+      info->set_width(uint32_t(a.width));
+      info->set_height(uint32_t(a.height));
+      info->set_format(a.format);
+    }
+  }
 }
 
 void to_proto(const SceneEvent& e, v1::SceneEvent* out) {

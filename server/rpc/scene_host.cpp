@@ -104,16 +104,35 @@ Result<AddResult> SceneHost::add_node(const scene::AddNodeRequest& request, Edit
 
 Result<AddResult> SceneHost::add_grid(scene::Asset asset, scene::AddNodeRequest request,
                                       EditOrigin origin) {
+  request.kind = scene::NodeKind::kDistanceGrid;
+  const std::string label = "Import " + asset.name;
+  return add_with_asset(std::move(asset), std::move(request), "grid", label, origin);
+}
+
+Result<AddResult> SceneHost::add_image(scene::Asset asset, scene::AddNodeRequest request,
+                                       EditOrigin origin) {
+  request.kind = scene::NodeKind::kMaterial;
+  const std::string label = "Add image " + asset.name;
+  for (const scene::ParamValue& p : request.params)
+    if (p.name == "image") return scene::Status::invalid("AddImage sets the material's 'image' itself");
+  bool typed = false;
+  for (const scene::ParamValue& p : request.params) typed = typed || p.name == "type";
+  if (!typed) request.params.push_back({"type", {float(int(scene::MaterialType::kImage))}});
+  if (request.name.empty()) request.name = asset.name;
+  return add_with_asset(std::move(asset), std::move(request), "image", label, origin);
+}
+
+Result<AddResult> SceneHost::add_with_asset(scene::Asset asset, scene::AddNodeRequest request,
+                                            const char* param, const std::string& label,
+                                            EditOrigin origin) {
   AddResult out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const std::string label = "Import " + asset.name;
     Result<NodeId> added = history_.apply(scene_, label, [&](SceneGraph& s) -> Result<NodeId> {
       SceneGraph trial = s;
       Result<scene::AssetId> id = trial.add_asset(asset);
       if (!id.ok()) return id.status();
-      request.kind = scene::NodeKind::kDistanceGrid;
-      request.params.push_back({"grid", {float(id.value())}});
+      request.params.push_back({param, {float(id.value())}});
       Result<NodeId> r = trial.add_node(request);
       if (!r.ok()) return r;
       if (Status st = check_limits_locked(trial); !st.ok()) return st;

@@ -96,6 +96,10 @@ class SceneHost {
   // name; its kind and grid parameter are set here), as one undo step.
   scene::Result<AddResult> add_grid(scene::Asset asset, scene::AddNodeRequest request,
                                     EditOrigin origin);
+  // Adds an image asset and a material node naming it (type image unless `request` sets
+  // one; named after the asset unless named), as one undoable step.
+  scene::Result<AddResult> add_image(scene::Asset asset, scene::AddNodeRequest request,
+                                     EditOrigin origin);
   scene::Result<uint64_t> delete_node(NodeId id, bool subtree, EditOrigin origin);
   scene::Result<uint64_t> set_params(NodeId id, const scene::ParamList& params, EditOrigin origin);
   scene::Result<uint64_t> rename(NodeId id, const std::string& name, EditOrigin origin);
@@ -139,6 +143,9 @@ class SceneHost {
 
  private:
   scene::Result<uint64_t> finish_edit(scene::Status status, SceneEvent event);
+  scene::Result<AddResult> add_with_asset(scene::Asset asset, scene::AddNodeRequest request,
+                                          const char* param, const std::string& label,
+                                          EditOrigin origin);
   scene::Result<UndoResult> travel(bool back, EditOrigin origin);  // undo or redo
   void push_event_locked(SceneEvent event);
   std::shared_ptr<const scene::SceneGraph> snapshot_locked() const;

@@ -1,6 +1,7 @@
 # Scene graph, node catalogue, validation, (de)serialization, flattening. No GL, no gRPC.
 add_library(dfm_scene STATIC
   assets.cpp
+  image_asset.cpp
   catalogue.cpp
   graph.cpp
   serialization.cpp
@@ -12,4 +13,4 @@ add_library(dfm_scene STATIC
   manipulator.cpp
   distance_slice.cpp)
 target_include_directories(dfm_scene PUBLIC "${PROJECT_SOURCE_DIR}/server")
-target_link_libraries(dfm_scene PUBLIC dfm_sdf glm::glm PRIVATE dfm_warnings nlohmann_json::nlohmann_json)
+target_link_libraries(dfm_scene PUBLIC dfm_sdf glm::glm PRIVATE dfm_warnings nlohmann_json::nlohmann_json PkgConfig::STB PkgConfig::TURBOJPEG)

@@ -17,12 +17,14 @@ std::string fmt(float v) {  // locale-independent shortest round trip, as graph.
 const char* asset_kind_name(AssetKind kind) {
   switch (kind) {
     case AssetKind::kGrid: return "grid";
+    case AssetKind::kImage: return "image";
   }
   return "?";
 }
 
 std::optional<AssetKind> parse_asset_kind(std::string_view name) {
   if (name == "grid") return AssetKind::kGrid;
+  if (name == "image") return AssetKind::kImage;
   return std::nullopt;
 }
 
@@ -32,13 +34,22 @@ std::string describe_asset(const Asset& asset) {
 }
 
 Status validate_asset(const Asset& asset) {
-  if (asset.kind != AssetKind::kGrid)
+  if (asset.kind != AssetKind::kGrid && asset.kind != AssetKind::kImage)
     return Status::invalid("unknown asset kind " + std::to_string(uint32_t(asset.kind)));
   const std::string who = describe_asset(asset);
   if (asset.name.empty() || asset.name.size() > kMaxAssetNameLength)
     return Status::invalid(who + ": names are 1 to " + std::to_string(kMaxAssetNameLength) + " bytes");
   for (unsigned char ch : asset.name)
     if (ch < 0x20 || ch == 0x7f) return Status::invalid(who + ": name contains a control character");
+  if (asset.kind == AssetKind::kImage) {
+    if (!asset.encoded || !asset.image || !asset.image->valid())
+      return Status::invalid(who + " holds no decoded image");
+    if (asset.encoded->size() > kMaxImageFileBytes)
+      return Status::invalid(who + ": image files are at most " + std::to_string(kMaxImageFileBytes >> 20) + " MiB");
+    if (asset.width < 1 || asset.height < 1 || asset.width > kMaxImageSide || asset.height > kMaxImageSide)
+      return Status::invalid(who + ": images are 1 to " + std::to_string(kMaxImageSide) + " pixels on a side");
+    return {};
+  }
   if (!asset.grid) return Status::invalid(who + " holds no grid");
   const sdf::DistanceGrid& g = *asset.grid;
   const glm::ivec3 n = g.size;

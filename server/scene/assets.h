@@ -17,6 +17,7 @@
 
 #include "scene/status.h"
 #include "sdf/distance_grid.h"
+#include "sdf/texture_image.h"
 
 namespace dfm::scene {
 
@@ -31,8 +32,8 @@ constexpr AssetId kMaxAssetId = 1u << 24;
 // What an asset holds. The numbers are what saved files mean (by name, "grid"); append new
 // kinds, never renumber.
 enum class AssetKind : uint32_t {
-  kGrid = 1,  // a sdf::DistanceGrid
-  // kImage = 2 will hold textures (§5.9.2, §5.9.3).
+  kGrid = 1,   // a sdf::DistanceGrid
+  kImage = 2,  // a PNG or JPEG file and its texture layer (§5.9.2, §5.9.3; image_asset.h)
 };
 
 const char* asset_kind_name(AssetKind kind);  // "grid"; "?" for an unknown value
@@ -43,8 +44,17 @@ struct Asset {
   std::string name;       // 1 to kMaxAssetNameLength bytes, no control characters
   AssetKind kind = AssetKind::kGrid;
   std::shared_ptr<const sdf::DistanceGrid> grid;  // kGrid: the samples; null otherwise
+  // kImage: the file as uploaded (what scene files keep), its format ("png", "jpeg") and
+  // size in pixels, and the texture layer decoded from it. Null otherwise.
+  std::shared_ptr<const std::string> encoded;
+  std::string format;
+  int width = 0, height = 0;
+  std::shared_ptr<const sdf::TextureImage> image;
 
-  size_t byte_size() const { return grid ? grid->byte_size() : 0; }
+  size_t byte_size() const {
+    return (grid ? grid->byte_size() : 0) + (encoded ? encoded->size() : 0) +
+           (image ? image->byte_size() : 0);
+  }
 };
 
 // Limits, so that one request cannot exhaust the server (and the GPU atlas, which holds
@@ -53,6 +63,11 @@ constexpr size_t kMaxAssetNameLength = 128;      // bytes, as node names
 constexpr int kMaxGridSide = 1024;               // samples along any one axis
 constexpr size_t kMaxGridSamples = size_t(512) * 512 * 512;  // per grid: 512 MiB of float32
 constexpr size_t kMaxAssetBytes = size_t(1) << 30;           // all assets of a scene: 1 GiB
+// Images (§5.9.2): the file at most 8 MiB, at most 4096 pixels on a side, at most 64 per
+// scene (each is a 4 MiB layer of the renderer's texture array).
+constexpr size_t kMaxImageFileBytes = size_t(8) << 20;
+constexpr int kMaxImageSide = 4096;
+constexpr size_t kMaxImages = 64;
 // The box of a grid stays in the range of positions and lengths nodes accept.
 constexpr float kMaxGridCoordinate = 1.0e6f;
 constexpr float kMinGridSpacing = 1.0e-4f;

@@ -78,7 +78,12 @@ std::vector<KindSpec> build_catalogue() {
                 {"specular_exponent", ParamType::kFloat, {32.0f, 0, 0, 0}, 1.0f, 4096.0f,
                  "Blinn-Phong exponent n (§4.4.2, Fig. 4.7)"},
                 {"background", ParamType::kColor, {0.60f, 0.68f, 0.78f, 0}, 0.0f, 1.0f,
-                 "colour of rays that hit nothing"}},
+                 "colour of rays that hit nothing"},
+                {"background_mode", ParamType::kInt, {0, 0, 0, 0}, 0.0f, 2.0f,
+                 "0: the background colour as a gentle vertical gradient; 1: an inside-out "
+                 "sphere, 2: an inside-out box, textured with `environment` (§3.6.3)"},
+                {"environment", ParamType::kInt, {0, 0, 0, 0}, 0.0f, float(kMaxAssetId),
+                 "id of the image material the environment shows (modes 1 and 2); 0: none"}},
                0,
                -1,
                E::kExact,
@@ -405,6 +410,29 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1.0f + 0.1f * fbm_gradient_bound(2.0f, 4),
                "§3.7.3 fBm displacement; Lipschitz L + |amplitude| G(frequency, octaves)"});
+  k.push_back({NodeKind::kMaterial,
+               "material",
+               "Material",
+               C::kMaterial,
+               {{"type", ParamType::kInt, {0, 0, 0, 0}, 0.0f, 4.0f,
+                 "0: plain colour, 1: image texture (§5.9.2), 2: 3D checkerboard, 3: wood, "
+                 "4: marble (solid textures, §4.5.2)"},
+                {"color", ParamType::kColor, {0.8f, 0.8f, 0.8f, 0}, 0.0f, 1.0f,
+                 "the colour; the first colour of a solid texture; multiplies an image"},
+                {"color2", ParamType::kColor, {0.2f, 0.2f, 0.2f, 0}, 0.0f, 1.0f,
+                 "the second colour of a solid texture (checks, rings, veins)"},
+                {"image", ParamType::kInt, {0, 0, 0, 0}, 0.0f, float(kMaxAssetId),
+                 "id of the image asset of type 1; 0: none. Must name an image asset"},
+                {"frequency", ParamType::kFloat, {4, 0, 0, 0}, 0.01f, 1000.0f,
+                 "solid textures: checks, rings or veins per unit of the object's space"},
+                {"turbulence", ParamType::kFloat, {1, 0, 0, 0}, 0.0f, 16.0f,
+                 "wood and marble: how strongly noise bends the rings and veins"}},
+               0,
+               0,
+               E::kExact,
+               nullptr,
+               1,
+               "§5.9, §4.5"});
   k.push_back({NodeKind::kPointLight,
                "point_light",
                "Point Light",
@@ -424,10 +452,36 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1,
                "§4.4.2, §4.6"});
+  // Every primitive takes a material and a texture placement (§4.5.1, §5.9) after its own
+  // parameters.
+  for (KindSpec& spec : k)
+    if (spec.category == C::kPrimitive)
+      spec.params.insert(spec.params.end(), appearance_params().begin(), appearance_params().end());
   return k;
 }
 
 }  // namespace
+
+const std::vector<ParamSpec>& appearance_params() {
+  static const std::vector<ParamSpec> kParams = {
+      {"material", ParamType::kInt, {0, 0, 0, 0}, 0.0f, float(kMaxAssetId),
+       "id of the material node that colours the object; 0: its own `color`"},
+      {"mapping", ParamType::kInt, {0, 0, 0, 0}, 0.0f, 6.0f,
+       "texture parameterization (§4.5.1): 0 the kind's own, 1 sphere (longitude, "
+       "latitude; two-part through a bounding sphere on other kinds), 2 box (planar by "
+       "dominant axis), 3 cylinder, 4 torus, 5 two-part through the bounding box, 6 planar "
+       "along the dominant axis of a plane's normal"},
+      {"texture_offset", ParamType::kVec3, {0, 0, 0, 0}, -1.0e4f, 1.0e4f,
+       "added to the texture coordinates (s, t; r for solid textures) after scaling"},
+      {"texture_scale", ParamType::kVec3, {1, 1, 1, 0}, -1.0e4f, 1.0e4f,
+       "multiplies the texture coordinates (s, t; r for solid textures)"},
+      {"displacement", ParamType::kInt, {0, 0, 0, 0}, 0.0f, float(kMaxAssetId),
+       "id of an image material used as a displacement map (§5.9.3); 0: none"},
+      {"displacement_amount", ParamType::kFloat, {0.05f, 0, 0, 0}, -10.0f, 10.0f,
+       "how far the map's brightest texels raise the surface (negative: engrave)"},
+  };
+  return kParams;
+}
 
 int component_count(ParamType type) {
   switch (type) {

@@ -21,11 +21,12 @@ enum class NodeKind : uint32_t {
 enum class NodeCategory {
   kRoot,           // the single root
   kDistanceField,  // "Distance Field": holds primitives, transforms, operators (a union)
-  kLighting,       // "Lighting": holds lights; global lighting settings
+  kLighting,       // "Lighting": holds lights and materials; global lighting settings
   kPrimitive,      // a leaf with a distance function
   kTransform,      // changes the domain of its children (their union)
   kOperator,       // combines its children (Boolean operators)
   kLight,          // a light under Lighting
+  kMaterial,       // a material under Lighting (§5.9): colour, image or solid texture
 };
 
 enum class ParamType {
@@ -74,6 +75,17 @@ struct KindSpec {
   float lipschitz;
   const char* equation;  // where the thesis defines it
 };
+
+// The parameters every primitive has after its own (catalogue order): `material`,
+// `mapping`, `texture_offset`, `texture_scale`, `displacement`, `displacement_amount`.
+const std::vector<ParamSpec>& appearance_params();
+
+// Texture parameterizations (§4.5.1), the values of a primitive's `mapping`.
+enum class Mapping : int {
+  kAuto = 0, kSphere = 1, kBox = 2, kCylinder = 3, kTorus = 4, kBoundingBox = 5, kPlanar = 6,
+};
+// Material types, the values of a material's `type`.
+enum class MaterialType : int { kColor = 0, kImage = 1, kChecker = 2, kWood = 3, kMarble = 4 };
 
 // Lipschitz factors that depend on parameters (derivations in catalogue.cpp).
 // Twist (eq. 3.20) and bend, for children within `radius` of their axis: 1 + |rate| r.

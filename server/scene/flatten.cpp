@@ -21,7 +21,7 @@ using sdf::OpCode;
 
 uint32_t slot_count(NodeKind kind) {
   switch (kind) {
-    case NodeKind::kDistanceGrid: return 4;  // (origin, spacing), (size, index), atlas offset, colour
+    case NodeKind::kDistanceGrid: return 3 + kAppearanceSlots;  // (origin, spacing), (size, index), atlas offset
     case NodeKind::kRigidTransform: return 3;
     case NodeKind::kShear: return 4;  // inverse rows, then the distance factor in .w
     case NodeKind::kRepeatFinite: case NodeKind::kHyperize: return 2;
@@ -35,12 +35,13 @@ uint32_t slot_count(NodeKind kind) {
     case NodeKind::kDilate: case NodeKind::kShell:
       return 1;
     default:
-      return kind_spec(kind).category == NodeCategory::kPrimitive ? 2 : 0;  // geometry, colour
+      return kind_spec(kind).category == NodeCategory::kPrimitive ? 1 + kAppearanceSlots : 0;
   }
 }
 
-// The slot of a primitive's colour, after its geometry: the second for every primitive but
-// the grid, whose three slots of geometry stay contiguous (what its instruction reads).
+// The first appearance slot of a primitive, after its geometry: the second for every
+// primitive but the grid, whose three slots of geometry stay contiguous (what its
+// instruction reads).
 uint32_t color_offset(NodeKind kind) { return kind == NodeKind::kDistanceGrid ? 3 : 1; }
 
 OpCode leaf_op(NodeKind kind) {
@@ -135,8 +136,92 @@ int grid_index(const sdf::Program& program, const std::shared_ptr<const sdf::Dis
   return -1;
 }
 
+// Index of a material node among the scene's materials, or -1.
+int material_index(const std::vector<NodeId>& materials, NodeId id) {
+  const auto it = std::find(materials.begin(), materials.end(), id);
+  return it == materials.end() ? -1 : int(it - materials.begin());
+}
+
+int image_index(const sdf::Program& program, const std::shared_ptr<const sdf::TextureImage>& image) {
+  for (size_t i = 0; i < program.images.size(); ++i)
+    if (program.images[i] == image) return int(i);
+  return -1;
+}
+
+// The box a primitive's texture maps are placed by (texturing.glsl): centre and half
+// extents in its own frame.
+void mapping_box(const SceneGraph& g, const Node& n, vec3* centre, vec3* ext) {
+  auto p = [&](const char* name) { return g.param(n.id, name); };
+  *centre = vec3(0.0f);
+  switch (n.kind) {
+    case NodeKind::kSphere: *ext = vec3(p("radius")[0]); break;
+    case NodeKind::kBox: *ext = 0.5f * v3(p("size")); break;
+    case NodeKind::kRoundedBox: *ext = 0.5f * v3(p("size")) + p("radius")[0]; break;
+    case NodeKind::kEllipsoid: *ext = v3(p("radii")); break;
+    case NodeKind::kCylinder: case NodeKind::kHexPrism:
+      *ext = vec3(p("radius")[0], 0.5f * p("height")[0], p("radius")[0]);
+      break;
+    case NodeKind::kCone:  // apex at the origin, cap at y = h (primitives.glsl)
+      *centre = vec3(0.0f, 0.5f * p("height")[0], 0.0f);
+      *ext = vec3(p("radius")[0], 0.5f * p("height")[0], p("radius")[0]);
+      break;
+    case NodeKind::kCapsule:
+      *ext = vec3(p("radius")[0], 0.5f * p("height")[0] + p("radius")[0], p("radius")[0]);
+      break;
+    case NodeKind::kTorus: {
+      const float r = p("inner_radius")[0], R = p("outer_radius")[0];
+      *ext = vec3(R + r, r, R + r);
+      break;
+    }
+    case NodeKind::kPlane: *ext = v3(p("normal")); break;  // planar: the normal's axis
+    case NodeKind::kHalfSpace: {
+      vec3 axis(0.0f);
+      axis[std::clamp(int(p("axis")[0]), 0, 2)] = 1.0f;
+      *ext = axis;
+      break;
+    }
+    case NodeKind::kDistanceGrid: {
+      const std::shared_ptr<const sdf::DistanceGrid> grid = g.node_grid(n.id);
+      *centre = 0.5f * (grid->box_min() + grid->box_max());
+      *ext = 0.5f * (grid->box_max() - grid->box_min());
+      break;
+    }
+    default: *ext = vec3(1.0f); break;
+  }
+}
+
+// The kind's own parameterization (§4.5.1) for `mapping` 0.
+int resolve_mapping(NodeKind kind, int mapping) {
+  if (mapping != int(Mapping::kAuto)) return mapping;
+  switch (kind) {
+    case NodeKind::kSphere: case NodeKind::kEllipsoid: return int(Mapping::kSphere);
+    case NodeKind::kBox: case NodeKind::kRoundedBox: return int(Mapping::kBox);
+    case NodeKind::kCylinder: case NodeKind::kCone: case NodeKind::kCapsule: case NodeKind::kHexPrism:
+      return int(Mapping::kCylinder);
+    case NodeKind::kTorus: return int(Mapping::kTorus);
+    case NodeKind::kPlane: case NodeKind::kHalfSpace: return int(Mapping::kPlanar);
+    default: return int(Mapping::kBoundingBox);  // grids: two-part through their box
+  }
+}
+
+// A primitive's kAppearanceSlots (flatten.h).
+void pack_appearance(const SceneGraph& g, const FlatScene& flat, const Node& n, vec4* s) {
+  auto p = [&](const char* name) { return g.param(n.id, name); };
+  const int material = material_index(flat.materials, NodeId(p("material")[0]));
+  int layer = -1;
+  if (const NodeId d = NodeId(p("displacement")[0]); d != kNoNode) layer = image_index(flat.program, g.material_image(d));
+  vec3 centre, ext;
+  mapping_box(g, n, &centre, &ext);
+  s[0] = vec4(v3(p("color")), float(material));
+  s[1] = vec4(v3(p("texture_offset")), float(resolve_mapping(n.kind, int(p("mapping")[0]))));
+  s[2] = vec4(v3(p("texture_scale")), p("displacement_amount")[0]);
+  s[3] = vec4(centre, 0.0f);
+  s[4] = vec4(ext, float(layer));
+}
+
 // Writes the derived values of one node into its slots (see flatten.h).
-void pack_node(const SceneGraph& g, const sdf::Program& program, const Node& n, vec4* s) {
+void pack_node(const SceneGraph& g, const FlatScene& flat, const Node& n, vec4* s) {
+  const sdf::Program& program = flat.program;
   auto p = [&](const char* name) { return g.param(n.id, name); };
   switch (n.kind) {
     case NodeKind::kDistanceGrid: {
@@ -254,7 +339,7 @@ void pack_node(const SceneGraph& g, const sdf::Program& program, const Node& n, 
     default:
       break;
   }
-  if (kind_spec(n.kind).category == NodeCategory::kPrimitive) s[color_offset(n.kind)] = vec4(v3(p("color")), 0);
+  if (kind_spec(n.kind).category == NodeCategory::kPrimitive) pack_appearance(g, flat, n, s + color_offset(n.kind));
 }
 
 void pack_lighting(const SceneGraph& g, const std::vector<NodeId>& lights, vec4* s) {
@@ -269,6 +354,22 @@ void pack_lighting(const SceneGraph& g, const std::vector<NodeId>& lights, vec4*
     l[1] = vec4(v3(g.param(id, "color")), g.param(id, "shadow")[0]);
     l[2] = vec4(g.param(id, "penumbra")[0], 0, 0, 0);
   }
+}
+
+// The materials table (flatten.h), and Lighting's environment in its third slot.
+void pack_materials(const SceneGraph& g, const FlatScene& flat, vec4* s) {
+  for (size_t i = 0; i < flat.materials.size(); ++i) {
+    const NodeId id = flat.materials[i];
+    vec4* m = s + flat.first_material_slot + kSlotsPerMaterial * i;
+    const int layer = image_index(flat.program, g.material_image(id));
+    m[0] = vec4(v3(g.param(id, "color")), g.param(id, "type")[0]);
+    m[1] = vec4(v3(g.param(id, "color2")), g.param(id, "frequency")[0]);
+    m[2] = vec4(float(layer), g.param(id, "turbulence")[0], 0.0f, 0.0f);
+  }
+  const NodeId env = NodeId(g.param(kLightingId, "environment")[0]);
+  const int env_layer = env != kNoNode ? image_index(flat.program, g.material_image(env)) : -1;
+  const float mode = env_layer >= 0 ? g.param(kLightingId, "background_mode")[0] : 0.0f;
+  s[kEnvironmentSlot] = vec4(mode, float(env_layer), 0.0f, 0.0f);
 }
 
 struct Flattener {
@@ -291,6 +392,17 @@ struct Flattener {
     std::vector<glm::ivec3> sizes;
     for (const auto& grid : flat.program.grids) sizes.push_back(grid->size);
     flat.program.grid_atlas = pack_grid_atlas(sizes);
+  }
+
+  // The images materials name, in asset-id order, each once: a texture-array layer each.
+  void collect_images() {
+    std::vector<std::pair<AssetId, NodeId>> used;
+    for (NodeId m : flat.materials) used.push_back({AssetId(g.param(m, "image").at(0)), m});
+    std::sort(used.begin(), used.end());
+    for (const auto& [a, m] : used) {
+      const std::shared_ptr<const sdf::TextureImage> image = g.material_image(m);
+      if (image && image_index(flat.program, image) < 0) flat.program.images.push_back(image);
+    }
   }
 
   uint32_t allocate(const Node& n) {
@@ -321,6 +433,9 @@ struct Flattener {
         flat.leaves.push_back({id, slot + color_offset(n.kind)});
         flat.program.leaf_pick_ids.push_back(pick_target(g, id));
         code.push_back({leaf_op(n.kind), slot, leaf});
+        // A displacement map (§5.9.3) modifies the leaf's own distance, in its own frame.
+        if (g.param(id, "displacement").at(0) != 0.0f && g.material_image(NodeId(g.param(id, "displacement")[0])))
+          code.push_back({OpCode::kDisplaceMap, slot + color_offset(n.kind) + 1, 0});
         break;
       }
       case NodeCategory::kTransform: {
@@ -377,6 +492,7 @@ float probe_child(const FlatScene& flat, const uint32_t range[2], glm::vec3 poin
   sub.code.assign(flat.program.code.begin() + long(range[0]), flat.program.code.begin() + long(range[1]));
   sub.params = flat.program.params;
   sub.grids = flat.program.grids;  // pointers: the samples are shared, not copied
+  sub.images = flat.program.images;
   if (!sdf::compute_stack_depths(sub)) {
     std::fprintf(stderr, "dfm::scene::probe_child(): a blend child's code is not self-contained\n");
     std::abort();
@@ -388,10 +504,36 @@ float probe_child(const FlatScene& flat, const uint32_t range[2], glm::vec3 poin
 // d / L never passes a surface. Children of a transform or operator are combined by
 // their largest factor (a union is as steep as its steepest part); the node's own
 // factor multiplies it (a domain map) or adds to it (a displacement).
+// What a displacement map adds to its primitive's factor: |amount| times the map's
+// steepest slope per unit of space. Bilinear filtering changes the height by at most
+// max_luminance_step per texel, kLayerSize texels per unit of s or t; the texture scale
+// multiplies that, and the parameterization stretches a unit of space into at most
+// 1 / (2 min ext) of s or t for the box maps, 1 / (π min ext) for the angular ones on the
+// object's surface (nearer the axis they stretch more: the bound is for the surface,
+// where the rays that matter end).
+float displacement_lipschitz(const SceneGraph& g, const Node& n) {
+  const std::vector<float> d = g.param(n.id, "displacement");
+  if (d.empty() || d[0] == 0.0f) return 0.0f;
+  const std::shared_ptr<const sdf::TextureImage> image = g.material_image(NodeId(d[0]));
+  if (!image) return 0.0f;
+  vec3 centre, ext;
+  mapping_box(g, n, &centre, &ext);
+  const int mapping = resolve_mapping(n.kind, int(g.param(n.id, "mapping")[0]));
+  const float size = std::max(1e-3f, std::min(std::fabs(ext.x), std::min(std::fabs(ext.y), std::fabs(ext.z))));
+  const float stretch = mapping == int(Mapping::kPlanar)  ? 1.0f
+                        : (mapping == int(Mapping::kBox) || mapping == int(Mapping::kBoundingBox))
+                            ? 1.0f / (2.0f * size)
+                            : 1.0f / (3.14159265f * size);
+  const vec3 scale = glm::abs(v3(g.param(n.id, "texture_scale")));
+  const float slope = image->max_luminance_step * float(sdf::TextureImage::kLayerSize) *
+                      std::max(scale.x, scale.y) * stretch;
+  return std::fabs(g.param(n.id, "displacement_amount")[0]) * slope;
+}
+
 float node_lipschitz(const SceneGraph& g, const FlatScene& flat, NodeId id) {
   const Node& n = g.node(id);
   const KindSpec& k = kind_spec(n.kind);
-  if (k.category == NodeCategory::kPrimitive) return k.lipschitz;
+  if (k.category == NodeCategory::kPrimitive) return k.lipschitz + displacement_lipschitz(g, n);
   std::vector<float> child(n.children.size());
   float largest = 1.0f;
   for (size_t i = 0; i < n.children.size(); ++i) {
@@ -510,9 +652,12 @@ NodeId pick_target(const SceneGraph& scene, NodeId leaf_node) {
 FlatScene flatten_scene(const SceneGraph& scene) {
   FlatScene flat;
   flat.topology_revision = scene.topology_revision();
-  flat.lights = scene.node(kLightingId).children;
-  Flattener f{scene, flat, kFirstLightSlot + kSlotsPerLight * uint32_t(flat.lights.size())};
+  for (NodeId c : scene.node(kLightingId).children)
+    (scene.node(c).kind == NodeKind::kMaterial ? flat.materials : flat.lights).push_back(c);
+  flat.first_material_slot = kFirstLightSlot + kSlotsPerLight * uint32_t(flat.lights.size());
+  Flattener f{scene, flat, flat.first_material_slot + kSlotsPerMaterial * uint32_t(flat.materials.size())};
   f.collect_grids();
+  f.collect_images();
   f.emit(kDistanceFieldId);
   flat.program.params.assign(std::max<uint32_t>(f.next_slot, 1), vec4(0.0f));
   pack_parameters(scene, flat);
@@ -528,7 +673,8 @@ void pack_parameters(const SceneGraph& scene, FlatScene& flat) {
          "pack_parameters(): topology changed; flatten again");
   vec4* s = flat.program.params.data();
   pack_lighting(scene, flat.lights, s);
-  for (const NodeSlots& ns : flat.slots) pack_node(scene, flat.program, scene.node(ns.node), s + ns.first);
+  for (const NodeSlots& ns : flat.slots) pack_node(scene, flat, scene.node(ns.node), s + ns.first);
+  pack_materials(scene, flat, s);
   // Last: the blend probes read the packed parameters.
   const float lipschitz = node_lipschitz(scene, flat, kDistanceFieldId);
   s[kMarchSlot] = vec4(lipschitz, 1.0f / lipschitz, 0.0f, 0.0f);

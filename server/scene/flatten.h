@@ -2,20 +2,28 @@
 // shared by the CPU evaluator and the generated shader (§5.4.2, §5.4.4).
 //
 // Layout of the parameter buffer (vec4 slots):
-//   [0, 2)                      Lighting: (ambient.rgb, specular exponent),
-//                               (background.rgb, light count)
-//   2                           marching: (L, 1 / L, 0, 0) with L the Lipschitz factor of
+//   [0, 3)                      Lighting: (ambient.rgb, specular exponent),
+//                               (background.rgb, light count), (environment, below)
+//   3                           marching: (L, 1 / L, 0, 0) with L the Lipschitz factor of
 //                               the distance field (§4.2.2), a parameter like any other
-//   [3, 3 + 3 * lights)         per point light: (position, intensity),
+//   [4, 4 + 3 * lights)         per point light: (position, intensity),
 //                               (colour, shadow mode), (penumbra k, 0, 0, 0)
+//   then 3 per material (§5.9): (colour, type), (colour2, frequency),
+//                               (texture-array layer or -1, turbulence, 0, 0)
 //   then the distance field's nodes in depth-first order, each with the slots its
 //   kind packs (flatten.cpp). Slots depend only on the topology, so a parameter edit
 //   repacks numbers into the same slots and the shader source stays byte for byte.
 //
-// A primitive's colour follows its geometry: the second slot, but for a distance_grid
-// node naming a grid, which packs 4 (sdf::OpCode::kGrid reads the first 3):
+// A primitive's kAppearanceSlots follow its geometry: from the second slot, but for a
+// distance_grid node naming a grid, whose geometry takes 3 (sdf::OpCode::kGrid reads them):
 //   (origin.xyz, spacing), (samples per axis, index in program.grids),
-//   (atlas texel of sample (0, 0, 0), 0), (colour, 0)
+//   (atlas texel of sample (0, 0, 0), 0).
+// The appearance slots (shaders/sdf/texturing.glsl, §4.5.1, §5.9):
+//   (colour, material index or -1), (texture offset, resolved mapping 1..6),
+//   (texture scale, displacement amount), (mapping-box centre, 0),
+//   (mapping-box half extents, displacement map's layer or -1).
+// A primitive with a displacement map has an sdf::OpCode::kDisplaceMap after its leaf,
+// reading the last four. Lighting's third slot: (background mode, environment layer or -1).
 // The integers are exact in floats: sides <= kMaxGridSide, atlas sides well below 2^24.
 // One naming grid 0 compiles to the empty field (no slots, no leaf). program.grids holds
 // each grid the nodes name once, in asset-id order, and program.grid_atlas their place in
@@ -32,14 +40,17 @@
 namespace dfm::scene {
 
 constexpr uint32_t kLightingSlot = 0;
-constexpr uint32_t kLightingSlots = 2;
+constexpr uint32_t kLightingSlots = 3;
+constexpr uint32_t kEnvironmentSlot = kLightingSlot + 2;
+constexpr uint32_t kSlotsPerMaterial = 3;
+constexpr uint32_t kAppearanceSlots = 5;
 constexpr uint32_t kMarchSlot = kLightingSlot + kLightingSlots;
 constexpr uint32_t kFirstLightSlot = kMarchSlot + 1;
 constexpr uint32_t kSlotsPerLight = 3;
 
 struct LeafInfo {
   NodeId node;          // the primitive
-  uint32_t color_slot;  // slot whose rgb is its colour
+  uint32_t color_slot;  // its first appearance slot: rgb its colour, w its material index
 };
 
 struct NodeSlots {
@@ -59,6 +70,8 @@ struct FlatScene {
   sdf::Program program;           // instruction stream, packed parameters, leaf pick ids
   std::vector<LeafInfo> leaves;   // by leaf index (the hit's second component)
   std::vector<NodeId> lights;     // in order; light i uses kFirstLightSlot + 3 i
+  std::vector<NodeId> materials;  // in order; material i uses first_material_slot + 3 i
+  uint32_t first_material_slot = kFirstLightSlot;
   std::vector<NodeSlots> slots;   // every node with parameters, in slot order
   std::vector<BlendProbe> blends; // every blend node, in code order
   uint64_t topology_revision = 0; // of the graph this was flattened from

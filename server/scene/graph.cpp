@@ -32,6 +32,27 @@ AssetId grid_reference(const Node& n) {
   return AssetId(n.values[0]);
 }
 
+// The image asset a material names (its `image`), kNoAsset for every other node.
+AssetId image_reference(const Node& n) {
+  if (n.kind != NodeKind::kMaterial || n.values.empty()) return kNoAsset;
+  return AssetId(n.values[size_t(value_offset(kind_spec(n.kind), find_param(kind_spec(n.kind), "image")))]);
+}
+
+// A node's references to material nodes: {parameter, id}; (primitive `material` and
+// `displacement`, Lighting's `environment`).
+std::vector<std::pair<const char*, NodeId>> material_references(const Node& n) {
+  std::vector<std::pair<const char*, NodeId>> out;
+  const KindSpec& k = kind_spec(n.kind);
+  const char* names[] = {"material", "displacement", "environment"};
+  for (const char* name : names) {
+    const int i = find_param(k, name);
+    if (i < 0 || n.values.size() <= value_offset(k, i)) continue;
+    const NodeId id = NodeId(n.values[value_offset(k, i)]);
+    if (id != kNoNode) out.push_back({name, id});
+  }
+  return out;
+}
+
 // The placement rule: may a node of category `child` sit under one of `parent`?
 // Returns the broken rule, or nullptr.
 const char* placement_error(NodeCategory parent, NodeCategory child) {
@@ -43,17 +64,21 @@ const char* placement_error(NodeCategory parent, NodeCategory child) {
       return "primitives are leaves and cannot hold children";
     case NodeCategory::kLight:
       return "lights are leaves and cannot hold children";
+    case NodeCategory::kMaterial:
+      return "materials are leaves and cannot hold children";
     case NodeCategory::kRoot:
       return (child == NodeCategory::kDistanceField || child == NodeCategory::kLighting)
                  ? nullptr
                  : "the root holds only \"Distance Field\" and \"Lighting\"";
     case NodeCategory::kLighting:
-      return child == NodeCategory::kLight ? nullptr
-                                           : "only lights may be children of \"Lighting\"";
+      return child == NodeCategory::kLight || child == NodeCategory::kMaterial
+                 ? nullptr
+                 : "only lights and materials may be children of \"Lighting\"";
     case NodeCategory::kDistanceField:
     case NodeCategory::kTransform:
     case NodeCategory::kOperator:
       if (child == NodeCategory::kLight) return "lights may only be children of \"Lighting\"";
+      if (child == NodeCategory::kMaterial) return "materials may only be children of \"Lighting\"";
       return child_is_field ? nullptr : "this node cannot be placed in the distance field";
   }
   return "unknown category";
@@ -251,6 +276,15 @@ Status SceneGraph::check_structure(const std::map<NodeId, Node>& nodes) const {
     // After the values: only a validated `grid` (an integer in range) is read as an id.
     Status rs = check_asset_reference(n);
     if (!rs.ok()) return rs;
+    for (const auto& [param, ref] : material_references(n)) {
+      const Node* m = get(ref);
+      if (!m || m->kind != NodeKind::kMaterial)
+        return Status::precondition(describe_node(n) + ": " + param + " " + std::to_string(ref) +
+                                    " names no material" + (m ? " (" + describe_node(*m) + ")" : ""));
+      if (std::string_view(param) != "material" && image_reference(*m) == kNoAsset)
+        return Status::precondition(describe_node(n) + ": " + param + " must name a material with an image; " +
+                                    describe_node(*m) + " has none");
+    }
     const int count = int(n.children.size());
     if (!holds_children(k->category) && count > 0)
       return Status::precondition(describe_node(n) + ": " +
@@ -297,6 +331,13 @@ Status SceneGraph::check_structure(const std::map<NodeId, Node>& nodes) const {
 }
 
 Status SceneGraph::check_asset_reference(const Node& n) const {
+  if (const AssetId image = image_reference(n); image != kNoAsset) {
+    const Asset* a = find_asset(image);
+    if (!a) return Status::not_found(describe_node(n) + ": image " + std::to_string(image) + " names no asset");
+    if (a->kind != AssetKind::kImage)
+      return Status::precondition(describe_node(n) + ": " + describe_asset(*a) + " is not an image");
+    return {};
+  }
   const AssetId ref = grid_reference(n);
   if (ref == kNoAsset) return {};
   const Asset* a = find_asset(ref);
@@ -318,6 +359,8 @@ Status SceneGraph::check_assets() const {
     if (!s.ok()) return s;
     bytes += a.byte_size();
   }
+  if (image_count() > kMaxImages)
+    return Status::invalid("a scene holds at most " + std::to_string(kMaxImages) + " images");
   if (bytes > kMaxAssetBytes)
     return Status::invalid("the scene's assets hold " + std::to_string(bytes) + " bytes; at most " +
                            std::to_string(kMaxAssetBytes) + " are allowed");
@@ -350,12 +393,28 @@ std::shared_ptr<const sdf::DistanceGrid> SceneGraph::node_grid(NodeId id) const 
   return a ? a->grid : nullptr;
 }
 
+size_t SceneGraph::image_count() const {
+  size_t n = 0;
+  for (const auto& [id, a] : assets_) n += a.kind == AssetKind::kImage;
+  return n;
+}
+
+std::shared_ptr<const sdf::TextureImage> SceneGraph::material_image(NodeId id) const {
+  const Node* n = find(id);
+  const Asset* a = n ? find_asset(image_reference(*n)) : nullptr;
+  return a ? a->image : nullptr;
+}
+
 Result<AssetId> SceneGraph::add_asset(Asset asset) {
   if (next_asset_id_ > kMaxAssetId) return Status::precondition("the scene has run out of asset ids");
   asset.id = next_asset_id_;
-  if (asset.name.empty()) asset.name = "Grid " + std::to_string(asset.id);
+  if (asset.name.empty())
+    asset.name = (asset.kind == AssetKind::kImage ? "Image " : "Grid ") + std::to_string(asset.id);
   Status s = validate_asset(asset);
   if (!s.ok()) return s;
+  if (asset.kind == AssetKind::kImage && image_count() >= kMaxImages)
+    return Status::invalid("cannot add " + describe_asset(asset) + ": a scene holds at most " +
+                           std::to_string(kMaxImages) + " images");
   const size_t bytes = asset_bytes();
   if (bytes + asset.byte_size() > kMaxAssetBytes)
     return Status::invalid("cannot add " + describe_asset(asset) + " (" + std::to_string(asset.byte_size()) +
@@ -372,7 +431,7 @@ Status SceneGraph::remove_asset(AssetId id) {
   const Asset* a = find_asset(id);
   if (!a) return Status::not_found("asset id " + std::to_string(id) + " does not exist");
   for (const auto& [nid, n] : nodes_)
-    if (grid_reference(n) == id)
+    if (grid_reference(n) == id || image_reference(n) == id)
       return Status::precondition("cannot remove " + describe_asset(*a) + ": " + describe_node(n) +
                                   " uses it");
   assets_.erase(id);
@@ -394,7 +453,9 @@ Result<NodeId> SceneGraph::add_node(const AddNodeRequest& req) {
   const NodeId parent_id =
       req.parent != kNoNode ? req.parent
       : first_adopted       ? first_adopted->parent
-                            : (k->category == NodeCategory::kLight ? kLightingId : kDistanceFieldId);
+                            : (k->category == NodeCategory::kLight || k->category == NodeCategory::kMaterial
+                                   ? kLightingId
+                                   : kDistanceFieldId);
   const Node* parent = find(parent_id);
   if (!parent) return Status::not_found("parent id " + std::to_string(parent_id) + " does not exist");
   if (const char* e = placement_error(kind_spec(parent->kind).category, k->category))
@@ -492,6 +553,12 @@ Status SceneGraph::delete_node(NodeId id, bool subtree) {
   Status s = check_structure(next);
   if (!s.ok()) return Status(Error{s.code(), "cannot delete " + describe(id) + ": " + s.message()});
   commit(std::move(next), true);
+  // Images belong to their materials: one no material names any more goes with them
+  // (undo brings both back; grids stay until removed, as before).
+  std::set<AssetId> named;
+  for (const auto& [nid, node] : nodes_) named.insert(image_reference(node));
+  for (auto it = assets_.begin(); it != assets_.end();)
+    it = it->second.kind == AssetKind::kImage && !named.count(it->first) ? assets_.erase(it) : std::next(it);
   return {};
 }
 
@@ -517,12 +584,24 @@ Status SceneGraph::set_params(NodeId id, const ParamList& params) {
   candidate.values = values;
   Status rs = check_asset_reference(candidate);
   if (!rs.ok()) return rs;
-  // Naming another grid changes what the program samples and the GPU atlas (flatten.h):
-  // a topology change, though the value is a parameter. Every other edit here is numbers.
-  const bool regrid = grid_reference(candidate) != grid_reference(*n);
+  // Material references are checked over the whole scene (a material losing its image
+  // may break a displacement that names it), but only when one could have changed.
+  if (n->kind == NodeKind::kMaterial || material_references(candidate) != material_references(*n)) {
+    std::map<NodeId, Node> next = nodes_;
+    next[id].values = values;
+    Status ss = check_structure(next);
+    if (!ss.ok()) return ss;
+  }
+  // Naming another grid or image changes what the program samples and the GPU's textures,
+  // and a displacement map adds code (flatten.h): topology changes, though the values are
+  // parameters. Every other edit here is numbers.
+  const int d = find_param(k, "displacement");
+  const bool redisplace = d >= 0 && candidate.values[value_offset(k, d)] != n->values[value_offset(k, d)];
+  const bool retopo = grid_reference(candidate) != grid_reference(*n) ||
+                      image_reference(candidate) != image_reference(*n) || redisplace;
   nodes_[id].values = std::move(values);
   ++revision_;
-  if (regrid) ++topology_revision_;
+  if (retopo) ++topology_revision_;
   return {};
 }
 
@@ -574,8 +653,14 @@ bool SceneGraph::same_topology(const SceneGraph& other) const {
     // The same id may hold other samples in a loaded file: compare the data by identity
     // (within one scene's life an id always holds the same immutable grid).
     if (grid_reference(a->second) != grid_reference(b->second) ||
-        node_grid(a->first) != other.node_grid(b->first))
+        node_grid(a->first) != other.node_grid(b->first) ||
+        image_reference(a->second) != image_reference(b->second) ||
+        material_image(a->first) != other.material_image(b->first))
       return false;
+    // A displacement map is code (flatten.h).
+    const KindSpec& k = kind_spec(a->second.kind);
+    const int d = find_param(k, "displacement");
+    if (d >= 0 && a->second.values[value_offset(k, d)] != b->second.values[value_offset(k, d)]) return false;
   }
   return true;
 }

@@ -5,8 +5,15 @@
 //
 // Beside the tree the graph holds the scene's assets (assets.h): immutable shared data such
 // as sampled distance grids, which distance_grid nodes name by id through their `grid`
-// parameter. A node may only name an existing grid asset (or 0), and an asset cannot be
-// removed while a node names it.
+// parameter, and images, which material nodes name through `image`. A node may only name
+// an existing asset of the right kind (or 0), and an asset cannot be removed while a node
+// names it; an image goes when the last material naming it is deleted.
+//
+// Materials (§5.9) are nodes under "Lighting" beside the lights. A primitive names one by
+// id in `material` (0: its own colour) and may name an image material in `displacement`;
+// Lighting names one in `environment`. Every such reference must name a material node (an
+// image material for displacement and environment), so a material in use cannot be
+// deleted: the error names its user.
 #pragma once
 
 #include <algorithm>
@@ -127,6 +134,9 @@ class SceneGraph {
   size_t asset_bytes() const;
   // The grid a distance_grid node shows: null for grid 0 (or any other node).
   std::shared_ptr<const sdf::DistanceGrid> node_grid(NodeId id) const;
+  // The texture of a material node's image: null for image 0 (or any other node).
+  std::shared_ptr<const sdf::TextureImage> material_image(NodeId id) const;
+  size_t image_count() const;  // image assets (at most kMaxImages)
 
   // Checks every invariant of the scene (structure, children rules, values). Always
   // ok() for a graph built through the edits above; for tests and for loaded files.

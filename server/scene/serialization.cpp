@@ -1,5 +1,7 @@
 #include "scene/serialization.h"
 
+#include "scene/image_asset.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -99,17 +101,11 @@ Status read_param(const ParamSpec& spec, const json& j, std::vector<float>& out)
 
 constexpr char kBase64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
-std::string encode_floats(const std::vector<float>& values) {
-  std::vector<uint8_t> bytes(values.size() * 4);
-  for (size_t i = 0; i < values.size(); ++i) {
-    uint32_t u;
-    std::memcpy(&u, &values[i], 4);
-    for (int b = 0; b < 4; ++b) bytes[i * 4 + size_t(b)] = uint8_t(u >> (8 * b));  // little-endian on any host
-  }
+std::string encode_bytes(const uint8_t* bytes, size_t size) {
   std::string out;
-  out.reserve((bytes.size() + 2) / 3 * 4);
-  for (size_t i = 0; i < bytes.size(); i += 3) {
-    const size_t n = std::min<size_t>(3, bytes.size() - i);
+  out.reserve((size + 2) / 3 * 4);
+  for (size_t i = 0; i < size; i += 3) {
+    const size_t n = std::min<size_t>(3, size - i);
     const uint32_t v = uint32_t(bytes[i]) << 16 | uint32_t(n > 1 ? bytes[i + 1] : 0) << 8 | (n > 2 ? bytes[i + 2] : 0);
     out += kBase64[(v >> 18) & 63];
     out += kBase64[(v >> 12) & 63];
@@ -119,18 +115,28 @@ std::string encode_floats(const std::vector<float>& values) {
   return out;
 }
 
+std::string encode_floats(const std::vector<float>& values) {
+  std::vector<uint8_t> bytes(values.size() * 4);
+  for (size_t i = 0; i < values.size(); ++i) {
+    uint32_t u;
+    std::memcpy(&u, &values[i], 4);
+    for (int b = 0; b < 4; ++b) bytes[i * 4 + size_t(b)] = uint8_t(u >> (8 * b));  // little-endian on any host
+  }
+  return encode_bytes(bytes.data(), bytes.size());
+}
+
 // Strict: only the alphabet, padding only at the end, the unused bits of the last group
-// zero (so every accepted text is the one encode_floats writes), exactly `count` floats.
-Status decode_floats(const std::string& text, size_t count, std::vector<float>* out) {
+// zero (so every accepted text is the one encode_bytes writes), at most `max_bytes`.
+Status decode_bytes(const std::string& text, size_t max_bytes, std::vector<uint8_t>* out) {
   if (text.size() % 4 != 0) return Status::invalid("data is not base64: its length is not a multiple of 4");
   int8_t value[256];
   std::memset(value, -1, sizeof value);
   for (int i = 0; i < 64; ++i) value[uint8_t(kBase64[i])] = int8_t(i);
   const size_t pad = text.size() >= 4 ? size_t(text[text.size() - 1] == '=') + size_t(text[text.size() - 2] == '=') : 0;
   const size_t bytes = text.size() / 4 * 3 - pad;
-  if (bytes != count * 4)
-    return Status::invalid("data holds " + std::to_string(bytes) + " bytes; the size needs " +
-                           std::to_string(count * 4) + " (" + std::to_string(count) + " float32)");
+  if (bytes > max_bytes)
+    return Status::invalid("data holds " + std::to_string(bytes) + " bytes; at most " + std::to_string(max_bytes) +
+                           " are allowed");
   std::vector<uint8_t> raw(bytes + 2);
   for (size_t i = 0, o = 0; i < text.size(); i += 4, o += 3) {
     uint32_t v = 0;
@@ -147,6 +153,18 @@ Status decode_floats(const std::string& text, size_t count, std::vector<float>* 
     raw[o + 1] = uint8_t(v >> 8);
     raw[o + 2] = uint8_t(v);
   }
+  raw.resize(bytes);
+  *out = std::move(raw);
+  return {};
+}
+
+// Exactly `count` little-endian float32.
+Status decode_floats(const std::string& text, size_t count, std::vector<float>* out) {
+  std::vector<uint8_t> raw;
+  if (Status s = decode_bytes(text, count * 4, &raw); !s.ok()) return s;
+  if (raw.size() != count * 4)
+    return Status::invalid("data holds " + std::to_string(raw.size()) + " bytes; the size needs " +
+                           std::to_string(count * 4) + " (" + std::to_string(count) + " float32)");
   out->resize(count);
   for (size_t i = 0; i < count; ++i) {
     const uint32_t u = uint32_t(raw[i * 4]) | uint32_t(raw[i * 4 + 1]) << 8 | uint32_t(raw[i * 4 + 2]) << 16 |
@@ -161,7 +179,12 @@ json asset_json(const Asset& a) {
   j["id"] = a.id;
   j["name"] = a.name;
   j["kind"] = asset_kind_name(a.kind);
-  const sdf::DistanceGrid& g = *a.grid;  // kGrid is the only kind so far
+  if (a.kind == AssetKind::kImage) {  // the file as uploaded; decoded again on load
+    j["format"] = a.format;
+    j["data"] = encode_bytes(reinterpret_cast<const uint8_t*>(a.encoded->data()), a.encoded->size());
+    return j;
+  }
+  const sdf::DistanceGrid& g = *a.grid;
   j["size"] = {g.size.x, g.size.y, g.size.z};
   j["origin"] = {readable(g.origin.x), readable(g.origin.y), readable(g.origin.z)};
   j["spacing"] = readable(g.spacing);
@@ -175,7 +198,7 @@ Status read_asset(const json& j, size_t index, Asset* out) {
   if (!j.is_object()) return Status::invalid(where + ": an asset must be an object");
   for (const auto& [key, value] : j.items())
     if (key != "id" && key != "name" && key != "kind" && key != "size" && key != "origin" &&
-        key != "spacing" && key != "data")
+        key != "spacing" && key != "data" && key != "format")
       return Status::invalid(where + ": unknown field '" + key + "'");
   if (!j.contains("id") || !j["id"].is_number_unsigned() || j["id"].get<uint64_t>() == 0 ||
       j["id"].get<uint64_t>() > kMaxAssetId)
@@ -188,6 +211,21 @@ Status read_asset(const json& j, size_t index, Asset* out) {
   const std::optional<AssetKind> kind = parse_asset_kind(j["kind"].get<std::string>());
   if (!kind) return Status::invalid(here + ": unknown asset kind '" + j["kind"].get<std::string>() + "'");
   out->kind = *kind;
+  if (*kind == AssetKind::kImage) {
+    if (!j.contains("data") || !j["data"].is_string()) return Status::invalid(here + ": 'data' must be a string");
+    std::vector<uint8_t> bytes;
+    Status s = decode_bytes(j["data"].get_ref<const std::string&>(), kMaxImageFileBytes, &bytes);
+    if (!s.ok()) return Status::invalid(here + ": " + s.message());
+    Result<Asset> image = decode_image_asset(
+        std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), out->name);
+    if (!image.ok()) return Status::invalid(here + ": " + image.status().message());
+    if (j.contains("format") && (!j["format"].is_string() || j["format"].get<std::string>() != image.value().format))
+      return Status::invalid(here + ": 'format' does not match the data");
+    const AssetId id = out->id;
+    *out = image.value();
+    out->id = id;
+    return {};
+  }
   auto grid = std::make_shared<sdf::DistanceGrid>();
   const json* size = j.contains("size") ? &j["size"] : nullptr;
   if (!size || !size->is_array() || size->size() != 3)

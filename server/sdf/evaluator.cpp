@@ -155,6 +155,16 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
         for (size_t i = 0; i < n; ++i) top[i] = glsl::op_displace(top[i], p[i], P[k].x, P[k].y, P[k].z);
         break;
       }
+      case OpCode::kDisplaceMap: {
+        // §5.9.3 through the same coordinates as the shader and GL_LINEAR's sampling.
+        vec2* top = &s.hits[(hd - 1) * kBlock];
+        const TextureImage& image = *program.images[size_t(P[k + 3].w)];
+        for (size_t i = 0; i < n; ++i) {
+          const glm::vec2 st = glsl::displace_coords(p[i], P[k], P[k + 1], P[k + 2], P[k + 3]);
+          top[i].x -= P[k + 1].w * sample_luminance(image, st);
+        }
+        break;
+      }
       case OpCode::kMorph: {
         hd -= ins.arg;
         vec2* base = &s.hits[hd * kBlock];
@@ -298,6 +308,12 @@ bool compute_stack_depths(Program& program) {
     max_pd = std::max(max_pd, pd);
     max_hd = std::max(max_hd, hd);
     if (size_t(ins.slot) + slots_read(ins.op) > program.params.size()) return false;
+    if (ins.op == OpCode::kDisplaceMap) {
+      const float index = program.params[ins.slot + 3].w;
+      if (!(index >= 0.0f) || index != std::floor(index) || size_t(index) >= program.images.size() ||
+          !program.images[size_t(index)])
+        return false;
+    }
     if (ins.op == OpCode::kGrid) {
       const float index = program.params[ins.slot + 1].w;
       if (!(index >= 0.0f) || index != std::floor(index) || size_t(index) >= program.grids.size() ||

@@ -32,6 +32,9 @@ using glm::round;
 using glm::cos;
 using glm::sin;
 using glm::pow;
+using glm::atan;
+using glm::acos;
+using glm::fract;
 // GLSL's unsigned integer (the noise hash in operators.glsl); arithmetic wraps modulo
 // 2^32 in both languages.
 using uint = unsigned int;
@@ -44,6 +47,7 @@ namespace {
 #include "sdf/primitives.glsl"
 #include "sdf/transforms.glsl"
 #include "sdf/operators.glsl"
+#include "sdf/texturing.glsl"
 #pragma GCC diagnostic pop
 }  // namespace
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "sdf/distance_grid.h"
+#include "sdf/texture_image.h"
 #include "sdf/glsl.h"
 
 namespace dfm::sdf {
@@ -47,6 +48,10 @@ enum class OpCode : uint8_t {
   kDilate,  // slot.x: radius
   kShell,   // slot.x: thickness
   kDisplace,  // slot: (amplitude, frequency, octaves, 0); reads the current point (§3.7.3)
+  // A displacement map (§5.9.3) on the top hit, a leaf's: slots (offset, mapping),
+  // (scale, amount), (centre, 0), (half extents, index into Program::images); reads the
+  // current point, the leaf's frame.
+  kDisplaceMap,
   // Boolean folds over the top `arg` hits, left to right in child order; the smooth and
   // chamfered ones read their radius from slot.x.
   kUnion,
@@ -70,7 +75,8 @@ constexpr bool is_scaling_push(OpCode op) { return op == OpCode::kPushScale || o
 constexpr bool is_fold(OpCode op) { return op >= OpCode::kUnion; }
 // Modifiers of the top hit (no operands of their own).
 constexpr bool is_modifier(OpCode op) {
-  return op == OpCode::kDilate || op == OpCode::kShell || op == OpCode::kDisplace;
+  return op == OpCode::kDilate || op == OpCode::kShell || op == OpCode::kDisplace ||
+         op == OpCode::kDisplaceMap;
 }
 
 // How many parameter slots an instruction reads, starting at its `slot`.
@@ -78,6 +84,7 @@ constexpr uint32_t slots_read(OpCode op) {
   switch (op) {
     case OpCode::kPushRigid: case OpCode::kPushAffine: return 3;
     case OpCode::kGrid: return 3;
+    case OpCode::kDisplaceMap: return 4;
     case OpCode::kPushRepeatFinite: case OpCode::kPushHyperize: return 2;
     case OpCode::kEmpty: case OpCode::kPopPoint: case OpCode::kUnion:
     case OpCode::kIntersection: case OpCode::kDifference: return 0;
@@ -120,6 +127,9 @@ struct Program {
   // the renderer compares them by identity to upload only when the set changes.
   std::vector<std::shared_ptr<const DistanceGrid>> grids;
   GridAtlas grid_atlas;                 // their placement in the GPU atlas
+  // The images materials and displacement maps read: layer i of the renderer's texture
+  // array (render/image_textures.h). Shared like the grids.
+  std::vector<std::shared_ptr<const TextureImage>> images;
 };
 
 // Computes the stack depths of `program.code`; returns false if the stream is malformed
