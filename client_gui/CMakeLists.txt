@@ -35,6 +35,7 @@ add_executable(dfm-gui
   panels.cpp
   analysis_pages.cpp
   mesh_page.cpp
+  materials_page.cpp
   gui_jobs.cpp
   scene_panel.cpp
   script_runner.cpp)

@@ -312,11 +312,19 @@ void App::ui_frame() {
     io.MouseDown[0] = ui_click_phase_ == 2;
     --ui_click_phase_;
     glfwPostEmptyEvent();  // the next phase needs the next frame
+  } else if (ui_mouse_held_) {
+    // A scripted drag on the panels (ui_drag): the script runner sets the mouse for this
+    // frame before it begins.
+    ImGuiIO& io = ImGui::GetIO();
+    io.MousePos = ImVec2(ui_mouse_pos_.x, ui_mouse_pos_.y);
+    io.MouseDown[0] = ui_mouse_down_;
+    glfwPostEmptyEvent();
   }
   ImGui::NewFrame();
   int ww = 0, wh = 0;
   glfwGetWindowSize(window_, &ww, &wh);
   const LinkStatus link = connection_->status();
+  panels_.set_frame_mapping(controller_.mapping());  // last frame's: where a drop lands
   view_rect_ = panels_.draw(glm::vec2(float(ww), float(wh)), link, connection_->address(), stats_,
                             controller_.effective_mode(mods_));
   sync_viewer_size(view_rect_);

@@ -58,6 +58,12 @@ class App : public ScriptHost {
     ui_click_pos_ = glm::vec2(x, y);
     ui_click_phase_ = 3;
   }
+  void ui_mouse(float x, float y, bool down) override {
+    ui_mouse_pos_ = glm::vec2(x, y);
+    ui_mouse_down_ = down;
+    ui_mouse_held_ = true;
+  }
+  void ui_mouse_end() override { ui_mouse_held_ = false; }
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -110,6 +116,9 @@ class App : public ScriptHost {
   bool quit_ = false;
   glm::vec2 ui_click_pos_{0.0f};  // a scripted click for ImGui (ui_click)
   int ui_click_phase_ = 0;         // 3 move, 2 press, 1 release, 0 none
+  glm::vec2 ui_mouse_pos_{0.0f};   // a scripted mouse for ImGui, frame by frame (ui_drag)
+  bool ui_mouse_down_ = false;
+  bool ui_mouse_held_ = false;     // ui_mouse_pos_/down_ replace the real mouse
   std::string screenshot_path_;
   std::function<void(const std::string&)> screenshot_done_;
 };

@@ -372,15 +372,16 @@ void Commands::regenerate_shader(std::function<void(const grpc::Status&, const v
                    });
 }
 
-void Commands::delete_node(uint32_t id) {
+void Commands::delete_node(uint32_t id, std::function<void(const grpc::Status&)> done) {
   if (is_structural(id)) {
     notify("the scene root, Distance Field and Lighting cannot be deleted", true);
+    if (done) done(grpc::Status(Code::INVALID_ARGUMENT, "the scene root, Distance Field and Lighting stay"));
     return;
   }
   if (custom_shader_active_) {
-    return topology_edit("Delete", [this, id] {
+    return topology_edit("Delete", [this, id, done] {
       custom_shader_active_ = false;  // the server replaces it with this edit
-      delete_node(id);
+      delete_node(id, done);
     });
   }
   v1::DeleteNodeRequest req;
@@ -392,10 +393,12 @@ void Commands::delete_node(uint32_t id) {
   const std::string name = doomed ? doomed->name() : "node " + std::to_string(id);
   const bool takes_selection = selected && scene_.is_ancestor_or_self(id, selected);
   connection_.call("", &Stub::DeleteNode, std::move(req),
-                   [this, selected, takes_selection, name](const grpc::Status& st, const v1::EditResponse& r) {
+                   [this, selected, takes_selection, name, done](const grpc::Status& st,
+                                                                 const v1::EditResponse& r) {
                      edit_done("Delete", st, r.revision());
                      if (st.ok()) notify("deleted " + name, false);
                      if (st.ok() && takes_selection && viewer_.selected == selected) select(0);
+                     if (done) done(st);
                    });
 }
 
@@ -534,6 +537,132 @@ void Commands::end_group() {
                      if (st.ok()) saw_scene_revision(r.revision());
                      else notify("EndGroup: " + describe_status(st), true);
                    });
+}
+
+// ---------------------------------------------------------------------------------------
+
+void Commands::add_material(
+    int type, std::function<void(const grpc::Status&, const v1::AddNodeResponse&)> done) {
+  if (custom_shader_active_) {
+    return topology_edit("Add material", [this, type, done] {
+      custom_shader_active_ = false;
+      add_material(type, done);
+    });
+  }
+  v1::AddNodeRequest req;
+  req.set_kind_name("material");
+  req.set_parent(0);  // Lighting, like a light
+  req.set_index(-1);
+  v1::Param* p = req.add_params();
+  p->set_name("type");
+  p->add_value(float(type));
+  *req.mutable_origin() = origin(false);
+  connection_.call("", &Stub::AddNode, std::move(req),
+                   [this, done](const grpc::Status& st, const v1::AddNodeResponse& r) {
+                     edit_done("Add material", st, r.revision());
+                     if (st.ok()) notify("added " + r.node().name(), false);
+                     done(st, r);
+                   });
+}
+
+void Commands::add_image(
+    const std::string& path, std::function<void(const grpc::Status&, const v1::AddNodeResponse&)> done) {
+  if (custom_shader_active_) {
+    return topology_edit("Load image", [this, path, done] {
+      custom_shader_active_ = false;
+      add_image(path, done);
+    });
+  }
+  const v1::EditOrigin from = origin(false);
+  // The file is read on the command thread: an image of a few MiB on a slow disk must not
+  // stall the UI.
+  connection_.submit("", [this, path, from, done](Stub& stub) {
+    grpc::Status st;
+    v1::AddNodeResponse resp;
+    std::string data;
+    if (FILE* f = std::fopen(path.c_str(), "rb")) {
+      char buf[65536];
+      for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) data.append(buf, n);
+      const bool failed = std::ferror(f) != 0;
+      std::fclose(f);
+      if (failed) st = grpc::Status(Code::INVALID_ARGUMENT, "cannot read " + path);
+    } else {
+      st = grpc::Status(Code::INVALID_ARGUMENT, "cannot open " + path);
+    }
+    if (st.ok()) {
+      v1::AddImageRequest req;
+      // The asset and the material are named after the file, without folder and extension.
+      std::string name = path.substr(path.find_last_of('/') + 1);
+      if (const size_t dot = name.find_last_of('.'); dot != std::string::npos && dot > 0) name.resize(dot);
+      req.set_name(name.substr(0, 128));
+      req.set_data(std::move(data));
+      *req.mutable_origin() = from;
+      st = connection_.invoke(stub, &Stub::AddImage, req, &resp, std::chrono::milliseconds(60000));
+    }
+    connection_.post_ui([this, st, resp, done] {
+      if (st.ok()) {
+        saw_scene_revision(resp.revision());
+        notify("added " + resp.node().name(), false);
+      }
+      done(st, resp);
+    });
+  });
+}
+
+void Commands::fetch_image(uint32_t asset_id, uint32_t max_size,
+                           std::function<void(const grpc::Status&, const v1::ImageData&)> done) {
+  v1::GetImageRequest req;
+  req.set_asset_id(asset_id);
+  req.set_max_size(max_size);
+  connection_.call("", &Stub::GetImage, std::move(req), std::move(done));
+}
+
+void Commands::pick(glm::vec2 p, std::function<void(const grpc::Status&, const v1::PickResponse&)> done) {
+  if (!viewer_.viewer_id) {
+    done(grpc::Status(Code::UNAVAILABLE, "not connected"), v1::PickResponse());
+    return;
+  }
+  v1::PickRequest req;
+  req.set_viewer_id(viewer_.viewer_id);
+  req.set_x(pixel(p.x));
+  req.set_y(pixel(p.y));
+  req.set_select(false);
+  connection_.call("", &Stub::Pick, std::move(req), std::move(done));
+}
+
+std::vector<uint32_t> Commands::primitives_below(uint32_t id, const std::string& param) const {
+  std::vector<uint32_t> out;
+  std::vector<uint32_t> stack{id};
+  // Bounded: a corrupt mirror (a cycle) must not hang the UI.
+  for (size_t guard = 0; !stack.empty() && guard < 100000; ++guard) {
+    const uint32_t at = stack.back();
+    stack.pop_back();
+    const v1::Node* n = scene_.find(at);
+    if (!n) continue;
+    if (scene_.param(at, param)) {
+      out.push_back(at);
+      continue;
+    }
+    for (int i = n->children_size() - 1; i >= 0; --i) stack.push_back(n->children(i));
+  }
+  return out;
+}
+
+int Commands::assign_material(uint32_t target, uint32_t material, const std::string& param) {
+  // Only what lies in the distance field carries materials (not lights, not materials).
+  if (!target || !scene_.is_ancestor_or_self(kDistanceFieldId, target)) return 0;
+  const std::vector<uint32_t> objects = primitives_below(target, param);
+  if (objects.empty()) return 0;
+  const v1::Node* material_node = scene_.find(material);
+  const v1::Node* target_node = scene_.find(target);
+  const std::string label = (param == "material" ? "Assign " : "Displace with ") +
+                            (material_node ? material_node->name() : std::to_string(material)) +
+                            " to " + (target_node ? target_node->name() : std::to_string(target));
+  // A group makes a transform's many primitives one undo step; one object needs none.
+  if (objects.size() > 1) begin_group(label);
+  for (uint32_t id : objects) set_param(id, param, {float(material)}, false);
+  if (objects.size() > 1) end_group();
+  return int(objects.size());
 }
 
 void Commands::sync(std::function<void()> done) {

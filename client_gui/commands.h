@@ -65,7 +65,8 @@ class Commands {
   void undo();
   void redo();
   void delete_selected();
-  void delete_node(uint32_t id);
+  // `done`, when given, also sees the answer (the Materials page shows a refusal itself).
+  void delete_node(uint32_t id, std::function<void(const grpc::Status&)> done = nullptr);
   void save_scene(const std::string& path);
   void add_node(const v1::KindSpec& kind);
   void move_node(uint32_t id, uint32_t new_parent, int index);
@@ -77,6 +78,30 @@ class Commands {
                           bool interactive);
   void begin_group(const std::string& label);
   void end_group();
+
+  // -- materials (§5.2.3, §5.9) --
+  // Adds a material node of `type` under Lighting (AddNode kind "material"); the viewer's
+  // selection stays: a material is not an object of the view.
+  void add_material(int type,
+                    std::function<void(const grpc::Status&, const v1::AddNodeResponse&)> done);
+  // Reads `path` on the command thread and sends its bytes (AddImage): an image asset and
+  // a material of type 1 naming it. A file that cannot be read comes back as
+  // INVALID_ARGUMENT with the reason, before anything is sent.
+  void add_image(const std::string& path,
+                 std::function<void(const grpc::Status&, const v1::AddNodeResponse&)> done);
+  // A thumbnail of image asset `asset_id`, at most `max_size` pixels on its longer side.
+  void fetch_image(uint32_t asset_id, uint32_t max_size,
+                   std::function<void(const grpc::Status&, const v1::ImageData&)> done);
+  // What lies under frame pixel `p` of this viewer, without changing the selection (a
+  // drop target asks this).
+  void pick(glm::vec2 p, std::function<void(const grpc::Status&, const v1::PickResponse&)> done);
+  // Sets `param` (material or displacement) of `target` to `material`; `target` is what a
+  // pick or the selection names: a primitive takes it itself, a transform or operator
+  // passes it to every primitive below it (one undo step). Returns how many objects it
+  // set, 0 when `target` holds no primitive.
+  int assign_material(uint32_t target, uint32_t material, const std::string& param = "material");
+  // The primitives at and below `id` that have the parameter `param`, in tree order.
+  std::vector<uint32_t> primitives_below(uint32_t id, const std::string& param) const;
 
   Connection& connection() { return connection_; }
 

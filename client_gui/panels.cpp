@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <map>
+#include <utility>
 
 #include "camera_math.h"
 
@@ -38,6 +40,22 @@ size_t component_count(const std::string& type) {
   return 1;
 }
 
+// Integer parameters that are a choice among a few meanings (the catalogue's docs), shown
+// as a combo. Only used when the catalogue's range has exactly this many values.
+const std::vector<const char*>* choice_names(const std::string& param) {
+  static const std::map<std::string, std::vector<const char*>> kChoices = {
+      {"type", {"plain colour", "image texture", "3D checkerboard", "wood", "marble"}},
+      {"mapping", {"auto (the kind's own)", "sphere", "box", "cylinder", "torus", "bounding box", "planar"}},
+      {"shadow", {"none", "hard", "soft"}},
+      {"background_mode", {"colour gradient", "environment sphere", "environment box"}},
+  };
+  const auto it = kChoices.find(param);
+  return it == kChoices.end() ? nullptr : &it->second;
+}
+
+// The render settings that shape lights and shadows; the Lighting page shows them too.
+constexpr const char* kLightingSettings[] = {"shadow_steps", "ao_samples", "ao_step", "ao_k1", "ao_k2"};
+
 }  // namespace
 
 Panels::Panels(Commands& commands, ViewerModel& viewer, SceneMirror& scene,
@@ -58,7 +76,9 @@ Rect Panels::draw(const glm::vec2& window_size, const LinkStatus& link, const st
   draw_slice_window();
   draw_topology_warning();
   finish_stale_edit();
-  return {0.0f, top, std::max(1.0f, settings.x - kSplitterWidth), std::max(1.0f, bottom - top)};
+  const Rect view{0.0f, top, std::max(1.0f, settings.x - kSplitterWidth), std::max(1.0f, bottom - top)};
+  draw_view_drop_target(view);
+  return view;
 }
 
 float Panels::draw_toolbar(float width) {
@@ -209,6 +229,10 @@ void Panels::draw_settings(const Rect& area) {
     }
     if (ImGui::BeginTabItem("Lighting", nullptr, flags(3))) {
       draw_lighting_page();
+      ImGui::EndTabItem();
+    }
+    if (ImGui::BeginTabItem("Materials", nullptr, flags(7))) {
+      draw_materials_page();
       ImGui::EndTabItem();
     }
     if (ImGui::BeginTabItem("Distance Analysis", nullptr, flags(4))) {
@@ -395,13 +419,37 @@ void Panels::draw_lighting_page() {
     t.node_name = node.name();
     for (const v1::ParamSpec& spec : kind->params()) param_widget(spec, scene_.param(node.id(), spec.name()), t);
   };
+  // The Lighting node: ambient, specular exponent, background colour, background mode and
+  // the environment image (a combo of the image materials, see choice_widget).
   ImGui::PushID(int(lighting->id()));
   node_params(*lighting);
   ImGui::PopID();
+
+  // Shadows and ambient occlusion are render settings (SetRenderSettings), the same values
+  // as on the Ray Marching page.
   ImGui::Separator();
+  ImGui::TextDisabled("Shadows and ambient occlusion (eq. 4.3)");
+  for (const char* name : kLightingSettings) {
+    for (const v1::ParamSpec& spec : catalogue_.catalogue().render_settings()) {
+      if (spec.name() != name) continue;
+      const v1::Param* current = nullptr;
+      for (const v1::Param& p : scene_.render_settings())
+        if (p.name() == spec.name()) current = &p;
+      Target t;
+      t.render_setting = true;
+      param_widget(spec, current, t);
+    }
+  }
+
+  // The lights; materials live under Lighting too, but have a page of their own.
+  ImGui::Separator();
+  int lights = 0;
   for (uint32_t child : lighting->children()) {
     const v1::Node* light = scene_.find(child);
     if (!light) continue;
+    const v1::KindSpec* kind = catalogue_.find(light->kind());
+    if (!kind || kind->category() != v1::NODE_CATEGORY_LIGHT) continue;
+    ++lights;
     ImGui::PushID(int(child));
     if (ImGui::CollapsingHeader(light->name().c_str(), ImGuiTreeNodeFlags_DefaultOpen)) {
       node_params(*light);
@@ -409,10 +457,50 @@ void Panels::draw_lighting_page() {
     }
     ImGui::PopID();
   }
+  if (lights == 0) ImGui::TextDisabled("No lights: only the ambient term lights the scene.");
   for (const v1::KindSpec& k : catalogue_.catalogue().kinds()) {
     if (k.category() != v1::NODE_CATEGORY_LIGHT) continue;
     if (ImGui::Button(("Add " + k.display_name()).c_str())) commands_.add_node(k);
   }
+}
+
+bool Panels::choice_widget(const v1::ParamSpec& spec, const char* label, std::vector<float>* value,
+                           bool* changed) {
+  if (spec.type() != "int" || value->empty()) return false;
+  const int current = int(std::lround((*value)[0]));
+  std::vector<std::pair<int, std::string>> choices;
+  const std::string& name = spec.name();
+  if (name == "material" || name == "displacement" || name == "environment") {
+    // References to material nodes (§5.9): displacement maps and environments are images.
+    const bool images = name != "material";
+    choices.emplace_back(0, name == "material" ? "none (own colour)" : "none");
+    for (const v1::Node* m : materials(images))
+      choices.emplace_back(int(m->id()), m->name() + " (#" + std::to_string(m->id()) + ")");
+  } else if (const std::vector<const char*>* names = choice_names(name)) {
+    if (spec.min() != 0.0f || int(std::lround(spec.max())) + 1 != int(names->size())) return false;
+    for (size_t i = 0; i < names->size(); ++i) choices.emplace_back(int(i), (*names)[i]);
+  } else {
+    return false;
+  }
+  std::string preview = "#" + std::to_string(current) + " (missing)";
+  for (const auto& c : choices)
+    if (c.first == current) preview = c.second;
+  const bool open = ImGui::BeginCombo(label, preview.c_str());
+  if (!open && !spec.doc().empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", spec.doc().c_str());
+  if (open) {
+    for (const auto& c : choices) {
+      ImGui::PushID(c.first);
+      if (ImGui::Selectable(c.second.c_str(), c.first == current) && c.first != current) {
+        (*value)[0] = float(c.first);
+        *changed = true;
+      }
+      if (c.first == current) ImGui::SetItemDefaultFocus();
+      ImGui::PopID();
+    }
+    if (choices.size() == 1 && name != "material") ImGui::TextDisabled("(load an image on the Materials page)");
+    ImGui::EndCombo();
+  }
+  return true;
 }
 
 void Panels::param_widget(const v1::ParamSpec& spec, const v1::Param* current, const Target& target) {
@@ -439,6 +527,13 @@ void Panels::param_widget(const v1::ParamSpec& spec, const v1::Param* current, c
       value[0] = b ? 1.0f : 0.0f;
       changed = true;
     }
+  } else if (spec.type() == "int" && choice_widget(spec, label, &value, &changed)) {
+    // A pick from a combo is one edit and one undo step: no group, no drag state.
+    ImGui::PopID();
+    if (!changed) return;
+    if (target.render_setting) commands_.set_render_setting(spec.name(), value, false);
+    else commands_.set_param(target.node, spec.name(), value, false);
+    return;
   } else if (spec.type() == "int") {
     int i = int(std::lround(value[0]));
     if (hi - lo <= 4096.0f ? ImGui::SliderInt(label, &i, int(lo), int(hi))

@@ -1,11 +1,12 @@
 // The ImGui parts of the main window (§5.2, Fig. 5.1b): the tool bar on top, the settings
-// panel on the right with its pages (Viewport & Camera, Scene, Ray Marching, Lighting) and
-// the status bar at the bottom. What remains in the middle is the modeling view, drawn by
+// panel on the right with its pages (Viewport & Camera, Scene, Ray Marching, Lighting,
+// Materials, ...) and the status bar at the bottom. What remains in the middle is the modeling view, drawn by
 // App. Panels only read the models and call Commands; they own the state of widgets in
 // mid-edit (a slider being dragged is one undo group, §5.4.2).
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,8 +41,11 @@ class Panels {
   Rect draw(const glm::vec2& window_size, const LinkStatus& link, const std::string& address,
             const FrameStats& stats, v1::ViewerMode effective_mode);
   // Brings a settings page to the front on the next frame (0 Viewport & Camera, 1 Scene,
-  // 2 Ray Marching, 3 Lighting, 4 Distance Analysis, 5 Shader, 6 Meshes).
+  // 2 Ray Marching, 3 Lighting, 4 Distance Analysis, 5 Shader, 6 Meshes, 7 Materials).
   void show_page(int page) { page_request_ = page; }
+  // Where the frame was drawn last UI frame (window pixels -> frame pixels): a material
+  // dropped on the view is picked there.
+  void set_frame_mapping(const FrameMapping& mapping) { mapping_ = mapping; }
 
  private:
   // Which server value a parameter widget edits.
@@ -71,6 +75,22 @@ class Panels {
   void draw_shader_page();
   void draw_topology_warning();
   void draw_mesh_page();  // mesh_page.cpp: import and export (§5.11)
+  // materials_page.cpp: the Materials page (§5.2.3, §5.9) and the modeling view as the
+  // target of a material dragged out of it.
+  void draw_materials_page();
+  void draw_material_row(const v1::Node& material);
+  void draw_material_editor(const v1::Node& material);
+  void draw_view_drop_target(const Rect& view);
+  void drop_material(uint32_t material, glm::vec2 window_pos);
+  // The material nodes under Lighting, in order; those of type 1 (images) only when asked.
+  std::vector<const v1::Node*> materials(bool images_only) const;
+  // A GL texture with the thumbnail of image asset `asset` (fetched once), or 0 while it
+  // is on its way or when it could not be had.
+  unsigned int thumbnail(uint32_t asset);
+  // Parameters with a small set of meanings get a combo instead of a number; false when
+  // `spec` is not one of them.
+  bool choice_widget(const v1::ParamSpec& spec, const char* label, std::vector<float>* value,
+                     bool* changed);
   void draw_add_menu();
   // One parameter, with the widget its catalogue type asks for; edits go live.
   void param_widget(const v1::ParamSpec& spec, const v1::Param* current, const Target& target);
@@ -81,6 +101,7 @@ class Panels {
   SceneMirror& scene_;
   CatalogueIndex& catalogue_;
   std::string& save_path_;
+  FrameMapping mapping_;
 
   float panel_width_ = 400.0f;
   int page_request_ = -1;
@@ -139,6 +160,19 @@ class Panels {
     float margin = 0.1f;
   } mesh_;
   std::unique_ptr<MeshJob> mesh_job_;
+  struct MaterialsUi {
+    uint32_t selected = 0;         // the material the editor shows
+    char image_path[512] = "";
+    bool loading = false;          // an AddImage in flight
+    std::string error;             // the server's refusal, shown in red
+    std::string status;            // the last outcome, shown plainly
+    struct Thumb {
+      enum class State { kPending, kReady, kFailed } state = State::kPending;
+      unsigned int texture = 0;
+    };
+    std::map<uint32_t, Thumb> thumbs;  // by image asset id; assets never change
+    uint32_t thumbs_viewer = 0;        // failed fetches are retried on a new session
+  } materials_;
 };
 
 }  // namespace dfm::gui

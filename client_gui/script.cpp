@@ -106,6 +106,7 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
       {"print", {ScriptOp::kPrint, 0, 0, false, false, false}},
       {"quit", {ScriptOp::kQuit, 0, 0, false, false, false}},
       {"ui_click", {ScriptOp::kUiClick, 2, 2, false, false, false}},
+      {"ui_drag", {ScriptOp::kUiDrag, 4, 5, false, false, false}},
   };
   const auto it = kOps.find(op);
   if (it == kOps.end()) {
@@ -135,8 +136,8 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
     }
     if (cmd.op == ScriptOp::kPage && cmd.text != "viewport" && cmd.text != "scene" &&
         cmd.text != "raymarching" && cmd.text != "lighting" && cmd.text != "analysis" &&
-        cmd.text != "shader" && cmd.text != "meshes") {
-      *error = "page takes viewport, scene, raymarching, lighting, analysis, shader or meshes";
+        cmd.text != "shader" && cmd.text != "meshes" && cmd.text != "materials") {
+      *error = "page takes viewport, scene, raymarching, lighting, analysis, shader, meshes or materials";
       return false;
     }
     *out = cmd;
@@ -161,6 +162,10 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
   }
   if (cmd.op == ScriptOp::kDrag && cmd.numbers[4] < 1) {
     *error = "drag needs at least one step";
+    return false;
+  }
+  if (cmd.op == ScriptOp::kUiDrag && cmd.numbers.size() > 4 && cmd.numbers[4] < 1) {
+    *error = "ui_drag needs at least one step";
     return false;
   }
   *out = cmd;

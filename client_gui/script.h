@@ -26,10 +26,11 @@ enum class ScriptOp {
   kSleep,      // sleep MS
   kCoords,     // coords frame|window: the space of the X Y numbers that follow
   kLayout,     // layout single|dual|quad: as the tool bar's layout buttons
-  kPage,       // page viewport|scene|raymarching|lighting: show a settings page
+  kPage,       // page viewport|scene|...|materials: show a settings page
   kPrint,      // print: one line of state (viewer id, size, mode, selection) on stdout
   kQuit,       // quit
   kUiClick,    // ui_click X Y: a left click on the panels' widgets at window pixel X Y
+  kUiDrag,     // ui_drag X1 Y1 X2 Y2 [STEPS]: a left drag that ImGui sees, window pixels
 };
 
 enum class MouseButton { kLeft = 0, kRight = 1, kMiddle = 2 };

@@ -283,7 +283,7 @@ void ScriptRunner::tick(Clock::time_point now) {
     case ScriptOp::kPage:
       host_.show_page(c.text == "viewport" ? 0 : c.text == "scene" ? 1 : c.text == "raymarching" ? 2
                       : c.text == "lighting" ? 3 : c.text == "analysis" ? 4
-                      : c.text == "shader" ? 5 : 6);
+                      : c.text == "shader" ? 5 : c.text == "meshes" ? 6 : 7);
       finish(true);
       return;
     case ScriptOp::kPrint:
@@ -298,6 +298,34 @@ void ScriptRunner::tick(Clock::time_point now) {
       host_.ui_click(float(n[0]), float(n[1]));
       finish(true);
       return;
+    case ScriptOp::kUiDrag: {
+      // One mouse state per UI frame, as ImGui needs to see them: hover at the start, press
+      // (two frames, so the widget there becomes active), STEPS moves with the button held
+      // (a drag-and-drop source starts past ImGui's drag threshold), three frames held at
+      // the end (the target under it accepts the payload), release (the drop), one frame
+      // up; then the real mouse again.
+      const int steps = n.size() > 4 ? int(n[4]) : 8;
+      const glm::vec2 a(n[0], n[1]), b(n[2], n[3]);
+      const int moved = 3 + steps;
+      if (step_ == 0) {
+        host_.ui_mouse(a.x, a.y, false);
+      } else if (step_ < 3) {
+        host_.ui_mouse(a.x, a.y, true);
+      } else if (step_ < moved) {
+        const glm::vec2 p = a + (b - a) * (float(step_ - 2) / float(steps));
+        host_.ui_mouse(p.x, p.y, true);
+      } else if (step_ < moved + 3) {
+        host_.ui_mouse(b.x, b.y, true);
+      } else if (step_ <= moved + 4) {
+        host_.ui_mouse(b.x, b.y, false);
+      } else {
+        host_.ui_mouse_end();
+        finish(true);
+        return;
+      }
+      ++step_;
+      return;
+    }
   }
 }
 

@@ -37,13 +37,17 @@ class ScriptHost {
   // (empty error on success).
   virtual void screenshot(const std::string& path, std::function<void(const std::string&)> done) = 0;
   virtual std::string state_line() const = 0;
-  // The tool bar's layout buttons; the settings panel's pages (0..3).
+  // The tool bar's layout buttons; the settings panel's pages (Panels::show_page).
   virtual void set_layout(int layout) = 0;
   virtual void show_page(int page) = 0;
   virtual void quit() = 0;
   // A left click that ImGui sees (panel widgets), at window pixels: move, press, release
   // over the next three UI frames.
   virtual void ui_click(float x, float y) = 0;
+  // The mouse that ImGui sees in the coming UI frame (window pixels, left button down or
+  // not), until ui_mouse_end gives the real mouse back (ui_drag).
+  virtual void ui_mouse(float x, float y, bool down) = 0;
+  virtual void ui_mouse_end() = 0;
 };
 
 class ScriptRunner {

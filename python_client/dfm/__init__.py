@@ -22,7 +22,8 @@ from dfm.events import SceneEvent
 from dfm._stream import Stream
 from dfm.meshes import ImportResult, MeshReport
 from dfm.shader import CustomShaderResult, ShaderCompileError, ShaderDiagnostic, ShaderInfo
-from dfm.scene import Node, NodeSnapshot, Scene, SceneData
+from dfm.scene import (BACKGROUND_MODES, MAPPINGS, MATERIAL_TYPES, AssetInfo, Node, NodeSnapshot,
+                       Scene, SceneData)
 from dfm.viewer import Frame, Viewer, ViewerState
 
 __version__ = "0.1.0"
@@ -32,6 +33,7 @@ __all__ = [
     "Viewer", "ViewerState", "Frame", "Slice", "ShaderInfo", "ShaderDiagnostic",
     "ShaderCompileError", "CustomShaderResult", "MeshReport", "ImportResult", "SceneEvent", "Stream", "PickResult",
     "Catalogue", "KindInfo", "ParamInfo", "DEFAULT_ADDRESS", "MAX_POINTS_PER_REQUEST",
+    "AssetInfo", "MATERIAL_TYPES", "MAPPINGS", "BACKGROUND_MODES",
     "DfmError", "Cancelled", "Unknown", "InvalidArgument", "DeadlineExceeded", "NotFound",
     "AlreadyExists", "PermissionDenied", "ResourceExhausted", "FailedPrecondition",
     "Aborted", "OutOfRange", "Unimplemented", "Internal", "Unavailable", "DataLoss",

@@ -55,6 +55,7 @@ _CATEGORY_NAMES = {
     pb.NODE_CATEGORY_TRANSFORM: "transform",
     pb.NODE_CATEGORY_OPERATOR: "operator",
     pb.NODE_CATEGORY_LIGHT: "light",
+    pb.NODE_CATEGORY_MATERIAL: "material",
 }
 
 

@@ -379,6 +379,15 @@ class Client:
                            timeout)
 
     # -- the shader panel (§5.2.4) --
+    def image_texture(self, asset_id: int, max_size: int = 0) -> np.ndarray:
+        """An image asset as the renderer samples it (the square texture layer, top row
+        first), reduced to at most ``max_size`` pixels a side (0: all 1024): H×W×4 uint8."""
+        import io
+        from PIL import Image
+        msg = self._call("GetImage", pb.GetImageRequest(asset_id=int(asset_id),
+                                                         max_size=int(max_size)))
+        return np.asarray(Image.open(io.BytesIO(msg.png)).convert("RGBA"))
+
     def shader(self) -> "ShaderInfo":
         """The generated fragment shader and the custom-shader state, as a
         :class:`dfm.ShaderInfo`."""

@@ -21,6 +21,45 @@ LIGHTING_ID = 3
 
 NodeRef = Union["Node", int]
 
+# Material ``type`` values (the catalogue's ints) by name.
+MATERIAL_TYPES = {"color": 0, "image": 1, "checker": 2, "wood": 3, "marble": 4}
+# Primitive ``mapping`` values (§4.5.1) by name.
+MAPPINGS = {"auto": 0, "sphere": 1, "box": 2, "cylinder": 3, "torus": 4, "bounding_box": 5,
+            "planar": 6}
+# Lighting ``background_mode`` values by name.
+BACKGROUND_MODES = {"color": 0, "sphere": 1, "box": 2}
+# Parameters that name a node (a Node may be passed for them).
+_NODE_PARAMS = ("material", "displacement", "environment")
+_NAMED_VALUES = {"type": MATERIAL_TYPES, "mapping": MAPPINGS, "background_mode": BACKGROUND_MODES}
+
+
+def _resolve_params(params: dict) -> dict:
+    """Nodes for material references become their ids; names of material types, mappings
+    and background modes become their numbers (unknown names raise ValueError)."""
+    out = dict(params)
+    for key in _NODE_PARAMS:
+        if key in out and isinstance(out[key], Node):
+            out[key] = out[key].id
+    for key, table in _NAMED_VALUES.items():
+        if key in out and isinstance(out[key], str):
+            if out[key] not in table:
+                raise ValueError(f"unknown {key} {out[key]!r}; known: {', '.join(table)}")
+            out[key] = table[out[key]]
+    return out
+
+
+@dataclass(frozen=True)
+class AssetInfo:
+    """A scene asset: a distance grid or an image (``kind`` "grid" or "image")."""
+    id: int
+    kind: str
+    name: str
+    byte_size: int
+    width: int
+    height: int
+    depth: int
+    format: str
+
 
 @dataclass(frozen=True)
 class NodeSnapshot:
@@ -193,7 +232,7 @@ class Node:
         if not params:
             return self
         request = pb.SetParamsRequest(id=self._id,
-                                      params=self.kind_info.encode_params(params))
+                                      params=self.kind_info.encode_params(_resolve_params(params)))
         self._client._call("SetParams", request)
         return self
 
@@ -345,7 +384,7 @@ class Scene:
         if not info.addable:
             raise ValueError(f"{kind!r} is a fixed node of every scene and cannot be added")
         request = pb.AddNodeRequest(kind_name=info.name, index=int(index),
-                                    params=info.encode_params(params),
+                                    params=info.encode_params(_resolve_params(params)),
                                     adopt=[node_id(c, "child") for c in children])
         if parent is not None:
             request.parent = node_id(parent, "parent")
@@ -364,6 +403,44 @@ class Scene:
         """Adds a point light under Lighting (``position``, ``color``, ``intensity``,
         ``shadow`` 0/1/2, ``penumbra``)."""
         return self.add("point_light", name=name, **params)
+
+    def material(self, type: Union[str, int] = "color", name: Optional[str] = None,
+                 **params) -> Node:
+        """Adds a material under Lighting (§5.9): ``type`` "color", "checker", "wood" or
+        "marble" (image materials come from :meth:`image`), with ``color``, ``color2``,
+        ``frequency``, ``turbulence``. Assign it with ``node.set(material=m)``."""
+        return self.add("material", name=name, type=type, **params)
+
+    def image(self, source, name: Optional[str] = None, **params) -> Node:
+        """Uploads a PNG or JPEG image (a path or the file's bytes) and returns the new
+        image material naming it (one undoable step). Files that are not PNG or JPEG,
+        are damaged, exceed 8 MiB or 4096 pixels on a side raise
+        :class:`dfm.InvalidArgument` and store nothing. Use the material as a colour
+        texture (``material=``), a displacement map (``displacement=``) or an environment
+        (``client.scene.lighting.set(background_mode="sphere", environment=m)``)."""
+        if isinstance(source, (bytes, bytearray, memoryview)):
+            data = bytes(source)
+            default_name = "Image"
+        else:
+            with open(source, "rb") as f:
+                data = f.read()
+            import os
+            default_name = os.path.splitext(os.path.basename(str(source)))[0] or "Image"
+        info = self._client._catalogue.kind("material")
+        request = pb.AddImageRequest(name=name if name is not None else default_name, data=data,
+                                     params=info.encode_params(_resolve_params(params)))
+        response = self._client._call("AddImage", request)
+        return self._from_proto(response.node)
+
+    def assets(self) -> List[AssetInfo]:
+        """The scene's assets (grids and images), by id."""
+        msg = self._client._call("GetScene", pb.GetSceneRequest())
+        return [AssetInfo(a.id, a.kind, a.name, a.byte_size, a.width, a.height, a.depth, a.format)
+                for a in msg.assets]
+
+    def materials(self) -> List[Node]:
+        """The material nodes, in order."""
+        return [n for n in self.lighting.children if n.kind == "material"]
 
     # -- finding --
     def get(self) -> SceneData:

@@ -267,6 +267,16 @@ TEST(Script, ParsesEveryCommand) {
   EXPECT_FALSE(parse_script_line("click 10 20 sideways", &c, &error));
   EXPECT_FALSE(parse_script_line("drag 0 0 1 1 0", &c, &error));
   EXPECT_FALSE(parse_script_line("key hyper+q", &c, &error));
+  ASSERT_TRUE(parse_script_line("ui_drag 710 180 300 320", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kUiDrag);
+  EXPECT_EQ(c.numbers.size(), 4u);
+  ASSERT_TRUE(parse_script_line("ui_drag 710 180 300 320 12", &c, &error)) << error;
+  EXPECT_FLOAT_EQ(c.numbers[4], 12.0f);
+  EXPECT_FALSE(parse_script_line("ui_drag 710 180 300", &c, &error));
+  EXPECT_FALSE(parse_script_line("ui_drag 1 2 3 4 0", &c, &error));
+  ASSERT_TRUE(parse_script_line("page materials", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kPage);
+  EXPECT_FALSE(parse_script_line("page textures", &c, &error));
   EXPECT_FALSE(parse_script_line("teleport 1 2", &c, &error));
   EXPECT_NE(error.find("teleport"), std::string::npos);
 }

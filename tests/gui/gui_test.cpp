@@ -4,6 +4,7 @@
 // on the server (selection, node transforms) and in the GUI's own screenshots.
 #include <gtest/gtest.h>
 #include <stb_image.h>
+#include <stb_image_write.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <netinet/in.h>
@@ -28,6 +29,13 @@ using namespace std::chrono_literals;
 
 constexpr uint32_t kMove = 4;  // one_sphere_scene: the rigid transform above the ball
 constexpr uint32_t kBall = 5;  // radius 0.8 at (x, 0.8, 0)
+
+// Widgets of the Materials page in the test's 1100 x 760 window (the settings panel starts
+// at x = 700; see materials_empty.png and materials.png).
+constexpr int kAddCheckerboardX = 850, kAddButtonsY = 110;
+constexpr int kFirstRowX = 790, kFirstRowY = 164;  // the first material's row (its middle)
+constexpr int kSwatchX0 = 718;                       // its swatch, 24 pixels square
+constexpr int kDeleteX = 875, kDeleteY = 443;        // Delete, once the status line shows
 
 struct Image {
   int width = 0, height = 0;
@@ -640,6 +648,169 @@ TEST_F(GuiTest, MeshesPageExports) {
     }
   }
   EXPECT_GT(green, 30) << "no report line under the buttons";
+}
+
+// The Materials page (§5.2.3, §5.9): Add checkerboard (a scripted click that ImGui sees)
+// adds a material under Lighting; dragging its row onto the ball (ui_drag, ImGui drag and
+// drop onto the modeling view) picks the ball and sets its `material`; a drop on the sky
+// assigns nothing. The page shows the material's row with a checkered swatch, and the ball
+// is no longer its own red.
+TEST_F(GuiTest, MaterialsPageDragOntoObject) {
+  std::unique_ptr<rpc::ServerProcess> server = start_server();
+  ASSERT_TRUE(server);
+  std::unique_ptr<Stub> stub = connect(server->address());
+  load(*stub, one_sphere_scene(0.0f));
+  start_gui(server->address());
+  ASSERT_TRUE(run("wait_idle"));
+  const std::optional<v1::ViewerState> viewer = gui_viewer(*stub);
+  ASSERT_TRUE(viewer);
+  const int w = int(viewer->width()), h = int(viewer->height());
+  const Region view = view_region();
+  ASSERT_EQ(view.x1 - view.x0, w) << "the frame is shown 1:1";
+  const glm::vec2 ball = project(to_scene(viewer->cameras(0)), glm::vec3(0.0f, 0.8f, 0.0f), w, h);
+  const glm::vec2 ball_window(float(view.x0) + ball.x, float(view.y0) + ball.y);
+
+  auto materials = [&] {
+    grpc::ClientContext ctx;
+    v1::Scene scene;
+    EXPECT_TRUE(stub->GetScene(&ctx, v1::GetSceneRequest(), &scene).ok());
+    std::vector<v1::Node> out;
+    for (const v1::Node& n : scene.nodes())
+      if (n.kind() == v1::NODE_KIND_MATERIAL) out.push_back(n);
+    return out;
+  };
+  auto param = [&](uint32_t id, const std::string& name) {
+    grpc::ClientContext ctx;
+    v1::GetNodeRequest req;
+    req.set_id(id);
+    v1::Node node;
+    EXPECT_TRUE(stub->GetNode(&ctx, req, &node).ok()) << "node " << id;
+    for (const v1::Param& p : node.params())
+      if (p.name() == name && p.value_size()) return p.value(0);
+    ADD_FAILURE() << "node " << id << " has no " << name;
+    return -1.0f;
+  };
+  // The ball's own colour is red (0.9, 0.2, 0.1), lit about (220, 115, 90) at its centre:
+  // count such pixels around the centre.
+  auto red_pixels = [&](const Image& img) {
+    int n = 0;
+    for (int y = int(ball_window.y) - 25; y < int(ball_window.y) + 25; ++y)
+      for (int x = int(ball_window.x) - 25; x < int(ball_window.x) + 25; ++x) {
+        const uint8_t* p = img.at(x, y);
+        n += p[0] > 150 && int(p[0]) > int(p[1]) + 60 && int(p[0]) > int(p[2]) + 60;
+      }
+    return n;
+  };
+
+  ASSERT_TRUE(run("page materials"));
+  ASSERT_TRUE(run("sleep 300"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/materials_empty.png"));
+  ASSERT_TRUE(materials().empty());
+  const int red_before = red_pixels(load_png(out_ + "/materials_empty.png"));
+  EXPECT_GT(red_before, 1500) << "the ball is red before (50 x 50 pixels around its centre)";
+
+  // "Add checkerboard": the second button of the row under the page's two lines of text
+  // (see materials_empty.png).
+  ASSERT_TRUE(run("ui_click " + std::to_string(kAddCheckerboardX) + " " + std::to_string(kAddButtonsY)));
+  ASSERT_TRUE(run("sleep 300"));
+  ASSERT_TRUE(run("wait_idle"));
+  std::vector<v1::Node> added = materials();
+  ASSERT_EQ(added.size(), 1u) << "Add checkerboard added one material";
+  const uint32_t checker = added[0].id();
+  EXPECT_EQ(added[0].parent(), 3u) << "under Lighting";
+  EXPECT_EQ(param(checker, "type"), 2.0f) << "of type 3D checkerboard";
+  EXPECT_EQ(param(kBall, "material"), 0.0f);
+
+  // Drag its row (the list's first) onto the sky first: nothing is assigned.
+  const std::string row = std::to_string(kFirstRowX) + " " + std::to_string(kFirstRowY);
+  ASSERT_TRUE(run("ui_drag " + row + " " + std::to_string(view.x0 + 20) + " " + std::to_string(view.y0 + 20)));
+  ASSERT_TRUE(run("sleep 300"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_EQ(param(kBall, "material"), 0.0f) << "a drop on the background assigns nothing";
+  EXPECT_EQ(param(7, "material"), 0.0f) << "nor to the ground";
+
+  // Then onto the ball.
+  ASSERT_TRUE(run("ui_drag " + row + " " + std::to_string(ball_window.x) + " " + std::to_string(ball_window.y) + " 12"));
+  ASSERT_TRUE(run("sleep 300"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_EQ(param(kBall, "material"), float(checker)) << "the drop picked the ball and assigned the material";
+  EXPECT_EQ(param(7, "material"), 0.0f) << "the ground keeps its colour";
+  {
+    const std::optional<v1::ViewerState> s = gui_viewer(*stub);
+    ASSERT_TRUE(s);
+    EXPECT_EQ(s->selected(), 0u) << "a drop does not select";
+  }
+  ASSERT_TRUE(run("screenshot " + out_ + "/materials.png"));
+  const Image shot = load_png(out_ + "/materials.png");
+  // The row's swatch is a 4 x 4 checker of the defaults 0.8 and 0.2 grey.
+  int light = 0, dark = 0;
+  for (int y = kFirstRowY - 12; y < kFirstRowY + 12; ++y)
+    for (int x = kSwatchX0; x < kSwatchX0 + 24; ++x) {
+      const uint8_t* p = shot.at(x, y);
+      const bool grey = std::abs(int(p[0]) - int(p[1])) < 8 && std::abs(int(p[1]) - int(p[2])) < 8;
+      light += grey && p[0] > 180;
+      dark += grey && p[0] < 70;
+    }
+  EXPECT_GT(light, 100) << "the swatch shows the checker's light squares";
+  EXPECT_GT(dark, 100) << "and its dark squares";
+  EXPECT_LT(red_pixels(shot), red_before / 4) << "the ball shows the checkerboard, not its own red";
+
+  // Delete (the selected material's editor, see materials.png): the server refuses, the
+  // ball uses it; the page says why in red, under the Load image row.
+  auto error_text = [](const Image& img) {
+    int n = 0;
+    for (int y = 138; y < 180; ++y)
+      for (int x = 705; x < img.width; ++x) {
+        const uint8_t* p = img.at(x, y);
+        n += p[0] > 200 && p[1] < 150 && p[2] < 140;
+      }
+    return n;
+  };
+  EXPECT_LT(error_text(shot), 10) << "no error shown yet";
+  ASSERT_TRUE(run("ui_click " + std::to_string(kDeleteX) + " " + std::to_string(kDeleteY)));
+  ASSERT_TRUE(run("sleep 300"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_EQ(materials().size(), 1u) << "a material in use stays";
+  ASSERT_TRUE(run("screenshot " + out_ + "/materials_refused.png"));
+  EXPECT_GT(error_text(load_png(out_ + "/materials_refused.png")), 60) << "the refusal is shown in red";
+
+  // An image added by another client: its row shows the thumbnail (GetImage), pure green,
+  // where a swatch would show the material's grey.
+  {
+    std::vector<uint8_t> green(16 * 16 * 3);
+    for (size_t i = 0; i < green.size(); i += 3) green[i + 1] = 255;
+    std::string png;
+    ASSERT_TRUE(stbi_write_png_to_func(
+        [](void* out, void* data, int size) { static_cast<std::string*>(out)->append(static_cast<char*>(data), size_t(size)); },
+        &png, 16, 16, 3, green.data(), 16 * 3));
+    grpc::ClientContext ctx;
+    v1::AddImageRequest req;
+    req.set_name("Green");
+    req.set_data(png);
+    v1::AddNodeResponse added_image;
+    const grpc::Status st = stub->AddImage(&ctx, req, &added_image);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  ASSERT_TRUE(run("sleep 500"));
+  ASSERT_TRUE(run("wait_idle"));
+  ASSERT_TRUE(run("sleep 300"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/materials_image.png"));
+  {
+    const Image img = load_png(out_ + "/materials_image.png");
+    int thumb = 0;
+    for (int y = 140; y < 280; ++y)
+      for (int x = kSwatchX0 - 6; x < kSwatchX0 + 30; ++x) {
+        const uint8_t* p = img.at(x, y);
+        thumb += p[1] > 200 && p[0] < 80 && p[2] < 80;
+      }
+    EXPECT_GT(thumb, 200) << "the image's row shows its green thumbnail";
+  }
+
+  ASSERT_TRUE(run("page lighting"));
+  ASSERT_TRUE(run("sleep 300"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/lighting_page.png"));
+  ASSERT_TRUE(run("quit"));
+  EXPECT_EQ(gui_.wait_exit(15s), 0);
 }
 
 }  // namespace
