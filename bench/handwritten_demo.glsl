@@ -8,7 +8,13 @@ const vec3 dfm_hand_colors[6] = vec3[](vec3(0.78, 0.76, 0.72), vec3(0.86, 0.22, 
                                        vec3(0.92, 0.70, 0.18), vec3(0.66, 0.34, 0.80));
 void dfm_prepare() {}
 uint dfm_leaf_id(float leaf) { return leaf < 0.0 ? 0u : uint(leaf) + 1u; }
-vec3 dfm_leaf_color(float leaf) { return leaf < 0.0 ? vec3(0.0) : dfm_hand_colors[int(leaf)]; }
+vec3 dfm_surface_albedo(vec3 p, float leaf) { return leaf < 0.0 ? vec3(0.0) : dfm_hand_colors[int(leaf)]; }
+vec3 dfm_background(vec3 rd) {  // sdf/surface.glsl's gradient
+  vec3 c = dfm_params[DFM_LIGHTING_SLOT + 1].rgb;
+  return mix(c * 1.08, c * 0.72, 0.5 + 0.5 * rd.y);
+}
+#define DFM_DISPLACEMENT_MAPS 0
+float g_displace_bound = 1.0;
 
 vec2 dfm_scene(vec3 p) {
   vec2 h = vec2(p.y, 0.0);

@@ -1,7 +1,8 @@
 // The sphere-tracing frame (§4.2-§4.6, §5.5, §5.6). Requires, from the generator: the
-// parameter block dfm_params, the distance library, dfm_scene(), dfm_leaf_id(),
-// dfm_leaf_color_slots, dfm_leaf_point(), the material library (sdf/materials.glsl) and
-// the DFM_* layout defines (scene/flatten.h).
+// parameter block dfm_params, the distance library, dfm_scene(), dfm_leaf_id(), the
+// surface colour and background (dfm_surface_albedo, dfm_background: sdf/surface.glsl),
+// g_displace_bound with DFM_DISPLACEMENT_MAPS (sdf/materials.glsl) and the DFM_* layout
+// defines (scene/flatten.h).
 //
 // Targets: 0 colour (RGBA8), 1 object id (R32UI, 0 = background), and the depth of the
 // hit written per eq. 5.1 so rasterized overlays depth-test against the scene.
@@ -90,10 +91,18 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
     float d = dfm_scene(p + dir * t).x * g_inv_lipschitz;  // a bound (§4.2.2)
     if (d < u_epsilon) return 0.0;
     if (mode == 2) {
-      float y = d * d / (2.0 * previous);
-      float closest = sqrt(max(d * d - y * y, 0.0));
+      // The penumbra reads the distance itself: displaced objects' marching bound is
+      // scaled down near them (sdf/texturing.glsl) and would darken them all over.
+      float e = d;
+#if DFM_DISPLACEMENT_MAPS > 0
+      g_displace_bound = 0.0;
+      e = dfm_scene(p + dir * t).x * g_inv_lipschitz;
+      g_displace_bound = 1.0;
+#endif
+      float y = e * e / (2.0 * previous);
+      float closest = sqrt(max(e * e - y * y, 0.0));
       lit = min(lit, k * closest / max(t - y, 1e-6));
-      previous = d;
+      previous = e;
       if (lit < 1e-3) return 0.0;  // lit only decreases; smoothstep(0, 1, 1e-3) is 3e-6
     }
     t += max(d * u_step_factor, u_epsilon);
@@ -101,15 +110,18 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
   return mode == 2 ? smoothstep(0.0, 1.0, lit) : 1.0;
 }
 
-// eq. 4.3: n samples along the normal, each weighted by 1 / 2^i.
+// eq. 4.3: n samples along the normal, each weighted by 1 / 2^i. On the displaced
+// distance itself, not its marching bound (g_displace_bound, sdf/materials.glsl).
 float ambient_occlusion(vec3 p, vec3 n) {
   float occlusion = 0.0;
   float weight = 0.5;
+  g_displace_bound = 0.0;
   for (int i = 1; i <= u_ao_samples; ++i) {
     float s = float(i) * u_ao_step;
     occlusion += weight * (s - dfm_scene(p + n * (u_ao_k2 * s)).x);
     weight *= 0.5;
   }
+  g_displace_bound = 1.0;
   return clamp(1.0 - u_ao_k1 * occlusion, 0.0, 1.0);
 }
 
@@ -160,51 +172,6 @@ float window_depth(float z) {
   float ndc = (u_orthographic == 1) ? (2.0 * z - f - n) / (f - n)
                                     : (f + n) / (f - n) + (1.0 / z) * (-2.0 * f * n / (f - n));  // eq. 5.1
   return clamp(0.5 * ndc + 0.5, 0.0, 1.0);
-}
-
-// The diffuse colour of the hit (§4.5, §5.9): the leaf's own colour, or its material's
-// (scene/flatten.h lays out the slots). Image textures are looked up through the leaf's
-// parameterization at its own point (shaders/sdf/texturing.glsl); solid textures at that
-// point scaled and offset. Every choice here is a parameter, so assigning a material or
-// editing one never recompiles.
-vec3 dfm_surface_albedo(vec3 p, float leaf) {
-  if (leaf < 0.0) return vec3(0.0);
-  int s = dfm_leaf_color_slots[int(leaf)];
-  vec4 own = dfm_params[s];
-  if (own.w < 0.0 || DFM_MATERIAL_COUNT == 0) return own.rgb;
-  int m = DFM_FIRST_MATERIAL_SLOT + DFM_SLOTS_PER_MATERIAL * int(own.w + 0.5);
-  vec4 m0 = dfm_params[m];
-  vec4 m1 = dfm_params[m + 1];
-  vec4 m2 = dfm_params[m + 2];
-  int type = int(m0.w + 0.5);
-  if (type == 0) return m0.rgb;
-  vec4 placement = dfm_params[s + 1];  // (offset, mapping)
-  vec4 scale = dfm_params[s + 2];
-  vec3 q = dfm_leaf_point(p, int(leaf));
-  if (type == 1) {
-    if (m2.x < 0.0) return m0.rgb;
-    vec2 st = tex_coords(int(placement.w + 0.5), q - dfm_params[s + 3].xyz, dfm_params[s + 4].xyz,
-                         placement.xyz, scale.xyz);
-    return m0.rgb * dfm_srgb_to_linear(dfm_image(m2.x, st).rgb);
-  }
-  vec3 solid = q * scale.xyz + placement.xyz;
-  if (type == 2) return dfm_checker(solid, m0.rgb, m1.rgb, m1.w);
-  if (type == 3) return dfm_wood(solid, m0.rgb, m1.rgb, m1.w, m2.y);
-  return dfm_marble(solid, m0.rgb, m1.rgb, m1.w, m2.y);
-}
-
-// The background (§3.6.3): Lighting's colour as a gentle vertical gradient, or an
-// environment image on an inside-out sphere (longitude and latitude of the ray) or box
-// (planar per face), seen from inside, so s runs mirrored against texturing.glsl's.
-vec3 dfm_background(vec3 rd) {
-  vec4 env = dfm_params[DFM_ENVIRONMENT_SLOT];
-  if (env.x > 0.5 && env.y >= 0.0) {
-    vec3 d = vec3(-rd.x, rd.y, rd.z);
-    vec2 st = env.x < 1.5 ? tex_sphere(d) : tex_box(d, vec3(1.0));
-    return dfm_srgb_to_linear(dfm_image(env.y, st).rgb);
-  }
-  vec4 bg_slot = dfm_params[DFM_LIGHTING_SLOT + 1];
-  return mix(bg_slot.rgb * 1.08, bg_slot.rgb * 0.72, 0.5 + 0.5 * rd.y);
 }
 
 vec3 shade(vec3 p, vec3 rd, float leaf) {

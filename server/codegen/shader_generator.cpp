@@ -98,13 +98,10 @@ void emit_leaf_tables(std::string& out, const scene::FlatScene& flat) {
     ids += (i ? ", " : "") + (i < n ? num(flat.program.leaf_pick_ids[i]) : "0") + "u";
     colors += (i ? ", " : "") + (i < n ? num(flat.leaves[i].color_slot) : "0");
   }
-  out += "// Leaf index -> pick id (§5.6) and colour slot.\n";
+  out += "// Leaf index -> pick id (§5.6) and first appearance slot (scene/flatten.h).\n";
   out += "const uint dfm_leaf_ids[" + num(size) + "] = uint[](" + ids + ");\n";
   out += "const int dfm_leaf_color_slots[" + num(size) + "] = int[](" + colors + ");\n";
   out += "uint dfm_leaf_id(float leaf) { return leaf < 0.0 ? 0u : dfm_leaf_ids[int(leaf)]; }\n";
-  out += "vec3 dfm_leaf_color(float leaf) {\n";
-  out += "  return leaf < 0.0 ? vec3(0.0) : " + std::string(kParamArrayName) +
-         "[dfm_leaf_color_slots[int(leaf)]].rgb;\n}\n";
 }
 
 const char* leaf_function(OpCode op) {
@@ -168,6 +165,9 @@ void emit_material_library(std::string& out, const scene::FlatScene& flat) {
   out += "#define DFM_IMAGE_COUNT " + num(flat.program.images.size()) + "\n";
   out += "#define DFM_MATERIAL_COUNT " + num(flat.materials.size()) + "\n";
   out += "#define DFM_FIRST_MATERIAL_SLOT " + num(flat.first_material_slot) + "\n";
+  size_t maps = 0;
+  for (const Instruction& ins : flat.program.code) maps += ins.op == OpCode::kDisplaceMap;
+  out += "#define DFM_DISPLACEMENT_MAPS " + num(maps) + "\n";
   out += "// ---- shaders/sdf/materials.glsl ----\n";
   out += embedded("sdf/materials.glsl");
   out += "\n";
@@ -280,11 +280,16 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
         out += "  " + top + " = op_displace(" + top + ", " + p + ", " + param(ins.slot) + ".x, " +
                param(ins.slot) + ".y, " + param(ins.slot) + ".z);\n";
         break;
-      case OpCode::kDisplaceMap:
-        out += "  " + top + ".x -= " + param(ins.slot + 1) + ".w * dfm_image_height(" + param(ins.slot + 3) +
-               ".w, displace_coords(" + p + ", " + param(ins.slot) + ", " + param(ins.slot + 1) + ", " +
-               param(ins.slot + 2) + ", " + param(ins.slot + 3) + "));\n";
+      case OpCode::kDisplaceMap: {
+        // Outside the band the bound; inside, the map (texturing.glsl).
+        const std::string amount = param(ins.slot + 1) + ".w";
+        out += "  { float far = displace_far(" + top + ".x, " + amount + ");\n";
+        out += "    " + top + ".x = far != 0.0 ? far : (" + top + ".x - " + amount + " * dfm_image_height(" +
+               param(ins.slot + 3) + ".w, displace_coords(" + p + ", " + param(ins.slot) + ", " +
+               param(ins.slot + 1) + ", " + param(ins.slot + 2) + ", " + param(ins.slot + 3) + "))) * mix(1.0, " +
+               param(ins.slot + 2) + ".w, g_displace_bound); }\n";
         break;
+      }
       default:
         break;
     }
@@ -310,6 +315,9 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
   emit_leaf_tables(out, flat);
   emit_scene_function(out, flat);
   emit_leaf_point_function(out, flat);
+  out += "// ---- shaders/sdf/surface.glsl ----\n";
+  out += embedded("sdf/surface.glsl");
+  out += "\n";
   return out;
 }
 

@@ -204,6 +204,41 @@ int resolve_mapping(NodeKind kind, int mapping) {
   }
 }
 
+// What a displacement map adds to its primitive's factor: |amount| times the map's
+// steepest slope per unit of space. Bilinear filtering changes the height by at most
+// max_luminance_step per texel, kLayerSize texels per unit of s or t; the texture scale
+// multiplies that, and the parameterization stretches a unit of space into at most
+// 1 / (2 min ext) of s or t for the box maps, 1 / (π min ext) for the angular ones on the
+// object's surface (nearer the axis they stretch more: the bound is for the surface,
+// where the rays that matter end).
+float displacement_lipschitz(const SceneGraph& g, const Node& n) {
+  const std::vector<float> d = g.param(n.id, "displacement");
+  if (d.empty() || d[0] == 0.0f) return 0.0f;
+  const std::shared_ptr<const sdf::TextureImage> image = g.material_image(NodeId(d[0]));
+  if (!image) return 0.0f;
+  vec3 centre, ext;
+  mapping_box(g, n, &centre, &ext);
+  const int mapping = resolve_mapping(n.kind, int(g.param(n.id, "mapping")[0]));
+  const float size = std::max(1e-3f, std::min(std::fabs(ext.x), std::min(std::fabs(ext.y), std::fabs(ext.z))));
+  const float stretch = mapping == int(Mapping::kPlanar)  ? 1.0f
+                        : (mapping == int(Mapping::kBox) || mapping == int(Mapping::kBoundingBox))
+                            ? 1.0f / (2.0f * size)
+                            : 1.0f / (3.14159265f * size);
+  const vec3 scale = glm::abs(v3(g.param(n.id, "texture_scale")));
+  const float slope = image->max_luminance_step * float(sdf::TextureImage::kLayerSize) *
+                      std::max(scale.x, scale.y) * stretch;
+  return std::fabs(g.param(n.id, "displacement_amount")[0]) * slope;
+}
+
+// The factor a displaced primitive's near-surface distance is multiplied by (appearance
+// slot 3 .w; sdf::OpCode::kDisplaceMap): L / (L + slope), L the kind's own factor, so the
+// displaced distance keeps the kind's factor and the whole scene's step is not slowed
+// down for one displaced object (§4.2.2). 1 without a displacement map.
+float displacement_scale(const SceneGraph& g, const Node& n) {
+  const float l = kind_spec(n.kind).lipschitz;
+  return l / (l + displacement_lipschitz(g, n));
+}
+
 // A primitive's kAppearanceSlots (flatten.h).
 void pack_appearance(const SceneGraph& g, const FlatScene& flat, const Node& n, vec4* s) {
   auto p = [&](const char* name) { return g.param(n.id, name); };
@@ -215,7 +250,7 @@ void pack_appearance(const SceneGraph& g, const FlatScene& flat, const Node& n, 
   s[0] = vec4(v3(p("color")), float(material));
   s[1] = vec4(v3(p("texture_offset")), float(resolve_mapping(n.kind, int(p("mapping")[0]))));
   s[2] = vec4(v3(p("texture_scale")), p("displacement_amount")[0]);
-  s[3] = vec4(centre, 0.0f);
+  s[3] = vec4(centre, displacement_scale(g, n));
   s[4] = vec4(ext, float(layer));
 }
 
@@ -504,36 +539,12 @@ float probe_child(const FlatScene& flat, const uint32_t range[2], glm::vec3 poin
 // d / L never passes a surface. Children of a transform or operator are combined by
 // their largest factor (a union is as steep as its steepest part); the node's own
 // factor multiplies it (a domain map) or adds to it (a displacement).
-// What a displacement map adds to its primitive's factor: |amount| times the map's
-// steepest slope per unit of space. Bilinear filtering changes the height by at most
-// max_luminance_step per texel, kLayerSize texels per unit of s or t; the texture scale
-// multiplies that, and the parameterization stretches a unit of space into at most
-// 1 / (2 min ext) of s or t for the box maps, 1 / (π min ext) for the angular ones on the
-// object's surface (nearer the axis they stretch more: the bound is for the surface,
-// where the rays that matter end).
-float displacement_lipschitz(const SceneGraph& g, const Node& n) {
-  const std::vector<float> d = g.param(n.id, "displacement");
-  if (d.empty() || d[0] == 0.0f) return 0.0f;
-  const std::shared_ptr<const sdf::TextureImage> image = g.material_image(NodeId(d[0]));
-  if (!image) return 0.0f;
-  vec3 centre, ext;
-  mapping_box(g, n, &centre, &ext);
-  const int mapping = resolve_mapping(n.kind, int(g.param(n.id, "mapping")[0]));
-  const float size = std::max(1e-3f, std::min(std::fabs(ext.x), std::min(std::fabs(ext.y), std::fabs(ext.z))));
-  const float stretch = mapping == int(Mapping::kPlanar)  ? 1.0f
-                        : (mapping == int(Mapping::kBox) || mapping == int(Mapping::kBoundingBox))
-                            ? 1.0f / (2.0f * size)
-                            : 1.0f / (3.14159265f * size);
-  const vec3 scale = glm::abs(v3(g.param(n.id, "texture_scale")));
-  const float slope = image->max_luminance_step * float(sdf::TextureImage::kLayerSize) *
-                      std::max(scale.x, scale.y) * stretch;
-  return std::fabs(g.param(n.id, "displacement_amount")[0]) * slope;
-}
-
 float node_lipschitz(const SceneGraph& g, const FlatScene& flat, NodeId id) {
   const Node& n = g.node(id);
   const KindSpec& k = kind_spec(n.kind);
-  if (k.category == NodeCategory::kPrimitive) return k.lipschitz + displacement_lipschitz(g, n);
+  // A displacement map scales its own near-surface distance (displacement_scale), so a
+  // primitive keeps its kind's factor with or without one.
+  if (k.category == NodeCategory::kPrimitive) return k.lipschitz;
   std::vector<float> child(n.children.size());
   float largest = 1.0f;
   for (size_t i = 0; i < n.children.size(); ++i) {

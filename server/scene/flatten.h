@@ -20,7 +20,7 @@
 //   (atlas texel of sample (0, 0, 0), 0).
 // The appearance slots (shaders/sdf/texturing.glsl, §4.5.1, §5.9):
 //   (colour, material index or -1), (texture offset, resolved mapping 1..6),
-//   (texture scale, displacement amount), (mapping-box centre, 0),
+//   (texture scale, displacement amount), (mapping-box centre, displacement scale),
 //   (mapping-box half extents, displacement map's layer or -1).
 // A primitive with a displacement map has an sdf::OpCode::kDisplaceMap after its leaf,
 // reading the last four. Lighting's third slot: (background mode, environment layer or -1).

@@ -52,8 +52,8 @@ Result<Decoded> decode_jpeg(std::string_view bytes) {
   auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
   const unsigned long size = static_cast<unsigned long>(bytes.size());
   int w = 0, h = 0, subsampling = 0, colorspace = 0;
-  if (tjDecompressHeader3(handle, data, size, &w, &h, &subsampling, &colorspace) != 0) {
-    std::string why = tjGetErrorStr2(handle);
+  if (tjDecompressHeader3(handle, data, size, &w, &h, &subsampling, &colorspace) != 0 || w < 1 || h < 1) {
+    std::string why = w < 1 || h < 1 ? "no frame header" : tjGetErrorStr2(handle);
     tjDestroy(handle);
     return Status::invalid("damaged JPEG file: " + why);
   }
@@ -71,14 +71,15 @@ Result<Decoded> decode_jpeg(std::string_view bytes) {
   return d;
 }
 
-// Resampled to the layer square (sRGB-aware, so edges do not darken), flipped so row 0 is
-// the bottom (t = 0).
+// Resampled to the layer square (sRGB-aware, so edges do not darken; clamping at the
+// borders, since only some maps wrap: longitude does, latitude does not), flipped so row 0
+// is the bottom (t = 0).
 std::shared_ptr<sdf::TextureImage> to_layer(const Decoded& d) {
   const int n = sdf::TextureImage::kLayerSize;
   auto layer = std::make_shared<sdf::TextureImage>();
   std::vector<uint8_t> resized(size_t(n) * n * 4);
   stbir_resize_uint8_srgb_edgemode(d.rgba.data(), d.width, d.height, 0, resized.data(), n, n, 0, 4, 3,
-                                   0, STBIR_EDGE_WRAP);
+                                   0, STBIR_EDGE_CLAMP);
   layer->rgba.resize(resized.size());
   const size_t row = size_t(n) * 4;
   for (int y = 0; y < n; ++y)

@@ -159,9 +159,15 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
         // §5.9.3 through the same coordinates as the shader and GL_LINEAR's sampling.
         vec2* top = &s.hits[(hd - 1) * kBlock];
         const TextureImage& image = *program.images[size_t(P[k + 3].w)];
+        const float amount = P[k + 1].w, scale = P[k + 2].w;
         for (size_t i = 0; i < n; ++i) {
+          const float far = glsl::displace_far(top[i].x, amount);
+          if (far != 0.0f) {
+            top[i].x = far;
+            continue;
+          }
           const glm::vec2 st = glsl::displace_coords(p[i], P[k], P[k + 1], P[k + 2], P[k + 3]);
-          top[i].x -= P[k + 1].w * sample_luminance(image, st);
+          top[i].x = (top[i].x - amount * sample_luminance(image, st)) * scale;
         }
         break;
       }

@@ -14,6 +14,11 @@ vec4 dfm_image(float layer, vec2 st) { return textureLod(dfm_images, vec3(st, la
 vec4 dfm_image(float layer, vec2 st) { return vec4(1.0); }
 #endif
 
+// 1 while marching (rays and shadow rays step safely on the displaced objects' scaled
+// bound, sdf/texturing.glsl), 0 while estimating ambient occlusion, which compares the
+// field with true distances (eq. 4.3) and would take the scaled bound for an occluder.
+float g_displace_bound = 1.0;
+
 // A displacement map's height: luminance of the stored values, as sdf::sample_luminance.
 float dfm_image_height(float layer, vec2 st) {
   return dot(dfm_image(layer, st).rgb, vec3(0.2126, 0.7152, 0.0722));

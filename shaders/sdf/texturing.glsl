@@ -80,9 +80,25 @@ vec2 tex_coords(int mode, vec3 q, vec3 ext, vec3 offset, vec3 scale) {
   return vec2(st.x * scale.x + offset.x, st.y * scale.y + offset.y);
 }
 
-// The texture coordinates of a displacement map (sdf::OpCode::kDisplaceMap) at p, the
-// leaf's own point, from its appearance slots 1 to 4 (scene/flatten.h); the height there,
-// h in [0, 1], lowers the distance by amount * h (s2.w): bright texels raise the surface.
+// Displacement maps (sdf::OpCode::kDisplaceMap, §5.9.3): the height h in [0, 1] at the
+// leaf's own point lowers its distance d by amount * h (bright texels raise the surface),
+// and near the surface the result is multiplied by the leaf's displacement scale
+// (appearance slot 3 .w, scene/flatten.cpp) so it keeps the primitive's Lipschitz factor.
+// The surface moves at most |amount|, so outside a band around it d - |amount| (inside,
+// d + |amount|) bounds the displaced distance without sampling the map: displace_far
+// returns that bound, or 0 inside the band. The band reaches displace_band(amount) beyond
+// |amount|, so the bound never comes near the hit threshold (epsilon < 0.01).
+float displace_band(float amount) { return 0.5f * abs(amount) + 0.01f; }
+
+float displace_far(float d, float amount) {
+  float a = abs(amount);
+  float tau = displace_band(amount);
+  if (d - a > tau) return d - a;
+  if (d + a < -tau) return d + a;
+  return 0.0f;
+}
+
+// The map's texture coordinates at p from appearance slots 1 to 4 (scene/flatten.h).
 vec2 displace_coords(vec3 p, vec4 s1, vec4 s2, vec4 s3, vec4 s4) {
   return tex_coords(int(s1.w + 0.5f), p - vec3(s3), vec3(s4), vec3(s1), vec3(s2));
 }

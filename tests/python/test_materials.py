@@ -407,7 +407,19 @@ def test_displacement_map_cpu_matches_formula_and_gpu(client):
     for p in points:
         s, t = tex_map("sphere", p, (1, 1, 1))
         want.append(np.linalg.norm(p) - 1.0 - 0.08 * sample_linear(layer, s, t))
-    np.testing.assert_allclose(got, want, atol=2e-4)
+    want = np.array(want)
+    # Near the surface the field is the displaced distance times one constant factor in
+    # (0, 1] (the object keeps its Lipschitz factor); outside the band of 0.08 + 0.05 the
+    # undisplaced distance minus 0.08 stands in. Both have the formula's sign.
+    plain = np.linalg.norm(points, axis=1) - 1.0
+    far = np.abs(plain) > 0.08 + 0.05
+    np.testing.assert_allclose(got[far], plain[far] - 0.08 * np.sign(plain[far]), atol=1e-6)
+    near = ~far & (np.abs(want) > 1e-3)
+    assert near.sum() >= 10
+    ratio = got[near] / want[near]
+    assert 0.05 < ratio.min() and ratio.max() <= 1.0 + 1e-4
+    np.testing.assert_allclose(ratio, ratio.mean(), rtol=1e-3)
+    assert np.all(np.sign(got) == np.sign(want))
     # The GPU displaces alike: every surface point it hits is on the CPU's surface.
     camera = CAM_FRONT
     image = client.render(W, H, camera=camera)

@@ -805,7 +805,8 @@ TEST(Flatten, GridNodesPackTheirGridAndShareOneCopyOfEach) {
   EXPECT_EQ(grids, 3);
   EXPECT_EQ(empties, 1);
   for (const NodeSlots& ns : flat.slots) EXPECT_NE(ns.node, none);
-  // The slots of flatten.h: (origin, spacing), (size, index), atlas offset, colour.
+  // The slots of flatten.h: (origin, spacing), (size, index), atlas offset, then the
+  // appearance slots.
   const auto slots_of = [&](NodeId n) {
     for (const NodeSlots& ns : flat.slots)
       if (ns.node == n) return ns;
@@ -814,7 +815,7 @@ TEST(Flatten, GridNodesPackTheirGridAndShareOneCopyOfEach) {
   };
   const auto& P = flat.program.params;
   const NodeSlots sa = slots_of(na), sb = slots_of(nb);
-  EXPECT_EQ(sa.count, 4u);
+  EXPECT_EQ(sa.count, 3u + kAppearanceSlots);
   EXPECT_EQ(P[sa.first], glm::vec4(1, 2, 3, 0.5f));
   EXPECT_EQ(P[sa.first + 1], glm::vec4(4, 5, 6, 0));
   EXPECT_EQ(P[sa.first + 2], glm::vec4(glm::vec3(flat.program.grid_atlas.offsets[0]), 0));

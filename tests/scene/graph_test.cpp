@@ -434,9 +434,9 @@ TEST_F(Populated, AddRejectsBadPlacement) {
                        [&] { return g.add_node(request(K::kPointLight, kDistanceFieldId)); }));
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "lights may only be children of \"Lighting\"",
                        [&] { return g.add_node(request(K::kPointLight, u)); }));
-  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "only lights may be children of \"Lighting\"",
+  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "only lights and materials may be children of \"Lighting\"",
                        [&] { return g.add_node(request(K::kSphere, kLightingId)); }));
-  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "only lights may be children of \"Lighting\"",
+  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "only lights and materials may be children of \"Lighting\"",
                        [&] { return g.add_node(request(K::kRigidTransform, kLightingId, {}, {l1})); }));
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "the root holds only",
                        [&] { return g.add_node(request(K::kSphere, kRootId)); }));
@@ -614,9 +614,9 @@ TEST_F(Populated, MoveRejectsBadTargets) {
                        [&] { return g.move_node(l1, kDistanceFieldId, -1); }));
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "lights may only be children of \"Lighting\"",
                        [&] { return g.move_node(l1, u, 0); }));
-  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "only lights may be children of \"Lighting\"",
+  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "only lights and materials may be children of \"Lighting\"",
                        [&] { return g.move_node(s1, kLightingId, -1); }));
-  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "only lights may be children of \"Lighting\"",
+  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "only lights and materials may be children of \"Lighting\"",
                        [&] { return g.move_node(t, kLightingId, -1); }));
   EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "the root holds only",
                        [&] { return g.move_node(s1, kRootId, -1); }));

@@ -14,6 +14,7 @@
 
 namespace dfm::scene::test_util {
 
+
 // Adds a node that the test expects to be accepted; a rejection fails the test with the
 // graph's message and returns kNoNode.
 inline NodeId must_add(SceneGraph& g, NodeKind kind, ParamList params = {},

@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include "scene/image_test_util.h"
 #include "scene/scene_test_util.h"
 #include <nlohmann/json.hpp>
 
@@ -57,6 +58,13 @@ void expect_same_scene(const SceneGraph& a, const SceneGraph& b) {
     ASSERT_NE(y, nullptr) << "asset " << id;
     EXPECT_EQ(y->name, x.name);
     EXPECT_EQ(y->kind, x.kind);
+    if (x.kind == AssetKind::kImage) {
+      ASSERT_TRUE(x.encoded && y->encoded && x.image && y->image);
+      EXPECT_EQ(*y->encoded, *x.encoded) << "asset " << id;
+      EXPECT_EQ(y->format, x.format);
+      EXPECT_EQ(y->image->rgba, x.image->rgba) << "asset " << id;
+      continue;
+    }
     ASSERT_TRUE(x.grid && y->grid);
     EXPECT_EQ(y->grid->size, x.grid->size);
     EXPECT_TRUE(same_bits({x.grid->origin.x, x.grid->origin.y, x.grid->origin.z, x.grid->spacing},
@@ -174,6 +182,16 @@ SceneGraph every_kind_scene(uint32_t seed) {
   must_add(g, K::kDistanceGrid, {{"grid", {float(ga)}}});
   must_add(g, K::kDistanceGrid, {{"grid", {float(gb)}}});
   must_add(g, K::kDistanceGrid);
+  // Materials (§5.9): a solid texture and an image, used as a colour, a displacement map
+  // and the environment.
+  const NodeId marble = must_add(g, K::kMaterial, {{"type", {4}}, {"color", color()}, {"color2", color()},
+                                                   {"frequency", {length() * 0.09f + 0.01f}}, {"turbulence", {3}}});
+  const NodeId picture = must_add(g, K::kMaterial, {{"type", {1}}, {"image", {float(test_util::must_add_image(g, seed))}}});
+  EXPECT_TRUE(g.set_params(sphere, {{"material", {float(marble)}}, {"mapping", {5}},
+                                    {"texture_offset", {0.25f, -3, 1e-3f}}, {"texture_scale", {2, -1, 0.5f}}}).ok());
+  EXPECT_TRUE(g.set_params(cyl, {{"material", {float(picture)}}, {"displacement", {float(picture)}},
+                                 {"displacement_amount", {-0.01f}}}).ok());
+  EXPECT_TRUE(g.set_params(kLightingId, {{"background_mode", {2}}, {"environment", {float(picture)}}}).ok());
   for (float shadow : {0.0f, 1.0f, 2.0f})
     must_add(g, K::kPointLight,
              {{"position", position()}, {"color", color()}, {"intensity", {uniform(rng, 0, 100)}},
@@ -581,7 +599,7 @@ TEST_F(DamagedFile, BrokenSceneRules) {
   j = file;
   j["root"]["children"][1]["children"].push_back(j["root"]["children"][0]["children"][0]);
   j["root"]["children"][0]["children"].erase(0);
-  EXPECT_TRUE(fails_json(j, "only lights may be children of \"Lighting\""));
+  EXPECT_TRUE(fails_json(j, "only lights and materials may be children of \"Lighting\""));
   // No Lighting.
   j = file;
   j["root"]["children"].erase(1);
@@ -768,8 +786,10 @@ TEST_F(DamagedFile, BadAssets) {
   j["assets"][0]["origin"] = json::array({0, "1", 0});
   EXPECT_TRUE(fails_json(j, "'origin' must hold numbers"));
   j = file;
-  j["assets"][0]["kind"] = "image";
-  EXPECT_TRUE(fails_json(j, "unknown asset kind 'image'"));
+  j["assets"][0]["kind"] = "image";  // grid data is no PNG or JPEG file
+  EXPECT_TRUE(fails_json(j, "not a PNG or JPEG image"));
+  j["assets"][0]["kind"] = "texture";
+  EXPECT_TRUE(fails_json(j, "unknown asset kind 'texture'"));
   j = file;
   j["assets"][0]["texels"] = 1;
   EXPECT_TRUE(fails_json(j, "unknown field 'texels'"));
