@@ -759,6 +759,8 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
   const std::shared_ptr<const scene::SceneGraph> scene = host_.snapshot();
   out->set_asset_bytes(scene->asset_bytes());
   out->set_grid_count(uint32_t(scene->assets().size() - scene->image_count()));
+  out->set_image_gpu_bytes(s.image_gpu_bytes);
+  out->set_image_count(uint32_t(scene->image_count()));
   return finish(ctx, grpc::Status::OK);
 }
 

@@ -235,6 +235,7 @@ void RenderEngine::sync_scene() {
   stats_.program_generation = renderer_->program_generation();
   stats_.last_compile_ms = renderer_->last_compile_ms();
   stats_.grid_gpu_bytes = renderer_->grid_memory_bytes();
+  stats_.image_gpu_bytes = renderer_->image_memory_bytes();
   stats_.shown_revision = shown_revision_;
   if (compiled_topology_ == snap.topology_revision) stats_.last_compile_error.clear();
 }

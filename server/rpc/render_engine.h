@@ -49,6 +49,7 @@ struct EngineStats {
   std::string last_compile_error;
   double last_compile_ms = 0;
   uint64_t grid_gpu_bytes = 0;
+  uint64_t image_gpu_bytes = 0;
 };
 
 class RenderEngine {

@@ -550,6 +550,12 @@ Status SceneGraph::delete_node(NodeId id, bool subtree) {
     for (NodeId c : next[cur].children) stack.push_back(c);
     next.erase(cur);
   }
+  // A material in use: name its user (check_structure would only see a dangling id).
+  for (const auto& [uid, user] : next)
+    for (const auto& [param, ref] : material_references(user))
+      if (!next.count(ref))
+        return Status::precondition("cannot delete " + describe(ref) + ": " + describe_node(user) +
+                                    " uses it as its " + param);
   Status s = check_structure(next);
   if (!s.ok()) return Status(Error{s.code(), "cannot delete " + describe(id) + ": " + s.message()});
   commit(std::move(next), true);

@@ -160,6 +160,12 @@ def test_image_material_is_an_asset_and_a_material(client, grid_material):
     assert layer.shape == (256, 256, 4)
     assert np.abs(layer[10, 6, :3].astype(int) - cell_color(0, 0)).max() <= 3
     assert np.abs(layer[250, 250, :3].astype(int) - cell_color(15, 7)).max() <= 3
+    # Once a program samples it, the image is one 1024 x 1024 RGBA8 layer on the GPU.
+    client.scene.add("sphere", material=grid_material)
+    client.render(32, 24)
+    info = client.info()
+    assert info["image_count"] == 1
+    assert info["image_gpu_bytes"] == 1024 * 1024 * 4
 
 
 @pytest.mark.parametrize("kind,params,mode,ext,camera", [
