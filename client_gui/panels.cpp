@@ -395,14 +395,16 @@ void Panels::draw_render_page() {
     return;
   }
   ImGui::TextWrapped("Sphere tracing (§4.2-4.3): uniforms of the shader, no recompilation.");
-  for (const v1::ParamSpec& spec : cat.render_settings()) {
-    const v1::Param* current = nullptr;
-    for (const v1::Param& p : scene_.render_settings())
-      if (p.name() == spec.name()) current = &p;
-    Target t;
-    t.render_setting = true;
-    param_widget(spec, current, t);
-  }
+  for (const v1::ParamSpec& spec : cat.render_settings()) render_setting_widget(spec);
+}
+
+void Panels::render_setting_widget(const v1::ParamSpec& spec) {
+  const v1::Param* current = nullptr;
+  for (const v1::Param& p : scene_.render_settings())
+    if (p.name() == spec.name()) current = &p;
+  Target t;
+  t.render_setting = true;
+  param_widget(spec, current, t);
 }
 
 void Panels::draw_lighting_page() {
@@ -430,15 +432,8 @@ void Panels::draw_lighting_page() {
   ImGui::Separator();
   ImGui::TextDisabled("Shadows and ambient occlusion (eq. 4.3)");
   for (const char* name : kLightingSettings) {
-    for (const v1::ParamSpec& spec : catalogue_.catalogue().render_settings()) {
-      if (spec.name() != name) continue;
-      const v1::Param* current = nullptr;
-      for (const v1::Param& p : scene_.render_settings())
-        if (p.name() == spec.name()) current = &p;
-      Target t;
-      t.render_setting = true;
-      param_widget(spec, current, t);
-    }
+    for (const v1::ParamSpec& spec : catalogue_.catalogue().render_settings())
+      if (spec.name() == name) render_setting_widget(spec);
   }
 
   // The lights; materials live under Lighting too, but have a page of their own.

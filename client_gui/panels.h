@@ -94,6 +94,8 @@ class Panels {
   void draw_add_menu();
   // One parameter, with the widget its catalogue type asks for; edits go live.
   void param_widget(const v1::ParamSpec& spec, const v1::Param* current, const Target& target);
+  // A render setting's widget (SetRenderSettings), with its current value.
+  void render_setting_widget(const v1::ParamSpec& spec);
   void finish_stale_edit();
 
   Commands& commands_;

@@ -23,40 +23,14 @@ void GridTextures::drop(Atlas& atlas) {
 }
 
 bool GridTextures::stage(const sdf::Program& program, std::string* error) {
-  discard();  // a stage never committed is superseded
-  if (current_.holds(program)) {
-    staged_pending_ = false;  // commit() keeps what is in use
-    return true;
-  }
-  Atlas next;
-  if (!program.grids.empty() && !upload(program, &next, error)) return false;
-  staged_ = std::move(next);
-  staged_pending_ = true;
-  return true;
-}
-
-void GridTextures::commit() {
-  if (!staged_pending_) return;
-  drop(current_);
-  current_ = std::move(staged_);
-  staged_ = Atlas{};
-  staged_pending_ = false;
-}
-
-void GridTextures::discard() {
-  if (staged_pending_) drop(staged_);
-  staged_pending_ = false;
-}
-
-void GridTextures::release() {
-  discard();
-  drop(current_);
+  return atlas_.stage([&](const Atlas& a) { return a.holds(program); },
+                      [&](Atlas* next) { return program.grids.empty() || upload(program, next, error); });
 }
 
 void GridTextures::bind(uint32_t program_id) {
-  if (!current_.texture) return;
+  if (!atlas_.current().texture) return;
   gl_.ActiveTexture(GL_TEXTURE0 + kGridTextureUnit);
-  gl_.BindTexture(GL_TEXTURE_3D, current_.texture);
+  gl_.BindTexture(GL_TEXTURE_3D, atlas_.current().texture);
   gl_.ActiveTexture(GL_TEXTURE0);
   const GLint location = gl_.GetUniformLocation(program_id, codegen::kGridAtlasName);
   if (location >= 0) gl_.Uniform1i(location, kGridTextureUnit);

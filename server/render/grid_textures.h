@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "render/gl_api.h"
+#include "render/staged.h"
 #include "sdf/program.h"
 
 namespace dfm::render {
@@ -39,8 +40,8 @@ class GridTextures {
   // program's grids are the atlas's (or the staged one's). False, with the reason in
   // *error, when the atlas exceeds GL_MAX_3D_TEXTURE_SIZE or the GPU's memory.
   bool stage(const sdf::Program& program, std::string* error);
-  void commit();
-  void discard();
+  void commit() { atlas_.commit(); }
+  void discard() { atlas_.discard(); }
 
   // Binds the atlas in use to kGridTextureUnit and points `program_id`'s sampler at it
   // (the program must be in use); leaves GL_TEXTURE0 active. Nothing for programs
@@ -48,12 +49,12 @@ class GridTextures {
   void bind(uint32_t program_id);
 
   // Bytes of GPU memory the atlas in use takes (texels * 4), 0 without grids.
-  size_t memory_bytes() const { return current_.bytes(); }
+  size_t memory_bytes() const { return atlas_.current().bytes(); }
   // Grows by one with every atlas uploaded: for tests and statistics.
   uint64_t upload_count() const { return uploads_; }
 
   // Deletes the textures; the context must be current.
-  void release();
+  void release() { atlas_.release(); }
 
  private:
   struct Atlas {
@@ -68,9 +69,7 @@ class GridTextures {
   void drop(Atlas& atlas);
 
   GlApi& gl_;
-  Atlas current_;
-  Atlas staged_;
-  bool staged_pending_ = false;  // stage() succeeded; commit() or discard() follows
+  Staged<Atlas> atlas_{[this](Atlas& a) { drop(a); }};
   uint64_t uploads_ = 0;
 };
 

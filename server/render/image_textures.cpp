@@ -10,40 +10,14 @@ void ImageTextures::drop(Array& array) {
 }
 
 bool ImageTextures::stage(const sdf::Program& program, std::string* error) {
-  discard();
-  if (current_.images == program.images) {
-    staged_pending_ = false;
-    return true;
-  }
-  Array next;
-  if (!program.images.empty() && !upload(program, &next, error)) return false;
-  staged_ = std::move(next);
-  staged_pending_ = true;
-  return true;
-}
-
-void ImageTextures::commit() {
-  if (!staged_pending_) return;
-  drop(current_);
-  current_ = std::move(staged_);
-  staged_ = Array{};
-  staged_pending_ = false;
-}
-
-void ImageTextures::discard() {
-  if (staged_pending_) drop(staged_);
-  staged_pending_ = false;
-}
-
-void ImageTextures::release() {
-  discard();
-  drop(current_);
+  return array_.stage([&](const Array& a) { return a.images == program.images; },
+                      [&](Array* next) { return program.images.empty() || upload(program, next, error); });
 }
 
 void ImageTextures::bind(uint32_t program_id) {
-  if (!current_.texture) return;
+  if (!array_.current().texture) return;
   gl_.ActiveTexture(GL_TEXTURE0 + kImageTextureUnit);
-  gl_.BindTexture(GL_TEXTURE_2D_ARRAY, current_.texture);
+  gl_.BindTexture(GL_TEXTURE_2D_ARRAY, array_.current().texture);
   gl_.ActiveTexture(GL_TEXTURE0);
   const GLint location = gl_.GetUniformLocation(program_id, codegen::kImageArrayName);
   if (location >= 0) gl_.Uniform1i(location, kImageTextureUnit);

@@ -5,9 +5,9 @@
 // scene::kMaxImages), so the 8-unit limit of §5.9.1 never binds; a scene that does not fit
 // is refused with a message like a compile error, never a crash.
 //
-// As with the grid atlas (grid_textures.h): staged beside the array in use, committed once
-// the new program serves, and uploaded only when the set of images (shared_ptr identity,
-// in order) changes. Renderer only, on its GL thread, with its context current.
+// As with the grid atlas (grid_textures.h): staged beside the array in use (staged.h),
+// committed once the new program serves, and uploaded only when the set of images
+// (shared_ptr identity, in order) changes. Renderer only, on its GL thread, with its context current.
 #pragma once
 
 #include <cstddef>
@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "render/gl_api.h"
+#include "render/staged.h"
 #include "sdf/program.h"
 
 namespace dfm::render {
@@ -31,14 +32,14 @@ class ImageTextures {
   ImageTextures& operator=(const ImageTextures&) = delete;
 
   bool stage(const sdf::Program& program, std::string* error);
-  void commit();
-  void discard();
+  void commit() { array_.commit(); }
+  void discard() { array_.discard(); }
   // Binds the array in use to kImageTextureUnit and points the program's sampler at it;
   // leaves GL_TEXTURE0 active. Nothing for programs without images.
   void bind(uint32_t program_id);
-  size_t memory_bytes() const { return current_.bytes(); }
+  size_t memory_bytes() const { return array_.current().bytes(); }
   uint64_t upload_count() const { return uploads_; }
-  void release();
+  void release() { array_.release(); }
 
  private:
   struct Array {
@@ -52,9 +53,7 @@ class ImageTextures {
   void drop(Array& array);
 
   GlApi& gl_;
-  Array current_;
-  Array staged_;
-  bool staged_pending_ = false;
+  Staged<Array> array_{[this](Array& a) { drop(a); }};
   uint64_t uploads_ = 0;
 };
 

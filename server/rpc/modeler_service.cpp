@@ -252,6 +252,17 @@ ModelerService::Unary* ModelerService::GetNode(Ctx* ctx, const v1::GetNodeReques
   return finish(ctx, grpc::Status::OK);
 }
 
+// The reply to an accepted add (AddNode, AddImage): the revision, the id and the node.
+ModelerService::Unary* ModelerService::finish_add(Ctx* ctx, const Result<AddResult>& r, EditOrigin origin,
+                                                  v1::AddNodeResponse* out) {
+  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
+  note_origin(origin);
+  out->set_revision(r.value().revision);
+  out->set_id(r.value().id);
+  to_proto(r.value().node, out->mutable_node());
+  return finish(ctx, grpc::Status::OK);
+}
+
 ModelerService::Unary* ModelerService::AddNode(Ctx* ctx, const v1::AddNodeRequest* req,
                                                v1::AddNodeResponse* out) {
   DFM_REQUIRE_TOKEN(ctx);
@@ -273,13 +284,7 @@ ModelerService::Unary* ModelerService::AddNode(Ctx* ctx, const v1::AddNodeReques
   add.params = from_proto(req->params());
   add.adopt.assign(req->adopt().begin(), req->adopt().end());
   const EditOrigin origin = from_proto(req->origin());
-  Result<AddResult> r = host_.add_node(add, origin);
-  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
-  note_origin(origin);
-  out->set_revision(r.value().revision);
-  out->set_id(r.value().id);
-  to_proto(r.value().node, out->mutable_node());
-  return finish(ctx, grpc::Status::OK);
+  return finish_add(ctx, host_.add_node(add, origin), origin, out);
 }
 
 namespace {
@@ -776,13 +781,7 @@ ModelerService::Unary* ModelerService::AddImage(Ctx* ctx, const v1::AddImageRequ
   add.name = req->name();
   add.params = from_proto(req->params());
   const EditOrigin origin = from_proto(req->origin());
-  Result<AddResult> r = host_.add_image(std::move(asset.value()), std::move(add), origin);
-  if (!r.ok()) return finish(ctx, to_grpc(r.status()));
-  note_origin(origin);
-  out->set_revision(r.value().revision);
-  out->set_id(r.value().id);
-  to_proto(r.value().node, out->mutable_node());
-  return finish(ctx, grpc::Status::OK);
+  return finish_add(ctx, host_.add_image(std::move(asset.value()), std::move(add), origin), origin, out);
 }
 
 ModelerService::Unary* ModelerService::GetImage(Ctx* ctx, const v1::GetImageRequest* req, v1::ImageData* out) {

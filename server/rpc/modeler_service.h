@@ -83,6 +83,7 @@ class ModelerService final : public v1::Modeler::CallbackService {
   bool authorized(Ctx* ctx) const;
   // Marks the origin's viewer interacting when the edit is interactive.
   void note_origin(const EditOrigin& origin);
+  Unary* finish_add(Ctx* ctx, const scene::Result<AddResult>& r, EditOrigin origin, v1::AddNodeResponse* out);
 
   SceneHost& host_;
   ViewerRegistry& viewers_;

@@ -12,3 +12,4 @@ dfm_add_test(example_scenes_test SOURCES example_scenes_test.cpp LIBS dfm_render
 target_compile_definitions(example_scenes_test PRIVATE DFM_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 dfm_add_test(step_safety_test SOURCES step_safety_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(grid_textures_test SOURCES grid_textures_test.cpp LIBS dfm_render dfm_scene LABELS gl)
+dfm_add_test(image_textures_test SOURCES image_textures_test.cpp LIBS dfm_render dfm_scene PkgConfig::STB LABELS gl)
