@@ -283,8 +283,13 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
       case OpCode::kDisplaceMap: {
         // Outside the band the bound; inside, the map (texturing.glsl).
         const std::string amount = param(ins.slot + 1) + ".w";
+        // Outside the band the bound, without sampling; GPUs branch around the fetch.
+        // llvmpipe samples for its whole SIMD group whenever one lane needs it (an if, ?:
+        // or a loop of zero or one iteration measured the same): on the demo with one
+        // displaced torus a 640x480 frame takes 560 ms there, 176 ms without the fetch.
         out += "  { float far = displace_far(" + top + ".x, " + amount + ");\n";
-        out += "    " + top + ".x = far != 0.0 ? far : (" + top + ".x - " + amount + " * dfm_image_height(" +
+        out += "    if (far != 0.0) " + top + ".x = far;\n";
+        out += "    else " + top + ".x = (" + top + ".x - " + amount + " * dfm_image_height(" +
                param(ins.slot + 3) + ".w, displace_coords(" + p + ", " + param(ins.slot) + ", " +
                param(ins.slot + 1) + ", " + param(ins.slot + 2) + ", " + param(ins.slot + 3) + "))) * mix(1.0, " +
                param(ins.slot + 2) + ".w, g_displace_bound); }\n";
