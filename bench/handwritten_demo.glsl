@@ -10,7 +10,7 @@ void dfm_prepare() {}
 uint dfm_leaf_id(float leaf) { return leaf < 0.0 ? 0u : uint(leaf) + 1u; }
 vec3 dfm_surface_albedo(vec3 p, float leaf) { return leaf < 0.0 ? vec3(0.0) : dfm_hand_colors[int(leaf)]; }
 vec3 dfm_background(vec3 rd) {  // sdf/surface.glsl's gradient
-  vec3 c = dfm_params[DFM_LIGHTING_SLOT + 1].rgb;
+  vec3 c = dfm_param(DFM_LIGHTING_SLOT + 1).rgb;
   return mix(c * 1.08, c * 0.72, 0.5 + 0.5 * rd.y);
 }
 #define DFM_DISPLACEMENT_MAPS 0

@@ -151,9 +151,9 @@ float shadows_and_ao(vec3 p) {
   float weight = 0.0;
   for (int i = 0; i < DFM_LIGHT_COUNT; ++i) {
     int slot = DFM_FIRST_LIGHT_SLOT + DFM_SLOTS_PER_LIGHT * i;
-    vec4 pos_intensity = dfm_params[slot];
-    int mode = int(dfm_params[slot + 1].w + 0.5);
-    float penumbra = dfm_params[slot + 2].x;
+    vec4 pos_intensity = dfm_param(slot);
+    int mode = int(dfm_param(slot + 1).w + 0.5);
+    float penumbra = dfm_param(slot + 2).x;
     vec3 to_light = pos_intensity.xyz - p;
     float dist = length(to_light);
     vec3 l = to_light / max(dist, 1e-6);
@@ -177,7 +177,7 @@ float window_depth(float z) {
 vec3 shade(vec3 p, vec3 rd, float leaf) {
   vec3 n = estimate_normal(p);
   vec3 albedo = dfm_surface_albedo(p, leaf);
-  vec4 lighting = dfm_params[DFM_LIGHTING_SLOT];
+  vec4 lighting = dfm_param(DFM_LIGHTING_SLOT);
   vec3 ambient = lighting.rgb;
   float shininess = lighting.a;
   float ao = u_ao_samples > 0 ? ambient_occlusion(p, n) : 1.0;
@@ -186,9 +186,9 @@ vec3 shade(vec3 p, vec3 rd, float leaf) {
   vec3 offset_p = p + n * (2.0 * u_epsilon);
   for (int i = 0; i < DFM_LIGHT_COUNT; ++i) {
     int slot = DFM_FIRST_LIGHT_SLOT + DFM_SLOTS_PER_LIGHT * i;
-    vec4 pos_intensity = dfm_params[slot];
-    vec4 color_shadow = dfm_params[slot + 1];
-    float penumbra = dfm_params[slot + 2].x;
+    vec4 pos_intensity = dfm_param(slot);
+    vec4 color_shadow = dfm_param(slot + 1);
+    float penumbra = dfm_param(slot + 2).x;
     vec3 to_light = pos_intensity.xyz - p;
     float dist = length(to_light);
     vec3 l = to_light / max(dist, 1e-6);
@@ -208,7 +208,7 @@ vec3 shade(vec3 p, vec3 rd, float leaf) {
 
 void main() {
   dfm_prepare();  // generated: readies the scene function's parameter access
-  g_inv_lipschitz = dfm_params[DFM_MARCH_SLOT].y;
+  g_inv_lipschitz = dfm_param(DFM_MARCH_SLOT).y;
   vec2 ndc = (2.0 * gl_FragCoord.xy) / u_resolution - 1.0;
   float aspect = u_resolution.x / u_resolution.y;
   vec3 ro, rd;

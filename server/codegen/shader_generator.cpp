@@ -77,6 +77,9 @@ void emit_prolog(std::string& out, uint32_t param_slots, uint32_t light_count) {
 void emit_param_block(std::string& out, uint32_t param_slots) {
   out += "layout(std140) uniform " + std::string(kParamBlockName) + " {\n  vec4 " +
          kParamArrayName + "[" + num(param_slots) + "];\n};\n";
+  // Lights, materials and surface colours are read through dfm_param(slot) in the frame
+  // code (raymarch.frag, sdf/surface.glsl), so where the parameters live is one line here.
+  out += "vec4 dfm_param(int slot) { return " + std::string(kParamArrayName) + "[slot]; }\n";
 }
 
 void emit_library(std::string& out) {

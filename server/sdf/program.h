@@ -116,6 +116,43 @@ struct GridAtlas {
 // Texels of padding around every grid in the atlas (see GridAtlas).
 constexpr int kGridAtlasPadding = 1;
 
+// Culling (issue 17). The scene's distance field is the union of its objects: the
+// subtrees below the chain of plain unions and point transforms that starts at the
+// "Distance Field" node, each with the transforms above it distributed onto it (a point
+// map with a positive distance factor commutes with min). An object's code is a
+// self-contained stretch of Program::object_code that, run from the scene's point, leaves
+// exactly one hit; the field is op_union folded over the objects in order (ties keep the
+// earlier object), which equals Program::code's result.
+struct SceneObject {
+  uint32_t begin = 0;  // [begin, end) in Program::object_code
+  uint32_t end = 0;
+};
+
+// Conservative bounds of one object for the current parameters (sdf/culling.h). Outside
+// the box [lo, hi] the object's field (as evaluated, before any Lipschitz division) is at
+// least kappa * (Euclidean distance from the point to the box); inside it nothing is
+// promised. An object that is not `bounded` (planes, half-spaces, infinite repetition,
+// domain maps without a box) has no such promise and is evaluated everywhere. An empty
+// box (lo > hi on some axis) means the field is kEmptyDistance everywhere.
+struct ObjectBounds {
+  glm::vec3 lo{0.0f};
+  glm::vec3 hi{0.0f};
+  float kappa = 1.0f;  // in (0, 1]
+  bool bounded = true;
+};
+
+// A node of the bounding volume hierarchy over the bounded objects. Internal nodes
+// (count == 0) have children first and first + 1; leaves (count > 0) hold the objects
+// bvh_objects[first, first + count). kappa is the smallest kappa below the node, so
+// kappa * distance(p, [lo, hi]) is a lower bound on every object below it.
+struct BvhNode {
+  glm::vec3 lo{0.0f};
+  glm::vec3 hi{0.0f};
+  float kappa = 1.0f;
+  uint32_t first = 0;
+  uint32_t count = 0;
+};
+
 struct Program {
   std::vector<Instruction> code;
   std::vector<glm::vec4> params;        // the parameter buffer, by slot
@@ -130,6 +167,18 @@ struct Program {
   // The images materials and displacement maps read: layer i of the renderer's texture
   // array (render/image_textures.h). Shared like the grids.
   std::vector<std::shared_ptr<const TextureImage>> images;
+
+  // Culling (see SceneObject). Topology: written by the flattener with `code`.
+  std::vector<Instruction> object_code;
+  std::vector<SceneObject> objects;          // in union order
+  uint32_t max_object_point_depth = 1;       // stack depths any one object needs
+  uint32_t max_object_hit_depth = 1;
+  // Parameters: rebuilt from `params` by build_culling (sdf/culling.h) whenever they are
+  // packed, so they always describe the current values.
+  std::vector<ObjectBounds> object_bounds;   // by object
+  std::vector<uint32_t> unbounded_objects;   // indices of objects that are not bounded, ascending
+  std::vector<BvhNode> bvh;                  // node 0 is the root; empty without bounded objects
+  std::vector<uint32_t> bvh_objects;         // object indices, grouped by leaf
 };
 
 // Computes the stack depths of `program.code`; returns false if the stream is malformed

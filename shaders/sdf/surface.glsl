@@ -10,20 +10,20 @@
 vec3 dfm_surface_albedo(vec3 p, float leaf) {
   if (leaf < 0.0) return vec3(0.0);
   int s = dfm_leaf_color_slots[int(leaf)];
-  vec4 own = dfm_params[s];
+  vec4 own = dfm_param(s);
   if (own.w < 0.0 || DFM_MATERIAL_COUNT == 0) return own.rgb;
   int m = DFM_FIRST_MATERIAL_SLOT + DFM_SLOTS_PER_MATERIAL * int(own.w + 0.5);
-  vec4 m0 = dfm_params[m];
-  vec4 m1 = dfm_params[m + 1];
-  vec4 m2 = dfm_params[m + 2];
+  vec4 m0 = dfm_param(m);
+  vec4 m1 = dfm_param(m + 1);
+  vec4 m2 = dfm_param(m + 2);
   int type = int(m0.w + 0.5);
   if (type == 0) return m0.rgb;
-  vec4 placement = dfm_params[s + 1];  // (offset, mapping)
-  vec4 scale = dfm_params[s + 2];
+  vec4 placement = dfm_param(s + 1);  // (offset, mapping)
+  vec4 scale = dfm_param(s + 2);
   vec3 q = dfm_leaf_point(p, int(leaf));
   if (type == 1) {
     if (m2.x < 0.0) return m0.rgb;
-    vec2 st = tex_coords(int(placement.w + 0.5), q - dfm_params[s + 3].xyz, dfm_params[s + 4].xyz,
+    vec2 st = tex_coords(int(placement.w + 0.5), q - dfm_param(s + 3).xyz, dfm_param(s + 4).xyz,
                          placement.xyz, scale.xyz);
     return m0.rgb * dfm_srgb_to_linear(dfm_image(m2.x, st).rgb);
   }
@@ -37,13 +37,13 @@ vec3 dfm_surface_albedo(vec3 p, float leaf) {
 // environment image on an inside-out sphere (longitude and latitude of the ray) or box
 // (planar per face), seen from inside, so s runs mirrored against texturing.glsl's.
 vec3 dfm_background(vec3 rd) {
-  vec4 env = dfm_params[DFM_ENVIRONMENT_SLOT];
+  vec4 env = dfm_param(DFM_ENVIRONMENT_SLOT);
   if (env.x > 0.5 && env.y >= 0.0) {
     vec3 d = vec3(-rd.x, rd.y, rd.z);
     vec2 st = env.x < 1.5 ? tex_sphere(d) : tex_box(d, vec3(1.0));
     return dfm_srgb_to_linear(dfm_image(env.y, st).rgb);
   }
-  vec4 bg_slot = dfm_params[DFM_LIGHTING_SLOT + 1];
+  vec4 bg_slot = dfm_param(DFM_LIGHTING_SLOT + 1);
   return mix(bg_slot.rgb * 1.08, bg_slot.rgb * 0.72, 0.5 + 0.5 * rd.y);
 }
 

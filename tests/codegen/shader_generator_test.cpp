@@ -186,7 +186,7 @@ TEST(ShaderGenerator, EffectNodesBecomeLibraryCallsOnTheCurrentPoint) {
   EXPECT_TRUE(std::regex_search(body, std::regex(R"(p1 = tr_twist\(p0, .*\n.*sd_box\(p1, )")));
   // The Lipschitz factor's slot is named for the frame code (§4.2.2).
   EXPECT_NE(s.find("#define DFM_MARCH_SLOT " + std::to_string(scene::kMarchSlot) + "\n"), std::string::npos);
-  EXPECT_NE(s.find("dfm_params[DFM_MARCH_SLOT]"), std::string::npos);
+  EXPECT_NE(s.find("dfm_param(DFM_MARCH_SLOT)"), std::string::npos);
   EXPECT_NE(s.find("u_deceleration"), std::string::npos);
 }
 
