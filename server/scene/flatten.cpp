@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cmath>
 #include <cstdlib>
+#include <unordered_map>
 
 #include <glm/gtc/quaternion.hpp>
 
@@ -411,6 +412,8 @@ struct Flattener {
   const SceneGraph& g;
   FlatScene& flat;
   uint32_t next_slot;
+  // Every emitted node's half-open range in program.code, for the object split.
+  std::unordered_map<NodeId, std::pair<uint32_t, uint32_t>> ranges = {};
 
   // The grids of the scene in asset-id order, each once (two assets may share data), so
   // the list and the atlas layout do not depend on the order of nodes: moving a node never
@@ -453,6 +456,47 @@ struct Flattener {
   }
 
   void emit(NodeId id) {
+    const uint32_t begin = uint32_t(flat.program.code.size());
+    emit_node(id);
+    ranges[id] = {begin, uint32_t(flat.program.code.size())};
+  }
+
+  // The objects of the distance field (sdf::SceneObject): plain unions and point
+  // transforms below the Distance Field node are split, their children becoming objects
+  // with the transforms' pushes before and their pops after (innermost last); anything
+  // else is one object whose code is its range of program.code, same slots and leaves.
+  // A point transform commutes with min (its distance factor is positive), so the fold
+  // of the objects equals program.code's result bit for bit but for which of two equal
+  // distances wins.
+  void split_objects() {
+    std::vector<std::pair<uint32_t, uint32_t>> open;  // enclosing transforms: push, pop (code indices)
+    for (NodeId c : g.node(kDistanceFieldId).children) split(c, open);
+  }
+
+  void split(NodeId id, std::vector<std::pair<uint32_t, uint32_t>>& open) {
+    const Node& n = g.node(id);
+    const auto [begin, end] = ranges.at(id);
+    const auto& code = flat.program.code;
+    if (n.kind == NodeKind::kUnion) {
+      for (NodeId c : n.children) split(c, open);
+      return;
+    }
+    if (kind_spec(n.kind).category == NodeCategory::kTransform) {
+      open.push_back({begin, end - 1});  // its push is its first instruction, its pop its last
+      for (NodeId c : n.children) split(c, open);
+      open.pop_back();
+      return;
+    }
+    auto& out = flat.program.object_code;
+    sdf::SceneObject object{uint32_t(out.size()), 0};
+    for (const auto& t : open) out.push_back(code[t.first]);
+    out.insert(out.end(), code.begin() + long(begin), code.begin() + long(end));
+    for (size_t i = open.size(); i-- > 0;) out.push_back(code[open[i].second]);
+    object.end = uint32_t(out.size());
+    flat.program.objects.push_back(object);
+  }
+
+  void emit_node(NodeId id) {
     const Node& n = g.node(id);
     const KindSpec& k = kind_spec(n.kind);
     auto& code = flat.program.code;
@@ -670,9 +714,10 @@ FlatScene flatten_scene(const SceneGraph& scene) {
   f.collect_grids();
   f.collect_images();
   f.emit(kDistanceFieldId);
+  f.split_objects();
   flat.program.params.assign(std::max<uint32_t>(f.next_slot, 1), vec4(0.0f));
   pack_parameters(scene, flat);
-  if (!sdf::compute_stack_depths(flat.program)) {
+  if (!sdf::compute_stack_depths(flat.program) || !sdf::compute_object_stack_depths(flat.program)) {
     std::fprintf(stderr, "dfm::scene::flatten_scene(): generated an unbalanced program\n");
     std::abort();
   }

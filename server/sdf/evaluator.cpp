@@ -287,10 +287,16 @@ void evaluate_range(const Program& program, const vec3* points, size_t count,
 
 }  // namespace
 
-bool compute_stack_depths(Program& program) {
+namespace {
+
+// The stack depths of one instruction stream run from one point; false if it is
+// malformed (see compute_stack_depths).
+bool stream_depths(const Program& program, const Instruction* begin, const Instruction* end,
+                   uint32_t* point_depth, uint32_t* hit_depth) {
   long pd = 1, hd = 0, max_pd = 1, max_hd = 0;
   std::vector<OpCode> pushes;
-  for (const Instruction& ins : program.code) {
+  for (const Instruction* it = begin; it != end; ++it) {
+    const Instruction& ins = *it;
     if (is_leaf(ins.op)) {
       ++hd;
     } else if (is_push(ins.op)) {
@@ -328,8 +334,34 @@ bool compute_stack_depths(Program& program) {
     }
   }
   if (hd != 1 || pd != 1 || !pushes.empty()) return false;
-  program.max_point_depth = uint32_t(max_pd);
-  program.max_hit_depth = uint32_t(max_hd);
+  *point_depth = uint32_t(max_pd);
+  *hit_depth = uint32_t(max_hd);
+  return true;
+}
+
+}  // namespace
+
+bool compute_stack_depths(Program& program) {
+  uint32_t pd = 1, hd = 1;
+  if (!stream_depths(program, program.code.data(), program.code.data() + program.code.size(), &pd, &hd))
+    return false;
+  program.max_point_depth = pd;
+  program.max_hit_depth = hd;
+  return true;
+}
+
+bool compute_object_stack_depths(Program& program) {
+  uint32_t max_pd = 1, max_hd = 1;
+  for (const SceneObject& o : program.objects) {
+    if (o.begin >= o.end || o.end > program.object_code.size()) return false;
+    uint32_t pd = 1, hd = 1;
+    if (!stream_depths(program, program.object_code.data() + o.begin, program.object_code.data() + o.end, &pd, &hd))
+      return false;
+    max_pd = std::max(max_pd, pd);
+    max_hd = std::max(max_hd, hd);
+  }
+  program.max_object_point_depth = max_pd;
+  program.max_object_hit_depth = max_hd;
   return true;
 }
 

@@ -14,6 +14,11 @@ struct Sample {
   uint32_t id;  // pick id of the object that produced the distance; 0 = background
 };
 
+// Computes max_object_point_depth and max_object_hit_depth of `program.objects`; false if
+// any object's code is malformed the way compute_stack_depths means (each object must
+// leave exactly one hit with the point stack back at the input point).
+bool compute_object_stack_depths(Program& program);
+
 // Evaluates one point; convenient, not fast.
 Sample evaluate_distance(const Program& program, glm::vec3 point);
 

@@ -956,5 +956,102 @@ TEST(Flatten, GridAtlasPacksWithPaddingAndSmallSides) {
   EXPECT_EQ(largest.size, glm::ivec3(1026, 258, 514));
 }
 
+
+// ---- Objects (issue 17): the split of the distance field into culling units ----
+
+// Each object of `program` run alone, folded by op_union in object order: what the culled
+// evaluator computes when it prunes nothing.
+sdf::Sample fold_objects(const sdf::Program& program, vec3 p) {
+  glm::vec2 best(sdf::kEmptyDistance, -1.0f);
+  bool first = true;
+  for (const sdf::SceneObject& o : program.objects) {
+    sdf::Program sub;
+    sub.code.assign(program.object_code.begin() + long(o.begin), program.object_code.begin() + long(o.end));
+    sub.params = program.params;
+    sub.grids = program.grids;
+    sub.images = program.images;
+    sub.leaf_pick_ids = program.leaf_pick_ids;
+    EXPECT_TRUE(sdf::compute_stack_depths(sub));
+    int32_t leaf = -1;
+    float d = 0.0f;
+    sdf::evaluate_distances(sub, &p, 1, &d, nullptr, 1, &leaf);
+    const glm::vec2 hit(d, float(leaf));
+    best = first ? hit : sdf::glsl::op_union(best, hit);
+    first = false;
+  }
+  const int leaf = int(best.y);
+  return {best.x, leaf >= 0 ? program.leaf_pick_ids[size_t(leaf)] : 0u};
+}
+
+std::vector<sdf::OpCode> object_ops(const sdf::Program& program, size_t i) {
+  std::vector<sdf::OpCode> ops;
+  for (uint32_t k = program.objects.at(i).begin; k < program.objects[i].end; ++k)
+    ops.push_back(program.object_code[k].op);
+  return ops;
+}
+
+TEST(FlattenObjects, UnionsAndTransformsAreSplitOtherNodesAreWhole) {
+  using sdf::OpCode;
+  SceneGraph g;
+  const NodeId a = must_add(g, NodeKind::kSphere, {{"radius", {0.5f}}});
+  const NodeId b = must_add(g, NodeKind::kBox, {{"size", {1.0f, 2.0f, 1.0f}}});
+  const NodeId c = must_add(g, NodeKind::kSphere, {{"radius", {0.3f}}});
+  const NodeId d = must_add(g, NodeKind::kTorus);
+  const NodeId scale = must_add(g, NodeKind::kUniformScale, {{"factor", {2.0f}}}, {c, d});
+  const NodeId rigid = must_add(g, NodeKind::kRigidTransform, {{"translation", {3.0f, 0.0f, 0.0f}}}, {b, scale});
+  must_add(g, NodeKind::kUnion, {}, {a, rigid});
+  const NodeId e = must_add(g, NodeKind::kCapsule);
+  const NodeId f = must_add(g, NodeKind::kCylinder);
+  const NodeId smooth = must_add(g, NodeKind::kSmoothUnion, {{"radius", {0.5f}}}, {e, f});
+  must_add(g, NodeKind::kRigidTransform, {{"translation", {0.0f, 0.0f, -4.0f}}}, {smooth});
+  const FlatScene flat = flatten_scene(g);
+  const sdf::Program& program = flat.program;
+  ASSERT_EQ(program.objects.size(), 5u);
+  EXPECT_EQ(object_ops(program, 0), (std::vector<OpCode>{OpCode::kSphere}));
+  EXPECT_EQ(object_ops(program, 1), (std::vector<OpCode>{OpCode::kPushRigid, OpCode::kBox, OpCode::kPopPoint}));
+  const std::vector<OpCode> scaled_sphere{OpCode::kPushRigid, OpCode::kPushScale, OpCode::kSphere,
+                                          OpCode::kPopScale, OpCode::kPopPoint};
+  const std::vector<OpCode> scaled_torus{OpCode::kPushRigid, OpCode::kPushScale, OpCode::kTorus,
+                                         OpCode::kPopScale, OpCode::kPopPoint};
+  EXPECT_EQ(object_ops(program, 2), scaled_sphere);
+  EXPECT_EQ(object_ops(program, 3), scaled_torus);
+  EXPECT_EQ(object_ops(program, 4), (std::vector<OpCode>{OpCode::kPushRigid, OpCode::kCapsule, OpCode::kCylinder,
+                                                         OpCode::kSmoothUnion, OpCode::kPopPoint}));
+  // Same slots and leaves as the whole program: the leaves are in program order.
+  const auto& oc = program.object_code;
+  EXPECT_EQ(oc[program.objects[2].begin].slot, oc[program.objects[1].begin].slot);  // the same rigid
+  EXPECT_EQ(oc[program.objects[0].begin].arg, 0u);
+  EXPECT_EQ(oc[program.objects[3].begin + 2].arg, 3u);
+  EXPECT_EQ(flat.leaves[3].node, d);
+  EXPECT_EQ(program.max_object_point_depth, 3u);
+  EXPECT_EQ(program.max_object_hit_depth, 2u);
+  for (const vec3& p : random_points(2000, 6.0f, 5)) {
+    const sdf::Sample whole = evaluate_distance(program, p);
+    const sdf::Sample split = fold_objects(program, p);
+    ASSERT_EQ(whole.distance, split.distance) << p.x << " " << p.y << " " << p.z;
+    ASSERT_EQ(whole.id, split.id);
+  }
+}
+
+TEST(FlattenObjects, EmptyFieldHasNoObjectsAndAnEmptyGridIsOne) {
+  SceneGraph g;
+  EXPECT_TRUE(flatten_scene(g).program.objects.empty());
+  must_add(g, NodeKind::kDistanceGrid);  // grid 0: the empty field
+  const FlatScene flat = flatten_scene(g);
+  ASSERT_EQ(flat.program.objects.size(), 1u);
+  EXPECT_EQ(object_ops(flat.program, 0), (std::vector<sdf::OpCode>{sdf::OpCode::kEmpty}));
+}
+
+TEST(FlattenObjects, ObjectsEqualTheWholeProgramOnTheDemoScene) {
+  const SceneGraph g = make_demo_scene();
+  const FlatScene flat = flatten_scene(g);
+  EXPECT_GT(flat.program.objects.size(), 1u);
+  for (const vec3& p : random_points(2000, 8.0f, 6)) {
+    const sdf::Sample whole = evaluate_distance(flat.program, p);
+    const sdf::Sample split = fold_objects(flat.program, p);
+    ASSERT_EQ(whole.distance, split.distance);
+  }
+}
+
 }  // namespace
 }  // namespace dfm::scene
