@@ -16,3 +16,8 @@ add_dependencies(server_bench dfm-server)
 add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE dfm_mesh dfm_scene dfm_sdf dfm_warnings)
 target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data/meshes")
+
+# The frame's cost against the scene's size (issue 17), straight-line against interpreter,
+# in process.
+add_executable(render_scale_bench render_scale_bench.cpp)
+target_link_libraries(render_scale_bench PRIVATE dfm_render dfm_scene dfm_sdf dfm_warnings)

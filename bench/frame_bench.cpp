@@ -106,7 +106,7 @@ int main(int argc, char** argv) {
     for (int round = 0; round < (frames + 2) / 3; ++round) {
       for (int which = 0; which < 3; ++which) {
         if (!renderer->set_programs(*programs[which], &log) ||
-            !renderer->upload_parameters(flat.program.params, &log)) {
+            !renderer->upload_parameters(flat, &log)) {
           std::fprintf(stderr, "compile failed:\n%s\n", log.c_str());
           return 1;
         }

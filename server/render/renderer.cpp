@@ -26,7 +26,11 @@ double ms_since(Clock::time_point start) {
 }
 
 constexpr int kMaxFrameSide = 8192;
-constexpr GLuint kParamBinding = 0;
+// Texture units of the scene's buffer textures (units 1 and 2 hold the grid atlas and the
+// image array, 0 the probe's points).
+constexpr int kParamTextureUnit = 3;
+constexpr int kCodeTextureUnit = 4;
+constexpr int kBvhTextureUnit = 5;
 
 // False with "GL error 0x0505 while <what>" when the context has recorded an error.
 bool check_gl_error(GlApi& gl, const char* what, std::string* error) {
@@ -45,6 +49,46 @@ struct Program {
         orthographic = -1, ortho_height = -1, near_plane = -1, far_plane = -1, max_steps = -1,
         epsilon = -1, max_distance = -1, step_factor = -1, normal_h = -1, shadow_steps = -1,
         ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, deceleration = -1, view_mode = -1, points = -1;
+  // The scene's buffer textures and the interpreter's table offsets (interpreter.glsl).
+  GLint params = -1, code = -1, bvh = -1, object_table = -1, leaf_table = -1, unbounded = -1,
+        bvh_nodes = -1;
+};
+
+// A buffer texture: a buffer object viewed as a 1D array of texels (RGBA32F or RGBA32UI),
+// as large as GL_MAX_TEXTURE_BUFFER_SIZE. Render thread only.
+struct BufferTexture {
+  GLuint buffer = 0, texture = 0;
+  size_t capacity = 0;  // bytes allocated to the buffer
+
+  void upload(GlApi& gl, GLenum format, const void* data, size_t bytes) {
+    if (!buffer) {
+      gl.GenBuffers(1, &buffer);
+      gl.GenTextures(1, &texture);
+    }
+    gl.BindBuffer(GL_TEXTURE_BUFFER, buffer);
+    if (bytes > capacity) {
+      // Grown geometrically so a scene that grows node by node reallocates log(n) times.
+      capacity = std::max(bytes, capacity + capacity / 2);
+      gl.BufferData(GL_TEXTURE_BUFFER, GLsizeiptr(capacity), nullptr, GL_DYNAMIC_DRAW);
+      gl.BindTexture(GL_TEXTURE_BUFFER, texture);
+      gl.TexBuffer(GL_TEXTURE_BUFFER, format, buffer);
+      gl.BindTexture(GL_TEXTURE_BUFFER, 0);
+    }
+    gl.BufferSubData(GL_TEXTURE_BUFFER, 0, GLsizeiptr(bytes), data);
+    gl.BindBuffer(GL_TEXTURE_BUFFER, 0);
+  }
+  void bind(GlApi& gl, int unit, GLint location) const {
+    if (location < 0 || !texture) return;
+    gl.ActiveTexture(GL_TEXTURE0 + GLenum(unit));
+    gl.BindTexture(GL_TEXTURE_BUFFER, texture);
+    gl.ActiveTexture(GL_TEXTURE0);
+    gl.Uniform1i(location, unit);
+  }
+  void release(GlApi& gl) {
+    if (texture) gl.DeleteTextures(1, &texture);
+    if (buffer) gl.DeleteBuffers(1, &buffer);
+    *this = BufferTexture{};
+  }
 };
 
 }  // namespace
@@ -54,8 +98,13 @@ struct Renderer::Impl {
   GridTextures grids{gl};  // the distance-grid atlas of the scene program (grid_textures.h)
   ImageTextures images{gl};  // its images' texture array (image_textures.h)
   GLuint vao = 0;
-  GLuint param_buffer = 0;
-  uint32_t param_slots = 0;
+  BufferTexture params, code, bvh;  // the scene's parameters and the interpreter's tables
+  uint32_t param_slots = 0;         // slots the straight-line program reads; any for the interpreter
+  codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine;
+  codegen::InterpreterTables tables;  // offsets of the code table in use
+  codegen::InterpreterBvh bvh_layout;
+  uint64_t tables_topology = 0;
+  bool tables_valid = false;
   Program raymarch, probe;
   std::string vertex_source, raymarch_source;  // of the programs now serving
   // Frame targets, resized on demand: `targets` at the frame's size, `supersampled` at
@@ -115,8 +164,6 @@ struct Renderer::Impl {
       gl.DeleteProgram(p);
       return false;
     }
-    const GLuint block = gl.GetUniformBlockIndex(p, codegen::kParamBlockName);
-    if (block != GL_INVALID_INDEX) gl.UniformBlockBinding(p, block, kParamBinding);
     Program r;
     r.id = p;
     auto loc = [&](const char* name) { return gl.GetUniformLocation(p, name); };
@@ -143,6 +190,13 @@ struct Renderer::Impl {
     r.deceleration = loc("u_deceleration");
     r.view_mode = loc("u_view_mode");
     r.points = loc("u_points");
+    r.params = loc(codegen::kParamArrayName);
+    r.code = loc("dfm_code");
+    r.bvh = loc("dfm_bvh");
+    r.object_table = loc("u_object_table");
+    r.leaf_table = loc("u_leaf_table");
+    r.unbounded = loc("u_unbounded");
+    r.bvh_nodes = loc("u_bvh_nodes");
     *out = r;
     return true;
   }
@@ -297,7 +351,21 @@ struct Renderer::Impl {
     return check_gl_error(gl, "drawing overlays", error);
   }
 
+  // Points `p`'s samplers at the scene's buffer textures and sets the table offsets.
+  void bind_scene(const Program& p) {
+    params.bind(gl, kParamTextureUnit, p.params);
+    code.bind(gl, kCodeTextureUnit, p.code);
+    bvh.bind(gl, kBvhTextureUnit, p.bvh);
+    if (p.object_table >= 0) gl.Uniform1i(p.object_table, tables.object_table);
+    if (p.leaf_table >= 0) gl.Uniform1i(p.leaf_table, tables.leaf_table);
+    if (p.unbounded >= 0) gl.Uniform1i(p.unbounded, bvh_layout.unbounded);
+    if (p.bvh_nodes >= 0) gl.Uniform1i(p.bvh_nodes, bvh_layout.nodes);
+  }
+
   void release() {
+    params.release(gl);
+    code.release(gl);
+    bvh.release(gl);
     grids.release();
     images.release();
     if (overlay_program) gl.DeleteProgram(overlay_program);
@@ -311,7 +379,6 @@ struct Renderer::Impl {
       GLuint texs[3] = {t->color_tex, t->id_tex, t->depth_tex};
       gl.DeleteTextures(3, texs);
     }
-    if (param_buffer) gl.DeleteBuffers(1, &param_buffer);
     if (vao) gl.DeleteVertexArrays(1, &vao);
   }
 };
@@ -338,11 +405,10 @@ std::unique_ptr<Renderer> Renderer::create(BackendKind backend, std::string* err
   }
   GlApi& gl = impl->gl;
   gl.GenVertexArrays(1, &impl->vao);
-  gl.GenBuffers(1, &impl->param_buffer);
-  GLint max_block = 0;
-  gl.GetIntegerv(GL_MAX_UNIFORM_BLOCK_SIZE, &max_block);
+  GLint max_texels = 0;
+  gl.GetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &max_texels);
   std::unique_ptr<Renderer> r(new Renderer(std::move(ctx.context), std::move(impl)));
-  r->max_param_slots_ = max_block / 16;
+  r->max_param_slots_ = max_texels;
   return r;
 }
 
@@ -368,6 +434,7 @@ bool Renderer::set_programs(const ProgramSources& sources, std::string* log) {
   impl_->raymarch = raymarch;
   impl_->probe = probe;
   impl_->param_slots = sources.param_slots;
+  impl_->evaluation = codegen::SceneEvaluation::kStraightLine;  // set_scene says otherwise
   impl_->raymarch_source = sources.raymarch_fragment;
   impl_->vertex_source = sources.vertex;
   ++program_generation_;
@@ -384,22 +451,10 @@ bool Renderer::set_raymarch_fragment(const std::string& fragment, std::string* l
   const auto start = Clock::now();
   Program raymarch;
   if (!impl_->link(impl_->vertex_source, fragment, &raymarch, log)) return false;
-  // A custom shader must read the parameter block the scene uploads, no more: one written
-  // for another topology would read past the buffer.
+  // The parameters live in a buffer texture (texelFetch beyond it reads zeros), so a
+  // custom shader written for another topology shows wrong values, never reads outside
+  // memory; RenderEngine refuses sources fetched for another topology anyway.
   GlApi& gl = impl_->gl;
-  const GLuint block = gl.GetUniformBlockIndex(raymarch.id, codegen::kParamBlockName);
-  if (block != GL_INVALID_INDEX) {
-    GLint bytes = 0;
-    gl.GetActiveUniformBlockiv(raymarch.id, block, GL_UNIFORM_BLOCK_DATA_SIZE, &bytes);
-    const GLint expected = GLint(impl_->param_slots * sizeof(glm::vec4));
-    if (bytes != expected) {
-      *log = "the shader's parameter block " + std::string(codegen::kParamBlockName) + " is " +
-             std::to_string(bytes) + " bytes; the scene's is " + std::to_string(expected) +
-             " (was the shader generated for another version of the scene?)";
-      gl.DeleteProgram(raymarch.id);
-      return false;
-    }
-  }
   gl.Finish();
   last_compile_ms_ = ms_since(start);
   impl_->gl.DeleteProgram(impl_->raymarch.id);
@@ -414,7 +469,8 @@ const std::string& Renderer::raymarch_fragment_source() const { return impl_->ra
 codegen::GeneratorOptions Renderer::generator_options() const {
   codegen::GeneratorOptions o;
   o.param_access = context_->info().software ? codegen::ParamAccess::kPrivateCopy
-                                             : codegen::ParamAccess::kUniformBlock;
+                                             : codegen::ParamAccess::kDirect;
+  o.evaluation = codegen::SceneEvaluation::kAuto;
   return o;
 }
 
@@ -424,12 +480,24 @@ bool Renderer::set_scene(const scene::FlatScene& flat, std::string* log) {
 
 bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options,
                          std::string* log) {
+  log->clear();
+  if (!context_->make_current(log)) return false;
   const codegen::GeneratedShader raymarch =
       codegen::generate_shader(flat, codegen::ShaderVariant::kRaymarch, options);
   const codegen::GeneratedShader probe =
       codegen::generate_shader(flat, codegen::ShaderVariant::kProbe, options);
   ProgramSources sources{raymarch.vertex_source, raymarch.fragment_source, probe.fragment_source,
                          raymarch.param_slots};
+  const bool interpret = raymarch.evaluation == codegen::SceneEvaluation::kInterpreter;
+  if (interpret && flat.program.params.size() > size_t(max_param_slots_)) {
+    *log = "the scene needs " + std::to_string(flat.program.params.size()) +
+           " parameter slots; this GL's buffer textures hold " + std::to_string(max_param_slots_);
+    return false;
+  }
+  // The interpreter's source is the same for most topologies: then the programs in use
+  // stay, and the edit is an upload (no compile, program_generation unchanged).
+  const bool same_program = interpret && impl_->evaluation == raymarch.evaluation &&
+                            impl_->raymarch.id && impl_->raymarch_source == sources.raymarch_fragment;
   // The grid atlas is staged first (an atlas that cannot fit fails like a compile error)
   // and only takes over with the new programs, so a failure keeps the previous pair.
   if (!impl_->grids.stage(flat.program, log)) return false;
@@ -437,29 +505,48 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
     impl_->grids.discard();
     return false;
   }
-  if (!set_programs(sources, log)) {
+  if (!same_program && !set_programs(sources, log)) {
     impl_->grids.discard();
     impl_->images.discard();
     return false;
   }
   impl_->grids.commit();
   impl_->images.commit();
-  return upload_parameters(flat.program.params, log);
+  impl_->evaluation = raymarch.evaluation;
+  if (!interpret) impl_->param_slots = raymarch.param_slots;
+  impl_->tables_valid = false;
+  if (interpret) {
+    impl_->tables = codegen::interpreter_code(flat);
+    impl_->code.upload(impl_->gl, GL_RGBA32UI, impl_->tables.code.data(),
+                       impl_->tables.code.size() * sizeof(glm::uvec4));
+    impl_->tables_topology = flat.topology_revision;
+    impl_->tables_valid = true;
+  }
+  return upload_parameters(flat, log);
 }
 
-bool Renderer::upload_parameters(const std::vector<glm::vec4>& params, std::string* error) {
-  if (params.size() != impl_->param_slots) {
+bool Renderer::upload_parameters(const scene::FlatScene& flat, std::string* error) {
+  const std::vector<glm::vec4>& params = flat.program.params;
+  GlApi& gl = impl_->gl;
+  if (impl_->evaluation == codegen::SceneEvaluation::kInterpreter) {
+    if (!impl_->tables_valid || impl_->tables_topology != flat.topology_revision) {
+      *error = "the parameters are for topology " + std::to_string(flat.topology_revision) +
+               "; the interpreter holds " + std::to_string(impl_->tables_topology);
+      return false;
+    }
+    impl_->bvh_layout = codegen::interpreter_bvh(flat.program);
+    impl_->bvh.upload(gl, GL_RGBA32F, impl_->bvh_layout.texels.data(),
+                      impl_->bvh_layout.texels.size() * sizeof(glm::vec4));
+  } else if (params.size() != impl_->param_slots) {
     *error = "parameter buffer has " + std::to_string(params.size()) + " slots; the program expects " +
              std::to_string(impl_->param_slots);
     return false;
   }
-  GlApi& gl = impl_->gl;
-  gl.BindBuffer(GL_UNIFORM_BUFFER, impl_->param_buffer);
-  gl.BufferData(GL_UNIFORM_BUFFER, GLsizeiptr(params.size() * sizeof(glm::vec4)), params.data(),
-                GL_DYNAMIC_DRAW);
-  gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
+  impl_->params.upload(gl, GL_RGBA32F, params.data(), params.size() * sizeof(glm::vec4));
   return true;
 }
+
+codegen::SceneEvaluation Renderer::evaluation() const { return impl_->evaluation; }
 
 size_t Renderer::grid_memory_bytes() const { return impl_->grids.memory_bytes(); }
 uint64_t Renderer::grid_uploads() const { return impl_->grids.upload_count(); }
@@ -522,7 +609,7 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   gl.Uniform1f(p.ao_k2, s.ao_k2);
   gl.Uniform1f(p.deceleration, s.deceleration);  // Fig. 4.4, §4.2.2
   gl.Uniform1i(p.view_mode, int(view.mode));      // -1 (a custom shader without it): no-op
-  gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
+  impl_->bind_scene(p);
   impl_->grids.bind(p.id);
   impl_->images.bind(p.id);
   gl.BindVertexArray(impl_->vao);
@@ -630,7 +717,7 @@ bool Renderer::probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2
   gl.ActiveTexture(GL_TEXTURE0);
   gl.BindTexture(GL_TEXTURE_2D, tex[0]);
   gl.Uniform1i(impl_->probe.points, 0);
-  gl.BindBufferBase(GL_UNIFORM_BUFFER, kParamBinding, impl_->param_buffer);
+  impl_->bind_scene(impl_->probe);
   impl_->grids.bind(impl_->probe.id);
   impl_->images.bind(impl_->probe.id);
   gl.BindVertexArray(impl_->vao);

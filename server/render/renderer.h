@@ -94,8 +94,12 @@ class Renderer {
   void set_frame_budget_ms(double ms) { frame_budget_ms_ = ms; }
   double frame_budget_ms() const { return frame_budget_ms_; }
 
-  // Uploads a parameter buffer with the current layout (a parameter edit: no compile).
-  bool upload_parameters(const std::vector<glm::vec4>& params, std::string* error);
+  // Uploads the parameters of `flat` (a parameter edit: no compile), and for the
+  // interpreter the bounding volume hierarchy built from them. `flat` must have the
+  // topology of the last set_scene (or the straight-line program's slot count).
+  bool upload_parameters(const scene::FlatScene& flat, std::string* error);
+  // Which scene function serves (codegen::SceneEvaluation; never kAuto).
+  codegen::SceneEvaluation evaluation() const;
 
   // Renders one frame. False (with a reason) if no program is loaded or the size is bad.
   // `overlays` (grid, manipulators, axes) are rasterized over the ray-marched image.
@@ -121,6 +125,7 @@ class Renderer {
   size_t image_memory_bytes() const;
   uint64_t image_uploads() const;
   double last_compile_ms() const { return last_compile_ms_; }
+  // The most parameter slots a scene may have: the buffer texture's texel limit.
   int max_param_slots() const { return max_param_slots_; }
 
  private:

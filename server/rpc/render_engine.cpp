@@ -224,7 +224,7 @@ void RenderEngine::sync_scene() {
           "the custom shader was replaced by the generated shader, because a topology "
           "edit changed the scene's shader");
     }
-  } else if (!renderer_->upload_parameters(snap.flat->program.params, &log)) {
+  } else if (!renderer_->upload_parameters(*snap.flat, &log)) {
     return;
   }
   shown_revision_ = snap.revision;

@@ -53,7 +53,11 @@ Status SceneHost::check_limits_locked(const SceneGraph& trial) const {
     return Status::precondition("a scene holds at most " + std::to_string(limits_.max_nodes) +
                                 " nodes");
   }
-  if (limits_.max_param_slots) {
+  // No node packs more than kMaxSlotsPerNode slots, so below that many per allowed slot
+  // the flattening (O(n), on every edit) is not needed to know the scene fits.
+  constexpr size_t kMaxSlotsPerNode = 16;
+  const size_t bound = trial.nodes().size() * kMaxSlotsPerNode + 64;
+  if (limits_.max_param_slots && bound > limits_.max_param_slots) {
     const scene::FlatScene flat = scene::flatten_scene(trial);
     if (flat.program.params.size() > limits_.max_param_slots) {
       return Status::precondition("the scene would need " +

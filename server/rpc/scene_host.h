@@ -60,8 +60,10 @@ class SceneListener {
 };
 
 struct SceneLimits {
-  size_t max_nodes = 4096;
-  uint32_t max_param_slots = 0;  // 0: unlimited (set from the GL context's UBO size)
+  // Memory is the real limit (GetServerInfo reports it); this one keeps a runaway script
+  // from taking all of it. 100,000 nodes take about XX MB (README, bench/scale_bench).
+  size_t max_nodes = 1u << 20;
+  uint32_t max_param_slots = 0;  // 0: unlimited (set from the GL context's buffer-texture size)
   size_t max_file_bytes = 8u << 20;
   size_t event_log_length = 1024;
 };

@@ -172,8 +172,10 @@ int main(int argc, char** argv) {
                info.gl_renderer.c_str(), info.software ? " (software rendering)" : "");
   const dfm::scene::FlatScene flat = dfm::scene::flatten_scene(scene);
   std::string log;
-  // One frame of fixed parameters: the specialization with folded constants is fastest.
-  dfm::codegen::GeneratorOptions options;
+  // One frame of fixed parameters: the specialization with folded constants is fastest
+  // for small scenes; large ones use the data-driven program (its compile time does not
+  // grow with the scene), as the server does.
+  dfm::codegen::GeneratorOptions options = renderer->generator_options();
   options.param_access = dfm::codegen::ParamAccess::kLiterals;
   if (!renderer->set_scene(flat, options, &log)) {
     std::fprintf(stderr, "dfm-render: the scene's shader does not compile:\n%s\n", log.c_str());

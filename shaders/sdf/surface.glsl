@@ -9,7 +9,7 @@
 // editing one never recompiles.
 vec3 dfm_surface_albedo(vec3 p, float leaf) {
   if (leaf < 0.0) return vec3(0.0);
-  int s = dfm_leaf_color_slots[int(leaf)];
+  int s = dfm_leaf_color_slot(int(leaf));
   vec4 own = dfm_param(s);
   if (own.w < 0.0 || DFM_MATERIAL_COUNT == 0) return own.rgb;
   int m = DFM_FIRST_MATERIAL_SLOT + DFM_SLOTS_PER_MATERIAL * int(own.w + 0.5);

@@ -21,7 +21,7 @@ using scene::NodeKind;
 using scene::SceneGraph;
 
 std::string source(const SceneGraph& g, ShaderVariant v = ShaderVariant::kRaymarch,
-                   ParamAccess access = ParamAccess::kUniformBlock) {
+                   ParamAccess access = ParamAccess::kDirect) {
   GeneratorOptions o;
   o.param_access = access;
   return generate_shader(scene::flatten_scene(g), v, o).fragment_source;
@@ -35,7 +35,7 @@ scene::NodeId first_of(const SceneGraph& g, NodeKind kind) {
 
 TEST(ShaderGenerator, ParameterEditsLeaveTheSourceByteForByte) {
   for (ShaderVariant v : {ShaderVariant::kRaymarch, ShaderVariant::kProbe}) {
-    for (ParamAccess a : {ParamAccess::kUniformBlock, ParamAccess::kPrivateCopy}) {
+    for (ParamAccess a : {ParamAccess::kDirect, ParamAccess::kPrivateCopy}) {
       SceneGraph g = scene::make_demo_scene();
       const std::string before = source(g, v, a);
       ASSERT_TRUE(g.set_params(first_of(g, NodeKind::kSphere), {{"radius", {1.2345f}}}).ok());
@@ -103,8 +103,8 @@ TEST(ShaderGenerator, StructureOfTheOutput) {
   EXPECT_NE(s.find("const uint dfm_leaf_ids[6]"), std::string::npos);
   EXPECT_NE(s.find(std::to_string(first_of(g, NodeKind::kTorus)) + "u"), std::string::npos);
   EXPECT_NE(s.find("#define DFM_LIGHT_COUNT 2\n"), std::string::npos);
-  // Every parameter read is by slot through dfm_p, and every slot is inside the block.
-  const std::regex read(R"(dfm_p\[(\d+)\])");
+  // Every parameter read is by slot through DFM_P, and every slot is inside the buffer.
+  const std::regex read(R"(DFM_P\((\d+)\))");
   int reads = 0;
   for (auto it = std::sregex_iterator(s.begin(), s.end(), read); it != std::sregex_iterator(); ++it) {
     EXPECT_LT(std::stoul((*it)[1]), flat.program.params.size());
@@ -131,7 +131,7 @@ TEST(ShaderGenerator, PrivateCopyHoldsExactlyTheSlotsTheSceneFunctionReads) {
   const std::string copy = s.substr(prepare, s.find("}\n", prepare) - prepare);
   const std::string body = s.substr(scene_fn, s.find("\n}\n", scene_fn) - scene_fn);
   std::set<unsigned long> copied, read;
-  const std::regex assign(R"(dfm_p\[(\d+)\] = dfm_params\[(\d+)\])"), use(R"(dfm_p\[(\d+)\])");
+  const std::regex assign(R"(dfm_p\[(\d+)\] = dfm_param\((\d+)\))"), use(R"(DFM_P\((\d+)\))");
   for (auto it = std::sregex_iterator(copy.begin(), copy.end(), assign); it != std::sregex_iterator(); ++it) {
     EXPECT_EQ((*it)[1], (*it)[2]);
     copied.insert(std::stoul((*it)[1]));
@@ -142,8 +142,9 @@ TEST(ShaderGenerator, PrivateCopyHoldsExactlyTheSlotsTheSceneFunctionReads) {
   // Lights and the lighting block are read by the frame code from the block, not copied.
   for (unsigned long slot = 0; slot < scene::kFirstLightSlot + 2 * scene::kSlotsPerLight; ++slot)
     EXPECT_EQ(copied.count(slot), 0u) << slot;
-  const std::string u = source(g, ShaderVariant::kRaymarch, ParamAccess::kUniformBlock);
-  EXPECT_NE(u.find("#define dfm_p dfm_params"), std::string::npos);
+  const std::string u = source(g, ShaderVariant::kRaymarch, ParamAccess::kDirect);
+  EXPECT_NE(u.find("#define DFM_P(i) dfm_param(i)"), std::string::npos);
+  EXPECT_NE(s.find("#define DFM_P(i) dfm_p[i]"), std::string::npos);
 }
 
 // Issue 5's nodes, every one under another so the generated calls nest.
@@ -177,8 +178,8 @@ TEST(ShaderGenerator, EffectNodesBecomeLibraryCallsOnTheCurrentPoint) {
                            "op_blend(h"})
     EXPECT_NE(body.find(call), std::string::npos) << call;
   // The three-operand morph passes three hits, the two-operand one a zero third.
-  EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_morph\(h\d+, h\d+, h\d+, dfm_p\[\d+\]\))")));
-  EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_morph\(h\d+, h\d+, vec2\(0\.0\), dfm_p\[\d+\]\))")));
+  EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_morph\(h\d+, h\d+, h\d+, DFM_P\(\d+\)\))")));
+  EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_morph\(h\d+, h\d+, vec2\(0\.0\), DFM_P\(\d+\)\))")));
   // The blend and the displacement read the point of their own frame (the distance
   // field's, p0, here); the twist's child reads the twisted point.
   EXPECT_TRUE(std::regex_search(body, std::regex(R"(op_blend\(h\d+, h\d+, p0, )")));
@@ -193,7 +194,7 @@ TEST(ShaderGenerator, EffectNodesBecomeLibraryCallsOnTheCurrentPoint) {
 TEST(ShaderGenerator, EffectParameterEditsLeaveTheSourceByteForByte) {
   // Twist rates, weights, centres, octaves: all through the parameter buffer, and with
   // them the Lipschitz factor they change.
-  for (ParamAccess a : {ParamAccess::kUniformBlock, ParamAccess::kPrivateCopy}) {
+  for (ParamAccess a : {ParamAccess::kDirect, ParamAccess::kPrivateCopy}) {
     SceneGraph g = effects_scene();
     const std::string before = source(g, ShaderVariant::kRaymarch, a);
     const scene::FlatScene flat_before = scene::flatten_scene(g);
@@ -276,8 +277,8 @@ TEST(ShaderGenerator, TheGridLibraryIsEmittedOnlyForScenesWithGrids) {
     uint32_t slot = 0;
     for (const sdf::Instruction& ins : flat.program.code)
       if (ins.op == sdf::OpCode::kGrid) slot = ins.slot;
-    const std::string call = "sd_grid(p0, dfm_p[" + std::to_string(slot) + "], dfm_p[" + std::to_string(slot + 1) +
-                             "], dfm_p[" + std::to_string(slot + 2) + "])";
+    const std::string call = "sd_grid(p0, DFM_P(" + std::to_string(slot) + "), DFM_P(" + std::to_string(slot + 1) +
+                             "), DFM_P(" + std::to_string(slot + 2) + "))";
     EXPECT_NE(s.find(call), std::string::npos) << call;
   }
 }

@@ -31,12 +31,15 @@ struct Mismatch {
 };
 
 Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
-                 std::optional<codegen::ParamAccess> access = std::nullopt, float tolerance = kTolerance) {
+                 std::optional<codegen::ParamAccess> access = std::nullopt, float tolerance = kTolerance,
+                 codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine) {
   const scene::FlatScene flat = scene::flatten_scene(g);
   std::string log;
   codegen::GeneratorOptions options = r.generator_options();
+  options.evaluation = evaluation;
   if (access) options.param_access = *access;
   EXPECT_TRUE(r.set_scene(flat, options, &log)) << log;
+  EXPECT_EQ(r.evaluation(), evaluation);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-0.5f * kSceneSize, 0.5f * kSceneSize);
   std::vector<glm::vec3> points(kPoints);
@@ -114,7 +117,7 @@ TEST_P(GpuCpuAgreement, RandomScenes) {
 TEST_P(GpuCpuAgreement, EveryParameterAccessMode) {
   auto r = testing::make_renderer(GetParam());
   ASSERT_TRUE(r);
-  for (codegen::ParamAccess a : {codegen::ParamAccess::kUniformBlock, codegen::ParamAccess::kPrivateCopy,
+  for (codegen::ParamAccess a : {codegen::ParamAccess::kDirect, codegen::ParamAccess::kPrivateCopy,
                                  codegen::ParamAccess::kLiterals}) {
     const Mismatch m = compare(*r, testing::make_csg_scene(), 5, a);
     EXPECT_EQ(m.distance, 0u) << "mode " << int(a) << " worst difference " << m.worst;
@@ -135,7 +138,7 @@ TEST_P(GpuCpuAgreement, ParameterUploadIsSeenWithoutRecompiling) {
     if (n.kind == scene::NodeKind::kSphere) sphere = id;
   ASSERT_TRUE(g.set_params(sphere, {{"radius", {1.25f}}}).ok());
   scene::pack_parameters(g, flat);
-  ASSERT_TRUE(r->upload_parameters(flat.program.params, &log)) << log;
+  ASSERT_TRUE(r->upload_parameters(flat, &log)) << log;
   EXPECT_EQ(r->program_generation(), generation);
   // The sphere's centre is at (-3, 0.75, 0): its distance is now -1.25.
   std::vector<glm::vec2> out;
@@ -157,7 +160,7 @@ TEST_P(GpuCpuAgreement, GridScenesWithinTheTrilinearTolerance) {
   constexpr float kGridTolerance = 3.0f / 256.0f * testing::kGridSceneSpacing + kTolerance;
   const testing::GridScene grids = testing::make_grid_scene();
   ASSERT_EQ(scene::flatten_scene(grids.graph).program.grids.size(), 2u);
-  for (codegen::ParamAccess a : {codegen::ParamAccess::kUniformBlock, codegen::ParamAccess::kPrivateCopy,
+  for (codegen::ParamAccess a : {codegen::ParamAccess::kDirect, codegen::ParamAccess::kPrivateCopy,
                                  codegen::ParamAccess::kLiterals}) {
     const Mismatch m = compare(*r, grids.graph, 21, a, kGridTolerance);
     EXPECT_EQ(m.distance, 0u) << "mode " << int(a) << " worst difference " << m.worst;
@@ -190,6 +193,78 @@ TEST_P(GpuCpuAgreement, GridScenesWithinTheTrilinearTolerance) {
   EXPECT_EQ(bad, 0u) << "worst difference " << worst;
   EXPECT_GT(worst, 0.0f);  // the GPU really sampled the atlas, not the CPU's numbers
   std::printf("[ info ] inside the boxes: worst difference %.3g\n", double(worst));
+}
+
+// The data-driven scene function (shaders/sdf/interpreter.glsl) on every scene above: the
+// same field and the same winning leaf as the CPU's whole-program evaluation, so its BVH
+// culling, object split and tie rule change nothing.
+TEST_P(GpuCpuAgreement, InterpreterAgreesOnEveryScene) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  constexpr auto kInterpreter = codegen::SceneEvaluation::kInterpreter;
+  std::vector<std::pair<std::string, scene::SceneGraph>> scenes = {
+      {"demo", scene::make_demo_scene()}, {"csg", testing::make_csg_scene()}};
+  for (unsigned seed : {11u, 12u, 13u, 14u, 15u, 16u})
+    scenes.push_back({"random " + std::to_string(seed), testing::make_random_scene(seed, 14)});
+  for (const auto& [name, g] : scenes) {
+    const Mismatch m = compare(*r, g, 31, std::nullopt, kTolerance, kInterpreter);
+    EXPECT_EQ(m.distance, 0u) << name << ": worst difference " << m.worst;
+    EXPECT_LE(m.ids, 2u) << name;
+  }
+  constexpr float kGridTolerance = 3.0f / 256.0f * testing::kGridSceneSpacing + kTolerance;
+  const Mismatch m = compare(*r, testing::make_grid_scene().graph, 32, std::nullopt, kGridTolerance, kInterpreter);
+  EXPECT_EQ(m.distance, 0u) << "grids: worst difference " << m.worst;
+  EXPECT_LE(m.ids, 8u);
+}
+
+// Issue 17: agreement on a scene of more than 1,000 nodes, where the BVH prunes most
+// objects at every point.
+TEST_P(GpuCpuAgreement, InterpreterAgreesOnAThousandNodeScene) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  const scene::SceneGraph g = testing::make_random_scene(41, 400);
+  ASSERT_GE(g.nodes().size(), 1000u);
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  ASSERT_GE(flat.program.objects.size(), 100u);
+  ASSERT_FALSE(flat.program.bvh.empty());
+  EXPECT_EQ(codegen::choose_evaluation(flat), codegen::SceneEvaluation::kInterpreter);
+  const Mismatch m = compare(*r, g, 42, std::nullopt, kTolerance, codegen::SceneEvaluation::kInterpreter);
+  EXPECT_EQ(m.distance, 0u) << "worst difference " << m.worst;
+  EXPECT_LE(m.ids, 2u);
+}
+
+// Adding and deleting objects under the interpreter is an upload: the program that
+// serves stays (program_generation unchanged) and the GPU sees the new objects at once.
+TEST_P(GpuCpuAgreement, InterpreterTopologyEditsDoNotCompile) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  scene::SceneGraph g = testing::make_random_scene(43, 120);
+  std::string log;
+  ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &log)) << log;
+  ASSERT_EQ(r->evaluation(), codegen::SceneEvaluation::kInterpreter);
+  const uint64_t generation = r->program_generation();
+  const glm::vec3 far_away(40.0f, 0.0f, 40.0f);
+  std::vector<scene::NodeId> added;
+  for (int i = 0; i < 5; ++i) {
+    auto sphere = g.add_node({scene::NodeKind::kSphere, scene::kNoNode, -1, "", {{"radius", {0.5f + 0.1f * float(i)}}}, {}});
+    ASSERT_TRUE(sphere.ok());
+    auto moved = g.add_node({scene::NodeKind::kRigidTransform, scene::kNoNode, -1, "",
+                             {{"translation", {far_away.x, 0.0f, far_away.z + 3.0f * float(i)}}}, {sphere.value()}});
+    ASSERT_TRUE(moved.ok()) << moved.status().message();
+    added.push_back(moved.value());
+    const scene::FlatScene flat = scene::flatten_scene(g);
+    ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+    std::vector<glm::vec2> out;
+    ASSERT_TRUE(r->probe({far_away + glm::vec3(0.0f, 0.0f, 3.0f * float(i))}, &out, &log)) << log;
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_NEAR(out[0].x, -(0.5f + 0.1f * float(i)), 1e-5f);
+  }
+  for (scene::NodeId id : added) ASSERT_TRUE(g.delete_node(id, true).ok());
+  ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &log)) << log;
+  std::vector<glm::vec2> out;
+  ASSERT_TRUE(r->probe({far_away}, &out, &log)) << log;
+  EXPECT_GT(out.at(0).x, 5.0f);  // the spheres are gone
+  EXPECT_EQ(r->program_generation(), generation);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, GpuCpuAgreement, ::testing::ValuesIn(kBackends),

@@ -55,7 +55,7 @@ TEST_P(GridAtlas, UploadsOnlyWhenTheSetOfGridsChanges) {
   // A parameter edit (a grid node's colour, its transform): numbers only.
   ASSERT_TRUE(g.set_params(s.box_node, {{"color", {0.1f, 0.9f, 0.1f}}}).ok());
   scene::pack_parameters(g, flat);
-  ASSERT_TRUE(r->upload_parameters(flat.program.params, &log)) << log;
+  ASSERT_TRUE(r->upload_parameters(flat, &log)) << log;
   EXPECT_EQ(r->grid_uploads(), 1u);
   // A topology edit that leaves the grids alone (a new sphere, a third node showing the
   // sphere grid): a new program, the same atlas.
@@ -240,7 +240,7 @@ TEST_P(GridAtlas, SoftShadowsDarkenNoClearlyLitSurface) {
     if (n.kind == NodeKind::kPointLight) light = id;
   ASSERT_TRUE(s.graph.set_params(light, {{"shadow", {0}}}).ok());
   scene::pack_parameters(s.graph, flat);
-  ASSERT_TRUE(r->upload_parameters(flat.program.params, &log)) << log;
+  ASSERT_TRUE(r->upload_parameters(flat, &log)) << log;
   ASSERT_TRUE(r->render(cam, settings, kW, kH, &plain, &log)) << log;
   const vec3 light_pos(g_light(s.graph, light));
   const vec3 forward = scene::camera_basis(cam).forward;

@@ -45,7 +45,7 @@ TEST_P(ImageArray, UploadsOnlyWhenTheSetOfImagesChangesAndDisplacesLikeTheCpu) {
   // Editing the material or assigning another: parameters only.
   ASSERT_TRUE(g.set_params(a, {{"color", {0.5f, 0.5f, 1.0f}}}).ok());
   scene::pack_parameters(g, flat);
-  ASSERT_TRUE(r->upload_parameters(flat.program.params, &log)) << log;
+  ASSERT_TRUE(r->upload_parameters(flat, &log)) << log;
   // A topology edit elsewhere: the same array.
   testing::add(g, NodeKind::kBox, {});
   flat = scene::flatten_scene(g);

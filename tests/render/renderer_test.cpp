@@ -165,7 +165,7 @@ TEST_P(RendererTest, ParameterEditsDoNotRecompileAndChangeTheImage) {
   ASSERT_TRUE(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &before, &log));
   ASSERT_TRUE(s.graph.set_params(s.sphere, {{"radius", {0.4f}}, {"color", {0.1f, 0.9f, 0.1f}}}).ok());
   scene::pack_parameters(s.graph, flat);
-  ASSERT_TRUE(renderer_->upload_parameters(flat.program.params, &log)) << log;
+  ASSERT_TRUE(renderer_->upload_parameters(flat, &log)) << log;
   ASSERT_TRUE(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &after, &log));
   EXPECT_EQ(renderer_->program_generation(), generation);
   const auto count = [&](const Frame& f) { return std::count(f.ids.begin(), f.ids.end(), s.sphere); };

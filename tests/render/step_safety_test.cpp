@@ -77,7 +77,7 @@ Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<sce
   EXPECT_TRUE(r.set_scene(flat, &log)) << log;
   if (!honest) {
     flat.program.params[scene::kMarchSlot] = glm::vec4(1, 1, 0, 0);
-    EXPECT_TRUE(r.upload_parameters(flat.program.params, &log)) << log;
+    EXPECT_TRUE(r.upload_parameters(flat, &log)) << log;
   }
   scene::RenderSettings settings = c.graph.render_settings();
   settings.epsilon = kEpsilon;

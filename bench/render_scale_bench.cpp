@@ -1,0 +1,171 @@
+// In-process figures of the frame's cost against the scene's size (issue 17): for N
+// objects (spheres and boxes alternating, each under its own rigid_transform, on a grid
+// that fills the demo camera's view, on the demo's ground under its two soft-shadowed
+// lights with AO), the straight-line program and the data-driven interpreter side by
+// side at 640x480: compile, first frame (llvmpipe compiles lazily at the first draw),
+// median frame, and how long set_scene takes for a topology edit. This is what
+// codegen::kStraightLineMaxInstructions is chosen from. bench/scale_bench measures the
+// same scenes through a real dfm-server.
+//
+//   render_scale_bench [--sizes 1,10,100,1000] [--frames K] [--backend B] [--width W --height H]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "render/renderer.h"
+#include "scene/camera.h"
+#include "scene/demo_scene.h"
+#include "scene/flatten.h"
+#include "scene/graph.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using dfm::codegen::SceneEvaluation;
+using dfm::scene::NodeKind;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+// The demo's ground and lights, and N objects on a square grid in front of the camera.
+dfm::scene::SceneGraph make_scene(int n) {
+  dfm::scene::SceneGraph g = dfm::scene::make_demo_scene();
+  // Keep the ground and the lights; drop the demo's objects.
+  std::vector<dfm::scene::NodeId> drop;
+  for (dfm::scene::NodeId c : g.node(dfm::scene::kDistanceFieldId).children)
+    if (g.node(c).kind != NodeKind::kPlane) drop.push_back(c);
+  for (dfm::scene::NodeId c : drop) g.delete_node(c, true);
+  const int side = std::max(1, int(std::ceil(std::sqrt(double(n)))));
+  const float span = 8.0f, spacing = span / float(side), r = 0.35f * spacing;
+  for (int i = 0; i < n; ++i) {
+    const float x = -0.5f * span + spacing * (0.5f + float(i % side));
+    const float z = 1.0f - spacing * (0.5f + float(i / side));
+    dfm::scene::ParamList p;
+    const NodeKind kind = i % 2 ? NodeKind::kBox : NodeKind::kSphere;
+    if (kind == NodeKind::kSphere) p = {{"radius", {r}}};
+    else p = {{"size", {1.6f * r, 1.6f * r, 1.6f * r}}};
+    p.push_back({"color", {0.3f + 0.6f * float(i % 7) / 6.0f, 0.5f, 0.9f - 0.6f * float(i % 5) / 4.0f}});
+    auto prim = g.add_node({kind, dfm::scene::kNoNode, -1, "", p, {}});
+    if (!prim.ok()) std::abort();
+    auto t = g.add_node({NodeKind::kRigidTransform, dfm::scene::kNoNode, -1, "",
+                         {{"translation", {x, r, z}}}, {prim.value()}});
+    if (!t.ok()) std::abort();
+  }
+  return g;
+}
+
+struct Figures {
+  double set_scene_ms = 0, compile_ms = 0, first_frame_ms = 0, median_ms = 0, edit_ms = 0;
+  bool ok = false;
+};
+
+Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluation evaluation,
+                int frames, int width, int height) {
+  Figures f;
+  dfm::codegen::GeneratorOptions options = r.generator_options();
+  options.evaluation = evaluation;
+  std::string log;
+  auto t = Clock::now();
+  const dfm::scene::FlatScene flat = dfm::scene::flatten_scene(g);
+  if (!r.set_scene(flat, options, &log)) {
+    std::printf("    set_scene failed: %.200s\n", log.c_str());
+    return f;
+  }
+  f.set_scene_ms = ms_since(t);
+  f.compile_ms = r.last_compile_ms();
+  const dfm::scene::Camera camera = dfm::scene::demo_camera();
+  dfm::render::Frame frame;
+  t = Clock::now();
+  if (!r.render(camera, g.render_settings(), width, height, &frame, &log)) {
+    std::printf("    render failed: %s\n", log.c_str());
+    return f;
+  }
+  f.first_frame_ms = ms_since(t);
+  std::vector<double> times;
+  for (int i = 0; i < frames; ++i) {
+    r.render(camera, g.render_settings(), width, height, &frame, &log);
+    times.push_back(frame.render_ms);
+  }
+  std::sort(times.begin(), times.end());
+  f.median_ms = times[times.size() / 2];
+  // A topology edit: one more sphere, flattened and handed to the renderer.
+  auto s = g.add_node({NodeKind::kSphere, dfm::scene::kNoNode, -1, "", {{"radius", {0.2f}}}, {}});
+  if (s.ok()) {
+    t = Clock::now();
+    const dfm::scene::FlatScene edited = dfm::scene::flatten_scene(g);
+    r.set_scene(edited, options, &log);
+    r.render(camera, g.render_settings(), 1, 1, &frame, &log);  // includes any lazy compile
+    f.edit_ms = ms_since(t);
+  }
+  f.ok = true;
+  return f;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<int> sizes = {1, 10, 30, 100, 1000};
+  int frames = 5, width = 640, height = 480;
+  std::string backend = "auto";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--sizes") {
+      sizes.clear();
+      std::string list = next();
+      for (size_t p = 0; p < list.size();) {
+        sizes.push_back(std::atoi(list.c_str() + p));
+        p = list.find(',', p);
+        if (p == std::string::npos) break;
+        ++p;
+      }
+    } else if (a == "--frames") {
+      frames = std::max(1, std::atoi(next()));
+    } else if (a == "--backend") {
+      backend = next();
+    } else if (a == "--width") {
+      width = std::atoi(next());
+    } else if (a == "--height") {
+      height = std::atoi(next());
+    } else {
+      std::fprintf(stderr, "usage: render_scale_bench [--sizes 1,10,100] [--frames K] [--backend B] [--width W --height H]\n");
+      return 2;
+    }
+  }
+  const auto kind = dfm::render::parse_backend_kind(backend);
+  if (!kind) {
+    std::fprintf(stderr, "render_scale_bench: unknown backend %s\n", backend.c_str());
+    return 2;
+  }
+  std::string error;
+  auto r = dfm::render::Renderer::create(*kind, &error);
+  if (!r) {
+    std::fprintf(stderr, "render_scale_bench: %s\n", error.c_str());
+    return 1;
+  }
+  std::printf("backend %s (%s), %dx%d, median of %d frames\n", r->context_info().backend.c_str(),
+              r->context_info().gl_renderer.c_str(), width, height, frames);
+  std::printf("%7s %6s %-13s %10s %10s %12s %10s %12s\n", "N", "instr", "evaluation", "set_scene", "compile",
+              "first frame", "frame", "topo edit");
+  for (int n : sizes) {
+    const dfm::scene::SceneGraph g = make_scene(n);
+    const size_t instructions = dfm::scene::flatten_scene(g).program.code.size();
+    for (SceneEvaluation e : {SceneEvaluation::kStraightLine, SceneEvaluation::kInterpreter}) {
+      // The straight-line program of a large scene takes minutes to compile on llvmpipe.
+      if (e == SceneEvaluation::kStraightLine && n > 120) continue;
+      const Figures f = measure(*r, g, e, frames, width, height);
+      if (!f.ok) continue;
+      std::printf("%7d %6zu %-13s %8.1fms %8.1fms %10.1fms %8.1fms %10.1fms\n", n, instructions,
+                  e == SceneEvaluation::kStraightLine ? "straight-line" : "interpreter", f.set_scene_ms,
+                  f.compile_ms, f.first_frame_ms, f.median_ms, f.edit_ms);
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
