@@ -10,6 +10,7 @@
 
 #include <glm/gtc/quaternion.hpp>
 
+#include "sdf/culling.h"
 #include "sdf/evaluator.h"
 
 namespace dfm::scene {
@@ -734,6 +735,8 @@ void pack_parameters(const SceneGraph& scene, FlatScene& flat) {
   // Last: the blend probes read the packed parameters.
   const float lipschitz = node_lipschitz(scene, flat, kDistanceFieldId);
   s[kMarchSlot] = vec4(lipschitz, 1.0f / lipschitz, 0.0f, 0.0f);
+  // The culling bounds follow the parameters (sdf/culling.h).
+  sdf::build_culling(flat.program);
 }
 
 }  // namespace dfm::scene

@@ -77,11 +77,16 @@ struct FlatScene {
   uint64_t topology_revision = 0; // of the graph this was flattened from
 };
 
-// Flattens the whole scene. Pure function of the graph.
+// Flattens the whole scene. Pure function of the graph. Besides program.code it writes
+// program.objects (sdf::SceneObject): plain unions and point transforms below the
+// Distance Field node are split, each child becoming an object with the transforms
+// above it as pushes before and pops after; every other node is one object, its code
+// copied from program.code (same slots, same leaves).
 FlatScene flatten_scene(const SceneGraph& scene);
 
 // Re-packs the parameters of `scene` into `flat` without touching the code; `flat` must
-// come from a graph with the same topology revision (asserted).
+// come from a graph with the same topology revision (asserted). Rebuilds the culling
+// bounds and BVH of flat.program from the new values (sdf::build_culling).
 void pack_parameters(const SceneGraph& scene, FlatScene& flat);
 
 // Places grids of these sample counts in one 3D texture (sdf::GridAtlas): each with

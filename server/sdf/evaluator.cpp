@@ -1,8 +1,11 @@
 #include "sdf/evaluator.h"
 
+#include "sdf/culling.h"
+
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <limits>
 #include <thread>
 #include <vector>
 
@@ -15,13 +18,14 @@ using glsl::vec4;
 
 constexpr size_t kBlock = 64;  // points per instruction dispatch
 
-// Per-thread scratch: stacks laid out [depth][kBlock].
+// Per-thread scratch: stacks laid out [depth][kBlock], deep enough for the whole
+// program and for any one object.
 struct Stacks {
   std::vector<vec3> points;
   std::vector<vec2> hits;
   Stacks(const Program& program)
-      : points(size_t(program.max_point_depth) * kBlock),
-        hits(size_t(program.max_hit_depth) * kBlock) {}
+      : points(size_t(std::max(program.max_point_depth, program.max_object_point_depth)) * kBlock),
+        hits(size_t(std::max(program.max_hit_depth, program.max_object_hit_depth)) * kBlock) {}
 };
 
 template <typename F>
@@ -52,14 +56,18 @@ inline void fold(vec2* base, uint32_t operands, size_t n, F&& f) {
   }
 }
 
-void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_t n,
-                    float* distances, uint32_t* ids, int32_t* leaves) {
+// Runs the instructions [begin, end) (program.code or one object's stretch of
+// object_code) over n <= kBlock points; leaves the one resulting hit per point in
+// s.hits[0, n).
+void run_code(const Program& program, const Instruction* begin, const Instruction* end, Stacks& s,
+              const vec3* points, size_t n) {
   const vec4* P = program.params.data();
   size_t pd = 0;  // point stack depth (1 = the input points)
   size_t hd = 0;  // hit stack depth
   std::copy(points, points + n, s.points.begin());
   pd = 1;
-  for (const Instruction& ins : program.code) {
+  for (const Instruction* it = begin; it != end; ++it) {
+    const Instruction& ins = *it;
     const vec3* p = &s.points[(pd - 1) * kBlock];
     vec2* h = &s.hits[hd * kBlock];
     const float leaf = float(ins.arg);
@@ -262,8 +270,13 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
       }
     }
   }
-  assert(hd == 1 && pd == 1 && "evaluate_block(): unbalanced program");
-  const vec2* result = s.hits.data();
+  assert(hd == 1 && pd == 1 && "run_code(): unbalanced program");
+  (void)hd;
+  (void)pd;
+}
+
+void write_results(const Program& program, const vec2* result, size_t n, float* distances, uint32_t* ids,
+                   int32_t* leaves) {
   const size_t leaf_count = program.leaf_pick_ids.size();
   for (size_t i = 0; i < n; ++i) {
     distances[i] = result[i].x;
@@ -275,13 +288,130 @@ void evaluate_block(const Program& program, Stacks& s, const vec3* points, size_
   }
 }
 
+const Instruction* object_begin(const Program& program, uint32_t object) {
+  return program.object_code.data() + program.objects[object].begin;
+}
+const Instruction* object_end(const Program& program, uint32_t object) {
+  return program.object_code.data() + program.objects[object].end;
+}
+
+// Every object in order, folded by op_union (ties keep the earlier object), over a block.
+void fold_objects(const Program& program, Stacks& s, const vec3* points, size_t n, vec2* acc) {
+  for (uint32_t o = 0; o < program.objects.size(); ++o) {
+    run_code(program, object_begin(program, o), object_end(program, o), s, points, n);
+    if (o == 0) {
+      std::copy(s.hits.begin(), s.hits.begin() + long(n), acc);
+    } else {
+      for (size_t i = 0; i < n; ++i) acc[i] = glsl::op_union(acc[i], s.hits[i]);
+    }
+  }
+}
+
+// The culled evaluation of one point (evaluator.h): unbounded objects first, then the
+// BVH nearest child first, skipping a node or object whose kappa * distance exceeds the
+// best distance so far (strictly: equal ones may still win a tie). A skipped object's
+// field exceeds the final minimum, and so does an empty object's (kEmptyDistance) when
+// the minimum is below it: the lowest-index minimum among the evaluated objects is the
+// fold's. Otherwise (nothing realistic nearby, or a point that is not finite) the point
+// takes the plain fold.
+struct Culler {
+  const Program& program;
+  Stacks& s;
+  std::vector<std::pair<uint32_t, float>> todo;  // nodes with their lower bounds
+
+  vec2 evaluate(vec3 p) {
+    float best = std::numeric_limits<float>::infinity();
+    float leaf = -1.0f;
+    uint32_t best_object = std::numeric_limits<uint32_t>::max();
+    auto run = [&](uint32_t o) {
+      run_code(program, object_begin(program, o), object_end(program, o), s, &p, 1);
+      const vec2 h = s.hits[0];
+      if (h.x < best || (h.x == best && o < best_object)) {
+        best = h.x;
+        leaf = h.y;
+        best_object = o;
+      }
+    };
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) return fold_one(p);
+    for (uint32_t o : program.unbounded_objects) run(o);
+    const std::vector<BvhNode>& bvh = program.bvh;
+    if (!bvh.empty()) {
+      todo.clear();
+      todo.push_back({0u, bvh[0].kappa * box_distance(p, bvh[0].lo, bvh[0].hi)});
+      while (!todo.empty()) {
+        const auto [index, bound] = todo.back();
+        todo.pop_back();
+        if (bound > best) continue;
+        const BvhNode& node = bvh[index];
+        if (node.count > 0) {
+          for (uint32_t i = node.first; i < node.first + node.count; ++i) {
+            const uint32_t o = program.bvh_objects[i];
+            const ObjectBounds& b = program.object_bounds[o];
+            if (b.kappa * box_distance(p, b.lo, b.hi) > best) continue;
+            run(o);
+          }
+          continue;
+        }
+        const BvhNode& a = bvh[node.first];
+        const BvhNode& b = bvh[node.first + 1];
+        const float da = a.kappa * box_distance(p, a.lo, a.hi);
+        const float db = b.kappa * box_distance(p, b.lo, b.hi);
+        // The nearer child is popped first.
+        if (da <= db) {
+          if (db <= best) todo.push_back({node.first + 1, db});
+          if (da <= best) todo.push_back({node.first, da});
+        } else {
+          if (da <= best) todo.push_back({node.first, da});
+          if (db <= best) todo.push_back({node.first + 1, db});
+        }
+      }
+    }
+    if (!(best < kEmptyDistance)) return fold_one(p);
+    return vec2(best, leaf);
+  }
+
+  vec2 fold_one(vec3 p) {
+    vec2 acc;
+    fold_objects(program, s, &p, 1, &acc);
+    return acc;
+  }
+};
+
+// Whether `program` carries objects with current culling data.
+bool has_culling(const Program& program) {
+  return !program.objects.empty() && program.object_bounds.size() == program.objects.size();
+}
+
+EvalPath choose_path(const Program& program, EvalPath path) {
+  if (path == EvalPath::kWhole) return path;
+  if (!has_culling(program)) return EvalPath::kWhole;
+  if (path != EvalPath::kAuto) return path;
+  return program.bvh_objects.size() >= kMinCulledObjects ? EvalPath::kCulled : EvalPath::kWhole;
+}
+
 void evaluate_range(const Program& program, const vec3* points, size_t count,
-                    float* distances, uint32_t* ids, int32_t* leaves) {
+                    float* distances, uint32_t* ids, int32_t* leaves, EvalPath path) {
   Stacks stacks(program);
+  Culler culler{program, stacks, {}};
+  vec2 hits[kBlock];
   for (size_t start = 0; start < count; start += kBlock) {
     const size_t n = std::min(kBlock, count - start);
-    evaluate_block(program, stacks, points + start, n, distances + start,
-                   ids ? ids + start : nullptr, leaves ? leaves + start : nullptr);
+    const vec3* p = points + start;
+    switch (path) {
+      case EvalPath::kCulled:
+        for (size_t i = 0; i < n; ++i) hits[i] = culler.evaluate(p[i]);
+        break;
+      case EvalPath::kObjects:
+        fold_objects(program, stacks, p, n, hits);
+        break;
+      case EvalPath::kAuto:
+      case EvalPath::kWhole:
+        run_code(program, program.code.data(), program.code.data() + program.code.size(), stacks, p, n);
+        std::copy(stacks.hits.begin(), stacks.hits.begin() + long(n), hits);
+        break;
+    }
+    write_results(program, hits, n, distances + start, ids ? ids + start : nullptr,
+                  leaves ? leaves + start : nullptr);
   }
 }
 
@@ -365,20 +495,22 @@ bool compute_object_stack_depths(Program& program) {
   return true;
 }
 
-Sample evaluate_distance(const Program& program, glm::vec3 point) {
+Sample evaluate_distance(const Program& program, glm::vec3 point, EvalPath path) {
   Sample s{0.0f, 0};
-  evaluate_distances(program, &point, 1, &s.distance, &s.id, 1);
+  evaluate_distances(program, &point, 1, &s.distance, &s.id, 1, nullptr, path);
   return s;
 }
 
 void evaluate_distances(const Program& program, const glm::vec3* points, size_t count,
-                        float* distances, uint32_t* ids, unsigned threads, int32_t* leaves) {
+                        float* distances, uint32_t* ids, unsigned threads, int32_t* leaves,
+                        EvalPath path) {
   if (count == 0) return;
+  path = choose_path(program, path);
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
   constexpr size_t kMinPerThread = 4096;
   threads = unsigned(std::min<size_t>(threads, (count + kMinPerThread - 1) / kMinPerThread));
   if (threads <= 1) {
-    evaluate_range(program, points, count, distances, ids, leaves);
+    evaluate_range(program, points, count, distances, ids, leaves, path);
     return;
   }
   // Split on block boundaries so every thread but the last gets whole blocks.
@@ -391,9 +523,9 @@ void evaluate_distances(const Program& program, const glm::vec3* points, size_t 
     const size_t n = std::min(per, count - start);
     workers.emplace_back(evaluate_range, std::cref(program), points + start, n,
                          distances + start, ids ? ids + start : nullptr,
-                         leaves ? leaves + start : nullptr);
+                         leaves ? leaves + start : nullptr, path);
   }
-  evaluate_range(program, points, std::min(per, count), distances, ids, leaves);
+  evaluate_range(program, points, std::min(per, count), distances, ids, leaves, path);
   for (std::thread& w : workers) w.join();
 }
 

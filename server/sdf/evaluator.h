@@ -19,8 +19,25 @@ struct Sample {
 // leave exactly one hit with the point stack back at the input point).
 bool compute_object_stack_depths(Program& program);
 
+// How evaluate_distances runs a program. All give the same distances bit for bit (a
+// point map with a positive factor commutes with min, and rounding is monotonic); the
+// winning leaf can differ from kWhole's only where two objects tie exactly.
+enum class EvalPath {
+  kAuto,     // kCulled when at least kMinCulledObjects objects are in the BVH, else kWhole
+  kWhole,    // program.code: the unculled evaluation
+  kObjects,  // every object (program.objects) in order, folded by op_union: unculled,
+             // and equal to kCulled in leaves too
+  kCulled,   // the BVH (sdf/culling.h): per point, the unbounded objects, then the BVH
+             // nearest first, pruning a node or object whose kappa * distance exceeds the
+             // best distance so far; ties keep the lower object index. Needs objects and
+             // current culling data (build_culling), else runs kWhole.
+};
+
+// Where kAuto starts culling: below it the whole program is cheaper (bench/culling_bench).
+constexpr size_t kMinCulledObjects = 8;
+
 // Evaluates one point; convenient, not fast.
-Sample evaluate_distance(const Program& program, glm::vec3 point);
+Sample evaluate_distance(const Program& program, glm::vec3 point, EvalPath path = EvalPath::kAuto);
 
 // Evaluates `count` points into distances[i] and ids[i] (ids may be null), in blocks
 // of points per instruction so dispatch cost is amortized, on `threads` threads
@@ -30,6 +47,6 @@ Sample evaluate_distance(const Program& program, glm::vec3 point);
 // union's pick id hides it.
 void evaluate_distances(const Program& program, const glm::vec3* points, size_t count,
                         float* distances, uint32_t* ids, unsigned threads = 0,
-                        int32_t* leaves = nullptr);
+                        int32_t* leaves = nullptr, EvalPath path = EvalPath::kAuto);
 
 }  // namespace dfm::sdf
