@@ -156,13 +156,13 @@ int main(int argc, char** argv) {
   for (int n : sizes) {
     const dfm::scene::SceneGraph g = make_scene(n);
     const size_t instructions = dfm::scene::flatten_scene(g).program.code.size();
-    for (SceneEvaluation e : {SceneEvaluation::kStraightLine, SceneEvaluation::kInterpreter}) {
+    for (SceneEvaluation e : {SceneEvaluation::kStraightLine, SceneEvaluation::kTemplates}) {
       // The straight-line program of a large scene takes minutes to compile on llvmpipe.
       if (e == SceneEvaluation::kStraightLine && n > 120) continue;
       const Figures f = measure(*r, g, e, frames, width, height);
       if (!f.ok) continue;
       std::printf("%7d %6zu %-13s %8.1fms %8.1fms %10.1fms %8.1fms %10.1fms\n", n, instructions,
-                  e == SceneEvaluation::kStraightLine ? "straight-line" : "interpreter", f.set_scene_ms,
+                  e == SceneEvaluation::kStraightLine ? "straight-line" : "templates", f.set_scene_ms,
                   f.compile_ms, f.first_frame_ms, f.median_ms, f.edit_ms);
       std::fflush(stdout);
     }

@@ -29,13 +29,30 @@ std::string_view embedded(std::string_view path) {
 // Integers only: slots, leaf indices, counts. Locale-independent by construction.
 std::string num(uint64_t v) { return std::to_string(v); }
 
-// Scene-function parameter reads go through DFM_P (see emit_param_access).
-std::string param(uint32_t slot) { return "DFM_P(" + num(slot) + ")"; }
+// How generated code names parameter slots and leaves. The scene function names them
+// absolutely ("DFM_P(12)", "3.0"); a template (scene_tables.h) relative to the bases of
+// its object ("DFM_P(b.y + 2)", "float(l + 1)"), with `segment` giving each instruction's
+// base. `at` is the instruction being emitted.
+struct Names {
+  const std::vector<uint8_t>* segment = nullptr;
+  mutable size_t at = 0;
+  std::string param(uint32_t slot) const {
+    if (!segment) return "DFM_P(" + num(slot) + ")";
+    static const char* const kBase[] = {"b.x", "b.y", "b.z", "b.w"};
+    return "DFM_P(" + std::string(kBase[(*segment)[at]]) + " + " + num(slot) + ")";
+  }
+  std::string leaf(uint32_t index) const {
+    return segment ? "float(l + " + num(index) + ")" : num(index) + ".0";
+  }
+  std::string leaf_test(uint32_t index) const {
+    return (segment ? "leaf == " : "leaf == ") + num(index);
+  }
+};
 
 void emit_param_access(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& o) {
   const uint32_t slots = uint32_t(flat.program.params.size());
-  if (o.param_access == ParamAccess::kDirect || o.evaluation == SceneEvaluation::kInterpreter) {
-    // The interpreter indexes parameters by data, so it always reads the buffer itself.
+  if (o.param_access == ParamAccess::kDirect || o.evaluation == SceneEvaluation::kTemplates) {
+    // Templates index parameters by data (their objects' bases), so they read the buffer.
     out += "#define DFM_P(i) dfm_param(i)\n";
     out += "void dfm_prepare() {}\n";
     return;
@@ -128,15 +145,15 @@ const char* leaf_function(OpCode op) {
   }
 }
 
-std::string leaf_arguments(OpCode op, uint32_t slot) {
-  const std::string p = param(slot);
+std::string leaf_arguments(const Names& n, OpCode op, uint32_t slot) {
+  const std::string p = n.param(slot);
   switch (op) {
     case OpCode::kSphere: return p + ".x";
     case OpCode::kEllipsoid: return p + ".xyz";
     case OpCode::kPlane: return p + ".xyz, " + p + ".w";
     case OpCode::kBox: case OpCode::kRoundedBox: return p + ".xyz, " + p + ".w";
     case OpCode::kHalfSpace: return p + ".x, " + p + ".y, " + p + ".z";
-    case OpCode::kGrid: return p + ", " + param(slot + 1) + ", " + param(slot + 2);
+    case OpCode::kGrid: return p + ", " + n.param(slot + 1) + ", " + n.param(slot + 2);
     default: return p + ".x, " + p + ".y";  // cylinder, cone, torus, capsule, hex prism
   }
 }
@@ -167,7 +184,7 @@ void emit_grid_library(std::string& out, const scene::FlatScene& flat) {
 // shaders/sdf/materials.glsl with the scene's counts: the image sampler (only for scenes
 // with images) and the solid textures. Before the scene function, whose displacement maps
 // read images.
-// The interpreter's source must not change with the scene's size, so it gets only whether
+// The templates' source must not change with the scene's size, so it gets only whether
 // there are any (`presence`): the frame code only tests these against zero.
 void emit_material_library(std::string& out, const scene::FlatScene& flat, bool presence) {
   auto count = [presence](size_t n) { return num(presence ? (n > 0 ? 1 : 0) : n); };
@@ -183,38 +200,42 @@ void emit_material_library(std::string& out, const scene::FlatScene& flat, bool 
 }
 
 // A point transform: the expression of the pushed point, or empty for other instructions.
-std::string push_expression(const Instruction& ins, const std::string& p) {
+std::string push_expression(const Names& n, const Instruction& ins, const std::string& p) {
   switch (ins.op) {
     case OpCode::kPushRigid: case OpCode::kPushAffine:
-      return "tr_rigid_inverse(" + p + ", " + param(ins.slot) + ", " + param(ins.slot + 1) + ", " +
-             param(ins.slot + 2) + ")";
-    case OpCode::kPushScale: return "tr_scale_point(" + p + ", " + param(ins.slot) + ".xyz)";
-    case OpCode::kPushRepeat: return "tr_repeat(" + p + ", " + param(ins.slot) + ".xyz)";
+      return "tr_rigid_inverse(" + p + ", " + n.param(ins.slot) + ", " + n.param(ins.slot + 1) + ", " +
+             n.param(ins.slot + 2) + ")";
+    case OpCode::kPushScale: return "tr_scale_point(" + p + ", " + n.param(ins.slot) + ".xyz)";
+    case OpCode::kPushRepeat: return "tr_repeat(" + p + ", " + n.param(ins.slot) + ".xyz)";
     case OpCode::kPushRepeatFinite:
-      return "tr_repeat_finite(" + p + ", " + param(ins.slot) + ".xyz, " + param(ins.slot + 1) + ".xyz)";
-    case OpCode::kPushMirror: return "tr_mirror(" + p + ", " + param(ins.slot) + ".xyz)";
-    case OpCode::kPushTwist: return "tr_twist(" + p + ", " + param(ins.slot) + ".x)";
-    case OpCode::kPushBend: return "tr_bend(" + p + ", " + param(ins.slot) + ".x)";
+      return "tr_repeat_finite(" + p + ", " + n.param(ins.slot) + ".xyz, " + n.param(ins.slot + 1) + ".xyz)";
+    case OpCode::kPushMirror: return "tr_mirror(" + p + ", " + n.param(ins.slot) + ".xyz)";
+    case OpCode::kPushTwist: return "tr_twist(" + p + ", " + n.param(ins.slot) + ".x)";
+    case OpCode::kPushBend: return "tr_bend(" + p + ", " + n.param(ins.slot) + ".x)";
     case OpCode::kPushHyperize:
-      return "tr_hyperize(" + p + ", " + param(ins.slot) + ".xyz, " + param(ins.slot + 1) + ".x, " +
-             param(ins.slot) + ".w)";
+      return "tr_hyperize(" + p + ", " + n.param(ins.slot) + ".xyz, " + n.param(ins.slot + 1) + ".x, " +
+             n.param(ins.slot) + ".w)";
     default: return "";
   }
 }
 
-// `vec3 dfm_leaf_point(vec3 p0, int leaf)`: the point in the leaf's own frame, through the
-// same transforms as dfm_scene, for texturing the hit (§4.5.1) in object space.
-void emit_leaf_point_function(std::string& out, const scene::FlatScene& flat) {
-  const sdf::Program& prog = flat.program;
-  out += "vec3 dfm_leaf_point(vec3 p0, int leaf) {\n";
-  for (uint32_t i = 1; i < prog.max_point_depth; ++i) out += "  vec3 p" + num(i) + ";\n";
+// `vec3 <signature>`: the point in the leaf's own frame, through the same transforms as
+// the scene function, for texturing the hit (§4.5.1) in object space. `leaf` is the
+// function's leaf argument.
+void emit_leaf_point_function(std::string& out, const std::string& signature,
+                              const std::vector<Instruction>& code, uint32_t max_point_depth,
+                              const Names& n) {
+  out += "vec3 " + signature + " {\n";
+  for (uint32_t i = 1; i < max_point_depth; ++i) out += "  vec3 p" + num(i) + ";\n";
   uint32_t pd = 0;
-  for (const Instruction& ins : prog.code) {
+  for (size_t i = 0; i < code.size(); ++i) {
+    const Instruction& ins = code[i];
+    n.at = i;
     const std::string p = "p" + num(pd);
     if (is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
       out += "  if (leaf == " + num(ins.arg) + ") return " + p + ";\n";
     } else if (sdf::is_push(ins.op)) {
-      out += "  p" + num(pd + 1) + " = " + push_expression(ins, p) + ";\n";
+      out += "  p" + num(pd + 1) + " = " + push_expression(n, ins, p) + ";\n";
       ++pd;
     } else if (ins.op == OpCode::kPopPoint || ins.op == OpCode::kPopScale) {
       --pd;
@@ -225,17 +246,19 @@ void emit_leaf_point_function(std::string& out, const scene::FlatScene& flat) {
 
 // Straight-line code over a symbolic stack: hit stack depth d lives in h<d>, point
 // stack depth d in p<d>; p0 is the argument.
-void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
-  const sdf::Program& prog = flat.program;
-  out += "vec2 dfm_scene(vec3 p0) {\n";
-  for (uint32_t i = 1; i < prog.max_point_depth; ++i) out += "  vec3 p" + num(i) + ";\n";
-  for (uint32_t i = 0; i < prog.max_hit_depth; ++i) out += "  vec2 h" + num(i) + ";\n";
+void emit_scene_function(std::string& out, const std::string& signature, const std::vector<Instruction>& code,
+                         uint32_t max_point_depth, uint32_t max_hit_depth, const Names& n) {
+  out += "vec2 " + signature + " {\n";
+  for (uint32_t i = 1; i < max_point_depth; ++i) out += "  vec3 p" + num(i) + ";\n";
+  for (uint32_t i = 0; i < max_hit_depth; ++i) out += "  vec2 h" + num(i) + ";\n";
   uint32_t pd = 0, hd = 0;  // index of the current point, number of hits
-  for (const Instruction& ins : prog.code) {
+  for (size_t at = 0; at < code.size(); ++at) {
+    const Instruction& ins = code[at];
+    n.at = at;
     const std::string p = "p" + num(pd);
     if (is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
       out += "  h" + num(hd) + " = vec2(" + leaf_function(ins.op) + "(" + p + ", " +
-             leaf_arguments(ins.op, ins.slot) + "), " + num(ins.arg) + ".0);\n";
+             leaf_arguments(n, ins.op, ins.slot) + "), " + n.leaf(ins.arg) + ");\n";
       ++hd;
       continue;
     }
@@ -244,10 +267,10 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
       const std::string base = "h" + num(hd), second = "h" + num(hd + 1);
       if (ins.op == OpCode::kMorph) {
         const std::string third = ins.arg > 2 ? "h" + num(hd + 2) : std::string("vec2(0.0)");
-        out += "  " + base + " = op_morph(" + base + ", " + second + ", " + third + ", " + param(ins.slot) + ");\n";
+        out += "  " + base + " = op_morph(" + base + ", " + second + ", " + third + ", " + n.param(ins.slot) + ");\n";
       } else {
-        out += "  " + base + " = op_blend(" + base + ", " + second + ", " + p + ", " + param(ins.slot) +
-               ".xyz, " + param(ins.slot) + ".w);\n";
+        out += "  " + base + " = op_blend(" + base + ", " + second + ", " + p + ", " + n.param(ins.slot) +
+               ".xyz, " + n.param(ins.slot) + ".w);\n";
       }
       ++hd;
       continue;
@@ -255,7 +278,7 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
     if (is_fold(ins.op)) {
       hd -= ins.arg;
       const std::string base = "h" + num(hd);
-      const std::string radius = slots_read(ins.op) ? ", " + param(ins.slot) + ".x" : "";
+      const std::string radius = slots_read(ins.op) ? ", " + n.param(ins.slot) + ".x" : "";
       for (uint32_t k = 1; k < ins.arg; ++k)
         out += "  " + base + " = " + fold_function(ins.op) + "(" + base + ", h" + num(hd + k) + radius + ");\n";
       ++hd;
@@ -263,7 +286,7 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
     }
     const std::string top = "h" + num(hd ? hd - 1 : 0);
     if (sdf::is_push(ins.op)) {
-      out += "  p" + num(pd + 1) + " = " + push_expression(ins, p) + ";\n";
+      out += "  p" + num(pd + 1) + " = " + push_expression(n, ins, p) + ";\n";
       ++pd;
       continue;
     }
@@ -277,21 +300,21 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
         break;
       case OpCode::kPopScale:
         --pd;
-        out += "  " + top + " = tr_scale_distance(" + top + ", " + param(ins.slot) + ".w);\n";
+        out += "  " + top + " = tr_scale_distance(" + top + ", " + n.param(ins.slot) + ".w);\n";
         break;
       case OpCode::kDilate:
-        out += "  " + top + " = op_dilate(" + top + ", " + param(ins.slot) + ".x);\n";
+        out += "  " + top + " = op_dilate(" + top + ", " + n.param(ins.slot) + ".x);\n";
         break;
       case OpCode::kShell:
-        out += "  " + top + " = op_shell(" + top + ", " + param(ins.slot) + ".x);\n";
+        out += "  " + top + " = op_shell(" + top + ", " + n.param(ins.slot) + ".x);\n";
         break;
       case OpCode::kDisplace:
-        out += "  " + top + " = op_displace(" + top + ", " + p + ", " + param(ins.slot) + ".x, " +
-               param(ins.slot) + ".y, " + param(ins.slot) + ".z);\n";
+        out += "  " + top + " = op_displace(" + top + ", " + p + ", " + n.param(ins.slot) + ".x, " +
+               n.param(ins.slot) + ".y, " + n.param(ins.slot) + ".z);\n";
         break;
       case OpCode::kDisplaceMap: {
         // Outside the band the bound; inside, the map (texturing.glsl).
-        const std::string amount = param(ins.slot + 1) + ".w";
+        const std::string amount = n.param(ins.slot + 1) + ".w";
         // Outside the band the bound, without sampling; GPUs branch around the fetch.
         // llvmpipe samples for its whole SIMD group whenever one lane needs it (an if, ?:
         // or a loop of zero or one iteration measured the same): on the demo with one
@@ -299,9 +322,9 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
         out += "  { float far = displace_far(" + top + ".x, " + amount + ");\n";
         out += "    if (far != 0.0) " + top + ".x = far;\n";
         out += "    else " + top + ".x = (" + top + ".x - " + amount + " * dfm_image_height(" +
-               param(ins.slot + 3) + ".w, displace_coords(" + p + ", " + param(ins.slot) + ", " +
-               param(ins.slot + 1) + ", " + param(ins.slot + 2) + ", " + param(ins.slot + 3) + "))) * mix(1.0, " +
-               param(ins.slot + 2) + ".w, g_displace_bound); }\n";
+               n.param(ins.slot + 3) + ".w, displace_coords(" + p + ", " + n.param(ins.slot) + ", " +
+               n.param(ins.slot + 1) + ", " + n.param(ins.slot + 2) + ", " + n.param(ins.slot + 3) + "))) * mix(1.0, " +
+               n.param(ins.slot + 2) + ".w, g_displace_bound); }\n";
         break;
       }
       default:
@@ -311,46 +334,36 @@ void emit_scene_function(std::string& out, const scene::FlatScene& flat) {
   out += "  return h0;\n}\n";
 }
 
-// The opcodes as the interpreter reads them, from sdf::OpCode itself.
-void emit_opcodes(std::string& out) {
-  const std::pair<const char*, OpCode> ops[] = {
-      {"SPHERE", OpCode::kSphere}, {"PLANE", OpCode::kPlane}, {"BOX", OpCode::kBox},
-      {"CYLINDER", OpCode::kCylinder}, {"CONE", OpCode::kCone}, {"TORUS", OpCode::kTorus},
-      {"CAPSULE", OpCode::kCapsule}, {"ROUNDED_BOX", OpCode::kRoundedBox},
-      {"HEX_PRISM", OpCode::kHexPrism}, {"ELLIPSOID", OpCode::kEllipsoid},
-      {"HALF_SPACE", OpCode::kHalfSpace}, {"GRID", OpCode::kGrid}, {"EMPTY", OpCode::kEmpty},
-      {"PUSH_RIGID", OpCode::kPushRigid}, {"PUSH_SCALE", OpCode::kPushScale},
-      {"PUSH_REPEAT", OpCode::kPushRepeat}, {"PUSH_REPEAT_FINITE", OpCode::kPushRepeatFinite},
-      {"PUSH_MIRROR", OpCode::kPushMirror}, {"PUSH_TWIST", OpCode::kPushTwist},
-      {"PUSH_BEND", OpCode::kPushBend}, {"PUSH_HYPERIZE", OpCode::kPushHyperize},
-      {"PUSH_AFFINE", OpCode::kPushAffine}, {"POP_POINT", OpCode::kPopPoint},
-      {"POP_SCALE", OpCode::kPopScale}, {"DILATE", OpCode::kDilate}, {"SHELL", OpCode::kShell},
-      {"DISPLACE", OpCode::kDisplace}, {"DISPLACE_MAP", OpCode::kDisplaceMap},
-      {"UNION", OpCode::kUnion}, {"INTERSECTION", OpCode::kIntersection},
-      {"DIFFERENCE", OpCode::kDifference}, {"SMOOTH_UNION", OpCode::kSmoothUnion},
-      {"SMOOTH_INTERSECTION", OpCode::kSmoothIntersection},
-      {"SMOOTH_DIFFERENCE", OpCode::kSmoothDifference}, {"CHAMFER_UNION", OpCode::kChamferUnion},
-      {"CHAMFER_INTERSECTION", OpCode::kChamferIntersection},
-      {"CHAMFER_DIFFERENCE", OpCode::kChamferDifference}, {"MORPH", OpCode::kMorph},
-      {"BLEND", OpCode::kBlend}};
-  for (const auto& [name, op] : ops) out += "#define DFM_OP_" + std::string(name) + " " + num(uint32_t(op)) + "u\n";
-}
-
-// Stack sizes rounded up to a power of two (at least 4), so the source changes only when a
-// scene's deepest object crosses one.
-uint32_t stack_bucket(uint32_t depth) {
-  uint32_t b = 4;
-  while (b < depth) b *= 2;
-  return b;
-}
-
-void emit_interpreter(std::string& out, const scene::FlatScene& flat) {
-  emit_opcodes(out);
-  out += "#define DFM_MAX_POINTS " + num(stack_bucket(flat.program.max_object_point_depth)) + "\n";
-  out += "#define DFM_MAX_HITS " + num(stack_bucket(flat.program.max_object_hit_depth)) + "\n";
-  out += "#define DFM_HAS_GRIDS " + num(flat.program.grids.empty() ? 0 : 1) + "\n";
-  out += "// ---- shaders/sdf/interpreter.glsl ----\n";
-  out += embedded("sdf/interpreter.glsl");
+// Templates (scene_tables.h): one straight-line function per object shape, and the
+// dispatch by template index that shaders/sdf/scene_grid.glsl calls per candidate. On
+// software rasterizers every branch of the dispatch runs under a mask, so its cost is the
+// sum of the templates' — small, as long as shapes are few (kMaxTemplates).
+void emit_templates(std::string& out, const scene::FlatScene& flat) {
+  const SceneTemplates t = find_templates(flat);
+  for (size_t i = 0; i < t.templates.size(); ++i) {
+    const ObjectTemplate& tp = t.templates[i];
+    Names n;
+    n.segment = &tp.segment;
+    emit_scene_function(out, "dfm_template_" + num(i) + "(vec3 p0, ivec4 b, int l)", tp.code, tp.max_point_depth,
+                        tp.max_hit_depth, n);
+    emit_leaf_point_function(out, "dfm_template_point_" + num(i) + "(vec3 p0, ivec4 b, int leaf)", tp.code,
+                             tp.max_point_depth, n);
+  }
+  out += "vec2 dfm_object(vec3 p, int t, ivec4 b, int l) {\n";
+  if (t.templates.size() == 1) {
+    out += "  return dfm_template_0(p, b, l);\n}\n";
+  } else {
+    out += "  vec2 h = vec2(1.0e20, -1.0);\n";
+    for (size_t i = 0; i < t.templates.size(); ++i)
+      out += "  if (t == " + num(i) + ") h = dfm_template_" + num(i) + "(p, b, l);\n";
+    out += "  return h;\n}\n";
+  }
+  out += "vec3 dfm_object_point(vec3 p, int t, ivec4 b, int leaf) {\n";
+  for (size_t i = 0; i < t.templates.size(); ++i)
+    out += "  if (t == " + num(i) + ") return dfm_template_point_" + num(i) + "(p, b, leaf);\n";
+  out += "  return p;\n}\n";
+  out += "// ---- shaders/sdf/scene_grid.glsl ----\n";
+  out += embedded("sdf/scene_grid.glsl");
   out += "\n";
 }
 
@@ -368,16 +381,17 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
   std::string out;
   GeneratorOptions options = given;
   if (options.evaluation == SceneEvaluation::kAuto) options.evaluation = choose_evaluation(flat);
-  const bool interpret = options.evaluation == SceneEvaluation::kInterpreter;
+  const bool interpret = options.evaluation == SceneEvaluation::kTemplates;
   emit_param_access(out, flat, options);
   emit_grid_library(out, flat);
   emit_material_library(out, flat, interpret);
   if (interpret) {
-    emit_interpreter(out, flat);
+    emit_templates(out, flat);
   } else {
+    const sdf::Program& prog = flat.program;
     emit_leaf_tables(out, flat);
-    emit_scene_function(out, flat);
-    emit_leaf_point_function(out, flat);
+    emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, Names{});
+    emit_leaf_point_function(out, "dfm_leaf_point(vec3 p0, int leaf)", prog.code, prog.max_point_depth, Names{});
   }
   out += "// ---- shaders/sdf/surface.glsl ----\n";
   out += embedded("sdf/surface.glsl");
@@ -415,62 +429,8 @@ GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant vari
 }
 
 SceneEvaluation choose_evaluation(const scene::FlatScene& flat) {
-  const sdf::Program& p = flat.program;
-  const bool fits = p.max_object_point_depth <= kInterpreterMaxPointDepth &&
-                    p.max_object_hit_depth <= kInterpreterMaxHitDepth;
-  if (!fits || p.code.size() <= kStraightLineMaxInstructions) return SceneEvaluation::kStraightLine;
-  return SceneEvaluation::kInterpreter;
-}
-
-InterpreterTables interpreter_code(const scene::FlatScene& flat) {
-  const sdf::Program& p = flat.program;
-  InterpreterTables t;
-  t.code.reserve(p.object_code.size() + p.objects.size() + flat.leaves.size());
-  for (const Instruction& ins : p.object_code) t.code.push_back(glm::uvec4(uint32_t(ins.op), ins.slot, ins.arg, 0u));
-  t.object_table = int(t.code.size());
-  // Each leaf lies in exactly one object (only transforms are copied onto several).
-  std::vector<glm::uvec2> leaf_place(flat.leaves.size(), glm::uvec2(0u));
-  for (const sdf::SceneObject& o : p.objects) {
-    t.code.push_back(glm::uvec4(o.begin, o.end, 0u, 0u));
-    for (uint32_t pc = o.begin; pc < o.end; ++pc) {
-      const Instruction& ins = p.object_code[pc];
-      if (sdf::is_leaf(ins.op) && ins.op != OpCode::kEmpty && ins.arg < leaf_place.size())
-        leaf_place[ins.arg] = glm::uvec2(o.begin, pc);
-    }
-  }
-  t.leaf_table = int(t.code.size());
-  for (size_t i = 0; i < flat.leaves.size(); ++i)
-    t.code.push_back(glm::uvec4(p.leaf_pick_ids[i], flat.leaves[i].color_slot, leaf_place[i].x, leaf_place[i].y));
-  if (t.code.empty()) t.code.push_back(glm::uvec4(0u));  // GL has no empty buffer textures
-  return t;
-}
-
-InterpreterBvh interpreter_bvh(const sdf::Program& p) {
-  InterpreterBvh b;
-  if (p.object_bounds.size() != p.objects.size()) {
-    // No bounds (sdf::build_culling has not run): every object everywhere, still exact.
-    for (size_t o = 0; o < p.objects.size(); ++o) b.texels.push_back(glm::vec4(float(o), 0.0f, 0.0f, 0.0f));
-    b.unbounded = int(p.objects.size());
-    if (b.texels.empty()) b.texels.push_back(glm::vec4(0.0f));
-    return b;
-  }
-  b.unbounded = int(p.unbounded_objects.size());
-  b.nodes = int(p.bvh.size());
-  b.texels.reserve(p.unbounded_objects.size() + 2 * p.bvh.size() + 2 * p.bvh_objects.size() + 1);
-  for (uint32_t o : p.unbounded_objects) b.texels.push_back(glm::vec4(float(o), 0.0f, 0.0f, 0.0f));
-  // Indices travel as floats: exact below 2^24 (16 M objects and nodes).
-  for (const sdf::BvhNode& n : p.bvh) {
-    const float w = n.count > 0 ? float(n.first * 8u + n.count) : -float(n.first + 1u);
-    b.texels.push_back(glm::vec4(n.lo, n.kappa));
-    b.texels.push_back(glm::vec4(n.hi, w));
-  }
-  for (uint32_t o : p.bvh_objects) {
-    const sdf::ObjectBounds& ob = p.object_bounds.at(o);
-    b.texels.push_back(glm::vec4(ob.lo, ob.kappa));
-    b.texels.push_back(glm::vec4(ob.hi, float(o)));
-  }
-  if (b.texels.empty()) b.texels.push_back(glm::vec4(0.0f));
-  return b;
+  if (flat.program.code.size() <= kStraightLineMaxInstructions) return SceneEvaluation::kStraightLine;
+  return find_templates(flat).fits ? SceneEvaluation::kTemplates : SceneEvaluation::kStraightLine;
 }
 
 }  // namespace dfm::codegen

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "codegen/scene_tables.h"
 #include "scene/flatten.h"
 
 namespace dfm::codegen {
@@ -27,7 +28,7 @@ enum class ShaderVariant {
 // measured 3.5x faster than reading the parameters inside the marching loop
 // (bench/frame_bench); GPUs read them at cache speed, where a large private array would
 // only spill. The renderer picks by the context's software flag; the choice never
-// depends on parameter values. The interpreter always reads directly (its indices are
+// depends on parameter values. Templates always read directly (their indices are
 // data).
 //
 // kLiterals is the exception to "parameters never reach the source": a specialization
@@ -39,15 +40,15 @@ enum class ParamAccess { kDirect, kPrivateCopy, kLiterals };
 
 // How the scene function evaluates the field (issue 17).
 //   kStraightLine: code generated from the scene's instruction stream, one statement per
-//     instruction. Fastest per evaluation for small scenes, but its source (and compile
-//     time) grows with the scene, and every topology edit compiles a new program.
-//   kInterpreter: one fixed program (shaders/sdf/interpreter.glsl) that reads the scene's
-//     objects, BVH and parameters from buffer textures (interpreter_tables) and evaluates
-//     only the objects whose bounds a point is near. Its source depends only on the light
-//     count, whether there are grids, images, materials and displacement maps, and the
-//     deepest object's stack size, so adding or deleting nodes is an upload.
+//     instruction. Fastest for small scenes, but its source (and compile time) grows with
+//     the scene, and every topology edit compiles a new program.
+//   kTemplates: one generated function per object shape, fed by data: the objects'
+//     placements and a candidate grid in buffer textures (codegen/scene_tables.h,
+//     shaders/sdf/scene_grid.glsl), so a point evaluates only the objects that can be
+//     nearest to it and the source follows the scene's shapes, not its size: adding or
+//     deleting an object of a shape already present is an upload.
 //   kAuto: choose_evaluation.
-enum class SceneEvaluation { kAuto, kStraightLine, kInterpreter };
+enum class SceneEvaluation { kAuto, kStraightLine, kTemplates };
 
 struct GeneratorOptions {
   ParamAccess param_access = ParamAccess::kDirect;
@@ -55,32 +56,12 @@ struct GeneratorOptions {
 };
 
 // The scenes the straight-line program serves under kAuto: at most this many
-// instructions (a few objects). Measured on llvmpipe (bench/scale_bench, README).
+// instructions (a few objects). Measured on llvmpipe (bench/render_scale_bench, README).
 constexpr size_t kStraightLineMaxInstructions = 96;
-// The interpreter's stacks are local arrays; deeper objects go to the straight-line code.
-constexpr uint32_t kInterpreterMaxPointDepth = 16;
-constexpr uint32_t kInterpreterMaxHitDepth = 64;
 
-// kAuto resolved for `flat`: the straight-line program for small scenes, the interpreter
-// for the rest (and for every scene whose objects fit its stacks but whose straight-line
-// code would be large).
+// kAuto resolved for `flat`: the straight-line program for small scenes and for scenes
+// of more shapes than codegen::kMaxTemplates, templates for the rest.
 SceneEvaluation choose_evaluation(const scene::FlatScene& flat);
-
-// The buffer-texture contents the interpreter reads (shaders/sdf/interpreter.glsl gives
-// the layout). `code` follows the topology; `bvh` the parameters, so a parameter edit
-// rebuilds only it.
-struct InterpreterTables {
-  std::vector<glm::uvec4> code;
-  int object_table = 0;
-  int leaf_table = 0;
-};
-struct InterpreterBvh {
-  std::vector<glm::vec4> texels;
-  int unbounded = 0;
-  int nodes = 0;
-};
-InterpreterTables interpreter_code(const scene::FlatScene& flat);
-InterpreterBvh interpreter_bvh(const sdf::Program& program);
 
 struct GeneratedShader {
   std::string vertex_source;

@@ -69,6 +69,7 @@ class GlContext;
   X(PFNGLUNIFORM1FPROC, Uniform1f)                           \
   X(PFNGLUNIFORM2FPROC, Uniform2f)                           \
   X(PFNGLUNIFORM3FPROC, Uniform3f)                           \
+  X(PFNGLUNIFORM3IPROC, Uniform3i)                           \
   X(PFNGLUNIFORM4FPROC, Uniform4f)                           \
   X(PFNGLUNIFORM1FVPROC, Uniform1fv)                         \
   X(PFNGLUNIFORM2FVPROC, Uniform2fv)                         \

@@ -29,8 +29,9 @@ constexpr int kMaxFrameSide = 8192;
 // Texture units of the scene's buffer textures (units 1 and 2 hold the grid atlas and the
 // image array, 0 the probe's points).
 constexpr int kParamTextureUnit = 3;
-constexpr int kCodeTextureUnit = 4;
-constexpr int kBvhTextureUnit = 5;
+constexpr int kObjectTextureUnit = 4;
+constexpr int kCellTextureUnit = 5;
+constexpr int kListTextureUnit = 6;
 
 // False with "GL error 0x0505 while <what>" when the context has recorded an error.
 bool check_gl_error(GlApi& gl, const char* what, std::string* error) {
@@ -49,9 +50,9 @@ struct Program {
         orthographic = -1, ortho_height = -1, near_plane = -1, far_plane = -1, max_steps = -1,
         epsilon = -1, max_distance = -1, step_factor = -1, normal_h = -1, shadow_steps = -1,
         ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, deceleration = -1, view_mode = -1, points = -1;
-  // The scene's buffer textures and the interpreter's table offsets (interpreter.glsl).
-  GLint params = -1, code = -1, bvh = -1, object_table = -1, leaf_table = -1, unbounded = -1,
-        bvh_nodes = -1;
+  // The scene's buffer textures and the candidate grid (shaders/sdf/scene_grid.glsl).
+  GLint params = -1, objects = -1, cells = -1, lists = -1, leaf_table = -1, unbounded = -1,
+        grid_lo = -1, grid_cell = -1, grid_dims = -1, hull_lo = -1, hull_hi = -1, outside_kappa = -1;
 };
 
 // A buffer texture: a buffer object viewed as a 1D array of texels (RGBA32F or RGBA32UI),
@@ -98,11 +99,12 @@ struct Renderer::Impl {
   GridTextures grids{gl};  // the distance-grid atlas of the scene program (grid_textures.h)
   ImageTextures images{gl};  // its images' texture array (image_textures.h)
   GLuint vao = 0;
-  BufferTexture params, code, bvh;  // the scene's parameters and the interpreter's tables
-  uint32_t param_slots = 0;         // slots the straight-line program reads; any for the interpreter
+  // The scene's parameters, and for templates the object tables and the candidate grid.
+  BufferTexture params, objects, cells, lists;
+  uint32_t param_slots = 0;  // slots the straight-line program reads; any for templates
   codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine;
-  codegen::InterpreterTables tables;  // offsets of the code table in use
-  codegen::InterpreterBvh bvh_layout;
+  int leaf_table = 0;        // of the object table in use
+  codegen::CandidateGrid grid;  // its cells and lists are dropped once uploaded
   uint64_t tables_topology = 0;
   bool tables_valid = false;
   Program raymarch, probe;
@@ -191,12 +193,17 @@ struct Renderer::Impl {
     r.view_mode = loc("u_view_mode");
     r.points = loc("u_points");
     r.params = loc(codegen::kParamArrayName);
-    r.code = loc("dfm_code");
-    r.bvh = loc("dfm_bvh");
-    r.object_table = loc("u_object_table");
+    r.objects = loc("dfm_objects");
+    r.cells = loc("dfm_cells");
+    r.lists = loc("dfm_lists");
     r.leaf_table = loc("u_leaf_table");
     r.unbounded = loc("u_unbounded");
-    r.bvh_nodes = loc("u_bvh_nodes");
+    r.grid_lo = loc("u_grid_lo");
+    r.hull_lo = loc("u_hull_lo");
+    r.hull_hi = loc("u_hull_hi");
+    r.grid_cell = loc("u_grid_cell");
+    r.grid_dims = loc("u_grid_dims");
+    r.outside_kappa = loc("u_outside_kappa");
     *out = r;
     return true;
   }
@@ -354,18 +361,22 @@ struct Renderer::Impl {
   // Points `p`'s samplers at the scene's buffer textures and sets the table offsets.
   void bind_scene(const Program& p) {
     params.bind(gl, kParamTextureUnit, p.params);
-    code.bind(gl, kCodeTextureUnit, p.code);
-    bvh.bind(gl, kBvhTextureUnit, p.bvh);
-    if (p.object_table >= 0) gl.Uniform1i(p.object_table, tables.object_table);
-    if (p.leaf_table >= 0) gl.Uniform1i(p.leaf_table, tables.leaf_table);
-    if (p.unbounded >= 0) gl.Uniform1i(p.unbounded, bvh_layout.unbounded);
-    if (p.bvh_nodes >= 0) gl.Uniform1i(p.bvh_nodes, bvh_layout.nodes);
+    if (p.objects < 0) return;  // the straight-line program
+    objects.bind(gl, kObjectTextureUnit, p.objects);
+    cells.bind(gl, kCellTextureUnit, p.cells);
+    lists.bind(gl, kListTextureUnit, p.lists);
+    gl.Uniform1i(p.leaf_table, leaf_table);
+    gl.Uniform1i(p.unbounded, int(grid.unbounded));
+    gl.Uniform3f(p.grid_lo, grid.lo.x, grid.lo.y, grid.lo.z);
+    gl.Uniform3f(p.hull_lo, grid.hull_lo.x, grid.hull_lo.y, grid.hull_lo.z);
+    gl.Uniform3f(p.hull_hi, grid.hull_hi.x, grid.hull_hi.y, grid.hull_hi.z);
+    gl.Uniform3f(p.grid_cell, grid.cell.x, grid.cell.y, grid.cell.z);
+    gl.Uniform3i(p.grid_dims, grid.dims.x, grid.dims.y, grid.dims.z);
+    gl.Uniform1f(p.outside_kappa, grid.outside_kappa);
   }
 
   void release() {
-    params.release(gl);
-    code.release(gl);
-    bvh.release(gl);
+    for (BufferTexture* b : {&params, &objects, &cells, &lists}) b->release(gl);
     grids.release();
     images.release();
     if (overlay_program) gl.DeleteProgram(overlay_program);
@@ -488,14 +499,15 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
       codegen::generate_shader(flat, codegen::ShaderVariant::kProbe, options);
   ProgramSources sources{raymarch.vertex_source, raymarch.fragment_source, probe.fragment_source,
                          raymarch.param_slots};
-  const bool interpret = raymarch.evaluation == codegen::SceneEvaluation::kInterpreter;
+  const bool interpret = raymarch.evaluation == codegen::SceneEvaluation::kTemplates;
   if (interpret && flat.program.params.size() > size_t(max_param_slots_)) {
     *log = "the scene needs " + std::to_string(flat.program.params.size()) +
            " parameter slots; this GL's buffer textures hold " + std::to_string(max_param_slots_);
     return false;
   }
-  // The interpreter's source is the same for most topologies: then the programs in use
-  // stay, and the edit is an upload (no compile, program_generation unchanged).
+  // The templates' source is the same for most topologies (every one of the same shapes):
+  // then the programs in use stay, and the edit is an upload (no compile,
+  // program_generation unchanged).
   const bool same_program = interpret && impl_->evaluation == raymarch.evaluation &&
                             impl_->raymarch.id && impl_->raymarch_source == sources.raymarch_fragment;
   // The grid atlas is staged first (an atlas that cannot fit fails like a compile error)
@@ -516,9 +528,9 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
   if (!interpret) impl_->param_slots = raymarch.param_slots;
   impl_->tables_valid = false;
   if (interpret) {
-    impl_->tables = codegen::interpreter_code(flat);
-    impl_->code.upload(impl_->gl, GL_RGBA32UI, impl_->tables.code.data(),
-                       impl_->tables.code.size() * sizeof(glm::uvec4));
+    const codegen::ObjectTables tables = codegen::object_tables(flat, codegen::find_templates(flat));
+    impl_->objects.upload(impl_->gl, GL_RGBA32UI, tables.texels.data(), tables.texels.size() * sizeof(glm::uvec4));
+    impl_->leaf_table = tables.leaf_table;
     impl_->tables_topology = flat.topology_revision;
     impl_->tables_valid = true;
   }
@@ -528,15 +540,19 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
 bool Renderer::upload_parameters(const scene::FlatScene& flat, std::string* error) {
   const std::vector<glm::vec4>& params = flat.program.params;
   GlApi& gl = impl_->gl;
-  if (impl_->evaluation == codegen::SceneEvaluation::kInterpreter) {
+  if (impl_->evaluation == codegen::SceneEvaluation::kTemplates) {
     if (!impl_->tables_valid || impl_->tables_topology != flat.topology_revision) {
       *error = "the parameters are for topology " + std::to_string(flat.topology_revision) +
-               "; the interpreter holds " + std::to_string(impl_->tables_topology);
+               "; the object tables are for " + std::to_string(impl_->tables_topology);
       return false;
     }
-    impl_->bvh_layout = codegen::interpreter_bvh(flat.program);
-    impl_->bvh.upload(gl, GL_RGBA32F, impl_->bvh_layout.texels.data(),
-                      impl_->bvh_layout.texels.size() * sizeof(glm::vec4));
+    impl_->grid = codegen::build_candidate_grid(flat.program, scene::scene_lipschitz(flat));
+    codegen::CandidateGrid& g = impl_->grid;
+    impl_->cells.upload(gl, GL_RGBA32F, g.cells.data(), g.cells.size() * sizeof(glm::vec4));
+    if (g.lists.empty()) g.lists.push_back(0u);  // GL has no empty buffer textures
+    impl_->lists.upload(gl, GL_R32UI, g.lists.data(), g.lists.size() * sizeof(uint32_t));
+    g.cells = {};
+    g.lists = {};
   } else if (params.size() != impl_->param_slots) {
     *error = "parameter buffer has " + std::to_string(params.size()) + " slots; the program expects " +
              std::to_string(impl_->param_slots);

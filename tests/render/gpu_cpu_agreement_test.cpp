@@ -28,6 +28,7 @@ constexpr size_t kPoints = 12000;
 struct Mismatch {
   size_t distance = 0, ids = 0;
   float worst = 0;
+  size_t exact = 0, bounded = 0;  // points held to equality, points held to "not above"
 };
 
 Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
@@ -53,7 +54,19 @@ Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
   sdf::evaluate_distances(flat.program, points.data(), kPoints, cpu.data(), ids.data(), 0, leaves.data());
   Mismatch m;
   if (gpu.size() != kPoints) return {kPoints, kPoints, 1e9f};
+  // Templates evaluate a culled field (codegen/scene_tables.h): equal to the full field
+  // wherever that is below the candidate grid's bound, never above it. Same inputs, same
+  // grid as the renderer's.
+  const bool culled = r.evaluation() == codegen::SceneEvaluation::kTemplates;
+  const codegen::CandidateGrid grid =
+      culled ? codegen::build_candidate_grid(flat.program, scene::scene_lipschitz(flat)) : codegen::CandidateGrid{};
   for (size_t i = 0; i < kPoints; ++i) {
+    if (culled && !(cpu[i] < codegen::grid_bound_at(grid, points[i]) - tolerance)) {
+      ++m.bounded;
+      if (!(gpu[i].x <= cpu[i] + tolerance)) ++m.distance;  // never above the full field
+      continue;
+    }
+    ++m.exact;
     const float diff = std::fabs(gpu[i].x - cpu[i]);
     m.worst = std::max(m.worst, diff);
     if (!(diff <= tolerance)) ++m.distance;
@@ -195,53 +208,57 @@ TEST_P(GpuCpuAgreement, GridScenesWithinTheTrilinearTolerance) {
   std::printf("[ info ] inside the boxes: worst difference %.3g\n", double(worst));
 }
 
-// The data-driven scene function (shaders/sdf/interpreter.glsl) on every scene above: the
-// same field and the same winning leaf as the CPU's whole-program evaluation, so its BVH
-// culling, object split and tie rule change nothing.
-TEST_P(GpuCpuAgreement, InterpreterAgreesOnEveryScene) {
+// The templated scene function (codegen/scene_tables.h, shaders/sdf/scene_grid.glsl) on
+// every scene above: the same field and the same winning leaf as the CPU's whole-program
+// evaluation, so its object split, candidate grid and tie rule change nothing.
+TEST_P(GpuCpuAgreement, TemplatesAgreeOnEveryScene) {
   auto r = testing::make_renderer(GetParam());
   ASSERT_TRUE(r);
-  constexpr auto kInterpreter = codegen::SceneEvaluation::kInterpreter;
+  constexpr auto kTemplates = codegen::SceneEvaluation::kTemplates;
   std::vector<std::pair<std::string, scene::SceneGraph>> scenes = {
       {"demo", scene::make_demo_scene()}, {"csg", testing::make_csg_scene()}};
   for (unsigned seed : {11u, 12u, 13u, 14u, 15u, 16u})
     scenes.push_back({"random " + std::to_string(seed), testing::make_random_scene(seed, 14)});
   for (const auto& [name, g] : scenes) {
-    const Mismatch m = compare(*r, g, 31, std::nullopt, kTolerance, kInterpreter);
+    const Mismatch m = compare(*r, g, 31, std::nullopt, kTolerance, kTemplates);
     EXPECT_EQ(m.distance, 0u) << name << ": worst difference " << m.worst;
     EXPECT_LE(m.ids, 2u) << name;
   }
   constexpr float kGridTolerance = 3.0f / 256.0f * testing::kGridSceneSpacing + kTolerance;
-  const Mismatch m = compare(*r, testing::make_grid_scene().graph, 32, std::nullopt, kGridTolerance, kInterpreter);
+  const Mismatch m = compare(*r, testing::make_grid_scene().graph, 32, std::nullopt, kGridTolerance, kTemplates);
   EXPECT_EQ(m.distance, 0u) << "grids: worst difference " << m.worst;
   EXPECT_LE(m.ids, 8u);
 }
 
-// Issue 17: agreement on a scene of more than 1,000 nodes, where the BVH prunes most
-// objects at every point.
-TEST_P(GpuCpuAgreement, InterpreterAgreesOnAThousandNodeScene) {
+// Issue 17: agreement on a scene of more than 1,000 nodes, where each point evaluates only
+// its cell's candidates, and on random points of a box around it.
+TEST_P(GpuCpuAgreement, TemplatesAgreeOnAThousandNodeScene) {
   auto r = testing::make_renderer(GetParam());
   ASSERT_TRUE(r);
-  const scene::SceneGraph g = testing::make_random_scene(41, 400);
+  const scene::SceneGraph g = testing::make_many_objects_scene(41, 360);
   ASSERT_GE(g.nodes().size(), 1000u);
   const scene::FlatScene flat = scene::flatten_scene(g);
-  ASSERT_GE(flat.program.objects.size(), 100u);
+  ASSERT_GE(flat.program.objects.size(), 300u);
   ASSERT_FALSE(flat.program.bvh.empty());
-  EXPECT_EQ(codegen::choose_evaluation(flat), codegen::SceneEvaluation::kInterpreter);
-  const Mismatch m = compare(*r, g, 42, std::nullopt, kTolerance, codegen::SceneEvaluation::kInterpreter);
+  EXPECT_EQ(codegen::choose_evaluation(flat), codegen::SceneEvaluation::kTemplates);
+  // Eight shapes, each alone and under a shared group transform, and the ground: 17 at
+  // most, however many objects.
+  EXPECT_LE(codegen::find_templates(flat).templates.size(), 17u);
+  const Mismatch m = compare(*r, g, 42, std::nullopt, kTolerance, codegen::SceneEvaluation::kTemplates);
   EXPECT_EQ(m.distance, 0u) << "worst difference " << m.worst;
   EXPECT_LE(m.ids, 2u);
+  EXPECT_GT(m.exact, kPoints / 4) << "too few points where the culled field is promised exact";
 }
 
-// Adding and deleting objects under the interpreter is an upload: the program that
+// Adding and deleting objects of shapes already present is an upload: the program that
 // serves stays (program_generation unchanged) and the GPU sees the new objects at once.
-TEST_P(GpuCpuAgreement, InterpreterTopologyEditsDoNotCompile) {
+TEST_P(GpuCpuAgreement, TemplateTopologyEditsDoNotCompile) {
   auto r = testing::make_renderer(GetParam());
   ASSERT_TRUE(r);
-  scene::SceneGraph g = testing::make_random_scene(43, 120);
+  scene::SceneGraph g = testing::make_many_objects_scene(43, 200);
   std::string log;
   ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &log)) << log;
-  ASSERT_EQ(r->evaluation(), codegen::SceneEvaluation::kInterpreter);
+  ASSERT_EQ(r->evaluation(), codegen::SceneEvaluation::kTemplates);
   const uint64_t generation = r->program_generation();
   const glm::vec3 far_away(40.0f, 0.0f, 40.0f);
   std::vector<scene::NodeId> added;
@@ -263,7 +280,7 @@ TEST_P(GpuCpuAgreement, InterpreterTopologyEditsDoNotCompile) {
   ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &log)) << log;
   std::vector<glm::vec2> out;
   ASSERT_TRUE(r->probe({far_away}, &out, &log)) << log;
-  EXPECT_GT(out.at(0).x, 5.0f);  // the spheres are gone
+  EXPECT_NEAR(out.at(0).x, 0.5f, 1e-5f);  // the spheres are gone: the ground, 0.5 below
   EXPECT_EQ(r->program_generation(), generation);
 }
 

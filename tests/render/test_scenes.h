@@ -144,6 +144,62 @@ inline scene::SceneGraph make_random_scene(unsigned seed, int objects) {
   return g;
 }
 
+// Many objects of a few shapes (issue 17): `objects` objects spread over a 16-unit
+// square, each a primitive, a small CSG group (smooth union, chamfered difference, a
+// blend) or an effect (dilate, shell, twist, displace) under its own rigid_transform,
+// some of them in groups under one shared transform. The smooth operators' blend regions
+// reach beyond their operands' boxes, and neighbours overlap, so candidate lists and
+// bounds are exercised where it matters. A ground plane (unbounded) under all of it.
+inline scene::SceneGraph make_many_objects_scene(unsigned seed, int objects) {
+  using scene::NodeKind;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> pos(-8, 8), size(0.15f, 0.6f), unit(-1, 1);
+  scene::SceneGraph g;
+  add(g, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {-0.5f}}});
+  scene::NodeId last = 0;
+  // The last object and `n` under one union (a group).
+  auto previous_and = [&last](scene::SceneGraph& graph, scene::NodeId n) {
+    return add(graph, NodeKind::kUnion, {}, {last, n});
+  };
+  for (int i = 0; i < objects; ++i) {
+    const float r = size(rng);
+    scene::NodeId n = 0;
+    switch (i % 8) {
+      case 0: n = add(g, NodeKind::kSphere, {{"radius", {r}}}); break;
+      case 1: n = add(g, NodeKind::kBox, {{"size", {2 * r, r, 1.5f * r}}, {"exact", {float(rng() % 2)}}}); break;
+      case 2: n = add(g, NodeKind::kTorus, {{"outer_radius", {r}}, {"inner_radius", {0.3f * r}}}); break;
+      case 3:
+        n = add(g, NodeKind::kSmoothUnion, {{"radius", {0.8f * r}}},
+                {add(g, NodeKind::kSphere, {{"radius", {r}}}),
+                 rigid(g, {r, 0.5f * r, 0}, {0, 0, 0, 1}, add(g, NodeKind::kCapsule, {{"radius", {0.4f * r}}, {"height", {r}}}))});
+        break;
+      case 4:
+        n = add(g, NodeKind::kChamferDifference, {{"radius", {0.2f * r}}},
+                {add(g, NodeKind::kRoundedBox, {{"size", {2 * r, 2 * r, 2 * r}}, {"radius", {0.1f * r}}}),
+                 add(g, NodeKind::kCylinder, {{"radius", {0.5f * r}}, {"height", {3 * r}}})});
+        break;
+      case 5:
+        n = add(g, NodeKind::kDilate, {{"radius", {0.1f * r}}},
+                {add(g, NodeKind::kEllipsoid, {{"radii", {r, 0.5f * r, 0.8f * r}}})});
+        break;
+      case 6:
+        n = add(g, NodeKind::kTwist, {{"rate", {2.0f}}, {"radius", {r}}},
+                {add(g, NodeKind::kHexPrism, {{"radius", {0.5f * r}}, {"height", {2 * r}}})});
+        break;
+      default:
+        n = add(g, NodeKind::kDisplace, {{"amplitude", {0.05f}}, {"frequency", {3}}, {"octaves", {2}}},
+                {add(g, NodeKind::kCone, {{"radius", {r}}, {"height", {1.5f * r}}})});
+        break;
+    }
+    n = rigid(g, {pos(rng), r * (1.0f + unit(rng)) - 0.3f, pos(rng)}, {unit(rng), unit(rng), unit(rng), 1.5f}, n);
+    // Every tenth object joins its predecessor under one shared transform, which the
+    // flattener distributes onto both (sdf::SceneObject).
+    if (i % 10 == 9) rigid(g, {0.3f * unit(rng), 0.0f, 0.3f * unit(rng)}, {0, 0.2f * unit(rng), 0, 1}, previous_and(g, n));
+    last = n;
+  }
+  return g;
+}
+
 // Two sampled fields (§3.9), each made by evaluating an analytic scene on a grid as the
 // mesh importer would: a sphere and a box, under transforms (one rotated and uniformly
 // scaled) and combined by a smooth union, minus an analytic sphere, on a ground plane.

@@ -1,0 +1,253 @@
+#include "codegen/scene_tables.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <map>
+
+#include "sdf/culling.h"
+#include "sdf/evaluator.h"
+
+namespace dfm::codegen {
+namespace {
+
+using sdf::Instruction;
+using sdf::OpCode;
+
+// The lower bound an object's box (or a node's) gives on its field over the cell [alo,
+// ahi]: kappa times the distance between the boxes, and nothing (-infinity) where they
+// touch, since inside its box an object's field may be anything (sdf::ObjectBounds).
+float cell_lower_bound(glm::vec3 alo, glm::vec3 ahi, glm::vec3 blo, glm::vec3 bhi, float kappa) {
+  const glm::vec3 d = glm::max(glm::max(blo - ahi, alo - bhi), glm::vec3(0.0f));
+  const float distance = glm::length(d);
+  return distance > 0.0f ? kappa * distance : -std::numeric_limits<float>::infinity();
+}
+
+bool box_empty(const sdf::ObjectBounds& b) { return b.lo.x > b.hi.x || b.lo.y > b.hi.y || b.lo.z > b.hi.z; }
+
+// Stack depths of one template's code (it is balanced: the flattener checks objects).
+void template_depths(ObjectTemplate& t) {
+  int pd = 1, hd = 0, max_pd = 1, max_hd = 1;
+  for (const Instruction& ins : t.code) {
+    if (sdf::is_leaf(ins.op)) ++hd;
+    else if (sdf::is_push(ins.op)) ++pd;
+    else if (ins.op == OpCode::kPopPoint || ins.op == OpCode::kPopScale) --pd;
+    else if (sdf::is_fold(ins.op)) hd -= int(ins.arg) - 1;
+    max_pd = std::max(max_pd, pd);
+    max_hd = std::max(max_hd, hd);
+  }
+  t.max_point_depth = uint32_t(max_pd);
+  t.max_hit_depth = uint32_t(max_hd);
+}
+
+}  // namespace
+
+SceneTemplates find_templates(const scene::FlatScene& flat) {
+  const sdf::Program& p = flat.program;
+  SceneTemplates out;
+  out.objects.resize(p.objects.size());
+  std::map<std::vector<uint32_t>, uint32_t> index;  // shape key -> template
+  for (size_t o = 0; o < p.objects.size(); ++o) {
+    const sdf::SceneObject& obj = p.objects[o];
+    ObjectTemplate t;
+    t.code.assign(p.object_code.begin() + long(obj.begin), p.object_code.begin() + long(obj.end));
+    t.segment.assign(t.code.size(), 0);
+    // Leading pushes are the transforms distributed onto the object from above, each with
+    // its own slots; everything else is the object's own subtree, whose slots are one
+    // contiguous run (the flattener allocates a subtree's slots depth first).
+    uint32_t prefix = 0;
+    while (prefix < t.code.size() && sdf::is_push(t.code[prefix].op)) ++prefix;
+    prefix = std::min(prefix, kMaxSegments - 1);
+    const uint8_t body = uint8_t(prefix);
+    t.segments = prefix + 1;
+    std::vector<uint8_t> open;
+    for (size_t i = 0; i < t.code.size(); ++i) {
+      const OpCode op = t.code[i].op;
+      uint8_t seg = body;
+      if (sdf::is_push(op)) {
+        seg = i < prefix ? uint8_t(i) : body;
+        open.push_back(seg);
+      } else if (op == OpCode::kPopPoint || op == OpCode::kPopScale) {
+        if (!open.empty()) {
+          seg = open.back();
+          open.pop_back();
+        }
+      }
+      t.segment[i] = seg;
+    }
+    SceneTemplates::Placement& place = out.objects[o];
+    uint32_t body_base = UINT32_MAX, first_leaf = UINT32_MAX;
+    for (size_t i = 0; i < t.code.size(); ++i) {
+      const Instruction& ins = t.code[i];
+      if (t.segment[i] == body && sdf::slots_read(ins.op) > 0) body_base = std::min(body_base, ins.slot);
+      if (sdf::is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
+        first_leaf = std::min(first_leaf, ins.arg);
+        ++t.leaves;
+      }
+    }
+    if (body_base == UINT32_MAX) body_base = 0;
+    if (first_leaf == UINT32_MAX) first_leaf = 0;
+    for (uint32_t s = 0; s < prefix; ++s) place.bases[s] = t.code[s].slot;
+    place.bases[body] = body_base;
+    place.first_leaf = first_leaf;
+    std::vector<uint32_t> key = {t.segments};
+    for (size_t i = 0; i < t.code.size(); ++i) {
+      Instruction& ins = t.code[i];
+      ins.slot = sdf::slots_read(ins.op) > 0 ? ins.slot - place.bases[t.segment[i]] : 0;
+      if (sdf::is_leaf(ins.op)) ins.arg = ins.op == OpCode::kEmpty ? 0 : ins.arg - first_leaf;
+      key.insert(key.end(), {uint32_t(ins.op), ins.slot, ins.arg, t.segment[i]});
+    }
+    auto [it, added] = index.emplace(std::move(key), uint32_t(out.templates.size()));
+    if (added) {
+      template_depths(t);
+      out.templates.push_back(std::move(t));
+    }
+    place.template_index = it->second;
+  }
+  out.fits = out.templates.size() <= kMaxTemplates;
+  return out;
+}
+
+ObjectTables object_tables(const scene::FlatScene& flat, const SceneTemplates& t) {
+  const sdf::Program& p = flat.program;
+  ObjectTables out;
+  out.texels.reserve(2 * t.objects.size() + flat.leaves.size() + 1);
+  std::vector<glm::uvec2> leaf_place(flat.leaves.size(), glm::uvec2(0u));
+  for (size_t o = 0; o < t.objects.size(); ++o) {
+    const SceneTemplates::Placement& place = t.objects[o];
+    out.texels.push_back(glm::uvec4(place.template_index, place.first_leaf, 0u, 0u));
+    out.texels.push_back(glm::uvec4(place.bases[0], place.bases[1], place.bases[2], place.bases[3]));
+    for (uint32_t pc = p.objects[o].begin; pc < p.objects[o].end; ++pc) {
+      const Instruction& ins = p.object_code[pc];
+      if (sdf::is_leaf(ins.op) && ins.op != OpCode::kEmpty && ins.arg < leaf_place.size())
+        leaf_place[ins.arg] = glm::uvec2(uint32_t(o), ins.arg - place.first_leaf);
+    }
+  }
+  out.leaf_table = int(out.texels.size());
+  for (size_t i = 0; i < flat.leaves.size(); ++i)
+    out.texels.push_back(glm::uvec4(p.leaf_pick_ids[i], flat.leaves[i].color_slot, leaf_place[i].x, leaf_place[i].y));
+  if (out.texels.empty()) out.texels.push_back(glm::uvec4(0u));  // GL has no empty buffer textures
+  return out;
+}
+
+CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_t target_cells) {
+  CandidateGrid g;
+  const bool have_bounds = p.object_bounds.size() == p.objects.size();
+  std::vector<uint32_t> bounded;
+  for (uint32_t o = 0; o < p.objects.size(); ++o) {
+    if (!have_bounds || !p.object_bounds[o].bounded) {
+      g.lists.push_back(o);  // evaluated everywhere
+      continue;
+    }
+    if (!box_empty(p.object_bounds[o])) bounded.push_back(o);
+  }
+  g.unbounded = uint32_t(g.lists.size());
+  if (bounded.empty()) {
+    g.cells.push_back(glm::vec4(0.0f, 0.0f, 1.0e20f, 0.0f));
+    return g;
+  }
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  float kappa = 1.0f;
+  for (uint32_t o : bounded) {
+    lo = glm::min(lo, p.object_bounds[o].lo);
+    hi = glm::max(hi, p.object_bounds[o].hi);
+    kappa = std::min(kappa, p.object_bounds[o].kappa);
+  }
+  g.hull_lo = lo;
+  g.hull_hi = hi;
+  const size_t target = target_cells ? target_cells : std::clamp<size_t>(4 * bounded.size(), 64, 1u << 19);
+  // The margin (CandidateGrid): a tenth of the largest side, and at least three cells of
+  // the hull's own resolution.
+  const glm::vec3 hull = glm::max(hi - lo, glm::vec3(1e-3f));
+  const float hull_cell = std::cbrt(hull.x * hull.y * hull.z / float(target));
+  const float margin = std::max(0.1f * std::max(hull.x, std::max(hull.y, hull.z)), 3.0f * hull_cell);
+  lo -= margin;
+  hi += margin;
+  const glm::vec3 extent = hi - lo;
+  float h = std::cbrt(extent.x * extent.y * extent.z / float(target));
+  for (int tries = 0;; ++tries) {
+    g.dims = glm::max(glm::ivec3(glm::ceil(extent / h)), glm::ivec3(1));
+    const double cells = double(g.dims.x) * g.dims.y * g.dims.z;
+    if (cells <= 1.5 * double(target) || tries > 60) break;
+    h *= 1.05f;
+  }
+  g.lo = lo;
+  g.hi = hi;
+  g.cell = extent / glm::vec3(g.dims);
+  g.outside_kappa = kappa;
+  const size_t cell_count = size_t(g.dims.x) * size_t(g.dims.y) * size_t(g.dims.z);
+  // The full field at every cell centre (CPU, culled by the BVH, all threads).
+  std::vector<glm::vec3> centres(cell_count);
+  for (int z = 0; z < g.dims.z; ++z)
+    for (int y = 0; y < g.dims.y; ++y)
+      for (int x = 0; x < g.dims.x; ++x)
+        centres[size_t(x) + size_t(g.dims.x) * (size_t(y) + size_t(g.dims.y) * size_t(z))] =
+            lo + (glm::vec3(x, y, z) + 0.5f) * g.cell;
+  std::vector<float> field(cell_count);
+  sdf::evaluate_distances(p, centres.data(), cell_count, field.data(), nullptr);
+  const float reach = std::max(1.0f, lipschitz) * 0.5f * glm::length(g.cell);
+  g.cells.resize(cell_count);
+  std::vector<std::pair<float, uint32_t>> found;
+  std::vector<uint32_t> stack;
+  for (size_t c = 0; c < cell_count; ++c) {
+    const glm::vec3 clo = centres[c] - 0.5f * g.cell, chi = centres[c] + 0.5f * g.cell;
+    // Every point of the cell has a field value at most `upper` (Lipschitz from the
+    // centre); an object whose lower bound over the cell is above it is never nearest.
+    // Slightly enlarged so float rounding in the bound never drops an object.
+    const float upper = field[c] + reach * 1.0001f + 1e-6f * (std::fabs(field[c]) + 1.0f);
+    found.clear();
+    if (!p.bvh.empty() && have_bounds) {
+      stack.assign(1, 0u);
+      while (!stack.empty()) {
+        const sdf::BvhNode& n = p.bvh[stack.back()];
+        stack.pop_back();
+        if (cell_lower_bound(clo, chi, n.lo, n.hi, n.kappa) > upper) continue;
+        if (n.count == 0) {
+          stack.push_back(n.first);
+          stack.push_back(n.first + 1);
+          continue;
+        }
+        for (uint32_t k = n.first; k < n.first + n.count; ++k) {
+          const uint32_t o = p.bvh_objects[k];
+          const sdf::ObjectBounds& b = p.object_bounds[o];
+          const float lb = cell_lower_bound(clo, chi, b.lo, b.hi, b.kappa);
+          if (lb <= upper) found.push_back({lb, o});
+        }
+      }
+    } else {
+      for (uint32_t o : bounded) {
+        const sdf::ObjectBounds& b = p.object_bounds[o];
+        const float lb = cell_lower_bound(clo, chi, b.lo, b.hi, b.kappa);
+        if (lb <= upper) found.push_back({lb, o});
+      }
+    }
+    // Objects whose boxes touch the cell bound nothing there: they always stay. Of the
+    // rest, the nearest fill the list up to kMaxCandidates.
+    float bound = 1.0e20f;
+    if (found.size() > kMaxCandidates) {
+      std::sort(found.begin(), found.end());
+      size_t keep = 0;
+      while (keep < found.size() && std::isinf(found[keep].first)) ++keep;
+      keep = std::max(keep, size_t(kMaxCandidates));
+      if (keep < found.size()) {
+        bound = found[keep].first;
+        found.resize(keep);
+      }
+    }
+    g.cells[c] = glm::vec4(float(g.lists.size()), float(found.size()), bound, 0.0f);
+    for (const auto& f : found) g.lists.push_back(f.second);
+  }
+  return g;
+}
+
+float grid_bound_at(const CandidateGrid& g, glm::vec3 p) {
+  if (g.dims.x <= 0) return 1.0e20f;
+  const glm::ivec3 c = glm::ivec3(glm::floor((p - g.lo) / g.cell));
+  if (glm::all(glm::greaterThanEqual(c, glm::ivec3(0))) && glm::all(glm::lessThan(c, g.dims)))
+    return g.cells.at(size_t(c.x) + size_t(g.dims.x) * (size_t(c.y) + size_t(g.dims.y) * size_t(c.z))).z;
+  return g.outside_kappa * sdf::box_distance(p, g.hull_lo, g.hull_hi);
+}
+
+}  // namespace dfm::codegen

@@ -1,0 +1,107 @@
+// The data the shader's scene function reads for large scenes (issue 17), so that its
+// source follows the kinds of objects a scene holds, not their number.
+//
+// Objects (sdf::SceneObject) that share a shape — the same instructions with their
+// parameter slots at the same places relative to the object's own — share a *template*:
+// one generated straight-line function that takes the object's slot bases and first leaf
+// as arguments. Five thousand spheres each under its own rigid_transform are one
+// template; adding or deleting one is data.
+//
+// A uniform grid over the bounded objects holds per cell the objects that can be nearest
+// anywhere in the cell (a candidate list) and a lower bound on the rest: the field there
+// is min(candidates, bound), equal to the full field wherever the full field is below the
+// bound, never above it (sphere tracing stays safe). Candidates of cell C are the objects
+// j with kappa_j * dist(C, box_j) <= f(c) + L * h (c its centre, h its half diagonal, L
+// the scene's Lipschitz factor, f evaluated on the CPU): every other object is farther
+// than the field anywhere in C, so dropping it changes nothing. A list longer than
+// kMaxCandidates keeps the nearest boxes and makes the first dropped one's lower bound the
+// cell's bound. Unbounded objects (planes, ...) are evaluated everywhere.
+//
+// Why not a BVH walked per point, or a generic interpreter: on llvmpipe every branch of an
+// `if` runs under a mask, so a data-driven switch over opcodes, or a traversal loop whose
+// iterations do different work, pays for all of it at every step (measured 60x slower than
+// straight-line code on the demo, bench/render_scale_bench). Here each loop iteration does
+// the same thing: one candidate through the template dispatch.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "scene/flatten.h"
+
+namespace dfm::codegen {
+
+// A template: the instruction shape of one or more objects.
+struct ObjectTemplate {
+  // The object's code, with slots relative to the base of its segment and leaf indices
+  // relative to the object's first leaf. Segment s < prefix_count is the s-th transform
+  // pushed onto the object from above (its own slots); segment prefix_count is the
+  // object's own subtree. At most kMaxSegments segments; deeper prefixes fold into the
+  // subtree's segment (their offsets then become part of the shape).
+  std::vector<sdf::Instruction> code;
+  std::vector<uint8_t> segment;  // by instruction: which base its slot is relative to
+  uint32_t segments = 1;
+  uint32_t max_point_depth = 1, max_hit_depth = 1;
+  uint32_t leaves = 0;  // leaves in the object
+};
+
+constexpr uint32_t kMaxSegments = 4;
+// Most templates a program holds; scenes with more distinct shapes use the straight-line
+// program (their source grows with the scene anyway).
+constexpr uint32_t kMaxTemplates = 48;
+constexpr uint32_t kMaxCandidates = 32;
+
+struct SceneTemplates {
+  std::vector<ObjectTemplate> templates;
+  // By object: its template, first leaf and segment bases.
+  struct Placement {
+    uint32_t template_index = 0;
+    uint32_t first_leaf = 0;
+    uint32_t bases[kMaxSegments] = {0, 0, 0, 0};
+  };
+  std::vector<Placement> objects;
+  bool fits = true;  // false: more than kMaxTemplates shapes
+};
+
+// Groups the objects of `flat` by shape. Follows the topology only.
+SceneTemplates find_templates(const scene::FlatScene& flat);
+
+// The object and leaf tables (RGBA32UI texels), following the topology:
+//   [0, 2 objects)     per object: (template, first leaf, 0, 0), (bases 0..3)
+//   [leaf_table, +leaves) per leaf: (pick id, colour slot, object, leaf within the object)
+struct ObjectTables {
+  std::vector<glm::uvec4> texels;
+  int leaf_table = 0;
+};
+ObjectTables object_tables(const scene::FlatScene& flat, const SceneTemplates& t);
+
+// The candidate grid (see above) for the current parameters.
+struct CandidateGrid {
+  glm::vec3 lo{0.0f}, hi{0.0f};  // the grid's box; cells of size `cell`
+  glm::vec3 cell{1.0f};
+  glm::ivec3 dims{0};            // 0: no bounded objects, no grid
+  // The hull of the bounded objects' boxes. The grid reaches a margin beyond it (a few
+  // cells, and a tenth of the hull's largest side) so that the exact region covers every
+  // surface with room for ambient occlusion and the start of shadow rays; outside the
+  // grid the bounded objects' field is at least outside_kappa * dist(p, hull).
+  glm::vec3 hull_lo{0.0f}, hull_hi{0.0f};
+  float outside_kappa = 1.0f;
+  // Per cell (x fastest, then y, then z): (first candidate in `lists`, count, bound, 0).
+  std::vector<glm::vec4> cells;
+  // Object indices: first the unbounded objects, then the cells' lists.
+  std::vector<uint32_t> lists;
+  uint32_t unbounded = 0;
+};
+// `target_cells`: about how many cells to use (0: twice the bounded objects, at most 2^18).
+CandidateGrid build_candidate_grid(const sdf::Program& program, float lipschitz, size_t target_cells = 0);
+
+// The culled field at p is min(its candidates' fields, this bound): the cell's bound
+// inside the grid, outside_kappa * dist(p, hull) outside it, kEmptyDistance without a
+// grid. Wherever the full field is below it the culled field equals the full field.
+// Needs the grid's cells (not yet moved out).
+float grid_bound_at(const CandidateGrid& grid, glm::vec3 p);
+
+}  // namespace dfm::codegen
