@@ -8,6 +8,7 @@
 // same scenes through a real dfm-server.
 //
 //   render_scale_bench [--sizes 1,10,100,1000] [--frames K] [--backend B] [--width W --height H]
+//                      [--save DIR]   (DIR/scale_<N>_<evaluation>.png, to compare the two)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "render/image_io.h"
 #include "render/renderer.h"
 #include "scene/camera.h"
 #include "scene/demo_scene.h"
@@ -66,7 +68,7 @@ struct Figures {
 };
 
 Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluation evaluation,
-                int frames, int width, int height) {
+                int frames, int width, int height, const std::string& save) {
   Figures f;
   dfm::codegen::GeneratorOptions options = r.generator_options();
   options.evaluation = evaluation;
@@ -94,8 +96,20 @@ Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluat
   }
   std::sort(times.begin(), times.end());
   f.median_ms = times[times.size() / 2];
-  // A topology edit: one more sphere, flattened and handed to the renderer.
+  if (!save.empty()) {
+    dfm::render::Image image;
+    image.width = frame.width;
+    image.height = frame.height;
+    image.channels = 4;
+    image.pixels = frame.rgba;
+    std::string error;
+    if (!dfm::render::write_png(save, image, &error)) std::printf("    %s\n", error.c_str());
+  }
+  // A topology edit: one more sphere under its own transform (a shape already present),
+  // flattened and handed to the renderer.
   auto s = g.add_node({NodeKind::kSphere, dfm::scene::kNoNode, -1, "", {{"radius", {0.2f}}}, {}});
+  if (s.ok()) s = g.add_node({NodeKind::kRigidTransform, dfm::scene::kNoNode, -1, "",
+                              {{"translation", {0.0f, 2.0f, 0.0f}}}, {s.value()}});
   if (s.ok()) {
     t = Clock::now();
     const dfm::scene::FlatScene edited = dfm::scene::flatten_scene(g);
@@ -112,7 +126,7 @@ Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluat
 int main(int argc, char** argv) {
   std::vector<int> sizes = {1, 10, 30, 100, 1000};
   int frames = 5, width = 640, height = 480;
-  std::string backend = "auto";
+  std::string backend = "auto", save_dir;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : ""; };
@@ -129,12 +143,14 @@ int main(int argc, char** argv) {
       frames = std::max(1, std::atoi(next()));
     } else if (a == "--backend") {
       backend = next();
+    } else if (a == "--save") {
+      save_dir = next();
     } else if (a == "--width") {
       width = std::atoi(next());
     } else if (a == "--height") {
       height = std::atoi(next());
     } else {
-      std::fprintf(stderr, "usage: render_scale_bench [--sizes 1,10,100] [--frames K] [--backend B] [--width W --height H]\n");
+      std::fprintf(stderr, "usage: render_scale_bench [--sizes 1,10,100] [--frames K] [--backend B] [--width W --height H] [--save DIR]\n");
       return 2;
     }
   }
@@ -159,7 +175,9 @@ int main(int argc, char** argv) {
     for (SceneEvaluation e : {SceneEvaluation::kStraightLine, SceneEvaluation::kTemplates}) {
       // The straight-line program of a large scene takes minutes to compile on llvmpipe.
       if (e == SceneEvaluation::kStraightLine && n > 120) continue;
-      const Figures f = measure(*r, g, e, frames, width, height);
+      const std::string save = save_dir.empty() ? "" : save_dir + "/scale_" + std::to_string(n) +
+                                   (e == SceneEvaluation::kStraightLine ? "_straight.png" : "_templates.png");
+      const Figures f = measure(*r, g, e, frames, width, height, save);
       if (!f.ok) continue;
       std::printf("%7d %6zu %-13s %8.1fms %8.1fms %10.1fms %8.1fms %10.1fms\n", n, instructions,
                   e == SceneEvaluation::kStraightLine ? "straight-line" : "templates", f.set_scene_ms,

@@ -158,11 +158,11 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
   g.hull_lo = lo;
   g.hull_hi = hi;
   const size_t target = target_cells ? target_cells : std::clamp<size_t>(4 * bounded.size(), 64, 1u << 19);
-  // The margin (CandidateGrid): a tenth of the largest side, and at least three cells of
-  // the hull's own resolution.
+  // The margin (CandidateGrid): 5% of the largest side, and at least three cells of the
+  // hull's own resolution.
   const glm::vec3 hull = glm::max(hi - lo, glm::vec3(1e-3f));
   const float hull_cell = std::cbrt(hull.x * hull.y * hull.z / float(target));
-  const float margin = std::max(0.1f * std::max(hull.x, std::max(hull.y, hull.z)), 3.0f * hull_cell);
+  const float margin = std::max(0.05f * std::max(hull.x, std::max(hull.y, hull.z)), 3.0f * hull_cell);
   lo -= margin;
   hi += margin;
   const glm::vec3 extent = hi - lo;

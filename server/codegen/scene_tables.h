@@ -52,7 +52,9 @@ constexpr uint32_t kMaxSegments = 4;
 // Most templates a program holds; scenes with more distinct shapes use the straight-line
 // program (their source grows with the scene anyway).
 constexpr uint32_t kMaxTemplates = 48;
-constexpr uint32_t kMaxCandidates = 32;
+// Longer lists cost every ray that passes the cell (a loop iteration per candidate); the
+// nearest eight hold the nearest object wherever the field is below the ninth's bound.
+constexpr uint32_t kMaxCandidates = 8;
 
 struct SceneTemplates {
   std::vector<ObjectTemplate> templates;
@@ -83,8 +85,8 @@ struct CandidateGrid {
   glm::vec3 lo{0.0f}, hi{0.0f};  // the grid's box; cells of size `cell`
   glm::vec3 cell{1.0f};
   glm::ivec3 dims{0};            // 0: no bounded objects, no grid
-  // The hull of the bounded objects' boxes. The grid reaches a margin beyond it (a few
-  // cells, and a tenth of the hull's largest side) so that the exact region covers every
+  // The hull of the bounded objects' boxes. The grid reaches a margin beyond it (three
+  // cells, and 5% of the hull's largest side) so that the exact region covers every
   // surface with room for ambient occlusion and the start of shadow rays; outside the
   // grid the bounded objects' field is at least outside_kappa * dist(p, hull).
   glm::vec3 hull_lo{0.0f}, hull_hi{0.0f};
