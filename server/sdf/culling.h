@@ -24,6 +24,7 @@
 #pragma once
 
 #include <cstddef>
+#include <limits>
 
 #include "sdf/program.h"
 
@@ -49,6 +50,14 @@ void build_culling(Program& program);
 inline float box_distance(glm::vec3 p, glm::vec3 lo, glm::vec3 hi) {
   const glm::vec3 d = glm::max(glm::max(lo - p, p - hi), glm::vec3(0.0f));
   return glm::length(d);
+}
+
+// The lower bound a box with factor kappa gives on its objects' field at p: kappa times
+// the distance outside the box, and nothing (-infinity) inside it or on it, where the
+// field may be anything down to the depth of the object.
+inline float field_lower_bound(glm::vec3 p, glm::vec3 lo, glm::vec3 hi, float kappa) {
+  const float d = box_distance(p, lo, hi);
+  return d > 0.0f ? kappa * d : -std::numeric_limits<float>::infinity();
 }
 
 }  // namespace dfm::sdf

@@ -337,7 +337,7 @@ struct Culler {
     const std::vector<BvhNode>& bvh = program.bvh;
     if (!bvh.empty()) {
       todo.clear();
-      todo.push_back({0u, bvh[0].kappa * box_distance(p, bvh[0].lo, bvh[0].hi)});
+      todo.push_back({0u, field_lower_bound(p, bvh[0].lo, bvh[0].hi, bvh[0].kappa)});
       while (!todo.empty()) {
         const auto [index, bound] = todo.back();
         todo.pop_back();
@@ -347,15 +347,15 @@ struct Culler {
           for (uint32_t i = node.first; i < node.first + node.count; ++i) {
             const uint32_t o = program.bvh_objects[i];
             const ObjectBounds& b = program.object_bounds[o];
-            if (b.kappa * box_distance(p, b.lo, b.hi) > best) continue;
+            if (field_lower_bound(p, b.lo, b.hi, b.kappa) > best) continue;
             run(o);
           }
           continue;
         }
         const BvhNode& a = bvh[node.first];
         const BvhNode& b = bvh[node.first + 1];
-        const float da = a.kappa * box_distance(p, a.lo, a.hi);
-        const float db = b.kappa * box_distance(p, b.lo, b.hi);
+        const float da = field_lower_bound(p, a.lo, a.hi, a.kappa);
+        const float db = field_lower_bound(p, b.lo, b.hi, b.kappa);
         // The nearer child is popped first.
         if (da <= db) {
           if (db <= best) todo.push_back({node.first + 1, db});
