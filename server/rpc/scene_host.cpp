@@ -12,7 +12,7 @@ using scene::Status;
 using Kind = SceneEvent::Kind;
 
 SceneHost::SceneHost(SceneGraph initial, SceneLimits limits)
-    : scene_(std::move(initial)), limits_(limits) {}
+    : scene_(std::move(initial)), history_(limits.history_steps, limits.history_bytes), limits_(limits) {}
 
 void SceneHost::add_listener(std::weak_ptr<SceneListener> listener) {
   std::lock_guard<std::mutex> lock(listeners_mutex_);
@@ -35,15 +35,39 @@ void SceneHost::notify() {
   for (auto& l : alive) l->scene_changed();
 }
 
+size_t SceneHost::event_bytes_locked(const SceneEvent& e) const {
+  size_t bytes = sizeof(LoggedEvent) + e.label.capacity() + e.message.capacity() +
+                 e.removed.capacity() * sizeof(NodeId);
+  for (const scene::Node& n : e.nodes) bytes += scene::node_bytes(n);
+  if (e.scene) {
+    // Events of one revision share its snapshot; each counts it (an upper bound).
+    if (e.scene == snapshot_) {
+      if (!snapshot_bytes_) snapshot_bytes_ = snapshot_->structure_bytes();
+      bytes += snapshot_bytes_;
+    } else {
+      bytes += e.scene->structure_bytes();
+    }
+  }
+  return bytes;
+}
+
 void SceneHost::push_event_locked(SceneEvent event) {
   event.sequence = next_sequence_++;
-  events_.push_back(std::move(event));
-  while (events_.size() > limits_.event_log_length) events_.pop_front();
+  const size_t bytes = event_bytes_locked(event);
+  events_.push_back({std::move(event), bytes});
+  events_bytes_ += bytes;
+  // The newest event always stays, so subscribers in step never miss one.
+  while (events_.size() > 1 && (events_.size() > limits_.event_log_length ||
+                                events_bytes_ > limits_.event_log_bytes)) {
+    events_bytes_ -= events_.front().bytes;
+    events_.pop_front();
+  }
 }
 
 std::shared_ptr<const SceneGraph> SceneHost::snapshot_locked() const {
   if (!snapshot_ || snapshot_->revision() != scene_.revision()) {
     snapshot_ = std::make_shared<const SceneGraph>(scene_);
+    snapshot_bytes_ = 0;
   }
   return snapshot_;
 }
@@ -77,12 +101,12 @@ Result<AddResult> SceneHost::add_node(const scene::AddNodeRequest& request, Edit
     std::lock_guard<std::mutex> lock(mutex_);
     const scene::KindSpec* spec = scene::find_kind(request.kind);
     const std::string label = std::string("Add ") + (spec ? spec->display_name : "node");
+    // Edits in place: a limit found broken after the edit rolls it back (history.h), so
+    // an add costs what it changes, not a copy of the scene.
     Result<NodeId> added = history_.apply(scene_, label, [&](SceneGraph& s) -> Result<NodeId> {
-      SceneGraph trial = s;
-      Result<NodeId> r = trial.add_node(request);
+      Result<NodeId> r = s.add_node(request);
       if (!r.ok()) return r;
-      if (Status st = check_limits_locked(trial); !st.ok()) return st;
-      s = std::move(trial);
+      if (Status st = check_limits_locked(s); !st.ok()) return st;
       return r;
     });
     if (!added.ok()) return added.status();
@@ -128,15 +152,14 @@ Result<AddResult> SceneHost::add_with_asset(scene::Asset asset, scene::AddNodeRe
   AddResult out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    // The asset and the node as one step: either failing rolls both back (history.h).
     Result<NodeId> added = history_.apply(scene_, label, [&](SceneGraph& s) -> Result<NodeId> {
-      SceneGraph trial = s;
-      Result<scene::AssetId> id = trial.add_asset(asset);
+      Result<scene::AssetId> id = s.add_asset(asset);
       if (!id.ok()) return id.status();
       request.params.push_back({param, {float(id.value())}});
-      Result<NodeId> r = trial.add_node(request);
+      Result<NodeId> r = s.add_node(request);
       if (!r.ok()) return r;
-      if (Status st = check_limits_locked(trial); !st.ok()) return st;
-      s = std::move(trial);
+      if (Status st = check_limits_locked(s); !st.ok()) return st;
       return r;
     });
     if (!added.ok()) return added.status();
@@ -400,13 +423,23 @@ std::string SceneHost::redo_label() const {
   return history_.redo_label();
 }
 
+size_t SceneHost::history_bytes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return history_.bytes();
+}
+
+size_t SceneHost::event_log_bytes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return events_bytes_;
+}
+
 bool SceneHost::events_after(uint64_t after, size_t max, std::vector<SceneEvent>* out) const {
   std::lock_guard<std::mutex> lock(mutex_);
   if (after + 1 >= next_sequence_) return true;  // nothing new
-  if (events_.empty() || events_.front().sequence > after + 1) return false;
-  for (size_t i = size_t(after + 1 - events_.front().sequence); i < events_.size() && max;
+  if (events_.empty() || events_.front().event.sequence > after + 1) return false;
+  for (size_t i = size_t(after + 1 - events_.front().event.sequence); i < events_.size() && max;
        ++i, --max) {
-    out->push_back(events_[i]);
+    out->push_back(events_[i].event);
   }
   return true;
 }

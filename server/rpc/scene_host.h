@@ -63,7 +63,14 @@ struct SceneLimits {
   size_t max_nodes = 4096;
   uint32_t max_param_slots = 0;  // 0: unlimited (set from the GL context's UBO size)
   size_t max_file_bytes = 8u << 20;
+  // The event log keeps at most this many events and about this many bytes (an event
+  // that carries the whole scene counts the scene's structure), oldest dropped first; a
+  // subscriber that falls behind it starts over from a snapshot.
   size_t event_log_length = 1024;
+  size_t event_log_bytes = size_t(16) << 20;
+  // The undo history (history.h): steps and bytes.
+  size_t history_steps = scene::SceneHistory::kDefaultMaxSteps;
+  size_t history_bytes = scene::SceneHistory::kDefaultMaxBytes;
 };
 
 // The scene as the renderer needs it, for one revision.
@@ -120,6 +127,9 @@ class SceneHost {
   uint64_t revision() const;
   std::string undo_label() const;
   std::string redo_label() const;
+  // Memory the undo history and the event log hold (estimates; GetServerInfo).
+  size_t history_bytes() const;
+  size_t event_log_bytes() const;
 
   // -- events --
   // Appends events with sequence > `after` to *out (at most `max`). False when `after`
@@ -148,6 +158,7 @@ class SceneHost {
                                           EditOrigin origin);
   scene::Result<UndoResult> travel(bool back, EditOrigin origin);  // undo or redo
   void push_event_locked(SceneEvent event);
+  size_t event_bytes_locked(const SceneEvent& event) const;
   std::shared_ptr<const scene::SceneGraph> snapshot_locked() const;
   void notify();
   scene::Status check_limits_locked(const scene::SceneGraph& trial) const;
@@ -157,9 +168,16 @@ class SceneHost {
   scene::SceneHistory history_;
   uint32_t group_owner_ = 0;
   SceneLimits limits_;
-  std::deque<SceneEvent> events_;
+  struct LoggedEvent {
+    SceneEvent event;
+    size_t bytes = 0;
+  };
+  std::deque<LoggedEvent> events_;
+  size_t events_bytes_ = 0;
   uint64_t next_sequence_ = 1;
   mutable std::shared_ptr<const scene::SceneGraph> snapshot_;
+  // structure_bytes() of snapshot_, once asked for (0: not yet).
+  mutable size_t snapshot_bytes_ = 0;
   mutable std::shared_ptr<const scene::FlatScene> flat_;  // of flat_topology_
   mutable uint64_t flat_revision_ = ~uint64_t(0);
 

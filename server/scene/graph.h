@@ -14,14 +14,22 @@
 // Lighting names one in `environment`. Every such reference must name a material node (an
 // image material for displacement and environment), so a material in use cannot be
 // deleted: the error names its user.
+//
+// Edits cost what they change, not the size of the scene: each one changes the nodes it
+// touches in place and checks the rules those nodes take part in (a rule broken half way
+// puts them back). Only a loaded file (from_parts, check_invariants) is checked as a whole,
+// in O(n log n). A graph can record what its edits change (record_changes): the undo
+// history (history.h) keeps those records, not copies of the scene.
 #pragma once
 
 #include <algorithm>
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "scene/assets.h"
@@ -50,6 +58,39 @@ struct Node {
   std::vector<float> values;     // every parameter of the kind, flattened (catalogue.h)
 };
 
+bool operator==(const Node& a, const Node& b);  // every field
+inline bool operator!=(const Node& a, const Node& b) { return !(a == b); }
+// Heap bytes a node held in a map takes (an estimate: the map's node, the name when it is
+// not stored inline, children and values).
+size_t node_bytes(const Node& node);
+
+// What a run of edits changed, as the state before it (SceneHistory's undo steps; the
+// rollback of a compound edit). For every node and asset touched, what it was (nullopt: it
+// did not exist); the name counters and render settings only when they changed; the id
+// and revision counters as they were. Proportional to the change, never to the scene: an
+// asset's data is shared (shared_ptr), never copied.
+struct SceneDelta {
+  std::map<NodeId, std::optional<Node>> nodes;
+  std::map<AssetId, std::optional<Asset>> assets;
+  std::optional<std::map<std::string, uint32_t>> counters;
+  std::optional<std::vector<float>> render_values;
+  NodeId next_id = kFirstUserId;
+  AssetId next_asset_id = 1;
+  uint64_t revision = 0;
+  uint64_t topology_revision = 0;
+
+  bool empty() const {
+    return nodes.empty() && assets.empty() && !counters && !render_values;
+  }
+  // Heap bytes held (an estimate), asset data included: a delta may be all that keeps an
+  // asset alive (a deleted image, an undone import).
+  size_t bytes() const;
+  // Adds what `later` (the record of edits made after this one's) holds for things this
+  // delta has not touched: the first image of each thing wins, so the result is the state
+  // before both. `later`'s counters of ids and revisions are dropped.
+  void merge_later(SceneDelta later);
+};
+
 // One parameter in an edit: its catalogue name and its components.
 struct ParamValue {
   std::string name;
@@ -74,6 +115,13 @@ struct AddNodeRequest {
 class SceneGraph {
  public:
   SceneGraph();  // root, "Distance Field" and "Lighting", nothing else
+  // Copies hold the same nodes and share the assets' data; they never record (below).
+  SceneGraph(const SceneGraph& other) = default;
+  SceneGraph(SceneGraph&& other) noexcept = default;
+  // Assigning to a graph that records is recorded as a replacement of everything that
+  // differs (as replace_with is), so an undo step stays exact however an edit is written.
+  SceneGraph& operator=(const SceneGraph& other);
+  SceneGraph& operator=(SceneGraph&& other);
 
   // -- edits: each returns an error naming the broken rule and then changes nothing --
   Result<NodeId> add_node(const AddNodeRequest& request);
@@ -107,6 +155,28 @@ class SceneGraph {
   // in both: which grids a program samples, and where in the GPU atlas, is topology
   // (flatten.h), while assets no node names are not.
   bool same_topology(const SceneGraph& other) const;
+
+  // -- change tracking (history.h) --
+  // While `delta` is set, every change an edit makes is first noted in *delta (the first
+  // image of each node and asset wins, so a run of edits accumulates); recording starts
+  // by copying the id and revision counters into it. A rejected edit notes nothing. A
+  // replacement (replace_with, assignment) notes only the nodes and assets that differ.
+  // nullptr stops; copies of the graph never record.
+  void record_changes(SceneDelta* delta);
+  bool recording() const { return recorder_.delta != nullptr; }
+  // Puts back every node, asset, name counter and setting `before` holds and returns what
+  // it replaced (the same things as they are now: the way forward again). Counts as one
+  // edit: the revision grows by one, and the topology revision when the tree's shape
+  // (same_topology's sense) differs; next_id and next_asset_id never go back, so ids stay
+  // unique over undo. Not recorded. `before` must be the record of the edits that led to
+  // this very state (SceneHistory's contract); it is not validated again.
+  SceneDelta revert(SceneDelta before);
+  // Restores the state of `before` exactly, counters and revisions included: a compound
+  // edit that failed part way (SceneHistory::apply) leaves no trace.
+  void rollback(SceneDelta before);
+  // Heap bytes of the nodes and asset records (an estimate; the assets' shared data is
+  // not counted): what a copy of the graph costs. O(n).
+  size_t structure_bytes() const;
 
   // -- queries --
   const Node* find(NodeId id) const;
@@ -151,12 +221,40 @@ class SceneGraph {
                                        AssetId next_asset_id = 1);
 
  private:
-  Status check_structure(const std::map<NodeId, Node>& nodes) const;
+  class Change;  // one edit's record of what it touched (graph.cpp)
+  // Where record_changes sends its notes; copying a graph never copies it, assigning
+  // never overwrites it.
+  struct Recorder {
+    SceneDelta* delta = nullptr;
+    Recorder() = default;
+    Recorder(const Recorder&) {}
+    Recorder& operator=(const Recorder&) { return *this; }
+  };
+  // Times a node is listed by its own parent, for every node (check_structure).
+  using ListedCounts = std::unordered_map<NodeId, uint32_t>;
+
+  // The whole graph; O(n log n). Used for loaded files and check_invariants.
+  Status check_structure() const;
+  // The rules of one node, in the order check_structure applies them: its own fields,
+  // values and references; how many children it has; each child (exists, listed once,
+  // points back, may sit here); listed exactly once by its parent. `listed` null: counted
+  // in the parent's list (an edit's few nodes).
+  Status check_own(const Node& n) const;
+  Status check_child_count(const Node& n) const;
+  Status check_children(const Node& n, const ListedCounts* listed) const;
+  Status check_listed(const Node& n, const ListedCounts* listed) const;
+  Status check_material_references(const Node& n) const;
   // A distance_grid node names grid 0 or an existing grid asset of this graph.
   Status check_asset_reference(const Node& node) const;
   Status check_assets() const;
+  // Levels between the root and `id` (the root: 0), and below `id` (a leaf: 0).
+  size_t depth_of(NodeId id) const;
+  size_t height_below(NodeId id) const;
   std::string describe(NodeId id) const;
-  void commit(std::map<NodeId, Node> nodes, bool topology);
+  // Notes in the recorder what replacing this graph's content by `next`'s changes.
+  void note_replacement(const SceneGraph& next);
+  // Puts the images of `before` in place and returns those they replace.
+  SceneDelta swap_in(SceneDelta before);
 
   std::map<NodeId, Node> nodes_;
   std::map<std::string, uint32_t> counters_;  // per-kind name counters, by kind name
@@ -166,6 +264,8 @@ class SceneGraph {
   AssetId next_asset_id_ = 1;
   uint64_t revision_ = 0;
   uint64_t topology_revision_ = 0;
+  // Not data: the assignment operators copy every member above and keep this one.
+  Recorder recorder_;
 };
 
 // Validates one parameter value for `spec` and normalizes it (quaternions to unit

@@ -290,12 +290,15 @@ TEST(Assets, UndoAndRedoKeepTheGrids) {
   EXPECT_EQ(save_scene_json(g), full);
   EXPECT_EQ(g.find_asset(a)->grid.get(), grid.get());  // shared, never copied
   EXPECT_EQ(g.node_grid(n).get(), grid.get());
-  // The whole history shares one copy of the samples.
-  EXPECT_GE(grid.use_count(), 3);
+  // The history keeps changes, not scenes: while the scene holds the grid it holds none
+  // (here and in the scene: two owners); once the import is undone, the redo step holds
+  // the one pointer, never a copy of the samples.
+  EXPECT_EQ(grid.use_count(), 2);
   // An asset id handed out before an undo is never handed out again.
   ASSERT_TRUE(h.undo(g).ok());
   ASSERT_TRUE(h.undo(g).ok());
   ASSERT_TRUE(h.undo(g).ok());
+  EXPECT_EQ(grid.use_count(), 2);
   const AssetId again = h.apply(g, "Import", [&](SceneGraph& s) { return s.add_asset(grid_asset(small_grid())); }).value();
   EXPECT_NE(again, a);
   EXPECT_TRUE(g.check_invariants().ok());
