@@ -16,3 +16,7 @@ add_dependencies(server_bench dfm-server)
 add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE dfm_mesh dfm_scene dfm_sdf dfm_warnings)
 target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data/meshes")
+
+# Memory and time of edits, undo history and scene files at 10,000 objects (issue 17 item 5).
+add_executable(scene_memory_bench scene_memory_bench.cpp)
+target_link_libraries(scene_memory_bench PRIVATE dfm_scene dfm_warnings)

@@ -129,18 +129,18 @@ Status validate_node_values(const KindSpec& kind, const std::vector<float>& valu
   if (values.size() != expected)
     return Status::invalid(std::string(kind.name) + " needs " + std::to_string(expected) +
                            " parameter values, got " + std::to_string(values.size()));
-  for (size_t i = 0; i < kind.params.size(); ++i) {
-    const size_t off = value_offset(kind, int(i));
+  std::vector<float> v;  // one buffer for every parameter: a loaded file checks 100,000s
+  for (size_t i = 0, off = 0; i < kind.params.size(); ++i) {
     const int n = component_count(kind.params[i].type);
-    std::vector<float> v(values.begin() + long(off), values.begin() + long(off) + n);
-    const std::vector<float> before = v;
+    v.assign(values.begin() + long(off), values.begin() + long(off) + n);
     Status s = validate_param(kind.params[i], v);
     if (!s.ok()) return s;
     // Stored quaternions are unit already; a stored value that normalization would
     // change noticeably was not written by the edits.
     for (int c = 0; c < n; ++c)
-      if (std::fabs(v[size_t(c)] - before[size_t(c)]) > 1e-4f)
+      if (std::fabs(v[size_t(c)] - values[off + size_t(c)]) > 1e-4f)
         return Status::invalid(std::string(kind.params[i].name) + " must be a unit quaternion");
+    off += size_t(n);
   }
   if (kind.kind == NodeKind::kPlane) {
     const float x = values[0], y = values[1], z = values[2];

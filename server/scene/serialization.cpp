@@ -6,8 +6,11 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <memory>
+#include <string_view>
+#include <unordered_map>
 
 #include <nlohmann/json.hpp>
 
@@ -54,12 +57,12 @@ json node_json(const SceneGraph& g, const Node& n) {
     json p = json::object();
     for (size_t i = 0; i < k.params.size(); ++i)
       p[k.params[i].name] = param_json(k.params[i], n.values.data() + value_offset(k, int(i)));
-    j["params"] = p;
+    j["params"] = std::move(p);
   }
   if (!n.children.empty()) {
     json c = json::array();
     for (NodeId id : n.children) c.push_back(node_json(g, g.node(id)));
-    j["children"] = c;
+    j["children"] = std::move(c);  // moved: a copy would copy the whole subtree, level by level
   }
   return j;
 }
@@ -259,61 +262,238 @@ Status read_asset(const json& j, size_t index, Asset* out) {
   return {};
 }
 
+// A node of the file as read, before its place in the tree is known: what the reader
+// needs to check it in tree order and then to store it. Its own fields are checked when
+// its object ends; the first problem is kept, to be reported if the tree walk reaches it.
+struct RawNode {
+  Node node;                      // id, kind, name, values; parent and children come later
+  NodeId id = kNoNode;
+  std::vector<int32_t> children;  // indices of raw nodes; -1: an entry that is no object
+  // Problems found before the id is known, reported with the node's place ("child 3 of
+  // sphere (id 7)"), which only the tree walk knows; `late` is a whole message.
+  enum class Early : uint8_t { kNone, kUnknownField, kBadId, kIdRange } early = Early::kNone;
+  std::string unknown_key;
+  std::string late;
+};
+
+// nlohmann's SAX interface, building the file's JSON as its DOM parser would, except that
+// every node object (the value of "root", and each object in a node's "children") is
+// turned into a RawNode the moment it ends and leaves behind a placeholder (a binary
+// value, which JSON text cannot hold, whose subtype is the raw node's index). So the file
+// is never held as one DOM of 100,000 objects: each node's few JSON values are freed as
+// soon as they are read, which on a big file is most of the time the DOM costs.
+class SceneSax : public nlohmann::json_sax<json> {
+ public:
+  json root;
+  std::vector<RawNode> raw;
+  bool too_many = false;
+
+  bool null() override { return value(json(nullptr)); }
+  bool boolean(bool v) override { return value(json(v)); }
+  bool number_integer(number_integer_t v) override { return value(json(v)); }
+  bool number_unsigned(number_unsigned_t v) override { return value(json(v)); }
+  bool number_float(number_float_t v, const string_t&) override { return value(json(v)); }
+  bool string(string_t& v) override { return value(json(std::move(v))); }
+  bool binary(binary_t&) override { return false; }  // JSON text holds none
+  bool start_object(std::size_t) override {
+    const bool node = !stack_.empty() && (stack_.back().root_key || stack_.back().children);
+    stack_.push_back({place(json(json::value_t::object)), node, false, false, stack_.empty(), false});
+    return true;
+  }
+  bool key(string_t& k) override {
+    Frame& f = stack_.back();
+    f.root_key = f.top && k == "root";
+    f.children_key = f.node && k == "children";
+    element_ = &(*f.value)[k];
+    return true;
+  }
+  bool end_object() override {
+    const Frame f = stack_.back();
+    stack_.pop_back();
+    if (!f.node) return true;
+    if (raw.size() >= kMaxNodes) {
+      too_many = true;
+      return false;  // stops the parse
+    }
+    raw.push_back(convert(*f.value));
+    *f.value = json::binary({}, raw.size() - 1);
+    return true;
+  }
+  bool start_array(std::size_t) override {
+    const bool children = !stack_.empty() && stack_.back().children_key;
+    stack_.push_back({place(json(json::value_t::array)), false, children, false, false, false});
+    return true;
+  }
+  bool end_array() override {
+    stack_.pop_back();
+    return true;
+  }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override { return false; }
+
+  // The raw node a JSON value stands for, or -1 when it is not a node object.
+  static int32_t raw_index(const json& j) {
+    return j.is_binary() && j.get_binary().has_subtype() ? int32_t(j.get_binary().subtype()) : -1;
+  }
+
+ private:
+  struct Frame {
+    json* value;
+    bool node;          // a node object
+    bool children;      // a node's "children" array: its objects are nodes
+    bool children_key;  // a node object whose current key is "children"
+    bool top;           // the file's top-level object
+    bool root_key;      // the top-level object, at its key "root"
+  };
+
+  json* place(json v) {
+    if (stack_.empty()) {
+      root = std::move(v);
+      return &root;
+    }
+    Frame& f = stack_.back();
+    if (f.value->is_array()) {
+      f.value->get_ref<json::array_t&>().push_back(std::move(v));
+      return &f.value->get_ref<json::array_t&>().back();
+    }
+    *element_ = std::move(v);
+    return element_;
+  }
+  bool value(json v) {
+    place(std::move(v));
+    return true;
+  }
+
+  RawNode convert(const json& j) {
+    RawNode r;
+    const json* id_json = nullptr;
+    const json* kind_json = nullptr;
+    const json* name_json = nullptr;
+    const json* params = nullptr;
+    const json* children = nullptr;
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      const std::string& key = it.key();
+      if (key == "id") id_json = &*it;
+      else if (key == "kind") kind_json = &*it;
+      else if (key == "name") name_json = &*it;
+      else if (key == "params") params = &*it;
+      else if (key == "children") children = &*it;
+      else {
+        r.early = RawNode::Early::kUnknownField;
+        r.unknown_key = key;
+        return r;
+      }
+    }
+    if (!id_json || !id_json->is_number_unsigned()) {
+      r.early = RawNode::Early::kBadId;
+      return r;
+    }
+    const uint64_t id64 = id_json->get<uint64_t>();
+    if (id64 == 0 || id64 >= UINT32_MAX) {
+      r.early = RawNode::Early::kIdRange;
+      return r;
+    }
+    r.id = NodeId(id64);
+    // Messages name the node by id (and kind, once known), not by its whole path.
+    auto here_id = [&] { return "node id " + std::to_string(r.id); };
+    if (!kind_json || !kind_json->is_string()) {
+      r.late = here_id() + ": 'kind' must be a string";
+      return r;
+    }
+    const std::string& kind_name = kind_json->get_ref<const std::string&>();
+    const auto kind = kinds_.find(kind_name);
+    if (kind == kinds_.end()) {
+      r.late = here_id() + ": unknown kind '" + kind_name + "'";
+      return r;
+    }
+    const KindSpec* k = kind->second;
+    auto here = [&] { return std::string(k->name) + " (id " + std::to_string(r.id) + ")"; };
+    if (!name_json || !name_json->is_string()) {
+      r.late = here() + ": 'name' must be a string";
+      return r;
+    }
+    r.node.id = r.id;
+    r.node.kind = k->kind;
+    r.node.name = name_json->get<std::string>();
+    r.node.values = default_values(*k);
+    if (params) {
+      if (!params->is_object()) {
+        r.late = here() + ": 'params' must be an object";
+        return r;
+      }
+      for (auto it = params->begin(); it != params->end(); ++it) {
+        const int i = find_param(*k, it.key());
+        if (i < 0) {
+          r.late = here() + ": " + k->name + " has no parameter '" + it.key() + "'";
+          return r;
+        }
+        Status s = read_param(k->params[size_t(i)], *it, values_);
+        if (!s.ok()) {
+          r.late = here() + ": " + s.message();
+          return r;
+        }
+        std::copy(values_.begin(), values_.end(), r.node.values.begin() + long(value_offset(*k, i)));
+      }
+    }
+    if (children) {
+      if (!children->is_array()) {
+        r.late = here() + ": 'children' must be an array";
+        return r;
+      }
+      r.children.reserve(children->size());
+      for (const json& c : *children) r.children.push_back(raw_index(c));
+    }
+    return r;
+  }
+
+  std::vector<Frame> stack_;
+  json* element_ = nullptr;  // where the value after the current key goes
+  std::unordered_map<std::string_view, const KindSpec*> kinds_ = [] {
+    std::unordered_map<std::string_view, const KindSpec*> m;
+    for (const KindSpec& k : catalogue()) m.emplace(k.name, &k);
+    return m;
+  }();
+  std::vector<float> values_;
+};
+
+// Walks the tree from the root in file order, reporting the first problem it meets (a
+// node's own, or its place: depth, count, duplicate id) and storing each node with its
+// parent and children; the scene rules are from_parts'.
 struct Reader {
+  std::vector<RawNode>& raw;
   std::map<NodeId, Node> nodes;
 
-  Status read(const json& j, NodeId parent, int depth, const std::string& where) {
+  // `where` names the node for messages before its id is known: "root", or "child 3 of
+  // sphere (id 7)" (built only when needed).
+  Status read(int32_t index, NodeId parent, int depth, const std::function<std::string()>& where) {
     if (depth > kMaxDepth)
       return Status::invalid("the tree is nested more than " + std::to_string(kMaxDepth) + " levels deep");
     if (nodes.size() >= kMaxNodes) return Status::invalid("too many nodes");
-    if (!j.is_object()) return Status::invalid(where + ": a node must be an object");
-    for (const auto& [key, value] : j.items())
-      if (key != "id" && key != "kind" && key != "name" && key != "params" && key != "children")
-        return Status::invalid(where + ": unknown field '" + key + "'");
-    if (!j.contains("id") || !j["id"].is_number_unsigned())
-      return Status::invalid(where + ": 'id' must be a positive integer");
-    const uint64_t id64 = j["id"].get<uint64_t>();
-    if (id64 == 0 || id64 >= UINT32_MAX) return Status::invalid(where + ": id out of range");
-    const NodeId id = NodeId(id64);
-    // Messages name the node by id (and kind, once known), not by its whole path.
-    std::string here = "node id " + std::to_string(id);
-    if (nodes.count(id)) return Status::invalid(here + ": duplicate id");
-    if (!j.contains("kind") || !j["kind"].is_string())
-      return Status::invalid(here + ": 'kind' must be a string");
-    const KindSpec* k = find_kind(j["kind"].get<std::string>());
-    if (!k) return Status::invalid(here + ": unknown kind '" + j["kind"].get<std::string>() + "'");
-    here = std::string(k->name) + " (id " + std::to_string(id) + ")";
-    if (!j.contains("name") || !j["name"].is_string())
-      return Status::invalid(here + ": 'name' must be a string");
-    Node n;
-    n.id = id;
-    n.kind = k->kind;
-    n.name = j["name"].get<std::string>();
-    n.parent = parent;
-    n.values = default_values(*k);
-    if (j.contains("params")) {
-      const json& p = j["params"];
-      if (!p.is_object()) return Status::invalid(here + ": 'params' must be an object");
-      for (const auto& [key, value] : p.items()) {
-        const int i = find_param(*k, key);
-        if (i < 0) return Status::invalid(here + ": " + k->name + " has no parameter '" + key + "'");
-        std::vector<float> v;
-        Status s = read_param(k->params[size_t(i)], value, v);
-        if (!s.ok()) return Status::invalid(here + ": " + s.message());
-        std::copy(v.begin(), v.end(), n.values.begin() + long(value_offset(*k, i)));
-      }
+    if (index < 0) return Status::invalid(where() + ": a node must be an object");
+    RawNode& r = raw[size_t(index)];
+    switch (r.early) {
+      case RawNode::Early::kNone: break;
+      case RawNode::Early::kUnknownField: return Status::invalid(where() + ": unknown field '" + r.unknown_key + "'");
+      case RawNode::Early::kBadId: return Status::invalid(where() + ": 'id' must be a positive integer");
+      case RawNode::Early::kIdRange: return Status::invalid(where() + ": id out of range");
     }
-    nodes[id] = n;
-    if (j.contains("children")) {
-      const json& c = j["children"];
-      if (!c.is_array()) return Status::invalid(here + ": 'children' must be an array");
-      int index = 0;
-      for (const json& child : c) {
-        Status s = read(child, id, depth + 1, "child " + std::to_string(index++) + " of " + here);
-        if (!s.ok()) return s;
-        nodes[id].children.push_back(NodeId(child["id"].get<uint64_t>()));
-      }
+    const NodeId id = r.id;
+    if (nodes.count(id)) return Status::invalid("node id " + std::to_string(id) + ": duplicate id");
+    if (!r.late.empty()) return Status::invalid(r.late);
+    r.node.parent = parent;
+    const std::vector<int32_t> children = std::move(r.children);
+    Node& stored = nodes.emplace(id, std::move(r.node)).first->second;
+    std::vector<NodeId> ids;
+    ids.reserve(children.size());
+    for (size_t i = 0; i < children.size(); ++i) {
+      const std::function<std::string()> child_where = [&] {
+        return "child " + std::to_string(i) + " of " + kind_spec(stored.kind).name + " (id " +
+               std::to_string(id) + ")";
+      };
+      Status s = read(children[i], id, depth + 1, child_where);
+      if (!s.ok()) return s;
+      ids.push_back(raw[size_t(children[i])].id);
     }
+    stored.children = std::move(ids);  // `stored` stays valid: std::map never moves its nodes
     return {};
   }
 };
@@ -340,8 +520,11 @@ std::string save_scene_json(const SceneGraph& scene) {
 }
 
 Result<SceneGraph> parse_scene_json(std::string_view text) {
-  json j = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return Status::invalid("not a scene file: the JSON is damaged or truncated");
+  SceneSax sax;
+  const bool parsed = json::sax_parse(text.begin(), text.end(), &sax);
+  if (sax.too_many) return Status::invalid("too many nodes");
+  if (!parsed) return Status::invalid("not a scene file: the JSON is damaged or truncated");
+  json& j = sax.root;
   if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||
       j["format"].get<std::string>() != "dfm-scene")
     return Status::invalid("not a scene file: 'format' must be \"dfm-scene\"");
@@ -407,8 +590,8 @@ Result<SceneGraph> parse_scene_json(std::string_view text) {
     }
   }
   if (!j.contains("root")) return Status::invalid("scene file has no 'root'");
-  Reader reader;
-  Status s = reader.read(j["root"], kNoNode, 0, "root");
+  Reader reader{sax.raw, {}};
+  Status s = reader.read(SceneSax::raw_index(j["root"]), kNoNode, 0, [] { return std::string("root"); });
   if (!s.ok()) return s;
   Result<SceneGraph> g = SceneGraph::from_parts(std::move(reader.nodes), NodeId(j["next_id"].get<uint64_t>()),
                                                 std::move(counters), std::move(render), std::move(assets),

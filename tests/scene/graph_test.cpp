@@ -795,5 +795,116 @@ TEST(SceneGraphAdopt, FromAnotherParentOrWithAnExplicitIndex) {
   EXPECT_TRUE(g.check_invariants().ok());
 }
 
+
+// ---------------------------------------------------------------------------------------
+// Edits at scale: each checks what it touches, so these are the paths to get right.
+
+TEST(SceneGraphScale, WideParentsEditInPlace) {
+  SceneGraph g;
+  std::vector<NodeId> ids;
+  for (int i = 0; i < 5000; ++i) ids.push_back(must_add(g, request(NodeKind::kSphere)));
+  using E = ErrorCode;
+  AddNodeRequest far = request(NodeKind::kSphere);
+  far.index = 5001;
+  EXPECT_TRUE(rejected(g, E::kInvalidArgument, "index 5001 is out of range [0, 5000]", [&] { return g.add_node(far); }));
+  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "needs at least 1 child",
+                       [&] { return g.add_node(request(NodeKind::kRigidTransform)); }));
+  EXPECT_TRUE(rejected(g, E::kFailedPrecondition, "primitives are leaves", [&] { return g.move_node(ids[4], ids[3], 0); }));
+  AddNodeRequest first = request(NodeKind::kBox);
+  first.index = 0;
+  const NodeId box = must_add(g, first);
+  ASSERT_TRUE(g.delete_node(ids[2500], false).ok());
+  ASSERT_TRUE(g.move_node(ids.back(), kDistanceFieldId, 1).ok());
+  const NodeId t = must_add(g, request(NodeKind::kRigidTransform, kNoNode, {}, {ids[10], ids[11]}));
+  std::vector<NodeId> expected{box, ids.back()};
+  for (size_t i = 0; i + 1 < ids.size(); ++i) {
+    if (i == 2500 || i == 11) continue;
+    expected.push_back(i == 10 ? t : ids[i]);
+  }
+  EXPECT_EQ(children(g, kDistanceFieldId), expected);
+  EXPECT_EQ(children(g, t), (std::vector<NodeId>{ids[10], ids[11]}));
+  EXPECT_TRUE(g.check_invariants().ok());
+}
+
+TEST(SceneGraphScale, MovesDeeperRespectTheDepthLimit) {
+  // A chain of unions whose innermost child sits exactly at the deepest level allowed.
+  SceneGraph g;
+  const NodeId leaf = must_add(g, request(NodeKind::kSphere));
+  NodeId inner = leaf;
+  for (size_t i = 0; i + 2 < kMaxTreeDepth; ++i) inner = must_add(g, request(NodeKind::kUnion, kNoNode, {}, {inner}));
+  const NodeId innermost = g.node(leaf).parent;
+  const NodeId t = must_add(g, request(NodeKind::kRigidTransform, kNoNode, {}, {must_add(g, request(NodeKind::kBox))}));
+  const NodeId loose = must_add(g, request(NodeKind::kSphere));
+  // A transform and its child one level too deep: refused; a leaf fits.
+  EXPECT_TRUE(rejected(g, ErrorCode::kFailedPrecondition, std::vector<std::string>{"cannot move", "levels deep"},
+                       [&] { return g.move_node(t, innermost, -1); }));
+  ASSERT_TRUE(g.move_node(loose, innermost, -1).ok());
+  // One level up the chain the transform fits too.
+  ASSERT_TRUE(g.move_node(t, g.node(innermost).parent, -1).ok());
+  // Moving up is never refused for depth.
+  ASSERT_TRUE(g.move_node(t, kDistanceFieldId, -1).ok());
+  EXPECT_TRUE(g.check_invariants().ok());
+}
+
+TEST(SceneGraphChanges, RecordedChangesRevertExactly) {
+  SceneGraph g;
+  const NodeId a = must_add(g, request(NodeKind::kSphere));
+  const NodeId b = must_add(g, request(NodeKind::kBox));
+  const std::string before = save_scene_json(g);
+  SceneDelta d;
+  g.record_changes(&d);
+  ASSERT_TRUE(g.set_params(a, {{"radius", {2.0f}}}).ok());
+  const NodeId u = must_add(g, request(NodeKind::kUnion, kNoNode, {}, {a, b}));
+  ASSERT_TRUE(g.set_render_settings({{"max_steps", {64}}}).ok());
+  ASSERT_TRUE(g.rename(u, "Both").ok());
+  // Rejected edits note nothing.
+  const size_t noted = d.nodes.size();
+  EXPECT_FALSE(g.add_node(request(NodeKind::kRigidTransform)).ok());  // found after the change
+  EXPECT_FALSE(g.move_node(a, kDistanceFieldId, 99).ok());               // likewise
+  EXPECT_FALSE(g.move_node(u, a, -1).ok());
+  EXPECT_EQ(d.nodes.size(), noted);
+  g.record_changes(nullptr);
+  EXPECT_FALSE(g.recording());
+  // The first image of each node wins: `a` as it was before its radius changed.
+  ASSERT_TRUE(d.nodes.at(a).has_value());
+  EXPECT_EQ(d.nodes.at(a)->values[0], 1.0f);
+  EXPECT_FALSE(d.nodes.at(u).has_value());  // it did not exist
+  ASSERT_TRUE(d.counters.has_value());
+  ASSERT_TRUE(d.render_values.has_value());
+  const std::string after = save_scene_json(g);
+  const uint64_t revision = g.revision(), topology = g.topology_revision();
+  const NodeId next = g.next_id();
+  SceneDelta forward = g.revert(std::move(d));
+  EXPECT_EQ(g.revision(), revision + 1);
+  EXPECT_EQ(g.topology_revision(), topology + 1);  // the union went
+  EXPECT_EQ(g.next_id(), next);                    // ids stay used
+  EXPECT_TRUE(g.check_invariants().ok());
+  Result<SceneGraph> was = parse_scene_json(before);
+  ASSERT_TRUE(was.ok());
+  EXPECT_EQ(g.nodes(), was.value().nodes());
+  EXPECT_EQ(g.name_counters(), was.value().name_counters());
+  EXPECT_EQ(g.render_values(), was.value().render_values());
+  g.revert(std::move(forward));
+  EXPECT_EQ(save_scene_json(g), after);
+  // rollback is exact, revisions and counters included.
+  SceneDelta e;
+  g.record_changes(&e);
+  must_add(g, request(NodeKind::kTorus));
+  ASSERT_TRUE(g.delete_node(u, true).ok());
+  g.record_changes(nullptr);
+  g.rollback(std::move(e));
+  EXPECT_EQ(save_scene_json(g), after);
+  EXPECT_EQ(g.revision(), revision + 2);
+  EXPECT_EQ(g.next_id(), next);
+  // Copies never record.
+  SceneDelta f;
+  g.record_changes(&f);
+  SceneGraph copy = g;
+  EXPECT_FALSE(copy.recording());
+  must_add(copy, request(NodeKind::kCone));
+  g.record_changes(nullptr);
+  EXPECT_TRUE(f.empty());
+}
+
 }  // namespace
 }  // namespace dfm::scene

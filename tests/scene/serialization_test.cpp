@@ -2,7 +2,10 @@
 // foreign file is an error that names what is wrong and changes nothing (DESIGN.md
 // "Contracts").
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <map>
 #include <cstring>
 #include <iterator>
 #include <limits>
@@ -658,6 +661,89 @@ TEST_F(DamagedFile, NestedTooDeeply) {
   SceneGraph copy;
   ASSERT_TRUE(load_scene_json(save_scene_json(ok), &copy).ok());
   EXPECT_EQ(save_scene_json(copy), save_scene_json(ok));
+}
+
+// -- files at scale: validation is O(n log n), so these take well under a second ---------
+
+// 100,000 nodes: the fixed three, 49,998 spheres and boxes each under its own transform,
+// and one more sphere. Built through from_parts (itself validated), not edit by edit.
+SceneGraph hundred_thousand_nodes() {
+  std::map<NodeId, Node> nodes = SceneGraph().nodes();
+  NodeId next = kFirstUserId;
+  auto add = [&](NodeKind kind, NodeId parent, std::string name) {
+    Node n;
+    n.id = next++;
+    n.kind = kind;
+    n.name = std::move(name);
+    n.parent = parent;
+    n.values = default_values(kind_spec(kind));
+    nodes[parent].children.push_back(n.id);
+    nodes[n.id] = n;
+    return n.id;
+  };
+  for (int i = 0; i < 49998; ++i) {
+    const NodeId t = add(NodeKind::kRigidTransform, kDistanceFieldId, "Transform " + std::to_string(i + 1));
+    add(i % 2 ? NodeKind::kBox : NodeKind::kSphere, t, "Object " + std::to_string(i + 1));
+    nodes[t].values[0] = float(i % 250) * 3.0f;  // translation.x: not all alike
+  }
+  add(NodeKind::kSphere, kDistanceFieldId, "Last");
+  std::vector<float> render;
+  for (const ParamSpec& p : render_setting_specs()) render.push_back(p.value[0]);
+  Result<SceneGraph> g = SceneGraph::from_parts(std::move(nodes), next, {}, render);
+  EXPECT_TRUE(g.ok()) << g.status().message();
+  return g.ok() ? std::move(g.value()) : SceneGraph();
+}
+
+TEST(SceneFileScale, AHundredThousandNodesLoadAndValidate) {
+  const SceneGraph original = hundred_thousand_nodes();
+  ASSERT_EQ(original.next_id(), 100001u);
+  const std::string text = save_scene_json(original);
+  const auto start = std::chrono::steady_clock::now();
+  Result<SceneGraph> loaded = parse_scene_json(text);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_TRUE(loaded.ok()) << loaded.status().message();
+  EXPECT_EQ(loaded.value().nodes().size(), 100000u);
+  EXPECT_EQ(loaded.value().node(kDistanceFieldId).children.size(), 49999u);
+  EXPECT_TRUE(loaded.value().nodes() == original.nodes());
+  const auto v0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(loaded.value().check_invariants().ok());
+  const double validate_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - v0).count();
+  // Printed, not asserted (no timing assertions in tests; bench/scene_memory_bench).
+  std::printf("100,000-node file (%.1f MB): parse and validate %.0f ms, validation alone %.0f ms\n",
+              double(text.size()) / (1 << 20), ms, validate_ms);
+}
+
+// `text` with its one occurrence of `from` replaced by `to`.
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  EXPECT_EQ(text.find(from, at + 1), std::string::npos) << from << " is not unique";
+  return at == std::string::npos ? text : text.replace(at, from.size(), to);
+}
+
+TEST(SceneFileScale, AMalformedHundredThousandNodeFileIsRefusedAndChangesNothing) {
+  const std::string good = save_scene_json(hundred_thousand_nodes());
+  SceneGraph target = make_demo_scene();
+  const std::string before = save_scene_json(target);
+  const uint64_t revision = target.revision(), topology = target.topology_revision();
+  auto refused = [&](const std::string& text, const std::vector<std::string>& needles) {
+    const auto start = std::chrono::steady_clock::now();
+    const Status s = load_scene_json(text, &target);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    std::printf("refused in %.0f ms: %s\n", ms, s.ok() ? "(accepted)" : s.message().c_str());
+    ASSERT_FALSE(s.ok());
+    EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+    for (const std::string& n : needles) EXPECT_NE(s.message().find(n), std::string::npos) << s.message();
+    EXPECT_TRUE(save_scene_json(target) == before);  // not EXPECT_EQ: no 60 MB in the log
+    EXPECT_EQ(target.revision(), revision);
+    EXPECT_EQ(target.topology_revision(), topology);
+  };
+  // Rules the scene validation finds, near the end of the file and in its header.
+  refused(replaced(good, "\"name\": \"Object 49998\"", "\"name\": \"Object\\t49998\""),
+          {"invalid scene", "(id 99999)", "control character"});
+  refused(replaced(good, "\"next_id\": 100001,", "\"next_id\": 50000,"), {"invalid scene", "was never allocated"});
+  // The reader's: an id given twice.
+  refused(replaced(good, "\"id\": 23,", "\"id\": 25,"), {"node id 25: duplicate id"});
 }
 
 TEST(SceneFile, ParseNeverTouchesAnExistingScene) {
