@@ -17,7 +17,11 @@ add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE dfm_mesh dfm_scene dfm_sdf dfm_warnings)
 target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data/meshes")
 
-# The frame's cost against the scene's size (issue 17), straight-line against interpreter,
+# The frame's cost against the scene's size (issue 17), straight-line against templates,
 # in process.
 add_executable(render_scale_bench render_scale_bench.cpp)
 target_link_libraries(render_scale_bench PRIVATE dfm_render dfm_scene dfm_sdf dfm_warnings)
+
+# Memory and time of edits, undo history and scene files at 10,000 objects (issue 17 item 5).
+add_executable(scene_memory_bench scene_memory_bench.cpp)
+target_link_libraries(scene_memory_bench PRIVATE dfm_scene dfm_warnings)
