@@ -1,9 +1,15 @@
 #include "rpc/modeler_service.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <mutex>
 #include <utility>
+#include <vector>
 
 #include "rpc/proto_convert.h"
 #include "render/image_io.h"
@@ -60,6 +66,44 @@ Status set_cameras(ViewerState& s, const google::protobuf::RepeatedPtrField<v1::
   }
   s.cameras = std::move(out);
   return {};
+}
+
+struct ProcessMemory {
+  uint64_t rss_bytes = 0;       // 0: unknown
+  uint64_t peak_rss_bytes = 0;
+};
+
+// The server process's resident set now (/proc/self/statm, in pages) and its peak
+// (getrusage, KiB on Linux). Linux only, like the rest of the daemon; 0 where unreadable.
+ProcessMemory process_memory() {
+  ProcessMemory m;
+  if (std::FILE* f = std::fopen("/proc/self/statm", "r")) {
+    unsigned long long size_pages = 0, resident_pages = 0;
+    if (std::fscanf(f, "%llu %llu", &size_pages, &resident_pages) == 2) {
+      const long page = sysconf(_SC_PAGESIZE);
+      m.rss_bytes = resident_pages * uint64_t(page > 0 ? page : 4096);
+    }
+    std::fclose(f);
+  }
+  rusage usage{};
+  if (getrusage(RUSAGE_SELF, &usage) == 0) m.peak_rss_bytes = uint64_t(usage.ru_maxrss) * 1024u;
+  return m;
+}
+
+template <typename T>
+uint64_t vector_bytes(const std::vector<T>& v) {
+  return uint64_t(v.capacity()) * sizeof(T);
+}
+
+// What the flattened scene holds in server memory, besides the grids and images it shares
+// with the scene's assets (counted in asset_bytes).
+uint64_t flat_scene_bytes(const scene::FlatScene& flat) {
+  const sdf::Program& p = flat.program;
+  return vector_bytes(p.code) + vector_bytes(p.params) + vector_bytes(p.leaf_pick_ids) +
+         vector_bytes(p.object_code) + vector_bytes(p.objects) + vector_bytes(p.object_bounds) +
+         vector_bytes(p.unbounded_objects) + vector_bytes(p.bvh) + vector_bytes(p.bvh_objects) +
+         vector_bytes(flat.leaves) + vector_bytes(flat.lights) + vector_bytes(flat.materials) +
+         vector_bytes(flat.slots) + vector_bytes(flat.blends);
 }
 
 Status check_viewer(const ViewerState& s) {
@@ -683,35 +727,35 @@ ModelerService::Unary* ModelerService::FrameSelection(Ctx* ctx,
   return finish(ctx, grpc::Status::OK);
 }
 
+// Validation and the copy out of the request run on the gRPC thread, so a refused query
+// answers at once and queues nothing; evaluation runs on the compute thread. The packed
+// form computes node ids only when asked (they cost evaluator work and 4 bytes a point).
 ModelerService::Unary* ModelerService::QueryDistance(Ctx* ctx, const v1::DistanceRequest* req,
                                                      v1::DistanceResponse* out) {
   DFM_REQUIRE_TOKEN(ctx);
-  if (req->points_size() % 3 != 0) {
-    return finish(ctx, invalid("points must hold x y z triples; got " +
-                               std::to_string(req->points_size()) + " numbers"));
-  }
-  const size_t n = size_t(req->points_size()) / 3;
-  if (n > kMaxDistancePoints) {
-    return finish(ctx, invalid("at most " + std::to_string(kMaxDistancePoints) +
-                               " points per query; got " + std::to_string(n)));
-  }
-  for (int i = 0; i < req->points_size(); ++i) {
-    if (!std::isfinite(req->points(i))) {
-      return finish(ctx, invalid("point " + std::to_string(i / 3) + " has a non-finite coordinate"));
-    }
-  }
+  Result<std::vector<glm::vec3>> parsed = distance_points_from_proto(*req, kMaxDistancePoints);
+  if (!parsed.ok()) return finish(ctx, to_grpc(parsed.status()));
+  const bool packed = distance_reply_packed(*req);
+  const bool want_ids = !packed || req->want_node_ids();
+  auto points = std::make_shared<std::vector<glm::vec3>>(std::move(parsed.value()));
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
   FlatSnapshot snap = host_.flat_snapshot();
-  compute_.post([reactor, req, out, n, snap = std::move(snap)] {
-    std::vector<glm::vec3> points(n);
-    for (size_t i = 0; i < n; ++i) {
-      points[i] = {req->points(int(3 * i)), req->points(int(3 * i + 1)), req->points(int(3 * i + 2))};
+  compute_.post([reactor, out, points, packed, want_ids, snap = std::move(snap)] {
+    const size_t n = points->size();
+    if (packed) {
+      std::vector<float> d(n);
+      std::vector<uint32_t> ids(want_ids ? n : 0);
+      sdf::evaluate_distances(snap.flat->program, points->data(), n, d.data(),
+                              want_ids ? ids.data() : nullptr);
+      words_to_le_bytes(d.data(), n, out->mutable_distances_f32());
+      if (want_ids) words_to_le_bytes(ids.data(), n, out->mutable_node_ids_u32());
+    } else {
+      out->mutable_distances()->Resize(int(n), 0.0f);
+      out->mutable_node_ids()->Resize(int(n), 0u);
+      sdf::evaluate_distances(snap.flat->program, points->data(), n,
+                              out->mutable_distances()->mutable_data(),
+                              out->mutable_node_ids()->mutable_data());
     }
-    out->mutable_distances()->Resize(int(n), 0.0f);
-    out->mutable_node_ids()->Resize(int(n), 0u);
-    sdf::evaluate_distances(snap.flat->program, points.data(), n,
-                            out->mutable_distances()->mutable_data(),
-                            out->mutable_node_ids()->mutable_data());
     out->set_scene_revision(snap.revision);
     reactor->Finish(grpc::Status::OK);
   });
@@ -766,6 +810,20 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
   out->set_grid_count(uint32_t(scene->assets().size() - scene->image_count()));
   out->set_image_gpu_bytes(s.image_gpu_bytes);
   out->set_image_count(uint32_t(scene->image_count()));
+  const ProcessMemory mem = process_memory();
+  out->set_process_rss_bytes(mem.rss_bytes);
+  out->set_process_peak_rss_bytes(mem.peak_rss_bytes);
+  out->set_node_count(uint32_t(scene->nodes().size()));
+  out->set_max_nodes(uint32_t(host_.limits().max_nodes));
+  out->set_max_param_slots(host_.limits().max_param_slots);
+  // The flattened scene of the current revision: the one the renderer and distance
+  // queries use, flattened once per revision and shared, so asking for it costs nothing
+  // more than the next frame would.
+  const FlatSnapshot flat = host_.flat_snapshot();
+  out->set_param_slots(uint32_t(flat.flat->program.params.size()));
+  out->set_program_bytes(flat_scene_bytes(*flat.flat));
+  // TODO(issue 17): the undo history's byte count, once SceneHistory reports it.
+  out->set_history_bytes(0);
   return finish(ctx, grpc::Status::OK);
 }
 

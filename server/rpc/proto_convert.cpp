@@ -1,6 +1,7 @@
 #include "rpc/proto_convert.h"
 
 #include <cmath>
+#include <cstring>
 
 namespace dfm::rpc {
 
@@ -364,6 +365,96 @@ void to_proto(const scene::SliceSpec& spec, v1::SliceRequest* out) {
     case scene::SliceTransfer::kInsideOutside: out->set_transfer(v1::SliceRequest::INSIDE_OUTSIDE); break;
     case scene::SliceTransfer::kStepped: out->set_transfer(v1::SliceRequest::STEPPED); break;
   }
+}
+
+namespace {
+
+static_assert(sizeof(glm::vec3) == 3 * sizeof(float), "points are copied as packed floats");
+static_assert(sizeof(float) == sizeof(uint32_t), "float32 travels as 32-bit words");
+
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+constexpr bool kBigEndianHost = true;
+#else
+constexpr bool kBigEndianHost = false;
+#endif
+
+// Copies `count` 32-bit words between native and little-endian byte order (the same
+// operation both ways): a plain copy on little-endian hosts.
+void copy_le_words(void* dst, const void* src, size_t count) {
+  std::memcpy(dst, src, count * 4);
+  if constexpr (kBigEndianHost) {
+    auto* b = static_cast<unsigned char*>(dst);
+    for (size_t i = 0; i < count; ++i, b += 4) {
+      std::swap(b[0], b[3]);
+      std::swap(b[1], b[2]);
+    }
+  }
+}
+
+// The index of the first NaN or infinite number of v[0, count), or count. A branch-free
+// pass over the exponent bits first (it vectorizes: every query pays it); the search for
+// the index only runs for a request that is refused.
+size_t first_non_finite(const float* v, size_t count) {
+  uint32_t any = 0;
+  for (size_t i = 0; i < count; ++i) {
+    uint32_t bits;
+    std::memcpy(&bits, v + i, sizeof bits);
+    any |= uint32_t((bits & 0x7f800000u) == 0x7f800000u);
+  }
+  if (!any) return count;
+  for (size_t i = 0; i < count; ++i) {
+    if (!std::isfinite(v[i])) return i;
+  }
+  return count;
+}
+
+}  // namespace
+
+Result<std::vector<glm::vec3>> distance_points_from_proto(const v1::DistanceRequest& req,
+                                                          size_t max_points) {
+  const std::string& packed = req.points_f32();
+  if (!packed.empty() && req.points_size() != 0) {
+    return Status::invalid("a distance query holds points or points_f32, not both");
+  }
+  size_t n = 0;
+  if (!packed.empty()) {
+    if (packed.size() % 12 != 0) {
+      return Status::invalid("points_f32 must hold 12 bytes (x, y, z as little-endian float32) "
+                             "per point; got " + std::to_string(packed.size()) +
+                             " bytes, not a multiple of 12");
+    }
+    n = packed.size() / 12;
+  } else {
+    if (req.points_size() % 3 != 0) {
+      return Status::invalid("points must hold x y z triples; got " +
+                             std::to_string(req.points_size()) + " numbers");
+    }
+    n = size_t(req.points_size()) / 3;
+  }
+  if (n > max_points) {
+    return Status::invalid("at most " + std::to_string(max_points) + " points per query; got " +
+                           std::to_string(n) + " (split larger queries into several requests)");
+  }
+  std::vector<glm::vec3> points(n);
+  if (n == 0) return Result<std::vector<glm::vec3>>(std::move(points));
+  float* coords = &points[0].x;  // n x 3 contiguous floats (static_assert above)
+  if (!packed.empty()) {
+    copy_le_words(coords, packed.data(), 3 * n);
+  } else {
+    std::memcpy(coords, req.points().data(), 3 * n * sizeof(float));
+  }
+  const size_t bad = first_non_finite(coords, 3 * n);
+  if (bad != 3 * n) {
+    return Status::invalid("point " + std::to_string(bad / 3) +
+                           " has a non-finite coordinate (NaN or infinity); distance queries "
+                           "take finite points only");
+  }
+  return Result<std::vector<glm::vec3>>(std::move(points));
+}
+
+void words_to_le_bytes(const void* words, size_t count, std::string* out) {
+  out->resize(count * 4);
+  if (count) copy_le_words(&(*out)[0], words, count);
 }
 
 }  // namespace dfm::rpc

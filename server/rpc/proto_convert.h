@@ -5,6 +5,9 @@
 
 #include <grpcpp/support/status.h>
 
+#include <string>
+#include <vector>
+
 #include "dfm.pb.h"
 #include "rpc/scene_host.h"
 #include "rpc/viewer_session.h"
@@ -37,5 +40,17 @@ EditOrigin from_proto(const v1::EditOrigin& origin);
 // width and height (the Slice call), else they are ignored.
 scene::Result<scene::SliceSpec> slice_from_proto(const v1::SliceRequest& req, bool samples);
 void to_proto(const scene::SliceSpec& spec, v1::SliceRequest* out);
+
+// A distance query's points (DistanceRequest, either form), validated: one form only,
+// whole points, at most `max_points`, every coordinate finite. The packed form's bytes are
+// little-endian float32 whatever the host's byte order.
+scene::Result<std::vector<glm::vec3>> distance_points_from_proto(const v1::DistanceRequest& req,
+                                                                 size_t max_points);
+// Whether the reply to `req` uses the packed (bytes) fields.
+inline bool distance_reply_packed(const v1::DistanceRequest& req) {
+  return !req.points_f32().empty();
+}
+// Writes `count` 32-bit words (float or uint32) into `out` as little-endian bytes.
+void words_to_le_bytes(const void* words, size_t count, std::string* out);
 
 }  // namespace dfm::rpc

@@ -107,5 +107,94 @@ TEST(ProtoConvertTest, ErrorCodesMapOneToOne) {
   EXPECT_TRUE(to_grpc(scene::Status()).ok());
 }
 
+// Little-endian float32 bytes written out by hand, so a decoder that used the host's
+// order, or the wrong stride, would read other numbers.
+std::string le_bytes(std::initializer_list<uint32_t> words) {
+  std::string s;
+  for (uint32_t w : words) {
+    for (int b = 0; b < 4; ++b) s.push_back(char((w >> (8 * b)) & 0xffu));
+  }
+  return s;
+}
+
+constexpr uint32_t kOne = 0x3f800000u;       // 1.0f
+constexpr uint32_t kMinusTwo = 0xc0000000u;  // -2.0f
+constexpr uint32_t kHalf = 0x3f000000u;      // 0.5f
+constexpr uint32_t kNaN = 0x7fc00000u;
+constexpr uint32_t kInf = 0x7f800000u;
+
+TEST(ProtoConvertTest, PackedDistancePointsAreLittleEndianFloatTriples) {
+  v1::DistanceRequest req;
+  req.set_points_f32(le_bytes({kOne, kMinusTwo, kHalf, kHalf, 0u, kOne}));
+  scene::Result<std::vector<glm::vec3>> points = distance_points_from_proto(req, 10);
+  ASSERT_TRUE(points.ok()) << points.status().message();
+  ASSERT_EQ(points.value().size(), 2u);
+  EXPECT_EQ(points.value()[0], glm::vec3(1.0f, -2.0f, 0.5f));
+  EXPECT_EQ(points.value()[1], glm::vec3(0.5f, 0.0f, 1.0f));
+  EXPECT_TRUE(distance_reply_packed(req));
+}
+
+TEST(ProtoConvertTest, RepeatedDistancePointsStillWork) {
+  v1::DistanceRequest req;
+  for (float v : {1.0f, 2.0f, 3.0f, -4.0f, 5.0f, -6.0f}) req.add_points(v);
+  scene::Result<std::vector<glm::vec3>> points = distance_points_from_proto(req, 10);
+  ASSERT_TRUE(points.ok()) << points.status().message();
+  ASSERT_EQ(points.value().size(), 2u);
+  EXPECT_EQ(points.value()[1], glm::vec3(-4.0f, 5.0f, -6.0f));
+  EXPECT_FALSE(distance_reply_packed(req));
+}
+
+TEST(ProtoConvertTest, BadDistanceQueriesAreRefusedWithTheReason) {
+  auto refusal = [](const v1::DistanceRequest& req, size_t limit = 10) {
+    scene::Result<std::vector<glm::vec3>> r = distance_points_from_proto(req, limit);
+    return r.ok() ? std::string("(accepted)") : r.status().message();
+  };
+  v1::DistanceRequest req;
+  req.set_points_f32(le_bytes({kOne, kOne, kOne}) + "x");  // 13 bytes
+  EXPECT_NE(refusal(req).find("13 bytes, not a multiple of 12"), std::string::npos) << refusal(req);
+  req.set_points_f32(le_bytes({kOne, kOne}));  // 8 bytes: a partial point
+  EXPECT_NE(refusal(req).find("multiple of 12"), std::string::npos) << refusal(req);
+
+  req.set_points_f32(le_bytes({kOne, kOne, kOne, kOne, kNaN, kOne}));
+  EXPECT_NE(refusal(req).find("point 1 has a non-finite"), std::string::npos) << refusal(req);
+  req.set_points_f32(le_bytes({kInf, kOne, kOne}));
+  EXPECT_NE(refusal(req).find("point 0 has a non-finite"), std::string::npos) << refusal(req);
+  req.set_points_f32(le_bytes({kOne, kOne, kInf | 0x80000000u}));  // -inf
+  EXPECT_NE(refusal(req).find("point 0 has a non-finite"), std::string::npos) << refusal(req);
+
+  req.set_points_f32(le_bytes({kOne, kOne, kOne, kOne, kOne, kOne, kOne, kOne, kOne}));
+  EXPECT_EQ(refusal(req, 3), "(accepted)");
+  EXPECT_NE(refusal(req, 2).find("at most 2 points per query; got 3"), std::string::npos)
+      << refusal(req, 2);
+
+  req.add_points(1.0f);  // both forms
+  req.add_points(1.0f);
+  req.add_points(1.0f);
+  EXPECT_NE(refusal(req).find("not both"), std::string::npos) << refusal(req);
+
+  v1::DistanceRequest old;
+  old.add_points(1.0f);
+  old.add_points(2.0f);
+  EXPECT_NE(refusal(old).find("x y z triples"), std::string::npos) << refusal(old);
+  old.add_points(std::nanf(""));
+  EXPECT_NE(refusal(old).find("point 0 has a non-finite"), std::string::npos) << refusal(old);
+}
+
+TEST(ProtoConvertTest, EmptyDistanceQueryHasNoPoints) {
+  scene::Result<std::vector<glm::vec3>> points = distance_points_from_proto(v1::DistanceRequest(), 10);
+  ASSERT_TRUE(points.ok());
+  EXPECT_TRUE(points.value().empty());
+}
+
+TEST(ProtoConvertTest, WordsGoOutLittleEndian) {
+  const float f[2] = {1.0f, -2.0f};
+  std::string out;
+  words_to_le_bytes(f, 2, &out);
+  EXPECT_EQ(out, le_bytes({kOne, kMinusTwo}));
+  const uint32_t ids[2] = {7u, 0x01020304u};
+  words_to_le_bytes(ids, 2, &out);
+  EXPECT_EQ(out, std::string("\x07\0\0\0\x04\x03\x02\x01", 8));
+}
+
 }  // namespace
 }  // namespace dfm::rpc
