@@ -1,5 +1,6 @@
 """The connection to a dfm-server: :func:`connect` and :class:`Client`."""
 
+import collections
 import os
 from dataclasses import dataclass
 from typing import Optional, Tuple
@@ -19,9 +20,14 @@ from dfm.viewer import (Frame, Viewer, _enum, _LAYOUTS, _pixel, encoding_value,
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 
-#: The most points one QueryDistance request may hold (dfm.proto); larger queries are
-#: split into several requests.
+#: The most points one QueryDistance request may hold (dfm.proto).
 MAX_POINTS_PER_REQUEST = 1_048_576
+#: Points per request the client sends (768 KiB of float32): larger queries are split into
+#: requests of this many points, a few of them in flight at once, so that the server
+#: evaluates one while the next travels.
+POINTS_PER_CHUNK = 65_536
+#: Requests of one query in flight at once.
+CHUNKS_IN_FLIGHT = 3
 
 _CHANNEL_OPTIONS = [
     # Frames (RAW 4096 x 4096 is 48 MiB) and distance replies exceed gRPC's default 4 MiB;
@@ -94,8 +100,9 @@ class Client:
                                   f"no dfm-server answered at {address} within "
                                   f"{timeout} s") from None
             self._stub = pb_grpc.ModelerStub(self._channel)
-            # QueryDistance travels as raw bytes: numpy packs and unpacks the float arrays
-            # (protobuf's per-element conversion costs ~0.3 s per million points).
+            # QueryDistance travels as raw bytes: numpy packs and unpacks the arrays, and
+            # the messages are put together here, so a million points cost two copies
+            # instead of protobuf's per-element conversion (~0.3 s per million points).
             self._query_distance_raw = self._channel.unary_unary(
                 "/dfm.v1.Modeler/QueryDistance", request_serializer=None,
                 response_deserializer=None)
@@ -104,6 +111,7 @@ class Client:
             self._channel.close()
             raise
         self.scene: Scene = scene_class(self._catalogue.values())(self)
+        self._packed_distances = True  # False once a server turns out not to know them
         self._closed = False
         self._pending = set()  # fire-and-forget calls in flight (_call_async)
 
@@ -166,14 +174,20 @@ class Client:
     def info(self) -> dict:
         """GetServerInfo as a dict: version, gl_renderer, backend, software,
         viewer_count, frame_stream_count, scene_subscriber_count, program_generation,
-        scene_revision, frames_rendered, last_compile_error, last_compile_ms."""
+        scene_revision, frames_rendered, last_compile_error, last_compile_ms, the GPU and
+        asset memory (grid_gpu_bytes, asset_bytes, grid_count, image_gpu_bytes,
+        image_count) and the server's memory: process_rss_bytes,
+        process_peak_rss_bytes, node_count, max_nodes, param_slots, max_param_slots (0: no
+        cap), program_bytes, history_bytes (0 until the server reports it)."""
         msg = self._call("GetServerInfo", pb.GetServerInfoRequest())
         return {f.name: getattr(msg, f.name) for f in msg.DESCRIPTOR.fields}
 
     # -- distance queries --
     def distance(self, points) -> np.ndarray:
-        """The scene's signed distance at each of ``points`` ((N, 3) array-like), as an
-        (N,) float32 array (the CPU evaluator, the same functions the renderer runs)."""
+        """The scene's signed distance at each of ``points`` ((N, 3) array-like of finite
+        numbers; float64 is converted to float32), as an (N,) float32 array (the CPU
+        evaluator, the same functions the renderer runs). A NaN or infinite coordinate
+        raises :class:`dfm.InvalidArgument`."""
         return self._query(points, want_ids=False)[0]
 
     def distance_and_nodes(self, points) -> Tuple[np.ndarray, np.ndarray]:
@@ -182,33 +196,61 @@ class Client:
         return self._query(points, want_ids=True)
 
     def _query(self, points, want_ids: bool):
-        try:
-            pts = np.asarray(points, dtype=np.float32)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"points must be an (N, 3) array of numbers: {e}") from None
-        if pts.ndim != 2 or pts.shape[1] != 3:
-            raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+        pts = _points_array(points)
         n = pts.shape[0]
-        pts = np.ascontiguousarray(pts, dtype="<f4")
         distances = np.empty(n, np.float32)
-        ids = np.zeros(n, np.uint32)
+        ids = np.zeros(n, np.uint32) if want_ids else None
         self._check_open()
-        for start in range(0, n, MAX_POINTS_PER_REQUEST):
-            chunk = pts[start:start + MAX_POINTS_PER_REQUEST]
+        chunk = max(1, min(POINTS_PER_CHUNK, MAX_POINTS_PER_REQUEST))
+        timeout = self._timeout(_TIMEOUT_DEFAULT)
+        in_flight = collections.deque()
+
+        def collect():
+            start, part, packed, future = in_flight.popleft()
+            m = part.shape[0]
             try:
-                raw = self._query_distance_raw(_pack_points(chunk), timeout=self._timeout(
-                    _TIMEOUT_DEFAULT), metadata=self._metadata)
+                raw = future.result()
             except grpc.RpcError as e:
                 raise from_rpc_error(e) from None
             d, i = _unpack_distances(raw)
-            m = chunk.shape[0]
-            if d.shape[0] != m or (i.shape[0] not in (0, m)):
+            if d.shape[0] == 0 and m and packed:
+                # A server older than the packed form ignores points_f32 and answers
+                # nothing: use the repeated form from now on (ids come with it).
+                self._packed_distances = False
+                raw = self._query_distance_sync(_pack_points_repeated(part), timeout)
+                d, i = _unpack_distances(raw)
+            if d.shape[0] != m or (want_ids and i.shape[0] != m):
                 raise RuntimeError(f"QueryDistance answered {d.shape[0]} distances and "
                                    f"{i.shape[0]} node ids for {m} points")
             distances[start:start + m] = d
-            if i.shape[0]:
+            if want_ids:
                 ids[start:start + m] = i
-        return (distances, ids) if want_ids else (distances, None)
+
+        try:
+            for start in range(0, n, chunk):
+                part = pts[start:start + chunk]
+                packed = self._packed_distances
+                request = _pack_points(part, want_ids) if packed else _pack_points_repeated(part)
+                try:
+                    future = self._query_distance_raw.future(
+                        request, timeout=timeout, metadata=self._metadata)
+                except grpc.RpcError as e:
+                    raise from_rpc_error(e) from None
+                in_flight.append((start, part, packed, future))
+                if len(in_flight) >= max(1, CHUNKS_IN_FLIGHT):
+                    collect()
+            while in_flight:
+                collect()
+        finally:
+            for item in in_flight:  # after an error: the rest is not wanted
+                item[3].cancel()
+        return distances, ids
+
+    def _query_distance_sync(self, request: bytes, timeout) -> bytes:
+        try:
+            return self._query_distance_raw(request, timeout=timeout, metadata=self._metadata)
+        except grpc.RpcError as e:
+            raise from_rpc_error(e) from None
 
     # -- images --
     def render_frame(self, width: int, height: int, camera: Optional[Camera] = None,
@@ -452,9 +494,36 @@ def _varint_bytes(v: int) -> bytes:
             return bytes(out)
 
 
-def _pack_points(points: np.ndarray) -> bytes:
-    """DistanceRequest: field 1, packed floats."""
-    data = points.astype("<f4", copy=False).tobytes()
+def _points_array(points) -> np.ndarray:
+    """``points`` as a C-contiguous (N, 3) little-endian float32 array (one conversion,
+    no per-point Python work), or ValueError."""
+    try:
+        pts = np.asarray(points)
+        if pts.dtype.kind not in "biuf":
+            raise TypeError(f"numbers expected, got dtype {pts.dtype}")
+        with np.errstate(over="ignore"):  # too large for float32: inf, refused by the server
+            pts = np.ascontiguousarray(pts, dtype="<f4")
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"points must be an (N, 3) array of numbers: {e}") from None
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
+    return pts
+
+
+def _pack_points(points: np.ndarray, want_ids: bool = False) -> bytes:
+    """DistanceRequest, packed form: field 2 (points_f32) the float32 bytes, field 3
+    (want_node_ids) when ids are wanted. ``points`` (N, 3) little-endian float32."""
+    tail = b"\x18\x01" if want_ids else b""
+    if points.size == 0:
+        return tail
+    data = memoryview(np.ascontiguousarray(points, dtype="<f4")).cast("B")
+    return b"".join((b"\x12", _varint_bytes(data.nbytes), data, tail))
+
+
+def _pack_points_repeated(points: np.ndarray) -> bytes:
+    """DistanceRequest, repeated form (servers older than points_f32): field 1, packed
+    floats; the reply always carries node ids."""
+    data = np.ascontiguousarray(points, dtype="<f4").tobytes()
     if not data:
         return b""
     return b"\x0a" + _varint_bytes(len(data)) + data
@@ -489,7 +558,9 @@ def _decode_varints(chunk: bytes) -> np.ndarray:
 
 
 def _unpack_distances(raw: bytes) -> Tuple[np.ndarray, np.ndarray]:
-    """(distances, node_ids) of a serialized DistanceResponse."""
+    """(distances, node_ids) of a serialized DistanceResponse, either form (the packed
+    fields 4 and 5, or the repeated fields 1 and 2). The packed bytes are read in place."""
+    view = memoryview(raw)
     dist, ids = [], []
     pos, n = 0, len(raw)
     while pos < n:
@@ -497,10 +568,20 @@ def _unpack_distances(raw: bytes) -> Tuple[np.ndarray, np.ndarray]:
         field, wire = key >> 3, key & 7
         if wire == 2:
             length, pos = _read_varint(raw, pos)
-            chunk = raw[pos:pos + length]
+            if pos + length > n:
+                raise ValueError("truncated field in DistanceResponse")
+            chunk = view[pos:pos + length]
             pos += length
-            if field == 1:
+            if field in (1, 4):
+                if length % 4:
+                    raise ValueError(f"DistanceResponse field {field} holds {length} bytes, "
+                                     "not whole float32 numbers")
                 dist.append(np.frombuffer(chunk, "<f4"))
+            elif field == 5:
+                if length % 4:
+                    raise ValueError(f"DistanceResponse node_ids_u32 holds {length} bytes, "
+                                     "not whole uint32 numbers")
+                ids.append(np.frombuffer(chunk, "<u4"))
             elif field == 2:
                 ids.append(_decode_varints(chunk))
         elif wire == 0:
@@ -509,14 +590,14 @@ def _unpack_distances(raw: bytes) -> Tuple[np.ndarray, np.ndarray]:
                 ids.append(np.array([value], np.uint32))
         elif wire == 5:
             if field == 1:
-                dist.append(np.frombuffer(raw[pos:pos + 4], "<f4"))
+                dist.append(np.frombuffer(view[pos:pos + 4], "<f4"))
             pos += 4
         elif wire == 1:
             pos += 8
         else:
             raise ValueError(f"unexpected wire type {wire} in DistanceResponse")
-    d = np.concatenate(dist).astype(np.float32) if dist else np.zeros(0, np.float32)
-    i = np.concatenate(ids).astype(np.uint32) if ids else np.zeros(0, np.uint32)
+    d = (dist[0] if len(dist) == 1 else np.concatenate(dist)) if dist else np.zeros(0, "<f4")
+    i = (ids[0] if len(ids) == 1 else np.concatenate(ids)) if ids else np.zeros(0, "<u4")
     return d, i
 
 

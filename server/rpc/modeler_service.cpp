@@ -87,6 +87,8 @@ ProcessMemory process_memory() {
   }
   rusage usage{};
   if (getrusage(RUSAGE_SELF, &usage) == 0) m.peak_rss_bytes = uint64_t(usage.ru_maxrss) * 1024u;
+  // The kernel updates its high-water mark lazily: it can lag the resident set just read.
+  m.peak_rss_bytes = std::max(m.peak_rss_bytes, m.rss_bytes);
   return m;
 }
 

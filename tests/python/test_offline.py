@@ -10,7 +10,7 @@ from PIL import Image
 import dfm
 from dfm._stubs import pb
 from dfm._values import components
-from dfm.client import _pack_points, _unpack_distances
+from dfm.client import _pack_points, _pack_points_repeated, _points_array, _unpack_distances
 from dfm.scene import _quat_mul, axis_angle_quat
 
 
@@ -45,7 +45,14 @@ def test_quaternions():
 def test_distance_wire_format_round_trip():
     pts = np.arange(30, dtype=np.float32).reshape(10, 3)
     msg = pb.DistanceRequest.FromString(_pack_points(pts))
-    assert list(msg.points) == list(pts.reshape(-1))
+    assert msg.points_f32 == pts.astype("<f4").tobytes() and not msg.want_node_ids
+    assert len(msg.points) == 0
+    assert pb.DistanceRequest.FromString(_pack_points(pts, want_ids=True)).want_node_ids
+    assert pb.DistanceRequest.FromString(_pack_points(pts[:0], want_ids=False)) == \
+        pb.DistanceRequest()
+    old = pb.DistanceRequest.FromString(_pack_points_repeated(pts))
+    assert list(old.points) == list(pts.reshape(-1)) and old.points_f32 == b""
+    # Replies in either form.
     ids = [0, 1, 127, 128, 300000, 2**32 - 1]
     resp = pb.DistanceResponse(distances=[0.5, -1, 2, 3, 4, 5], node_ids=ids, scene_revision=7)
     d, i = _unpack_distances(resp.SerializeToString())
@@ -53,6 +60,29 @@ def test_distance_wire_format_round_trip():
     assert i.tolist() == ids
     d, i = _unpack_distances(pb.DistanceResponse(distances=[1.0]).SerializeToString())
     assert d.tolist() == [1.0] and i.size == 0
+    packed = pb.DistanceResponse(
+        distances_f32=np.array([0.5, -1, 2, 3, 4, 5], "<f4").tobytes(),
+        node_ids_u32=np.array(ids, "<u4").tobytes(), scene_revision=7)
+    d, i = _unpack_distances(packed.SerializeToString())
+    assert d.tolist() == [0.5, -1, 2, 3, 4, 5] and i.tolist() == ids
+    d, i = _unpack_distances(pb.DistanceResponse(
+        distances_f32=np.array([2.5], "<f4").tobytes()).SerializeToString())
+    assert d.tolist() == [2.5] and i.size == 0
+    with pytest.raises(ValueError, match="not whole float32"):
+        _unpack_distances(pb.DistanceResponse(distances_f32=b"abcde").SerializeToString())
+
+
+def test_points_are_converted_once_to_float32():
+    p64 = np.array([[1.5, 2.25, -3.0]], dtype=np.float64)
+    out = _points_array(p64)
+    assert out.dtype == np.dtype("<f4") and out.flags.c_contiguous and out.shape == (1, 3)
+    assert out.tolist() == [[1.5, 2.25, -3.0]]
+    assert _points_array(np.asfortranarray(np.ones((4, 3)))).flags.c_contiguous
+    assert _points_array([(1, 2, 3)]).tolist() == [[1, 2, 3]]
+    with pytest.raises(ValueError, match="array of numbers"):
+        _points_array([["a", "b", "c"]])
+    with pytest.raises(ValueError, match="shape"):
+        _points_array(np.zeros((3,)))
 
 
 def test_frame_decodes_raw_and_png():
