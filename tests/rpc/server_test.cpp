@@ -599,6 +599,84 @@ TEST_F(ServerTest, DistanceQueryMatchesTheScene) {
   EXPECT_EQ(r.node_ids(2), 7u);
 }
 
+// The packed form (points_f32) answers the same distances in distances_f32, node ids only
+// when asked; a byte count that is not whole points is refused and changes nothing.
+TEST_F(ServerTest, PackedDistanceQueryMatchesTheRepeatedForm) {
+  const std::vector<float> coords = {-1.5f, 3.8f, 0.0f, /**/ -1.5f, 0.8f, 0.0f, /**/ 3.0f, 5.0f, 0.0f};
+  std::string bytes(coords.size() * 4, '\0');
+  for (size_t i = 0; i < coords.size(); ++i) {
+    uint32_t w;
+    std::memcpy(&w, &coords[i], 4);
+    for (int b = 0; b < 4; ++b) bytes[4 * i + size_t(b)] = char((w >> (8 * b)) & 0xffu);
+  }
+  auto query = [&](bool ids, v1::DistanceResponse* r) {
+    grpc::ClientContext ctx;
+    v1::DistanceRequest req;
+    req.set_points_f32(bytes);
+    req.set_want_node_ids(ids);
+    return a_->QueryDistance(&ctx, req, r);
+  };
+  auto le_word = [](const std::string& s, size_t i) {
+    uint32_t w = 0;
+    for (int b = 0; b < 4; ++b) w |= uint32_t(uint8_t(s[4 * i + size_t(b)])) << (8 * b);
+    return w;
+  };
+  auto le_float = [&](const std::string& s, size_t i) {
+    const uint32_t w = le_word(s, i);
+    float f;
+    std::memcpy(&f, &w, 4);
+    return f;
+  };
+  v1::DistanceResponse plain, with_ids;
+  ASSERT_TRUE(query(false, &plain).ok());
+  ASSERT_TRUE(query(true, &with_ids).ok());
+  ASSERT_EQ(plain.distances_f32().size(), 12u);
+  EXPECT_TRUE(plain.node_ids_u32().empty());
+  EXPECT_EQ(plain.distances_size(), 0);
+  EXPECT_EQ(plain.node_ids_size(), 0);
+  EXPECT_NEAR(le_float(plain.distances_f32(), 0), 2.2f, 1e-4f);
+  EXPECT_NEAR(le_float(plain.distances_f32(), 1), -0.8f, 1e-4f);
+  EXPECT_NEAR(le_float(plain.distances_f32(), 2), 5.0f, 1e-4f);
+  EXPECT_EQ(with_ids.distances_f32(), plain.distances_f32());
+  ASSERT_EQ(with_ids.node_ids_u32().size(), 12u);
+  EXPECT_EQ(le_word(with_ids.node_ids_u32(), 0), kBall);
+  EXPECT_EQ(le_word(with_ids.node_ids_u32(), 2), 7u);
+
+  const uint64_t rev = info(*a_).scene_revision();
+  bytes.pop_back();  // 35 bytes
+  v1::DistanceResponse refused;
+  const grpc::Status st = query(false, &refused);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("35 bytes, not a multiple of 12"), std::string::npos)
+      << st.error_message();
+  EXPECT_EQ(info(*a_).scene_revision(), rev);
+}
+
+// GetServerInfo's memory fields describe this scene and this process.
+TEST_F(ServerTest, ServerInfoReportsMemory) {
+  const v1::ServerInfo before = info(*a_);
+  EXPECT_EQ(before.node_count(), 7u);  // one_sphere_scene: root, field, lighting, 4 more
+  EXPECT_GE(before.max_nodes(), before.node_count());
+  EXPECT_GT(before.param_slots(), 0u);
+  EXPECT_GT(before.program_bytes(), 0u);
+  EXPECT_GT(before.process_rss_bytes(), 4u << 20);
+  EXPECT_GE(before.process_peak_rss_bytes(), before.process_rss_bytes());
+  if (before.max_param_slots()) {
+    EXPECT_LE(before.param_slots(), before.max_param_slots());
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::AddNodeRequest req;
+    req.set_kind_name("sphere");
+    v1::AddNodeResponse r;
+    ASSERT_TRUE(a_->AddNode(&ctx, req, &r).ok());
+  }
+  const v1::ServerInfo after = info(*b_);
+  EXPECT_EQ(after.node_count(), 8u);
+  EXPECT_GT(after.param_slots(), before.param_slots());
+  EXPECT_GT(after.program_bytes(), before.program_bytes());
+}
+
 TEST_F(ServerTest, IdleViewerWithoutStreamExpires) {
   auto server = start_server({"--viewer-timeout", "1"});
   ASSERT_TRUE(server);
