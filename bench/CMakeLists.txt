@@ -16,3 +16,16 @@ add_dependencies(server_bench dfm-server)
 add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE dfm_mesh dfm_scene dfm_sdf dfm_warnings)
 target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data/meshes")
+
+# Issue 17's scaling figures (N = 1 ... 10,000 objects): frame, compile, edit-to-frame at a
+# second viewer, server RSS, CPU distance queries from C++ and the Python client, printed
+# against the issue's targets. Starts a dfm-server per size.
+add_executable(scale_bench scale_bench.cpp)
+target_link_libraries(scale_bench PRIVATE dfm_server_process dfm_proto gRPC::grpc++ dfm_scene
+  dfm_warnings)
+target_compile_definitions(scale_bench PRIVATE
+  DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>"
+  DFM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  DFM_STUBS_DIR="${PROJECT_BINARY_DIR}/python"
+  DFM_SCALE_DISTANCE_PY="${CMAKE_CURRENT_SOURCE_DIR}/scale_distance.py")
+add_dependencies(scale_bench dfm-server dfm_python_stubs)
