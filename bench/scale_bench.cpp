@@ -4,8 +4,10 @@
 //
 //   build/bench/scale_bench [--sizes 1,10,100,1000,10000] [--frames K] [--quick]
 //       [--edits E] [--growth-edits G] [--growth-seconds S] [--points P] [--reps R]
-//       [--timeout S] [--server PATH] [--backend B] [--save-images DIR] [--no-python]
-//       [--mesa-cache]
+//       [--timeout S] [--server PATH] [--backend B] [--save DIR] [--python PATH]
+//       [--no-python] [--mesa-cache]
+// --save DIR writes each size's scene file (scale_N.json: load it in dfm-server --scene or
+// dfm-gui) and its first RenderImage (scale_N.jpg).
 //
 // The scene of size N: N objects, spheres and boxes alternating, each under its own
 // rigid_transform (a rotation about y too, so no transform is the identity), on a grid
@@ -86,7 +88,7 @@ struct Options {
   std::string server = DFM_SERVER_BINARY;
   std::string backend;
   std::string python = "/usr/bin/python3";
-  std::string save_images;  // folder for one JPEG per size; empty: none
+  std::string save_dir;  // folder for each size's scene file and first image; empty: none
   std::vector<int> sizes{1, 10, 100, 1000, 10000};
   int frames = 7;
   int edits = 10;
@@ -110,9 +112,10 @@ struct Options {
 constexpr float kEye[3] = {0.0f, 9.0f, 7.0f};
 constexpr float kTarget[3] = {0.0f, 0.0f, -0.4f};
 constexpr float kFovY = 45.0f;
-constexpr float kGridWidth = 9.0f;   // along x
-constexpr float kGridDepth = 8.0f;   // along z
-constexpr float kGridCentreZ = -0.6f;
+constexpr float kGridWidth = 10.0f;  // along x
+constexpr float kGridDepth = 9.5f;   // along z
+constexpr float kGridCentreZ = -0.9f;
+constexpr float kMaxObjectSize = 1.2f;  // N = 1, 2: one large object, not a giant
 
 void set_vec(dfm::v1::Vec3* v, const float (&p)[3]) {
   v->set_x(p[0]);
@@ -163,10 +166,10 @@ GridScene make_grid_scene(int n) {
   GridScene g;
   g.n = n;
   const float aspect = kGridWidth / kGridDepth;
-  g.columns = std::max(1, int(std::ceil(std::sqrt(double(n) * aspect))));
+  g.columns = std::clamp(int(std::lround(std::sqrt(double(n) * aspect))), 1, n);
   g.rows = std::max(1, (n + g.columns - 1) / g.columns);
   g.cell = std::min(kGridWidth / float(g.columns), kGridDepth / float(g.rows));
-  g.object_size = 0.35f * g.cell;
+  g.object_size = std::min(0.35f * g.cell, kMaxObjectSize);
   const float x0 = -0.5f * g.cell * float(g.columns - 1);
   const float z0 = kGridCentreZ - 0.5f * g.cell * float(g.rows - 1);
   g.box_min[0] = x0 - 0.5f * g.cell;
@@ -192,7 +195,7 @@ GridScene make_grid_scene(int n) {
     const int col = i % g.columns, row = i / g.columns;
     const bool sphere = (i % 2) == 0;
     const float x = x0 + g.cell * float(col);
-    const float z = z0 + g.cell * float(row);
+    const float z = z0 + g.cell * float(g.rows - 1 - row);  // a partial row at the back
     const float r = g.object_size;
     const float half = sphere ? r : 0.85f * r;  // the box's half edge: similar coverage
     const float angle = 0.5f * float(i % 12) * (3.14159265f / 12.0f);  // half of i * 15 deg
@@ -258,6 +261,10 @@ struct SizeResult {
   int edits_missing = 0;
   int edit_compiles = 0;
   std::vector<double> edit_compile_ms;
+  // Compiles seen outside the load and the edits (e.g. a program specialised in the
+  // background): how many, and last_compile_ms each time one was seen.
+  int other_compiles = 0;
+  std::vector<double> other_compile_ms;
   long rss_idle_kib = -1, rss_load_kib = -1;
   double dist_cpp_rate = std::nan(""), dist_py_rate = std::nan("");
   // The structural-edit run (largest size only).
@@ -305,6 +312,7 @@ class SizeRun {
       section("topology edits", [&] { edits(); });
       section("distance (C++)", [&] { distance_cpp(); });
       if (opt_.run_python) section("distance (Python)", [&] { distance_python(); });
+      section("compiles", [&] { note_compiles("the distance queries"); });
     }
     if (with_growth) section("structural edits", [&] { growth(); });
     shutdown();
@@ -397,6 +405,9 @@ class SizeRun {
     result_.json_ms = ms_between(g0, Clock::now());
     result_.json_bytes = scene_.json.size();
     result_.nodes = scene_.node_count;
+    if (!opt_.save_dir.empty()) {
+      std::ofstream(opt_.save_dir + "/scale_" + std::to_string(result_.n) + ".json") << scene_.json;
+    }
     std::printf("  scene: %d objects (%dx%d grid, cell %.3g, object size %.3g), %zu nodes, file"
                 " %.2f MB generated in %.1f ms\n",
                 result_.n, scene_.columns, scene_.rows, scene_.cell, scene_.object_size,
@@ -436,6 +447,7 @@ class SizeRun {
     result_.load_to_frame_ms = ms_between(t0, f.arrived);
     const dfm::v1::ServerInfo after = info();
     result_.load_compiled = after.program_generation() > before.program_generation();
+    generation_ = after.program_generation();
     if (result_.load_compiled) result_.compile_ms = after.last_compile_ms();
     result_.loaded = true;
     viewer_->wait_quiet(300, 30);
@@ -449,6 +461,19 @@ class SizeRun {
                 (unsigned long long)after.program_generation());
     std::printf("  server RSS: %.1f MB before the load (demo scene), %.1f MB after\n",
                 mb(result_.rss_idle_kib), mb(result_.rss_load_kib));
+  }
+
+  // Compiles since the last look that no edit asked for (a specialised program built in
+  // the background, say): counted, with the latest one's last_compile_ms.
+  void note_compiles(const char* during) {
+    const dfm::v1::ServerInfo in = info();
+    if (in.program_generation() <= generation_) return;
+    const uint64_t k = in.program_generation() - generation_;
+    result_.other_compiles += int(k);
+    result_.other_compile_ms.push_back(in.last_compile_ms());
+    generation_ = in.program_generation();
+    std::printf("  %llu compile%s during %s (last_compile_ms %.1f)\n", (unsigned long long)k,
+                k == 1 ? "" : "s", during, in.last_compile_ms());
   }
 
   dfm::v1::Frame render_image() {
@@ -469,8 +494,8 @@ class SizeRun {
   void frames() {
     // One warm-up frame (the driver may still finish code generation on first use).
     const dfm::v1::Frame first = render_image();
-    if (!opt_.save_images.empty()) {
-      const std::string path = opt_.save_images + "/scale_" + std::to_string(result_.n) + ".jpg";
+    if (!opt_.save_dir.empty()) {
+      const std::string path = opt_.save_dir + "/scale_" + std::to_string(result_.n) + ".jpg";
       std::ofstream(path, std::ios::binary) << first.data();
     }
     for (int i = 0; i < opt_.frames; ++i) {
@@ -516,7 +541,7 @@ class SizeRun {
 
   void edits() {
     viewer_->wait_quiet(300, 30);
-    uint64_t generation = info().program_generation();
+    note_compiles("the frames before the edits");
     uint32_t added = 0;
     for (int i = 0; i < opt_.edits; ++i) {
       const size_t from = viewer_->count();
@@ -536,10 +561,10 @@ class SizeRun {
       if (!f.program_error.empty()) throw BenchError("after an edit: " + f.program_error);
       result_.edit_ms.push_back(ms_between(t0, f.arrived));
       const dfm::v1::ServerInfo in = info();
-      if (in.program_generation() > generation) {
-        ++result_.edit_compiles;
+      if (in.program_generation() > generation_) {
+        result_.edit_compiles += int(in.program_generation() - generation_);
         result_.edit_compile_ms.push_back(in.last_compile_ms());
-        generation = in.program_generation();
+        generation_ = in.program_generation();
       }
     }
     if (added != 0) {  // leave the scene as loaded
@@ -674,6 +699,7 @@ class SizeRun {
                 mb(result_.growth_rss_before_kib), mb(result_.growth_rss_after_kib),
                 mb(result_.growth_rss_after_kib) - mb(result_.growth_rss_before_kib),
                 mb(result_.growth_hwm_kib));
+    note_compiles("the structural edits");
   }
 
   const Options& opt_;
@@ -685,6 +711,7 @@ class SizeRun {
   std::shared_ptr<grpc::Channel> channel_a_, channel_b_;
   std::unique_ptr<dfm::v1::Modeler::Stub> a_, b_;
   std::unique_ptr<FrameStream> viewer_;
+  uint64_t generation_ = 0;  // program_generation when last looked at
 };
 
 // ---------------------------------------------------------------------------------------
@@ -762,6 +789,7 @@ void print_summary(const std::vector<SizeResult>& all, const Options& opt) {
   int worst_compile_n = 0;
   for (const SizeResult& r : all) {
     std::vector<double> c = r.edit_compile_ms;
+    c.insert(c.end(), r.other_compile_ms.begin(), r.other_compile_ms.end());
     if (r.load_compiled) c.push_back(r.compile_ms);
     for (double v : c) {
       if (!(worst_compile >= v)) {
@@ -815,9 +843,9 @@ void usage(FILE* out) {
                "usage: scale_bench [--sizes 1,10,100,1000,10000] [--frames K] [--quick]\n"
                "                   [--edits E] [--growth-edits G] [--growth-seconds S]\n"
                "                   [--points P] [--reps R] [--timeout S] [--server PATH]\n"
-               "                   [--backend B] [--save-images DIR] [--python PATH]\n"
+               "                   [--backend B] [--save DIR] [--python PATH]\n"
                "                   [--no-python] [--mesa-cache]\n"
-               "--quick: sizes 1,10,100, 2 frames, 4 edits, 40 structural edits, 100,000 points,\n"
+               "--quick: sizes 1,10,100, 2 frames, 2 edits, 20 structural edits, 100,000 points,\n"
                "one rep (each still overridable). See the top of bench/scale_bench.cpp.\n");
 }
 
@@ -871,7 +899,7 @@ int main(int argc, char** argv) {
     else if (a == "--timeout") opt.timeout_s = number(i, "--timeout");
     else if (a == "--server" && i + 1 < argc) opt.server = argv[++i];
     else if (a == "--backend" && i + 1 < argc) opt.backend = argv[++i];
-    else if (a == "--save-images" && i + 1 < argc) opt.save_images = argv[++i];
+    else if (a == "--save" && i + 1 < argc) opt.save_dir = argv[++i];
     else if (a == "--python" && i + 1 < argc) opt.python = argv[++i];
     else if (a == "--no-python") opt.run_python = false;
     else if (a == "--mesa-cache") opt.mesa_cache = true;
@@ -882,8 +910,8 @@ int main(int argc, char** argv) {
   if (opt.quick) {
     if (!sizes_set) opt.sizes = {1, 10, 100};
     if (!frames_set) opt.frames = 2;
-    if (!edits_set) opt.edits = 4;
-    if (!growth_set) opt.growth_edits = 40;
+    if (!edits_set) opt.edits = 2;
+    if (!growth_set) opt.growth_edits = 20;
     if (!points_set) opt.points = 100000;
     if (!reps_set) opt.reps = 1;
   }
@@ -965,6 +993,9 @@ int main(int argc, char** argv) {
       it->growth_rss_before_kib = g.growth_rss_before_kib;
       it->growth_rss_after_kib = g.growth_rss_after_kib;
       it->growth_hwm_kib = g.growth_hwm_kib;
+      it->other_compiles += g.other_compiles;
+      it->other_compile_ms.insert(it->other_compile_ms.end(), g.other_compile_ms.begin(),
+                                  g.other_compile_ms.end());
       for (const std::string& p : g.problems) it->problems.push_back(p);
       if (!g.error.empty()) it->problems.push_back("structural-edit run: " + g.error);
       break;
