@@ -279,6 +279,14 @@ struct SizeResult {
 
 double mb(long kib) { return kib < 0 ? std::nan("") : double(kib) * 1024.0 / kMB; }
 
+// /proc/loadavg's first three fields: on a shared machine, read figures against them.
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return in ? a + " " + b + " " + c : "unknown";
+}
+
 std::string fmt(double v, const char* format) {
   char buf[64];
   std::snprintf(buf, sizeof buf, format, v);
@@ -295,12 +303,13 @@ class SizeRun {
   }
 
   SizeResult run(bool with_growth) {
-    std::printf("\n== N = %d%s ==\n", result_.n, growth_only_ ? " (structural-edit run only)" : "");
+    std::printf("\n== N = %d%s == (load average %s)\n", result_.n,
+                growth_only_ ? " (structural-edit run only)" : "", load_average().c_str());
     std::fflush(stdout);
     try {
       start_server();
       load();
-    } catch (const BenchError& e) {
+    } catch (const std::exception& e) {  // BenchError, or anything a size may run into
       result_.error = e.what();
       report_server_gone();
       std::printf("  FAILED: %s\n", result_.error.c_str());
@@ -328,7 +337,7 @@ class SizeRun {
     }
     try {
       f();
-    } catch (const BenchError& e) {
+    } catch (const std::exception& e) {
       result_.problems.push_back(std::string(name) + ": " + e.what());
       std::printf("  %s FAILED: %s\n", name, e.what());
       report_server_gone();
@@ -418,7 +427,7 @@ class SizeRun {
     open_viewer();
     FrameRecord f;
     if (viewer_->wait_for_revision(0, 0, opt_.timeout_s, &f) < 0) {
-      throw BenchError("no first frame of the demo scene within " + std::to_string(opt_.timeout_s) + " s");
+      throw BenchError("no first frame of the demo scene within " + std::to_string(int(opt_.timeout_s)) + " s");
     }
     viewer_->wait_quiet(300, 30);
     const dfm::v1::ServerInfo before = info();
@@ -684,7 +693,7 @@ class SizeRun {
     result_.growth_s = ms_between(t0, Clock::now()) / 1000.0;
     FrameRecord f;
     const auto t1 = Clock::now();
-    if (viewer_->wait_for_revision(from, rev, opt_.timeout_s, &f) >= 0) {
+    if (done > 0 && viewer_->wait_for_revision(from, rev, opt_.timeout_s, &f) >= 0) {
       result_.growth_catch_up_ms = ms_between(t1, f.arrived);
     }
     viewer_->wait_quiet(1000, 60);
@@ -817,9 +826,12 @@ void print_summary(const std::vector<SizeResult>& all, const Options& opt) {
   }
   if (g) {
     const double grown = mb(g->growth_rss_after_kib) - mb(g->growth_rss_before_kib);
-    std::printf("  %d structural edits at N=%d grow RSS by <= 50 MB: %.1f MB%s  %s\n",
-                g->growth_done, g->n, grown,
-                g->n == 10000 ? "" : " (the target is at N=10000)", verdict(true, grown <= 50));
+    // The verdict only under the target's conditions: 1,000 edits on the 10,000-object scene.
+    const bool as_target = g->n == 10000 && g->growth_done >= 1000;
+    std::printf("  1000 structural edits at N=10000 grow RSS by <= 50 MB: %.1f MB after %d edits"
+                " at N=%d  %s\n",
+                grown, g->growth_done, g->n,
+                as_target ? verdict(true, grown <= 50) : "n/a (not the target's N and count)");
   } else {
     std::printf("  structural edits grow RSS by <= 50 MB: n/a (not measured)\n");
   }
@@ -932,8 +944,8 @@ int main(int argc, char** argv) {
               " size | %d distance points x %d reps | timeout %.0f s per wait\n",
               sizes_text.c_str(), opt.frames, opt.edits, opt.growth_edits, opt.points, opt.reps,
               opt.timeout_s);
-  std::printf("server %s | %u hardware threads | Mesa shader disk cache %s\n", opt.server.c_str(),
-              std::thread::hardware_concurrency(),
+  std::printf("server %s | %u hardware threads, load average %s | Mesa shader disk cache %s\n",
+              opt.server.c_str(), std::thread::hardware_concurrency(), load_average().c_str(),
               opt.mesa_cache ? "as the environment says" : "off (MESA_SHADER_CACHE_DISABLE=true)");
   std::printf("scene: N objects (spheres and boxes alternating, each under a rigid_transform) on"
               " a grid filling a %ux%u view, the demo's ground and two soft-shadowed lights, AO;"
@@ -1002,6 +1014,7 @@ int main(int argc, char** argv) {
     }
   }
   print_summary(results, opt);
+  std::printf("load average at the end: %s\n", load_average().c_str());
   std::fflush(stdout);
   return 0;
 }
