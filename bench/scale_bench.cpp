@@ -807,7 +807,11 @@ void print_summary(const std::vector<SizeResult>& all, const Options& opt) {
       }
     }
   }
-  if (std::isnan(worst_compile)) {
+  const bool any_loaded =
+      std::any_of(all.begin(), all.end(), [](const SizeResult& r) { return r.loaded; });
+  if (!any_loaded) {
+    std::printf("  no compile longer than 250 ms at any N: n/a (no size loaded)\n");
+  } else if (std::isnan(worst_compile)) {
     std::printf("  no compile longer than 250 ms at any N: no compile reported  %s\n",
                 verdict(true, true));
   } else {
