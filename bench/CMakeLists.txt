@@ -25,3 +25,16 @@ target_link_libraries(render_scale_bench PRIVATE dfm_render dfm_scene dfm_sdf df
 # Memory and time of edits, undo history and scene files at 10,000 objects (issue 17 item 5).
 add_executable(scene_memory_bench scene_memory_bench.cpp)
 target_link_libraries(scene_memory_bench PRIVATE dfm_scene dfm_warnings)
+
+# Issue 17's scaling figures (N = 1 ... 10,000 objects): frame, compile, edit-to-frame at a
+# second viewer, server RSS, CPU distance queries from C++ and the Python client, printed
+# against the issue's targets. Starts a dfm-server per size.
+add_executable(scale_bench scale_bench.cpp)
+target_link_libraries(scale_bench PRIVATE dfm_server_process dfm_proto gRPC::grpc++ dfm_scene
+  dfm_warnings)
+target_compile_definitions(scale_bench PRIVATE
+  DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>"
+  DFM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  DFM_STUBS_DIR="${PROJECT_BINARY_DIR}/python"
+  DFM_SCALE_DISTANCE_PY="${CMAKE_CURRENT_SOURCE_DIR}/scale_distance.py")
+add_dependencies(scale_bench dfm-server dfm_python_stubs)
