@@ -16,3 +16,14 @@ add_dependencies(server_bench dfm-server)
 add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE dfm_mesh dfm_scene dfm_sdf dfm_warnings)
 target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data/meshes")
+
+# The frame code against a minimal hand-written tracer, one scene, one EGL context (issue 17,
+# "The frame code"); reference_raymarch is that tracer on its own (adapted from
+# ../shared/bench/reference_raymarch.cpp).
+if(DFM_BACKEND_EGL)
+  add_executable(frame_code_bench frame_code_bench.cpp reference_raymarch.cpp)
+  target_compile_definitions(frame_code_bench PRIVATE DFM_REFERENCE_NO_MAIN=1)
+  target_link_libraries(frame_code_bench PRIVATE dfm_render dfm_scene OpenGL::EGL dfm_warnings)
+  add_executable(reference_raymarch reference_raymarch.cpp)
+  target_link_libraries(reference_raymarch PRIVATE OpenGL::EGL dfm_warnings)
+endif()
