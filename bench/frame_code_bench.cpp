@@ -7,14 +7,22 @@
 // and their ratio. It also prints how many times dfm_scene is called in the generated
 // source (Mesa inlines every call site, so compile time grows with sites times scene
 // size), compile+first-frame times (cold with MESA_SHADER_CACHE_DISABLE=true), and writes
-// both 640x480 images as PNG with their mean absolute difference. Asserts nothing.
+// both 640x480 images as PNG with their mean absolute difference, and dfm's fragment shader
+// as frame_code_dfm.frag. Asserts nothing.
 //
 //   build/bench/frame_code_bench [--alternations N] [--frames K] [--out DIR]
-//                                [--literals] [--frame FILE] [--sites] [--backend egl|...]
+//                                [--literals] [--frame FILE] [--reference FILE] [--sites]
+//                                [--640] [--compare DIR]
+//                                [--backend egl|egl-device|egl-surfaceless]
 // --literals also times dfm's program with parameters as literals (ParamAccess::kLiterals),
 //   which separates the cost of the per-pixel parameter copy from the frame code's.
 // --frame FILE assembles dfm's program with FILE in place of shaders/raymarch.frag (to try
 //   frame code without rebuilding). --sites prints the call-site count and stops.
+// --640 skips 1280x720.
+// --reference FILE times FILE as the reference's fragment shader (same uniforms), to take
+//   the reference apart the same way.
+// --compare DIR holds dfm's images (all three view modes, written to --out as
+//   frame_code_dfm*.png) against those of an earlier run in DIR, pixel by pixel.
 //
 // The scene (../shared/bench/README.md): sphere r = 0.8 at (-1.2, 0, 0), box of half-extent
 // 0.6 at (1.2, 0, 0), torus 0.7 / 0.2 about y at (0, 0, -1.5), ground y = -1, one light toward
@@ -127,7 +135,7 @@ size_t count(const std::string& text, const std::string& what) {
 // part of `source` from `marker` on): every textual call in a function counts once per
 // textual call of that function (a call inside a loop is one site), `#if NAME > 0` blocks
 // follow the generated `#define NAME v`. Expects the frame code's layout: functions start
-// at column 0 with "type name(" and end with "}" alone on a line.
+// at column 0 with "type name(" and end with "}" alone on a line (or on their first line).
 size_t inlined_scene_sites(const std::string& source, const std::string& marker) {
   std::map<std::string, long> defines;
   std::vector<std::string> lines;
@@ -173,7 +181,8 @@ size_t inlined_scene_sites(const std::string& source, const std::string& marker)
       const size_t space = line.rfind(' ', paren);
       if (space == std::string::npos) continue;
       current = line.substr(space + 1, paren - space - 1);
-      bodies[current] = line.substr(paren) + "\n";
+      bodies[current] += line.substr(paren) + "\n";  // += : overloads share a name
+      if (line.find('}', line.find('{')) != std::string::npos) current.clear();  // one line
     } else if (line == "}") {
       current.clear();
     } else {
@@ -240,11 +249,12 @@ struct Gl {
 // renderer sets every piece of state it draws with, so sharing the context is safe.
 class Reference {
  public:
-  Reference(Gl& gl, bool adapted) : gl_(gl), adapted_(adapted) {}
+  Reference(Gl& gl, bool adapted, std::string fragment = "")
+      : gl_(gl), adapted_(adapted), fragment_(std::move(fragment)) {}
 
   // Compiles and links; false with the log on stderr.
   bool build() {
-    const std::string fs_text = dfm::bench::reference_fragment_shader(adapted_);
+    const std::string fs_text = fragment_.empty() ? dfm::bench::reference_fragment_shader(adapted_) : fragment_;
     const char* sources[2] = {dfm::bench::reference_vertex_shader(), fs_text.c_str()};
     const GLenum types[2] = {GL_VERTEX_SHADER, GL_FRAGMENT_SHADER};
     program_ = gl_.CreateProgram();
@@ -327,6 +337,7 @@ class Reference {
  private:
   Gl& gl_;
   bool adapted_;
+  std::string fragment_;
   GLuint program_ = 0, vao_ = 0, fbo_ = 0, texture_ = 0;
   int w_ = 0, h_ = 0;
 };
@@ -348,10 +359,12 @@ std::string read_text(const std::string& path) {
 
 }  // namespace
 
+struct Size { int w, h; };
+
 int main(int argc, char** argv) {
   int alternations = 7, frames = 3;
-  std::string out_dir = ".", frame_path;
-  bool literals = false, sites_only = false;
+  std::string out_dir = ".", frame_path, compare_dir, reference_path;
+  bool literals = false, sites_only = false, only_640 = false;
   dfm::render::BackendKind backend = dfm::render::BackendKind::kEgl;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -361,6 +374,9 @@ int main(int argc, char** argv) {
     else if (a == "--frame" && i + 1 < argc) frame_path = argv[++i];
     else if (a == "--literals") literals = true;
     else if (a == "--sites") sites_only = true;
+    else if (a == "--640") only_640 = true;
+    else if (a == "--compare" && i + 1 < argc) compare_dir = argv[++i];
+    else if (a == "--reference" && i + 1 < argc) reference_path = argv[++i];
     else if (a == "--backend" && i + 1 < argc) {
       const auto k = dfm::render::parse_backend_kind(argv[++i]);
       if (!k || *k == dfm::render::BackendKind::kOsMesa) {
@@ -371,7 +387,7 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: frame_code_bench [--alternations N] [--frames K] [--out DIR] [--literals]"
-                   " [--frame FILE] [--sites] [--backend B]\n");
+                   " [--frame FILE] [--reference FILE] [--sites] [--640] [--compare DIR] [--backend B]\n");
       return 2;
     }
   }
@@ -420,14 +436,21 @@ int main(int argc, char** argv) {
   };
   served.raymarch_fragment = with_frame_code(served.raymarch_fragment);
   {
-    const std::string& src = served.raymarch_fragment;
+    // Counted without // comments, but for the marker line (itself a comment).
+    std::string src;
+    {
+      std::istringstream in(served.raymarch_fragment);
+      for (std::string line; std::getline(in, line);)
+        src += (line + "\n" == kFrameMarker ? line : line.substr(0, line.find("//"))) + "\n";
+    }
     const size_t frame_at = src.find(kFrameMarker);
     const size_t total = count(src, "dfm_scene(") - count(src, "vec2 dfm_scene(vec3");
     const size_t in_frame = frame_at == std::string::npos ? 0 : count(src.substr(frame_at), "dfm_scene(");
     std::printf("dfm_scene call sites in the raymarch shader: %zu in the source (frame code %zu), %zu"
                 " after inlining into main(); source %zu bytes%s\n",
-                total, in_frame, inlined_scene_sites(src, kFrameMarker), src.size(),
+                total, in_frame, inlined_scene_sites(src, kFrameMarker), served.raymarch_fragment.size(),
                 frame_path.empty() ? "" : (" with " + frame_path).c_str());
+    std::ofstream(out_dir + "/frame_code_dfm.frag") << served.raymarch_fragment;  // for reading, e.g. beside --frame
     if (sites_only) return 0;
   }
 
@@ -451,7 +474,7 @@ int main(int argc, char** argv) {
     dfm_first_ms = frame.render_ms;
     dfm_total_ms = ms_since(start);
   }
-  Reference reference(gl, true), original(gl, false);
+  Reference reference(gl, true, reference_path.empty() ? "" : read_text(reference_path)), original(gl, false);
   double ref_total_ms = 0, ref_first_ms = 0;
   {
     const auto start = Clock::now();
@@ -479,8 +502,9 @@ int main(int argc, char** argv) {
     }
   };
 
-  struct Size { int w, h; };
-  for (const Size size : {Size{640, 480}, Size{1280, 720}}) {
+  std::vector<Size> sizes = {Size{640, 480}, Size{1280, 720}};
+  if (only_640) sizes.resize(1);
+  for (const Size size : sizes) {
     enum { kReference, kOriginal, kDfm, kLiterals, kCount };
     const char* names[kCount] = {"reference (dfm camera)  ", "reference (as shipped)  ",
                                  "dfm Renderer (as served)", "dfm, parameters literal "};
@@ -530,13 +554,49 @@ int main(int argc, char** argv) {
     // The images, and how far apart they are.
     reference.draw(camera, size.w, size.h);
     const dfm::render::Image ref_img = reference.read();
-    render_dfm();
-    const dfm::render::Image dfm_img = to_rgb(frame);
     const std::string ref_path = out_dir + "/frame_code_reference.png";
     const std::string dfm_path = out_dir + "/frame_code_dfm.png";
-    if (!dfm::render::write_png(ref_path, ref_img, &error) || !dfm::render::write_png(dfm_path, dfm_img, &error)) {
+    if (!dfm::render::write_png(ref_path, ref_img, &error)) {
       std::fprintf(stderr, "%s\n", error.c_str());
       return 1;
+    }
+    // dfm's three view modes; the shaded one last, so `frame` holds it below.
+    const dfm::render::ViewMode modes[3] = {dfm::render::ViewMode::kWorkImage,
+                                            dfm::render::ViewMode::kShadowsAndAo,
+                                            dfm::render::ViewMode::kShaded};
+    const char* mode_files[3] = {"frame_code_dfm_work.png", "frame_code_dfm_shadows.png", "frame_code_dfm.png"};
+    dfm::render::Image dfm_img;
+    for (int m = 0; m < 3; ++m) {
+      dfm::render::ViewOptions view;
+      view.mode = modes[m];
+      if (!renderer->render(camera, settings, size.w, size.h, &frame, &error, nullptr, view)) {
+        std::fprintf(stderr, "%s\n", error.c_str());
+        return 1;
+      }
+      dfm_img = to_rgb(frame);
+      if (!dfm::render::write_png(out_dir + "/" + mode_files[m], dfm_img, &error)) {
+        std::fprintf(stderr, "%s\n", error.c_str());
+        return 1;
+      }
+      if (compare_dir.empty()) continue;
+      // Against the same image of an earlier run (other frame code: the image must not move).
+      dfm::render::Image before;
+      if (!dfm::render::read_image_rgb(compare_dir + "/" + mode_files[m], &before, &error) ||
+          before.pixels.size() != dfm_img.pixels.size()) {
+        std::fprintf(stderr, "cannot compare with %s/%s\n", compare_dir.c_str(), mode_files[m]);
+        continue;
+      }
+      double diff = 0;
+      int worst = 0;
+      size_t changed = 0;
+      for (size_t i = 0; i < before.pixels.size(); ++i) {
+        const int d = std::abs(int(before.pixels[i]) - int(dfm_img.pixels[i]));
+        diff += d;
+        worst = std::max(worst, d);
+        changed += d != 0;
+      }
+      std::printf("%s against %s: mean absolute difference %.4f, largest %d, %zu channels differ\n",
+                  mode_files[m], compare_dir.c_str(), diff / double(before.pixels.size()), worst, changed);
     }
     // The reference's background is one colour (the top-left pixel is sky in both).
     const uint8_t* sky = ref_img.pixels.data();

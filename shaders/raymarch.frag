@@ -6,6 +6,20 @@
 //
 // Targets: 0 colour (RGBA8), 1 object id (R32UI, 0 = background), and the depth of the
 // hit written per eq. 5.1 so rasterized overlays depth-test against the scene.
+//
+// Call sites. Compilers inline dfm_scene() at every place it is called, so the size of the
+// compiled program (and its compile time) is the scene function's size times the number of
+// sites. Each pass therefore calls it from one place inside a loop whose trip count is not
+// a compile-time constant (compilers unroll those, which would copy the site again): the
+// march, the normal, ambient occlusion, and the shadow ray (all lights and both of its
+// evaluations), four sites for any number of lights. Every view mode shares the one normal,
+// the one AO and the one shadow ray per light. bench/frame_code_bench counts the sites.
+//
+// Cost on SIMD rasterizers. llvmpipe (and a GPU's SIMD group) runs both sides of every
+// branch whose condition differs between its lanes, and llvmpipe runs both sides of every
+// branch, full stop, masking the lanes off; a loop runs as often as its longest lane needs,
+// at least once. So work is saved only by not writing it: nothing is computed that a view
+// mode throws away, and what only one setting needs stays out of the loops.
 
 uniform vec2 u_resolution;    // pixels
 uniform vec3 u_eye;
@@ -42,71 +56,138 @@ layout(location = 1) out uint o_id;
 // once per pixel in main(): editing a twist rate uploads a number and never recompiles.
 float g_inv_lipschitz = 1.0;
 
-// §4.2.2 deceleration (Fig. 4.4): 1 - exp(-t d^2) is near 1 far from surfaces and falls
-// to 0 close to them, so steps shrink drastically where overshooting would tunnel.
-float step_scale(float d) {
-  float s = u_step_factor * g_inv_lipschitz;
-  return u_deceleration > 0.0 ? s * (1.0 - exp(-u_deceleration * d * d)) : s;
-}
+// Uniforms a loop reads are read once, before the loop, through these: a plain copy into a
+// local is propagated back into the loop by the compiler, and llvmpipe then reloads (and
+// bounds-checks) the uniform on every iteration; an int uniform it even gathers lane by
+// lane. The max() is the identity on every valid setting (render_setting_specs: all are
+// positive) and keeps the read where it is written.
+float hoisted(float uniform_value) { return max(uniform_value, 0.0); }
+int hoisted(int uniform_value) { return max(uniform_value, 0); }
+
+// `n` as a trip count the compiler cannot see (u_max_steps >= 1: the render settings never
+// allow less). A loop with a constant count may be unrolled, which would copy its
+// dfm_scene site once per iteration.
+int opaque_count(int n) { return hoisted(u_max_steps) > 0 ? n : 0; }
 
 // Sphere tracing (§4.2): march by the distance divided by the field's Lipschitz factor,
-// times the step factor and the deceleration of §4.2.2. Returns the hit {t, leaf};
-// leaf < 0 is a miss. `steps` counts iterations. The hit test reads the field itself, so
-// a hit means the same with any L.
-vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps) {
+// times the step factor and, with `decelerate`, the deceleration of §4.2.2 (Fig. 4.4):
+// 1 - exp(-t d^2) is near 1 far from surfaces and falls to 0 close to them, so steps
+// shrink drastically where overshooting would tunnel. Returns the hit {t, leaf}; leaf < 0
+// is a miss. `steps` counts iterations. The hit test reads the field itself, so a hit
+// means the same with any L.
+vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps) {
+  int max_steps = hoisted(u_max_steps);
+  float epsilon = hoisted(u_epsilon), far = hoisted(u_max_distance);
+  float deceleration = hoisted(u_deceleration);
+  float scale = hoisted(u_step_factor) * g_inv_lipschitz;
   float t = t_start;
+  vec2 hit = vec2(t, -1.0);
   steps = 0;
-  for (int i = 0; i < u_max_steps; ++i) {
+  for (int i = 0; i < max_steps; ++i) {
     steps = i + 1;
     vec2 h = dfm_scene(ro + rd * t);
-    if (h.x < u_epsilon) return vec2(t, h.y);
-    t += h.x * step_scale(h.x);
-    if (t > u_max_distance) break;
+    if (h.x < epsilon) {
+      hit = vec2(t, h.y);
+      break;
+    }
+    float step = h.x * scale;
+    if (decelerate) step *= 1.0 - exp(-deceleration * h.x * h.x);
+    t += step;
+    if (t > far) break;
   }
-  return vec2(t, -1.0);
+  if (hit.y < 0.0) hit.x = t;
+  return hit;
 }
 
-// eq. 4.2: central differences with spacing h, normalized.
+// The branch on deceleration is taken out of the step loop: the exp() would otherwise be
+// paid on every step of every ray with deceleration off too (a quarter of a frame on
+// llvmpipe, which runs both sides of every branch). The two calls are two loops, the only
+// pass with two dfm_scene sites.
+vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps) {
+  if (u_deceleration > 0.0) return march(ro, rd, t_start, true, steps);
+  return march(ro, rd, t_start, false, steps);
+}
+
+// eq. 4.2: central differences with spacing h, normalized: six evaluations, at p -+ h/2
+// along x, y and z in that order, from one call site.
 vec3 estimate_normal(vec3 p) {
   float e = 0.5 * u_normal_h;
-  vec3 n = vec3(dfm_scene(p + vec3(e, 0.0, 0.0)).x - dfm_scene(p - vec3(e, 0.0, 0.0)).x,
-                dfm_scene(p + vec3(0.0, e, 0.0)).x - dfm_scene(p - vec3(0.0, e, 0.0)).x,
-                dfm_scene(p + vec3(0.0, 0.0, e)).x - dfm_scene(p - vec3(0.0, 0.0, e)).x);
+  vec3 n = vec3(0.0);
+  int taps = opaque_count(6);
+  for (int i = 0; i < taps; ++i) {
+    vec3 axis = vec3(i < 2 ? 1.0 : 0.0, (i == 2 || i == 3) ? 1.0 : 0.0, i >= 4 ? 1.0 : 0.0);
+    float sign = (i & 1) == 0 ? 1.0 : -1.0;
+    // n.x = d(p + e x) - d(p - e x), bit for bit as written out: the other components add 0.
+    n += axis * (sign * dfm_scene(p + axis * (sign * e)).x);
+  }
   float len = length(n);
   return len > 0.0 ? n / len : vec3(0.0, 1.0, 0.0);
 }
 
-// Shadow ray toward a light at distance `dist` (§4.6.1). mode 1: hard, 1 or 0.
+// Shadow ray toward a light at distance `dist` (§4.6.1), which like every ray ends at
+// u_max_distance (a far light, a sun, would otherwise cost a dozen steps more per ray on
+// the way out of the scene). mode 1: hard, 1 or 0.
 // mode 2: soft (§4.6.2): the smallest k * d / t along the ray, smoothstepped. Against the
 // banding that plain sampling shows near silhouettes, d is corrected by the previous
 // sample to the closest approach between two samples (after Quilez's improved soft
 // shadows). Capping the step length as well removed a little more banding but cost 45%
 // of the frame time on the demo scene (bench/frame_bench), so steps are not capped.
+//
+// The steps march on the field's bound; the penumbra reads the distance itself, since
+// displaced objects' marching bound is scaled down near them (sdf/texturing.glsl) and would
+// darken them all over. With displacement maps a soft shadow step therefore evaluates the
+// field twice, bound then distance (g_displace_bound 1, then 0), as two iterations of the
+// one loop, so the site is not doubled.
 float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
-  float t = 20.0 * u_epsilon;  // start off the surface, or every point shadows itself
+  float epsilon = hoisted(u_epsilon), step_factor = hoisted(u_step_factor);
+  float inv_lipschitz = g_inv_lipschitz;
+  int steps = hoisted(u_shadow_steps);
+  float t = 20.0 * epsilon;  // start off the surface, or every point shadows itself
   float lit = 1.0;
   float previous = 1e20;
-  for (int i = 0; i < u_shadow_steps; ++i) {
-    if (t >= dist) break;
-    float d = dfm_scene(p + dir * t).x * g_inv_lipschitz;  // a bound (§4.2.2)
-    if (d < u_epsilon) return 0.0;
-    if (mode == 2) {
-      // The penumbra reads the distance itself: displaced objects' marching bound is
-      // scaled down near them (sdf/texturing.glsl) and would darken them all over.
-      float e = d;
+  bool blocked = false;
 #if DFM_DISPLACEMENT_MAPS > 0
-      g_displace_bound = 0.0;
-      e = dfm_scene(p + dir * t).x * g_inv_lipschitz;
-      g_displace_bound = 1.0;
+  int evaluations = mode == 2 ? 2 : 1;  // per step
+#else
+  const int evaluations = 1;
 #endif
+  float end = min(dist, hoisted(u_max_distance));
+  float d = 0.0;  // the step's bound
+  for (int i = 0; i < steps * evaluations; ++i) {
+    // lit only decreases, and smoothstep(0, 1, 1e-3) is 3e-6: the ray is dark. Tested here,
+    // a step late, rather than where lit is updated: there the loop's exit (and every
+    // next t) would wait on the penumbra's two divisions and square root each step.
+    if (lit < 1e-3) {
+      blocked = true;
+      break;
+    }
+    bool bound = evaluations == 1 || (i & 1) == 0;  // the step's first evaluation
+    if (bound && t >= end) break;
+#if DFM_DISPLACEMENT_MAPS > 0
+    g_displace_bound = bound ? 1.0 : 0.0;
+#endif
+    float f = dfm_scene(p + dir * t).x * inv_lipschitz;  // a bound (§4.2.2)
+    if (bound) {
+      d = f;
+      if (d < epsilon) {
+        blocked = true;
+        break;
+      }
+    }
+    if (bound && evaluations == 2) continue;  // the distance comes next
+    if (mode == 2) {
+      float e = f;
       float y = e * e / (2.0 * previous);
       float closest = sqrt(max(e * e - y * y, 0.0));
       lit = min(lit, k * closest / max(t - y, 1e-6));
       previous = e;
-      if (lit < 1e-3) return 0.0;  // lit only decreases; smoothstep(0, 1, 1e-3) is 3e-6
     }
-    t += max(d * u_step_factor, u_epsilon);
+    t += max(d * step_factor, epsilon);
   }
+#if DFM_DISPLACEMENT_MAPS > 0
+  g_displace_bound = 1.0;
+#endif
+  if (blocked || lit < 1e-3) return 0.0;
   return mode == 2 ? smoothstep(0.0, 1.0, lit) : 1.0;
 }
 
@@ -115,10 +196,12 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
 float ambient_occlusion(vec3 p, vec3 n) {
   float occlusion = 0.0;
   float weight = 0.5;
+  int samples = hoisted(u_ao_samples);
+  float step = hoisted(u_ao_step), k2 = hoisted(u_ao_k2);
   g_displace_bound = 0.0;
-  for (int i = 1; i <= u_ao_samples; ++i) {
-    float s = float(i) * u_ao_step;
-    occlusion += weight * (s - dfm_scene(p + n * (u_ao_k2 * s)).x);
+  for (int i = 1; i <= samples; ++i) {
+    float s = float(i) * step;
+    occlusion += weight * (s - dfm_scene(p + n * (k2 * s)).x);
     weight *= 0.5;
   }
   g_displace_bound = 1.0;
@@ -138,35 +221,6 @@ vec3 work_image_color(int steps) {
   return vec3(1.0, 5.0 - f, 0.0);
 }
 
-// Fig. 5.6e: white surfaces lit only by the shadow and ambient-occlusion terms, no albedo,
-// no diffuse falloff, no specular. Each light contributes its shadow factor weighted by its
-// intensity (a surface facing away from it is in its shadow; a light without shadows lights
-// every surface facing it); a quarter of the light stays where every light is blocked, and
-// eq. 4.3's AO scales the whole. Returns a grey level in linear space.
-float shadows_and_ao(vec3 p) {
-  vec3 n = estimate_normal(p);
-  float ao = u_ao_samples > 0 ? ambient_occlusion(p, n) : 1.0;
-  vec3 offset_p = p + n * (2.0 * u_epsilon);
-  float lit_sum = 0.0;
-  float weight = 0.0;
-  for (int i = 0; i < DFM_LIGHT_COUNT; ++i) {
-    int slot = DFM_FIRST_LIGHT_SLOT + DFM_SLOTS_PER_LIGHT * i;
-    vec4 pos_intensity = dfm_param(slot);
-    int mode = int(dfm_param(slot + 1).w + 0.5);
-    float penumbra = dfm_param(slot + 2).x;
-    vec3 to_light = pos_intensity.xyz - p;
-    float dist = length(to_light);
-    vec3 l = to_light / max(dist, 1e-6);
-    float lit = dot(n, l) <= 0.0 ? 0.0
-                : (mode > 0 ? shadow_factor(offset_p, l, dist, mode, penumbra) : 1.0);
-    float w = max(pos_intensity.w, 0.0);
-    lit_sum += w * lit;
-    weight += w;
-  }
-  float shadow = weight > 0.0 ? lit_sum / weight : 1.0;
-  return ao * mix(0.25, 1.0, shadow);
-}
-
 float window_depth(float z) {
   float n = u_near, f = u_far;
   float ndc = (u_orthographic == 1) ? (2.0 * z - f - n) / (f - n)
@@ -174,17 +228,30 @@ float window_depth(float z) {
   return clamp(0.5 * ndc + 0.5, 0.0, 1.0);
 }
 
-vec3 shade(vec3 p, vec3 rd, float leaf) {
+// The colour of the hit at p in view mode 0 (shaded) or 2 (shadows and AO), from one
+// normal, one AO estimate and one shadow ray per light.
+//  - Shaded: the albedo lit by ambient light (times AO) and each light's Blinn-Phong
+//    diffuse and specular terms (§4.4.2), shadowed (§4.6).
+//  - Shadows and AO (Fig. 5.6e): white surfaces lit only by the shadow and AO terms, no
+//    albedo, no diffuse falloff, no specular. Each light contributes its shadow factor
+//    weighted by its intensity (a surface facing away from it is in its shadow; a light
+//    without shadows lights every surface facing it); a quarter of the light stays where
+//    every light is blocked, and eq. 4.3's AO scales the whole. A grey level, linear.
+vec3 surface_color(vec3 p, vec3 rd, float leaf) {
   vec3 n = estimate_normal(p);
-  vec3 albedo = dfm_surface_albedo(p, leaf);
+  float ao = u_ao_samples > 0 ? ambient_occlusion(p, n) : 1.0;
+  bool shaded = u_view_mode != 2;
+  vec3 albedo = shaded ? dfm_surface_albedo(p, leaf) : vec3(1.0);
   vec4 lighting = dfm_param(DFM_LIGHTING_SLOT);
   vec3 ambient = lighting.rgb;
   float shininess = lighting.a;
-  float ao = u_ao_samples > 0 ? ambient_occlusion(p, n) : 1.0;
   vec3 color = albedo * ambient * ao;
+  float lit_sum = 0.0;
+  float weight = 0.0;
   vec3 v = -rd;
   vec3 offset_p = p + n * (2.0 * u_epsilon);
-  for (int i = 0; i < DFM_LIGHT_COUNT; ++i) {
+  int lights = opaque_count(DFM_LIGHT_COUNT);
+  for (int i = 0; i < lights; ++i) {
     int slot = DFM_FIRST_LIGHT_SLOT + DFM_SLOTS_PER_LIGHT * i;
     vec4 pos_intensity = dfm_param(slot);
     vec4 color_shadow = dfm_param(slot + 1);
@@ -202,8 +269,13 @@ vec3 shade(vec3 p, vec3 rd, float leaf) {
     vec3 light = color_shadow.rgb * pos_intensity.w;
     color += light * (albedo * diffuse * mix(0.15, 1.0, lit) * mix(0.5, 1.0, ao) * lit +
                       vec3(0.35) * specular);
+    float w = max(pos_intensity.w, 0.0);
+    lit_sum += w * (diffuse > 0.0 ? lit : 0.0);
+    weight += w;
   }
-  return color;
+  if (shaded) return color;
+  float shadow = weight > 0.0 ? lit_sum / weight : 1.0;
+  return vec3(ao * mix(0.25, 1.0, shadow));
 }
 
 void main() {
@@ -226,6 +298,10 @@ void main() {
   }
   int steps;
   vec2 hit = trace(ro, rd, t_start, steps);
+  vec3 p = ro + rd * hit.x;
+  // Shaded first, the background after, so that it is not held through the shading's loops.
+  vec3 color = vec3(0.0);
+  if (hit.y >= 0.0 && u_view_mode != 1) color = surface_color(p, rd, hit.y);
   vec3 background = dfm_background(rd);
   // The shadows-and-AO view is grey throughout: its background is the gradient's luminance.
   if (u_view_mode == 2) background = vec3(dot(background, vec3(0.2126, 0.7152, 0.0722)));
@@ -236,18 +312,14 @@ void main() {
     gl_FragDepth = 1.0;
     return;
   }
-  vec3 p = ro + rd * hit.x;
+  o_id = dfm_leaf_id(hit.y);
+  gl_FragDepth = window_depth(dot(p - u_eye, u_forward));
   if (u_view_mode == 1) {
     o_color = vec4(work_image_color(steps), 1.0);
-    o_id = dfm_leaf_id(hit.y);
-    gl_FragDepth = window_depth(dot(p - u_eye, u_forward));
     return;
   }
-  vec3 color = u_view_mode == 2 ? vec3(shadows_and_ao(p)) : shade(p, rd, hit.y);
   // Distance haze toward the background hides the ground plane's aliasing at the horizon.
   float haze = 1.0 - exp(-0.00012 * hit.x * hit.x);
   color = mix(color, background, haze);
   o_color = vec4(pow(clamp(color, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
-  o_id = dfm_leaf_id(hit.y);
-  gl_FragDepth = window_depth(dot(p - u_eye, u_forward));
 }
