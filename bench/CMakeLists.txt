@@ -38,3 +38,14 @@ target_compile_definitions(scale_bench PRIVATE
   DFM_STUBS_DIR="${PROJECT_BINARY_DIR}/python"
   DFM_SCALE_DISTANCE_PY="${CMAKE_CURRENT_SOURCE_DIR}/scale_distance.py")
 add_dependencies(scale_bench dfm-server dfm_python_stubs)
+
+# The frame code against a minimal hand-written tracer, one scene, one EGL context (issue 17,
+# "The frame code"); reference_raymarch is that tracer on its own (adapted from
+# ../shared/bench/reference_raymarch.cpp).
+if(DFM_BACKEND_EGL)
+  add_executable(frame_code_bench frame_code_bench.cpp reference_raymarch.cpp)
+  target_compile_definitions(frame_code_bench PRIVATE DFM_REFERENCE_NO_MAIN=1)
+  target_link_libraries(frame_code_bench PRIVATE dfm_render dfm_scene OpenGL::EGL dfm_warnings)
+  add_executable(reference_raymarch reference_raymarch.cpp)
+  target_link_libraries(reference_raymarch PRIVATE OpenGL::EGL dfm_warnings)
+endif()
