@@ -461,7 +461,7 @@ int main(int argc, char** argv) {
     const auto start = Clock::now();
     const bool ok = frame_path.empty() ? renderer->set_scene(flat, &log)
                                        : (renderer->set_programs(served, &log) &&
-                                          renderer->upload_parameters(flat.program.params, &log));
+                                          renderer->upload_parameters(flat, &log));
     if (!ok) {
       std::fprintf(stderr, "dfm program: %s\n", log.c_str());
       return 1;
@@ -496,7 +496,7 @@ int main(int argc, char** argv) {
                        raymarch.param_slots};
   }
   auto load = [&](const dfm::render::ProgramSources& s) {
-    if (!renderer->set_programs(s, &log) || !renderer->upload_parameters(flat.program.params, &log)) {
+    if (!renderer->set_programs(s, &log) || !renderer->upload_parameters(flat, &log)) {
       std::fprintf(stderr, "dfm program: %s\n", log.c_str());
       std::exit(1);
     }

@@ -109,6 +109,24 @@ struct Renderer::Impl {
   bool tables_valid = false;
   Program raymarch, probe;
   std::string vertex_source, raymarch_source;  // of the programs now serving
+  // Template programs linked before, by fragment source, newest last: a scene whose set of
+  // shapes comes back (a primitive added bare, then moved into a transform) finds its
+  // program here instead of compiling again. Owned here; `raymarch`/`probe` may be one.
+  struct CachedPrograms {
+    std::string raymarch_source, probe_source;
+    Program raymarch, probe;
+  };
+  std::vector<CachedPrograms> program_cache;
+  static constexpr size_t kProgramCacheSize = 6;
+  bool serving_cached = false;  // raymarch/probe belong to program_cache
+  bool custom_raymarch = false;  // raymarch is a custom shader's, owned here even then
+  void drop_serving() {
+    if (!serving_cached || custom_raymarch) {
+      if (raymarch.id) gl.DeleteProgram(raymarch.id);
+    }
+    if (!serving_cached && probe.id) gl.DeleteProgram(probe.id);
+    custom_raymarch = false;
+  }
   // Frame targets, resized on demand: `targets` at the frame's size, `supersampled` at
   // twice it (ViewOptions::supersample), created only when first asked for.
   struct Targets {
@@ -382,8 +400,11 @@ struct Renderer::Impl {
     if (overlay_program) gl.DeleteProgram(overlay_program);
     if (overlay_vbo) gl.DeleteBuffers(1, &overlay_vbo);
     if (overlay_vao) gl.DeleteVertexArrays(1, &overlay_vao);
-    if (raymarch.id) gl.DeleteProgram(raymarch.id);
-    if (probe.id) gl.DeleteProgram(probe.id);
+    drop_serving();
+    for (const CachedPrograms& c : program_cache) {
+      gl.DeleteProgram(c.raymarch.id);
+      if (c.probe.id) gl.DeleteProgram(c.probe.id);
+    }
     for (Targets* t : {&targets, &supersampled}) {
       if (!t->fbo) continue;
       gl.DeleteFramebuffers(1, &t->fbo);
@@ -440,8 +461,8 @@ bool Renderer::set_programs(const ProgramSources& sources, std::string* log) {
   }
   impl_->gl.Finish();
   last_compile_ms_ = ms_since(start);
-  if (impl_->raymarch.id) impl_->gl.DeleteProgram(impl_->raymarch.id);
-  if (impl_->probe.id) impl_->gl.DeleteProgram(impl_->probe.id);
+  impl_->drop_serving();
+  impl_->serving_cached = false;
   impl_->raymarch = raymarch;
   impl_->probe = probe;
   impl_->param_slots = sources.param_slots;
@@ -468,7 +489,8 @@ bool Renderer::set_raymarch_fragment(const std::string& fragment, std::string* l
   GlApi& gl = impl_->gl;
   gl.Finish();
   last_compile_ms_ = ms_since(start);
-  impl_->gl.DeleteProgram(impl_->raymarch.id);
+  if (!impl_->serving_cached || impl_->custom_raymarch) impl_->gl.DeleteProgram(impl_->raymarch.id);
+  impl_->custom_raymarch = impl_->serving_cached;
   impl_->raymarch = raymarch;
   impl_->raymarch_source = fragment;
   ++program_generation_;
@@ -508,8 +530,12 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
   // The templates' source is the same for most topologies (every one of the same shapes):
   // then the programs in use stay, and the edit is an upload (no compile,
   // program_generation unchanged).
-  const bool same_program = interpret && impl_->evaluation == raymarch.evaluation &&
-                            impl_->raymarch.id && impl_->raymarch_source == sources.raymarch_fragment;
+  bool same_program = interpret && impl_->evaluation == raymarch.evaluation &&
+                      impl_->raymarch.id && impl_->raymarch_source == sources.raymarch_fragment;
+  auto& cache = impl_->program_cache;
+  const auto cached = std::find_if(cache.begin(), cache.end(), [&](const Impl::CachedPrograms& c) {
+    return c.raymarch_source == sources.raymarch_fragment && c.probe_source == sources.probe_fragment;
+  });
   // The grid atlas is staged first (an atlas that cannot fit fails like a compile error)
   // and only takes over with the new programs, so a failure keeps the previous pair.
   if (!impl_->grids.stage(flat.program, log)) return false;
@@ -517,10 +543,33 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
     impl_->grids.discard();
     return false;
   }
+  if (!same_program && interpret && cached != cache.end()) {
+    // A program linked before: serve it again, no compile (program_generation moves on:
+    // another program serves).
+    impl_->drop_serving();
+    impl_->raymarch = cached->raymarch;
+    impl_->probe = cached->probe;
+    impl_->raymarch_source = cached->raymarch_source;
+    impl_->vertex_source = sources.vertex;
+    impl_->serving_cached = true;
+    last_compile_ms_ = 0;
+    ++program_generation_;
+    same_program = true;
+  }
   if (!same_program && !set_programs(sources, log)) {
     impl_->grids.discard();
     impl_->images.discard();
     return false;
+  }
+  if (interpret && !impl_->serving_cached) {
+    // Keep the new template program for later (cache owns it from now on).
+    if (cache.size() >= Impl::kProgramCacheSize) {
+      impl_->gl.DeleteProgram(cache.front().raymarch.id);
+      if (cache.front().probe.id) impl_->gl.DeleteProgram(cache.front().probe.id);
+      cache.erase(cache.begin());
+    }
+    cache.push_back({sources.raymarch_fragment, sources.probe_fragment, impl_->raymarch, impl_->probe});
+    impl_->serving_cached = true;
   }
   impl_->grids.commit();
   impl_->images.commit();
