@@ -87,27 +87,47 @@ dfm::scene::NodeId must(dfm::scene::Result<dfm::scene::NodeId> r) {
 
 // A primitive under a rigid_transform that only translates (as a client places objects).
 void placed(dfm::scene::SceneGraph& g, NodeKind kind, dfm::scene::ParamList params, glm::vec3 at) {
-  const dfm::scene::NodeId prim = must(g.add_node({kind, dfm::scene::kNoNode, -1, "", std::move(params), {}}));
-  must(g.add_node({NodeKind::kRigidTransform, dfm::scene::kNoNode, -1, "",
-                   {{"translation", {at.x, at.y, at.z}}, {"rotation", {0, 0, 0, 1}}}, {prim}}));
+  const dfm::scene::NodeId prim =
+      must(g.add_node({kind, dfm::scene::kNoNode, -1, "", std::move(params), {}}));
+  must(g.add_node({NodeKind::kRigidTransform,
+                   dfm::scene::kNoNode,
+                   -1,
+                   "",
+                   {{"translation", {at.x, at.y, at.z}}, {"rotation", {0, 0, 0, 1}}},
+                   {prim}}));
 }
 
 dfm::scene::SceneGraph make_scene() {
   dfm::scene::SceneGraph g;
-  must(g.add_node({NodeKind::kPlane, dfm::scene::kNoNode, -1, "Ground",
-                   {{"normal", {0, 1, 0}}, {"offset", {-1}}}, {}}));
+  must(g.add_node({NodeKind::kPlane,
+                   dfm::scene::kNoNode,
+                   -1,
+                   "Ground",
+                   {{"normal", {0, 1, 0}}, {"offset", {-1}}},
+                   {}}));
   placed(g, NodeKind::kSphere, {{"radius", {0.8f}}}, {-1.2f, 0, 0});
   placed(g, NodeKind::kBox, {{"size", {1.2f, 1.2f, 1.2f}}}, {1.2f, 0, 0});
   placed(g, NodeKind::kTorus, {{"outer_radius", {0.7f}}, {"inner_radius", {0.2f}}}, {0, 0, -1.5f});
   // A point light 5,385 units away along (2, 4, 3): a directional light to within 0.1
   // degree over the scene.
-  must(g.add_node({NodeKind::kPointLight, dfm::scene::kNoNode, -1, "Sun",
-                   {{"position", {2000, 4000, 3000}}, {"intensity", {1}}, {"shadow", {2}},
-                    {"penumbra", {8}}}, {}}));
-  const dfm::scene::Status s = g.set_render_settings(
-      {{"max_steps", {128}}, {"epsilon", {1e-4f}}, {"max_distance", {50}}, {"step_factor", {1}},
-       {"normal_h", {2e-3f}}, {"shadow_steps", {64}}, {"ao_samples", {5}}, {"ao_step", {0.1f}},
-       {"ao_k1", {3}}, {"ao_k2", {1}}, {"deceleration", {0}}});
+  must(g.add_node(
+      {NodeKind::kPointLight,
+       dfm::scene::kNoNode,
+       -1,
+       "Sun",
+       {{"position", {2000, 4000, 3000}}, {"intensity", {1}}, {"shadow", {2}}, {"penumbra", {8}}},
+       {}}));
+  const dfm::scene::Status s = g.set_render_settings({{"max_steps", {128}},
+                                                      {"epsilon", {1e-4f}},
+                                                      {"max_distance", {50}},
+                                                      {"step_factor", {1}},
+                                                      {"normal_h", {2e-3f}},
+                                                      {"shadow_steps", {64}},
+                                                      {"ao_samples", {5}},
+                                                      {"ao_step", {0.1f}},
+                                                      {"ao_k1", {3}},
+                                                      {"ao_k2", {1}},
+                                                      {"deceleration", {0}}});
   if (!s.ok()) {
     std::fprintf(stderr, "frame_code_bench: %s\n", s.message().c_str());
     std::exit(1);
@@ -200,7 +220,8 @@ size_t inlined_scene_sites(const std::string& source, const std::string& marker)
     for (const auto& entry : bodies) {
       const std::string& g = entry.first;
       if (g == f) continue;
-      const size_t calls = count(body, " " + g + "(") + count(body, "(" + g + "(") + count(body, "!" + g + "(");
+      const size_t calls =
+          count(body, " " + g + "(") + count(body, "(" + g + "(") + count(body, "!" + g + "(");
       if (calls) n += calls * sites(g);
     }
     return memo[f] = n;
@@ -209,23 +230,40 @@ size_t inlined_scene_sites(const std::string& source, const std::string& marker)
 }
 
 // The GL calls the reference needs, resolved in the renderer's (current) EGL context.
-#define DFM_BENCH_GL(X)                                                                    \
-  X(PFNGLCREATESHADERPROC, CreateShader) X(PFNGLSHADERSOURCEPROC, ShaderSource)             \
-  X(PFNGLCOMPILESHADERPROC, CompileShader) X(PFNGLGETSHADERIVPROC, GetShaderiv)             \
-  X(PFNGLGETSHADERINFOLOGPROC, GetShaderInfoLog) X(PFNGLCREATEPROGRAMPROC, CreateProgram)   \
-  X(PFNGLATTACHSHADERPROC, AttachShader) X(PFNGLLINKPROGRAMPROC, LinkProgram)               \
-  X(PFNGLGETPROGRAMIVPROC, GetProgramiv) X(PFNGLUSEPROGRAMPROC, UseProgram)                 \
-  X(PFNGLDELETESHADERPROC, DeleteShader) X(PFNGLGENFRAMEBUFFERSPROC, GenFramebuffers)       \
-  X(PFNGLBINDFRAMEBUFFERPROC, BindFramebuffer)                                              \
-  X(PFNGLFRAMEBUFFERTEXTURE2DPROC, FramebufferTexture2D) X(PFNGLDRAWBUFFERSPROC, DrawBuffers) \
-  X(PFNGLGENVERTEXARRAYSPROC, GenVertexArrays) X(PFNGLBINDVERTEXARRAYPROC, BindVertexArray)  \
-  X(PFNGLUNIFORM1FPROC, Uniform1f) X(PFNGLUNIFORM2FPROC, Uniform2f)                         \
-  X(PFNGLUNIFORM3FPROC, Uniform3f) X(PFNGLGETUNIFORMLOCATIONPROC, GetUniformLocation)       \
-  X(PFNGLGENTEXTURESPROC, GenTextures) X(PFNGLBINDTEXTUREPROC, BindTexture)                 \
-  X(PFNGLTEXIMAGE2DPROC, TexImage2D) X(PFNGLVIEWPORTPROC, Viewport)                         \
-  X(PFNGLDRAWARRAYSPROC, DrawArrays) X(PFNGLREADPIXELSPROC, ReadPixels)                     \
-  X(PFNGLPIXELSTOREIPROC, PixelStorei) X(PFNGLREADBUFFERPROC, ReadBuffer)                   \
-  X(PFNGLFINISHPROC, Finish) X(PFNGLDISABLEPROC, Disable)
+// clang-format off
+#define DFM_BENCH_GL(X) \
+  X(PFNGLCREATESHADERPROC, CreateShader) \
+  X(PFNGLSHADERSOURCEPROC, ShaderSource) \
+  X(PFNGLCOMPILESHADERPROC, CompileShader) \
+  X(PFNGLGETSHADERIVPROC, GetShaderiv) \
+  X(PFNGLGETSHADERINFOLOGPROC, GetShaderInfoLog) \
+  X(PFNGLCREATEPROGRAMPROC, CreateProgram) \
+  X(PFNGLATTACHSHADERPROC, AttachShader) \
+  X(PFNGLLINKPROGRAMPROC, LinkProgram) \
+  X(PFNGLGETPROGRAMIVPROC, GetProgramiv) \
+  X(PFNGLUSEPROGRAMPROC, UseProgram) \
+  X(PFNGLDELETESHADERPROC, DeleteShader) \
+  X(PFNGLGENFRAMEBUFFERSPROC, GenFramebuffers) \
+  X(PFNGLBINDFRAMEBUFFERPROC, BindFramebuffer) \
+  X(PFNGLFRAMEBUFFERTEXTURE2DPROC, FramebufferTexture2D) \
+  X(PFNGLDRAWBUFFERSPROC, DrawBuffers) \
+  X(PFNGLGENVERTEXARRAYSPROC, GenVertexArrays) \
+  X(PFNGLBINDVERTEXARRAYPROC, BindVertexArray) \
+  X(PFNGLUNIFORM1FPROC, Uniform1f) \
+  X(PFNGLUNIFORM2FPROC, Uniform2f) \
+  X(PFNGLUNIFORM3FPROC, Uniform3f) \
+  X(PFNGLGETUNIFORMLOCATIONPROC, GetUniformLocation) \
+  X(PFNGLGENTEXTURESPROC, GenTextures) \
+  X(PFNGLBINDTEXTUREPROC, BindTexture) \
+  X(PFNGLTEXIMAGE2DPROC, TexImage2D) \
+  X(PFNGLVIEWPORTPROC, Viewport) \
+  X(PFNGLDRAWARRAYSPROC, DrawArrays) \
+  X(PFNGLREADPIXELSPROC, ReadPixels) \
+  X(PFNGLPIXELSTOREIPROC, PixelStorei) \
+  X(PFNGLREADBUFFERPROC, ReadBuffer) \
+  X(PFNGLFINISHPROC, Finish) \
+  X(PFNGLDISABLEPROC, Disable)
+// clang-format on
 
 struct Gl {
 #define DFM_BENCH_MEMBER(type, name) type name = nullptr;
@@ -233,11 +271,11 @@ struct Gl {
 #undef DFM_BENCH_MEMBER
   bool load() {
     bool ok = true;
-#define DFM_BENCH_LOAD(type, name)                                    \
-  name = reinterpret_cast<type>(eglGetProcAddress("gl" #name));      \
-  if (!name) {                                                        \
-    std::fprintf(stderr, "frame_code_bench: no gl%s\n", #name);       \
-    ok = false;                                                       \
+#define DFM_BENCH_LOAD(type, name)                              \
+  name = reinterpret_cast<type>(eglGetProcAddress("gl" #name)); \
+  if (!name) {                                                  \
+    std::fprintf(stderr, "frame_code_bench: no gl%s\n", #name); \
+    ok = false;                                                 \
   }
     DFM_BENCH_GL(DFM_BENCH_LOAD)
 #undef DFM_BENCH_LOAD
@@ -254,7 +292,8 @@ class Reference {
 
   // Compiles and links; false with the log on stderr.
   bool build() {
-    const std::string fs_text = fragment_.empty() ? dfm::bench::reference_fragment_shader(adapted_) : fragment_;
+    const std::string fs_text =
+        fragment_.empty() ? dfm::bench::reference_fragment_shader(adapted_) : fragment_;
     const char* sources[2] = {dfm::bench::reference_vertex_shader(), fs_text.c_str()};
     const GLenum types[2] = {GL_VERTEX_SHADER, GL_FRAGMENT_SHADER};
     program_ = gl_.CreateProgram();
@@ -359,7 +398,9 @@ std::string read_text(const std::string& path) {
 
 }  // namespace
 
-struct Size { int w, h; };
+struct Size {
+  int w, h;
+};
 
 int main(int argc, char** argv) {
   int alternations = 7, frames = 3;
@@ -368,15 +409,24 @@ int main(int argc, char** argv) {
   dfm::render::BackendKind backend = dfm::render::BackendKind::kEgl;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--alternations" && i + 1 < argc) alternations = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--frames" && i + 1 < argc) frames = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--out" && i + 1 < argc) out_dir = argv[++i];
-    else if (a == "--frame" && i + 1 < argc) frame_path = argv[++i];
-    else if (a == "--literals") literals = true;
-    else if (a == "--sites") sites_only = true;
-    else if (a == "--640") only_640 = true;
-    else if (a == "--compare" && i + 1 < argc) compare_dir = argv[++i];
-    else if (a == "--reference" && i + 1 < argc) reference_path = argv[++i];
+    if (a == "--alternations" && i + 1 < argc)
+      alternations = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--frames" && i + 1 < argc)
+      frames = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--out" && i + 1 < argc)
+      out_dir = argv[++i];
+    else if (a == "--frame" && i + 1 < argc)
+      frame_path = argv[++i];
+    else if (a == "--literals")
+      literals = true;
+    else if (a == "--sites")
+      sites_only = true;
+    else if (a == "--640")
+      only_640 = true;
+    else if (a == "--compare" && i + 1 < argc)
+      compare_dir = argv[++i];
+    else if (a == "--reference" && i + 1 < argc)
+      reference_path = argv[++i];
     else if (a == "--backend" && i + 1 < argc) {
       const auto k = dfm::render::parse_backend_kind(argv[++i]);
       if (!k || *k == dfm::render::BackendKind::kOsMesa) {
@@ -385,9 +435,10 @@ int main(int argc, char** argv) {
       }
       backend = *k;
     } else {
-      std::fprintf(stderr,
-                   "usage: frame_code_bench [--alternations N] [--frames K] [--out DIR] [--literals]"
-                   " [--frame FILE] [--reference FILE] [--sites] [--640] [--compare DIR] [--backend B]\n");
+      std::fprintf(
+          stderr,
+          "usage: frame_code_bench [--alternations N] [--frames K] [--out DIR] [--literals]"
+          " [--frame FILE] [--reference FILE] [--sites] [--640] [--compare DIR] [--backend B]\n");
       return 2;
     }
   }
@@ -413,15 +464,19 @@ int main(int argc, char** argv) {
   const dfm::scene::FlatScene flat = dfm::scene::flatten_scene(scene);
   const dfm::scene::RenderSettings settings = scene.render_settings();
   const dfm::scene::Camera camera = make_camera();
-  std::printf("camera eye (0, 1.5, 5) -> origin, fov_y %.3f degrees\n", double(camera.fov_y_degrees));
+  std::printf("camera eye (0, 1.5, 5) -> origin, fov_y %.3f degrees\n",
+              double(camera.fov_y_degrees));
 
   // dfm's program, as the server builds it (Renderer::set_scene), or with other frame code.
   const dfm::codegen::GeneratorOptions options = renderer->generator_options();
   dfm::render::ProgramSources served;
   {
-    const auto raymarch = dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kRaymarch, options);
-    const auto probe = dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kProbe, options);
-    served = {raymarch.vertex_source, raymarch.fragment_source, probe.fragment_source, raymarch.param_slots};
+    const auto raymarch =
+        dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kRaymarch, options);
+    const auto probe =
+        dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kProbe, options);
+    served = {raymarch.vertex_source, raymarch.fragment_source, probe.fragment_source,
+              raymarch.param_slots};
   }
   const std::string kFrameMarker = "// ---- shaders/raymarch.frag ----\n";
   auto with_frame_code = [&](std::string source) {
@@ -445,12 +500,15 @@ int main(int argc, char** argv) {
     }
     const size_t frame_at = src.find(kFrameMarker);
     const size_t total = count(src, "dfm_scene(") - count(src, "vec2 dfm_scene(vec3");
-    const size_t in_frame = frame_at == std::string::npos ? 0 : count(src.substr(frame_at), "dfm_scene(");
-    std::printf("dfm_scene call sites in the raymarch shader: %zu in the source (frame code %zu), %zu"
-                " after inlining into main(); source %zu bytes%s\n",
-                total, in_frame, inlined_scene_sites(src, kFrameMarker), served.raymarch_fragment.size(),
-                frame_path.empty() ? "" : (" with " + frame_path).c_str());
-    std::ofstream(out_dir + "/frame_code_dfm.frag") << served.raymarch_fragment;  // for reading, e.g. beside --frame
+    const size_t in_frame =
+        frame_at == std::string::npos ? 0 : count(src.substr(frame_at), "dfm_scene(");
+    std::printf(
+        "dfm_scene call sites in the raymarch shader: %zu in the source (frame code %zu), %zu"
+        " after inlining into main(); source %zu bytes%s\n",
+        total, in_frame, inlined_scene_sites(src, kFrameMarker), served.raymarch_fragment.size(),
+        frame_path.empty() ? "" : (" with " + frame_path).c_str());
+    std::ofstream(out_dir + "/frame_code_dfm.frag")
+        << served.raymarch_fragment;  // for reading, e.g. beside --frame
     if (sites_only) return 0;
   }
 
@@ -474,7 +532,8 @@ int main(int argc, char** argv) {
     dfm_first_ms = frame.render_ms;
     dfm_total_ms = ms_since(start);
   }
-  Reference reference(gl, true, reference_path.empty() ? "" : read_text(reference_path)), original(gl, false);
+  Reference reference(gl, true, reference_path.empty() ? "" : read_text(reference_path)),
+      original(gl, false);
   double ref_total_ms = 0, ref_first_ms = 0;
   {
     const auto start = Clock::now();
@@ -483,20 +542,23 @@ int main(int argc, char** argv) {
     ref_total_ms = ms_since(start);
   }
   if (!original.build()) return 1;
-  std::printf("compile+first frame 640x480: dfm %.1f ms (set_scene %.1f ms: raymarch and probe"
-              " programs, first frame %.1f ms); reference %.1f ms (first frame %.1f ms)\n",
-              dfm_total_ms, dfm_compile_ms, dfm_first_ms, ref_total_ms, ref_first_ms);
+  std::printf(
+      "compile+first frame 640x480: dfm %.1f ms (set_scene %.1f ms: raymarch and probe"
+      " programs, first frame %.1f ms); reference %.1f ms (first frame %.1f ms)\n",
+      dfm_total_ms, dfm_compile_ms, dfm_first_ms, ref_total_ms, ref_first_ms);
 
   dfm::render::ProgramSources literal_sources;
   if (literals) {
     dfm::codegen::GeneratorOptions lit;
     lit.param_access = dfm::codegen::ParamAccess::kLiterals;
-    const auto raymarch = dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kRaymarch, lit);
+    const auto raymarch =
+        dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kRaymarch, lit);
     literal_sources = {raymarch.vertex_source, with_frame_code(raymarch.fragment_source), "",
                        raymarch.param_slots};
   }
   auto load = [&](const dfm::render::ProgramSources& s) {
-    if (!renderer->set_programs(s, &log) || !renderer->upload_parameters(flat.program.params, &log)) {
+    if (!renderer->set_programs(s, &log) ||
+        !renderer->upload_parameters(flat.program.params, &log)) {
       std::fprintf(stderr, "dfm program: %s\n", log.c_str());
       std::exit(1);
     }
@@ -541,13 +603,28 @@ int main(int argc, char** argv) {
                                                        : original.draw(camera, size.w, size.h));
       }
     }
+    // Each alternation's ratio too (its frames' median over the reference's): drift between
+    // alternations cancels there.
+    auto ratios = [&](int which) {
+      std::vector<double> r;
+      for (size_t at = 0; at + size_t(frames) <= times[which].size(); at += size_t(frames)) {
+        const auto chunk = [&](int w) {
+          return median(std::vector<double>(times[w].begin() + long(at),
+                                            times[w].begin() + long(at) + frames));
+        };
+        r.push_back(chunk(which) / chunk(kReference));
+      }
+      return median(r);
+    };
     const double ref = median(times[kReference]);
     for (int which = 0; which < kCount; ++which) {
       if (times[which].empty()) continue;
       const double m = median(times[which]);
-      std::printf("%4dx%-4d %s median %7.2f ms over %zu frames (min %.2f) | / reference %.3f\n", size.w,
-                  size.h, names[which], m, times[which].size(),
-                  *std::min_element(times[which].begin(), times[which].end()), m / ref);
+      std::printf(
+          "%4dx%-4d %s median %7.2f ms over %zu frames (min %.2f) | / reference %.3f"
+          " (per alternation %.3f)\n",
+          size.w, size.h, names[which], m, times[which].size(),
+          *std::min_element(times[which].begin(), times[which].end()), m / ref, ratios(which));
     }
     if (size.w != 640) continue;
 
@@ -564,7 +641,8 @@ int main(int argc, char** argv) {
     const dfm::render::ViewMode modes[3] = {dfm::render::ViewMode::kWorkImage,
                                             dfm::render::ViewMode::kShadowsAndAo,
                                             dfm::render::ViewMode::kShaded};
-    const char* mode_files[3] = {"frame_code_dfm_work.png", "frame_code_dfm_shadows.png", "frame_code_dfm.png"};
+    const char* mode_files[3] = {"frame_code_dfm_work.png", "frame_code_dfm_shadows.png",
+                                 "frame_code_dfm.png"};
     dfm::render::Image dfm_img;
     for (int m = 0; m < 3; ++m) {
       dfm::render::ViewOptions view;
@@ -596,7 +674,8 @@ int main(int argc, char** argv) {
         changed += d != 0;
       }
       std::printf("%s against %s: mean absolute difference %.4f, largest %d, %zu channels differ\n",
-                  mode_files[m], compare_dir.c_str(), diff / double(before.pixels.size()), worst, changed);
+                  mode_files[m], compare_dir.c_str(), diff / double(before.pixels.size()), worst,
+                  changed);
     }
     // The reference's background is one colour (the top-left pixel is sky in both).
     const uint8_t* sky = ref_img.pixels.data();
@@ -611,10 +690,11 @@ int main(int argc, char** argv) {
       const bool dfm_hit = frame.ids[i] != 0;
       silhouette += ref_hit != dfm_hit;
     }
-    std::printf("images %s, %s: mean absolute difference %.2f levels per channel (shading differs"
-                " by design); hit in one and missed in the other: %zu pixels (%.3f%%)\n",
-                ref_path.c_str(), dfm_path.c_str(), sum / double(n * 3), silhouette,
-                100.0 * double(silhouette) / double(n));
+    std::printf(
+        "images %s, %s: mean absolute difference %.2f levels per channel (shading differs"
+        " by design); hit in one and missed in the other: %zu pixels (%.3f%%)\n",
+        ref_path.c_str(), dfm_path.c_str(), sum / double(n * 3), silhouette,
+        100.0 * double(silhouette) / double(n));
   }
   return 0;
 }

@@ -61,10 +61,13 @@ vec3 nrm(vec3 p){ vec2 e=vec2(1e-3,0); return normalize(vec3(map(p+e.xyy)-map(p-
 float shadow(vec3 ro, vec3 rd){ float res=1.0,t=0.02; for(int i=0;i<64&&t<20.0;i++){ float h=map(ro+rd*t); if(h<1e-4) return 0.0; res=min(res,8.0*h/t); t+=h;} return clamp(res,0.0,1.0);}
 float ao(vec3 p, vec3 n){ float o=0.0,w=0.5; for(int i=1;i<=5;i++){ float h=0.1*float(i); o+=w*(h-map(p+n*h)); w*=0.5;} return clamp(1.0-3.0*o,0.0,1.0);}
 )";
-  const std::string ray =
-      adapted ? "void main(){ vec3 ro=eye; vec3 rd=normalize(fwd + right*(uv.x*res.x/res.y*tan_half_fov) + up*(uv.y*tan_half_fov));"
-              : "void main(){ vec3 ro=vec3(0,1.5,5); vec3 rd=normalize(vec3(uv.x*res.x/res.y, uv.y-0.3, -1.5));";
-  const std::string tail = R"( float t=0.0; int i; for(i=0;i<128;i++){ float h=map(ro+rd*t); if(h<1e-4||t>50.0) break; t+=h;} 
+  const std::string ray = adapted
+                              ? "void main(){ vec3 ro=eye; vec3 rd=normalize(fwd + "
+                                "right*(uv.x*res.x/res.y*tan_half_fov) + up*(uv.y*tan_half_fov));"
+                              : "void main(){ vec3 ro=vec3(0,1.5,5); vec3 "
+                                "rd=normalize(vec3(uv.x*res.x/res.y, uv.y-0.3, -1.5));";
+  const std::string tail =
+      R"( float t=0.0; int i; for(i=0;i<128;i++){ float h=map(ro+rd*t); if(h<1e-4||t>50.0) break; t+=h;} 
  if(t>50.0){ col=vec4(0.2,0.3,0.5,1); return;} vec3 p=ro+rd*t; vec3 n=nrm(p); vec3 l=normalize(vec3(2,4,3)); float dif=max(dot(n,l),0.0)*shadow(p,l); col=vec4(vec3(0.1+0.8*dif)*ao(p,n),1);} )";
   return head + ray + tail;
 }
@@ -76,20 +79,33 @@ float ao(vec3 p, vec3 n){ float o=0.0,w=0.5; for(int i=1;i<=5;i++){ float h=0.1*
 // first-frame time and ms per frame (10 frames, each drawn and read back), writes out.ppm.
 namespace {
 
-#define DFM_REF_GL(X)                                                                     \
-  X(PFNGLCREATESHADERPROC, CreateShader) X(PFNGLSHADERSOURCEPROC, ShaderSource)            \
-  X(PFNGLCOMPILESHADERPROC, CompileShader) X(PFNGLCREATEPROGRAMPROC, CreateProgram)        \
-  X(PFNGLATTACHSHADERPROC, AttachShader) X(PFNGLLINKPROGRAMPROC, LinkProgram)              \
-  X(PFNGLUSEPROGRAMPROC, UseProgram) X(PFNGLGENFRAMEBUFFERSPROC, GenFramebuffers)          \
-  X(PFNGLBINDFRAMEBUFFERPROC, BindFramebuffer)                                             \
-  X(PFNGLFRAMEBUFFERTEXTURE2DPROC, FramebufferTexture2D)                                   \
-  X(PFNGLGENVERTEXARRAYSPROC, GenVertexArrays) X(PFNGLBINDVERTEXARRAYPROC, BindVertexArray) \
-  X(PFNGLGETSHADERINFOLOGPROC, GetShaderInfoLog) X(PFNGLUNIFORM2FPROC, Uniform2f)          \
-  X(PFNGLUNIFORM3FPROC, Uniform3f) X(PFNGLUNIFORM1FPROC, Uniform1f)                        \
-  X(PFNGLGETUNIFORMLOCATIONPROC, GetUniformLocation) X(PFNGLGENTEXTURESPROC, GenTextures)  \
-  X(PFNGLBINDTEXTUREPROC, BindTexture) X(PFNGLTEXIMAGE2DPROC, TexImage2D)                  \
-  X(PFNGLVIEWPORTPROC, Viewport) X(PFNGLDRAWARRAYSPROC, DrawArrays)                        \
-  X(PFNGLREADPIXELSPROC, ReadPixels) X(PFNGLGETSTRINGPROC, GetString)
+// clang-format off
+#define DFM_REF_GL(X) \
+  X(PFNGLCREATESHADERPROC, CreateShader) \
+  X(PFNGLSHADERSOURCEPROC, ShaderSource) \
+  X(PFNGLCOMPILESHADERPROC, CompileShader) \
+  X(PFNGLCREATEPROGRAMPROC, CreateProgram) \
+  X(PFNGLATTACHSHADERPROC, AttachShader) \
+  X(PFNGLLINKPROGRAMPROC, LinkProgram) \
+  X(PFNGLUSEPROGRAMPROC, UseProgram) \
+  X(PFNGLGENFRAMEBUFFERSPROC, GenFramebuffers) \
+  X(PFNGLBINDFRAMEBUFFERPROC, BindFramebuffer) \
+  X(PFNGLFRAMEBUFFERTEXTURE2DPROC, FramebufferTexture2D) \
+  X(PFNGLGENVERTEXARRAYSPROC, GenVertexArrays) \
+  X(PFNGLBINDVERTEXARRAYPROC, BindVertexArray) \
+  X(PFNGLGETSHADERINFOLOGPROC, GetShaderInfoLog) \
+  X(PFNGLUNIFORM2FPROC, Uniform2f) \
+  X(PFNGLUNIFORM3FPROC, Uniform3f) \
+  X(PFNGLUNIFORM1FPROC, Uniform1f) \
+  X(PFNGLGETUNIFORMLOCATIONPROC, GetUniformLocation) \
+  X(PFNGLGENTEXTURESPROC, GenTextures) \
+  X(PFNGLBINDTEXTUREPROC, BindTexture) \
+  X(PFNGLTEXIMAGE2DPROC, TexImage2D) \
+  X(PFNGLVIEWPORTPROC, Viewport) \
+  X(PFNGLDRAWARRAYSPROC, DrawArrays) \
+  X(PFNGLREADPIXELSPROC, ReadPixels) \
+  X(PFNGLGETSTRINGPROC, GetString)
+// clang-format on
 
 struct Gl {
 #define DFM_REF_MEMBER(type, name) type name = nullptr;
@@ -97,11 +113,11 @@ struct Gl {
 #undef DFM_REF_MEMBER
   bool load() {
     bool ok = true;
-#define DFM_REF_LOAD(type, name)                                              \
-  name = reinterpret_cast<type>(eglGetProcAddress("gl" #name));              \
-  if (!name) {                                                                \
-    std::fprintf(stderr, "missing gl%s\n", #name);                            \
-    ok = false;                                                               \
+#define DFM_REF_LOAD(type, name)                                \
+  name = reinterpret_cast<type>(eglGetProcAddress("gl" #name)); \
+  if (!name) {                                                  \
+    std::fprintf(stderr, "missing gl%s\n", #name);              \
+    ok = false;                                                 \
   }
     DFM_REF_GL(DFM_REF_LOAD)
 #undef DFM_REF_LOAD
@@ -132,8 +148,10 @@ int main(int argc, char** argv) {
   bool original = false;
   std::vector<int> size;
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--original") == 0) original = true;
-    else size.push_back(std::atoi(argv[i]));
+    if (std::strcmp(argv[i], "--original") == 0)
+      original = true;
+    else
+      size.push_back(std::atoi(argv[i]));
   }
   const int W = size.size() > 0 ? size[0] : 640, H = size.size() > 1 ? size[1] : 480;
   if (W < 1 || H < 1) {
@@ -141,7 +159,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   auto qd = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
-  auto gpd = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  auto gpd = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
+      eglGetProcAddress("eglGetPlatformDisplayEXT"));
   EGLDisplay dpy = EGL_NO_DISPLAY;
   if (qd && gpd) {
     EGLDeviceEXT devs[8];
@@ -150,20 +169,27 @@ int main(int argc, char** argv) {
     std::printf("egl devices: %d\n", n);
     if (n > 0) dpy = gpd(EGL_PLATFORM_DEVICE_EXT, devs[0], nullptr);
   }
-  if (dpy == EGL_NO_DISPLAY && gpd) dpy = gpd(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
+  if (dpy == EGL_NO_DISPLAY && gpd)
+    dpy = gpd(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
   EGLint maj, min;
   if (!eglInitialize(dpy, &maj, &min)) {
     std::printf("init fail %x\n", eglGetError());
     return 1;
   }
   std::printf("EGL %d.%d %s\n", maj, min, eglQueryString(dpy, EGL_VENDOR));
-  EGLint cfgattr[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_NONE};
+  EGLint cfgattr[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT,
+                      EGL_NONE};
   EGLConfig cfg;
   EGLint nc = 0;
   eglChooseConfig(dpy, cfgattr, &cfg, 1, &nc);
   eglBindAPI(EGL_OPENGL_API);
-  EGLint ctxattr[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 3,
-                      EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+  EGLint ctxattr[] = {EGL_CONTEXT_MAJOR_VERSION,
+                      3,
+                      EGL_CONTEXT_MINOR_VERSION,
+                      3,
+                      EGL_CONTEXT_OPENGL_PROFILE_MASK,
+                      EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+                      EGL_NONE};
   EGLContext ctx = eglCreateContext(dpy, nc ? cfg : nullptr, EGL_NO_CONTEXT, ctxattr);
   if (!ctx) {
     std::printf("ctx fail %x\n", eglGetError());
@@ -220,7 +246,8 @@ int main(int argc, char** argv) {
   gl.DrawArrays(GL_TRIANGLES, 0, 3);
   gl.ReadPixels(0, 0, W, H, GL_RGBA, GL_UNSIGNED_BYTE, px.data());
   auto t1 = std::chrono::steady_clock::now();
-  std::printf("compile+first frame %.1f ms\n", std::chrono::duration<double, std::milli>(t1 - t0).count());
+  std::printf("compile+first frame %.1f ms\n",
+              std::chrono::duration<double, std::milli>(t1 - t0).count());
   const int N = 10;
   for (int i = 0; i < N; i++) {
     gl.DrawArrays(GL_TRIANGLES, 0, 3);

@@ -11,15 +11,18 @@
 // compiled program (and its compile time) is the scene function's size times the number of
 // sites. Each pass therefore calls it from one place inside a loop whose trip count is not
 // a compile-time constant (compilers unroll those, which would copy the site again): the
-// march, the normal, ambient occlusion, and the shadow ray (all lights and both of its
-// evaluations), four sites for any number of lights. Every view mode shares the one normal,
-// the one AO and the one shadow ray per light. bench/frame_code_bench counts the sites.
+// march (twice: with and without deceleration), the normal, ambient occlusion, and the
+// shadow ray (all lights and both of its evaluations): five sites for any number of lights.
+// Every view mode shares the one normal, the one AO and the one shadow ray per light.
+// bench/frame_code_bench counts the sites and times this code against a hand-written tracer.
 //
-// Cost on SIMD rasterizers. llvmpipe (and a GPU's SIMD group) runs both sides of every
-// branch whose condition differs between its lanes, and llvmpipe runs both sides of every
-// branch, full stop, masking the lanes off; a loop runs as often as its longest lane needs,
-// at least once. So work is saved only by not writing it: nothing is computed that a view
-// mode throws away, and what only one setting needs stays out of the loops.
+// Cost on SIMD rasterizers. A GPU's SIMD group runs both sides of a branch its lanes
+// disagree on; llvmpipe (Mesa 22) runs both sides of every branch, uniform or not, masking
+// lanes off, and every loop as often as its longest lane needs, at least once. So work is
+// saved only by not writing it: no pass is computed twice, nothing a view mode throws away
+// is computed, and what only one setting needs stays out of the loops. llvmpipe also reads
+// each uniform component as a per-lane gather (some 25 instructions) wherever it is read,
+// every iteration when read inside a loop (see hoisted()).
 
 uniform vec2 u_resolution;    // pixels
 uniform vec3 u_eye;
@@ -57,10 +60,10 @@ layout(location = 1) out uint o_id;
 float g_inv_lipschitz = 1.0;
 
 // Uniforms a loop reads are read once, before the loop, through these: a plain copy into a
-// local is propagated back into the loop by the compiler, and llvmpipe then reloads (and
-// bounds-checks) the uniform on every iteration; an int uniform it even gathers lane by
-// lane. The max() is the identity on every valid setting (render_setting_specs: all are
-// positive) and keeps the read where it is written.
+// local is propagated back into the loop by the compiler, and llvmpipe then gathers the
+// uniform again on every iteration (hoisting took 50 to 70 instructions out of each step of
+// this file's loops, which are 100 to 120 long). The max() is the identity on every valid
+// setting (render_setting_specs: none is negative) and keeps the read where it is written.
 float hoisted(float uniform_value) { return max(uniform_value, 0.0); }
 int hoisted(int uniform_value) { return max(uniform_value, 0); }
 
@@ -100,9 +103,10 @@ vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps) {
 }
 
 // The branch on deceleration is taken out of the step loop: the exp() would otherwise be
-// paid on every step of every ray with deceleration off too (a quarter of a frame on
-// llvmpipe, which runs both sides of every branch). The two calls are two loops, the only
-// pass with two dfm_scene sites.
+// paid on every step of every ray with deceleration off too (issue 17 measured a quarter
+// of a frame on llvmpipe, which runs both sides of every branch). The two calls are two
+// loops, the only pass with two dfm_scene sites; on llvmpipe the one not taken runs one
+// masked step per pixel block (2% of a frame).
 vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps) {
   if (u_deceleration > 0.0) return march(ro, rd, t_start, true, steps);
   return march(ro, rd, t_start, false, steps);
