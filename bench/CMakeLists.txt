@@ -16,3 +16,7 @@ add_dependencies(server_bench dfm-server)
 add_executable(mesh_bench mesh_bench.cpp)
 target_link_libraries(mesh_bench PRIVATE dfm_mesh dfm_scene dfm_sdf dfm_warnings)
 target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data/meshes")
+
+# Culling (issue 17): flatten / pack / build_culling times and CPU points/s, culled or not.
+add_executable(culling_bench culling_bench.cpp)
+target_link_libraries(culling_bench PRIVATE dfm_scene dfm_sdf nlohmann_json::nlohmann_json dfm_warnings)

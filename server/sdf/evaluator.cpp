@@ -58,9 +58,12 @@ inline void fold(vec2* base, uint32_t operands, size_t n, F&& f) {
 
 // Runs the instructions [begin, end) (program.code or one object's stretch of
 // object_code) over n <= kBlock points; leaves the one resulting hit per point in
-// s.hits[0, n).
+// s.hits[0, n). kOne: n is 1, known to the compiler (the culled path's one point), so
+// the per-point loops vanish.
+template <bool kOne>
 void run_code(const Program& program, const Instruction* begin, const Instruction* end, Stacks& s,
-              const vec3* points, size_t n) {
+              const vec3* points, size_t block) {
+  const size_t n = kOne ? 1 : block;
   const vec4* P = program.params.data();
   size_t pd = 0;  // point stack depth (1 = the input points)
   size_t hd = 0;  // hit stack depth
@@ -298,7 +301,7 @@ const Instruction* object_end(const Program& program, uint32_t object) {
 // Every object in order, folded by op_union (ties keep the earlier object), over a block.
 void fold_objects(const Program& program, Stacks& s, const vec3* points, size_t n, vec2* acc) {
   for (uint32_t o = 0; o < program.objects.size(); ++o) {
-    run_code(program, object_begin(program, o), object_end(program, o), s, points, n);
+    run_code<false>(program, object_begin(program, o), object_end(program, o), s, points, n);
     if (o == 0) {
       std::copy(s.hits.begin(), s.hits.begin() + long(n), acc);
     } else {
@@ -324,7 +327,7 @@ struct Culler {
     float leaf = -1.0f;
     uint32_t best_object = std::numeric_limits<uint32_t>::max();
     auto run = [&](uint32_t o) {
-      run_code(program, object_begin(program, o), object_end(program, o), s, &p, 1);
+      run_code<true>(program, object_begin(program, o), object_end(program, o), s, &p, 1);
       const vec2 h = s.hits[0];
       if (h.x < best || (h.x == best && o < best_object)) {
         best = h.x;
@@ -406,7 +409,7 @@ void evaluate_range(const Program& program, const vec3* points, size_t count,
         break;
       case EvalPath::kAuto:
       case EvalPath::kWhole:
-        run_code(program, program.code.data(), program.code.data() + program.code.size(), stacks, p, n);
+        run_code<false>(program, program.code.data(), program.code.data() + program.code.size(), stacks, p, n);
         std::copy(stacks.hits.begin(), stacks.hits.begin() + long(n), hits);
         break;
     }

@@ -33,8 +33,10 @@ enum class EvalPath {
              // current culling data (build_culling), else runs kWhole.
 };
 
-// Where kAuto starts culling: below it the whole program is cheaper (bench/culling_bench).
-constexpr size_t kMinCulledObjects = 8;
+// Where kAuto starts culling: below it the whole program is cheaper. Measured with
+// bench/culling_bench on spheres and boxes under transforms: culled and whole break even
+// between 8 and 16 such objects; objects of more instructions favour culling earlier.
+constexpr size_t kMinCulledObjects = 16;
 
 // Evaluates one point; convenient, not fast.
 Sample evaluate_distance(const Program& program, glm::vec3 point, EvalPath path = EvalPath::kAuto);
