@@ -18,14 +18,15 @@ using glsl::vec4;
 
 constexpr size_t kBlock = 64;  // points per instruction dispatch
 
-// Per-thread scratch: stacks laid out [depth][kBlock], deep enough for the whole
-// program and for any one object.
+// Per-thread scratch: stacks laid out [depth][kBlock], deep enough for the whole program
+// or (`objects`) for any one object. Object depths stay small however large the scene,
+// where the whole program's hit stack holds every top-level object at once.
 struct Stacks {
   std::vector<vec3> points;
   std::vector<vec2> hits;
-  Stacks(const Program& program)
-      : points(size_t(std::max(program.max_point_depth, program.max_object_point_depth)) * kBlock),
-        hits(size_t(std::max(program.max_hit_depth, program.max_object_hit_depth)) * kBlock) {}
+  Stacks(const Program& program, bool objects)
+      : points(size_t(objects ? program.max_object_point_depth : program.max_point_depth) * kBlock),
+        hits(size_t(objects ? program.max_object_hit_depth : program.max_hit_depth) * kBlock) {}
 };
 
 template <typename F>
@@ -394,7 +395,7 @@ EvalPath choose_path(const Program& program, EvalPath path) {
 
 void evaluate_range(const Program& program, const vec3* points, size_t count,
                     float* distances, uint32_t* ids, int32_t* leaves, EvalPath path) {
-  Stacks stacks(program);
+  Stacks stacks(program, path == EvalPath::kCulled || path == EvalPath::kObjects);
   Culler culler{program, stacks, {}};
   vec2 hits[kBlock];
   for (size_t start = 0; start < count; start += kBlock) {

@@ -44,7 +44,8 @@ Sample evaluate_distance(const Program& program, glm::vec3 point, EvalPath path 
 // Evaluates `count` points into distances[i] and ids[i] (ids may be null), in blocks
 // of points per instruction so dispatch cost is amortized, on `threads` threads
 // (0 = all hardware threads). Batches below a few thousand points stay on the caller's
-// thread. `program` must have passed compute_stack_depths. `leaves`, when not null,
+// thread. `program` must have passed compute_stack_depths, and for kObjects and kCulled
+// compute_object_stack_depths (the flattener runs both). `leaves`, when not null,
 // receives the index of the leaf that won (-1 for none): it picks the colour, and a
 // union's pick id hides it.
 void evaluate_distances(const Program& program, const glm::vec3* points, size_t count,

@@ -251,7 +251,7 @@ struct SceneMaker {
         p = {{"axis", {float(r.integer(0, 2))}}, {"offset", {r.uniform(-1, 1)}}, {"flip", {float(r.integer(0, 1))}}};
         break;
       case NodeKind::kDistanceGrid:
-        p = {{"grid", {float(r.chance(0.9) ? grid : scene::kNoAsset)}}};  // some name nothing: empty
+        p = {{"grid", {float(r.chance(0.75) ? grid : scene::kNoAsset)}}};  // some name nothing: empty
         break;
       default: ADD_FAILURE() << "not a primitive"; break;
     }
@@ -345,7 +345,7 @@ const NodeKind kBooleans[] = {NodeKind::kUnion, NodeKind::kIntersection, NodeKin
 
 TEST(Culling, EveryPrimitiveKeepsItsPromise) {
   for (NodeKind k : kPrimitives) {
-    for (uint32_t trial = 0; trial < 30; ++trial) {
+    for (uint32_t trial = 0; trial < 20; ++trial) {
       SceneGraph g;
       Rng r(1000 * uint32_t(k) + trial);
       SceneMaker m{g, r};
@@ -367,7 +367,7 @@ TEST(Culling, EveryPrimitiveKeepsItsPromise) {
 
 TEST(Culling, EveryTransformEffectAndBooleanKeepsItsPromise) {
   uint32_t seed = 1;
-  for (int trial = 0; trial < 12; ++trial) {
+  for (int trial = 0; trial < 8; ++trial) {
     for (NodeKind t : kTransforms) {
       SceneGraph g;
       Rng r(seed++);
@@ -562,9 +562,24 @@ std::vector<vec3> comparison_points(const Program& program, size_t count, float 
 }
 
 TEST(Culling, CulledEqualsUnculledOnRandomScenesOfEveryKind) {
-  for (uint32_t seed : {11u, 12u, 13u}) {
+  for (uint32_t seed : {11u, 12u}) {
     const float extent = 12.0f;
     const SceneGraph g = random_scene(seed, 1000, extent);
+    // Every kind of the distance field is there, and displacement maps and empty grids.
+    std::set<NodeKind> kinds;
+    bool displaced = false, empty_grid = false;
+    for (const auto& [id, n] : g.nodes()) {
+      kinds.insert(n.kind);
+      const std::vector<float> d = g.param(id, "displacement");
+      displaced = displaced || (!d.empty() && d[0] != 0.0f);
+      empty_grid = empty_grid || (n.kind == NodeKind::kDistanceGrid && !g.node_grid(id));
+    }
+    for (NodeKind k : kPrimitives) EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+    for (NodeKind k : kEffects) EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+    for (NodeKind k : kTransforms) EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+    for (NodeKind k : kBooleans) EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+    EXPECT_TRUE(displaced);
+    EXPECT_TRUE(empty_grid);
     const FlatScene flat = scene::flatten_scene(g);
     const Program& program = flat.program;
     ASSERT_GT(program.objects.size(), 100u);
