@@ -14,11 +14,13 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "scene/flatten.h"
 #include "scene/graph.h"
 #include "scene/image_test_util.h"
 #include "scene/scene_test_util.h"
+#include "scene/serialization.h"
 #include "sdf/culling.h"
 #include "sdf/evaluator.h"
 #include "sdf/glsl.h"
@@ -677,6 +679,66 @@ TEST(Culling, TenThousandObjects) {
   for (size_t i = 0; i < points.size(); ++i) ASSERT_EQ(automatic[i], whole[i]) << i;
   // Near the first sphere: its id.
   EXPECT_EQ(evaluate_distance(program, vec3(0.1f, 0, 0)).id, 100u);
+  expect_culled_equals_unculled(program, points);
+}
+
+// The same scene through the scene graph and the flattener: a generated scene file
+// (parse_scene_json), the objects grouped under plain unions of 1,000.
+SceneGraph grid_scene(int count) {
+  using json = nlohmann::json;
+  SceneGraph t;
+  const NodeId a = must_add(t, NodeKind::kRigidTransform, {}, {must_add(t, NodeKind::kSphere, {{"radius", {0.35f}}})});
+  const NodeId b = must_add(t, NodeKind::kRigidTransform, {}, {must_add(t, NodeKind::kBox, {{"size", {0.6f, 0.6f, 0.6f}}})});
+  must_add(t, NodeKind::kUnion, {}, {a, b});
+  json j = json::parse(scene::save_scene_json(t));
+  json* field = nullptr;
+  for (json& c : j["root"]["children"])
+    if (c["kind"] == "distance_field") field = &c;
+  const json group_template = (*field)["children"][0];
+  uint32_t next = 100;
+  json groups = json::array();
+  const int side = int(std::ceil(std::cbrt(double(count))));
+  for (int first = 0; first < count; first += 1000) {
+    json group = group_template;
+    group["id"] = next++;
+    group["name"] = "Group " + std::to_string(first);
+    group["children"] = json::array();
+    for (int i = first; i < std::min(count, first + 1000); ++i) {
+      json object = group_template["children"][i % 2];
+      object["id"] = next++;
+      object["name"] = "Place " + std::to_string(i);
+      object["params"]["translation"] = {2.0f * float(i % side), 2.0f * float((i / side) % side),
+                                         2.0f * float(i / (side * side))};
+      object["children"][0]["id"] = next++;
+      object["children"][0]["name"] = "Leaf " + std::to_string(i);
+      group["children"].push_back(std::move(object));
+    }
+    groups.push_back(std::move(group));
+  }
+  (*field)["children"] = std::move(groups);
+  j["next_id"] = next;
+  scene::Result<SceneGraph> g = scene::parse_scene_json(j.dump());
+  EXPECT_TRUE(g.ok()) << (g.ok() ? "" : g.status().message());
+  return g.ok() ? std::move(g.value()) : SceneGraph();
+}
+
+TEST(Culling, TenThousandObjectsFlattened) {
+  const SceneGraph g = grid_scene(10000);
+  const FlatScene flat = scene::flatten_scene(g);
+  const Program& program = flat.program;
+  ASSERT_EQ(program.objects.size(), 10000u);
+  EXPECT_TRUE(program.unbounded_objects.empty());
+  EXPECT_EQ(program.bvh_objects.size(), 10000u);
+  check_bvh(program);
+  if (HasFatalFailure()) return;
+  // The flattened objects' bounds match the hand-built program's, object by object.
+  const Program hand = grid_program(10000);
+  for (size_t i = 0; i < program.objects.size(); ++i) {
+    ASSERT_EQ(program.object_bounds[i].lo, hand.object_bounds[i].lo) << i;
+    ASSERT_EQ(program.object_bounds[i].hi, hand.object_bounds[i].hi) << i;
+  }
+  std::vector<vec3> points = comparison_points(program, 5000, 22.0f, 8);
+  for (vec3& p : points) p += vec3(21.0f);
   expect_culled_equals_unculled(program, points);
 }
 
