@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -92,13 +93,13 @@ SceneGraph make_scene(int count) {
 
 // Points per second of evaluate_distances on `path`, single-threaded, at `points`.
 double points_per_second(const dfm::sdf::Program& program, const std::vector<glm::vec3>& points,
-                         dfm::sdf::EvalPath path) {
+                         dfm::sdf::EvalPath path, unsigned threads = 1) {
   std::vector<float> d(points.size());
   std::vector<uint32_t> ids(points.size());
   double best = 0.0;
   for (int rep = 0; rep < 3; ++rep) {
     const auto t0 = std::chrono::steady_clock::now();
-    dfm::sdf::evaluate_distances(program, points.data(), points.size(), d.data(), ids.data(), 1, nullptr, path);
+    dfm::sdf::evaluate_distances(program, points.data(), points.size(), d.data(), ids.data(), threads, nullptr, path);
     best = std::max(best, double(points.size()) / seconds_since(t0));
   }
   return best;
@@ -132,10 +133,12 @@ int main(int argc, char** argv) {
   std::vector<int> counts;
   for (int i = 1; i < argc; ++i) counts.push_back(std::atoi(argv[i]));
   if (counts.empty()) counts = {1000, 10000, 100000};
-  std::printf("single thread; whole and culled at random points in the scene's box, slice: culled\n"
-              "on a plane through the scene in row order (coherent, as slices and meshing ask)\n");
-  std::printf("%9s %12s %12s %12s %12s %14s %14s %14s\n", "objects", "flatten ms", "pack ms", "culling ms",
-              "bvh nodes", "whole pts/s", "culled pts/s", "slice pts/s");
+  std::printf("points/s on one thread: whole and culled at random points in the scene's box; slice:\n"
+              "culled on a plane through the scene in row order (coherent, as slices and meshing ask);\n"
+              "threads: culled random points on all hardware threads (%u)\n",
+              std::max(1u, std::thread::hardware_concurrency()));
+  std::printf("%9s %12s %12s %12s %12s %14s %14s %14s %14s\n", "objects", "flatten ms", "pack ms", "culling ms",
+              "bvh nodes", "whole", "culled", "slice", "threads");
   for (int n : counts) {
     const SceneGraph g = make_scene(n);
     auto t0 = std::chrono::steady_clock::now();
@@ -157,8 +160,9 @@ int main(int argc, char** argv) {
     const double whole = points_per_second(flat.program, points, dfm::sdf::EvalPath::kWhole);
     const double culled = points_per_second(flat.program, many, dfm::sdf::EvalPath::kCulled);
     const double sliced = points_per_second(flat.program, slice_points(n, 200000), dfm::sdf::EvalPath::kCulled);
-    std::printf("%9d %12.2f %12.2f %12.2f %12zu %14.0f %14.0f %14.0f\n", n, 1e3 * flatten, 1e3 * pack,
-                1e3 * culling, flat.program.bvh.size(), whole, culled, sliced);
+    const double threaded = points_per_second(flat.program, many, dfm::sdf::EvalPath::kCulled, 0);
+    std::printf("%9d %12.2f %12.2f %12.2f %12zu %14.0f %14.0f %14.0f %14.0f\n", n, 1e3 * flatten, 1e3 * pack,
+                1e3 * culling, flat.program.bvh.size(), whole, culled, sliced, threaded);
     std::fflush(stdout);
   }
   // Where culling starts to pay (EvalPath::kAuto's kMinCulledObjects): small scenes.
