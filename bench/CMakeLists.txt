@@ -49,3 +49,7 @@ if(DFM_BACKEND_EGL)
   add_executable(reference_raymarch reference_raymarch.cpp)
   target_link_libraries(reference_raymarch PRIVATE OpenGL::EGL dfm_warnings)
 endif()
+
+# Culling (issue 17): flatten / pack / build_culling times and CPU points/s, culled or not.
+add_executable(culling_bench culling_bench.cpp)
+target_link_libraries(culling_bench PRIVATE dfm_scene dfm_sdf nlohmann_json::nlohmann_json dfm_warnings)

@@ -18,14 +18,15 @@ using glsl::vec4;
 
 constexpr size_t kBlock = 64;  // points per instruction dispatch
 
-// Per-thread scratch: stacks laid out [depth][kBlock], deep enough for the whole
-// program and for any one object.
+// Per-thread scratch: stacks laid out [depth][kBlock], deep enough for the whole program
+// or (`objects`) for any one object. Object depths stay small however large the scene,
+// where the whole program's hit stack holds every top-level object at once.
 struct Stacks {
   std::vector<vec3> points;
   std::vector<vec2> hits;
-  Stacks(const Program& program)
-      : points(size_t(std::max(program.max_point_depth, program.max_object_point_depth)) * kBlock),
-        hits(size_t(std::max(program.max_hit_depth, program.max_object_hit_depth)) * kBlock) {}
+  Stacks(const Program& program, bool objects)
+      : points(size_t(objects ? program.max_object_point_depth : program.max_point_depth) * kBlock),
+        hits(size_t(objects ? program.max_object_hit_depth : program.max_hit_depth) * kBlock) {}
 };
 
 template <typename F>
@@ -58,9 +59,12 @@ inline void fold(vec2* base, uint32_t operands, size_t n, F&& f) {
 
 // Runs the instructions [begin, end) (program.code or one object's stretch of
 // object_code) over n <= kBlock points; leaves the one resulting hit per point in
-// s.hits[0, n).
+// s.hits[0, n). kOne: n is 1, known to the compiler (the culled path's one point), so
+// the per-point loops vanish.
+template <bool kOne>
 void run_code(const Program& program, const Instruction* begin, const Instruction* end, Stacks& s,
-              const vec3* points, size_t n) {
+              const vec3* points, size_t block) {
+  const size_t n = kOne ? 1 : block;
   const vec4* P = program.params.data();
   size_t pd = 0;  // point stack depth (1 = the input points)
   size_t hd = 0;  // hit stack depth
@@ -298,7 +302,7 @@ const Instruction* object_end(const Program& program, uint32_t object) {
 // Every object in order, folded by op_union (ties keep the earlier object), over a block.
 void fold_objects(const Program& program, Stacks& s, const vec3* points, size_t n, vec2* acc) {
   for (uint32_t o = 0; o < program.objects.size(); ++o) {
-    run_code(program, object_begin(program, o), object_end(program, o), s, points, n);
+    run_code<false>(program, object_begin(program, o), object_end(program, o), s, points, n);
     if (o == 0) {
       std::copy(s.hits.begin(), s.hits.begin() + long(n), acc);
     } else {
@@ -324,7 +328,7 @@ struct Culler {
     float leaf = -1.0f;
     uint32_t best_object = std::numeric_limits<uint32_t>::max();
     auto run = [&](uint32_t o) {
-      run_code(program, object_begin(program, o), object_end(program, o), s, &p, 1);
+      run_code<true>(program, object_begin(program, o), object_end(program, o), s, &p, 1);
       const vec2 h = s.hits[0];
       if (h.x < best || (h.x == best && o < best_object)) {
         best = h.x;
@@ -391,7 +395,7 @@ EvalPath choose_path(const Program& program, EvalPath path) {
 
 void evaluate_range(const Program& program, const vec3* points, size_t count,
                     float* distances, uint32_t* ids, int32_t* leaves, EvalPath path) {
-  Stacks stacks(program);
+  Stacks stacks(program, path == EvalPath::kCulled || path == EvalPath::kObjects);
   Culler culler{program, stacks, {}};
   vec2 hits[kBlock];
   for (size_t start = 0; start < count; start += kBlock) {
@@ -406,7 +410,7 @@ void evaluate_range(const Program& program, const vec3* points, size_t count,
         break;
       case EvalPath::kAuto:
       case EvalPath::kWhole:
-        run_code(program, program.code.data(), program.code.data() + program.code.size(), stacks, p, n);
+        run_code<false>(program, program.code.data(), program.code.data() + program.code.size(), stacks, p, n);
         std::copy(stacks.hits.begin(), stacks.hits.begin() + long(n), hits);
         break;
     }

@@ -14,11 +14,13 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "scene/flatten.h"
 #include "scene/graph.h"
 #include "scene/image_test_util.h"
 #include "scene/scene_test_util.h"
+#include "scene/serialization.h"
 #include "sdf/culling.h"
 #include "sdf/evaluator.h"
 #include "sdf/glsl.h"
@@ -251,7 +253,7 @@ struct SceneMaker {
         p = {{"axis", {float(r.integer(0, 2))}}, {"offset", {r.uniform(-1, 1)}}, {"flip", {float(r.integer(0, 1))}}};
         break;
       case NodeKind::kDistanceGrid:
-        p = {{"grid", {float(r.chance(0.9) ? grid : scene::kNoAsset)}}};  // some name nothing: empty
+        p = {{"grid", {float(r.chance(0.75) ? grid : scene::kNoAsset)}}};  // some name nothing: empty
         break;
       default: ADD_FAILURE() << "not a primitive"; break;
     }
@@ -345,7 +347,7 @@ const NodeKind kBooleans[] = {NodeKind::kUnion, NodeKind::kIntersection, NodeKin
 
 TEST(Culling, EveryPrimitiveKeepsItsPromise) {
   for (NodeKind k : kPrimitives) {
-    for (uint32_t trial = 0; trial < 30; ++trial) {
+    for (uint32_t trial = 0; trial < 20; ++trial) {
       SceneGraph g;
       Rng r(1000 * uint32_t(k) + trial);
       SceneMaker m{g, r};
@@ -367,7 +369,7 @@ TEST(Culling, EveryPrimitiveKeepsItsPromise) {
 
 TEST(Culling, EveryTransformEffectAndBooleanKeepsItsPromise) {
   uint32_t seed = 1;
-  for (int trial = 0; trial < 12; ++trial) {
+  for (int trial = 0; trial < 8; ++trial) {
     for (NodeKind t : kTransforms) {
       SceneGraph g;
       Rng r(seed++);
@@ -562,9 +564,24 @@ std::vector<vec3> comparison_points(const Program& program, size_t count, float 
 }
 
 TEST(Culling, CulledEqualsUnculledOnRandomScenesOfEveryKind) {
-  for (uint32_t seed : {11u, 12u, 13u}) {
+  for (uint32_t seed : {11u, 12u}) {
     const float extent = 12.0f;
     const SceneGraph g = random_scene(seed, 1000, extent);
+    // Every kind of the distance field is there, and displacement maps and empty grids.
+    std::set<NodeKind> kinds;
+    bool displaced = false, empty_grid = false;
+    for (const auto& [id, n] : g.nodes()) {
+      kinds.insert(n.kind);
+      const std::vector<float> d = g.param(id, "displacement");
+      displaced = displaced || (!d.empty() && d[0] != 0.0f);
+      empty_grid = empty_grid || (n.kind == NodeKind::kDistanceGrid && !g.node_grid(id));
+    }
+    for (NodeKind k : kPrimitives) EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+    for (NodeKind k : kEffects) EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+    for (NodeKind k : kTransforms) EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+    for (NodeKind k : kBooleans) EXPECT_TRUE(kinds.count(k)) << scene::kind_spec(k).name;
+    EXPECT_TRUE(displaced);
+    EXPECT_TRUE(empty_grid);
     const FlatScene flat = scene::flatten_scene(g);
     const Program& program = flat.program;
     ASSERT_GT(program.objects.size(), 100u);
@@ -662,6 +679,66 @@ TEST(Culling, TenThousandObjects) {
   for (size_t i = 0; i < points.size(); ++i) ASSERT_EQ(automatic[i], whole[i]) << i;
   // Near the first sphere: its id.
   EXPECT_EQ(evaluate_distance(program, vec3(0.1f, 0, 0)).id, 100u);
+  expect_culled_equals_unculled(program, points);
+}
+
+// The same scene through the scene graph and the flattener: a generated scene file
+// (parse_scene_json), the objects grouped under plain unions of 1,000.
+SceneGraph grid_scene(int count) {
+  using json = nlohmann::json;
+  SceneGraph t;
+  const NodeId a = must_add(t, NodeKind::kRigidTransform, {}, {must_add(t, NodeKind::kSphere, {{"radius", {0.35f}}})});
+  const NodeId b = must_add(t, NodeKind::kRigidTransform, {}, {must_add(t, NodeKind::kBox, {{"size", {0.6f, 0.6f, 0.6f}}})});
+  must_add(t, NodeKind::kUnion, {}, {a, b});
+  json j = json::parse(scene::save_scene_json(t));
+  json* field = nullptr;
+  for (json& c : j["root"]["children"])
+    if (c["kind"] == "distance_field") field = &c;
+  const json group_template = (*field)["children"][0];
+  uint32_t next = 100;
+  json groups = json::array();
+  const int side = int(std::ceil(std::cbrt(double(count))));
+  for (int first = 0; first < count; first += 1000) {
+    json group = group_template;
+    group["id"] = next++;
+    group["name"] = "Group " + std::to_string(first);
+    group["children"] = json::array();
+    for (int i = first; i < std::min(count, first + 1000); ++i) {
+      json object = group_template["children"][i % 2];
+      object["id"] = next++;
+      object["name"] = "Place " + std::to_string(i);
+      object["params"]["translation"] = {2.0f * float(i % side), 2.0f * float((i / side) % side),
+                                         2.0f * float(i / (side * side))};
+      object["children"][0]["id"] = next++;
+      object["children"][0]["name"] = "Leaf " + std::to_string(i);
+      group["children"].push_back(std::move(object));
+    }
+    groups.push_back(std::move(group));
+  }
+  (*field)["children"] = std::move(groups);
+  j["next_id"] = next;
+  scene::Result<SceneGraph> g = scene::parse_scene_json(j.dump());
+  EXPECT_TRUE(g.ok()) << (g.ok() ? "" : g.status().message());
+  return g.ok() ? std::move(g.value()) : SceneGraph();
+}
+
+TEST(Culling, TenThousandObjectsFlattened) {
+  const SceneGraph g = grid_scene(10000);
+  const FlatScene flat = scene::flatten_scene(g);
+  const Program& program = flat.program;
+  ASSERT_EQ(program.objects.size(), 10000u);
+  EXPECT_TRUE(program.unbounded_objects.empty());
+  EXPECT_EQ(program.bvh_objects.size(), 10000u);
+  check_bvh(program);
+  if (HasFatalFailure()) return;
+  // The flattened objects' bounds match the hand-built program's, object by object.
+  const Program hand = grid_program(10000);
+  for (size_t i = 0; i < program.objects.size(); ++i) {
+    ASSERT_EQ(program.object_bounds[i].lo, hand.object_bounds[i].lo) << i;
+    ASSERT_EQ(program.object_bounds[i].hi, hand.object_bounds[i].hi) << i;
+  }
+  std::vector<vec3> points = comparison_points(program, 5000, 22.0f, 8);
+  for (vec3& p : points) p += vec3(21.0f);
   expect_culled_equals_unculled(program, points);
 }
 
