@@ -6,11 +6,12 @@ on a million float64 points (numpy's default dtype, so the client's conversion c
 
     PYTHONPATH=python_client /usr/bin/python3 bench/distance_client_bench.py \
         [--server build/server/tools/dfm-server] [--points 1000000] [--repeat 5] \
-        [--scenes demo,1000]
+        [--scenes demo,1000,file:10000]
 
 Scenes: ``demo`` (the server's built-in demo scene) and N (N spheres, each under its own
 rigid_transform made by ``node.translate``, on a square grid in the x-z plane, radius
-0.4, spacing 1, on the minimal two-light scene). Points are uniform in the scene's box
+0.4, spacing 1, on the minimal two-light scene), or file:N (the same scene loaded as one
+scene file, quicker for large N). Points are uniform in the scene's box
 grown by 1. Prints one line per scene and call: best and median rate of the repeats. A server that
 refuses an object (a parameter-slot cap) gets the scene of the objects it took, and the
 line names their number.
@@ -67,6 +68,45 @@ def build_spheres(client, n: int):
     return built, (-half, -1.0, -half), (half, 2.0, half), time.perf_counter() - t0
 
 
+def load_spheres(client, n: int):
+    """The same scene as build_spheres, as one scene file (LoadScene): quicker for large
+    N than n x 2 edits."""
+    import json
+    side = math.ceil(math.sqrt(n))
+    scene = json.loads(EMPTY_SCENE.read_text())
+    objects = scene["root"]["children"][0]["children"]
+    next_id = scene["next_id"]
+    for i in range(n):
+        objects.append({"id": next_id, "kind": "rigid_transform", "name": f"Move {i}",
+                        "params": {"translation": [i % side - side / 2, 0.4,
+                                                   i // side - side / 2]},
+                        "children": [{"id": next_id + 1, "kind": "sphere",
+                                      "name": f"Ball {i}", "params": {"radius": 0.4}}]})
+        next_id += 2
+    scene["next_id"] = next_id
+    t0 = time.perf_counter()
+    client.loads(json.dumps(scene))
+    half = side / 2 + 1
+    return n, (-half, -1.0, -half), (half, 2.0, half), time.perf_counter() - t0
+
+
+def wait_until_idle(pid: int, limit_s: float = 600.0) -> float:
+    """Waits until the server process uses under 20% of a core over a second (a shader
+    compile after the edits would otherwise share the CPUs with the queries). Returns the
+    seconds waited."""
+    def cpu_s() -> float:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < limit_s:
+        before = cpu_s()
+        time.sleep(1.0)
+        if cpu_s() - before < 0.2:
+            break
+    return time.perf_counter() - t0
+
+
 def rate(fn, pts, repeat):
     fn(pts[:1000])  # warm the channel
     times = []
@@ -94,9 +134,16 @@ def main() -> None:
         try:
             with dfm.connect(address, timeout=600) as client:
                 lo, hi, build_s, objects = (-4.0, -1.0, -4.0), (4.0, 3.0, 4.0), 0.0, name
-                if name != "demo":
+                if name.startswith("file:"):
+                    built, lo, hi, build_s = load_spheres(client, int(name[5:]))
+                    objects = str(built)
+                elif name != "demo":
                     built, lo, hi, build_s = build_spheres(client, int(name))
                     objects = str(built)
+                if os.path.exists(f"/proc/{proc.pid}/stat"):
+                    waited = wait_until_idle(proc.pid)
+                    if waited > 2:
+                        print(f"  (waited {waited:.0f} s for the server to go idle)", flush=True)
                 pts = rng.uniform(lo, hi, size=(args.points, 3))  # float64
                 for label, fn in (("distance", client.distance),
                                   ("distance_and_nodes", client.distance_and_nodes)):
@@ -107,7 +154,11 @@ def main() -> None:
                           flush=True)
         finally:
             proc.terminate()
-            proc.wait(timeout=30)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:  # still compiling a large scene's shader
+                proc.kill()
+                proc.wait()
 
 
 if __name__ == "__main__":
