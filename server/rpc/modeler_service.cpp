@@ -815,17 +815,19 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
   const ProcessMemory mem = process_memory();
   out->set_process_rss_bytes(mem.rss_bytes);
   out->set_process_peak_rss_bytes(mem.peak_rss_bytes);
-  out->set_node_count(uint32_t(scene->nodes().size()));
-  out->set_max_nodes(uint32_t(host_.limits().max_nodes));
-  out->set_max_param_slots(host_.limits().max_param_slots);
   // The flattened scene of the current revision: the one the renderer and distance
   // queries use, flattened once per revision and shared, so asking for it costs nothing
-  // more than the next frame would.
+  // more than the next frame would. Node count and slots come from the same revision.
   const FlatSnapshot flat = host_.flat_snapshot();
+  out->set_node_count(uint32_t(flat.scene->nodes().size()));
+  out->set_max_nodes(uint32_t(host_.limits().max_nodes));
   out->set_param_slots(uint32_t(flat.flat->program.params.size()));
+  out->set_max_param_slots(host_.limits().max_param_slots);
   out->set_program_bytes(flat_scene_bytes(*flat.flat));
-  // TODO(issue 17): the undo history's byte count, once SceneHistory reports it.
+  // TODO(issue 17): the undo history's and the event log's byte counts, once SceneHost
+  // reports them (history_bytes(), event_log_bytes() on the memory branch).
   out->set_history_bytes(0);
+  out->set_event_log_bytes(0);
   return finish(ctx, grpc::Status::OK);
 }
 

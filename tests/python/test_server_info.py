@@ -5,7 +5,8 @@ import os
 import pytest
 
 MEMORY_KEYS = ("process_rss_bytes", "process_peak_rss_bytes", "node_count", "max_nodes",
-               "param_slots", "max_param_slots", "program_bytes", "history_bytes")
+               "param_slots", "max_param_slots", "program_bytes", "history_bytes",
+               "event_log_bytes")
 
 
 def _statm_rss_bytes(pid: int) -> int:
