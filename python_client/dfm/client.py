@@ -178,8 +178,8 @@ class Client:
         asset memory (grid_gpu_bytes, asset_bytes, grid_count, image_gpu_bytes,
         image_count) and the server's memory: process_rss_bytes,
         process_peak_rss_bytes, node_count, max_nodes, param_slots, max_param_slots (0: no
-        cap), program_bytes, history_bytes and event_log_bytes (0 until the server
-        reports them)."""
+        cap), program_bytes, history_bytes (the undo history) and event_log_bytes (scene
+        events kept for late subscribers)."""
         msg = self._call("GetServerInfo", pb.GetServerInfoRequest())
         return {f.name: getattr(msg, f.name) for f in msg.DESCRIPTOR.fields}
 

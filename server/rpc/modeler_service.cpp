@@ -824,10 +824,8 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
   out->set_param_slots(uint32_t(flat.flat->program.params.size()));
   out->set_max_param_slots(host_.limits().max_param_slots);
   out->set_program_bytes(flat_scene_bytes(*flat.flat));
-  // TODO(issue 17): the undo history's and the event log's byte counts, once SceneHost
-  // reports them (history_bytes(), event_log_bytes() on the memory branch).
-  out->set_history_bytes(0);
-  out->set_event_log_bytes(0);
+  out->set_history_bytes(host_.history_bytes());
+  out->set_event_log_bytes(host_.event_log_bytes());
   return finish(ctx, grpc::Status::OK);
 }
 

@@ -58,3 +58,15 @@ def test_rss_is_the_server_process_own(server, client):
     assert reported == pytest.approx(seen, rel=0.25)
     assert 4 << 20 < reported < 64 << 30
     assert info["process_peak_rss_bytes"] >= reported
+
+
+def test_history_bytes_grow_with_edits_and_stay_small(client):
+    before = client.info()["history_bytes"]
+    for i in range(20):
+        client.scene.sphere(radius=0.1 + 0.01 * i)
+    after = client.info()
+    assert after["history_bytes"] > before
+    # Deltas, not snapshots: 20 small additions cost kilobytes, not 20 scene copies.
+    assert after["history_bytes"] - before < 20 * 4096
+    assert after["event_log_bytes"] > 0
+
