@@ -143,6 +143,59 @@ TEST(SceneHostTest, SubscriberThatFellBehindStartsOverFromASnapshot) {
   EXPECT_TRUE(events.empty());
 }
 
+TEST(SceneHostTest, EventLogAndHistoryAreBoundedByBytes) {
+  // 3,000 objects: every add event carries the parent with its 3,000 children (12 KB),
+  // every undo event the whole scene (hundreds of KB).
+  scene::SceneGraph big;
+  for (int i = 0; i < 3000; ++i) ASSERT_TRUE(big.add_node(sphere(1.0f)).ok());
+  SceneLimits limits;
+  limits.max_nodes = 100000;
+  limits.event_log_bytes = 200 * 1024;
+  SceneHost host{std::move(big), limits};
+  const uint64_t start = host.snapshot_event().sequence;
+  for (int i = 0; i < 100; ++i) ASSERT_TRUE(host.add_node(sphere(2.0f), {}).ok());
+  EXPECT_LE(host.event_log_bytes(), limits.event_log_bytes);
+  std::vector<SceneEvent> events;
+  EXPECT_FALSE(host.events_after(start, 1000, &events));  // the oldest left: start over
+  const uint64_t last = host.snapshot_event().sequence;
+  events.clear();
+  ASSERT_TRUE(host.events_after(last - 3, 10, &events));  // the newest are there
+  EXPECT_EQ(events.size(), 3u);
+  // Undo events hold whole scenes: the log keeps fewer of them, always the newest.
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(host.undo({}).ok());
+  EXPECT_GT(host.event_log_bytes(), 0u);
+  events.clear();
+  ASSERT_TRUE(host.events_after(host.snapshot_event().sequence - 1, 10, &events));
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].kind, SceneEvent::Kind::kSceneReplaced);
+  EXPECT_EQ(events[0].scene->nodes().size(), 3u + 3000u + 95u);
+  // The history holds the 100 adds as changes: a few KB, not 100 scenes.
+  EXPECT_GT(host.history_bytes(), 0u);
+  EXPECT_LT(host.history_bytes(), 100u * 1024);
+}
+
+TEST(SceneHostTest, AnAddOverALimitChangesNothing) {
+  // The add runs in place and is rolled back when the limit says no (no copy of the scene).
+  SceneLimits limits;
+  limits.max_nodes = 4;
+  SceneHost host{scene::SceneGraph(), limits};
+  ASSERT_TRUE(host.add_node(sphere(1.0f), {}).ok());
+  std::string before;
+  const uint64_t revision = host.revision();
+  before = host.save(nullptr);
+  const std::string undo = host.undo_label();
+  EXPECT_FALSE(host.add_node(sphere(1.0f), {}).ok());
+  AddNodeRequest wrap;
+  wrap.kind = NodeKind::kRigidTransform;
+  wrap.adopt = {host.snapshot()->node(scene::kDistanceFieldId).children[0]};
+  EXPECT_FALSE(host.add_node(wrap, {}).ok());
+  EXPECT_EQ(host.save(nullptr), before);
+  EXPECT_EQ(host.revision(), revision);
+  EXPECT_EQ(host.undo_label(), undo);
+  ASSERT_TRUE(host.undo({}).ok());
+  EXPECT_EQ(host.snapshot()->nodes().size(), 3u);
+}
+
 TEST(SceneHostTest, FlatSnapshotRepacksParametersWithoutReflattening) {
   SceneHost host{scene::make_demo_scene()};
   const FlatSnapshot a = host.flat_snapshot();
