@@ -3,6 +3,7 @@
 // that hold what changed (bytes in proportion to the edit, not the scene), bounded by
 // bytes with the oldest dropped first; compound edits rolled back as a whole.
 #include <memory>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -290,6 +291,86 @@ TEST(SceneHistory, MixedEditsUndoAndRedoToTheSameFiles) {
   ASSERT_TRUE(last.ok());
   EXPECT_GE(g.next_id(), last.value().next_id());
   EXPECT_GE(g.next_id(), wrapper + 1);
+}
+
+// Random edits, groups, undos and redos against a model: the list of files along the
+// current branch. Every undo and redo must land on the file the model holds.
+TEST(SceneHistory, RandomEditsUndoAndRedoAgainstAModel) {
+  std::mt19937 rng(1717);
+  auto chance = [&](double p) { return std::bernoulli_distribution(p)(rng); };
+  auto pick = [&](const std::vector<NodeId>& v) { return v[std::uniform_int_distribution<size_t>(0, v.size() - 1)(rng)]; };
+  SceneGraph g;
+  for (int i = 0; i < 30; ++i) ASSERT_TRUE(g.add_node(sphere(1.0f)).ok());  // a wide parent: splices
+  SceneHistory h(100000, size_t(1) << 30);  // nothing dropped: the model keeps every step
+  std::vector<std::string> files{without_id_counters(save_scene_json(g))};
+  size_t at = 0;  // files[at] is the scene now
+  bool in_group = false;
+  bool group_recorded = false;  // the open group has its step
+  auto leaves = [&] {
+    std::vector<NodeId> v;
+    for (const auto& [id, n] : g.nodes())
+      if (kind_spec(n.kind).category == NodeCategory::kPrimitive) v.push_back(id);
+    return v;
+  };
+  for (int op = 0; op < 600; ++op) {
+    if (!in_group && chance(0.05)) {
+      h.begin_group("group");
+      in_group = true;
+      group_recorded = false;
+    } else if (in_group && chance(0.2)) {
+      h.end_group();
+      in_group = false;
+    }
+    const double r = std::uniform_real_distribution<double>(0, 1)(rng);
+    if (!in_group && r < 0.15 && at > 0) {
+      ASSERT_TRUE(h.undo(g).ok());
+      --at;
+    } else if (!in_group && r < 0.25 && at + 1 < files.size()) {
+      ASSERT_TRUE(h.redo(g).ok());
+      ++at;
+    } else {
+      const std::vector<NodeId> prims = leaves();
+      const NodeId a = pick(prims);
+      Status s;
+      const double e = std::uniform_real_distribution<double>(0, 1)(rng);
+      if ((e < 0.25 && g.nodes().size() < 80) || prims.size() < 4) {
+        AddNodeRequest req = sphere(0.5f);
+        req.index = std::uniform_int_distribution<int>(-1, int(g.node(kDistanceFieldId).children.size()))(rng);
+        s = h.apply(g, "add", [&](SceneGraph& x) { return x.add_node(req); }).status();
+      } else if (e < 0.4) {
+        AddNodeRequest wrap = of_kind(chance(0.5) ? NodeKind::kRigidTransform : NodeKind::kUnion, kNoNode, {a});
+        s = h.apply(g, "wrap", [&](SceneGraph& x) { return x.add_node(wrap); }).status();
+      } else if (e < 0.55) {
+        const NodeId top = g.node(a).parent == kDistanceFieldId ? a : g.node(a).parent;
+        s = h.apply(g, "delete", [&](SceneGraph& x) { return x.delete_node(top, true); });
+      } else if (e < 0.7) {
+        const NodeId b = pick(prims);
+        const NodeId to = chance(0.5) ? kDistanceFieldId : g.node(b).parent;
+        const int index = std::uniform_int_distribution<int>(-1, 3)(rng);
+        s = h.apply(g, "move", [&](SceneGraph& x) { return x.move_node(a, to, index); });
+      } else if (e < 0.9) {
+        const float radius = std::uniform_real_distribution<float>(0.1f, 3.0f)(rng);
+        s = h.apply(g, "radius", [&](SceneGraph& x) {
+          return x.set_params(a, {{g.node(a).kind == NodeKind::kSphere ? "radius" : "color", g.node(a).kind == NodeKind::kSphere ? std::vector<float>{radius} : std::vector<float>{0.5f, 0.5f, radius / 3}}});
+        });
+      } else {
+        s = h.apply(g, "rename", [&](SceneGraph& x) { return x.rename(a, "N" + std::to_string(op)); });
+      }
+      if (s.ok()) {  // else a rule said no (a move that breaks one): nothing recorded
+        files.resize(at + 1);  // a new edit drops the redo steps
+        if (in_group && group_recorded) {
+          files[at] = without_id_counters(save_scene_json(g));  // the group's step grows
+        } else {
+          files.push_back(without_id_counters(save_scene_json(g)));
+          ++at;
+          group_recorded = in_group;
+        }
+      }
+    }
+    ASSERT_EQ(without_id_counters(save_scene_json(g)), files[at]) << "after operation " << op;
+    ASSERT_EQ(h.undo_steps(), at) << "after operation " << op;
+  }
+  ASSERT_TRUE(g.check_invariants().ok());
 }
 
 TEST(SceneHistory, StepsCostTheEditNotTheScene) {
