@@ -27,14 +27,16 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
-// Resident set size in MB, from /proc/self/status (Linux).
-double rss_mb() {
+// A field of /proc/self/status in MB (Linux): VmRSS, the resident set now; VmHWM, its peak.
+double status_mb(const char* field) {
   std::ifstream in("/proc/self/status");
   std::string line;
+  const size_t n = std::char_traits<char>::length(field);
   while (std::getline(in, line))
-    if (line.rfind("VmRSS:", 0) == 0) return std::strtod(line.c_str() + 6, nullptr) / 1024.0;
+    if (line.compare(0, n, field) == 0) return std::strtod(line.c_str() + n, nullptr) / 1024.0;
   return -1;
 }
+double rss_mb() { return status_mb("VmRSS:"); }
 
 void must(const Status& s, const char* what) {
   if (!s.ok()) {
@@ -124,19 +126,23 @@ int main(int argc, char** argv) {
   int undone = 0;
   while (history.undo(g).ok()) ++undone;
   const double undo_ms = ms_since(t0);
-  std::printf("undo of %d steps: %.3f ms per step; history %.1f KB; RSS %.1f MB\n", undone,
+  std::printf("undo of %d steps: %.4f ms per step; history %.1f KB; RSS %.1f MB\n", undone,
               undone ? undo_ms / undone : 0.0, double(history.bytes()) / 1024, rss_mb());
   must(g.check_invariants(), "invariants after undo");
 
-  // A file of 100,000 nodes: 49,999 objects under their transforms, plus the fixed three
+  std::printf("peak RSS so far: %.1f MB\n", status_mb("VmHWM:"));
+
+  // A file of 100,000 nodes: 49,998 objects under their transforms, plus the fixed three
   // and one more sphere.
   {
     SceneGraph big;
-    for (int i = 0; i < 49999; ++i) add_object(big, i, 250);
+    for (int i = 0; i < 49998; ++i) add_object(big, i, 250);
     AddNodeRequest extra;
     extra.kind = NodeKind::kSphere;
     must(big.add_node(extra).status(), "add sphere");
+    t0 = Clock::now();
     const std::string file = save_scene_json(big);
+    std::printf("saved the 100,000-node scene in %.0f ms\n", ms_since(t0));
     t0 = Clock::now();
     Result<SceneGraph> loaded = parse_scene_json(file);
     const double load_ms = ms_since(t0);
@@ -147,6 +153,7 @@ int main(int argc, char** argv) {
     std::printf("file of %zu nodes (%.1f MB): parse and validate %.0f ms, of which validation alone %.0f ms\n",
                 loaded.value().nodes().size(), double(file.size()) / (1 << 20), load_ms, validate_ms);
   }
-  std::printf("RSS at the end: %.1f MB\n", rss_mb());
+  std::printf("RSS at the end: %.1f MB (peak %.1f MB, with the 100,000-node scene, its file and its copy)\n", rss_mb(),
+              status_mb("VmHWM:"));
   return 0;
 }

@@ -868,7 +868,8 @@ Result<NodeId> SceneGraph::add_node(const AddNodeRequest& req) {
   for (NodeId c : req.adopt) {
     const NodeId old_parent = this->node(c).parent;
     auto& siblings = change.node(old_parent).children;
-    const auto pos = std::find(siblings.begin(), siblings.end(), c);
+    // From the back: what is wrapped is most often what was just added, last.
+    const auto pos = std::find(siblings.rbegin(), siblings.rend(), c).base() - 1;
     if (old_parent == parent_id && req.index < 0) {
       if (c == req.adopt.front())
         index = int(pos - siblings.begin());

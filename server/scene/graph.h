@@ -17,7 +17,10 @@
 //
 // Edits cost what they change, not the size of the scene: each one changes the nodes it
 // touches in place and checks the rules those nodes take part in (a rule broken half way
-// puts them back). Only a loaded file (from_parts, check_invariants) is checked as a whole,
+// puts them back); the cost of an edit under a parent of k children includes O(k) copies
+// and scans of that child list, never the rest of the scene. Three rare edits search the
+// scene for users (O(n)): deleting a material, taking a material's image away, and
+// remove_asset. Only a loaded file (from_parts, check_invariants) is checked as a whole,
 // in O(n log n). A graph can record what its edits change (record_changes): the undo
 // history (history.h) keeps those records, not copies of the scene.
 #pragma once
@@ -141,7 +144,7 @@ class SceneGraph {
   // topology revision does not (no node uses the asset yet).
   Result<AssetId> add_asset(Asset asset);
   // Removes an asset no node names (FAILED_PRECONDITION naming the node otherwise). The
-  // revision grows. Its data lives on in undo snapshots that still hold it.
+  // revision grows. Its data lives on in the undo step that records the removal.
   Status remove_asset(AssetId id);
   // Replaces the whole scene by `other` (a loaded file, an undo step); the revision keeps
   // growing, and so does the topology revision unless `other` has the same tree shape and
@@ -227,8 +230,8 @@ class SceneGraph {
   struct Recorder {
     SceneDelta* delta = nullptr;
     Recorder() = default;
-    Recorder(const Recorder&) {}
-    Recorder& operator=(const Recorder&) { return *this; }
+    Recorder(const Recorder&) noexcept {}
+    Recorder& operator=(const Recorder&) noexcept { return *this; }
   };
   // Times a node is listed by its own parent, for every node (check_structure).
   using ListedCounts = std::unordered_map<NodeId, uint32_t>;
