@@ -3,8 +3,9 @@
 // later. The scene graph keeps them in a map beside its nodes (graph.h); a node names one
 // through an integer parameter (distance_grid's `grid`).
 //
-// The data is shared and immutable (shared_ptr<const ...>): copying a graph, which the undo
-// history does for every step, copies pointers, never samples; and the renderer recognizes
+// The data is shared and immutable (shared_ptr<const ...>): copying a graph (a snapshot
+// for the renderer) or keeping an asset in an undo step copies pointers, never samples;
+// and the renderer recognizes
 // an unchanged grid by pointer identity and does not upload it again.
 #pragma once
 
