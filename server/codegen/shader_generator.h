@@ -72,6 +72,8 @@ struct GeneratedShader {
   SceneEvaluation evaluation = SceneEvaluation::kStraightLine;  // resolved (never kAuto)
 };
 
+// Straight-line shaders say how many parameter slots they were generated for.
+constexpr const char* kParamSlotsDefine = "#define DFM_PARAM_SLOTS ";
 // The samplerBuffer (RGBA32F, one texel per slot) the parameters live in.
 constexpr const char* kParamArrayName = "dfm_params";
 // The sampler3D of the grid atlas (shaders/sdf/grid.glsl), declared only by programs with
@@ -94,6 +96,7 @@ std::string generate_scene_function(const scene::FlatScene& flat,
 // A float as a GLSL literal that reads back bit for bit ("1.0", "0.1", "-2.5e-07").
 std::string glsl_float(float value);
 
+// `param_slots` 0 writes no kParamSlotsDefine (templates).
 std::string assemble_fragment_shader(const std::string& scene_function, uint32_t param_slots,
                                      uint32_t light_count, ShaderVariant variant);
 

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #include "render/gl_api.h"
@@ -483,10 +484,20 @@ bool Renderer::set_raymarch_fragment(const std::string& fragment, std::string* l
   const auto start = Clock::now();
   Program raymarch;
   if (!impl_->link(impl_->vertex_source, fragment, &raymarch, log)) return false;
-  // The parameters live in a buffer texture (texelFetch beyond it reads zeros), so a
-  // custom shader written for another topology shows wrong values, never reads outside
-  // memory; RenderEngine refuses sources fetched for another topology anyway.
+  // A straight-line shader reads the slots of the scene it was generated for: one made
+  // for another topology would show other parameters (a buffer texture reads zeros past
+  // its end, never outside memory). Its slot count says which scene that was.
   GlApi& gl = impl_->gl;
+  const size_t marker = fragment.find(codegen::kParamSlotsDefine);
+  if (marker != std::string::npos && impl_->evaluation == codegen::SceneEvaluation::kStraightLine) {
+    const unsigned long slots = std::strtoul(fragment.c_str() + marker + std::strlen(codegen::kParamSlotsDefine), nullptr, 10);
+    if (slots != impl_->param_slots) {
+      *log = "the shader's parameter block holds " + std::to_string(slots) + " slots; the scene's holds " +
+             std::to_string(impl_->param_slots) + " (was the shader generated for another version of the scene?)";
+      gl.DeleteProgram(raymarch.id);
+      return false;
+    }
+  }
   gl.Finish();
   last_compile_ms_ = ms_since(start);
   if (!impl_->serving_cached || impl_->custom_raymarch) impl_->gl.DeleteProgram(impl_->raymarch.id);
