@@ -54,7 +54,7 @@ constexpr uint32_t kMaxSegments = 4;
 constexpr uint32_t kMaxTemplates = 48;
 // Longer lists cost every ray that passes the cell (a loop iteration per candidate); the
 // nearest eight hold the nearest object wherever the field is below the ninth's bound.
-constexpr uint32_t kMaxCandidates = 8;
+constexpr uint32_t kMaxCandidates = 64;
 
 struct SceneTemplates {
   std::vector<ObjectTemplate> templates;
