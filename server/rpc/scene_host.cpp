@@ -93,12 +93,6 @@ Status SceneHost::check_limits_locked(const SceneGraph& trial) const {
   return {};
 }
 
-Result<uint64_t> SceneHost::finish_edit(Status status, SceneEvent event) {
-  if (!status.ok()) return status;
-  notify();
-  return event.revision;
-}
-
 Result<AddResult> SceneHost::add_node(const scene::AddNodeRequest& request, EditOrigin origin) {
   AddResult out;
   {
@@ -183,123 +177,93 @@ Result<AddResult> SceneHost::add_with_asset(scene::Asset asset, scene::AddNodeRe
   return out;
 }
 
-Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin origin) {
-  SceneEvent e;
-  Status st;
+// One edit through the history, written once for every edit that is not an add: under the
+// lock, `change` runs on the scene (it may first read what the event needs from the scene
+// before the edit), and when the history accepts it, `describe` fills the event from the
+// scene after it; listeners are told outside the lock. `id` names the edited node
+// (kNoNode: none, the step is then labelled `verb` alone, else "<verb> <node's name>").
+template <typename Change, typename Describe>
+Result<uint64_t> SceneHost::edit(NodeId id, const char* verb, Kind kind, EditOrigin origin,
+                                 Change&& change, Describe&& describe) {
+  uint64_t revision = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const scene::Node* node = scene_.find(id);
-    if (!node) return Status::not_found("no node with id " + std::to_string(id));
-    std::vector<NodeId> removed;
-    std::vector<NodeId> stack{id};
-    while (!stack.empty()) {
-      NodeId n = stack.back();
-      stack.pop_back();
-      removed.push_back(n);
-      for (NodeId c : scene_.node(n).children) stack.push_back(c);
+    std::string label = verb;
+    if (id != scene::kNoNode) {
+      const scene::Node* node = scene_.find(id);
+      if (!node) return Status::not_found("no node with id " + std::to_string(id));
+      label += " " + node->name;
     }
-    const NodeId parent = node->parent;
-    const std::string name = node->name;
-    st = history_.apply(scene_, "Delete " + name,
-                        [&](SceneGraph& s) { return s.delete_node(id, subtree); });
-    if (st.ok()) {
-      e.kind = Kind::kNodeDeleted;
-      e.revision = scene_.revision();
-      e.removed = std::move(removed);
-      if (const scene::Node* p = scene_.find(parent)) e.nodes.push_back(*p);
-      e.label = "Delete " + name;
-      e.origin_viewer = origin.viewer;
-      push_event_locked(e);
-    }
+    if (Status st = history_.apply(scene_, label, change); !st.ok()) return st;
+    revision = scene_.revision();
+    SceneEvent e;
+    e.kind = kind;
+    e.revision = revision;
+    e.label = std::move(label);
+    e.origin_viewer = origin.viewer;
+    describe(e);
+    push_event_locked(std::move(e));
   }
-  return finish_edit(std::move(st), std::move(e));
+  notify();
+  return revision;
+}
+
+Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin origin) {
+  std::vector<NodeId> removed;
+  NodeId parent = scene::kNoNode;
+  return edit(
+      id, "Delete", Kind::kNodeDeleted, origin,
+      [&](SceneGraph& s) {
+        parent = s.node(id).parent;
+        for (std::vector<NodeId> stack{id}; !stack.empty();) {
+          const NodeId n = stack.back();
+          stack.pop_back();
+          removed.push_back(n);
+          for (NodeId c : s.node(n).children) stack.push_back(c);
+        }
+        return s.delete_node(id, subtree);
+      },
+      [&](SceneEvent& e) {
+        e.removed = std::move(removed);
+        if (const scene::Node* p = scene_.find(parent)) e.nodes.push_back(*p);
+      });
 }
 
 Result<uint64_t> SceneHost::set_params(NodeId id, const scene::ParamList& params,
                                        EditOrigin origin) {
-  SceneEvent e;
-  Status st;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    const scene::Node* node = scene_.find(id);
-    if (!node) return Status::not_found("no node with id " + std::to_string(id));
-    const std::string label = "Edit " + node->name;
-    st = history_.apply(scene_, label, [&](SceneGraph& s) { return s.set_params(id, params); });
-    if (st.ok()) {
-      e.kind = Kind::kParamsChanged;
-      e.revision = scene_.revision();
-      e.nodes = {scene_.node(id)};
-      e.label = label;
-      e.origin_viewer = origin.viewer;
-      push_event_locked(e);
-    }
-  }
-  return finish_edit(std::move(st), std::move(e));
+  return edit(
+      id, "Edit", Kind::kParamsChanged, origin,
+      [&](SceneGraph& s) { return s.set_params(id, params); },
+      [&](SceneEvent& e) { e.nodes = {scene_.node(id)}; });
 }
 
 Result<uint64_t> SceneHost::rename(NodeId id, const std::string& name, EditOrigin origin) {
-  SceneEvent e;
-  Status st;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    const scene::Node* node = scene_.find(id);
-    if (!node) return Status::not_found("no node with id " + std::to_string(id));
-    const std::string label = "Rename " + node->name;
-    st = history_.apply(scene_, label, [&](SceneGraph& s) { return s.rename(id, name); });
-    if (st.ok()) {
-      e.kind = Kind::kNodeRenamed;
-      e.revision = scene_.revision();
-      e.nodes = {scene_.node(id)};
-      e.label = label;
-      e.origin_viewer = origin.viewer;
-      push_event_locked(e);
-    }
-  }
-  return finish_edit(std::move(st), std::move(e));
+  return edit(
+      id, "Rename", Kind::kNodeRenamed, origin,
+      [&](SceneGraph& s) { return s.rename(id, name); },
+      [&](SceneEvent& e) { e.nodes = {scene_.node(id)}; });
 }
 
 Result<uint64_t> SceneHost::move_node(NodeId id, NodeId new_parent, int index, EditOrigin origin) {
-  SceneEvent e;
-  Status st;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    const scene::Node* node = scene_.find(id);
-    if (!node) return Status::not_found("no node with id " + std::to_string(id));
-    const NodeId old_parent = node->parent;
-    const std::string label = "Move " + node->name;
-    st = history_.apply(scene_, label,
-                        [&](SceneGraph& s) { return s.move_node(id, new_parent, index); });
-    if (st.ok()) {
-      e.kind = Kind::kNodeMoved;
-      e.revision = scene_.revision();
-      e.nodes = {scene_.node(id), scene_.node(old_parent)};
-      if (new_parent != old_parent) e.nodes.push_back(scene_.node(scene_.node(id).parent));
-      e.label = label;
-      e.origin_viewer = origin.viewer;
-      push_event_locked(e);
-    }
-  }
-  return finish_edit(std::move(st), std::move(e));
+  NodeId old_parent = scene::kNoNode;
+  return edit(
+      id, "Move", Kind::kNodeMoved, origin,
+      [&](SceneGraph& s) {
+        old_parent = s.node(id).parent;
+        return s.move_node(id, new_parent, index);
+      },
+      [&](SceneEvent& e) {
+        e.nodes = {scene_.node(id), scene_.node(old_parent)};
+        if (new_parent != old_parent) e.nodes.push_back(scene_.node(scene_.node(id).parent));
+      });
 }
 
 Result<uint64_t> SceneHost::set_render_settings(const scene::ParamList& settings,
                                                 EditOrigin origin) {
-  SceneEvent e;
-  Status st;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    st = history_.apply(scene_, "Ray marching settings",
-                        [&](SceneGraph& s) { return s.set_render_settings(settings); });
-    if (st.ok()) {
-      e.kind = Kind::kRenderSettingsChanged;
-      e.revision = scene_.revision();
-      e.scene = snapshot_locked();
-      e.label = "Ray marching settings";
-      e.origin_viewer = origin.viewer;
-      push_event_locked(e);
-    }
-  }
-  return finish_edit(std::move(st), std::move(e));
+  return edit(
+      scene::kNoNode, "Ray marching settings", Kind::kRenderSettingsChanged, origin,
+      [&](SceneGraph& s) { return s.set_render_settings(settings); },
+      [&](SceneEvent& e) { e.scene = snapshot_locked(); });
 }
 
 Result<UndoResult> SceneHost::undo(EditOrigin origin) { return travel(true, origin); }

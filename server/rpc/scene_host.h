@@ -154,7 +154,10 @@ class SceneHost {
   void add_listener(std::weak_ptr<SceneListener> listener);
 
  private:
-  scene::Result<uint64_t> finish_edit(scene::Status status, SceneEvent event);
+  // The one path of delete, set_params, rename, move and render settings (scene_host.cpp).
+  template <typename Change, typename Describe>
+  scene::Result<uint64_t> edit(NodeId id, const char* verb, SceneEvent::Kind kind,
+                               EditOrigin origin, Change&& change, Describe&& describe);
   scene::Result<AddResult> add_with_asset(scene::Asset asset, scene::AddNodeRequest request,
                                           const char* param, const std::string& label,
                                           EditOrigin origin);

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "scene/demo_scene.h"
 #include "scene/serialization.h"
 
@@ -54,6 +56,87 @@ TEST(SceneHostTest, EditsProduceOneEventEachInRevisionOrder) {
   EXPECT_EQ(events[3].kind, SceneEvent::Kind::kNodeDeleted);
   EXPECT_EQ(events[3].removed, std::vector<NodeId>{added.value().id});
   for (size_t i = 1; i < events.size(); ++i) EXPECT_EQ(events[i].revision, events[i - 1].revision + 1);
+}
+
+// Delete, set_params, rename, move and render settings share one path (SceneHost::edit):
+// each labels its undo step and its event alike, names its origin, carries the nodes a
+// client needs to update its tree, and one that fails anywhere leaves no step and no event.
+TEST(SceneHostTest, EveryEditLabelsItsStepAndEventAndCarriesWhatChanged) {
+  SceneHost host{scene::SceneGraph()};
+  const NodeId a = host.add_node(sphere(1.0f), {}).value().id;
+  AddNodeRequest wrap;
+  wrap.kind = NodeKind::kUnion;
+  wrap.adopt = {a};
+  const NodeId group = host.add_node(wrap, {}).value().id;
+  const NodeId b = host.add_node(sphere(2.0f), {}).value().id;
+  const std::string b_name = host.snapshot()->node(b).name;  // a default name
+  const std::string group_name = host.snapshot()->node(group).name;
+  uint64_t seq = host.snapshot_event().sequence;
+  auto next_event = [&] {
+    std::vector<SceneEvent> events;
+    EXPECT_TRUE(host.events_after(seq, 10, &events));
+    EXPECT_EQ(events.size(), 1u);
+    seq = host.snapshot_event().sequence;
+    return events.empty() ? SceneEvent() : events[0];
+  };
+
+  ASSERT_TRUE(host.rename(b, "Ball", {5, false}).ok());
+  SceneEvent e = next_event();
+  EXPECT_EQ(e.kind, SceneEvent::Kind::kNodeRenamed);
+  EXPECT_EQ(e.label, "Rename " + b_name);  // the name the user knew
+  EXPECT_EQ(host.undo_label(), "Rename " + b_name);
+  EXPECT_EQ(e.origin_viewer, 5u);
+  ASSERT_EQ(e.nodes.size(), 1u);
+  EXPECT_EQ(e.nodes[0].name, "Ball");
+  EXPECT_EQ(e.revision, host.revision());
+
+  ASSERT_TRUE(host.set_params(b, {{"radius", {3.0f}}}, {}).ok());
+  e = next_event();
+  EXPECT_EQ(e.label, "Edit Ball");
+  EXPECT_EQ(host.undo_label(), "Edit Ball");
+  ASSERT_EQ(e.nodes.size(), 1u);
+  EXPECT_FLOAT_EQ(e.nodes[0].values[0], 3.0f);
+
+  ASSERT_TRUE(host.move_node(b, group, 0, {}).ok());
+  e = next_event();
+  EXPECT_EQ(e.kind, SceneEvent::Kind::kNodeMoved);
+  EXPECT_EQ(e.label, "Move Ball");
+  ASSERT_EQ(e.nodes.size(), 3u);  // the node, its old parent and its new one, after the move
+  EXPECT_EQ(e.nodes[0].parent, group);
+  EXPECT_EQ(e.nodes[1].id, scene::kDistanceFieldId);
+  EXPECT_EQ(e.nodes[1].children, std::vector<NodeId>{group});
+  EXPECT_EQ(e.nodes[2].id, group);
+  EXPECT_EQ(e.nodes[2].children, (std::vector<NodeId>{b, a}));
+
+  ASSERT_TRUE(host.set_render_settings({{"max_steps", {64.0f}}}, {2, false}).ok());
+  e = next_event();
+  EXPECT_EQ(e.kind, SceneEvent::Kind::kRenderSettingsChanged);
+  EXPECT_EQ(e.label, "Ray marching settings");
+  EXPECT_EQ(e.origin_viewer, 2u);
+  ASSERT_TRUE(e.scene);
+  EXPECT_EQ(e.scene->revision(), host.revision());
+
+  ASSERT_TRUE(host.delete_node(group, true, {}).ok());
+  e = next_event();
+  EXPECT_EQ(e.kind, SceneEvent::Kind::kNodeDeleted);
+  EXPECT_EQ(e.label, "Delete " + group_name);
+  std::vector<NodeId> removed = e.removed;
+  std::sort(removed.begin(), removed.end());
+  EXPECT_EQ(removed, (std::vector<NodeId>{a, group, b}));
+  ASSERT_EQ(e.nodes.size(), 1u);  // the parent without its child
+  EXPECT_EQ(e.nodes[0].id, scene::kDistanceFieldId);
+  EXPECT_TRUE(e.nodes[0].children.empty());
+
+  // Refused by the graph (not by the lookup): no step, no event, same revision.
+  const uint64_t revision = host.revision();
+  EXPECT_FALSE(host.delete_node(scene::kDistanceFieldId, true, {}).ok());
+  EXPECT_FALSE(host.rename(scene::kLightingId, "", {}).ok());
+  EXPECT_FALSE(host.move_node(scene::kLightingId, scene::kDistanceFieldId, 0, {}).ok());
+  EXPECT_FALSE(host.set_render_settings({{"no_such_setting", {1.0f}}}, {}).ok());
+  EXPECT_EQ(host.delete_node(12345, false, {}).status().code(), scene::ErrorCode::kNotFound);
+  EXPECT_EQ(host.revision(), revision);
+  EXPECT_EQ(host.snapshot_event().sequence, seq);
+  EXPECT_EQ(host.undo_label(), "Delete " + group_name);
 }
 
 TEST(SceneHostTest, RejectedEditChangesNothingAndEmitsNothing) {
