@@ -1,5 +1,6 @@
 #include "scene/camera.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -70,6 +71,35 @@ glm::mat4 projection_matrix(const Camera& camera, float aspect) {
                             camera.far_plane);
   const float h = 0.5f * camera.ortho_height, w = h * aspect;
   return glm::ortho(-w, w, -h, h, camera.near_plane, camera.far_plane);
+}
+
+Camera frame_ball(const Camera& camera, glm::vec3 center, float radius, float aspect) {
+  if (!std::isfinite(center.x) || !std::isfinite(center.y) || !std::isfinite(center.z)) {
+    return camera;
+  }
+  if (!(std::isfinite(radius) && radius >= kMinFrameRadius)) radius = kMinFrameRadius;
+  if (!(std::isfinite(aspect) && aspect > 0.0f)) aspect = 1.0f;
+  const float room = radius * kFrameMargin;  // the radius the view must hold
+  Camera out = camera;
+  const glm::vec3 forward = camera_basis(camera).forward;
+  float distance;
+  if (camera.projection == Projection::kOrthographic) {
+    // The view is ortho_height tall and aspect * ortho_height wide.
+    out.ortho_height = 2.0f * room / std::min(1.0f, aspect);
+    distance = std::max(glm::length(camera.target - camera.eye), 2.0f * room);
+  } else {
+    // A ball at distance d is seen under the half-angle a = asin(r / d) and covers
+    // tan(a) / tan(half fov) of the view's half-width: make that 1 / kFrameMargin on the
+    // narrower side.
+    const float tan_v = std::tan(glm::radians(camera.fov_y_degrees) * 0.5f);
+    const float half_angle = std::atan(tan_v * std::min(1.0f, aspect) / kFrameMargin);
+    // At very wide angles that is barely more than the radius: keep the ball's near side
+    // beyond the near plane.
+    distance = std::max(radius / std::sin(half_angle), radius + 2.0f * camera.near_plane);
+  }
+  out.eye = center - forward * distance;
+  out.target = center;
+  return out;
 }
 
 }  // namespace dfm::scene

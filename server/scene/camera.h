@@ -53,4 +53,20 @@ Ray pixel_ray(const Camera& camera, float x, float y, int width, int height);
 glm::mat4 view_matrix(const Camera& camera);
 glm::mat4 projection_matrix(const Camera& camera, float aspect);
 
+// Framing (FrameSelection, the F key): how much room a framed ball leaves around it, as a
+// factor on its radius (1 would touch the view's edges).
+constexpr float kFrameMargin = 1.25f;
+// Balls smaller than this (a point, an empty or degenerate bound) are framed at this radius.
+constexpr float kMinFrameRadius = 0.25f;
+
+// `camera` moved to frame the ball of `radius` about `center` in a view of `aspect`
+// (width / height): it looks at the centre along the direction it looked before (the up
+// vector, fov and projection kept), from the distance (perspective) or with the view
+// height (orthographic) at which the ball, seen from its centre's direction, covers
+// 1 / kFrameMargin of the narrower side of the view. An orthographic eye keeps its distance to the target unless that would put
+// it inside the ball. A non-finite or too small radius counts as kMinFrameRadius; an aspect
+// that is not positive and finite counts as 1; a non-finite centre leaves the camera
+// unchanged. Near and far planes are not changed.
+Camera frame_ball(const Camera& camera, glm::vec3 center, float radius, float aspect);
+
 }  // namespace dfm::scene

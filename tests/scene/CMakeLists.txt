@@ -11,3 +11,4 @@ dfm_add_test(scene_manipulator_test SOURCES manipulator_test.cpp LIBS dfm_scene 
 dfm_add_test(scene_distance_slice_test SOURCES distance_slice_test.cpp LIBS dfm_scene LABELS pure)
 dfm_add_test(scene_assets_test SOURCES assets_test.cpp LIBS dfm_scene LABELS pure)
 dfm_add_test(scene_materials_test SOURCES materials_test.cpp LIBS dfm_scene PkgConfig::STB LABELS pure)
+dfm_add_test(scene_camera_test SOURCES camera_test.cpp LIBS dfm_scene LABELS pure)
