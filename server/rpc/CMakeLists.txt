@@ -7,7 +7,11 @@ add_library(dfm_rpc STATIC
   manipulate.cpp
   proto_convert.cpp
   mesh_jobs.cpp
-  modeler_service.cpp)
+  modeler_service.cpp
+  modeler_service_scene.cpp
+  modeler_service_viewers.cpp
+  modeler_service_render.cpp
+  modeler_service_data.cpp)
 target_include_directories(dfm_rpc PUBLIC "${PROJECT_SOURCE_DIR}/server")
 target_link_libraries(dfm_rpc PUBLIC dfm_render dfm_mesh dfm_scene dfm_sdf dfm_proto gRPC::grpc++
   PRIVATE dfm_warnings)

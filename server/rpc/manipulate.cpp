@@ -19,15 +19,6 @@ using scene::Status;
 
 namespace {
 
-ManipulatorMode mode_of_viewer(int mode) {
-  switch (mode) {
-    case v1::MODE_TRANSLATE: return ManipulatorMode::kTranslate;
-    case v1::MODE_ROTATE: return ManipulatorMode::kRotate;
-    case v1::MODE_SCALE: return ManipulatorMode::kScale;
-    default: return ManipulatorMode::kNone;
-  }
-}
-
 const char* mode_verb(ManipulatorMode m) {
   switch (m) {
     case ManipulatorMode::kTranslate: return "Translate";
@@ -64,10 +55,10 @@ void RenderEngine::manipulate(uint32_t viewer, Phase phase, float x, float y, ui
     const EditOrigin origin{viewer, true};
     ManipulateResult out;
     auto set_state = [&](uint32_t hovered, uint32_t active) {
-      if (v->state.hovered == hovered && v->state.active == active) return;
+      if (v->state.hovered == Handle(hovered) && v->state.active == Handle(active)) return;
       (void)viewers_.update(viewer, [hovered, active](ViewerState& s) {
-        s.hovered = hovered;
-        s.active = active;
+        s.hovered = Handle(hovered);
+        s.active = Handle(active);
         return Status();
       }, phase == Phase::kDrag);
     };
@@ -105,7 +96,7 @@ void RenderEngine::manipulate(uint32_t viewer, Phase phase, float x, float y, ui
         return done(out);
       }
       case Phase::kBegin: {
-        const ManipulatorMode mode = mode_of_viewer(v->state.mode);
+        const ManipulatorMode mode = manipulator_mode(v->state.mode);
         if (mode == ManipulatorMode::kNone || !v->state.selected || drag.active) return done(out);
         size_t cell = 0;
         const uint32_t under = handle_under(&cell);

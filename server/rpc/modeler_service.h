@@ -3,6 +3,13 @@
 // render engine, and converts the answer; nothing here blocks a gRPC thread on GL or on a
 // lock held across callbacks. Streaming reactors own themselves and delete themselves in
 // OnDone, releasing what their client held (its viewer, its open group).
+//
+// One class, its handlers in one file per concern: modeler_service.cpp (catalogue, server
+// info), modeler_service_scene.cpp (the scene, edits, history, scene events),
+// modeler_service_viewers.cpp (viewers, frame streams, framing), modeler_service_render.cpp
+// (one-off renders, picking, manipulators, the shader panel), modeler_service_data.cpp
+// (distance queries, slices, images, uploads, meshes). The glue they share (token check,
+// reply tail) is modeler_service_call.h.
 #pragma once
 
 #include <atomic>
@@ -10,6 +17,7 @@
 
 #include "dfm.grpc.pb.h"
 #include "rpc/mesh_jobs.h"
+#include "rpc/modeler_service_call.h"
 #include "rpc/render_engine.h"
 #include "rpc/scene_host.h"
 #include "rpc/viewer_session.h"
@@ -80,15 +88,16 @@ class ModelerService final : public v1::Modeler::CallbackService {
   std::atomic<int>& scene_subscribers() { return scene_subscribers_; }
 
  private:
-  bool authorized(Ctx* ctx) const;
   // Marks the origin's viewer interacting when the edit is interactive.
   void note_origin(const EditOrigin& origin);
-  Unary* finish_add(Ctx* ctx, const scene::Result<AddResult>& r, EditOrigin origin, v1::AddNodeResponse* out);
+  // The reply to an accepted add (AddNode, AddImage): the revision, the id and the node.
+  grpc::Status add_reply(const scene::Result<AddResult>& r, EditOrigin origin,
+                         v1::AddNodeResponse* out);
 
   SceneHost& host_;
   ViewerRegistry& viewers_;
   RenderEngine& engine_;
-  std::string token_;
+  TokenCheck auth_;
   WorkQueue compute_{1};  // CPU distance queries (the evaluator itself uses every core)
   std::atomic<int> scene_subscribers_{0};
   MeshJobs mesh_jobs_{host_};

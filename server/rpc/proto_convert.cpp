@@ -130,12 +130,12 @@ void to_proto(const ViewerState& s, v1::ViewerState* out) {
   out->set_viewer_id(s.id);
   out->set_width(uint32_t(s.width));
   out->set_height(uint32_t(s.height));
-  out->set_layout(v1::Layout(int(s.layout)));
+  out->set_layout(to_proto(s.layout));
   for (const NamedCamera& c : s.cameras) to_proto(c, out->add_cameras());
-  out->set_mode(v1::ViewerMode(s.mode));
+  out->set_mode(to_proto(s.mode));
   out->set_selected(s.selected);
   v1::ViewerQuality* q = out->mutable_quality();
-  q->set_encoding(v1::Encoding(int(s.quality.encoding)));
+  q->set_encoding(to_proto(s.quality.encoding));
   q->set_jpeg_quality(s.quality.jpeg_quality);
   q->set_subsample_while_interacting(s.quality.subsample_while_interacting);
   q->set_interactive_scale(s.quality.interactive_scale);
@@ -149,11 +149,11 @@ void to_proto(const ViewerState& s, v1::ViewerState* out) {
   out->mutable_overlays()->set_hide_manipulators(s.hide_manipulators);
   out->mutable_overlays()->set_show_slice_plane(s.show_slice);
   if (s.show_slice) to_proto(s.slice, out->mutable_overlays()->mutable_slice_plane());
-  out->set_hovered(v1::ManipulatorHandle(s.hovered));
-  out->set_active(v1::ManipulatorHandle(s.active));
+  out->set_hovered(to_proto(s.hovered));
+  out->set_active(to_proto(s.active));
   out->set_split_x(s.split_x);
   out->set_split_y(s.split_y);
-  for (int m : s.view_modes) out->add_view_modes(v1::ViewMode(m));
+  for (render::ViewMode m : s.view_modes) out->add_view_modes(to_proto(m));
 }
 
 void catalogue_to_proto(v1::Catalogue* out) {
@@ -267,39 +267,150 @@ Result<ViewerQuality> from_proto(const v1::ViewerQuality& q) {
   return out;
 }
 
-Result<std::vector<int>> view_modes_from_proto(const google::protobuf::RepeatedField<int>& modes) {
-  if (modes.size() > 4) {
-    return Status::invalid("view_modes has " + std::to_string(modes.size()) +
-                           " entries; a layout has at most 4 cells");
-  }
-  std::vector<int> out;
-  for (int m : modes) {
-    if (m != v1::VIEW_SHADED && m != v1::VIEW_WORK_IMAGE && m != v1::VIEW_SHADOWS_AO) {
-      return Status::invalid("unknown view mode " + std::to_string(m) +
-                             " (VIEW_SHADED, VIEW_WORK_IMAGE or VIEW_SHADOWS_AO)");
-    }
-    out.push_back(m);
+Result<std::vector<NamedCamera>> cameras_from_proto(
+    const google::protobuf::RepeatedPtrField<v1::Camera>& cameras) {
+  if (cameras.size() > 16) return Status::invalid("a viewer holds at most 16 cameras");
+  std::vector<NamedCamera> out;
+  for (const v1::Camera& c : cameras) {
+    Result<NamedCamera> cam = from_proto(c);
+    if (!cam.ok()) return cam.status();
+    out.push_back(cam.value());
   }
   return out;
 }
 
-Result<Layout> layout_from_proto(int layout) {
-  switch (layout) {
-    case v1::LAYOUT_SINGLE: return Layout::kSingle;
-    case v1::LAYOUT_DUAL: return Layout::kDual;
-    case v1::LAYOUT_QUAD: return Layout::kQuad;
+Status check_image_size(uint32_t width, uint32_t height, const char* what) {
+  if (width < 1 || height < 1 || width > uint32_t(kMaxImageSide) ||
+      height > uint32_t(kMaxImageSide)) {
+    return Status::invalid(std::string(what) + " size " + std::to_string(width) + "x" +
+                           std::to_string(height) + " is outside [1, " +
+                           std::to_string(kMaxImageSide) + "]");
   }
-  return Status::invalid("unknown layout " + std::to_string(layout));
+  return {};
+}
+
+Status overlays_from_proto(const v1::ViewerOverlays& o, ViewerState* state) {
+  scene::SliceSpec slice = state->slice;
+  if (o.show_slice_plane()) {
+    Result<scene::SliceSpec> parsed = slice_from_proto(o.slice_plane(), false);
+    if (!parsed.ok()) return parsed.status();
+    slice = parsed.value();
+  }
+  state->hide_grid = o.hide_grid();
+  state->hide_axes = o.hide_axes();
+  state->hide_manipulators = o.hide_manipulators();
+  state->show_slice = o.show_slice_plane();
+  state->slice = slice;
+  return {};
+}
+
+namespace {
+
+// One table per enum, read both ways, so the two directions cannot disagree.
+template <typename Ours, typename Wire>
+struct EnumPair {
+  Ours ours;
+  Wire wire;
+};
+
+constexpr EnumPair<Layout, v1::Layout> kLayouts[] = {
+    {Layout::kSingle, v1::LAYOUT_SINGLE},
+    {Layout::kDual, v1::LAYOUT_DUAL},
+    {Layout::kQuad, v1::LAYOUT_QUAD},
+};
+constexpr EnumPair<Encoding, v1::Encoding> kEncodings[] = {
+    {Encoding::kJpeg, v1::ENCODING_JPEG},
+    {Encoding::kPng, v1::ENCODING_PNG},
+    {Encoding::kRawRgb, v1::ENCODING_RAW_RGB},
+};
+constexpr EnumPair<ViewerMode, v1::ViewerMode> kViewerModes[] = {
+    {ViewerMode::kCamera, v1::MODE_CAMERA},       {ViewerMode::kSelect, v1::MODE_SELECT},
+    {ViewerMode::kTranslate, v1::MODE_TRANSLATE}, {ViewerMode::kRotate, v1::MODE_ROTATE},
+    {ViewerMode::kScale, v1::MODE_SCALE},
+};
+constexpr EnumPair<render::ViewMode, v1::ViewMode> kViewModes[] = {
+    {render::ViewMode::kShaded, v1::VIEW_SHADED},
+    {render::ViewMode::kWorkImage, v1::VIEW_WORK_IMAGE},
+    {render::ViewMode::kShadowsAndAo, v1::VIEW_SHADOWS_AO},
+};
+using scene::Handle;
+constexpr EnumPair<Handle, v1::ManipulatorHandle> kHandles[] = {
+    {Handle::kNone, v1::HANDLE_NONE},
+    {Handle::kTranslateX, v1::HANDLE_TRANSLATE_X},
+    {Handle::kTranslateY, v1::HANDLE_TRANSLATE_Y},
+    {Handle::kTranslateZ, v1::HANDLE_TRANSLATE_Z},
+    {Handle::kRotateX, v1::HANDLE_ROTATE_X},
+    {Handle::kRotateY, v1::HANDLE_ROTATE_Y},
+    {Handle::kRotateZ, v1::HANDLE_ROTATE_Z},
+    {Handle::kScaleX, v1::HANDLE_SCALE_X},
+    {Handle::kScaleY, v1::HANDLE_SCALE_Y},
+    {Handle::kScaleZ, v1::HANDLE_SCALE_Z},
+    {Handle::kScaleUniform, v1::HANDLE_SCALE_UNIFORM},
+};
+
+template <typename Ours, typename Wire, size_t N>
+Result<Ours> from_wire(const EnumPair<Ours, Wire> (&table)[N], int value, const char* what,
+                       const char* names) {
+  for (const auto& e : table) {
+    if (int(e.wire) == value) return e.ours;
+  }
+  return Status::invalid("unknown " + std::string(what) + " " + std::to_string(value) + " (" +
+                         names + ")");
+}
+
+template <typename Ours, typename Wire, size_t N>
+Wire to_wire(const EnumPair<Ours, Wire> (&table)[N], Ours value) {
+  for (const auto& e : table) {
+    if (e.ours == value) return e.wire;
+  }
+  return table[0].wire;  // unreachable: every table lists every enumerator of ours
+}
+
+}  // namespace
+
+Result<Layout> layout_from_proto(int layout) {
+  return from_wire(kLayouts, layout, "layout", "LAYOUT_SINGLE, LAYOUT_DUAL or LAYOUT_QUAD");
 }
 
 Result<Encoding> encoding_from_proto(int encoding) {
-  switch (encoding) {
-    case v1::ENCODING_JPEG: return Encoding::kJpeg;
-    case v1::ENCODING_PNG: return Encoding::kPng;
-    case v1::ENCODING_RAW_RGB: return Encoding::kRawRgb;
-  }
-  return Status::invalid("unknown encoding " + std::to_string(encoding));
+  return from_wire(kEncodings, encoding, "encoding",
+                   "ENCODING_JPEG, ENCODING_PNG or ENCODING_RAW_RGB");
 }
+
+Result<ViewerMode> viewer_mode_from_proto(int mode) {
+  return from_wire(kViewerModes, mode, "viewer mode",
+                   "MODE_CAMERA, MODE_SELECT, MODE_TRANSLATE, MODE_ROTATE or MODE_SCALE");
+}
+
+Result<render::ViewMode> view_mode_from_proto(int mode) {
+  return from_wire(kViewModes, mode, "view mode",
+                   "VIEW_SHADED, VIEW_WORK_IMAGE or VIEW_SHADOWS_AO");
+}
+
+Result<std::vector<render::ViewMode>> view_modes_from_proto(
+    const google::protobuf::RepeatedField<int>& modes) {
+  if (modes.size() > 4) {
+    return Status::invalid("view_modes has " + std::to_string(modes.size()) +
+                           " entries; a layout has at most 4 cells");
+  }
+  std::vector<render::ViewMode> out;
+  for (int m : modes) {
+    Result<render::ViewMode> mode = view_mode_from_proto(m);
+    if (!mode.ok()) return mode.status();
+    out.push_back(mode.value());
+  }
+  return out;
+}
+
+Result<Handle> handle_from_proto(int handle) {
+  return from_wire(kHandles, handle, "manipulator handle", "HANDLE_NONE to HANDLE_SCALE_UNIFORM");
+}
+
+v1::Layout to_proto(Layout layout) { return to_wire(kLayouts, layout); }
+v1::Encoding to_proto(Encoding encoding) { return to_wire(kEncodings, encoding); }
+v1::ViewerMode to_proto(ViewerMode mode) { return to_wire(kViewerModes, mode); }
+v1::ViewMode to_proto(render::ViewMode mode) { return to_wire(kViewModes, mode); }
+v1::ManipulatorHandle to_proto(Handle handle) { return to_wire(kHandles, handle); }
 
 EditOrigin from_proto(const v1::EditOrigin& origin) {
   return {origin.viewer_id(), origin.interactive()};

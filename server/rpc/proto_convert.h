@@ -13,6 +13,7 @@
 #include "rpc/viewer_session.h"
 #include "scene/camera.h"
 #include "scene/graph.h"
+#include "scene/manipulator.h"
 
 namespace dfm::rpc {
 
@@ -30,11 +31,31 @@ scene::ParamList from_proto(const google::protobuf::RepeatedPtrField<v1::Param>&
 // fields take the documented defaults.
 scene::Result<NamedCamera> from_proto(const v1::Camera& camera);
 scene::Result<ViewerQuality> from_proto(const v1::ViewerQuality& quality);
+// A viewer's camera list (OpenViewer, UpdateViewer): at most 16, each as above.
+scene::Result<std::vector<NamedCamera>> cameras_from_proto(
+    const google::protobuf::RepeatedPtrField<v1::Camera>& cameras);
+// An image or viewer size: both sides in [1, kMaxImageSide]; `what` names it in the error.
+scene::Status check_image_size(uint32_t width, uint32_t height, const char* what);
+// ViewerOverlays into `state` (grid, axes, manipulators, slice plane): all of them, or
+// none and the reason when the slice plane is invalid.
+scene::Status overlays_from_proto(const v1::ViewerOverlays& overlays, ViewerState* state);
+
+// dfm.proto's enums, each converted here and nowhere else. From the wire the value is an
+// int (proto3 keeps unknown numbers): one that names no enumerator is INVALID_ARGUMENT,
+// naming the field. Towards the wire the conversion cannot fail.
 scene::Result<Layout> layout_from_proto(int layout);
-// ViewerState.view_modes: at most 4 entries, each a known v1::ViewMode.
-scene::Result<std::vector<int>> view_modes_from_proto(
-    const google::protobuf::RepeatedField<int>& modes);
 scene::Result<Encoding> encoding_from_proto(int encoding);
+scene::Result<ViewerMode> viewer_mode_from_proto(int mode);
+scene::Result<render::ViewMode> view_mode_from_proto(int mode);
+// ViewerState.view_modes: at most 4 entries, each a known ViewMode.
+scene::Result<std::vector<render::ViewMode>> view_modes_from_proto(
+    const google::protobuf::RepeatedField<int>& modes);
+scene::Result<scene::Handle> handle_from_proto(int handle);
+v1::Layout to_proto(Layout layout);
+v1::Encoding to_proto(Encoding encoding);
+v1::ViewerMode to_proto(ViewerMode mode);
+v1::ViewMode to_proto(render::ViewMode mode);
+v1::ManipulatorHandle to_proto(scene::Handle handle);
 EditOrigin from_proto(const v1::EditOrigin& origin);
 // A slice plane (Slice, ViewerOverlays.slice_plane), validated; `samples`: check and keep
 // width and height (the Slice call), else they are ignored.

@@ -363,10 +363,7 @@ std::vector<scene::OverlayDraw> RenderEngine::build_overlays(const ViewerState& 
                                                              int width, int height) const {
   std::vector<scene::OverlayDraw> draws;
   if (!state.hide_grid) draws.push_back(scene::build_grid(camera, width, height));
-  const scene::ManipulatorMode mode = state.mode == v1::MODE_TRANSLATE ? scene::ManipulatorMode::kTranslate
-                                      : state.mode == v1::MODE_ROTATE  ? scene::ManipulatorMode::kRotate
-                                      : state.mode == v1::MODE_SCALE   ? scene::ManipulatorMode::kScale
-                                                                       : scene::ManipulatorMode::kNone;
+  const scene::ManipulatorMode mode = manipulator_mode(state.mode);
   if (!state.hide_manipulators && mode != scene::ManipulatorMode::kNone && state.selected &&
       scene_ && scene_->find(state.selected)) {
     scene::ManipulatorLook look;

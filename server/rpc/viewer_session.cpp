@@ -26,7 +26,18 @@ std::vector<NamedCamera> default_cameras() {
           {"Top", ortho({0, 30, 0}, {0, 0, 0}, {0, 0, -1})}};
 }
 
-int layout_cells(Layout layout) {
+scene::ManipulatorMode manipulator_mode(ViewerMode mode) {
+  switch (mode) {
+    case ViewerMode::kTranslate: return scene::ManipulatorMode::kTranslate;
+    case ViewerMode::kRotate: return scene::ManipulatorMode::kRotate;
+    case ViewerMode::kScale: return scene::ManipulatorMode::kScale;
+    case ViewerMode::kCamera:
+    case ViewerMode::kSelect: break;
+  }
+  return scene::ManipulatorMode::kNone;
+}
+
+int layout_cell_count(Layout layout) {
   switch (layout) {
     case Layout::kSingle: return 1;
     case Layout::kDual: return 2;

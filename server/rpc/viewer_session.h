@@ -17,16 +17,24 @@
 #include <vector>
 
 #include "dfm.pb.h"
-#include "scene/distance_slice.h"
+#include "render/renderer.h"
 #include "scene/camera.h"
+#include "scene/distance_slice.h"
+#include "scene/manipulator.h"
 #include "scene/status.h"
 
 namespace dfm::rpc {
 
 using Clock = std::chrono::steady_clock;
 
+// The viewer's side of dfm.proto's enums; proto_convert.h converts, checking the wire's
+// values, so nothing past it holds a number that names no enumerator.
 enum class Layout { kSingle, kDual, kQuad };
 enum class Encoding { kJpeg, kPng, kRawRgb };
+enum class ViewerMode { kCamera, kSelect, kTranslate, kRotate, kScale };
+
+// The manipulator a viewer in `mode` shows and drags (none in camera and select modes).
+scene::ManipulatorMode manipulator_mode(ViewerMode mode);
 
 struct ViewerQuality {
   Encoding encoding = Encoding::kJpeg;
@@ -51,20 +59,20 @@ struct ViewerState {
   int height = 480;
   Layout layout = Layout::kSingle;
   std::vector<NamedCamera> cameras;
-  int mode = 0;  // v1::ViewerMode
+  ViewerMode mode = ViewerMode::kCamera;
   uint32_t selected = 0;
   bool hide_grid = false;
   bool hide_axes = false;
   bool hide_manipulators = false;
   bool show_slice = false;    // the distance-analysis plane in the 3D view
   scene::SliceSpec slice;     // its plane and transfer function (sample counts unused)
-  uint32_t hovered = 0;  // v1::ManipulatorHandle
-  uint32_t active = 0;
+  scene::Handle hovered = scene::Handle::kNone;  // drawn highlighted (Manipulate HOVER)
+  scene::Handle active = scene::Handle::kNone;   // being dragged
   float split_x = 0.5f;  // dual and quad layouts: where the cells divide (dfm.proto)
   float split_y = 0.5f;
-  // v1::ViewMode per layout cell in camera order: cell i shows view_modes[min(i, n - 1)];
+  // The view mode per layout cell in camera order: cell i shows view_modes[min(i, n - 1)];
   // empty = all shaded (dfm.proto ViewerState.view_modes).
-  std::vector<int> view_modes;
+  std::vector<render::ViewMode> view_modes;
   ViewerQuality quality;
   uint64_t state_revision = 1;
   std::string client_name;
@@ -72,8 +80,8 @@ struct ViewerState {
 
 // Main Perspective, Front, Left, Top (§5.3.1).
 std::vector<NamedCamera> default_cameras();
-// How many cameras a layout shows.
-int layout_cells(Layout layout);
+// How many cells (and so cameras) a layout shows; layout_rects gives the cells themselves.
+int layout_cell_count(Layout layout);
 struct CellRect {
   int x, y, width, height;  // rows from the top
 };

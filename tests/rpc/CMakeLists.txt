@@ -20,3 +20,9 @@ dfm_add_test(shader_panel_test SOURCES shader_panel_test.cpp
   LIBS dfm_server_process dfm_proto gRPC::grpc++ LABELS "gl;integration")
 target_compile_definitions(shader_panel_test PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
 add_dependencies(shader_panel_test dfm-server)
+
+# The service's shared glue (token check on every method, enum refusals, FrameSelection).
+dfm_add_test(service_glue_test SOURCES service_glue_test.cpp
+  LIBS dfm_server_process dfm_proto gRPC::grpc++ dfm_scene LABELS "gl;integration")
+target_compile_definitions(service_glue_test PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
+add_dependencies(service_glue_test dfm-server)

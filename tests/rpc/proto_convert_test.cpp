@@ -98,6 +98,143 @@ TEST(ProtoConvertTest, QualityDefaultsAndRanges) {
   EXPECT_FALSE(layout_from_proto(-1).ok());
 }
 
+// Every enumerator of each wire enum converts to one of ours and back to itself, and each
+// of ours goes out as a wire value that converts back to it: the two directions are one
+// table, so they cannot disagree.
+template <typename Ours, typename FromWire>
+void expect_round_trip(const google::protobuf::EnumDescriptor* e, FromWire from_wire,
+                       size_t ours_count) {
+  std::set<int> seen;
+  for (int i = 0; i < e->value_count(); ++i) {
+    const int wire = e->value(i)->number();
+    scene::Result<Ours> ours = from_wire(wire);
+    ASSERT_TRUE(ours.ok()) << e->value(i)->name() << ": " << ours.status().message();
+    EXPECT_EQ(int(to_proto(ours.value())), wire) << e->value(i)->name();
+    seen.insert(int(ours.value()));
+  }
+  EXPECT_EQ(seen.size(), ours_count) << e->name() << " and ours differ in size";
+  for (size_t i = 0; i < ours_count; ++i) {
+    const Ours o = Ours(i);
+    scene::Result<Ours> back = from_wire(int(to_proto(o)));
+    ASSERT_TRUE(back.ok());
+    EXPECT_EQ(back.value(), o);
+  }
+}
+
+TEST(ProtoConvertTest, EnumsConvertBothWaysThroughOneTable) {
+  expect_round_trip<Layout>(v1::Layout_descriptor(), layout_from_proto, 3);
+  expect_round_trip<Encoding>(v1::Encoding_descriptor(), encoding_from_proto, 3);
+  expect_round_trip<ViewerMode>(v1::ViewerMode_descriptor(), viewer_mode_from_proto, 5);
+  expect_round_trip<render::ViewMode>(v1::ViewMode_descriptor(), view_mode_from_proto, 3);
+  expect_round_trip<scene::Handle>(v1::ManipulatorHandle_descriptor(), handle_from_proto, 11);
+  // By name, not by number: the work image is the work image.
+  EXPECT_EQ(view_mode_from_proto(v1::VIEW_WORK_IMAGE).value(), render::ViewMode::kWorkImage);
+  EXPECT_EQ(view_mode_from_proto(v1::VIEW_SHADOWS_AO).value(), render::ViewMode::kShadowsAndAo);
+  EXPECT_EQ(viewer_mode_from_proto(v1::MODE_ROTATE).value(), ViewerMode::kRotate);
+  EXPECT_EQ(handle_from_proto(v1::HANDLE_SCALE_UNIFORM).value(), scene::Handle::kScaleUniform);
+}
+
+TEST(ProtoConvertTest, UnknownEnumValuesFromTheWireAreRefusedByName) {
+  auto refusal = [](const scene::Status& st) {
+    EXPECT_EQ(st.code(), scene::ErrorCode::kInvalidArgument);
+    return st.message();
+  };
+  EXPECT_NE(refusal(view_mode_from_proto(3).status()).find("unknown view mode 3"), std::string::npos);
+  EXPECT_NE(refusal(view_mode_from_proto(-1).status()).find("view mode -1"), std::string::npos);
+  EXPECT_NE(refusal(viewer_mode_from_proto(5).status()).find("unknown viewer mode 5"), std::string::npos);
+  EXPECT_NE(refusal(layout_from_proto(3).status()).find("unknown layout 3"), std::string::npos);
+  EXPECT_NE(refusal(encoding_from_proto(17).status()).find("unknown encoding 17"), std::string::npos);
+  EXPECT_NE(refusal(handle_from_proto(11).status()).find("manipulator handle 11"), std::string::npos);
+  EXPECT_FALSE(handle_from_proto(-2).ok());
+
+  google::protobuf::RepeatedField<int> modes;
+  modes.Add(v1::VIEW_SHADED);
+  modes.Add(1000);  // an unknown number after a good one
+  EXPECT_NE(refusal(view_modes_from_proto(modes).status()).find("1000"), std::string::npos);
+  modes.Clear();
+  for (int i = 0; i < 5; ++i) modes.Add(v1::VIEW_SHADED);
+  EXPECT_NE(refusal(view_modes_from_proto(modes).status()).find("at most 4"), std::string::npos);
+  modes.Clear();
+  modes.Add(v1::VIEW_SHADOWS_AO);
+  modes.Add(v1::VIEW_WORK_IMAGE);
+  ASSERT_TRUE(view_modes_from_proto(modes).ok());
+  EXPECT_EQ(view_modes_from_proto(modes).value(),
+            (std::vector<render::ViewMode>{render::ViewMode::kShadowsAndAo,
+                                           render::ViewMode::kWorkImage}));
+}
+
+TEST(ProtoConvertTest, ViewerStateGoesOutWithItsEnumsNamed) {
+  ViewerState s;
+  s.layout = Layout::kQuad;
+  s.cameras = default_cameras();
+  s.mode = ViewerMode::kScale;
+  s.hovered = scene::Handle::kScaleY;
+  s.active = scene::Handle::kRotateZ;
+  s.quality.encoding = Encoding::kPng;
+  s.view_modes = {render::ViewMode::kWorkImage, render::ViewMode::kShaded};
+  v1::ViewerState out;
+  to_proto(s, &out);
+  EXPECT_EQ(out.layout(), v1::LAYOUT_QUAD);
+  EXPECT_EQ(out.mode(), v1::MODE_SCALE);
+  EXPECT_EQ(out.hovered(), v1::HANDLE_SCALE_Y);
+  EXPECT_EQ(out.active(), v1::HANDLE_ROTATE_Z);
+  EXPECT_EQ(out.quality().encoding(), v1::ENCODING_PNG);
+  ASSERT_EQ(out.view_modes_size(), 2);
+  EXPECT_EQ(out.view_modes(0), v1::VIEW_WORK_IMAGE);
+  EXPECT_EQ(out.view_modes(1), v1::VIEW_SHADED);
+}
+
+TEST(ProtoConvertTest, ViewerModesShowTheirManipulator) {
+  EXPECT_EQ(manipulator_mode(ViewerMode::kCamera), scene::ManipulatorMode::kNone);
+  EXPECT_EQ(manipulator_mode(ViewerMode::kSelect), scene::ManipulatorMode::kNone);
+  EXPECT_EQ(manipulator_mode(ViewerMode::kTranslate), scene::ManipulatorMode::kTranslate);
+  EXPECT_EQ(manipulator_mode(ViewerMode::kRotate), scene::ManipulatorMode::kRotate);
+  EXPECT_EQ(manipulator_mode(ViewerMode::kScale), scene::ManipulatorMode::kScale);
+}
+
+TEST(ProtoConvertTest, LayoutCellCountMatchesItsRectangles) {
+  for (Layout l : {Layout::kSingle, Layout::kDual, Layout::kQuad}) {
+    EXPECT_EQ(size_t(layout_cell_count(l)), layout_rects(l, 640, 480).size());
+  }
+}
+
+TEST(ProtoConvertTest, OverlaysApplyWhollyOrNotAtAll) {
+  ViewerState s;
+  v1::ViewerOverlays o;
+  o.set_hide_grid(true);
+  o.set_hide_axes(true);
+  o.set_show_slice_plane(true);
+  o.mutable_slice_plane()->mutable_u()->set_x(1);  // v is zero: no plane
+  const scene::Status refused = overlays_from_proto(o, &s);
+  EXPECT_EQ(refused.code(), scene::ErrorCode::kInvalidArgument);
+  EXPECT_FALSE(s.hide_grid);  // nothing of the refused overlays was applied
+  EXPECT_FALSE(s.hide_axes);
+  EXPECT_FALSE(s.show_slice);
+  o.mutable_slice_plane()->mutable_v()->set_y(2);
+  ASSERT_TRUE(overlays_from_proto(o, &s).ok());
+  EXPECT_TRUE(s.hide_grid && s.hide_axes && s.show_slice);
+  EXPECT_EQ(s.slice.v, glm::vec3(0, 2, 0));
+}
+
+TEST(ProtoConvertTest, CameraListsAndImageSizesAreBounded) {
+  google::protobuf::RepeatedPtrField<v1::Camera> cameras;
+  for (int i = 0; i < 16; ++i) cameras.Add()->mutable_eye()->set_z(5);
+  ASSERT_TRUE(cameras_from_proto(cameras).ok());
+  EXPECT_EQ(cameras_from_proto(cameras).value().size(), 16u);
+  cameras.Add()->mutable_eye()->set_z(5);
+  EXPECT_FALSE(cameras_from_proto(cameras).ok());  // 17
+  cameras.Clear();
+  cameras.Add()->mutable_eye()->set_z(5);
+  cameras.Add();  // eye == target
+  EXPECT_FALSE(cameras_from_proto(cameras).ok());
+
+  EXPECT_TRUE(check_image_size(1, 1, "image").ok());
+  EXPECT_TRUE(check_image_size(kMaxImageSide, kMaxImageSide, "image").ok());
+  EXPECT_FALSE(check_image_size(0, 10, "image").ok());
+  const scene::Status big = check_image_size(10, kMaxImageSide + 1, "viewer");
+  EXPECT_NE(big.message().find("viewer size 10x4097"), std::string::npos) << big.message();
+}
+
 TEST(ProtoConvertTest, ErrorCodesMapOneToOne) {
   EXPECT_EQ(to_grpc(scene::Status::invalid("x")).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_EQ(to_grpc(scene::Status::not_found("x")).error_code(), grpc::StatusCode::NOT_FOUND);
