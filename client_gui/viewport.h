@@ -21,13 +21,13 @@ struct CellRect {
   int x = 0, y = 0, w = 0, h = 0;
 };
 
+// How many cells (and so cameras) a layout shows: the server's layout_cell_count.
 int layout_cell_count(v1::Layout layout);
 
-// The cells of a layout in a width x height frame, as dfm.proto's Layout comments and the
-// server split it: halves of width/2 and height/2 (integer division), the remainder to the
-// right and bottom cells.
-// The server's layout_rects (server/rpc/viewer_session.cpp): cells divided at split_x of
-// the width and split_y of the height.
+// The cells of a layout in a width x height frame, in camera order, divided at split_x of
+// the width and split_y of the height, the remainder to the right and bottom cells: the
+// rectangles of the server's layout_rects (server/rpc/viewer_session.h), so a click lands
+// in the cell the server drew.
 std::vector<CellRect> layout_cells(v1::Layout layout, int width, int height,
                                    float split_x = 0.5f, float split_y = 0.5f);
 
