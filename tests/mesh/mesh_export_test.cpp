@@ -1,11 +1,12 @@
 // Mesh export (mesh/mesh_export.h) against analytic shapes: the sphere's mesh is measured
 // against the sphere both ways (Hausdorff), disjoint objects all come out, dual
-// contouring keeps a box's edges sharp, and cancellation is prompt.
+// contouring keeps a box's edges sharp, and a cancelled job stops at its next check.
 #include "mesh/mesh_export.h"
 
+#include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
+#include <future>
 #include <string>
 #include <thread>
 #include <vector>
@@ -272,10 +273,14 @@ TEST(MeshExport, ProgressStagesInOrder) {
   EXPECT_EQ(stages, (std::vector<std::string>{"sampling", "meshing", "checking"}));
 }
 
-TEST(MeshExport, CancellationFromAnotherThreadIsPrompt) {
-  // A job that would run for minutes (facet size 0.002 on a unit sphere), cancelled
-  // after 200 ms.
+TEST(MeshExport, CancellationFromAnotherThreadStopsAtTheNextCheck) {
+  // A job that would run for minutes (facet size 0.002 on a unit sphere). Its first
+  // progress report inside the long stage (Mesh_3's refinement, or dual contouring's
+  // sampling) hands over to another thread, which sets the cancel flag while the job
+  // waits; then the job must stop at its next poll: its progress grows no further and
+  // it never reaches the checking stage. Events only, so a fast machine cannot finish first.
   for (ExportMode mode : {ExportMode::kDelaunay, ExportMode::kPreview}) {
+    SCOPED_TRACE(mode == ExportMode::kDelaunay ? "Delaunay" : "preview");
     ExportOptions o;
     o.mode = mode;
     o.box_min = glm::vec3(-1.2f);
@@ -284,22 +289,41 @@ TEST(MeshExport, CancellationFromAnotherThreadIsPrompt) {
     o.facet_distance = 1e-5;
     o.preview_resolution = 384;
     std::atomic<bool> cancel{false};
-    std::chrono::steady_clock::time_point cancelled_at;
-    std::thread canceller([&] {
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      cancelled_at = std::chrono::steady_clock::now();
+    std::promise<void> requested, flag_set;
+    std::future<void> flag_set_done = flag_set.get_future();
+    std::thread canceller([&, wanted = requested.get_future()]() mutable {
+      wanted.wait();
       cancel.store(true);
+      flag_set.set_value();
     });
-    const Result<ExportResult> r = export_mesh(sphere_program(), o, nullptr, &cancel);
-    const auto returned = std::chrono::steady_clock::now();
+    bool asked = false;
+    float at_cancel = 0.0f, furthest_after = 0.0f;
+    std::string stage_after;
+    const Result<ExportResult> r = export_mesh(sphere_program(), o, [&](float f, const std::string& stage) {
+      if (asked) {
+        furthest_after = std::max(furthest_after, f);
+        if (stage != "meshing" && stage != "sampling") stage_after = stage;
+        return;
+      }
+      const bool long_stage = mode == ExportMode::kDelaunay ? stage == "meshing" && f > 0.1f
+                                                            : stage == "sampling" && f > 0.0f;
+      if (long_stage) {
+        asked = true;
+        at_cancel = furthest_after = f;
+        requested.set_value();
+        flag_set_done.wait();  // the other thread has stored the flag
+      }
+    }, &cancel);
+    if (!asked) requested.set_value();  // lets the canceller end
     canceller.join();
-    ASSERT_FALSE(r.ok()) << "finished before the cancel flag was set";
+    ASSERT_TRUE(asked) << "the job never reported progress inside its long stage";
+    ASSERT_FALSE(r.ok()) << "the job ran to its end despite the cancel flag";
     EXPECT_EQ(r.status().message(), "export cancelled");
     EXPECT_EQ(r.status().code(), scene::ErrorCode::kFailedPrecondition);
-    // Seconds, not the minutes the job would take: generous, as tests run beside others
-    // on two loaded cores.
-    EXPECT_LT(std::chrono::duration<double>(returned - cancelled_at).count(), 10.0)
-        << (mode == ExportMode::kDelaunay ? "Delaunay" : "preview");
+    // Progress is reported right after each poll of the flag, so none may grow past the
+    // fraction where the flag was set, and no later stage may start.
+    EXPECT_EQ(furthest_after, at_cancel) << "the job went on after the flag was set";
+    EXPECT_EQ(stage_after, "");
   }
 }
 

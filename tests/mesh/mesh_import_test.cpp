@@ -3,8 +3,8 @@
 // generalized winding number — which the importer only evaluates near the surface.
 #include "mesh/mesh_import.h"
 
+#include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <map>
 #include <random>
@@ -217,23 +217,32 @@ TEST(MeshImport, BadInputIsRefused) {
 }
 
 TEST(MeshImport, CancellationAndProgress) {
+  // Cancelled from the progress callback at its first report (the job would take a
+  // minute): the workers poll the flag per row and per sign block, so at most the slab
+  // each of the two was finishing completes after it (2 of 48 slabs), and the job says so.
   const TriangleMesh sphere = icosphere(5);
   ImportOptions o;
-  o.resolution = 384;  // far longer than the bound below
+  o.resolution = 384;  // 48 slabs of 8 z-slices
+  o.threads = 2;
   std::atomic<bool> cancel{false};
-  std::chrono::steady_clock::time_point at;
-  std::thread t([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    at = std::chrono::steady_clock::now();
-    cancel.store(true);
-  });
-  const Result<sdf::DistanceGrid> r = grid_from_mesh(sphere, o, nullptr, &cancel);
-  const auto back = std::chrono::steady_clock::now();
-  t.join();
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().message(), "import cancelled");
-  // Generous: tests run beside others on two loaded cores.
-  EXPECT_LT(std::chrono::duration<double>(back - at).count(), 5.0);
+  float at_cancel = -1.0f, furthest = 0.0f;
+  const Result<sdf::DistanceGrid> r = grid_from_mesh(sphere, o, [&](float f, const std::string&) {
+    furthest = std::max(furthest, f);
+    if (at_cancel < 0.0f && f < 1.0f) {
+      at_cancel = f;
+      cancel.store(true);
+    }
+  }, &cancel);
+  if (at_cancel < 0.0f) {
+    // The job ended before its first report, 20 ms in (a machine far faster than this
+    // one): then it must have finished with a correct grid.
+    ASSERT_TRUE(r.ok()) << r.status().message();
+    EXPECT_LT(sdf::sample_grid(r.value(), glm::vec3(0.0f)), 0.0f);
+  } else {
+    ASSERT_FALSE(r.ok()) << "the import finished despite the cancel flag";
+    EXPECT_EQ(r.status().message(), "import cancelled");
+    EXPECT_LE(furthest, at_cancel + 2.5f / 48.0f) << "the workers went on after the flag was set";
+  }
 
   float last = -1.0f;
   bool monotone = true;
