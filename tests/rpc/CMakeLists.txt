@@ -12,9 +12,6 @@ target_compile_definitions(server_test PRIVATE
   DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>"
   DFM_TEST_VIEWER_BINARY="$<TARGET_FILE:dfm-test-viewer>")
 add_dependencies(server_test dfm-server dfm-test-viewer)
-# The slow-consumer test compares frame rates: it runs alone, so that other tests' load
-# does not fall on one of its measurements only.
-set_tests_properties(server_test PROPERTIES RUN_SERIAL TRUE)
 
 dfm_add_test(shader_panel_test SOURCES shader_panel_test.cpp
   LIBS dfm_server_process dfm_proto gRPC::grpc++ LABELS "gl;integration")

@@ -130,24 +130,24 @@ template <typename Message>
 class StreamReader {
  public:
   using Starter = std::function<std::unique_ptr<grpc::ClientReader<Message>>(grpc::ClientContext*)>;
-  // `delay_per_message` makes a slow consumer.
-  // `consumed` runs after each message's delay (a frame stream acknowledges it there).
-  explicit StreamReader(const Starter& start,
-                        std::chrono::milliseconds delay_per_message = std::chrono::milliseconds(0),
-                        std::function<void(const Message&)> consumed = {})
-      : delay_(delay_per_message) {
+  // `consumed` runs after each message (a frame stream acknowledges it there). A `held`
+  // reader stops after each message, before `consumed`, until release(): a client that
+  // has stopped reading, caught up when the test says so, never after some time.
+  explicit StreamReader(const Starter& start, std::function<void(const Message&)> consumed = {},
+                        bool held = false)
+      : held_(held) {
     reader_ = start(&ctx_);
     thread_ = std::thread([this, consumed] {
       Message m;
       while (reader_->Read(&m)) {
         {
-          std::lock_guard<std::mutex> lock(mutex_);
+          std::unique_lock<std::mutex> lock(mutex_);
           items_.push_back({Clock::now(), m});
           ++count_;
           while (items_.size() > 256) items_.pop_front();  // keep memory bounded
+          cv_.notify_all();
+          released_cv_.wait(lock, [this] { return !held_; });
         }
-        cv_.notify_all();
-        if (delay_.count()) std::this_thread::sleep_for(delay_);
         if (consumed) consumed(m);
       }
       status_ = reader_->Finish();
@@ -160,9 +160,11 @@ class StreamReader {
   }
   ~StreamReader() {
     ctx_.TryCancel();
+    release();
     thread_.join();
   }
-  // The first message (arrived after `after`, counted from 0) that satisfies `pred`.
+  // The first message kept (the newest 256) that satisfies `pred`, waiting for it to
+  // arrive; nullopt once the stream ended or `timeout` passed without one.
   std::optional<Message> wait_for(const std::function<bool(const Message&)>& pred,
                                   std::chrono::milliseconds timeout = std::chrono::seconds(30)) {
     std::unique_lock<std::mutex> lock(mutex_);
@@ -179,6 +181,11 @@ class StreamReader {
       }
     }
   }
+  // Waits until the stream has ended (its status is then final); false on timeout.
+  bool wait_done(std::chrono::milliseconds timeout = std::chrono::seconds(30)) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    return cv_.wait_for(lock, timeout, [this] { return done_; });
+  }
   size_t count() const {
     std::lock_guard<std::mutex> lock(mutex_);
     return count_;
@@ -187,31 +194,36 @@ class StreamReader {
     std::lock_guard<std::mutex> lock(mutex_);
     return done_;
   }
+  // A held reader reads on from here.
+  void release() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    held_ = false;
+    released_cv_.notify_all();
+  }
   grpc::Status status() const { return status_; }
   void cancel() { ctx_.TryCancel(); }
 
  private:
   grpc::ClientContext ctx_;
   std::unique_ptr<grpc::ClientReader<Message>> reader_;
-  std::chrono::milliseconds delay_;
   std::thread thread_;
   mutable std::mutex mutex_;
-  std::condition_variable cv_;
+  std::condition_variable cv_, released_cv_;
   std::deque<std::pair<Clock::time_point, Message>> items_;
   size_t count_ = 0;
   bool done_ = false;
+  bool held_ = false;
   grpc::Status status_;
 };
 
 using FrameReader = StreamReader<v1::Frame>;
 using EventReader = StreamReader<v1::SceneEvent>;
 
-// Subscribes to a viewer's frames, acknowledging each one once consumed (after `delay`)
-// with a window of `max_unacked` frames, as dfm-gui and the Python client do; 0 leaves
-// pacing to HTTP/2 flow control.
+// Subscribes to a viewer's frames, acknowledging each one once consumed with a window of
+// `max_unacked` frames, as dfm-gui and the Python client do; 0 leaves pacing to HTTP/2
+// flow control. `held`: see StreamReader (the frame is acknowledged once released).
 inline std::unique_ptr<FrameReader> read_frames(Stub& stub, uint32_t viewer,
-                                                std::chrono::milliseconds delay = {},
-                                                uint32_t max_unacked = 2) {
+                                                uint32_t max_unacked = 2, bool held = false) {
   return std::make_unique<FrameReader>(
       [&stub, viewer, max_unacked](grpc::ClientContext* ctx) {
         v1::SubscribeFramesRequest req;
@@ -219,7 +231,6 @@ inline std::unique_ptr<FrameReader> read_frames(Stub& stub, uint32_t viewer,
         req.set_max_unacked(max_unacked);
         return stub.SubscribeFrames(ctx, req);
       },
-      delay,
       [&stub, viewer, max_unacked](const v1::Frame& f) {
         if (!max_unacked) return;
         grpc::ClientContext ctx;
@@ -228,7 +239,8 @@ inline std::unique_ptr<FrameReader> read_frames(Stub& stub, uint32_t viewer,
         req.set_sequence(f.sequence());
         v1::AckFramesResponse resp;
         (void)stub.AckFrames(&ctx, req, &resp);
-      });
+      },
+      held);
 }
 
 inline std::unique_ptr<EventReader> read_events(Stub& stub) {
@@ -237,7 +249,9 @@ inline std::unique_ptr<EventReader> read_events(Stub& stub) {
   });
 }
 
-// Polls `pred` until true or the timeout passes.
+// Polls `pred` until true or the timeout passes: for server state that no stream reports
+// (viewer and stream counts in GetServerInfo, which change when a reactor finishes), so
+// each check reads the state itself; a deadline, not a duration the test relies on.
 inline bool eventually(const std::function<bool()>& pred,
                        std::chrono::milliseconds timeout = std::chrono::seconds(15)) {
   const auto deadline = Clock::now() + timeout;

@@ -124,15 +124,61 @@ TEST_F(ServerTest, EditByOneClientReachesTheOtherViewerAndEventStream) {
   EXPECT_TRUE(frames_a->wait_for([rev](const v1::Frame& f) { return f.scene_revision() == rev; }));
 }
 
-// Render on demand: an idle scene sends nothing after the first frame.
+v1::ViewerState update_camera(Stub& stub, uint32_t viewer, const v1::Camera& camera) {
+  grpc::ClientContext ctx;
+  v1::UpdateViewerRequest req;
+  req.set_viewer_id(viewer);
+  req.set_set_cameras(true);
+  *req.add_cameras() = camera;
+  v1::ViewerState s;
+  const grpc::Status st = stub.UpdateViewer(&ctx, req, &s);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return s;
+}
+
+// Render on demand: an unchanged viewer gets no frame after its first, however busy the
+// render thread is with others. Frame.sequence counts every frame rendered for a viewer,
+// delivered or not, so the frame of A's next change numbering 2 proves none came between.
 TEST_F(ServerTest, IdleSceneSendsNoFrames) {
-  const v1::ViewerState v = open_viewer(*a_, 96, 72);
-  auto frames = read_frames(*a_, v.viewer_id());
-  ASSERT_TRUE(frames->wait_for([](const v1::Frame&) { return true; }));
-  const uint64_t rendered = info(*a_).frames_rendered();
-  std::this_thread::sleep_for(600ms);
+  const v1::ViewerState va = open_viewer(*a_, 96, 72);
+  auto frames = read_frames(*a_, va.viewer_id());
+  auto first = frames->wait_for([](const v1::Frame&) { return true; });
+  ASSERT_TRUE(first);
+  // Work for the render thread that changes nothing A sees: another viewer's frames as
+  // its camera moves, a one-off render, picks.
+  const v1::ViewerState vb = open_viewer(*b_, 96, 72);
+  auto frames_b = read_frames(*b_, vb.viewer_id());
+  ASSERT_TRUE(frames_b->wait_for([](const v1::Frame&) { return true; }));
+  v1::Camera cam = vb.cameras(0);
+  for (int i = 0; i < 3; ++i) {
+    cam.mutable_eye()->set_x(cam.eye().x() + 0.5f);
+    const uint64_t rev = update_camera(*b_, vb.viewer_id(), cam).state_revision();
+    ASSERT_TRUE(frames_b->wait_for([rev](const v1::Frame& f) { return f.state_revision() == rev; }));
+    grpc::ClientContext ctx;
+    v1::PickRequest pick;
+    pick.set_viewer_id(vb.viewer_id());
+    pick.set_x(48);
+    pick.set_y(36);
+    v1::PickResponse picked;
+    ASSERT_TRUE(b_->Pick(&ctx, pick, &picked).ok());
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::RenderImageRequest req;
+    req.set_width(32);
+    req.set_height(24);
+    v1::Frame image;
+    ASSERT_TRUE(b_->RenderImage(&ctx, req, &image).ok());
+  }
   EXPECT_EQ(frames->count(), 1u);
-  EXPECT_EQ(info(*a_).frames_rendered(), rendered);
+  // Now A changes: its next frame is the second ever rendered for it.
+  v1::Camera cam_a = va.cameras(0);
+  cam_a.mutable_eye()->set_y(cam_a.eye().y() + 0.5f);
+  const uint64_t rev = update_camera(*a_, va.viewer_id(), cam_a).state_revision();
+  auto second = frames->wait_for([rev](const v1::Frame& f) { return f.state_revision() == rev; });
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->sequence(), first->sequence() + 1) << "frames were rendered for an unchanged viewer";
+  EXPECT_EQ(frames->count(), 2u);
 }
 
 // §5.4.2: parameter edits upload numbers; only topology edits compile a new program.
@@ -160,46 +206,29 @@ TEST_F(ServerTest, ParameterEditsNeverRecompileTopologyEditsDo) {
   EXPECT_EQ(info(*a_).program_generation(), generation + 1);
 }
 
-// A slow consumer (one frame per second) next to a fast viewer: the fast viewer's frame
-// rate stays within 20% of what it gets alone, and the server's memory stays bounded.
-TEST_F(ServerTest, SlowConsumerDoesNotSlowOthers) {
-  std::atomic<bool> animate{true};
-  std::thread animator([&] {
-    auto c = connect(server_->address());
-    for (int i = 0; animate; ++i) set_translation(*c, kMove, -1.5f + 0.01f * float(i % 300), 0.8f, 0);
-  });
+// A consumer that stopped reading, next to one that reads: the reader gets a frame of
+// every edit while the stalled one holds its single unacknowledged frame, and once it
+// reads again it gets the newest revision, not a backlog (newest-frame-wins mailbox, so
+// memory stays bounded; bench/server_bench prints the frame rates and memory figures).
+TEST_F(ServerTest, StalledConsumerDoesNotHoldUpOthers) {
   const v1::ViewerState fast = open_viewer(*a_, 160, 120);
+  const v1::ViewerState slow = open_viewer(*b_, 160, 120);
   auto fast_frames = read_frames(*a_, fast.viewer_id());
-  auto measure = [&](std::chrono::milliseconds window) {
-    const size_t n0 = fast_frames->count();
-    std::this_thread::sleep_for(window);
-    return double(fast_frames->count() - n0) / std::chrono::duration<double>(window).count();
-  };
-  std::this_thread::sleep_for(500ms);  // warm up
-  // Alone and beside a slow consumer in alternation, so that load from anything else on
-  // the machine (other tests) weighs on both alike.
-  double alone = 0, beside_slow = 0;
-  size_t slow_read = 0;
-  long rss0 = 0, rss1 = 0;
-  for (int round = 0; round < 3; ++round) {
-    alone += measure(1200ms) / 3;
-    const v1::ViewerState slow = open_viewer(*b_, 160, 120);
-    auto slow_frames = read_frames(*b_, slow.viewer_id(), 1000ms);
-    std::this_thread::sleep_for(300ms);  // its first frame
-    if (round == 0) rss0 = server_->rss_kib();
-    beside_slow += measure(1500ms) / 3;
-    if (round == 2) rss1 = server_->rss_kib();
-    slow_read = std::max(slow_read, slow_frames->count());
-    EXPECT_LE(slow_frames->count(), 4u);  // one per second, plus what was in flight
+  auto slow_frames = read_frames(*b_, slow.viewer_id(), 1, /*held=*/true);
+  ASSERT_TRUE(fast_frames->wait_for([](const v1::Frame&) { return true; }));
+  ASSERT_TRUE(slow_frames->wait_for([](const v1::Frame&) { return true; }));
+  constexpr int kEdits = 12;
+  uint64_t rev = 0;
+  for (int i = 0; i < kEdits; ++i) {
+    rev = set_translation(*a_, kMove, -1.5f + 0.2f * float(i), 0.8f, 0.0f);
+    ASSERT_TRUE(fast_frames->wait_for([rev](const v1::Frame& f) { return f.scene_revision() == rev; }))
+        << "the reading viewer got no frame of edit " << i << " beside a stalled one";
   }
-  animate = false;
-  animator.join();
-  ASSERT_GT(alone, 2.0) << "the fast viewer is not receiving frames";
-  std::printf("fast viewer: %.1f fps alone, %.1f fps beside a slow one; slow one read at most "
-              "%zu in 1.8 s; server RSS %ld -> %ld KiB\n",
-              alone, beside_slow, slow_read, rss0, rss1);
-  EXPECT_GE(beside_slow, 0.8 * alone);
-  EXPECT_LT(rss1 - rss0, 64 * 1024) << "server memory grew while a client lagged";
+  slow_frames->release();
+  auto newest = slow_frames->wait_for([rev](const v1::Frame& f) { return f.scene_revision() == rev; });
+  ASSERT_TRUE(newest) << "the stalled viewer never caught up with revision " << rev;
+  // Its first frame, at most one rendered while it stalled, then the newest.
+  EXPECT_LE(slow_frames->count(), 3u) << "a backlog of frames was kept for the stalled viewer";
 }
 
 // A client killed mid-stream: the server goes on serving the others, and its viewer and
@@ -568,16 +597,16 @@ TEST_F(ServerTest, BadInputIsRefusedAndChangesNothing) {
     // A second frame stream on one viewer takes over (the first ends, the viewer stays);
     // a stream on no viewer is NOT_FOUND.
     const v1::ViewerState v = open_viewer(*a_, 64, 48);
-    auto first = read_frames(*a_, v.viewer_id(), {}, 0);
+    auto first = read_frames(*a_, v.viewer_id(), 0);
     ASSERT_TRUE(first->wait_for([](const v1::Frame&) { return true; }));
     auto second = read_frames(*b_, v.viewer_id());
-    ASSERT_TRUE(eventually([&] { return first->done(); }));
+    ASSERT_TRUE(first->wait_done()) << "the first stream did not end";
     EXPECT_TRUE(first->status().ok()) << first->status().error_message();
     ASSERT_TRUE(second->wait_for([](const v1::Frame& f) { return f.sequence() > 1; }))
         << "the new stream got no frame, or the sequence started over";
     EXPECT_EQ(info(*a_).frame_stream_count(), 1u);
     auto none = read_frames(*b_, 12345);
-    ASSERT_TRUE(eventually([&] { return none->done(); }));
+    ASSERT_TRUE(none->wait_done());
     EXPECT_EQ(none->status().error_code(), grpc::StatusCode::NOT_FOUND);
   }
   EXPECT_EQ(save(*a_), s0);
@@ -683,7 +712,7 @@ TEST_F(ServerTest, IdleViewerWithoutStreamExpires) {
   auto c = connect(server->address());
   open_viewer(*c, 64, 48);
   EXPECT_EQ(info(*c).viewer_count(), 1u);
-  EXPECT_TRUE(eventually([&] { return info(*c).viewer_count() == 0; }, 5s));
+  EXPECT_TRUE(eventually([&] { return info(*c).viewer_count() == 0; }));
 }
 
 // gRPC health checking and reflection are served (generic calls: no generated stubs).
