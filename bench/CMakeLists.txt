@@ -53,3 +53,11 @@ endif()
 # Culling (issue 17): flatten / pack / build_culling times and CPU points/s, culled or not.
 add_executable(culling_bench culling_bench.cpp)
 target_link_libraries(culling_bench PRIVATE dfm_scene dfm_sdf nlohmann_json::nlohmann_json dfm_warnings)
+
+# A slow consumer beside a fast viewer: the fast one's frame rate alone and beside it, and
+# the server's memory while a client lags (behaviour is tested in tests/rpc/server_test).
+add_executable(slow_consumer_bench slow_consumer_bench.cpp)
+target_link_libraries(slow_consumer_bench PRIVATE dfm_server_process dfm_proto gRPC::grpc++
+  dfm_warnings)
+target_compile_definitions(slow_consumer_bench PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
+add_dependencies(slow_consumer_bench dfm-server)

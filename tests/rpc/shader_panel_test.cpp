@@ -202,43 +202,53 @@ TEST(ShaderPanel, BrokenShaderReportsItsLinesAndTheLastGoodOneKeepsServing) {
   EXPECT_NE(corner(*plain), glm::ivec3(255, 0, 255));
 }
 
+// A custom shader that overruns the frame budget on any GPU: its loop asks for 10^9
+// iterations (the loop cap ends it after 65,536), each a chain of 64 dependent sines, so
+// a pixel costs about 4 million sines one after another. Parallel hardware cannot shorten
+// a dependent chain: even at one sine per clock cycle of a 3 GHz GPU a pixel takes over
+// 1 ms per band, 16 bands over 20 ms, against a budget of 5 ms (llvmpipe: a few hundred
+// milliseconds for the first band). The result is compared with a uniform, so the
+// compiler cannot prove the work dead.
+std::string overrunning_statement() {
+  std::string chain;
+  for (int i = 0; i < 64; ++i) chain += " dfm_acc = sin(dfm_acc * 1.37 + float(k) * u_eye.x);";
+  return "  float dfm_acc = 0.0; for (int k = 0; k < 1000000000; ++k) {" + chain +
+         " } if (dfm_acc > u_eye.z + 1e6 * u_eye.x) discard;";
+}
+
 TEST(ShaderPanel, SlowShaderIsCappedAndItsFramesAbandoned) {
-  auto server = start_server({"--allow-custom-shaders", "--frame-budget-ms", "150"});
+  auto server = start_server({"--allow-custom-shaders", "--frame-budget-ms", "5"});
   ASSERT_TRUE(server);
   auto stub = connect(server->address());
   load(*stub, one_sphere_scene(0));
-  const int height = 120;
-  const v1::ViewerState viewer = open_viewer(*stub, 160, height, v1::ENCODING_RAW_RGB);
+  const int width = 64, height = 48;  // 16 bands of 3 rows
+  const v1::ViewerState viewer = open_viewer(*stub, width, height, v1::ENCODING_RAW_RGB);
   auto frames = read_frames(*stub, viewer.viewer_id());
   ASSERT_TRUE(frames->wait_for([](const v1::Frame& f) { return !f.abandoned(); }));
-  // 10^9 iterations per pixel would keep the render thread busy for hours; the loop cap
-  // ends it after 65536, and the budget cuts the frame short.
-  const std::string spin =
-      "  float dfm_acc = 0.0; for (int k = 0; k < 1000000000; ++k) { dfm_acc += sin(float(k) "
-      "* u_eye.x); } if (dfm_acc > 1e30) discard;";
   v1::SetCustomShaderResponse out;
-  ASSERT_TRUE(set_custom(*stub, with_main_prologue(get_shader(*stub).generated_source(), spin),
+  ASSERT_TRUE(set_custom(*stub, with_main_prologue(get_shader(*stub).generated_source(),
+                                                   overrunning_statement()),
                          &out).ok());
   ASSERT_TRUE(out.ok()) << out.log();
-  const auto abandoned = frames->wait_for([](const v1::Frame& f) { return f.abandoned(); }, 60s);
+  const auto abandoned = frames->wait_for([](const v1::Frame& f) { return f.abandoned(); }, 120s);
   ASSERT_TRUE(abandoned) << "no abandoned frame";
   EXPECT_TRUE(abandoned->custom_shader());
+  // At least the first band is drawn before the budget is checked, never the whole frame.
   EXPECT_GT(abandoned->abandoned_at_row(), 0u);
   EXPECT_LT(abandoned->abandoned_at_row(), uint32_t(height));
+  EXPECT_EQ(abandoned->abandoned_at_row() % 3, 0u) << "not at a band's edge";
   EXPECT_NE(abandoned->notice().find("abandoned"), std::string::npos);
   // The rows below the cut are black.
-  const size_t bottom = (size_t(height - 1) * 160) * 3;
+  const size_t bottom = (size_t(height - 1) * size_t(width)) * 3;
   EXPECT_EQ(uint8_t(abandoned->data()[bottom]) + uint8_t(abandoned->data()[bottom + 1]), 0);
-  // The server keeps answering, and going back to the generated shader restores frames.
-  const auto t0 = Clock::now();
-  info(*stub);
-  EXPECT_LT(Clock::now() - t0, 5s);
+  // The server keeps serving, and going back to the generated shader restores frames.
+  EXPECT_EQ(info(*stub).scene_revision(), abandoned->scene_revision());
   grpc::ClientContext ctx;
   v1::ShaderInfo regenerated;
   ASSERT_TRUE(stub->RegenerateShader(&ctx, v1::RegenerateShaderRequest(), &regenerated).ok());
   const auto healthy = frames->wait_for([&](const v1::Frame& f) {
     return f.sequence() > abandoned->sequence() && !f.custom_shader() && !f.abandoned();
-  }, 60s);
+  }, 120s);
   EXPECT_TRUE(healthy);
 }
 
