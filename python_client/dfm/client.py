@@ -1,22 +1,32 @@
-"""The connection to a dfm-server: :func:`connect` and :class:`Client`."""
+"""The connection to a dfm-server: :func:`connect` and :class:`Client`.
+
+The client puts the package together: a :class:`dfm._transport.Transport` (channel,
+stub, token, error mapping) that every other module talks through, the scene, viewers,
+events, slices, shaders and mesh jobs on top of it. Nothing else in the package imports
+this module.
+"""
 
 import collections
 import os
-from dataclasses import dataclass
 from typing import Optional, Tuple
 
 import grpc
 import numpy as np
 
 from dfm._stream import Stream
-from dfm._stubs import pb, pb_grpc
+from dfm._stubs import pb
+from dfm._transport import DEFAULT_TIMEOUT, Transport
+from dfm.analysis import Slice, slice_request
 from dfm.camera import Camera, camera_proto
 from dfm.catalogue import Catalogue
-from dfm.errors import Unavailable, from_rpc_error
+from dfm.errors import from_rpc_error
 from dfm.events import SceneEvent
+from dfm.meshes import ImportResult, MeshReport, export_mesh, import_mesh
 from dfm.scene import Node, Scene, scene_class
-from dfm.viewer import (Frame, Viewer, _enum, _LAYOUTS, _pixel, encoding_value,
-                        overlays_proto, quality_proto)
+from dfm.shader import (CustomShaderResult, ShaderCompileError, ShaderInfo,
+                        diagnostics_from_proto)
+from dfm.viewer import (Frame, PickResult, Viewer, _enum, _LAYOUTS, _pixel, encoding_value,
+                        overlays_proto, pick, quality_proto, view_modes_value)
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 
@@ -28,28 +38,6 @@ MAX_POINTS_PER_REQUEST = 1_048_576
 POINTS_PER_CHUNK = 65_536
 #: Requests of one query in flight at once.
 CHUNKS_IN_FLIGHT = 3
-
-_CHANNEL_OPTIONS = [
-    # Frames (RAW 4096 x 4096 is 48 MiB) and distance replies exceed gRPC's default 4 MiB;
-    # the server enforces its own request limit (16 MiB) and says RESOURCE_EXHAUSTED.
-    ("grpc.max_receive_message_length", -1),
-    ("grpc.max_send_message_length", -1),
-]
-_TIMEOUT_DEFAULT = object()
-
-
-@dataclass
-class PickResult:
-    """The result of a pick: ``node`` (None for the background), ``position`` (world
-    position of the hit), ``depth`` (window depth in [0, 1], 1 = background),
-    ``camera_index`` (the layout cell), ``scene_revision``."""
-
-    node: Optional[Node]
-    position: Tuple[float, float, float]
-    depth: float
-    camera_index: int
-    scene_revision: int
-
 
 class _Group:
     """``with client.group(label)``. The server's groups do not nest (a new group ends the
@@ -88,73 +76,42 @@ class Client:
     def __init__(self, address: str = DEFAULT_ADDRESS, token: Optional[str] = None,
                  timeout: Optional[float] = 10.0):
         self.address = address
-        self.timeout = timeout
         self._group_depth = 0
-        self._metadata = (("dfm-token", token),) if token else None
-        self._channel = grpc.insecure_channel(address, options=_CHANNEL_OPTIONS)
+        self._transport = Transport(address, token, timeout)
         try:
-            try:
-                grpc.channel_ready_future(self._channel).result(timeout=timeout)
-            except grpc.FutureTimeoutError:
-                raise Unavailable(grpc.StatusCode.UNAVAILABLE,
-                                  f"no dfm-server answered at {address} within "
-                                  f"{timeout} s") from None
-            self._stub = pb_grpc.ModelerStub(self._channel)
             # QueryDistance travels as raw bytes: numpy packs and unpacks the arrays, and
             # the messages are put together here, so a million points cost two copies
             # instead of protobuf's per-element conversion (~0.3 s per million points).
-            self._query_distance_raw = self._channel.unary_unary(
-                "/dfm.v1.Modeler/QueryDistance", request_serializer=None,
-                response_deserializer=None)
+            self._query_distance_raw = self._transport.raw_unary("/dfm.v1.Modeler/QueryDistance")
             self._catalogue = Catalogue(self._call("GetCatalogue", pb.GetCatalogueRequest()))
         except BaseException:
-            self._channel.close()
+            self._transport.close()
             raise
-        self.scene: Scene = scene_class(self._catalogue.values())(self)
+        self.scene: Scene = scene_class(self._catalogue.values())(
+            self._transport, self._catalogue, self.group)
         self._packed_distances = True  # False once a server turns out not to know them
-        self._closed = False
-        self._pending = set()  # fire-and-forget calls in flight (_call_async)
+
+    @property
+    def timeout(self) -> Optional[float]:
+        """The deadline of each unary call in seconds (None: none)."""
+        return self._transport.timeout
+
+    @timeout.setter
+    def timeout(self, value: Optional[float]) -> None:
+        self._transport.timeout = value
+
+    @property
+    def _closed(self) -> bool:
+        return self._transport.closed
 
     # -- plumbing --
-    def _timeout(self, timeout):
-        return self.timeout if timeout is _TIMEOUT_DEFAULT else timeout
-
-    def _call(self, method: str, request, timeout=_TIMEOUT_DEFAULT):
-        self._check_open()
-        try:
-            return getattr(self._stub, method)(request, timeout=self._timeout(timeout),
-                                               metadata=self._metadata)
-        except grpc.RpcError as e:
-            raise from_rpc_error(e) from None
-
-    def _check_open(self) -> None:
-        if getattr(self, "_closed", False):
-            raise RuntimeError(f"this dfm client of {self.address} is closed")
-
-    def _call_async(self, method: str, request) -> None:
-        """Fire and forget (frame acknowledgements): never blocks, errors are dropped,
-        since a lost acknowledgement only delays the next frame until the stream ends."""
-        if getattr(self, "_closed", False):
-            return
-        try:
-            future = getattr(self._stub, method).future(request, timeout=self.timeout,
-                                                        metadata=self._metadata)
-        except (grpc.RpcError, ValueError):
-            return  # the channel is closing
-        # gRPC cancels a call whose future is garbage-collected: keep it until it is done.
-        self._pending.add(future)
-        future.add_done_callback(self._pending.discard)
-
-    def _stream_call(self, method: str, request):
-        self._check_open()
-        return getattr(self._stub, method)(request, metadata=self._metadata)
+    def _call(self, method: str, request, timeout=DEFAULT_TIMEOUT):
+        return self._transport.call(method, request, timeout)
 
     # -- lifetime --
     def close(self) -> None:
         """Closes the channel (streams and viewers of this client end)."""
-        if not getattr(self, "_closed", True):
-            self._closed = True
-            self._channel.close()
+        self._transport.close()
 
     def __enter__(self) -> "Client":
         return self
@@ -201,9 +158,9 @@ class Client:
         n = pts.shape[0]
         distances = np.empty(n, np.float32)
         ids = np.zeros(n, np.uint32) if want_ids else None
-        self._check_open()
+        self._transport.check_open()
         chunk = max(1, min(POINTS_PER_CHUNK, MAX_POINTS_PER_REQUEST))
-        timeout = self._timeout(_TIMEOUT_DEFAULT)
+        timeout = self._transport.deadline()
         in_flight = collections.deque()
 
         def collect():
@@ -234,7 +191,7 @@ class Client:
                 request = _pack_points(part, want_ids) if packed else _pack_points_repeated(part)
                 try:
                     future = self._query_distance_raw.future(
-                        request, timeout=timeout, metadata=self._metadata)
+                        request, timeout=timeout, metadata=self._transport.metadata)
                 except grpc.RpcError as e:
                     raise from_rpc_error(e) from None
                 in_flight.append((start, part, packed, future))
@@ -249,7 +206,8 @@ class Client:
 
     def _query_distance_sync(self, request: bytes, timeout) -> bytes:
         try:
-            return self._query_distance_raw(request, timeout=timeout, metadata=self._metadata)
+            return self._query_distance_raw(request, timeout=timeout,
+                                            metadata=self._transport.metadata)
         except grpc.RpcError as e:
             raise from_rpc_error(e) from None
 
@@ -290,13 +248,7 @@ class Client:
         cam = camera_proto(camera)
         if cam is not None:
             request.camera.CopyFrom(cam)
-        return self._pick(request)
-
-    def _pick(self, request) -> PickResult:
-        r = self._call("Pick", request)
-        node = self.scene._handle(r.node_id) if r.node_id else None
-        return PickResult(node, (r.position.x, r.position.y, r.position.z), r.depth,
-                          r.camera_index, r.scene_revision)
+        return pick(self._transport, self.scene, request)
 
     # -- files --
     def dumps(self) -> str:
@@ -372,7 +324,6 @@ class Client:
             request.quality.CopyFrom(q)
         request.overlays.CopyFrom(overlays_proto(overlays))
         if view_mode is not None:
-            from dfm.viewer import view_modes_value
             request.view_modes.extend(view_modes_value(view_mode))
         return Viewer(self, self._call("OpenViewer", request))
 
@@ -385,7 +336,6 @@ class Client:
         blue inside, fading over ``range``) or "stepped" (bands of ``contour_spacing``) adds
         an image (``.image``, ``.save_png(path)``); ``.save_matrix(path)`` writes the raw
         distances for gnuplot."""
-        from dfm.analysis import Slice, slice_request
         request = slice_request(origin, u, v, width, height, transfer, contour_spacing, range)
         return Slice(self._call("Slice", request), origin, u, v, transfer)
 
@@ -400,8 +350,7 @@ class Client:
         winding number, so meshes with holes work. Returns a :class:`dfm.ImportResult`
         (``.node``, ``.grid_size``, ``.grid_bytes``). ``progress(fraction, stage)`` sees
         the job's progress; returning False cancels it (:class:`dfm.Cancelled`)."""
-        from dfm.meshes import import_mesh
-        return import_mesh(self, str(path), resolution, margin, name, parent, progress, timeout)
+        return import_mesh(self._transport, self.scene, str(path), resolution, margin, name, parent, progress, timeout)
 
     def export_mesh(self, path, bounds, format: Optional[str] = None, mode: str = "delaunay",
                     facet_angle: float = 30.0, facet_size: float = 0.0,
@@ -416,8 +365,7 @@ class Client:
         contouring on a ``preview_resolution`` grid, fast and with sharp edges. Returns the
         :class:`dfm.MeshReport` (counts, closed, manifold, self-intersecting, the field's
         largest |distance| at vertices and face centres). ``progress`` as for import_mesh."""
-        from dfm.meshes import export_mesh
-        return export_mesh(self, str(path), bounds, format, mode, facet_angle, facet_size,
+        return export_mesh(self._transport, str(path), bounds, format, mode, facet_angle, facet_size,
                            facet_distance, preview_resolution, samples_per_unit, node, progress,
                            timeout)
 
@@ -426,7 +374,7 @@ class Client:
         """An image asset as the renderer samples it (the square texture layer, top row
         first), reduced to at most ``max_size`` pixels a side (0: all 1024): H×W×4 uint8."""
         import io
-        from PIL import Image
+        from PIL import Image  # only for this call
         msg = self._call("GetImage", pb.GetImageRequest(asset_id=int(asset_id),
                                                          max_size=int(max_size)))
         return np.asarray(Image.open(io.BytesIO(msg.png)).convert("RGBA"))
@@ -434,7 +382,6 @@ class Client:
     def shader(self) -> "ShaderInfo":
         """The generated fragment shader and the custom-shader state, as a
         :class:`dfm.ShaderInfo`."""
-        from dfm.shader import ShaderInfo
         return ShaderInfo.from_proto(self._call("GetShader", pb.GetShaderRequest()))
 
     def set_custom_shader(self, source: str, topology_revision: int = 0) -> "CustomShaderResult":
@@ -447,8 +394,6 @@ class Client:
         generated one (a SHADER_CHANGED event says so). ``topology_revision``: that of the
         :class:`dfm.ShaderInfo` the source came from; if the scene's shader changed since,
         :class:`dfm.FailedPrecondition` is raised instead of compiling a stale shader."""
-        from dfm.shader import (CustomShaderResult, ShaderCompileError, ShaderInfo,
-                                diagnostics_from_proto)
         reply = self._call("SetCustomShader", pb.SetCustomShaderRequest(
             source=source, topology_revision=topology_revision))
         diagnostics = diagnostics_from_proto(reply)
@@ -458,15 +403,15 @@ class Client:
 
     def regenerate_shader(self) -> "ShaderInfo":
         """Serves the generated shader again (nothing happens when none is custom)."""
-        from dfm.shader import ShaderInfo
         return ShaderInfo.from_proto(self._call("RegenerateShader", pb.RegenerateShaderRequest()))
 
     def events(self, timeout: Optional[float] = None) -> Stream[SceneEvent]:
         """The scene's events (SubscribeScene) as :class:`dfm.SceneEvent`: a SNAPSHOT,
         then one event per accepted edit. Iteration ends when none arrives within
         ``timeout`` seconds (None: never); ``.cancel()`` ends the stream."""
-        call = self._stream_call("SubscribeScene", pb.SubscribeSceneRequest())
-        return Stream(call, lambda m: SceneEvent(self, m), timeout, name="dfm-events")
+        call = self._transport.stream("SubscribeScene", pb.SubscribeSceneRequest())
+        scene = self.scene
+        return Stream(call, lambda m: SceneEvent(scene, m), timeout, name="dfm-events")
 
 
 def connect(address: str = DEFAULT_ADDRESS, token: Optional[str] = None,

@@ -1,12 +1,9 @@
 """Scene events (SubscribeScene): every accepted edit, in revision order."""
 
-from typing import TYPE_CHECKING, List, Optional
+from typing import List, Optional
 
 from dfm._stubs import pb
-
-if TYPE_CHECKING:  # pragma: no cover
-    from dfm.client import Client
-    from dfm.scene import Node, SceneData
+from dfm.scene import Node, Scene, SceneData
 
 
 class SceneEvent:
@@ -23,13 +20,13 @@ class SceneEvent:
     and why, for SHADER_CHANGED).
     """
 
-    def __init__(self, client: "Client", msg: "pb.SceneEvent"):
+    def __init__(self, scene: Scene, msg: "pb.SceneEvent"):
         self.kind: str = pb.SceneEvent.Kind.Name(msg.kind)
         self.revision: int = msg.revision
-        self.nodes: List["Node"] = [client.scene._from_proto(n) for n in msg.nodes]
+        self.nodes: List[Node] = [scene._from_proto(n) for n in msg.nodes]
         self.removed_ids: List[int] = list(msg.removed_ids)
-        self.scene: Optional["SceneData"] = (client.scene._scene_data(msg.scene)
-                                             if msg.HasField("scene") else None)
+        self.scene: Optional[SceneData] = (scene._scene_data(msg.scene)
+                                           if msg.HasField("scene") else None)
         self.label: str = msg.label
         self.origin_viewer: int = msg.origin_viewer
         self.message: str = msg.message

@@ -12,7 +12,9 @@ import grpc
 import numpy as np
 
 from dfm._stubs import pb
+from dfm._transport import Transport
 from dfm.errors import Cancelled, from_rpc_error
+from dfm.scene import Scene
 
 CHUNK_BYTES = 4 << 20  # the server's largest upload chunk
 
@@ -60,9 +62,9 @@ class ImportResult:
     revision: int
 
 
-def _run_job(client, method: str, request, progress: Progress, timeout: Optional[float]):
-    call = client._stream_call(method, request) if timeout is None else \
-        client._stub.__getattribute__(method)(request, timeout=timeout, metadata=client._metadata)
+def _run_job(transport: Transport, method: str, request, progress: Progress,
+             timeout: Optional[float]):
+    call = transport.stream(method, request, timeout)
     done, chunks = None, []
     try:
         for update in call:
@@ -86,37 +88,37 @@ def _run_job(client, method: str, request, progress: Progress, timeout: Optional
     return done, b"".join(chunks)
 
 
-def upload(client, path: str) -> str:
+def upload(transport: Transport, path: str) -> str:
     """Uploads a file in chunks; returns the upload id."""
     size = os.path.getsize(path)
-    up = client._call("BeginUpload", pb.BeginUploadRequest(file_name=os.path.basename(path),
-                                                           total_bytes=size))
+    up = transport.call("BeginUpload", pb.BeginUploadRequest(file_name=os.path.basename(path),
+                                                             total_bytes=size))
     with open(path, "rb") as f:
         offset = 0
         while True:
             data = f.read(CHUNK_BYTES)
             if not data:
                 break
-            client._call("UploadChunk", pb.UploadChunkRequest(upload_id=up.upload_id,
-                                                              offset=offset, data=data))
+            transport.call("UploadChunk", pb.UploadChunkRequest(upload_id=up.upload_id,
+                                                                offset=offset, data=data))
             offset += len(data)
     return up.upload_id
 
 
-def import_mesh(client, path: str, resolution: int = 128, margin: float = 0.1,
-                name: Optional[str] = None, parent=None, progress: Progress = None,
-                timeout: Optional[float] = None) -> ImportResult:
-    upload_id = upload(client, path)
+def import_mesh(transport: Transport, scene: Scene, path: str, resolution: int = 128,
+                margin: float = 0.1, name: Optional[str] = None, parent=None,
+                progress: Progress = None, timeout: Optional[float] = None) -> ImportResult:
+    upload_id = upload(transport, path)
     parent_id = 0 if parent is None else int(getattr(parent, "id", parent))
     request = pb.ImportMeshRequest(upload_id=upload_id, resolution=int(resolution),
                                    margin=float(margin), name=name or "", parent=parent_id)
-    done, _ = _run_job(client, "ImportMesh", request, progress, timeout)
-    return ImportResult(client.scene.node(done.node_id), done.asset_id, tuple(done.grid_size),
+    done, _ = _run_job(transport, "ImportMesh", request, progress, timeout)
+    return ImportResult(scene.node(done.node_id), done.asset_id, tuple(done.grid_size),
                         done.grid_bytes, done.report.seconds, done.revision)
 
 
-def export_mesh(client, path: str, bounds: Sequence[Sequence[float]], format: Optional[str] = None,
-                mode: str = "delaunay", facet_angle: float = 30.0, facet_size: float = 0.0,
+def export_mesh(transport: Transport, path: str, bounds: Sequence[Sequence[float]],
+                format: Optional[str] = None, mode: str = "delaunay", facet_angle: float = 30.0, facet_size: float = 0.0,
                 facet_distance: float = 0.0, preview_resolution: int = 128,
                 samples_per_unit: int = 32, node=None, progress: Progress = None,
                 timeout: Optional[float] = None) -> MeshReport:
@@ -133,7 +135,7 @@ def export_mesh(client, path: str, bounds: Sequence[Sequence[float]], format: Op
         facet_size=float(facet_size), facet_distance=float(facet_distance),
         preview_resolution=int(preview_resolution), samples_per_unit=int(samples_per_unit),
         node_id=0 if node is None else int(getattr(node, "id", node)))
-    done, data = _run_job(client, "ExportMesh", request, progress, timeout)
+    done, data = _run_job(transport, "ExportMesh", request, progress, timeout)
     with open(path, "wb") as f:
         f.write(data)
     r = done.report

@@ -1,19 +1,23 @@
-"""The shared scene: :class:`Scene` (``client.scene``) and :class:`Node` handles."""
+"""The shared scene: :class:`Scene` (``client.scene``) and :class:`Node` handles.
+
+A scene talks to the server through its :class:`dfm._transport.Transport`; a node handle
+through the scene it came from.
+"""
 
 import inspect
 import math
 import numbers
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Dict, Iterable, List, Optional, Sequence, Tuple, Union
+from typing import (Callable, ContextManager, Dict, Iterable, List, Optional, Sequence, Tuple,
+                    Union)
 
 import numpy as np
 
 from dfm._stubs import pb
+from dfm._transport import Transport
 from dfm._values import Value, params_dict, vec3
-from dfm.catalogue import KindInfo, kind_name_of
-
-if TYPE_CHECKING:  # pragma: no cover
-    from dfm.client import Client
+from dfm.catalogue import Catalogue, KindInfo, kind_name_of
+from dfm.errors import NotFound
 
 ROOT_ID = 1
 DISTANCE_FIELD_ID = 2
@@ -135,9 +139,9 @@ class Node:
     >>> t = s.translate(0, 2, 0)      # the rigid_transform above the sphere
     """
 
-    def __init__(self, client: "Client", id: int, kind: Optional[str] = None,
+    def __init__(self, scene: "Scene", id: int, kind: Optional[str] = None,
                  snapshot: Optional[NodeSnapshot] = None):
-        self._client = client
+        self._scene = scene
         self._id = int(id)
         self._kind = kind if kind is not None else (snapshot.kind if snapshot else None)
         self.snapshot: Optional[NodeSnapshot] = snapshot
@@ -158,7 +162,7 @@ class Node:
     @property
     def kind_info(self) -> KindInfo:
         """The catalogue entry of the node's kind."""
-        return self._client._catalogue.kind(self.kind)
+        return self._scene._catalogue.kind(self.kind)
 
     def __eq__(self, other: object) -> bool:
         if isinstance(other, Node):
@@ -177,8 +181,8 @@ class Node:
     def data(self) -> NodeSnapshot:
         """Fetches the node (GetNode) and returns its :class:`NodeSnapshot`; NotFound
         when it no longer exists."""
-        msg = self._client._call("GetNode", pb.GetNodeRequest(id=self._id))
-        self.snapshot = NodeSnapshot.from_proto(msg, self._client._catalogue)
+        msg = self._scene._transport.call("GetNode", pb.GetNodeRequest(id=self._id))
+        self.snapshot = NodeSnapshot.from_proto(msg, self._scene._catalogue)
         self._kind = self.snapshot.kind
         return self.snapshot
 
@@ -186,7 +190,6 @@ class Node:
 
     def exists(self) -> bool:
         """True while the node is in the scene."""
-        from dfm.errors import NotFound
         try:
             self.data()
         except NotFound:
@@ -202,13 +205,13 @@ class Node:
     def parent(self) -> Optional["Node"]:
         """The parent node (with a fresh snapshot), or None for the root."""
         pid = self.data().parent
-        return self._client.scene.node(pid) if pid else None
+        return self._scene.node(pid) if pid else None
 
     @property
     def children(self) -> List["Node"]:
         """The children, in order (a difference subtracts the rest from the first), each
         with a fresh snapshot."""
-        return [self._client.scene.node(c) for c in self.data().children]
+        return [self._scene.node(c) for c in self.data().children]
 
     @property
     def params(self) -> Dict[str, Value]:
@@ -233,20 +236,20 @@ class Node:
             return self
         request = pb.SetParamsRequest(id=self._id,
                                       params=self.kind_info.encode_params(_resolve_params(params)))
-        self._client._call("SetParams", request)
+        self._scene._transport.call("SetParams", request)
         return self
 
     def rename(self, name: str) -> "Node":
         """Renames the node (1..128 bytes). Returns the node."""
         if not isinstance(name, str):
             raise TypeError(f"a node name is a string, got {type(name).__name__}")
-        self._client._call("RenameNode", pb.RenameNodeRequest(id=self._id, name=name))
+        self._scene._transport.call("RenameNode", pb.RenameNodeRequest(id=self._id, name=name))
         return self
 
     def delete(self, subtree: bool = False) -> int:
         """Deletes the node; one with children only with ``subtree=True`` (then all of
         them). Returns the scene revision after the edit."""
-        response = self._client._call("DeleteNode",
+        response = self._scene._transport.call("DeleteNode",
                                       pb.DeleteNodeRequest(id=self._id, subtree=bool(subtree)))
         return response.revision
 
@@ -255,7 +258,7 @@ class Node:
         parent's children after the move, -1 = last. Returns the node."""
         request = pb.MoveNodeRequest(id=self._id, new_parent=node_id(parent, "parent"),
                                      index=int(index))
-        self._client._call("MoveNode", request)
+        self._scene._transport.call("MoveNode", request)
         return self
 
     # -- manipulators --
@@ -264,7 +267,7 @@ class Node:
         pid = self.data().parent
         if not pid:
             return None
-        parent = self._client.scene._handle(pid).data()
+        parent = self._scene._handle(pid).data()
         if parent.kind == kind and parent.children == (self._id,):
             return parent
         return None
@@ -272,9 +275,9 @@ class Node:
     def _wrap_or_update(self, kind: str, param: str, initial, combine) -> "Node":
         parent = self._single_child_parent(kind)
         if parent is not None:
-            handle = Node(self._client, parent.id, parent.kind, parent)
+            handle = Node(self._scene, parent.id, parent.kind, parent)
             return handle.set(**{param: combine(parent.params[param])})
-        return self._client.scene.add(kind, self, **{param: initial})
+        return self._scene.add(kind, self, **{param: initial})
 
     def translate(self, x, y: Optional[float] = None, z: Optional[float] = None) -> "Node":
         """Moves the node by (x, y, z) (also accepts one 3-vector).
@@ -356,14 +359,17 @@ class Scene:
     lists a kind's parameters with defaults and ranges.
     """
 
-    def __init__(self, client: "Client"):
-        self._client = client
+    def __init__(self, transport: Transport, catalogue: Catalogue,
+                 group: Callable[[str], ContextManager]):
+        self._transport = transport
+        self._catalogue = catalogue
+        self._group = group  # client.group: an undo step around several edits
 
     def _handle(self, id: int, snapshot: Optional[NodeSnapshot] = None) -> Node:
-        return Node(self._client, id, snapshot.kind if snapshot else None, snapshot)
+        return Node(self, id, snapshot.kind if snapshot else None, snapshot)
 
     def _from_proto(self, msg: "pb.Node") -> Node:
-        return self._handle(msg.id, NodeSnapshot.from_proto(msg, self._client._catalogue))
+        return self._handle(msg.id, NodeSnapshot.from_proto(msg, self._catalogue))
 
     # -- adding --
     def add(self, kind: str, *children: NodeRef, name: Optional[str] = None,
@@ -380,7 +386,7 @@ class Scene:
         TypeError before anything is sent; out-of-range values raise
         :class:`dfm.InvalidArgument` with the server's reason.
         """
-        info = self._client._catalogue.kind(kind)
+        info = self._catalogue.kind(kind)
         if not info.addable:
             raise ValueError(f"{kind!r} is a fixed node of every scene and cannot be added")
         request = pb.AddNodeRequest(kind_name=info.name, index=int(index),
@@ -392,7 +398,7 @@ class Scene:
             if not isinstance(name, str):
                 raise TypeError(f"a node name is a string, got {type(name).__name__}")
             request.name = name
-        response = self._client._call("AddNode", request)
+        response = self._transport.call("AddNode", request)
         if response.HasField("node"):
             return self._from_proto(response.node)
         handle = self._handle(response.id)
@@ -426,15 +432,15 @@ class Scene:
                 data = f.read()
             import os
             default_name = os.path.splitext(os.path.basename(str(source)))[0] or "Image"
-        info = self._client._catalogue.kind("material")
+        info = self._catalogue.kind("material")
         request = pb.AddImageRequest(name=name if name is not None else default_name, data=data,
                                      params=info.encode_params(_resolve_params(params)))
-        response = self._client._call("AddImage", request)
+        response = self._transport.call("AddImage", request)
         return self._from_proto(response.node)
 
     def assets(self) -> List[AssetInfo]:
         """The scene's assets (grids and images), by id."""
-        msg = self._client._call("GetScene", pb.GetSceneRequest())
+        msg = self._transport.call("GetScene", pb.GetSceneRequest())
         return [AssetInfo(a.id, a.kind, a.name, a.byte_size, a.width, a.height, a.depth, a.format)
                 for a in msg.assets]
 
@@ -445,7 +451,7 @@ class Scene:
     # -- finding --
     def get(self) -> SceneData:
         """The whole scene (GetScene) as :class:`SceneData`."""
-        return self._scene_data(self._client._call("GetScene", pb.GetSceneRequest()))
+        return self._scene_data(self._transport.call("GetScene", pb.GetSceneRequest()))
 
     def _scene_data(self, msg: "pb.Scene") -> SceneData:
         return SceneData(msg.revision, msg.topology_revision,
@@ -477,18 +483,18 @@ class Scene:
     @property
     def root(self) -> Node:
         """The root node (id 1)."""
-        return Node(self._client, ROOT_ID, "root")
+        return Node(self, ROOT_ID, "root")
 
     @property
     def distance_field(self) -> Node:
         """"Distance Field" (id 2), the parent of every object."""
-        return Node(self._client, DISTANCE_FIELD_ID, "distance_field")
+        return Node(self, DISTANCE_FIELD_ID, "distance_field")
 
     @property
     def lighting(self) -> Node:
         """"Lighting" (id 3), the parent of the lights; its params are the ambient
         colour, specular exponent and background colour."""
-        return Node(self._client, LIGHTING_ID, "lighting")
+        return Node(self, LIGHTING_ID, "lighting")
 
     @property
     def revision(self) -> int:
@@ -504,13 +510,13 @@ class Scene:
         """Sets some ray-marching settings (names from the catalogue's render settings;
         all or none). Returns the scene revision after the edit."""
         request = pb.SetRenderSettingsRequest(
-            settings=self._client._catalogue.encode_render_settings(settings))
-        return self._client._call("SetRenderSettings", request).revision
+            settings=self._catalogue.encode_render_settings(settings))
+        return self._transport.call("SetRenderSettings", request).revision
 
     def clear(self, lights: bool = False) -> None:
         """Deletes every object under Distance Field (and every light too with
         ``lights=True``), as one undo step."""
-        with self._client.group("Clear scene"):
+        with self._group("Clear scene"):
             parents = [DISTANCE_FIELD_ID] + ([LIGHTING_ID] if lights else [])
             for pid in parents:
                 for child in self._handle(pid).data().children:

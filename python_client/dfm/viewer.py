@@ -3,17 +3,18 @@
 import io
 import os
 import weakref
-from typing import TYPE_CHECKING, Dict, List, Optional, Sequence
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from dfm._stream import Stream
 from dfm._stubs import pb
+from dfm._transport import Transport
+from dfm.analysis import slice_request
 from dfm.camera import Camera, camera_proto
-
-if TYPE_CHECKING:  # pragma: no cover
-    from dfm.client import Client, PickResult
-    from dfm.scene import Node
+from dfm.errors import NotFound
+from dfm.scene import Node, Scene, node_id
 
 _ENCODINGS = {"jpeg": pb.ENCODING_JPEG, "jpg": pb.ENCODING_JPEG, "png": pb.ENCODING_PNG,
               "raw": pb.ENCODING_RAW_RGB, "raw_rgb": pb.ENCODING_RAW_RGB}
@@ -166,6 +167,27 @@ class Frame:
                 f"{self.height} {self.encoding}{reduced} {self.render_ms:.1f} ms>")
 
 
+@dataclass
+class PickResult:
+    """The result of a pick: ``node`` (None for the background), ``position`` (world
+    position of the hit), ``depth`` (window depth in [0, 1], 1 = background),
+    ``camera_index`` (the layout cell), ``scene_revision``."""
+
+    node: Optional[Node]
+    position: Tuple[float, float, float]
+    depth: float
+    camera_index: int
+    scene_revision: int
+
+
+def pick(transport: Transport, scene: Scene, request: "pb.PickRequest") -> PickResult:
+    """Pick (through a viewer or a camera of its own) as a :class:`PickResult`."""
+    r = transport.call("Pick", request)
+    node = scene._handle(r.node_id) if r.node_id else None
+    return PickResult(node, (r.position.x, r.position.y, r.position.z), r.depth,
+                      r.camera_index, r.scene_revision)
+
+
 class ViewerState:
     """A viewer's state (GetViewer/UpdateViewer): ``viewer_id``, ``width``, ``height``,
     ``layout`` ("single", "dual", "quad"), ``cameras`` (:class:`dfm.Camera` list),
@@ -174,15 +196,14 @@ class ViewerState:
     cell, the last covering the rest; empty: all "shaded"), ``state_revision``,
     ``client_name``."""
 
-    def __init__(self, client: "Client", msg: "pb.ViewerState"):
+    def __init__(self, scene: Scene, msg: "pb.ViewerState"):
         self.viewer_id: int = msg.viewer_id
         self.width: int = msg.width
         self.height: int = msg.height
         self.layout: str = _name_of(msg.layout, _LAYOUTS)
         self.cameras: List[Camera] = [Camera.from_proto(c) for c in msg.cameras]
         self.mode: str = _name_of(msg.mode, _MODES)
-        self.selected: Optional["Node"] = (client.scene._handle(msg.selected)
-                                           if msg.selected else None)
+        self.selected: Optional[Node] = scene._handle(msg.selected) if msg.selected else None
         q = msg.quality
         self.quality: dict = {
             "encoding": _ENCODING_NAMES.get(q.encoding, str(q.encoding)),
@@ -215,10 +236,12 @@ _UNSET = object()
 class Viewer:
     """A viewer on the server (``client.open_viewer``): its own cameras, size, layout,
     mode and selection, and a stream of rendered frames. Close it with :meth:`close` or a
-    ``with`` block."""
+    ``with`` block. ``client`` is the :class:`dfm.Client` it belongs to (its transport and
+    scene are what the viewer uses), ``state`` the OpenViewer reply."""
 
-    def __init__(self, client: "Client", state: "pb.ViewerState"):
-        self._client = client
+    def __init__(self, client, state: "pb.ViewerState"):
+        self._transport: Transport = client._transport
+        self._scene: Scene = client.scene
         self.id: int = state.viewer_id
         # Weak: a stream dropped by its reader is garbage-collected and cancels its call.
         self._streams: "weakref.WeakSet[Stream]" = weakref.WeakSet()
@@ -226,8 +249,8 @@ class Viewer:
 
     def state(self) -> ViewerState:
         """The viewer's current state (GetViewer)."""
-        msg = self._client._call("GetViewer", pb.GetViewerRequest(viewer_id=self.id))
-        return ViewerState(self._client, msg)
+        msg = self._transport.call("GetViewer", pb.GetViewerRequest(viewer_id=self.id))
+        return ViewerState(self._scene, msg)
 
     def update(self, camera: Optional[Camera] = None,
                cameras: Optional[Sequence[Camera]] = None,
@@ -272,7 +295,6 @@ class Viewer:
             request.set_mode = True
             request.mode = _enum(mode, _MODES, "mode", "mode_")
         if selected is not _UNSET:
-            from dfm.scene import node_id
             request.set_selected = True
             request.selected = 0 if selected is None else node_id(selected, "selected")
         if quality is not None:
@@ -281,7 +303,7 @@ class Viewer:
         if view_mode is not None:
             request.set_view_modes = True
             request.view_modes.extend(view_modes_value(view_mode))
-        return ViewerState(self._client, self._client._call("UpdateViewer", request))
+        return ViewerState(self._scene, self._transport.call("UpdateViewer", request))
 
     def frames(self, timeout: Optional[float] = None) -> Stream[Frame]:
         """The viewer's frames as they are rendered (SubscribeFrames): the current frame
@@ -294,29 +316,30 @@ class Viewer:
         """
         # Frames are acknowledged as they are handed out, so the server renders for this
         # viewer only as fast as the script consumes them (max_unacked in dfm.proto).
-        call = self._client._stream_call(
+        call = self._transport.stream(
             "SubscribeFrames", pb.SubscribeFramesRequest(viewer_id=self.id, keep_viewer=True,
                                                          max_unacked=2))
-        client, viewer_id = self._client, self.id
+        transport, viewer_id = self._transport, self.id
 
         def acknowledge(frame) -> None:
-            client._call_async("AckFrames", pb.AckFramesRequest(viewer_id=viewer_id,
+            transport.call_async("AckFrames", pb.AckFramesRequest(viewer_id=viewer_id,
                                                                 sequence=frame.sequence))
 
         stream = Stream(call, Frame, timeout, name=f"dfm-frames-{self.id}", on_take=acknowledge)
         self._streams.add(stream)
         return stream
 
-    def pick(self, x: int, y: int, select: bool = False) -> Optional["Node"]:
+    def pick(self, x: int, y: int, select: bool = False) -> Optional[Node]:
         """The object under pixel (x, y) of the viewer (its cameras, layout and size;
         (0, 0) is the top-left corner) or None; ``select=True`` also makes it the
         viewer's selection."""
         return self.pick_hit(x, y, select).node
 
-    def pick_hit(self, x: int, y: int, select: bool = False) -> "PickResult":
+    def pick_hit(self, x: int, y: int, select: bool = False) -> PickResult:
         """Like :meth:`pick`, with the hit position, depth and layout cell."""
-        return self._client._pick(pb.PickRequest(viewer_id=self.id, x=_pixel(x, "x"),
-                                                 y=_pixel(y, "y"), select=bool(select)))
+        return pick(self._transport, self._scene,
+                    pb.PickRequest(viewer_id=self.id, x=_pixel(x, "x"), y=_pixel(y, "y"),
+                                   select=bool(select)))
 
     # -- manipulators (§5.7): the server does the math, as for dfm-gui --
     def manipulate(self, phase: str, x: float, y: float, handle: Optional[str] = None) -> dict:
@@ -340,12 +363,12 @@ class Viewer:
                 handle_value = pb.ManipulatorHandle.Value("HANDLE_" + str(handle).upper())
             except ValueError:
                 raise ValueError(f"unknown handle {handle!r}") from None
-        r = self._client._call("Manipulate", pb.ManipulateRequest(
+        r = self._transport.call("Manipulate", pb.ManipulateRequest(
             viewer_id=self.id, phase=phases[phase], x=float(x), y=float(y), handle=handle_value))
         v3 = lambda v: (v.x, v.y, v.z)  # noqa: E731
         name = pb.ManipulatorHandle.Name(r.handle)[len("HANDLE_"):].lower()
         return {"handle": None if r.handle == pb.HANDLE_NONE else name,
-                "node": self._client.scene.node(r.node_id) if r.node_id else None,
+                "node": self._scene.node(r.node_id) if r.node_id else None,
                 "translation": v3(r.translation), "rotation": tuple(r.rotation),
                 "scale": v3(r.scale), "angle_degrees": r.angle_degrees, "factor": r.factor,
                 "center": v3(r.center), "revision": r.revision}
@@ -368,7 +391,7 @@ class Viewer:
     def frame_selection(self, camera_index: int = 0) -> ViewerState:
         """Points camera ``camera_index`` at the selected object so it shows whole (F in
         dfm-gui). FailedPrecondition when nothing is selected."""
-        return ViewerState(self._client, self._client._call(
+        return ViewerState(self._scene, self._transport.call(
             "FrameSelection", pb.FrameSelectionRequest(viewer_id=self.id,
                                                        camera_index=int(camera_index))))
 
@@ -380,9 +403,8 @@ class Viewer:
         for s in list(self._streams):
             s.cancel()
         self._streams.clear()
-        from dfm.errors import NotFound
         try:
-            self._client._call("CloseViewer", pb.CloseViewerRequest(viewer_id=self.id))
+            self._transport.call("CloseViewer", pb.CloseViewerRequest(viewer_id=self.id))
         except NotFound:
             pass  # already gone (timed out or closed elsewhere)
 
@@ -424,7 +446,6 @@ def overlays_proto(overlays) -> "pb.ViewerOverlays":
     msg = pb.ViewerOverlays(hide_grid=not shown["grid"], hide_axes=not shown["axes"],
                             hide_manipulators=not shown["manipulators"])
     if plane is not None:
-        from dfm.analysis import slice_request
         p = dict(origin=(0, 0, 0), u=(2, 0, 0), v=(0, 2, 0), transfer="inside_outside",
                  contour_spacing=0.25, range=2.0)
         bad = set(plane) - set(p)
