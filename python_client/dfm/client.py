@@ -39,6 +39,7 @@ POINTS_PER_CHUNK = 65_536
 #: Requests of one query in flight at once.
 CHUNKS_IN_FLIGHT = 3
 
+
 class _Group:
     """``with client.group(label)``. The server's groups do not nest (a new group ends the
     previous one), so a group inside another of the same client joins the outer one."""
@@ -350,7 +351,8 @@ class Client:
         winding number, so meshes with holes work. Returns a :class:`dfm.ImportResult`
         (``.node``, ``.grid_size``, ``.grid_bytes``). ``progress(fraction, stage)`` sees
         the job's progress; returning False cancels it (:class:`dfm.Cancelled`)."""
-        return import_mesh(self._transport, self.scene, str(path), resolution, margin, name, parent, progress, timeout)
+        return import_mesh(self._transport, self.scene, str(path), resolution, margin, name,
+                           parent, progress, timeout)
 
     def export_mesh(self, path, bounds, format: Optional[str] = None, mode: str = "delaunay",
                     facet_angle: float = 30.0, facet_size: float = 0.0,
@@ -365,9 +367,9 @@ class Client:
         contouring on a ``preview_resolution`` grid, fast and with sharp edges. Returns the
         :class:`dfm.MeshReport` (counts, closed, manifold, self-intersecting, the field's
         largest |distance| at vertices and face centres). ``progress`` as for import_mesh."""
-        return export_mesh(self._transport, str(path), bounds, format, mode, facet_angle, facet_size,
-                           facet_distance, preview_resolution, samples_per_unit, node, progress,
-                           timeout)
+        return export_mesh(self._transport, str(path), bounds, format, mode, facet_angle,
+                           facet_size, facet_distance, preview_resolution, samples_per_unit,
+                           node, progress, timeout)
 
     # -- the shader panel (§5.2.4) --
     def image_texture(self, asset_id: int, max_size: int = 0) -> np.ndarray:

@@ -118,10 +118,10 @@ def import_mesh(transport: Transport, scene: Scene, path: str, resolution: int =
 
 
 def export_mesh(transport: Transport, path: str, bounds: Sequence[Sequence[float]],
-                format: Optional[str] = None, mode: str = "delaunay", facet_angle: float = 30.0, facet_size: float = 0.0,
-                facet_distance: float = 0.0, preview_resolution: int = 128,
-                samples_per_unit: int = 32, node=None, progress: Progress = None,
-                timeout: Optional[float] = None) -> MeshReport:
+                format: Optional[str] = None, mode: str = "delaunay", facet_angle: float = 30.0,
+                facet_size: float = 0.0, facet_distance: float = 0.0,
+                preview_resolution: int = 128, samples_per_unit: int = 32, node=None,
+                progress: Progress = None, timeout: Optional[float] = None) -> MeshReport:
     lo, hi = (np.asarray(b, dtype=float).reshape(3) for b in bounds)
     if format is None:
         format = os.path.splitext(path)[1].lstrip(".").lower()

@@ -35,6 +35,20 @@ CAMERA = dfm.Camera(eye=(0, 0, 6), target=(0, 0, 0), fov_y=45)
 _running = []
 
 
+def eventually(predicate, timeout: float = 30.0, interval: float = 0.02):
+    """Calls ``predicate`` until it returns something true or ``timeout`` seconds pass,
+    and returns its last result. For server state that no stream reports (the stream and
+    subscriber counts of GetServerInfo, which change when the server's reactor finishes):
+    every round reads the state itself, and the timeout is a deadline for a hung server,
+    never a duration the test relies on."""
+    deadline = time.monotonic() + timeout
+    while True:
+        result = predicate()
+        if result or time.monotonic() >= deadline:
+            return result
+        time.sleep(interval)
+
+
 def server_binary() -> Path:
     env = os.environ.get("DFM_SERVER")
     return Path(env) if env else REPO / "build" / "server" / "tools" / "dfm-server"

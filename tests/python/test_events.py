@@ -5,6 +5,7 @@ import time
 import pytest
 
 import dfm
+from conftest import eventually
 
 
 def next_of_kind(events, kind, timeout=20):
@@ -92,10 +93,7 @@ def test_cancel_ends_the_iteration(client):
     events.cancel()
     assert events.cancelled
     assert list(events) == []
-    deadline = time.monotonic() + 10
-    while client.info()["scene_subscriber_count"] != 0 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert client.info()["scene_subscriber_count"] == 0
+    assert eventually(lambda: client.info()["scene_subscriber_count"] == 0)
 
 
 def test_timeout_ends_iteration_of_an_idle_stream(client):
@@ -107,13 +105,15 @@ def test_timeout_ends_iteration_of_an_idle_stream(client):
         events.get(1)
 
 
-def test_get_times_out(client):
+def test_get_times_out_and_the_stream_goes_on(client):
     with client.events() as events:
-        events.get(20)
-        start = time.monotonic()
+        assert events.get(20).kind == "SNAPSHOT"
         with pytest.raises(TimeoutError):
-            events.get(0.2)
-        assert time.monotonic() - start < 5
+            events.get(0.2)  # nothing was edited
+        assert not events.cancelled
+        box = client.scene.box()
+        ev = events.get(20)
+        assert ev.kind == "NODE_ADDED" and ev.nodes[0] == box
 
 
 def test_a_dropped_stream_is_cancelled(client):
@@ -122,7 +122,4 @@ def test_a_dropped_stream_is_cancelled(client):
     assert next(events).kind == "SNAPSHOT"
     del events
     gc.collect()
-    deadline = time.monotonic() + 10
-    while client.info()["scene_subscriber_count"] != 0 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert client.info()["scene_subscriber_count"] == 0
+    assert eventually(lambda: client.info()["scene_subscriber_count"] == 0)

@@ -8,7 +8,7 @@ import pytest
 from PIL import Image
 
 import dfm
-from conftest import CAMERA
+from conftest import CAMERA, eventually
 
 W, H = 64, 48
 SIDE = dfm.Camera(eye=(6, 0, 0), target=(0, 0, 0))
@@ -73,11 +73,24 @@ def test_frames_follow_edits(client):
 
 
 def test_idle_scene_sends_one_frame(client):
-    with client.open_viewer(W, H, camera=CAMERA) as viewer:
+    """An unchanged viewer gets no frame after its first, however busy the server is with
+    another viewer. Frame.sequence counts every frame rendered for a viewer, delivered or
+    not, so the frame of its next change numbering 2 proves that none came between."""
+    with client.open_viewer(W, H, camera=CAMERA) as viewer, \
+            client.open_viewer(W, H, camera=CAMERA) as other:
         stream = viewer.frames()
-        stream.get(30)
-        stream.timeout = 1.5
-        assert list(stream) == []  # nothing changed: no second frame
+        first = stream.get(30)
+        others = other.frames()
+        others.get(30)
+        for i in range(3):  # work for the server that changes nothing the first sees
+            revision = other.update(camera=dfm.Camera(eye=(i + 1, 0, 6), target=(0, 0, 0),
+                                                      fov_y=45)).state_revision
+            frame_where(others, lambda f: f.state_revision == revision)
+            other.pick(W // 2, H // 2)
+        client.render(32, 24, CAMERA)
+        revision = viewer.update(camera=SIDE).state_revision
+        changed = frame_where(stream, lambda f: f.state_revision == revision)
+        assert changed.sequence == first.sequence + 1, "frames were rendered for an idle viewer"
 
 
 def test_frame_png_repr_and_save(client, tmp_path):
@@ -216,10 +229,7 @@ def test_breaking_out_of_frames_ends_the_stream(client):
         for frame in viewer.frames():
             break
         gc.collect()
-        deadline = time.monotonic() + 10
-        while client.info()["frame_stream_count"] != 0 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert client.info()["frame_stream_count"] == 0
+        assert eventually(lambda: client.info()["frame_stream_count"] == 0)
         assert viewer.state().viewer_id == viewer.id  # the viewer stays open
 
 
