@@ -6,6 +6,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -82,6 +83,11 @@ class ChildProcess {
     }
     stdin_ = in[1];
     stdout_ = out[0];
+#ifdef SYS_pidfd_open
+    // Readable once the child exits, so wait_exit waits on that event (Linux 5.3+; the
+    // descriptor is close-on-exec). -1 where the kernel has none.
+    pidfd_ = int(::syscall(SYS_pidfd_open, pid_, 0));
+#endif
     return true;
   }
 
@@ -123,17 +129,28 @@ class ChildProcess {
     if (r == pid_) {
       exit_status_ = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
       pid_ = -1;
+      if (pidfd_ >= 0) ::close(pidfd_);
+      pidfd_ = -1;
       return false;
     }
     return true;
   }
 
-  // Waits for the child to exit by itself; its status, or -1000 on timeout.
+  // Waits for the child to exit by itself; its status, or -1000 on timeout. Waits on the
+  // pidfd becoming readable (the exit itself); where the kernel has no pidfd, polls the
+  // child's state with waitpid.
   int wait_exit(std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (running()) {
-      if (std::chrono::steady_clock::now() > deadline) return -1000;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return -1000;
+      if (pidfd_ >= 0) {
+        pollfd p{pidfd_, POLLIN, 0};
+        if (::poll(&p, 1, int(left.count())) < 0 && errno != EINTR) return -1000;
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
     }
     return exit_status_;
   }
@@ -163,6 +180,7 @@ class ChildProcess {
 
  private:
   pid_t pid_ = -1;
+  int pidfd_ = -1;  // -1: no pidfd (or the child was reaped)
   int exit_status_ = 0;
   int stdin_ = -1, stdout_ = -1;
   std::string buffer_, transcript_, stderr_path_;
