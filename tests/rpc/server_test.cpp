@@ -209,7 +209,7 @@ TEST_F(ServerTest, ParameterEditsNeverRecompileTopologyEditsDo) {
 // A consumer that stopped reading, next to one that reads: the reader gets a frame of
 // every edit while the stalled one holds its single unacknowledged frame, and once it
 // reads again it gets the newest revision, not a backlog (newest-frame-wins mailbox, so
-// memory stays bounded; bench/server_bench prints the frame rates and memory figures).
+// memory stays bounded; bench/slow_consumer_bench prints the frame rates and memory figures).
 TEST_F(ServerTest, StalledConsumerDoesNotHoldUpOthers) {
   const v1::ViewerState fast = open_viewer(*a_, 160, 120);
   const v1::ViewerState slow = open_viewer(*b_, 160, 120);
