@@ -12,7 +12,8 @@ set(DFM_SHADER_FILES
   "${CMAKE_CURRENT_SOURCE_DIR}/fullscreen.vert"
   "${CMAKE_CURRENT_SOURCE_DIR}/probe.frag"
   "${CMAKE_CURRENT_SOURCE_DIR}/overlay.vert"
-  "${CMAKE_CURRENT_SOURCE_DIR}/overlay.frag")
+  "${CMAKE_CURRENT_SOURCE_DIR}/overlay.frag"
+  "${CMAKE_CURRENT_SOURCE_DIR}/outline.frag")
 dfm_embed_files(TARGET dfm_shader_sources NAMESPACE dfm::shader_sources
   BASE "${CMAKE_CURRENT_SOURCE_DIR}" FILES ${DFM_SHADER_FILES})
 

@@ -18,6 +18,7 @@ endif()
 # The renderer: programs, render targets, sphere tracing passes, readback, encoding.
 add_library(dfm_render STATIC
   renderer.cpp
+  view_renderer.cpp
   grid_textures.cpp
   image_textures.cpp
   image_io.cpp)

@@ -12,6 +12,7 @@
 #include "render/gl_api.h"
 #include "render/grid_textures.h"
 #include "render/image_textures.h"
+#include "scene/manipulator.h"
 
 namespace dfm::shader_sources {
 std::string_view find(std::string_view path);  // embedded at build time (shaders/)
@@ -26,7 +27,6 @@ double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-constexpr int kMaxFrameSide = 8192;
 // Texture units of the scene's buffer textures (units 1 and 2 hold the grid atlas and the
 // image array, 0 the probe's points).
 constexpr int kParamTextureUnit = 3;
@@ -285,6 +285,61 @@ struct Renderer::Impl {
         ov_bias = -1;
   std::string overlay_error;  // a failed link is not retried
 
+  // -- the selection outline (§5.6), drawn from the id target into the colour target --
+  GLuint outline_program = 0, outline_fbo = 0, outline_fbo_color = 0;
+  GLint ol_ids = -1, ol_selected = -1, ol_handle_base = -1;
+  std::string outline_error;
+
+  // Yellow where the id target changes between `selected` and anything else, two pixels
+  // wide; manipulator handles (drawn over the object) are neither inside nor outside. The
+  // pass writes colour through a framebuffer that holds only the colour target, so the
+  // id target it samples is not attached while it draws (no feedback loop).
+  bool draw_outline(uint32_t selected, int width, int height, std::string* error) {
+    if (!outline_program) {
+      if (!outline_error.empty()) {
+        *error = outline_error;
+        return false;
+      }
+      Program p;
+      std::string log;
+      if (!link(std::string(shader_sources::find("fullscreen.vert")),
+                std::string(shader_sources::find("outline.frag")), &p, &log)) {
+        outline_error = "outline shader: " + log;
+        *error = outline_error;
+        return false;
+      }
+      outline_program = p.id;
+      ol_ids = gl.GetUniformLocation(p.id, "u_ids");
+      ol_selected = gl.GetUniformLocation(p.id, "u_selected");
+      ol_handle_base = gl.GetUniformLocation(p.id, "u_handle_base");
+      gl.GenFramebuffers(1, &outline_fbo);
+    }
+    gl.BindFramebuffer(GL_FRAMEBUFFER, outline_fbo);
+    if (outline_fbo_color != targets.color_tex) {
+      gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D,
+                              targets.color_tex, 0);
+      outline_fbo_color = targets.color_tex;
+    }
+    gl.Viewport(0, 0, width, height);
+    gl.Disable(GL_DEPTH_TEST);
+    gl.Disable(GL_BLEND);
+    gl.ColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_FALSE);  // alpha stays the tracer's
+    gl.UseProgram(outline_program);
+    gl.ActiveTexture(GL_TEXTURE0);
+    gl.BindTexture(GL_TEXTURE_2D, targets.id_tex);
+    gl.Uniform1i(ol_ids, 0);
+    gl.Uniform1ui(ol_selected, selected);
+    gl.Uniform1ui(ol_handle_base, scene::kHandleIdBase);
+    gl.BindVertexArray(vao);
+    gl.DrawArrays(GL_TRIANGLES, 0, 3);
+    gl.BindVertexArray(0);
+    gl.BindTexture(GL_TEXTURE_2D, 0);
+    gl.ColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    gl.Enable(GL_DEPTH_TEST);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, targets.fbo);
+    return check_gl_error(gl, "drawing the selection outline", error);
+  }
+
   bool ensure_overlay_program(std::string* error) {
     if (overlay_program) return true;
     if (!overlay_error.empty()) {
@@ -401,6 +456,8 @@ struct Renderer::Impl {
     if (overlay_program) gl.DeleteProgram(overlay_program);
     if (overlay_vbo) gl.DeleteBuffers(1, &overlay_vbo);
     if (overlay_vao) gl.DeleteVertexArrays(1, &overlay_vao);
+    if (outline_program) gl.DeleteProgram(outline_program);
+    if (outline_fbo) gl.DeleteFramebuffers(1, &outline_fbo);
     drop_serving();
     for (const CachedPrograms& c : program_cache) {
       gl.DeleteProgram(c.raymarch.id);
@@ -722,6 +779,7 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   frame->render_ms = ms_since(start);
   gl.DepthFunc(GL_LESS);
   if (overlays && !impl_->draw_overlays(*overlays, width, height, error)) return false;
+  if (view.outline != 0 && !impl_->draw_outline(view.outline, width, height, error)) return false;
 
   frame->width = width;
   frame->height = height;

@@ -19,6 +19,9 @@
 
 namespace dfm::render {
 
+// The largest frame side in pixels.
+constexpr int kMaxFrameSide = 8192;
+
 struct Frame {
   int width = 0;
   int height = 0;
@@ -51,6 +54,9 @@ struct ViewOptions {
   // (nearest neighbour), so a pick always names a real object. Four times the cost; 1 = off.
   // Falls back to 1 when twice the size would exceed the largest frame side.
   int supersample = 1;
+  // The selected object, outlined in yellow where the id target changes between it and
+  // anything else (§5.6), after the overlays; 0 = no outline.
+  uint32_t outline = 0;
 };
 
 struct ProgramSources {

@@ -19,15 +19,6 @@ using scene::Status;
 
 namespace {
 
-ManipulatorMode mode_of_viewer(int mode) {
-  switch (mode) {
-    case v1::MODE_TRANSLATE: return ManipulatorMode::kTranslate;
-    case v1::MODE_ROTATE: return ManipulatorMode::kRotate;
-    case v1::MODE_SCALE: return ManipulatorMode::kScale;
-    default: return ManipulatorMode::kNone;
-  }
-}
-
 const char* mode_verb(ManipulatorMode m) {
   switch (m) {
     case ManipulatorMode::kTranslate: return "Translate";
@@ -59,7 +50,7 @@ void RenderEngine::manipulate(uint32_t viewer, Phase phase, float x, float y, ui
     }
     std::optional<ViewerSnapshot> v = viewers_.snapshot(viewer);
     if (!v) return done(Status::not_found("no viewer with id " + std::to_string(viewer)));
-    Book& book = books_[viewer];
+    ServedViewer& book = served_[viewer];
     Drag& drag = book.drag;
     const EditOrigin origin{viewer, true};
     ManipulateResult out;
@@ -105,7 +96,7 @@ void RenderEngine::manipulate(uint32_t viewer, Phase phase, float x, float y, ui
         return done(out);
       }
       case Phase::kBegin: {
-        const ManipulatorMode mode = mode_of_viewer(v->state.mode);
+        const ManipulatorMode mode = manipulator_mode_of(v->state.mode);
         if (mode == ManipulatorMode::kNone || !v->state.selected || drag.active) return done(out);
         size_t cell = 0;
         const uint32_t under = handle_under(&cell);
@@ -137,8 +128,9 @@ void RenderEngine::manipulate(uint32_t viewer, Phase phase, float x, float y, ui
         }
         drag.node = *node;
         drag.cell = std::min(cell, book.pick.cells.size() - 1);
-        drag.rect = book.pick.cells[drag.cell];
-        drag.camera = book.pick.cameras[drag.cell];
+        const render::ViewCell& view_cell = book.pick.cells[drag.cell];
+        drag.rect = CellRect{view_cell.x, view_cell.y, view_cell.width, view_cell.height};
+        drag.camera = view_cell.camera;
         drag.center = scene::manipulator_center(*g, drag.node);
         const scene::Node& n = g->node(drag.node);
         const glm::mat3 parent = glm::mat3(scene::node_to_world(*g, n.parent));

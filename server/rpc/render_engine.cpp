@@ -25,15 +25,38 @@ class WakeListener : public SceneListener {
   RenderEngine* engine_;
 };
 
-// The view mode and anti-aliasing of layout cell `cell` (dfm.proto ViewerState.view_modes,
-// ViewerQuality.supersample).
-render::ViewOptions view_options(const ViewerState& state, size_t cell) {
-  render::ViewOptions o;
-  if (!state.view_modes.empty()) {
-    o.mode = render::ViewMode(state.view_modes[std::min(cell, state.view_modes.size() - 1)]);
+// The plain view request of a viewer's state (render/view_renderer.h): its layout's cells
+// with their cameras and view modes (dfm.proto ViewerState.view_modes: cell i shows
+// view_modes[min(i, n - 1)]), and, when `decorated`, its overlays and selection outline.
+render::ViewRequest view_request(const ViewerState& s, int width, int height, bool decorated) {
+  render::ViewRequest r;
+  r.width = width;
+  r.height = height;
+  const std::vector<CellRect> rects = layout_rects(s.layout, width, height, s.split_x, s.split_y);
+  for (size_t i = 0; i < rects.size(); ++i) {
+    render::ViewCell c;
+    c.x = rects[i].x;
+    c.y = rects[i].y;
+    c.width = rects[i].width;
+    c.height = rects[i].height;
+    c.camera = s.cameras[std::min(i, s.cameras.size() - 1)].camera;
+    if (!s.view_modes.empty()) {
+      c.mode = render::ViewMode(s.view_modes[std::min(i, s.view_modes.size() - 1)]);
+    }
+    r.cells.push_back(c);
   }
-  o.supersample = state.quality.supersample;
-  return o;
+  r.supersample = s.quality.supersample;
+  if (decorated) {
+    r.overlays.grid = !s.hide_grid;
+    r.overlays.axes = !s.hide_axes;
+    r.overlays.manipulator =
+        s.hide_manipulators ? scene::ManipulatorMode::kNone : manipulator_mode_of(s.mode);
+    r.overlays.hovered = s.hovered;
+    r.overlays.active = s.active;
+    if (s.show_slice) r.overlays.slice = s.slice;
+    r.selected = s.selected;
+  }
+  return r;
 }
 
 double ms_since(Clock::time_point t0) {
@@ -89,7 +112,29 @@ bool encode_into(std::vector<uint8_t> rgba, int width, int height, Encoding enco
   return true;
 }
 
+// One camera filling the image, without overlays (RenderImage, PickCamera).
+render::ViewRequest single_view(const scene::Camera& camera, int width, int height) {
+  render::ViewRequest r;
+  r.width = width;
+  r.height = height;
+  render::ViewCell c;
+  c.width = width;
+  c.height = height;
+  c.camera = camera;
+  r.cells.push_back(c);
+  return r;
+}
+
 }  // namespace
+
+scene::ManipulatorMode manipulator_mode_of(int viewer_mode) {
+  switch (viewer_mode) {
+    case v1::MODE_TRANSLATE: return scene::ManipulatorMode::kTranslate;
+    case v1::MODE_ROTATE: return scene::ManipulatorMode::kRotate;
+    case v1::MODE_SCALE: return scene::ManipulatorMode::kScale;
+    default: return scene::ManipulatorMode::kNone;  // MODE_SELECT and unknown numbers
+  }
+}
 
 RenderEngine::RenderEngine(SceneHost& host, ViewerRegistry& viewers, Options options)
     : host_(host), viewers_(viewers), options_(options), encoder_(options.encoder_threads) {}
@@ -166,6 +211,7 @@ void RenderEngine::run(std::promise<std::string>* started) {
     stats_.gl_renderer = renderer_->context_info().gl_renderer;
     stats_.software = renderer_->context_info().software;
   }
+  view_ = std::make_unique<render::ViewRenderer>(*renderer_);
   host_.set_max_param_slots(uint32_t(renderer_->max_param_slots()));
   sync_scene();
   started->set_value("");
@@ -192,7 +238,8 @@ void RenderEngine::run(std::promise<std::string>* started) {
     viewers_.expire_idle(now);
     serve_viewers(&next_deadline);
   }
-  books_.clear();
+  served_.clear();
+  view_.reset();
   renderer_.reset();
 }
 
@@ -216,7 +263,6 @@ void RenderEngine::sync_scene() {
     const bool replaced = custom_active_;  // it was written for the old topology
     custom_active_ = false;
     custom_source_.clear();
-    renderer_->set_frame_budget_ms(0);
     publish_shader_state();  // before the event, so a client reacting to it sees the state
     if (replaced) {
       host_.report_shader_changed(
@@ -228,9 +274,7 @@ void RenderEngine::sync_scene() {
     return;
   }
   shown_revision_ = snap.revision;
-  settings_ = snap.settings;
-  scene_ = snap.scene;
-  flat_ = snap.flat;
+  view_->set_scene(snap.scene, snap.flat, snap.settings, snap.revision);
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.program_generation = renderer_->program_generation();
   stats_.last_compile_ms = renderer_->last_compile_ms();
@@ -256,9 +300,9 @@ RenderEngine::ShaderState RenderEngine::shader_state() const {
 }
 
 void RenderEngine::invalidate_frames() {
-  for (auto& [id, book] : books_) {
-    book.has_frame = false;
-    book.pick_valid = false;
+  for (auto& [id, served] : served_) {
+    served.has_frame = false;
+    served.pick_valid = false;
   }
 }
 
@@ -297,7 +341,6 @@ void RenderEngine::set_custom_shader(std::string source, uint64_t based_on_topol
     if (result.ok) {
       custom_active_ = true;
       custom_source_ = source;
-      renderer_->set_frame_budget_ms(options_.frame_budget_ms);
       invalidate_frames();
       publish_shader_state();
       host_.report_shader_changed(shown_revision_, "a custom shader is serving frames");
@@ -313,7 +356,6 @@ void RenderEngine::regenerate_shader(std::function<void()> done) {
       if (renderer_->set_raymarch_fragment(generated_source_, &log)) {
         custom_active_ = false;
         custom_source_.clear();
-        renderer_->set_frame_budget_ms(0);
         invalidate_frames();
         publish_shader_state();
         host_.report_shader_changed(shown_revision_, "the generated shader is serving again");
@@ -326,10 +368,10 @@ void RenderEngine::regenerate_shader(std::function<void()> done) {
 void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
   std::vector<ViewerSnapshot> snaps = viewers_.snapshots();
   // Forget viewers that closed.
-  for (auto it = books_.begin(); it != books_.end();) {
+  for (auto it = served_.begin(); it != served_.end();) {
     const bool alive = std::any_of(snaps.begin(), snaps.end(),
                                    [&](const ViewerSnapshot& s) { return s.state.id == it->first; });
-    it = alive ? std::next(it) : books_.erase(it);
+    it = alive ? std::next(it) : served_.erase(it);
   }
   if (snaps.empty()) return;
   // Start each round one viewer later, so no viewer is always served first.
@@ -338,7 +380,7 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
   for (size_t k = 0; k < n; ++k) {
     const ViewerSnapshot& v = snaps[(start + k) % n];
     if (!v.sink) continue;
-    Book& book = books_[v.state.id];
+    ServedViewer& book = served_[v.state.id];
     if (book.sink != v.sink) {  // a new stream: start with a first frame; sequence goes on
       book.sink = v.sink;
       book.has_frame = false;
@@ -358,165 +400,17 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
   }
 }
 
-std::vector<scene::OverlayDraw> RenderEngine::build_overlays(const ViewerState& state,
-                                                             const scene::Camera& camera,
-                                                             int width, int height) const {
-  std::vector<scene::OverlayDraw> draws;
-  if (!state.hide_grid) draws.push_back(scene::build_grid(camera, width, height));
-  const scene::ManipulatorMode mode = state.mode == v1::MODE_TRANSLATE ? scene::ManipulatorMode::kTranslate
-                                      : state.mode == v1::MODE_ROTATE  ? scene::ManipulatorMode::kRotate
-                                      : state.mode == v1::MODE_SCALE   ? scene::ManipulatorMode::kScale
-                                                                       : scene::ManipulatorMode::kNone;
-  if (!state.hide_manipulators && mode != scene::ManipulatorMode::kNone && state.selected &&
-      scene_ && scene_->find(state.selected)) {
-    scene::ManipulatorLook look;
-    look.mode = mode;
-    const std::optional<NodeId> edited = scene::manipulated_node(*scene_, state.selected, mode);
-    look.center = scene::manipulator_center(*scene_, edited ? *edited : state.selected);
-    look.hovered = scene::Handle(state.hovered);
-    look.active = scene::Handle(state.active);
-    for (scene::OverlayDraw& d : scene::build_manipulator(look, camera, width, height)) {
-      draws.push_back(std::move(d));
-    }
-  }
-  if (state.show_slice && flat_) {
-    const scene::SliceSpec& spec = state.slice;
-    SliceCache& cache = slice_cache_;
-    const bool same = cache.revision == shown_revision_ && cache.spec.origin == spec.origin &&
-                      cache.spec.u == spec.u && cache.spec.v == spec.v &&
-                      cache.spec.width == spec.width && cache.spec.height == spec.height;
-    if (!same) {
-      const std::vector<glm::vec3> points = scene::slice_vertex_points(spec);
-      cache.distances.resize(points.size());
-      sdf::evaluate_distances(flat_->program, points.data(), points.size(),
-                              cache.distances.data(), nullptr);
-      cache.revision = shown_revision_;
-      cache.spec = spec;
-    }
-    draws.push_back(scene::build_slice_overlay(spec, cache.distances, camera, width, height));
-  }
-  if (!state.hide_axes) draws.push_back(scene::build_axes_inset(camera, width, height));
-  return draws;
-}
-
-bool RenderEngine::render_composite(const ViewerState& state, int width, int height,
-                                    Composite* out, std::string* error, bool overlays) {
-  out->width = width;
-  out->height = height;
-  out->cells = layout_rects(state.layout, width, height, state.split_x, state.split_y);
-  out->cameras.clear();
-  out->render_ms = 0;
-  out->abandoned = false;
-  out->abandoned_at_row = 0;
-  render::Frame& frame = scratch_;
-  // A custom shader's budget covers the whole composite: each cell gets what is left.
-  const auto start = Clock::now();
-  auto budget_left = [&] {
-    const double spent = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-    return std::max(0.001, options_.frame_budget_ms - spent);
-  };
-  if (custom_active_) renderer_->set_frame_budget_ms(options_.frame_budget_ms);
-  if (out->cells.size() == 1) {  // the common case: the frame is the composite
-    out->cameras.push_back(state.cameras.front().camera);
-    const std::vector<scene::OverlayDraw> draws =
-        overlays ? build_overlays(state, out->cameras[0], width, height)
-                 : std::vector<scene::OverlayDraw>();
-    if (!renderer_->render(out->cameras[0], settings_, width, height, &frame, error, &draws,
-                           view_options(state, 0))) {
-      return false;
-    }
-    out->render_ms = frame.render_ms;
-    out->abandoned = frame.abandoned;
-    out->abandoned_at_row = frame.abandoned_at_row;
-    out->rgba = std::move(frame.rgba);
-    out->ids = std::move(frame.ids);
-    out->depth = std::move(frame.depth);
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.frames_rendered += 1;
-    return true;
-  }
-  out->rgba.assign(size_t(width) * size_t(height) * 4, 0);
-  out->ids.assign(size_t(width) * size_t(height), 0);
-  out->depth.assign(size_t(width) * size_t(height), 1.0f);
-  for (size_t i = 0; i < out->cells.size() && !out->abandoned; ++i) {
-    const CellRect& r = out->cells[i];
-    const scene::Camera& camera =
-        state.cameras[std::min(i, state.cameras.size() - 1)].camera;
-    out->cameras.push_back(camera);
-    const std::vector<scene::OverlayDraw> draws =
-        overlays ? build_overlays(state, camera, r.width, r.height)
-                 : std::vector<scene::OverlayDraw>();
-    if (custom_active_) renderer_->set_frame_budget_ms(budget_left());
-    if (!renderer_->render(camera, settings_, r.width, r.height, &frame, error, &draws,
-                           view_options(state, i))) {
-      return false;
-    }
-    out->render_ms += frame.render_ms;
-    if (frame.abandoned && !out->abandoned) {
-      out->abandoned = true;
-      out->abandoned_at_row = r.y + frame.abandoned_at_row;
-    }
-    for (int y = 0; y < r.height; ++y) {
-      const size_t src = size_t(y) * size_t(r.width);
-      const size_t dst = size_t(r.y + y) * size_t(width) + size_t(r.x);
-      std::copy_n(frame.rgba.begin() + long(src * 4), size_t(r.width) * 4,
-                  out->rgba.begin() + long(dst * 4));
-      std::copy_n(frame.ids.begin() + long(src), size_t(r.width), out->ids.begin() + long(dst));
-      std::copy_n(frame.depth.begin() + long(src), size_t(r.width),
-                  out->depth.begin() + long(dst));
-    }
-  }
-  // Thin dark lines between the cells of dual and quad layouts.
-  if (out->cells.size() > 1) {
-    auto darken = [&](int x, int y) {
-      uint8_t* p = &out->rgba[(size_t(y) * size_t(width) + size_t(x)) * 4];
-      p[0] = p[1] = p[2] = 40;
-    };
-    for (const CellRect& r : out->cells) {
-      if (r.x > 0) for (int y = r.y; y < r.y + r.height; ++y) darken(r.x, y);
-      if (r.y > 0) for (int x = r.x; x < r.x + r.width; ++x) darken(x, r.y);
-    }
-  }
+bool RenderEngine::render_view(render::ViewRequest request, render::ViewImage* out,
+                               std::string* error) {
+  // Only a custom shader's cost is unknown to the server: the budget is for it alone.
+  request.budget_ms = custom_active_ ? options_.frame_budget_ms : 0;
+  if (!view_->render(request, out, error)) return false;
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.frames_rendered += 1;
   return true;
 }
 
-// §5.6: the selected object is outlined in yellow where the id target changes between it
-// and anything else (edge detection on the ids), two pixels wide.
-void RenderEngine::draw_outline(Composite& c, uint32_t selected) {
-  if (selected == 0) return;
-  const int w = c.width, h = c.height;
-  std::vector<uint8_t> edge(size_t(w) * size_t(h), 0);
-  // Manipulator handles (drawn over the object, enlarged in the id target) are neither
-  // inside nor outside: no outline along them.
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const uint32_t id = c.ids[size_t(y) * size_t(w) + size_t(x)];
-      if (scene::is_handle_id(id)) continue;
-      const bool inside = id == selected;
-      bool border = false;
-      for (int dy = -1; dy <= 1 && !border; ++dy) {
-        for (int dx = -1; dx <= 1 && !border; ++dx) {
-          const int nx = x + dx, ny = y + dy;
-          if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
-          const uint32_t other = c.ids[size_t(ny) * size_t(w) + size_t(nx)];
-          if (scene::is_handle_id(other)) continue;
-          border = (other == selected) != inside;
-        }
-      }
-      edge[size_t(y) * size_t(w) + size_t(x)] = border;
-    }
-  }
-  for (size_t i = 0; i < edge.size(); ++i) {
-    if (!edge[i]) continue;
-    c.rgba[i * 4 + 0] = 255;
-    c.rgba[i * 4 + 1] = 221;
-    c.rgba[i * 4 + 2] = 0;
-  }
-}
-
-void RenderEngine::render_viewer(const ViewerSnapshot& v, Book& book, bool reduced) {
+void RenderEngine::render_viewer(const ViewerSnapshot& v, ServedViewer& book, bool reduced) {
   const ViewerState& s = v.state;
   const float scale = reduced ? std::clamp(s.quality.interactive_scale, 0.05f, 1.0f) : 1.0f;
   const int w = std::max(1, int(float(s.width) * scale + 0.5f));
@@ -526,27 +420,22 @@ void RenderEngine::render_viewer(const ViewerSnapshot& v, Book& book, bool reduc
   book.state_revision = s.state_revision;
   book.reduced = reduced;
 
-  Composite c;
+  render::ViewImage c;
   std::string error;
   v.sink->begin_render();
+  render::ViewRequest request = view_request(s, w, h, true);
   // Frames reduced while interacting are never supersampled: they are meant to be cheap.
-  ViewerState plain;
-  if (reduced && s.quality.supersample > 1) {
-    plain = s;
-    plain.quality.supersample = 1;
-  }
-  if (!render_composite(reduced && s.quality.supersample > 1 ? plain : s, w, h, &c, &error)) {
+  if (reduced) request.supersample = 1;
+  if (!render_view(std::move(request), &c, &error)) {
     v.sink->cancel_render();
     return;
   }
-  draw_outline(c, s.selected);
   if (!reduced) {  // keep ids and depth for picks at this state
     book.pick.width = c.width;
     book.pick.height = c.height;
     book.pick.ids = std::move(c.ids);
     book.pick.depth = std::move(c.depth);
     book.pick.cells = std::move(c.cells);
-    book.pick.cameras = std::move(c.cameras);
     book.pick_valid = true;
     book.pick_scene_revision = shown_revision_;
     book.pick_state_revision = s.state_revision;
@@ -588,30 +477,15 @@ void RenderEngine::render_viewer(const ViewerSnapshot& v, Book& book, bool reduc
   });
 }
 
-Result<PickResult> RenderEngine::pick_in(const Composite& c, int x, int y) {
-  if (x < 0 || y < 0 || x >= c.width || y >= c.height) {
-    return Status::invalid("pixel (" + std::to_string(x) + ", " + std::to_string(y) +
-                           ") is outside the " + std::to_string(c.width) + "x" +
-                           std::to_string(c.height) + " image");
-  }
+Result<PickResult> RenderEngine::pick_in(const render::ViewImage& image, int x, int y) const {
+  Result<render::ViewHit> hit = render::hit_at(image, x, y);
+  if (!hit.ok()) return hit.status();
   PickResult r;
-  const size_t i = size_t(y) * size_t(c.width) + size_t(x);
-  r.node = c.ids[i];
-  r.depth = c.depth[i];
-  for (size_t k = 0; k < c.cells.size(); ++k) {
-    const CellRect& cell = c.cells[k];
-    if (x < cell.x || y < cell.y || x >= cell.x + cell.width || y >= cell.y + cell.height) continue;
-    r.cell = uint32_t(k);
-    if (r.node != 0) {
-      const scene::Camera& cam = c.cameras[k];
-      const scene::Ray ray = scene::pixel_ray(cam, float(x - cell.x), float(y - cell.y),
-                                              cell.width, cell.height);
-      const float z = scene::depth_from_window(cam, r.depth);
-      const float along = glm::dot(ray.direction, scene::camera_basis(cam).forward);
-      r.position = ray.origin + ray.direction * (z / along);
-    }
-    break;
-  }
+  r.node = hit.value().node;
+  r.position = hit.value().position;
+  r.depth = hit.value().depth;
+  r.cell = hit.value().cell;
+  r.scene_revision = shown_revision_;
   return r;
 }
 
@@ -620,11 +494,10 @@ void RenderEngine::pick_viewer(uint32_t viewer, int x, int y, bool select, PickD
     if (!alive) return done(Status::precondition("the server is shutting down"));
     std::optional<ViewerSnapshot> v = viewers_.snapshot(viewer);
     if (!v) return done(Status::not_found("no viewer with id " + std::to_string(viewer)));
-    Book& book = books_[viewer];
+    ServedViewer& served = served_[viewer];
     std::string error;
-    if (!ensure_pick(*v, book, &error)) return done(Status::precondition(error));
-    Result<PickResult> r = pick_in(book.pick, x, y);
-    if (r.ok()) r.value().scene_revision = shown_revision_;
+    if (!ensure_pick(*v, served, &error)) return done(Status::precondition(error));
+    Result<PickResult> r = pick_in(served.pick, x, y);
     // A manipulator handle belongs to the selected object.
     if (r.ok() && scene::is_handle_id(r.value().node)) r.value().node = v->state.selected;
     if (r.ok() && select) {
@@ -638,12 +511,14 @@ void RenderEngine::pick_viewer(uint32_t viewer, int x, int y, bool select, PickD
   });
 }
 
-bool RenderEngine::ensure_pick(const ViewerSnapshot& v, Book& book, std::string* error) {
+bool RenderEngine::ensure_pick(const ViewerSnapshot& v, ServedViewer& book, std::string* error) {
   if (book.pick_valid && book.pick_scene_revision == shown_revision_ &&
       book.pick_state_revision == v.state.state_revision) {
     return true;
   }
-  if (!render_composite(v.state, v.state.width, v.state.height, &book.pick, error)) {
+  // Overlays are drawn: the manipulator's handles are in the id target, to be picked.
+  if (!render_view(view_request(v.state, v.state.width, v.state.height, true), &book.pick,
+                   error)) {
     book.pick_valid = false;
     return false;
   }
@@ -658,16 +533,12 @@ void RenderEngine::pick_camera(const scene::Camera& camera, int width, int heigh
                                PickDone done) {
   post([this, camera, width, height, x, y, done = std::move(done)](bool alive) {
     if (!alive) return done(Status::precondition("the server is shutting down"));
-    ViewerState state;
-    state.cameras = {{"pick", camera}};
-    Composite c;
+    render::ViewImage c;
     std::string error;
-    if (!render_composite(state, width, height, &c, &error, false)) {
+    if (!render_view(single_view(camera, width, height), &c, &error)) {
       return done(Status::precondition(error));
     }
-    Result<PickResult> r = pick_in(c, x, y);
-    if (r.ok()) r.value().scene_revision = shown_revision_;
-    done(std::move(r));
+    done(pick_in(c, x, y));
   });
 }
 
@@ -675,11 +546,9 @@ void RenderEngine::render_image(const scene::Camera& camera, int width, int heig
                                 Encoding encoding, int jpeg_quality, ImageDone done) {
   post([this, camera, width, height, encoding, jpeg_quality, done = std::move(done)](bool alive) {
     if (!alive) return done(Status::precondition("the server is shutting down"));
-    ViewerState state;
-    state.cameras = {{"image", camera}};
-    auto c = std::make_shared<Composite>();
+    auto c = std::make_shared<render::ViewImage>();
     std::string error;
-    if (!render_composite(state, width, height, c.get(), &error, false)) {
+    if (!render_view(single_view(camera, width, height), c.get(), &error)) {
       return done(Status::precondition(error));
     }
     const uint64_t revision = shown_revision_;

@@ -24,6 +24,7 @@
 #include "codegen/custom_shader.h"
 #include "render/gl_context.h"
 #include "render/renderer.h"
+#include "render/view_renderer.h"
 #include "scene/manipulator.h"
 #include "rpc/scene_host.h"
 #include "rpc/viewer_session.h"
@@ -38,6 +39,10 @@ struct PickResult {
   uint64_t scene_revision = 0;
   uint32_t cell = 0;
 };
+
+// The manipulator a viewer mode (dfm.proto ViewerMode) shows: none for MODE_SELECT and
+// for numbers the proto does not define.
+scene::ManipulatorMode manipulator_mode_of(int viewer_mode);
 
 struct EngineStats {
   std::string backend;
@@ -128,17 +133,6 @@ class RenderEngine {
   void regenerate_shader(std::function<void()> done);
 
  private:
-  struct Composite {
-    int width = 0, height = 0;
-    std::vector<uint8_t> rgba;
-    std::vector<uint32_t> ids;
-    std::vector<float> depth;
-    std::vector<CellRect> cells;
-    std::vector<scene::Camera> cameras;
-    double render_ms = 0;
-    bool abandoned = false;  // ran past the frame budget (custom shaders)
-    int abandoned_at_row = 0;
-  };
   struct Drag {  // a manipulator drag in progress
     bool active = false;
     uint32_t handle = 0;
@@ -159,7 +153,10 @@ class RenderEngine {
     float last_angle = 0;
     float last_factor = 1;
   };
-  struct Book {  // per viewer, render thread only
+  // What the render thread keeps of each viewer it serves: the stream it feeds, which
+  // scene and state its last frame showed, the ids and depth of its last full-size frame
+  // (picks and drags read them without a render) and its drag.
+  struct ServedViewer {
     std::shared_ptr<FrameSink> sink;
     bool has_frame = false;
     uint64_t scene_revision = 0;
@@ -170,7 +167,7 @@ class RenderEngine {
     bool pick_valid = false;
     uint64_t pick_scene_revision = 0;
     uint64_t pick_state_revision = 0;
-    Composite pick;
+    render::ViewImage pick;  // colour dropped
     Drag drag;
   };
   using Task = std::function<void(bool alive)>;
@@ -182,21 +179,19 @@ class RenderEngine {
   void invalidate_frames();
   void publish_shader_state();
   void serve_viewers(Clock::time_point* next_deadline);
-  void render_viewer(const ViewerSnapshot& viewer, Book& book, bool reduced);
-  bool render_composite(const ViewerState& state, int width, int height, Composite* out,
-                        std::string* error, bool overlays = true);
+  void render_viewer(const ViewerSnapshot& viewer, ServedViewer& served, bool reduced);
+  // Renders `request` with the serving program (and the custom shader's budget).
+  bool render_view(render::ViewRequest request, render::ViewImage* out, std::string* error);
   // The viewer's full-size ids and depth for its current state (rendered when stale).
-  bool ensure_pick(const ViewerSnapshot& v, Book& book, std::string* error);
-  std::vector<scene::OverlayDraw> build_overlays(const ViewerState& state,
-                                                 const scene::Camera& camera, int width,
-                                                 int height) const;
-  static void draw_outline(Composite& c, uint32_t selected);
-  static scene::Result<PickResult> pick_in(const Composite& c, int x, int y);
+  bool ensure_pick(const ViewerSnapshot& v, ServedViewer& served, std::string* error);
+  // A picked pixel as the service reports it.
+  scene::Result<PickResult> pick_in(const render::ViewImage& image, int x, int y) const;
 
   SceneHost& host_;
   ViewerRegistry& viewers_;
   Options options_;
   std::unique_ptr<render::Renderer> renderer_;  // render thread only
+  std::unique_ptr<render::ViewRenderer> view_;  // draws viewers' frames with renderer_
   WorkQueue encoder_;
 
   std::shared_ptr<SceneListener> listener_;
@@ -211,18 +206,7 @@ class RenderEngine {
   uint64_t compiled_topology_ = ~uint64_t(0);
   uint64_t failed_topology_ = ~uint64_t(0);
   uint64_t shown_revision_ = ~uint64_t(0);
-  scene::RenderSettings settings_{};
-  std::map<uint32_t, Book> books_;
-  std::shared_ptr<const scene::SceneGraph> scene_;  // of shown_revision_
-  std::shared_ptr<const scene::FlatScene> flat_;    // of shown_revision_
-  // The slice plane's distances (CPU evaluator), kept while scene and plane stay.
-  struct SliceCache {
-    uint64_t revision = ~uint64_t(0);
-    scene::SliceSpec spec;
-    std::vector<float> distances;
-  };
-  mutable SliceCache slice_cache_;
-  render::Frame scratch_;  // reused across multi-cell composites
+  std::map<uint32_t, ServedViewer> served_;
   size_t round_robin_ = 0;
   bool custom_active_ = false;
   std::string custom_source_;     // as the client sent it
