@@ -14,6 +14,7 @@
 
 #include "render/image_io.h"
 #include "render/renderer.h"
+#include "render/view_renderer.h"
 #include "scene/demo_scene.h"
 #include "scene/flatten.h"
 #include "scene/serialization.h"
@@ -24,14 +25,20 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: dfm-render [SCENE.json] -o OUT.png|OUT.jpg [--width W] [--height H]\n"
                "                  [--backend auto|egl|egl-device|egl-surfaceless|osmesa]\n"
-               "                  [--camera EX,EY,EZ,TX,TY,TZ[,FOV]]\n"
-               "Renders one frame. Without SCENE.json, renders the built-in demo scene\n"
-               "(the five primitives of Fig. 3.4 on a ground plane).\n"
+               "                  [--camera EX,EY,EZ,TX,TY,TZ[,FOV]] [--overlays] [--select NAME]\n"
+               "                  [--view-mode shaded|work|shadows] [--supersample 1|2]\n"
+               "Renders one frame, drawn as a viewer of dfm-server gets it (render::ViewRenderer).\n"
+               "Without SCENE.json, renders the built-in demo scene (the five primitives of\n"
+               "Fig. 3.4 on a ground plane). Without --overlays the frame is a clean still.\n"
                "  -o, --output FILE  image to write (required): PNG, or JPEG for .jpg/.jpeg\n"
                "  --width W          image width in pixels (default 640)\n"
                "  --height H         image height in pixels (default 480)\n"
                "  --backend B        GL backend (default auto: EGL device, EGL surfaceless, OSMesa)\n"
                "  --camera ...       eye and target (and vertical field of view in degrees)\n"
+               "  --overlays         draw the viewer's ground grid and orientation axes\n"
+               "  --select NAME      outline the node of this name as the selection (§5.6)\n"
+               "  --view-mode M      shaded (default), work (sphere-tracing steps), shadows (AO)\n"
+               "  --supersample N    2: 2x2 supersampled anti-aliasing (default 1)\n"
                "  -h, --help         this text\n");
 }
 
@@ -90,6 +97,10 @@ int main(int argc, char** argv) {
   int width = 640, height = 480;
   dfm::render::BackendKind backend = dfm::render::BackendKind::kAuto;
   dfm::scene::Camera camera = dfm::scene::demo_camera();
+  bool overlays = false;
+  std::string select;
+  dfm::render::ViewMode view_mode = dfm::render::ViewMode::kShaded;
+  int supersample = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* flag) -> const char* {
@@ -126,6 +137,29 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "dfm-render: --camera takes EX,EY,EZ,TX,TY,TZ[,FOV] (FOV in (1, 179))\n");
         return 2;
       }
+    } else if (a == "--overlays") {
+      overlays = true;
+    } else if (a == "--select") {
+      select = value("--select");
+    } else if (a == "--view-mode") {
+      const std::string m = value("--view-mode");
+      if (m == "shaded") {
+        view_mode = dfm::render::ViewMode::kShaded;
+      } else if (m == "work") {
+        view_mode = dfm::render::ViewMode::kWorkImage;
+      } else if (m == "shadows") {
+        view_mode = dfm::render::ViewMode::kShadowsAndAo;
+      } else {
+        std::fprintf(stderr, "dfm-render: --view-mode takes shaded, work or shadows\n");
+        return 2;
+      }
+    } else if (a == "--supersample") {
+      const std::string n = value("--supersample");
+      if (n != "1" && n != "2") {
+        std::fprintf(stderr, "dfm-render: --supersample takes 1 or 2\n");
+        return 2;
+      }
+      supersample = n == "2" ? 2 : 1;
     } else if (!a.empty() && a[0] == '-') {
       std::fprintf(stderr, "dfm-render: unknown option %s\n", a.c_str());
       usage(stderr);
@@ -161,6 +195,17 @@ int main(int argc, char** argv) {
     scene = std::move(loaded);
   }
 
+  uint32_t selected = 0;
+  if (!select.empty()) {
+    for (const auto& [id, node] : scene.nodes()) {
+      if (node.name == select) selected = id;
+    }
+    if (!selected) {
+      std::fprintf(stderr, "dfm-render: no node named '%s' in the scene\n", select.c_str());
+      return 1;
+    }
+  }
+
   std::string error;
   auto renderer = dfm::render::Renderer::create(backend, &error);
   if (!renderer) {
@@ -170,19 +215,35 @@ int main(int argc, char** argv) {
   const auto& info = renderer->context_info();
   std::fprintf(stderr, "dfm-render: backend %s, GL_RENDERER \"%s\"%s\n", info.backend.c_str(),
                info.gl_renderer.c_str(), info.software ? " (software rendering)" : "");
-  const dfm::scene::FlatScene flat = dfm::scene::flatten_scene(scene);
+  auto flat = std::make_shared<const dfm::scene::FlatScene>(dfm::scene::flatten_scene(scene));
   std::string log;
   // One frame of fixed parameters: the specialization with folded constants is fastest
   // for small scenes; large ones use the data-driven program (its compile time does not
   // grow with the scene), as the server does.
   dfm::codegen::GeneratorOptions options = renderer->generator_options();
   options.param_access = dfm::codegen::ParamAccess::kLiterals;
-  if (!renderer->set_scene(flat, options, &log)) {
+  if (!renderer->set_scene(*flat, options, &log)) {
     std::fprintf(stderr, "dfm-render: the scene's shader does not compile:\n%s\n", log.c_str());
     return 1;
   }
-  dfm::render::Frame frame;
-  if (!renderer->render(camera, scene.render_settings(), width, height, &frame, &error)) {
+  dfm::render::ViewRenderer view(*renderer);
+  view.set_scene(std::make_shared<const dfm::scene::SceneGraph>(scene), flat,
+                 scene.render_settings(), 1);
+  dfm::render::ViewRequest request;
+  request.width = width;
+  request.height = height;
+  dfm::render::ViewCell cell;
+  cell.width = width;
+  cell.height = height;
+  cell.camera = camera;
+  cell.mode = view_mode;
+  request.cells = {cell};
+  request.overlays.grid = overlays;
+  request.overlays.axes = overlays;
+  request.selected = selected;
+  request.supersample = supersample;
+  dfm::render::ViewImage frame;
+  if (!view.render(request, &frame, &error)) {
     std::fprintf(stderr, "dfm-render: %s\n", error.c_str());
     return 1;
   }

@@ -92,6 +92,9 @@ TEST(DfmRenderCli, BadInputIsAClearErrorAndWritesNothing) {
       {"-o " + png + " --camera 1,2,3", 2, "--camera takes"},
       {kOut + "/no_such_scene.json -o " + png, 1, "cannot open"},
       {damaged + " -o " + png, 1, "damaged or truncated"},
+      {"-o " + png + " --select Nobody", 1, "no node named 'Nobody'"},
+      {"-o " + png + " --view-mode xray", 2, "--view-mode takes"},
+      {"-o " + png + " --supersample 3", 2, "--supersample takes"},
   };
   for (const Case& c : cases) {
     const ProcessResult r = run_cli(c.args);
@@ -101,10 +104,41 @@ TEST(DfmRenderCli, BadInputIsAClearErrorAndWritesNothing) {
   }
 }
 
+// The frame a viewer gets: --select outlines the named object in pure yellow, which the
+// demo scene has nowhere else; --overlays adds the grid and axes; a clean still has none.
+TEST(DfmRenderCli, SelectOutlinesAndOverlaysDecorateTheViewersFrame) {
+  auto render = [](const std::string& name, const std::string& flags) {
+    const std::string png = kOut + "/cli_" + name + ".png";
+    const ProcessResult r = run_cli("-o " + png + " --width 160 --height 120 " + flags);
+    EXPECT_EQ(r.status, 0) << r.output;
+    dfm::render::Image img;
+    std::string error;
+    EXPECT_TRUE(dfm::render::read_image_rgb(png, &img, &error)) << error;
+    return img;
+  };
+  auto yellow = [](const dfm::render::Image& img) {
+    int n = 0;
+    for (size_t i = 0; i + 2 < img.pixels.size(); i += 3) {
+      n += img.pixels[i] == 255 && img.pixels[i + 1] == 221 && img.pixels[i + 2] == 0;
+    }
+    return n;
+  };
+  const dfm::render::Image still = render("still", "");
+  const dfm::render::Image selected = render("selected", "--select Sphere");
+  const dfm::render::Image decorated = render("overlays", "--overlays");
+  EXPECT_EQ(yellow(still), 0);
+  EXPECT_GT(yellow(selected), 40) << "the sphere's outline";
+  ASSERT_EQ(still.pixels.size(), decorated.pixels.size());
+  size_t changed = 0;
+  for (size_t i = 0; i < still.pixels.size(); ++i) changed += still.pixels[i] != decorated.pixels[i];
+  EXPECT_GT(changed, 300u) << "grid and axes";
+}
+
 TEST(DfmRenderCli, HelpListsEveryFlag) {
   const ProcessResult r = run_cli("--help");
   EXPECT_EQ(r.status, 0);
-  for (const char* flag : {"--output", "--width", "--height", "--backend", "--camera"})
+  for (const char* flag : {"--output", "--width", "--height", "--backend", "--camera",
+                           "--overlays", "--select", "--view-mode", "--supersample"})
     EXPECT_NE(r.output.find(flag), std::string::npos) << flag;
 }
 
