@@ -21,6 +21,7 @@
 
 #include "codegen/shader_generator.h"
 #include "render/renderer.h"
+#include "render/view_renderer.h"
 #include "scene/demo_scene.h"
 #include "scene/flatten.h"
 #include "sdf/evaluator.h"
@@ -133,6 +134,51 @@ int main(int argc, char** argv) {
     }
     std::printf("%4dx%-4d ratio generated / hand-written = %.3f; specialized / hand-written = %.3f\n",
                 size.w, size.h, median(times[0]) / median(times[1]), median(times[2]) / median(times[1]));
+  }
+
+  // The frame as a viewer gets it (render::ViewRenderer, as dfm-server draws it): the
+  // generated program with the ground grid, axes and the selection outline of the sphere,
+  // against the bare ray-marched frame. Wall time includes overlays, outline and readback.
+  {
+    if (!renderer->set_programs(generated, &log) || !renderer->upload_parameters(flat, &log)) {
+      std::fprintf(stderr, "compile failed:\n%s\n", log.c_str());
+      return 1;
+    }
+    dfm::render::ViewRenderer view(*renderer);
+    auto shared_flat = std::make_shared<const dfm::scene::FlatScene>(flat);
+    view.set_scene(std::make_shared<const dfm::scene::SceneGraph>(scene), shared_flat, settings, 1);
+    uint32_t sphere = 0;
+    for (const auto& [id, node] : scene.nodes()) {
+      if (node.name == "Sphere") sphere = id;
+    }
+    for (bool decorated : {false, true}) {
+      dfm::render::ViewRequest request;
+      request.width = 640;
+      request.height = 480;
+      dfm::render::ViewCell cell;
+      cell.width = 640;
+      cell.height = 480;
+      cell.camera = camera;
+      request.cells = {cell};
+      request.overlays.grid = request.overlays.axes = decorated;
+      request.selected = decorated ? sphere : 0;
+      std::vector<double> wall, marched;
+      dfm::render::ViewImage image;
+      for (int k = 0; k < frames + 1; ++k) {
+        const auto start = std::chrono::steady_clock::now();
+        if (!view.render(request, &image, &error)) {
+          std::fprintf(stderr, "%s\n", error.c_str());
+          return 1;
+        }
+        if (k == 0) continue;  // lazy code generation of the overlay and outline programs
+        wall.push_back(std::chrono::duration<double, std::milli>(
+            std::chrono::steady_clock::now() - start).count());
+        marched.push_back(image.render_ms);
+      }
+      std::printf(" 640x480  ViewRenderer, %s: median wall %.2f ms, of which ray marching %.2f ms\n",
+                  decorated ? "grid, axes and outline" : "clean still           ",
+                  median(wall), median(marched));
+    }
   }
 
   // CPU evaluator throughput on the demo scene, all hardware threads and one.
