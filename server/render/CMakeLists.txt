@@ -19,6 +19,8 @@ endif()
 add_library(dfm_render STATIC
   renderer.cpp
   view_renderer.cpp
+  view_backend.cpp
+  null_view_backend.cpp
   grid_textures.cpp
   image_textures.cpp
   image_io.cpp)

@@ -200,19 +200,19 @@ EngineStats RenderEngine::stats() const {
 
 void RenderEngine::run(std::promise<std::string>* started) {
   std::string error;
-  renderer_ = render::Renderer::create(options_.backend, &error);
-  if (!renderer_) {
+  backend_ = options_.make_backend ? options_.make_backend(&error)
+                                   : render::create_gl_view_backend(options_.backend, &error);
+  if (!backend_) {
     started->set_value(error.empty() ? "no GL context" : error);
     return;
   }
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.backend = renderer_->context_info().backend;
-    stats_.gl_renderer = renderer_->context_info().gl_renderer;
-    stats_.software = renderer_->context_info().software;
+    stats_.backend = backend_->context_info().backend;
+    stats_.gl_renderer = backend_->context_info().gl_renderer;
+    stats_.software = backend_->context_info().software;
   }
-  view_ = std::make_unique<render::ViewRenderer>(*renderer_);
-  host_.set_max_param_slots(uint32_t(renderer_->max_param_slots()));
+  host_.set_max_param_slots(uint32_t(backend_->max_param_slots()));
   sync_scene();
   started->set_value("");
 
@@ -239,8 +239,7 @@ void RenderEngine::run(std::promise<std::string>* started) {
     serve_viewers(&next_deadline);
   }
   served_.clear();
-  view_.reset();
-  renderer_.reset();
+  backend_.reset();
 }
 
 void RenderEngine::sync_scene() {
@@ -249,7 +248,7 @@ void RenderEngine::sync_scene() {
   std::string log;
   if (snap.topology_revision != compiled_topology_) {
     if (snap.topology_revision == failed_topology_) return;  // reported once; keep serving
-    if (!renderer_->set_scene(*snap.flat, &log)) {
+    if (!backend_->set_scene(*snap.flat, &log)) {
       failed_topology_ = snap.topology_revision;
       {
         std::lock_guard<std::mutex> lock(stats_mutex_);
@@ -259,7 +258,7 @@ void RenderEngine::sync_scene() {
       return;
     }
     compiled_topology_ = snap.topology_revision;
-    generated_source_ = renderer_->raymarch_fragment_source();
+    generated_source_ = backend_->raymarch_fragment_source();
     const bool replaced = custom_active_;  // it was written for the old topology
     custom_active_ = false;
     custom_source_.clear();
@@ -270,16 +269,16 @@ void RenderEngine::sync_scene() {
           "the custom shader was replaced by the generated shader, because a topology "
           "edit changed the scene's shader");
     }
-  } else if (!renderer_->upload_parameters(*snap.flat, &log)) {
+  } else if (!backend_->upload_parameters(*snap.flat, &log)) {
     return;
   }
   shown_revision_ = snap.revision;
-  view_->set_scene(snap.scene, snap.flat, snap.settings, snap.revision);
+  backend_->show(snap.scene, snap.flat, snap.settings, snap.revision);
   std::lock_guard<std::mutex> lock(stats_mutex_);
-  stats_.program_generation = renderer_->program_generation();
-  stats_.last_compile_ms = renderer_->last_compile_ms();
-  stats_.grid_gpu_bytes = renderer_->grid_memory_bytes();
-  stats_.image_gpu_bytes = renderer_->image_memory_bytes();
+  stats_.program_generation = backend_->program_generation();
+  stats_.last_compile_ms = backend_->last_compile_ms();
+  stats_.grid_gpu_bytes = backend_->grid_memory_bytes();
+  stats_.image_gpu_bytes = backend_->image_memory_bytes();
   stats_.shown_revision = shown_revision_;
   if (compiled_topology_ == snap.topology_revision) stats_.last_compile_error.clear();
 }
@@ -290,8 +289,8 @@ void RenderEngine::publish_shader_state() {
   shader_state_.custom_source = custom_source_;
   shader_state_.custom_active = custom_active_;
   shader_state_.topology_revision = compiled_topology_;
-  shader_state_.program_generation = renderer_->program_generation();
-  stats_.program_generation = renderer_->program_generation();
+  shader_state_.program_generation = backend_->program_generation();
+  stats_.program_generation = backend_->program_generation();
 }
 
 RenderEngine::ShaderState RenderEngine::shader_state() const {
@@ -335,7 +334,7 @@ void RenderEngine::set_custom_shader(std::string source, uint64_t based_on_topol
       return done(std::move(result));
     }
     std::string log;
-    result.ok = renderer_->set_raymarch_fragment(guarded.value(), &log);
+    result.ok = backend_->set_raymarch_fragment(guarded.value(), &log);
     result.log = log;
     result.diagnostics = codegen::parse_compile_log(log);
     if (result.ok) {
@@ -353,7 +352,7 @@ void RenderEngine::regenerate_shader(std::function<void()> done) {
   post([this, done = std::move(done)](bool alive) {
     if (alive && custom_active_) {
       std::string log;
-      if (renderer_->set_raymarch_fragment(generated_source_, &log)) {
+      if (backend_->set_raymarch_fragment(generated_source_, &log)) {
         custom_active_ = false;
         custom_source_.clear();
         invalidate_frames();
@@ -404,7 +403,7 @@ bool RenderEngine::render_view(render::ViewRequest request, render::ViewImage* o
                                std::string* error) {
   // Only a custom shader's cost is unknown to the server: the budget is for it alone.
   request.budget_ms = custom_active_ ? options_.frame_budget_ms : 0;
-  if (!view_->render(request, out, error)) return false;
+  if (!backend_->render(request, out, error)) return false;
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.frames_rendered += 1;
   return true;

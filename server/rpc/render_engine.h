@@ -23,8 +23,7 @@
 
 #include "codegen/custom_shader.h"
 #include "render/gl_context.h"
-#include "render/renderer.h"
-#include "render/view_renderer.h"
+#include "render/view_backend.h"
 #include "scene/manipulator.h"
 #include "rpc/scene_host.h"
 #include "rpc/viewer_session.h"
@@ -66,6 +65,9 @@ class RenderEngine {
     bool allow_custom_shaders = false;
     // While a custom shader serves, a frame's ray-marching passes stop after this long.
     double frame_budget_ms = 1000;
+    // Makes the renderer on the render thread; empty = the GL backend on `backend`. Tests
+    // pass a render::NullViewBackend here.
+    std::function<std::unique_ptr<render::ViewBackend>(std::string* error)> make_backend;
   };
 
   // The shader panel's view of the programs (GetShader).
@@ -190,8 +192,7 @@ class RenderEngine {
   SceneHost& host_;
   ViewerRegistry& viewers_;
   Options options_;
-  std::unique_ptr<render::Renderer> renderer_;  // render thread only
-  std::unique_ptr<render::ViewRenderer> view_;  // draws viewers' frames with renderer_
+  std::unique_ptr<render::ViewBackend> backend_;  // render thread only
   WorkQueue encoder_;
 
   std::shared_ptr<SceneListener> listener_;

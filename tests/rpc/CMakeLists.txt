@@ -2,6 +2,8 @@
 # against a real dfm-server process on a free loopback port.
 dfm_add_test(scene_host_test SOURCES scene_host_test.cpp LIBS dfm_rpc LABELS pure)
 dfm_add_test(proto_convert_test SOURCES proto_convert_test.cpp LIBS dfm_rpc LABELS pure)
+# The render thread on the null backend: scheduling without GL.
+dfm_add_test(render_engine_test SOURCES render_engine_test.cpp LIBS dfm_rpc LABELS pure)
 
 add_executable(dfm-test-viewer test_viewer_client.cpp)
 target_link_libraries(dfm-test-viewer PRIVATE dfm_proto gRPC::grpc++ dfm_warnings)

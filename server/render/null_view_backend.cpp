@@ -1,0 +1,72 @@
+#include "render/null_view_backend.h"
+
+#include <utility>
+
+namespace dfm::render {
+
+NullViewBackend::NullViewBackend(Hooks hooks) : hooks_(std::move(hooks)) {
+  info_.backend = "null";
+  info_.gl_renderer = "none (null backend: no pixels are drawn)";
+  info_.software = true;
+}
+
+uint32_t NullViewBackend::revision_colour(uint64_t revision) {
+  return uint32_t(revision * 2654435761u) & 0xFFFFFFu;
+}
+
+bool NullViewBackend::set_scene(const scene::FlatScene& flat, std::string* log) {
+  if (hooks_.on_compile && !hooks_.on_compile(log)) return false;
+  source_ = "// null backend: " + std::to_string(flat.program.code.size()) + " instructions\n";
+  ++generation_;
+  compiles_.fetch_add(1);
+  uploads_.fetch_add(1);
+  return true;
+}
+
+bool NullViewBackend::upload_parameters(const scene::FlatScene&, std::string*) {
+  uploads_.fetch_add(1);
+  return true;
+}
+
+bool NullViewBackend::set_raymarch_fragment(const std::string& fragment, std::string* log) {
+  if (hooks_.on_compile && !hooks_.on_compile(log)) return false;
+  source_ = fragment;
+  ++generation_;
+  compiles_.fetch_add(1);
+  return true;
+}
+
+void NullViewBackend::show(std::shared_ptr<const scene::SceneGraph>,
+                           std::shared_ptr<const scene::FlatScene>, const scene::RenderSettings&,
+                           uint64_t revision) {
+  revision_ = revision;
+}
+
+bool NullViewBackend::render(const ViewRequest& request, ViewImage* out, std::string* error) {
+  if (scene::Status s = check_request(request); !s.ok()) {
+    *error = s.message();
+    return false;
+  }
+  if (hooks_.on_render) hooks_.on_render(request);
+  const size_t n = size_t(request.width) * size_t(request.height);
+  const uint32_t c = revision_colour(revision_);
+  out->width = request.width;
+  out->height = request.height;
+  out->rgba.resize(n * 4);
+  for (size_t i = 0; i < n; ++i) {
+    out->rgba[i * 4 + 0] = uint8_t(c >> 16);
+    out->rgba[i * 4 + 1] = uint8_t(c >> 8);
+    out->rgba[i * 4 + 2] = uint8_t(c);
+    out->rgba[i * 4 + 3] = 255;
+  }
+  out->ids.assign(n, 0);
+  out->depth.assign(n, 1.0f);
+  out->cells = request.cells;
+  out->render_ms = 0;
+  out->abandoned = false;
+  out->abandoned_at_row = 0;
+  renders_.fetch_add(1);
+  return true;
+}
+
+}  // namespace dfm::render

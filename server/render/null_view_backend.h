@@ -1,0 +1,58 @@
+// A ViewBackend without GL (render/view_backend.h): programs "compile" at once, frames are
+// filled with one colour that names the scene revision they show, ids are 0 and depth 1.
+// For tests of the render thread's scheduling (rpc/render_engine.h) on any machine. Hooks
+// let a test hold a render in flight or refuse a compile, so what happens then is observed
+// as an event, never guessed with a sleep. Counters are readable from any thread.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "render/view_backend.h"
+
+namespace dfm::render {
+
+class NullViewBackend : public ViewBackend {
+ public:
+  struct Hooks {
+    // Runs inside render(), on the render thread, before the frame is filled.
+    std::function<void(const ViewRequest&)> on_render;
+    // Returns false (with a log) to refuse a set_scene or set_raymarch_fragment.
+    std::function<bool(std::string* log)> on_compile;
+  };
+  explicit NullViewBackend(Hooks hooks = {});
+
+  // The colour of a frame that shows `revision` (red, green, blue from its low bytes).
+  static uint32_t revision_colour(uint64_t revision);
+
+  const ContextInfo& context_info() const override { return info_; }
+  int max_param_slots() const override { return 1 << 26; }
+  bool set_scene(const scene::FlatScene& flat, std::string* log) override;
+  bool upload_parameters(const scene::FlatScene& flat, std::string* error) override;
+  bool set_raymarch_fragment(const std::string& fragment, std::string* log) override;
+  const std::string& raymarch_fragment_source() const override { return source_; }
+  uint64_t program_generation() const override { return generation_; }
+  double last_compile_ms() const override { return 0; }
+  size_t grid_memory_bytes() const override { return 0; }
+  size_t image_memory_bytes() const override { return 0; }
+  void show(std::shared_ptr<const scene::SceneGraph> scene,
+            std::shared_ptr<const scene::FlatScene> flat, const scene::RenderSettings& settings,
+            uint64_t revision) override;
+  bool render(const ViewRequest& request, ViewImage* out, std::string* error) override;
+
+  uint64_t renders() const { return renders_.load(); }
+  uint64_t compiles() const { return compiles_.load(); }
+  uint64_t uploads() const { return uploads_.load(); }
+
+ private:
+  Hooks hooks_;
+  ContextInfo info_;
+  std::string source_;
+  uint64_t generation_ = 0;
+  uint64_t revision_ = 0;
+  std::atomic<uint64_t> renders_{0}, compiles_{0}, uploads_{0};
+};
+
+}  // namespace dfm::render

@@ -1,0 +1,51 @@
+// What the server's render thread needs of a renderer (rpc/render_engine.h): keep a
+// scene's program and parameters loaded, serve a custom fragment shader, and draw view
+// requests. Two implementations: the GL one (render::Renderer + render::ViewRenderer, on
+// EGL or OSMesa) and a null one (render/null_view_backend.h) that draws no pixels, so the
+// engine's scheduling, mailboxes, takeover, cancellation and expiry are tested without a
+// GPU or a software rasterizer. Not thread-safe: one thread calls every method.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "render/gl_context.h"
+#include "render/view_renderer.h"
+#include "scene/flatten.h"
+#include "scene/graph.h"
+
+namespace dfm::render {
+
+class ViewBackend {
+ public:
+  virtual ~ViewBackend() = default;
+
+  virtual const ContextInfo& context_info() const = 0;
+  // The most parameter slots a scene may have (Renderer::max_param_slots).
+  virtual int max_param_slots() const = 0;
+  // Loads `flat`'s programs (compiling when its topology needs it) and parameters. On
+  // failure: false with the log, and the previous programs keep serving.
+  virtual bool set_scene(const scene::FlatScene& flat, std::string* log) = 0;
+  // A parameter edit: `flat` has the topology of the last set_scene.
+  virtual bool upload_parameters(const scene::FlatScene& flat, std::string* error) = 0;
+  // A custom ray-marching fragment (§5.2.4); false with the log keeps the previous one.
+  virtual bool set_raymarch_fragment(const std::string& fragment, std::string* log) = 0;
+  virtual const std::string& raymarch_fragment_source() const = 0;
+  // Grows by one with every program change (never with a parameter upload).
+  virtual uint64_t program_generation() const = 0;
+  virtual double last_compile_ms() const = 0;
+  virtual size_t grid_memory_bytes() const = 0;
+  virtual size_t image_memory_bytes() const = 0;
+  // The snapshot the next frames show (ViewRenderer::set_scene).
+  virtual void show(std::shared_ptr<const scene::SceneGraph> scene,
+                    std::shared_ptr<const scene::FlatScene> flat,
+                    const scene::RenderSettings& settings, uint64_t revision) = 0;
+  // Draws `request` (ViewRenderer::render).
+  virtual bool render(const ViewRequest& request, ViewImage* out, std::string* error) = 0;
+};
+
+// The GL backend on `kind`; null with every failed attempt in *error.
+std::unique_ptr<ViewBackend> create_gl_view_backend(BackendKind kind, std::string* error);
+
+}  // namespace dfm::render

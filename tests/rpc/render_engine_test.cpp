@@ -1,0 +1,326 @@
+// The render thread's scheduling (rpc/render_engine.h) on the null backend
+// (render/null_view_backend.h): no GL, no pixels, so it runs on any machine. What is
+// asserted is what a viewer relies on: a new stream gets a frame, an edit shows, a slow
+// reader costs one render per frame it reads (newest wins), a new subscription takes the
+// stream over, idle viewers expire, a failed compile keeps the last good program serving,
+// and work posted after shutdown is refused. Every wait is on an event (a frame written,
+// a callback run, a render begun), with a deadline only to fail instead of hanging.
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <functional>
+#include <future>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "render/null_view_backend.h"
+#include "rpc/render_engine.h"
+#include "rpc/scene_host.h"
+#include "rpc/viewer_session.h"
+#include "scene/demo_scene.h"
+
+namespace dfm::rpc {
+namespace {
+
+constexpr int kViewerW = 64, kViewerH = 48;
+constexpr auto kDeadline = std::chrono::seconds(30);
+
+// A stream's writer that keeps every frame; the test decides when a write completes.
+class RecordingWriter : public FrameSink::Writer {
+ public:
+  void write_frame(const v1::Frame* frame) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    frames_.push_back(*frame);
+    cv_.notify_all();
+  }
+  void sink_closed() override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+    cv_.notify_all();
+  }
+  // Waits until `pred` holds over the frames written so far; false at the deadline.
+  bool wait(const std::function<bool(const std::vector<v1::Frame>&, bool closed)>& pred) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    return cv_.wait_for(lock, kDeadline, [&] { return pred(frames_, closed_); });
+  }
+  std::vector<v1::Frame> frames() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return frames_;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::vector<v1::Frame> frames_;
+  bool closed_ = false;
+};
+
+// A latch the null backend's render hook can wait on, so a test holds a frame in flight.
+class Gate {
+ public:
+  void close() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    open_ = false;
+  }
+  void open() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      open_ = true;
+    }
+    cv_.notify_all();
+  }
+  // Called on the render thread: blocks while closed, after telling the test it is here.
+  void pass() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    ++waiting_;
+    cv_.notify_all();
+    cv_.wait_for(lock, kDeadline, [&] { return open_; });
+    --waiting_;
+  }
+  bool wait_for_waiter() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    return cv_.wait_for(lock, kDeadline, [&] { return waiting_ > 0; });
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool open_ = true;
+  int waiting_ = 0;
+};
+
+class RenderEngineTest : public ::testing::Test {
+ protected:
+  void SetUp() override { start(); }
+  void TearDown() override {
+    gate_.open();
+    if (engine_) engine_->stop();
+  }
+
+  void start(std::chrono::milliseconds idle_timeout = std::chrono::seconds(60)) {
+    viewers_ = std::make_unique<ViewerRegistry>(idle_timeout);
+    RenderEngine::Options options;
+    options.encoder_threads = 1;
+    options.make_backend = [this](std::string*) {
+      render::NullViewBackend::Hooks hooks;
+      hooks.on_render = [this](const render::ViewRequest& r) {
+        if (r.width == kViewerW && r.height == kViewerH) {
+          viewer_renders_.fetch_add(1);
+          gate_.pass();
+        }
+      };
+      hooks.on_compile = [this](std::string* log) {
+        if (!refuse_compiles_.load()) return true;
+        *log = "refused by the test";
+        return false;
+      };
+      auto b = std::make_unique<render::NullViewBackend>(hooks);
+      backend_ = b.get();
+      return b;
+    };
+    engine_ = std::make_unique<RenderEngine>(host_, *viewers_, options);
+    viewers_->set_on_changed([this] { engine_->wake(); });
+    viewers_->set_on_closed([this](uint32_t) { closed_.fetch_add(1); });
+    std::string error;
+    ASSERT_TRUE(engine_->start(&error)) << error;
+  }
+
+  uint32_t open_viewer() {
+    ViewerState s;
+    s.width = kViewerW;
+    s.height = kViewerH;
+    s.quality.encoding = Encoding::kRawRgb;
+    return viewers_->open(s).id;
+  }
+  std::shared_ptr<FrameSink> attach(uint32_t viewer, RecordingWriter* writer) {
+    scene::Result<std::shared_ptr<FrameSink>> sink =
+        viewers_->attach_stream(viewer, [this] { engine_->wake(); });
+    EXPECT_TRUE(sink.ok()) << sink.status().message();
+    sink.value()->set_writer(writer);
+    return sink.value();
+  }
+  // Returns once the render thread has been round its loop at least once after the call:
+  // the second of two posted tasks runs after the loop iteration of the first ended.
+  void barrier() {
+    for (int i = 0; i < 2; ++i) {
+      std::promise<void> ran;
+      engine_->pick_camera(scene::demo_camera(), 4, 4, 0, 0,
+                           [&](scene::Result<PickResult>) { ran.set_value(); });
+      ASSERT_EQ(ran.get_future().wait_for(kDeadline), std::future_status::ready);
+    }
+  }
+  uint64_t param_edit(float radius) {
+    std::shared_ptr<const scene::SceneGraph> g = host_.snapshot();
+    NodeId sphere = 0;
+    for (const auto& [id, n] : g->nodes()) {
+      if (n.name == "Sphere") sphere = id;
+    }
+    scene::Result<uint64_t> r = host_.set_params(sphere, {{"radius", {radius}}}, EditOrigin{});
+    EXPECT_TRUE(r.ok()) << r.status().message();
+    return host_.revision();
+  }
+  uint64_t topology_edit() {
+    scene::AddNodeRequest add;
+    add.kind = scene::NodeKind::kSphere;
+    scene::Result<AddResult> r = host_.add_node(add, EditOrigin{});
+    EXPECT_TRUE(r.ok()) << r.status().message();
+    return host_.revision();
+  }
+  static bool shows(const v1::Frame& f, uint64_t revision) {
+    const uint32_t c = render::NullViewBackend::revision_colour(revision);
+    return f.scene_revision() == revision && f.data().size() >= 3 &&
+           uint8_t(f.data()[0]) == uint8_t(c >> 16) && uint8_t(f.data()[1]) == uint8_t(c >> 8) &&
+           uint8_t(f.data()[2]) == uint8_t(c);
+  }
+
+  SceneHost host_{scene::make_demo_scene()};
+  std::unique_ptr<ViewerRegistry> viewers_;
+  std::unique_ptr<RenderEngine> engine_;
+  render::NullViewBackend* backend_ = nullptr;  // owned by the engine
+  Gate gate_;
+  std::atomic<int> viewer_renders_{0};
+  std::atomic<int> closed_{0};
+  std::atomic<bool> refuse_compiles_{false};
+};
+
+TEST_F(RenderEngineTest, ANewStreamGetsAFrameAndEditsShowWithoutRecompilingForParameters) {
+  RecordingWriter writer;
+  const uint32_t viewer = open_viewer();
+  std::shared_ptr<FrameSink> sink = attach(viewer, &writer);
+  const uint64_t first = host_.revision();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return !f.empty(); }));
+  const v1::Frame f0 = writer.frames().front();
+  EXPECT_TRUE(shows(f0, first));
+  EXPECT_EQ(f0.width(), uint32_t(kViewerW));
+  EXPECT_EQ(f0.height(), uint32_t(kViewerH));
+  EXPECT_EQ(f0.data().size(), size_t(kViewerW * kViewerH * 3)) << "raw RGB as the viewer asked";
+  EXPECT_EQ(f0.sequence(), 1u);
+
+  const uint64_t compiles = backend_->compiles();
+  sink->write_done();
+  const uint64_t edited = param_edit(0.7f);
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return shows(f.back(), edited); }));
+  EXPECT_EQ(backend_->compiles(), compiles) << "a parameter edit is an upload";
+  sink->write_done();
+  const uint64_t added = topology_edit();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return shows(f.back(), added); }));
+  EXPECT_EQ(backend_->compiles(), compiles + 1) << "a topology edit compiles once";
+  const std::vector<v1::Frame> all = writer.frames();
+  for (size_t i = 1; i < all.size(); ++i) EXPECT_GT(all[i].sequence(), all[i - 1].sequence());
+}
+
+TEST_F(RenderEngineTest, ASlowReaderCostsOneRenderPerFrameItReadsAndGetsTheNewest) {
+  RecordingWriter writer;
+  const uint32_t viewer = open_viewer();
+  std::shared_ptr<FrameSink> sink = attach(viewer, &writer);
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return f.size() == 1; }));
+  // The first frame is being written (no write_done): the engine may prepare one more
+  // into the mailbox, and then nothing until the reader takes it.
+  uint64_t last = 0;
+  for (int i = 0; i < 10; ++i) {
+    last = param_edit(0.5f + 0.05f * float(i));
+    barrier();
+  }
+  EXPECT_LE(viewer_renders_.load(), 2) << "renders for frames nobody reads";
+  EXPECT_EQ(writer.frames().size(), 1u);
+  // The reader catches up: the frame in the mailbox goes out, then one of the newest
+  // revision, and the stream ends on what the scene is now.
+  sink->write_done();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return f.size() >= 2; }));
+  sink->write_done();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return shows(f.back(), last); }));
+  EXPECT_LE(viewer_renders_.load(), 3);
+}
+
+TEST_F(RenderEngineTest, AFrameInFlightIsNotLostWhenEditsArriveDuringIt) {
+  RecordingWriter writer;
+  const uint32_t viewer = open_viewer();
+  gate_.close();  // the first render waits at the gate
+  std::shared_ptr<FrameSink> sink = attach(viewer, &writer);
+  ASSERT_TRUE(gate_.wait_for_waiter());
+  const uint64_t before = host_.revision();
+  const uint64_t after = param_edit(0.9f);
+  gate_.open();
+  // The held frame shows what the scene was when it started; the edit follows it.
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return !f.empty(); }));
+  EXPECT_TRUE(shows(writer.frames().front(), before));
+  sink->write_done();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return shows(f.back(), after); }));
+}
+
+TEST_F(RenderEngineTest, ANewSubscriptionTakesTheStreamOver) {
+  RecordingWriter first, second;
+  const uint32_t viewer = open_viewer();
+  std::shared_ptr<FrameSink> a = attach(viewer, &first);
+  ASSERT_TRUE(first.wait([&](auto& f, bool) { return !f.empty(); }));
+  std::shared_ptr<FrameSink> b = attach(viewer, &second);
+  ASSERT_TRUE(first.wait([&](auto&, bool closed) { return closed; })) << "the old stream ends";
+  ASSERT_TRUE(second.wait([&](auto& f, bool) { return !f.empty(); }))
+      << "the new stream starts with a frame although nothing changed";
+  EXPECT_GT(second.frames().front().sequence(), first.frames().back().sequence())
+      << "sequence numbers go on across the takeover";
+  EXPECT_EQ(viewers_->stream_count(), 1u);
+}
+
+TEST_F(RenderEngineTest, AFailedCompileKeepsTheLastGoodProgramServing) {
+  RecordingWriter writer;
+  const uint32_t viewer = open_viewer();
+  std::shared_ptr<FrameSink> sink = attach(viewer, &writer);
+  const uint64_t good = host_.revision();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return !f.empty(); }));
+  refuse_compiles_ = true;
+  const uint64_t generation = backend_->program_generation();
+  topology_edit();
+  barrier();
+  EXPECT_EQ(engine_->stats().last_compile_error, "refused by the test");
+  EXPECT_EQ(engine_->stats().shown_revision, good);
+  EXPECT_EQ(backend_->program_generation(), generation);
+  // The next topology edit that compiles is shown, and the error clears.
+  refuse_compiles_ = false;
+  const uint64_t fixed = topology_edit();
+  sink->write_done();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return shows(f.back(), fixed); }));
+  EXPECT_TRUE(engine_->stats().last_compile_error.empty());
+}
+
+TEST_F(RenderEngineTest, IdleViewersExpireAndViewersWithAStreamDoNot) {
+  engine_->stop();
+  engine_.reset();
+  start(std::chrono::milliseconds(0));
+  // Hold the render thread inside a task while both viewers open, so the streaming one
+  // has its stream before the loop looks for idle viewers.
+  std::promise<void> holding, release;
+  std::shared_future<void> released = release.get_future().share();
+  engine_->pick_camera(scene::demo_camera(), 4, 4, 0, 0, [&](scene::Result<PickResult>) {
+    holding.set_value();
+    released.wait();
+  });
+  ASSERT_EQ(holding.get_future().wait_for(kDeadline), std::future_status::ready);
+  RecordingWriter writer;
+  const uint32_t streaming = open_viewer();
+  std::shared_ptr<FrameSink> sink = attach(streaming, &writer);
+  const uint32_t idle = open_viewer();
+  release.set_value();
+  barrier();
+  EXPECT_FALSE(viewers_->snapshot(idle).has_value()) << "closed by the render loop";
+  EXPECT_TRUE(viewers_->snapshot(streaming).has_value());
+  EXPECT_EQ(closed_.load(), 1);
+}
+
+TEST_F(RenderEngineTest, WorkPostedAfterShutdownIsRefused) {
+  engine_->stop();
+  bool called = false;
+  scene::Status status;
+  engine_->pick_camera(scene::demo_camera(), 4, 4, 0, 0, [&](scene::Result<PickResult> r) {
+    called = true;
+    status = r.status();
+  });
+  EXPECT_TRUE(called) << "refused at once, not queued";
+  EXPECT_NE(status.message().find("shutting down"), std::string::npos) << status.message();
+}
+
+}  // namespace
+}  // namespace dfm::rpc
