@@ -18,6 +18,9 @@ endif()
 # The renderer: programs, render targets, sphere tracing passes, readback, encoding.
 add_library(dfm_render STATIC
   renderer.cpp
+  view_renderer.cpp
+  view_backend.cpp
+  null_view_backend.cpp
   grid_textures.cpp
   image_textures.cpp
   image_io.cpp)
