@@ -108,6 +108,58 @@ def _quat_mul(a: Sequence[float], b: Sequence[float]) -> Tuple[float, float, flo
 
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
+# Wrappers that only place an object (no change of shape): a chain of them, each with the
+# object as its only child, belongs to the object (see Node.translate).
+_PLACEMENT_KINDS = ("rigid_transform", "uniform_scale", "scale")
+
+
+def _quat_matrix(q: Sequence[float]) -> np.ndarray:
+    """The rotation matrix of the unit quaternion (x, y, z, w)."""
+    x, y, z, w = (float(c) for c in q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _own_affine(snap: "NodeSnapshot") -> Tuple[np.ndarray, np.ndarray]:
+    """(A, b) with child-space point p at A p + b in the node's parent space: the node's
+    own placement (server/scene/manipulator.cpp own_matrix); identity for other kinds."""
+    if snap.kind == "rigid_transform":
+        return _quat_matrix(snap.params["rotation"]), np.array(snap.params["translation"], float)
+    if snap.kind == "uniform_scale":
+        return np.eye(3) * float(snap.params["factor"]), np.zeros(3)
+    if snap.kind == "scale":
+        return np.diag(np.array(snap.params["factors"], float)), np.zeros(3)
+    return np.eye(3), np.zeros(3)
+
+
+def _matrix_quat(m: np.ndarray) -> Tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w) of a rotation matrix."""
+    t = m[0, 0] + m[1, 1] + m[2, 2]
+    if t > 0:
+        r = math.sqrt(1 + t) * 2
+        q = ((m[2, 1] - m[1, 2]) / r, (m[0, 2] - m[2, 0]) / r, (m[1, 0] - m[0, 1]) / r, 0.25 * r)
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        r = math.sqrt(1 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        q = (0.25 * r, (m[0, 1] + m[1, 0]) / r, (m[0, 2] + m[2, 0]) / r, (m[2, 1] - m[1, 2]) / r)
+    elif m[1, 1] > m[2, 2]:
+        r = math.sqrt(1 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        q = ((m[0, 1] + m[1, 0]) / r, 0.25 * r, (m[1, 2] + m[2, 1]) / r, (m[0, 2] - m[2, 0]) / r)
+    else:
+        r = math.sqrt(1 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        q = ((m[0, 2] + m[2, 0]) / r, (m[1, 2] + m[2, 1]) / r, 0.25 * r, (m[1, 0] - m[0, 1]) / r)
+    n = math.sqrt(sum(c * c for c in q))
+    return tuple(float(c / n) for c in q)
+
+
+def axis_angle_axis(axis) -> Tuple[float, float, float]:
+    """The 3-vector of an axis given as a vector or "x", "y", "z"."""
+    if isinstance(axis, str):
+        if axis.lower() not in _AXES:
+            raise ValueError(f"axis must be 'x', 'y', 'z' or a 3-vector, got {axis!r}")
+        return _AXES[axis.lower()]
+    return vec3(axis, "rotation axis")
+
 
 def axis_angle_quat(axis, degrees: float) -> Tuple[float, float, float, float]:
     """The unit quaternion (x, y, z, w) of a rotation by ``degrees`` about ``axis`` (a
@@ -279,40 +331,110 @@ class Node:
             return handle.set(**{param: combine(parent.params[param])})
         return self._scene.add(kind, self, **{param: initial})
 
-    def translate(self, x, y: Optional[float] = None, z: Optional[float] = None) -> "Node":
-        """Moves the node by (x, y, z) (also accepts one 3-vector).
+    def placement(self) -> List[NodeSnapshot]:
+        """The wrappers that place this object, innermost first: the chain of
+        ``rigid_transform``, ``uniform_scale`` and ``scale`` nodes above it, each with the
+        node below as its only child (this node itself first when it is one of them).
+        :meth:`translate`, :meth:`rotate` and operators act on this chain as a whole."""
+        cur = self.data()
+        chain = [cur] if cur.kind in _PLACEMENT_KINDS else []
+        while cur.parent:
+            parent = self._scene._handle(cur.parent).data()
+            if parent.kind not in _PLACEMENT_KINDS or parent.children != (cur.id,):
+                break
+            chain.append(parent)
+            cur = parent
+        return chain
 
-        When the node's parent is a rigid_transform whose only child is this node, its
-        translation grows by the offset; otherwise the node is wrapped in a new
-        rigid_transform. Returns that transform. A light's own ``position`` moves instead
-        (and the light is returned).
+    def placed(self) -> "Node":
+        """The outermost wrapper of :meth:`placement`, or the node itself: what an
+        operator adopts when given this node, so the object keeps where it is."""
+        chain = self.placement()
+        if not chain:
+            return self
+        top = chain[-1]
+        return Node(self._scene, top.id, top.kind, top)
+
+    def _world_linear(self, node_id: int) -> np.ndarray:
+        """The linear part of the map from the space of ``node_id``'s children to the
+        world (placement kinds only; other transforms count as identity)."""
+        m = np.eye(3)
+        while node_id:
+            snap = self._scene._handle(node_id).data()
+            a, _ = _own_affine(snap)
+            m = a @ m
+            node_id = snap.parent
+        return m
+
+    def _placement_frame(self):
+        """(top, chain, L, origin): the chain's outermost node, the chain, the linear map
+        from the top's parent space to the world, and the object's origin (the point
+        that is (0, 0, 0) for this node's shape) in the top's parent space."""
+        chain = self.placement()
+        top = chain[-1] if chain else self.data()
+        lin = self._world_linear(top.parent)
+        origin = np.zeros(3)
+        for snap in chain:  # innermost first: apply each wrapper to the point
+            a, b = _own_affine(snap)
+            origin = a @ origin + b
+        return top, chain, lin, origin
+
+    def translate(self, x, y: Optional[float] = None, z: Optional[float] = None) -> "Node":
+        """Moves the object by (x, y, z) world units (also accepts one 3-vector), wherever
+        its wrappers put it.
+
+        The move goes to the outermost wrapper of :meth:`placement` when that is a
+        ``rigid_transform`` (its translation grows); otherwise the whole chain is wrapped
+        in a new ``rigid_transform``, so a scale already there never scales the move.
+        Offsets are converted into the space of the chain's parent, so an object inside
+        a scaled group still moves by world units. Returns the transform. A light's own
+        ``position`` moves instead (and the light is returned).
         """
         delta = vec3(x if y is None and z is None else (x, y, z), "translation")
         if self.kind_info.category == "light" and "position" in self.kind_info.params:
             old = self["position"]
             return self.set(position=tuple(o + d for o, d in zip(old, delta)))
-        return self._wrap_or_update(
-            "rigid_transform", "translation", delta,
-            lambda old: tuple(o + d for o, d in zip(old, delta)))
+        top, _, lin, _ = self._placement_frame()
+        local = np.linalg.solve(lin, np.array(delta, float))
+        if top.kind == "rigid_transform":
+            handle = Node(self._scene, top.id, top.kind, top)
+            old = np.array(top.params["translation"], float)
+            return handle.set(translation=tuple(float(v) for v in old + local))
+        return self._scene.add("rigid_transform", top.id,
+                               translation=tuple(float(v) for v in local))
 
     def rotate(self, axis, degrees: float) -> "Node":
-        """Rotates the node by ``degrees`` about ``axis`` (a 3-vector or "x"/"y"/"z")
-        through the node's local origin.
+        """Turns the object by ``degrees`` about a world ``axis`` (a 3-vector or
+        "x"/"y"/"z") through the object's own origin, wherever its wrappers put it.
 
-        Same rule as :meth:`translate`: an existing single-child rigid_transform parent
-        gets its rotation composed (new = delta * old), otherwise the node is wrapped in a
-        new rigid_transform. Returns the transform.
+        Same rule as :meth:`translate`: the outermost ``rigid_transform`` of the
+        placement is composed (its rotation and translation, so the origin stays put),
+        otherwise the chain is wrapped in a new ``rigid_transform``. Returns the
+        transform.
         """
-        delta = axis_angle_quat(axis, degrees)
-        return self._wrap_or_update("rigid_transform", "rotation", delta,
-                                    lambda old: _quat_mul(delta, old))
+        axis_angle_quat(axis, degrees)  # checks the axis before anything is sent
+        top, _, lin, origin = self._placement_frame()
+        # The world axis in the chain's parent space (exact when that space is only
+        # rotated and uniformly scaled, as placements are).
+        axis_local = np.linalg.solve(lin, np.array(axis_angle_axis(axis), float))
+        q = axis_angle_quat(tuple(float(v) for v in axis_local), degrees)
+        r = _quat_matrix(q)
+        if top.kind == "rigid_transform":
+            handle = Node(self._scene, top.id, top.kind, top)
+            t = np.array(top.params["translation"], float)
+            return handle.set(rotation=_matrix_quat(r @ _quat_matrix(top.params["rotation"])),
+                              translation=tuple(float(v) for v in r @ (t - origin) + origin))
+        return self._scene.add("rigid_transform", top.id, rotation=q,
+                               translation=tuple(float(v) for v in origin - r @ origin))
 
     def scale(self, s) -> "Node":
-        """Scales the node: a number makes or multiplies a ``uniform_scale`` parent
-        (``factor``), a 3-vector a non-uniform ``scale`` parent (``factors``).
+        """Scales the object in place, about its own origin and along its own axes: a
+        number makes or multiplies a ``uniform_scale`` directly above it (``factor``), a
+        3-vector a non-uniform ``scale`` (``factors``).
 
         An existing single-child parent of that kind is multiplied, otherwise the node is
-        wrapped in a new one. Returns the scale node.
+        wrapped in a new one, inside any transform that places it, so the object does
+        not move. Returns the scale node.
         """
         if isinstance(s, (numbers.Real, np.number)) and not isinstance(s, bool):
             factor = float(s)
@@ -389,6 +511,11 @@ class Scene:
         info = self._catalogue.kind(kind)
         if not info.addable:
             raise ValueError(f"{kind!r} is a fixed node of every scene and cannot be added")
+        if info.category == "operator":
+            # An operator takes each object where it is: with the wrappers that exist
+            # only to place it (Node.placed), not out of them.
+            children = tuple(c.placed() if isinstance(c, Node) else
+                             self._handle(node_id(c, "child")).placed() for c in children)
         request = pb.AddNodeRequest(kind_name=info.name, index=int(index),
                                     params=info.encode_params(_resolve_params(params)),
                                     adopt=[node_id(c, "child") for c in children])

@@ -116,7 +116,7 @@ void RenderEngine::manipulate(uint32_t viewer, Phase phase, float x, float y, ui
         if (!node) {  // insert the transform the mode needs above the object
           scene::AddNodeRequest add;
           add.kind = scene::kind_to_insert(mode);
-          add.adopt = {selected->id};
+          add.adopt = {scene::node_to_insert_above(*g, selected->id, mode)};
           Result<AddResult> added = host_.add_node(add, origin);
           if (!added.ok()) {
             host_.end_group(origin);

@@ -65,15 +65,42 @@ NodeKind kind_to_insert(ManipulatorMode mode) {
   return mode == ManipulatorMode::kScale ? NodeKind::kScale : NodeKind::kRigidTransform;
 }
 
+namespace {
+
+bool is_placement(NodeKind k) {
+  return k == NodeKind::kRigidTransform || k == NodeKind::kUniformScale || k == NodeKind::kScale;
+}
+
+}  // namespace
+
+NodeId placement_top(const SceneGraph& scene, NodeId node) {
+  const Node* n = scene.find(node);
+  if (!n) return node;
+  for (const Node* p = scene.find(n->parent);
+       p && is_placement(p->kind) && p->children.size() == 1; p = scene.find(p->parent)) {
+    n = p;
+  }
+  return n->id;
+}
+
 std::optional<NodeId> manipulated_node(const SceneGraph& scene, NodeId selected,
                                        ManipulatorMode mode) {
   const Node* n = scene.find(selected);
   if (!n || mode == ManipulatorMode::kNone) return std::nullopt;
   const NodeKind want = kind_to_insert(mode);
   if (n->kind == want) return n->id;
-  const Node* p = scene.find(n->parent);
-  if (p && p->kind == want && p->children.size() == 1) return p->id;
+  if (mode == ManipulatorMode::kScale) {
+    const Node* p = scene.find(n->parent);
+    if (p && p->kind == want && p->children.size() == 1) return p->id;
+    return std::nullopt;
+  }
+  const NodeId top = placement_top(scene, selected);
+  if (top != selected && scene.find(top)->kind == want) return top;
   return std::nullopt;
+}
+
+NodeId node_to_insert_above(const SceneGraph& scene, NodeId selected, ManipulatorMode mode) {
+  return mode == ManipulatorMode::kScale ? selected : placement_top(scene, selected);
 }
 
 std::optional<float> closest_on_axis(const Ray& ray, glm::vec3 center, glm::vec3 axis) {

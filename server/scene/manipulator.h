@@ -42,12 +42,22 @@ glm::mat4 node_to_world(const SceneGraph& scene, NodeId node);
 // Where the manipulator of `node` sits: the world position of its own origin.
 glm::vec3 manipulator_center(const SceneGraph& scene, NodeId node);
 
-// The node a drag in `mode` edits for the object `selected`: the object itself when it is
-// a transform of the right kind, the transform right above it when that wraps it alone,
-// else nothing (one must be inserted: kind_to_insert).
+// An object's placement (python_client/README.md, "One rule for placing objects"): the
+// chain of rigid_transform, uniform_scale and scale nodes above `node`, each with the node
+// below as its only child. Returns its outermost node, or `node` when there is none.
+NodeId placement_top(const SceneGraph& scene, NodeId node);
+
+// The node a drag in `mode` edits for the object `selected`, by the placement rule the
+// Python client follows too: the object itself when it is a transform of the right kind;
+// for translate and rotate the outermost node of its placement when that is a
+// rigid_transform (a move is never scaled by a scale inside it); for scale the `scale`
+// right above it when that wraps it alone (it scales in place). Else nothing: a node of
+// kind_to_insert must be inserted, above placement_top for translate and rotate, right
+// above `selected` for scale (node_to_insert_above).
 std::optional<NodeId> manipulated_node(const SceneGraph& scene, NodeId selected,
                                        ManipulatorMode mode);
 NodeKind kind_to_insert(ManipulatorMode mode);
+NodeId node_to_insert_above(const SceneGraph& scene, NodeId selected, ManipulatorMode mode);
 
 // -- the math of a drag (§5.7.1–5.7.3) --
 

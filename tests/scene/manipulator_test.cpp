@@ -141,17 +141,46 @@ TEST(ManipulatorTest, CenterAndEditedNodeFollowTheTree) {
   const NodeId t = must_add(g, NodeKind::kRigidTransform,
                             {{"translation", {1, 2, 3}}, {"rotation", {0, 0.7071068f, 0, 0.7071068f}}},
                             {s});
-  must_add(g, NodeKind::kUniformScale, {{"factor", {2}}}, {t});
+  const NodeId u = must_add(g, NodeKind::kUniformScale, {{"factor", {2}}}, {t});
   // Scaled by 2 about the origin after the move: the sphere's centre is at (2, 4, 6).
   const glm::vec3 c = manipulator_center(g, s);
   EXPECT_NEAR(glm::length(c - glm::vec3(2, 4, 6)), 0.0f, 1e-5f);
-  EXPECT_EQ(manipulated_node(g, s, ManipulatorMode::kTranslate), std::optional<NodeId>(t));
+  // The placement's outermost node is the scale: a move must not go inside it (it would
+  // be scaled by 2), so a new transform is inserted above the whole chain.
+  EXPECT_EQ(placement_top(g, s), u);
+  EXPECT_FALSE(manipulated_node(g, s, ManipulatorMode::kTranslate));
+  EXPECT_EQ(node_to_insert_above(g, s, ManipulatorMode::kTranslate), u);
   EXPECT_EQ(manipulated_node(g, t, ManipulatorMode::kRotate), std::optional<NodeId>(t));
   EXPECT_FALSE(manipulated_node(g, s, ManipulatorMode::kScale));  // a uniform scale is not a scale node
   EXPECT_EQ(kind_to_insert(ManipulatorMode::kScale), NodeKind::kScale);
   // The rotation (90° about y) turns the sphere's local x into world -z, then scaled by 2.
   const glm::vec3 x_local = glm::vec3(node_to_world(g, s) * glm::vec4(1, 0, 0, 0));
   EXPECT_NEAR(glm::length(x_local - glm::vec3(0, 0, -2)), 0.0f, 1e-5f);
+}
+
+// The placement rule (python_client/README.md) the GUI's drags share with the Python
+// client: translate and rotate edit the outermost transform of the object's own chain,
+// scale goes right above the object, and a group's transform is not the object's.
+TEST(ManipulatorTest, DragsFollowThePlacementRule) {
+  SceneGraph g;
+  using test_util::must_add;
+  const NodeId s = must_add(g, NodeKind::kSphere);
+  const NodeId scale = must_add(g, NodeKind::kUniformScale, {{"factor", {3}}}, {s});
+  const NodeId place = must_add(g, NodeKind::kRigidTransform, {{"translation", {1, 0, 0}}}, {scale});
+  EXPECT_EQ(placement_top(g, s), place);
+  EXPECT_EQ(manipulated_node(g, s, ManipulatorMode::kTranslate), std::optional<NodeId>(place));
+  EXPECT_EQ(manipulated_node(g, s, ManipulatorMode::kRotate), std::optional<NodeId>(place));
+  EXPECT_FALSE(manipulated_node(g, s, ManipulatorMode::kScale));  // uniform is not `scale`
+  EXPECT_EQ(node_to_insert_above(g, s, ManipulatorMode::kScale), s);
+  // In a group: the group's transform holds two objects and belongs to neither.
+  const NodeId other = must_add(g, NodeKind::kBox);
+  const NodeId group = must_add(g, NodeKind::kUnion, {}, {place, other});
+  const NodeId moved = must_add(g, NodeKind::kRigidTransform, {}, {group});
+  (void)moved;
+  EXPECT_EQ(placement_top(g, other), other);
+  EXPECT_FALSE(manipulated_node(g, other, ManipulatorMode::kTranslate));
+  EXPECT_EQ(placement_top(g, s), place);
+  EXPECT_EQ(placement_top(g, group), moved);
 }
 
 TEST(OverlayTest, LinesKeepTheirPixelWidthAndGridsFaceFixedCameras) {
