@@ -289,7 +289,9 @@ void Panels::draw_topology_warning() {
   if (commands_.confirmation_pending() && !ImGui::IsPopupOpen("Replace the custom shader?")) {
     ImGui::OpenPopup("Replace the custom shader?");
   }
-  if (ImGui::BeginPopupModal("Replace the custom shader?", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
+  const bool open = ImGui::BeginPopupModal("Replace the custom shader?", nullptr, ImGuiWindowFlags_AlwaysAutoResize);
+  warning_frames_ = open ? warning_frames_ + 1 : 0;
+  if (open) {
     ImGui::Text("'%s' changes the scene's structure.", commands_.pending_edit_label().c_str());
     ImGui::Text("The server then generates a new shader, replacing your custom shader.");
     if (ImGui::Button("Go ahead")) {

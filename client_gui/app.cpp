@@ -248,7 +248,7 @@ void App::draw_view(const Rect& view) {
     // The server composes the cells into one frame; outline the active one so the user
     // knows which camera the settings page and F act on.
     if (viewer_.layout != v1::LAYOUT_SINGLE) {
-      const std::vector<CellRect> cells = layout_cells(viewer_.layout, m.frame_width, m.frame_height, viewer_.split_x, viewer_.split_y);
+      const std::vector<CellRect> cells = layout_rects(viewer_.layout, m.frame_width, m.frame_height, viewer_.split_x, viewer_.split_y);
       for (size_t i = 0; i < cells.size(); ++i) {
         const CellRect& c = cells[i];
         const glm::vec2 a = m.to_window({float(c.x), float(c.y)});
@@ -392,17 +392,31 @@ bool App::frame_current() const {
          int(shown_.full_width()) == viewer_.width && int(shown_.full_height()) == viewer_.height;
 }
 
+const char* App::link_name() const {
+  const LinkState link = connection_->status().state;
+  return link == LinkState::kConnected    ? "connected"
+         : link == LinkState::kConnecting ? "connecting"
+                                          : "disconnected";
+}
+
+ScriptHost::JobPhase App::mesh_job(std::string* result) const {
+  const MeshJob* job = panels_.mesh_job();
+  if (!job) return JobPhase::kNone;
+  const JobState& s = job->state();
+  *result = s.result;
+  // A finished job always leaves its sentence (MeshJob::start_export, start_import).
+  if (s.running) return JobPhase::kRunning;
+  if (s.result.empty()) return JobPhase::kNone;
+  return s.error ? JobPhase::kFailed : JobPhase::kSucceeded;
+}
+
 std::string App::state_line() const {
   char buf[360];
   const FrameMapping& m = controller_.mapping();
-  const LinkState link = connection_->status().state;
-  const char* link_name = link == LinkState::kConnected    ? "connected"
-                          : link == LinkState::kConnecting ? "connecting"
-                                                           : "disconnected";
   std::snprintf(buf, sizeof buf,
                 "link=%s viewer=%u size=%dx%d mode=%d selected=%u layout=%d frames=%llu "
                 "image=%.1f,%.1f,%.1fx%.1f state_revision=%llu scene_revision=%llu",
-                link_name, viewer_.viewer_id, viewer_.width, viewer_.height, int(viewer_.mode), viewer_.selected,
+                link_name(), viewer_.viewer_id, viewer_.width, viewer_.height, int(viewer_.mode), viewer_.selected,
                 int(viewer_.layout), static_cast<unsigned long long>(stats_.frames), double(m.image.x),
                 double(m.image.y), double(m.image.w), double(m.image.h),
                 static_cast<unsigned long long>(viewer_.state_revision),

@@ -51,6 +51,12 @@ class App : public ScriptHost {
   bool frame_current() const override;
   void screenshot(const std::string& path, std::function<void(const std::string&)> done) override;
   std::string state_line() const override;
+  const char* link_name() const override;
+  uint64_t scene_revision() const override { return scene_.revision(); }
+  bool custom_shader_active() const override { return commands_.custom_shader_active(); }
+  bool warning_shown() const override { return panels_.warning_shown(); }
+  JobPhase mesh_job(std::string* result) const override;
+  int page_shown() const override { return panels_.page_shown(); }
   void quit() override { quit_ = true; }
   void set_layout(int layout) override { commands_.send_layout(v1::Layout(layout)); }
   void show_page(int page) override { panels_.show_page(page); }
@@ -58,6 +64,7 @@ class App : public ScriptHost {
     ui_click_pos_ = glm::vec2(x, y);
     ui_click_phase_ = 3;
   }
+  bool ui_click_pending() const override { return ui_click_phase_ > 0; }
   void ui_mouse(float x, float y, bool down) override {
     ui_mouse_pos_ = glm::vec2(x, y);
     ui_mouse_down_ = down;

@@ -214,38 +214,26 @@ void Panels::draw_settings(const Rect& area) {
   auto flags = [this](int page) {
     return page_request_ == page ? ImGuiTabItemFlags_SetSelected : ImGuiTabItemFlags_None;
   };
+  // In tab order; the numbers are show_page's.
+  struct Page {
+    const char* label;
+    int number;
+    void (Panels::*draw)();
+  };
+  static const Page kPages[] = {
+      {"Viewport & Camera", 0, &Panels::draw_viewport_page}, {"Scene", 1, &Panels::draw_scene_page},
+      {"Ray Marching", 2, &Panels::draw_render_page},        {"Lighting", 3, &Panels::draw_lighting_page},
+      {"Materials", 7, &Panels::draw_materials_page},        {"Distance Analysis", 4, &Panels::draw_analysis_page},
+      {"Shader", 5, &Panels::draw_shader_page},              {"Meshes", 6, &Panels::draw_mesh_page},
+  };
+  page_shown_ = -1;
   if (ImGui::BeginTabBar("##pages")) {
-    if (ImGui::BeginTabItem("Viewport & Camera", nullptr, flags(0))) {
-      draw_viewport_page();
-      ImGui::EndTabItem();
-    }
-    if (ImGui::BeginTabItem("Scene", nullptr, flags(1))) {
-      draw_scene_page();
-      ImGui::EndTabItem();
-    }
-    if (ImGui::BeginTabItem("Ray Marching", nullptr, flags(2))) {
-      draw_render_page();
-      ImGui::EndTabItem();
-    }
-    if (ImGui::BeginTabItem("Lighting", nullptr, flags(3))) {
-      draw_lighting_page();
-      ImGui::EndTabItem();
-    }
-    if (ImGui::BeginTabItem("Materials", nullptr, flags(7))) {
-      draw_materials_page();
-      ImGui::EndTabItem();
-    }
-    if (ImGui::BeginTabItem("Distance Analysis", nullptr, flags(4))) {
-      draw_analysis_page();
-      ImGui::EndTabItem();
-    }
-    if (ImGui::BeginTabItem("Shader", nullptr, flags(5))) {
-      draw_shader_page();
-      ImGui::EndTabItem();
-    }
-    if (ImGui::BeginTabItem("Meshes", nullptr, flags(6))) {
-      draw_mesh_page();
-      ImGui::EndTabItem();
+    for (const Page& page : kPages) {
+      if (ImGui::BeginTabItem(page.label, nullptr, flags(page.number))) {
+        page_shown_ = page.number;
+        (this->*page.draw)();
+        ImGui::EndTabItem();
+      }
     }
     ImGui::EndTabBar();
   }

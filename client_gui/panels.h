@@ -43,6 +43,13 @@ class Panels {
   // Brings a settings page to the front on the next frame (0 Viewport & Camera, 1 Scene,
   // 2 Ray Marching, 3 Lighting, 4 Distance Analysis, 5 Shader, 6 Meshes, 7 Materials).
   void show_page(int page) { page_request_ = page; }
+  // The page whose contents the last draw drew (show_page's numbering), -1 before the first.
+  int page_shown() const { return page_shown_; }
+  // The warning before a topology edit replaces a custom shader was drawn visibly by the
+  // last draw.
+  bool warning_shown() const { return warning_frames_ >= 2; }
+  // The Meshes page's job, or nullptr before the page was first drawn.
+  const MeshJob* mesh_job() const { return mesh_job_.get(); }
   // Where the frame was drawn last UI frame (window pixels -> frame pixels): a material
   // dropped on the view is picked there.
   void set_frame_mapping(const FrameMapping& mapping) { mapping_ = mapping; }
@@ -107,6 +114,10 @@ class Panels {
 
   float panel_width_ = 400.0f;
   int page_request_ = -1;
+  int page_shown_ = -1;
+  // Consecutive draws that drew the warning: ImGui lays out an auto-resizing popup unseen
+  // on its first frame and shows it from the second.
+  int warning_frames_ = 0;
   char save_path_buf_[512] = {};
   char rename_buf_[129] = {};
   uint32_t rename_for_ = 0;

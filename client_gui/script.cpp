@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cstdlib>
 #include <map>
 #include <sstream>
@@ -49,6 +50,17 @@ int key_code(const std::string& name) {
 
 }  // namespace
 
+bool is_wait(ScriptOp op) {
+  switch (op) {
+    case ScriptOp::kWaitFrame: case ScriptOp::kWaitIdle: case ScriptOp::kWaitLink:
+    case ScriptOp::kWaitScene: case ScriptOp::kWaitShader: case ScriptOp::kWaitWarning:
+    case ScriptOp::kWaitJob:
+      return true;
+    default:
+      return false;
+  }
+}
+
 bool parse_key_chord(const std::string& text, KeyChord* out) {
   KeyChord chord;
   std::string rest = lower(text);
@@ -89,6 +101,11 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
   static const std::map<std::string, Shape> kOps = {
       {"wait_frame", {ScriptOp::kWaitFrame, 0, 1, false, false, false}},
       {"wait_idle", {ScriptOp::kWaitIdle, 0, 1, false, false, false}},
+      {"wait_link", {ScriptOp::kWaitLink, 0, 1, false, false, true}},
+      {"wait_scene", {ScriptOp::kWaitScene, 0, 1, false, false, true}},
+      {"wait_shader", {ScriptOp::kWaitShader, 0, 1, false, false, true}},
+      {"wait_warning", {ScriptOp::kWaitWarning, 0, 1, false, false, false}},
+      {"wait_job", {ScriptOp::kWaitJob, 0, 1, false, false, false}},
       {"click", {ScriptOp::kClick, 2, 2, true, false, false}},
       {"down", {ScriptOp::kDown, 2, 2, true, false, false}},
       {"up", {ScriptOp::kUp, 2, 2, true, false, false}},
@@ -117,9 +134,18 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
   cmd.op = shape.op;
   size_t i = 1;
   if (shape.chord || shape.text) {
-    if (words.size() != 2) {
-      *error = words[0] + " takes one argument";
+    // One word, then (the wait commands) an optional timeout.
+    if (words.size() < 2 || words.size() > 2 + shape.max_numbers) {
+      *error = words[0] + (shape.max_numbers ? " takes one argument and an optional timeout" : " takes one argument");
       return false;
+    }
+    for (size_t w = 2; w < words.size(); ++w) {
+      float v;
+      if (!parse_float(words[w], &v)) {
+        *error = "unexpected '" + words[w] + "'";
+        return false;
+      }
+      cmd.numbers.push_back(v);
     }
     if (shape.chord && !parse_key_chord(words[1], &cmd.chord)) {
       *error = "unknown key '" + words[1] + "'";
@@ -133,6 +159,25 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
     if (cmd.op == ScriptOp::kLayout && cmd.text != "single" && cmd.text != "dual" && cmd.text != "quad") {
       *error = "layout takes single, dual or quad";
       return false;
+    }
+    if (cmd.op == ScriptOp::kWaitLink && cmd.text != "connected" && cmd.text != "connecting" &&
+        cmd.text != "disconnected") {
+      *error = "wait_link takes connected, connecting or disconnected";
+      return false;
+    }
+    if (cmd.op == ScriptOp::kWaitShader && cmd.text != "custom" && cmd.text != "generated") {
+      *error = "wait_shader takes custom or generated";
+      return false;
+    }
+    if (cmd.op == ScriptOp::kWaitScene) {
+      // A revision is a uint64: read it exactly, not as a float.
+      char* end = nullptr;
+      errno = 0;
+      cmd.revision = std::strtoull(cmd.text.c_str(), &end, 10);
+      if (cmd.text[0] < '0' || cmd.text[0] > '9' || !end || *end != '\0' || errno == ERANGE) {
+        *error = "wait_scene takes a scene revision (an unsigned integer)";
+        return false;
+      }
     }
     if (cmd.op == ScriptOp::kPage && cmd.text != "viewport" && cmd.text != "scene" &&
         cmd.text != "raymarching" && cmd.text != "lighting" && cmd.text != "analysis" &&

@@ -4,6 +4,7 @@
 // client_gui/README.md ("Scripts").
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,11 @@ enum class ScriptOp {
   kNone,       // blank line or comment
   kWaitFrame,  // wait_frame [TIMEOUT_MS]: the next frame that arrives after this line
   kWaitIdle,   // wait_idle [TIMEOUT_MS]: nothing in flight and the frame shows it all
+  kWaitLink,   // wait_link connected|connecting|disconnected [TIMEOUT_MS]: the link's state
+  kWaitScene,  // wait_scene REVISION [TIMEOUT_MS]: scene events up to REVISION applied
+  kWaitShader, // wait_shader custom|generated [TIMEOUT_MS]: which shader the GUI knows serves
+  kWaitWarning,// wait_warning [TIMEOUT_MS]: the custom-shader warning is on screen
+  kWaitJob,    // wait_job [TIMEOUT_MS]: the Meshes page's job has finished
   kClick,      // click X Y [left|right|middle]
   kDown,       // down X Y [button]
   kUp,         // up X Y [button]
@@ -23,13 +29,14 @@ enum class ScriptOp {
   kKeyDown,    // key_down CHORD / key_up CHORD: hold a modifier (ctrl) across commands
   kKeyUp,
   kScreenshot, // screenshot PATH.png: the whole window, as drawn
-  kSleep,      // sleep MS
+  kSleep,      // sleep MS (a pause for a human watching; tests wait on the wait_* commands)
   kCoords,     // coords frame|window: the space of the X Y numbers that follow
   kLayout,     // layout single|dual|quad: as the tool bar's layout buttons
-  kPage,       // page viewport|scene|...|materials: show a settings page
+  kPage,       // page viewport|scene|...|materials: show a settings page (done once drawn)
   kPrint,      // print: one line of state (viewer id, size, mode, selection) on stdout
   kQuit,       // quit
   kUiClick,    // ui_click X Y: a left click on the panels' widgets at window pixel X Y
+               // (done once the widgets have seen the release)
   kUiDrag,     // ui_drag X1 Y1 X2 Y2 [STEPS]: a left drag that ImGui sees, window pixels
 };
 
@@ -45,9 +52,13 @@ struct ScriptCommand {
   std::vector<float> numbers;  // coordinates, steps, milliseconds
   MouseButton button = MouseButton::kLeft;
   KeyChord chord;
-  std::string text;            // path, coordinate space
+  std::string text;            // path, coordinate space, page, link state, shader
+  uint64_t revision = 0;       // wait_scene
   std::string line;            // as written, for the acknowledgement
 };
+
+// A command whose number, when given, is its timeout in milliseconds.
+bool is_wait(ScriptOp op);
 
 // Parses one line; false with the reason for a malformed one.
 bool parse_script_line(const std::string& line, ScriptCommand* out, std::string* error);

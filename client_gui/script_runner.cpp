@@ -132,8 +132,7 @@ void ScriptRunner::tick(Clock::time_point now) {
   const auto& n = c.numbers;
   if (phase_ == Phase::kStart) {
     started_ = now;
-    const bool waits = c.op == ScriptOp::kWaitFrame || c.op == ScriptOp::kWaitIdle;
-    deadline_ = now + (waits && !n.empty() ? std::chrono::milliseconds(int(n[0])) : kDefaultWait);
+    deadline_ = now + (is_wait(c.op) && !n.empty() ? std::chrono::milliseconds(int(n[0])) : kDefaultWait);
     frames_at_start_ = host_.frames_shown();
     quiet_seen_ = false;
     phase_ = Phase::kRunning;
@@ -179,6 +178,35 @@ void ScriptRunner::tick(Clock::time_point now) {
         if (now - quiet_since_ >= kIdleQuiet) finish(true);
       }
       return;
+    case ScriptOp::kWaitLink:
+      if (c.text == host_.link_name()) finish(true);
+      else if (now > deadline_) finish(false, std::string("timeout (link ") + host_.link_name() + ")");
+      return;
+    case ScriptOp::kWaitScene:
+      if (host_.scene_revision() >= c.revision) finish(true);
+      else if (now > deadline_)
+        finish(false, "timeout (scene revision " + std::to_string(host_.scene_revision()) + ")");
+      return;
+    case ScriptOp::kWaitShader:
+      if (host_.custom_shader_active() == (c.text == "custom")) finish(true);
+      else if (now > deadline_) finish(false, "timeout");
+      return;
+    case ScriptOp::kWaitWarning:
+      if (host_.warning_shown()) finish(true);
+      else if (now > deadline_) finish(false, "timeout (no warning shown)");
+      return;
+    case ScriptOp::kWaitJob: {
+      std::string result;
+      switch (host_.mesh_job(&result)) {
+        case ScriptHost::JobPhase::kNone: finish(false, "no job was started"); return;
+        case ScriptHost::JobPhase::kSucceeded: finish(true); return;
+        case ScriptHost::JobPhase::kFailed: finish(false, result); return;
+        case ScriptHost::JobPhase::kRunning:
+          if (now > deadline_) finish(false, "timeout (the job still runs)");
+          return;
+      }
+      return;
+    }
     case ScriptOp::kClick:
     case ScriptOp::kDown:
     case ScriptOp::kUp: {
@@ -280,12 +308,22 @@ void ScriptRunner::tick(Clock::time_point now) {
       host_.set_layout(c.text == "single" ? 0 : c.text == "dual" ? 1 : 2);
       finish(true);
       return;
-    case ScriptOp::kPage:
-      host_.show_page(c.text == "viewport" ? 0 : c.text == "scene" ? 1 : c.text == "raymarching" ? 2
-                      : c.text == "lighting" ? 3 : c.text == "analysis" ? 4
-                      : c.text == "shader" ? 5 : c.text == "meshes" ? 6 : 7);
-      finish(true);
+    case ScriptOp::kPage: {
+      // Done once a UI frame has drawn the page's contents (ImGui switches tabs a frame
+      // after the request), so the next line sees what the page shows and what it asked
+      // the server for.
+      const int page = c.text == "viewport" ? 0 : c.text == "scene" ? 1 : c.text == "raymarching" ? 2
+                       : c.text == "lighting" ? 3 : c.text == "analysis" ? 4
+                       : c.text == "shader" ? 5 : c.text == "meshes" ? 6 : 7;
+      if (step_ == 0) {
+        host_.show_page(page);
+        ++step_;
+        return;
+      }
+      if (host_.page_shown() == page) finish(true);
+      else if (now > deadline_) finish(false, "timeout (the page was not drawn)");
       return;
+    }
     case ScriptOp::kPrint:
       std::printf("state %s\n", host_.state_line().c_str());
       finish(true);
@@ -295,8 +333,14 @@ void ScriptRunner::tick(Clock::time_point now) {
       host_.quit();
       return;
     case ScriptOp::kUiClick:
-      host_.ui_click(float(n[0]), float(n[1]));
-      finish(true);
+      // Done once the widgets have seen the release (a button acts on it), so the next
+      // line sees what the click started.
+      if (step_ == 0) {
+        host_.ui_click(float(n[0]), float(n[1]));
+        ++step_;
+        return;
+      }
+      if (!host_.ui_click_pending()) finish(true);
       return;
     case ScriptOp::kUiDrag: {
       // One mouse state per UI frame, as ImGui needs to see them: hover at the start, press

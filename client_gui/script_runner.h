@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <deque>
 #include <functional>
 #include <mutex>
@@ -37,6 +38,21 @@ class ScriptHost {
   // (empty error on success).
   virtual void screenshot(const std::string& path, std::function<void(const std::string&)> done) = 0;
   virtual std::string state_line() const = 0;
+  // What the wait_* commands watch, all as the UI thread sees it now:
+  // the link's state as `print` names it (connected, connecting, disconnected);
+  virtual const char* link_name() const = 0;
+  // the revision of the last scene event applied to the scene mirror;
+  virtual uint64_t scene_revision() const = 0;
+  // whether the GUI believes a custom shader serves (shader calls, SHADER_CHANGED events);
+  virtual bool custom_shader_active() const = 0;
+  // the warning before a topology edit replaces a custom shader, drawn visibly;
+  virtual bool warning_shown() const = 0;
+  // the Meshes page's job.
+  enum class JobPhase { kNone, kRunning, kSucceeded, kFailed };
+  virtual JobPhase mesh_job(std::string* result) const = 0;
+  // The settings page whose contents the last UI frame drew (show_page's numbering), -1
+  // before the first.
+  virtual int page_shown() const = 0;
   // The tool bar's layout buttons; the settings panel's pages (Panels::show_page).
   virtual void set_layout(int layout) = 0;
   virtual void show_page(int page) = 0;
@@ -44,6 +60,8 @@ class ScriptHost {
   // A left click that ImGui sees (panel widgets), at window pixels: move, press, release
   // over the next three UI frames.
   virtual void ui_click(float x, float y) = 0;
+  // A ui_click whose release the widgets have not yet seen.
+  virtual bool ui_click_pending() const = 0;
   // The mouse that ImGui sees in the coming UI frame (window pixels, left button down or
   // not), until ui_mouse_end gives the real mouse back (ui_drag).
   virtual void ui_mouse(float x, float y, bool down) = 0;

@@ -42,7 +42,7 @@ void ViewController::on_button(const InputEvent& e) {
   if (e.press) {
     if (gesture_ != Gesture::kNone) return;  // a second button during a drag: ignored
     const std::vector<CellRect> cells =
-        layout_cells(viewer_.layout, mapping_.frame_width, mapping_.frame_height,
+        layout_rects(viewer_.layout, mapping_.frame_width, mapping_.frame_height,
                      viewer_.split_x, viewer_.split_y);
     const int cell = cell_at(cells, p);
     if (cell < 0) return;  // on the letterbox bars
@@ -129,7 +129,7 @@ void ViewController::on_move(const InputEvent& e) {
       // Pan in frame pixels so the scene follows the cursor whatever the letterbox scale.
       const float s = float(mapping_.frame_width) / mapping_.image.w;
       const std::vector<CellRect> cells =
-          layout_cells(viewer_.layout, mapping_.frame_width, mapping_.frame_height,
+          layout_rects(viewer_.layout, mapping_.frame_width, mapping_.frame_height,
                      viewer_.split_x, viewer_.split_y);
       const int h = gesture_cell_ < int(cells.size()) ? cells[size_t(gesture_cell_)].h : mapping_.frame_height;
       pan(c, d_window.x * s, d_window.y * s, h);
@@ -155,7 +155,7 @@ void ViewController::on_move(const InputEvent& e) {
 void ViewController::on_scroll(const InputEvent& e) {
   if (!mapping_.valid() || e.scroll == 0.0f) return;
   const glm::vec2 p = mapping_.to_frame(e.pos);
-  const int cell = cell_at(layout_cells(viewer_.layout, mapping_.frame_width, mapping_.frame_height,
+  const int cell = cell_at(layout_rects(viewer_.layout, mapping_.frame_width, mapping_.frame_height,
                      viewer_.split_x, viewer_.split_y), p);
   if (cell < 0) return;
   v1::Camera* c = viewer_.cell_camera_ptr(cell);

@@ -12,7 +12,7 @@ int layout_cell_count(v1::Layout layout) {
   }
 }
 
-std::vector<CellRect> layout_cells(v1::Layout layout, int width, int height, float split_x,
+std::vector<CellRect> layout_rects(v1::Layout layout, int width, int height, float split_x,
                                    float split_y) {
   const int hw = std::clamp(int(float(width) * split_x), 1, std::max(1, width - 1));
   const int hh = std::clamp(int(float(height) * split_y), 1, std::max(1, height - 1));

@@ -28,7 +28,7 @@ int layout_cell_count(v1::Layout layout);
 // the width and split_y of the height, the remainder to the right and bottom cells: the
 // rectangles of the server's layout_rects (server/rpc/viewer_session.h), so a click lands
 // in the cell the server drew.
-std::vector<CellRect> layout_cells(v1::Layout layout, int width, int height,
+std::vector<CellRect> layout_rects(v1::Layout layout, int width, int height,
                                    float split_x = 0.5f, float split_y = 0.5f);
 
 // The index of the cell holding frame pixel p, or -1 outside the frame.

@@ -4,7 +4,7 @@ dfm_add_test(gui_core_test SOURCES gui_core_test.cpp LIBS dfm_gui_core LABELS pu
 
 find_program(DFM_XVFB Xvfb PATHS /usr/bin REQUIRED)
 dfm_add_test(gui_test SOURCES gui_test.cpp
-  LIBS dfm_server_process dfm_scene dfm_proto gRPC::grpc++ PkgConfig::STB
+  LIBS dfm_server_process dfm_scene dfm_mesh dfm_proto gRPC::grpc++ PkgConfig::STB
   LABELS "gl;integration;gui")
 target_compile_definitions(gui_test PRIVATE
   DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>"

@@ -89,7 +89,7 @@ TEST(CameraMath, ZoomMovesTowardTheTargetAndStopsBeforeIt) {
 }
 
 TEST(Viewport, LayoutCellsSplitLikeTheServer) {
-  const std::vector<CellRect> quad = layout_cells(v1::LAYOUT_QUAD, 641, 481);
+  const std::vector<CellRect> quad = layout_rects(v1::LAYOUT_QUAD, 641, 481);
   ASSERT_EQ(quad.size(), 4u);
   EXPECT_EQ(quad[0].w, 320);
   EXPECT_EQ(quad[1].x, 320);
@@ -100,7 +100,7 @@ TEST(Viewport, LayoutCellsSplitLikeTheServer) {
   EXPECT_EQ(cell_at(quad, {320.0f, 10}), 1);
   EXPECT_EQ(cell_at(quad, {10, 470}), 2);
   EXPECT_EQ(cell_at(quad, {641, 10}), -1);
-  EXPECT_EQ(layout_cells(v1::LAYOUT_DUAL, 100, 50).size(), 2u);
+  EXPECT_EQ(layout_rects(v1::LAYOUT_DUAL, 100, 50).size(), 2u);
   EXPECT_EQ(layout_cell_count(v1::LAYOUT_SINGLE), 1);
 }
 

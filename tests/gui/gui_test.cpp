@@ -18,6 +18,7 @@
 #include <glm/glm.hpp>
 
 #include "gui/gui_process.h"
+#include "mesh/mesh_io.h"
 #include "rpc/rpc_test_util.h"
 #include "scene/camera.h"
 
@@ -399,7 +400,8 @@ TEST_F(GuiTest, RetriesUntilAServerListensAndReconnects) {
   ASSERT_GT(port, 0);
   const std::string address = "127.0.0.1:" + std::to_string(port);
   start_gui(address);
-  ASSERT_TRUE(run("sleep 1500"));
+  // The first attempt has failed (the GUI now counts down to the next).
+  ASSERT_TRUE(run("wait_link disconnected"));
   std::string state;
   ASSERT_TRUE(run("print", 30s, &state));
   EXPECT_NE(state.find("viewer=0 "), std::string::npos) << state;
@@ -549,8 +551,9 @@ TEST_F(GuiTest, AnalysisAndShaderPages) {
   ASSERT_TRUE(run("click " + std::to_string(c.x) + " " + std::to_string(c.y)));
   ASSERT_TRUE(run("wait_idle"));
 
+  // Done once the page is drawn, which asks for the overlay and the slice: wait_idle then
+  // waits for both.
   ASSERT_TRUE(run("page analysis"));
-  ASSERT_TRUE(run("sleep 1"));
   ASSERT_TRUE(run("wait_idle"));
   v = gui_viewer(*stub);
   ASSERT_TRUE(v);
@@ -574,7 +577,6 @@ TEST_F(GuiTest, AnalysisAndShaderPages) {
   EXPECT_GT(blue, 2000) << "no blue (inside) in the slice view";
 
   ASSERT_TRUE(run("page shader"));
-  ASSERT_TRUE(run("sleep 1"));
   ASSERT_TRUE(run("wait_idle"));
   ASSERT_TRUE(run("screenshot " + out_ + "/shader.png"));
   // A custom shader, set by another client: the GUI learns it from the event stream.
@@ -589,10 +591,10 @@ TEST_F(GuiTest, AnalysisAndShaderPages) {
     ASSERT_TRUE(stub->SetCustomShader(&ctx2, req, &out).ok());
     ASSERT_TRUE(out.ok()) << out.log();
   }
-  ASSERT_TRUE(run("sleep 1"));
+  ASSERT_TRUE(run("wait_shader custom")) << "the SHADER_CHANGED event reached the GUI";
   ASSERT_TRUE(run("wait_idle"));
   ASSERT_TRUE(run("key delete"));
-  ASSERT_TRUE(run("sleep 1"));
+  ASSERT_TRUE(run("wait_warning")) << "Delete asks first while a custom shader serves";
   ASSERT_TRUE(run("wait_idle"));
   ASSERT_TRUE(run("screenshot " + out_ + "/topology_warning.png"));
   grpc::ClientContext ctx3;
@@ -618,25 +620,26 @@ TEST_F(GuiTest, MeshesPageExports) {
   start_gui(server->address());
   ASSERT_TRUE(run("wait_idle"));
   ASSERT_TRUE(run("page meshes"));
-  ASSERT_TRUE(run("sleep 0.5"));
   ASSERT_TRUE(run("screenshot " + out_ + "/meshes_page.png"));
   // The Export button, below the export settings (see meshes_page.png): the panel's left
   // edge plus a few pixels, at the 12th widget row.
-  ASSERT_TRUE(run("ui_click 732 300"));
-  ASSERT_TRUE(run("sleep 0.2"));
+  ASSERT_TRUE(run("ui_click 732 300"));  // done once the button has seen the release
   ASSERT_TRUE(run("screenshot " + out_ + "/meshes_running.png"));
-  bool written = false;
-  for (int i = 0; i < 120 && !written; ++i) {
-    ASSERT_TRUE(run("sleep 0.5"));
+  // The job writes the whole file before it reports, so once the page has the report the
+  // file is complete: it parses as a mesh, every face naming a vertex of the file.
+  ASSERT_TRUE(run("wait_job 300000", 330s)) << "the export job finished without an error";
+  {
     FILE* f = std::fopen(mesh.c_str(), "rb");
-    if (f) {
-      char head[4] = {};
-      written = std::fread(head, 1, 3, f) == 3 && std::string(head, 3) == "OFF";
-      std::fclose(f);
-    }
+    char head[4] = {};
+    const bool off = f && std::fread(head, 1, 3, f) == 3 && std::string(head, 3) == "OFF";
+    if (f) std::fclose(f);
+    ASSERT_TRUE(off) << "no OFF file at " << mesh;
   }
-  ASSERT_TRUE(written) << "no OFF file at " << mesh;
-  ASSERT_TRUE(run("sleep 0.5"));
+  const mesh::Result<mesh::TriangleMesh> written = mesh::read_mesh_file(mesh);
+  ASSERT_TRUE(written.ok()) << written.status().message();
+  const mesh::Status valid = mesh::check_mesh(written.value());
+  EXPECT_TRUE(valid.ok()) << (valid.ok() ? "" : valid.message());
+  EXPECT_GT(written.value().faces.size(), 100u) << "a ball and the ground take more than a few faces";
   ASSERT_TRUE(run("screenshot " + out_ + "/meshes_done.png"));
   // The report line is green on the page: some bright green text appeared.
   const Image done = load_png(out_ + "/meshes_done.png");
@@ -703,7 +706,6 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
   };
 
   ASSERT_TRUE(run("page materials"));
-  ASSERT_TRUE(run("sleep 300"));
   ASSERT_TRUE(run("screenshot " + out_ + "/materials_empty.png"));
   ASSERT_TRUE(materials().empty());
   const int red_before = red_pixels(load_png(out_ + "/materials_empty.png"));
@@ -712,7 +714,6 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
   // "Add checkerboard": the second button of the row under the page's two lines of text
   // (see materials_empty.png).
   ASSERT_TRUE(run("ui_click " + std::to_string(kAddCheckerboardX) + " " + std::to_string(kAddButtonsY)));
-  ASSERT_TRUE(run("sleep 300"));
   ASSERT_TRUE(run("wait_idle"));
   std::vector<v1::Node> added = materials();
   ASSERT_EQ(added.size(), 1u) << "Add checkerboard added one material";
@@ -724,14 +725,12 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
   // Drag its row (the list's first) onto the sky first: nothing is assigned.
   const std::string row = std::to_string(kFirstRowX) + " " + std::to_string(kFirstRowY);
   ASSERT_TRUE(run("ui_drag " + row + " " + std::to_string(view.x0 + 20) + " " + std::to_string(view.y0 + 20)));
-  ASSERT_TRUE(run("sleep 300"));
   ASSERT_TRUE(run("wait_idle"));
   EXPECT_EQ(param(kBall, "material"), 0.0f) << "a drop on the background assigns nothing";
   EXPECT_EQ(param(7, "material"), 0.0f) << "nor to the ground";
 
   // Then onto the ball.
   ASSERT_TRUE(run("ui_drag " + row + " " + std::to_string(ball_window.x) + " " + std::to_string(ball_window.y) + " 12"));
-  ASSERT_TRUE(run("sleep 300"));
   ASSERT_TRUE(run("wait_idle"));
   EXPECT_EQ(param(kBall, "material"), float(checker)) << "the drop picked the ball and assigned the material";
   EXPECT_EQ(param(7, "material"), 0.0f) << "the ground keeps its colour";
@@ -768,7 +767,6 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
   };
   EXPECT_LT(error_text(shot), 10) << "no error shown yet";
   ASSERT_TRUE(run("ui_click " + std::to_string(kDeleteX) + " " + std::to_string(kDeleteY)));
-  ASSERT_TRUE(run("sleep 300"));
   ASSERT_TRUE(run("wait_idle"));
   EXPECT_EQ(materials().size(), 1u) << "a material in use stays";
   ASSERT_TRUE(run("screenshot " + out_ + "/materials_refused.png"));
@@ -776,6 +774,7 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
 
   // An image added by another client: its row shows the thumbnail (GetImage), pure green,
   // where a swatch would show the material's grey.
+  uint64_t image_revision = 0;
   {
     std::vector<uint8_t> green(16 * 16 * 3);
     for (size_t i = 0; i < green.size(); i += 3) green[i + 1] = 255;
@@ -790,10 +789,12 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
     v1::AddNodeResponse added_image;
     const grpc::Status st = stub->AddImage(&ctx, req, &added_image);
     ASSERT_TRUE(st.ok()) << st.error_message();
+    image_revision = added_image.revision();
   }
-  ASSERT_TRUE(run("sleep 500"));
+  // The GUI hears of the image from the event stream; the page then fetches its thumbnail,
+  // which wait_idle waits for.
+  ASSERT_TRUE(run("wait_scene " + std::to_string(image_revision)));
   ASSERT_TRUE(run("wait_idle"));
-  ASSERT_TRUE(run("sleep 300"));
   ASSERT_TRUE(run("screenshot " + out_ + "/materials_image.png"));
   {
     const Image img = load_png(out_ + "/materials_image.png");
@@ -807,7 +808,6 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
   }
 
   ASSERT_TRUE(run("page lighting"));
-  ASSERT_TRUE(run("sleep 300"));
   ASSERT_TRUE(run("screenshot " + out_ + "/lighting_page.png"));
   ASSERT_TRUE(run("quit"));
   EXPECT_EQ(gui_.wait_exit(15s), 0);
