@@ -88,7 +88,7 @@ TEST(CameraMath, ZoomMovesTowardTheTargetAndStopsBeforeIt) {
   EXPECT_NEAR(c.eye().z(), 0.05f, 1e-5f);
 }
 
-TEST(Viewport, LayoutCellsSplitLikeTheServer) {
+TEST(Viewport, LayoutRectsSplitLikeTheServer) {
   const std::vector<CellRect> quad = layout_rects(v1::LAYOUT_QUAD, 641, 481);
   ASSERT_EQ(quad.size(), 4u);
   EXPECT_EQ(quad[0].w, 320);
@@ -279,6 +279,50 @@ TEST(Script, ParsesEveryCommand) {
   EXPECT_FALSE(parse_script_line("page textures", &c, &error));
   EXPECT_FALSE(parse_script_line("teleport 1 2", &c, &error));
   EXPECT_NE(error.find("teleport"), std::string::npos);
+}
+
+// The waits a test synchronises on: a word naming what to wait for, then an optional
+// timeout in milliseconds.
+TEST(Script, ParsesTheWaits) {
+  ScriptCommand c;
+  std::string error;
+  ASSERT_TRUE(parse_script_line("wait_link disconnected", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kWaitLink);
+  EXPECT_EQ(c.text, "disconnected");
+  EXPECT_TRUE(c.numbers.empty());
+  ASSERT_TRUE(parse_script_line("wait_link connected 2500", &c, &error)) << error;
+  ASSERT_EQ(c.numbers.size(), 1u);
+  EXPECT_FLOAT_EQ(c.numbers[0], 2500.0f);
+  EXPECT_FALSE(parse_script_line("wait_link up", &c, &error));
+  EXPECT_FALSE(parse_script_line("wait_link connected soon", &c, &error));
+  EXPECT_FALSE(parse_script_line("wait_link connected 1 2", &c, &error));
+  EXPECT_FALSE(parse_script_line("wait_link", &c, &error));
+
+  // A revision past float's 24 bits comes through exactly.
+  ASSERT_TRUE(parse_script_line("wait_scene 9007199254740993 1000", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kWaitScene);
+  EXPECT_EQ(c.revision, 9007199254740993ull);
+  EXPECT_FLOAT_EQ(c.numbers.at(0), 1000.0f);
+  EXPECT_FALSE(parse_script_line("wait_scene -3", &c, &error));
+  EXPECT_FALSE(parse_script_line("wait_scene 12x", &c, &error));
+  EXPECT_FALSE(parse_script_line("wait_scene 99999999999999999999999", &c, &error));
+
+  ASSERT_TRUE(parse_script_line("wait_shader custom", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kWaitShader);
+  EXPECT_FALSE(parse_script_line("wait_shader mine", &c, &error));
+  ASSERT_TRUE(parse_script_line("wait_warning 500", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kWaitWarning);
+  ASSERT_TRUE(parse_script_line("wait_job", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kWaitJob);
+  EXPECT_FALSE(parse_script_line("wait_job 1 2", &c, &error));
+  // Commands with a word take no timeout unless they wait.
+  EXPECT_FALSE(parse_script_line("page shader 100", &c, &error));
+
+  for (ScriptOp op : {ScriptOp::kWaitFrame, ScriptOp::kWaitIdle, ScriptOp::kWaitLink, ScriptOp::kWaitScene,
+                      ScriptOp::kWaitShader, ScriptOp::kWaitWarning, ScriptOp::kWaitJob})
+    EXPECT_TRUE(is_wait(op));
+  EXPECT_FALSE(is_wait(ScriptOp::kSleep)) << "a sleep's number is its length, not a timeout";
+  EXPECT_FALSE(is_wait(ScriptOp::kPage));
 }
 
 }  // namespace
