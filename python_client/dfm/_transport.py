@@ -26,6 +26,22 @@ CHANNEL_OPTIONS = [
 DEFAULT_TIMEOUT = object()
 
 
+def check_address(address) -> None:
+    """HOST:PORT (a name, an IPv4 address or a bracketed IPv6 one, and a port 1..65535);
+    ValueError saying what is wrong otherwise, before anything waits on the network."""
+    if not isinstance(address, str) or not address:
+        raise ValueError(f"a dfm-server address is a 'HOST:PORT' string, got {address!r}")
+    if address.startswith("unix:"):
+        return
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or not port or (host.count(":") and not host.startswith("[")):
+        raise ValueError(f"address {address!r} has no port: use HOST:PORT, "
+                         f"e.g. 127.0.0.1:50051")
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise ValueError(f"address {address!r}: the port must be a number in 1..65535, "
+                         f"got {port!r}")
+
+
 class Transport:
     """A channel to the server at ``address`` that is ready (or :class:`dfm.Unavailable`
     after ``timeout`` seconds). ``timeout`` is also the deadline of each unary call (None:
@@ -33,6 +49,7 @@ class Transport:
 
     def __init__(self, address: str, token: Optional[str] = None,
                  timeout: Optional[float] = 10.0):
+        check_address(address)
         self.address = address
         self.timeout = timeout
         self.metadata = (("dfm-token", token),) if token else None
@@ -45,7 +62,10 @@ class Transport:
             self.channel.close()
             raise Unavailable(grpc.StatusCode.UNAVAILABLE,
                               f"no dfm-server answered at {address} within "
-                              f"{timeout} s") from None
+                              f"{timeout} s: is one running there? Start it with "
+                              f"'dfm-server --listen {address}', or check the host and "
+                              f"port (dfm-server listens on 127.0.0.1:50051 by default)"
+                              ) from None
         except BaseException:
             self.channel.close()
             raise

@@ -588,14 +588,16 @@ Result<MeshFormat> format_from_name(std::string_view file_name) {
   const std::string_view base = slash == std::string_view::npos ? file_name : file_name.substr(slash + 1);
   const size_t dot = base.rfind('.');
   if (dot == std::string_view::npos || dot + 1 == base.size()) {
-    return invalid("'" + std::string(base) + "' has no extension; use .off, .obj, .ply or .stl");
+    return invalid("'" + std::string(base) +
+                   "' has no extension; use .off, .obj, .ply or .stl (or .df for a distance grid)");
   }
   const std::string ext = lower(base.substr(dot + 1));
   if (ext == "off") return MeshFormat::kOff;
   if (ext == "obj") return MeshFormat::kObj;
   if (ext == "ply") return MeshFormat::kPlyBinary;
   if (ext == "stl") return MeshFormat::kStlBinary;
-  return invalid("unknown mesh extension '." + ext + "'; use .off, .obj, .ply or .stl");
+  return invalid("unknown mesh extension '." + ext +
+                 "'; use .off, .obj, .ply or .stl (or .df for a distance grid)");
 }
 
 Status check_mesh(const TriangleMesh& mesh) {

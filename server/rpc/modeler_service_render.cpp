@@ -54,8 +54,13 @@ ModelerService::Unary* ModelerService::RenderImage(Ctx* ctx, const v1::RenderIma
     if (!enc.ok()) return enc.status();
     const int quality = req->jpeg_quality() == 0 ? 90 : req->jpeg_quality();
     if (quality < 1 || quality > 100) return Status::invalid("jpeg_quality must be in [1, 100]");
+    if (req->supersample() > 2) {
+      return Status::invalid("supersample must be 0, 1 or 2, got " +
+                             std::to_string(req->supersample()));
+    }
+    const int supersample = req->supersample() == 2 ? 2 : 1;
     engine_.render_image(camera.value(), int(req->width()), int(req->height()), enc.value(),
-                         quality, [reply, out](Result<std::shared_ptr<v1::Frame>> r) {
+                         quality, supersample, [reply, out](Result<std::shared_ptr<v1::Frame>> r) {
                            reply.finish(r, [out](const std::shared_ptr<v1::Frame>& f) {
                              out->Swap(f.get());
                            });

@@ -533,12 +533,16 @@ void RenderEngine::pick_camera(const scene::Camera& camera, int width, int heigh
 }
 
 void RenderEngine::render_image(const scene::Camera& camera, int width, int height,
-                                Encoding encoding, int jpeg_quality, ImageDone done) {
-  post([this, camera, width, height, encoding, jpeg_quality, done = std::move(done)](bool alive) {
+                                Encoding encoding, int jpeg_quality, int supersample,
+                                ImageDone done) {
+  post([this, camera, width, height, encoding, jpeg_quality, supersample,
+        done = std::move(done)](bool alive) {
     if (!alive) return done(Status::precondition("the server is shutting down"));
     auto c = std::make_shared<render::ViewImage>();
     std::string error;
-    if (!render_view(single_view(camera, width, height), c.get(), &error)) {
+    render::ViewRequest request = single_view(camera, width, height);
+    request.supersample = supersample;
+    if (!render_view(std::move(request), c.get(), &error)) {
       return done(Status::precondition(error));
     }
     const uint64_t revision = shown_revision_;

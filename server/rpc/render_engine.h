@@ -96,8 +96,9 @@ class RenderEngine {
   void pick_camera(const scene::Camera& camera, int width, int height, int x, int y,
                    PickDone done);
   using ImageDone = std::function<void(scene::Result<std::shared_ptr<v1::Frame>>)>;
+  // `supersample` 2: 2x2 supersampled anti-aliasing (render::ViewOptions), else 1.
   void render_image(const scene::Camera& camera, int width, int height, Encoding encoding,
-                    int jpeg_quality, ImageDone done);
+                    int jpeg_quality, int supersample, ImageDone done);
 
   // A manipulator command (dfm.proto Manipulate); runs on the render thread, where the
   // viewer's id target and its drag state live.

@@ -22,6 +22,22 @@ def test_connect_without_server_is_unavailable():
         dfm.connect("127.0.0.1:1", timeout=0.5)
     assert e.value.code == grpc.StatusCode.UNAVAILABLE
     assert "127.0.0.1:1" in str(e.value)
+    assert "dfm-server --listen 127.0.0.1:1" in str(e.value), "says what to do"
+
+
+@pytest.mark.parametrize("address, message", [
+    ("localhost", "has no port"),
+    ("127.0.0.1", "has no port"),
+    ("::1", "has no port"),
+    ("localhost:", "has no port"),
+    ("localhost:http", "port must be a number"),
+    ("localhost:70000", "port must be a number"),
+    ("", "HOST:PORT"),
+])
+def test_a_malformed_address_is_refused_at_once(address, message):
+    """No ten-second wait for an address that cannot work: a ValueError naming the fix."""
+    with pytest.raises(ValueError, match=message):
+        dfm.connect(address, timeout=30)
 
 
 def test_info_reports_the_server(client):

@@ -118,3 +118,29 @@ def test_pick_selects_the_outermost_boolean(client):
         client.pick(-1, 0, W, H, CAMERA)
     with pytest.raises(dfm.InvalidArgument, match="outside"):
         client.pick(W, 0, W, H, CAMERA)
+
+
+def test_render_antialias_softens_the_silhouette_only(client):
+    """client.render(antialias=True): 2x2 supersampling (RenderImage.supersample). The
+    silhouette gets intermediate colours, the inside of the sphere and the background stay
+    as they are, and a supersample the proto does not define is refused."""
+    client.scene.sphere(radius=1.0)
+    plain = client.render(W, H, CAMERA).astype(int)
+    smooth = client.render(W, H, CAMERA, antialias=True).astype(int)
+    assert plain.shape == smooth.shape
+    diff = np.abs(plain - smooth).sum(axis=2)
+    changed = diff > 12
+    # the changed pixels are on the silhouette: where the plain image jumps from one pixel
+    # to the next (the sphere's shading and the background's gradient never do)
+    jump = np.zeros(plain.shape[:2], dtype=int)
+    jump[1:-1, 1:-1] = np.max([np.abs(plain[1:-1, 1:-1] - plain[r0:r1, c0:c1]).sum(axis=2)
+                               for r0, r1, c0, c1 in ((0, -2, 1, -1), (2, None, 1, -1),
+                                                      (1, -1, 0, -2), (1, -1, 2, None))],
+                              axis=0)
+    edge = jump > 40
+    assert changed.sum() >= 20, "a supersampled sphere has a softened outline"
+    assert (changed & ~edge).sum() <= changed.sum() // 4, "changes away from the outline"
+    assert diff[H // 2, W // 2] <= 12 and diff[0, 0] <= 3
+    request = dfm._stubs.pb.RenderImageRequest(width=W, height=H, supersample=3)
+    with pytest.raises(dfm.InvalidArgument, match="supersample"):
+        client._call("RenderImage", request)
