@@ -127,49 +127,22 @@ void emit_leaf_tables(std::string& out, const scene::FlatScene& flat) {
   out += "int dfm_leaf_color_slot(int leaf) { return dfm_leaf_color_slots[leaf]; }\n";
 }
 
-const char* leaf_function(OpCode op) {
-  switch (op) {
-    case OpCode::kSphere: return "sd_sphere";
-    case OpCode::kPlane: return "sd_plane";
-    case OpCode::kBox: return "sd_box";
-    case OpCode::kCylinder: return "sd_cylinder";
-    case OpCode::kCone: return "sd_cone";
-    case OpCode::kTorus: return "sd_torus";
-    case OpCode::kCapsule: return "sd_capsule";
-    case OpCode::kRoundedBox: return "sd_rounded_box";
-    case OpCode::kHexPrism: return "sd_hex_prism";
-    case OpCode::kEllipsoid: return "sd_ellipsoid";
-    case OpCode::kHalfSpace: return "sd_half_space";
-    case OpCode::kGrid: return "sd_grid";
-    default: return nullptr;
+// The arguments of the row's function after the point or hits, as GLSL: the slots it
+// reads with their component selections (sdf/ops.h), e.g. "DFM_P(12).xyz, DFM_P(12).w".
+std::string call_arguments(const Names& n, const sdf::OpRow& row, uint32_t slot) {
+  std::string out;
+  for (uint8_t i = 0; i < row.arg_count; ++i) {
+    if (i) out += ", ";
+    out += n.param(slot + sdf::arg_slot(row.args[i]));
+    out += sdf::swizzle_suffix(sdf::arg_swizzle(row.args[i]));
   }
+  return out;
 }
 
-std::string leaf_arguments(const Names& n, OpCode op, uint32_t slot) {
-  const std::string p = n.param(slot);
-  switch (op) {
-    case OpCode::kSphere: return p + ".x";
-    case OpCode::kEllipsoid: return p + ".xyz";
-    case OpCode::kPlane: return p + ".xyz, " + p + ".w";
-    case OpCode::kBox: case OpCode::kRoundedBox: return p + ".xyz, " + p + ".w";
-    case OpCode::kHalfSpace: return p + ".x, " + p + ".y, " + p + ".z";
-    case OpCode::kGrid: return p + ", " + n.param(slot + 1) + ", " + n.param(slot + 2);
-    default: return p + ".x, " + p + ".y";  // cylinder, cone, torus, capsule, hex prism
-  }
-}
-
-const char* fold_function(OpCode op) {
-  switch (op) {
-    case OpCode::kUnion: return "op_union";
-    case OpCode::kIntersection: return "op_intersection";
-    case OpCode::kDifference: return "op_difference";
-    case OpCode::kSmoothUnion: return "op_smooth_union";
-    case OpCode::kSmoothIntersection: return "op_smooth_intersection";
-    case OpCode::kSmoothDifference: return "op_smooth_difference";
-    case OpCode::kChamferUnion: return "op_chamfer_union";
-    case OpCode::kChamferIntersection: return "op_chamfer_intersection";
-    default: return "op_chamfer_difference";
-  }
+// `glsl(first, arguments)`, the arguments after `first` only where the row has any.
+std::string call(const Names& n, const sdf::OpRow& row, uint32_t slot, const std::string& first) {
+  const std::string args = call_arguments(n, row, slot);
+  return std::string(row.glsl) + "(" + first + (args.empty() ? "" : ", " + args) + ")";
 }
 
 // shaders/sdf/grid.glsl (the atlas sampler and sd_grid), only for scenes with grids: the
@@ -199,24 +172,9 @@ void emit_material_library(std::string& out, const scene::FlatScene& flat, bool 
   out += "\n";
 }
 
-// A point transform: the expression of the pushed point, or empty for other instructions.
+// A point transform: the expression of the pushed point.
 std::string push_expression(const Names& n, const Instruction& ins, const std::string& p) {
-  switch (ins.op) {
-    case OpCode::kPushRigid: case OpCode::kPushAffine:
-      return "tr_rigid_inverse(" + p + ", " + n.param(ins.slot) + ", " + n.param(ins.slot + 1) + ", " +
-             n.param(ins.slot + 2) + ")";
-    case OpCode::kPushScale: return "tr_scale_point(" + p + ", " + n.param(ins.slot) + ".xyz)";
-    case OpCode::kPushRepeat: return "tr_repeat(" + p + ", " + n.param(ins.slot) + ".xyz)";
-    case OpCode::kPushRepeatFinite:
-      return "tr_repeat_finite(" + p + ", " + n.param(ins.slot) + ".xyz, " + n.param(ins.slot + 1) + ".xyz)";
-    case OpCode::kPushMirror: return "tr_mirror(" + p + ", " + n.param(ins.slot) + ".xyz)";
-    case OpCode::kPushTwist: return "tr_twist(" + p + ", " + n.param(ins.slot) + ".x)";
-    case OpCode::kPushBend: return "tr_bend(" + p + ", " + n.param(ins.slot) + ".x)";
-    case OpCode::kPushHyperize:
-      return "tr_hyperize(" + p + ", " + n.param(ins.slot) + ".xyz, " + n.param(ins.slot + 1) + ".x, " +
-             n.param(ins.slot) + ".w)";
-    default: return "";
-  }
+  return call(n, sdf::op_row(ins.op), ins.slot, p);
 }
 
 // `vec3 <signature>`: the point in the leaf's own frame, through the same transforms as
@@ -254,65 +212,50 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
   uint32_t pd = 0, hd = 0;  // index of the current point, number of hits
   for (size_t at = 0; at < code.size(); ++at) {
     const Instruction& ins = code[at];
+    const sdf::OpRow& row = sdf::op_row(ins.op);
     n.at = at;
     const std::string p = "p" + num(pd);
-    if (is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
-      out += "  h" + num(hd) + " = vec2(" + leaf_function(ins.op) + "(" + p + ", " +
-             leaf_arguments(n, ins.op, ins.slot) + "), " + n.leaf(ins.arg) + ");\n";
-      ++hd;
-      continue;
-    }
-    if (ins.op == OpCode::kMorph || ins.op == OpCode::kBlend) {
-      hd -= ins.arg;
-      const std::string base = "h" + num(hd), second = "h" + num(hd + 1);
-      if (ins.op == OpCode::kMorph) {
-        const std::string third = ins.arg > 2 ? "h" + num(hd + 2) : std::string("vec2(0.0)");
-        out += "  " + base + " = op_morph(" + base + ", " + second + ", " + third + ", " + n.param(ins.slot) + ");\n";
-      } else {
-        out += "  " + base + " = op_blend(" + base + ", " + second + ", " + p + ", " + n.param(ins.slot) +
-               ".xyz, " + n.param(ins.slot) + ".w);\n";
-      }
-      ++hd;
-      continue;
-    }
-    if (is_fold(ins.op)) {
-      hd -= ins.arg;
-      const std::string base = "h" + num(hd);
-      const std::string radius = slots_read(ins.op) ? ", " + n.param(ins.slot) + ".x" : "";
-      for (uint32_t k = 1; k < ins.arg; ++k)
-        out += "  " + base + " = " + fold_function(ins.op) + "(" + base + ", h" + num(hd + k) + radius + ");\n";
-      ++hd;
-      continue;
-    }
     const std::string top = "h" + num(hd ? hd - 1 : 0);
-    if (sdf::is_push(ins.op)) {
-      out += "  p" + num(pd + 1) + " = " + push_expression(n, ins, p) + ";\n";
-      ++pd;
-      continue;
-    }
-    switch (ins.op) {
-      case OpCode::kEmpty:
+    switch (row.form) {
+      case sdf::OpForm::kCall:
+      case sdf::OpForm::kGrid:  // sd_grid: a call like any leaf's on the GPU
+        switch (row.role) {
+          case sdf::OpRole::kLeaf:
+            out += "  h" + num(hd) + " = vec2(" + call(n, row, ins.slot, p) + ", " + n.leaf(ins.arg) + ");\n";
+            ++hd;
+            break;
+          case sdf::OpRole::kPush:
+            out += "  p" + num(pd + 1) + " = " + call(n, row, ins.slot, p) + ";\n";
+            ++pd;
+            break;
+          case sdf::OpRole::kModifier:
+            out += "  " + top + " = " + call(n, row, ins.slot, row.reads_point ? top + ", " + p : top) + ";\n";
+            break;
+          case sdf::OpRole::kFold: {
+            hd -= ins.arg;
+            const std::string base = "h" + num(hd);
+            for (uint32_t k = 1; k < ins.arg; ++k)
+              out += "  " + base + " = " + call(n, row, ins.slot, base + ", h" + num(hd + k)) + ";\n";
+            ++hd;
+            break;
+          }
+          case sdf::OpRole::kPop:
+            std::fprintf(stderr, "dfm::codegen::emit_scene_function(): %s has no call form\n", row.name);
+            std::abort();
+        }
+        break;
+      case sdf::OpForm::kEmpty:
         out += "  h" + num(hd) + " = vec2(1.0e20, -1.0);\n";
         ++hd;
         break;
-      case OpCode::kPopPoint:
+      case sdf::OpForm::kPopPoint:
         --pd;
         break;
-      case OpCode::kPopScale:
+      case sdf::OpForm::kPopScale:
         --pd;
         out += "  " + top + " = tr_scale_distance(" + top + ", " + n.param(ins.slot) + ".w);\n";
         break;
-      case OpCode::kDilate:
-        out += "  " + top + " = op_dilate(" + top + ", " + n.param(ins.slot) + ".x);\n";
-        break;
-      case OpCode::kShell:
-        out += "  " + top + " = op_shell(" + top + ", " + n.param(ins.slot) + ".x);\n";
-        break;
-      case OpCode::kDisplace:
-        out += "  " + top + " = op_displace(" + top + ", " + p + ", " + n.param(ins.slot) + ".x, " +
-               n.param(ins.slot) + ".y, " + n.param(ins.slot) + ".z);\n";
-        break;
-      case OpCode::kDisplaceMap: {
+      case sdf::OpForm::kDisplaceMap: {
         // Outside the band the bound; inside, the map (texturing.glsl).
         const std::string amount = n.param(ins.slot + 1) + ".w";
         // Outside the band the bound, without sampling; GPUs branch around the fetch.
@@ -327,8 +270,22 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
                n.param(ins.slot + 2) + ".w, g_displace_bound); }\n";
         break;
       }
-      default:
+      case sdf::OpForm::kMorph: {
+        hd -= ins.arg;
+        const std::string base = "h" + num(hd), second = "h" + num(hd + 1);
+        const std::string third = ins.arg > 2 ? "h" + num(hd + 2) : std::string("vec2(0.0)");
+        out += "  " + base + " = op_morph(" + base + ", " + second + ", " + third + ", " + n.param(ins.slot) + ");\n";
+        ++hd;
         break;
+      }
+      case sdf::OpForm::kBlend: {
+        hd -= ins.arg;
+        const std::string base = "h" + num(hd), second = "h" + num(hd + 1);
+        out += "  " + base + " = op_blend(" + base + ", " + second + ", " + p + ", " + n.param(ins.slot) +
+               ".xyz, " + n.param(ins.slot) + ".w);\n";
+        ++hd;
+        break;
+      }
     }
   }
   out += "  return h0;\n}\n";

@@ -1,5 +1,5 @@
 # Distance-function library (shared GLSL compiled as C++) and the CPU evaluator. GLM only.
-add_library(dfm_sdf STATIC evaluator.cpp culling.cpp distance_grid.cpp texture_image.cpp)
+add_library(dfm_sdf STATIC ops.cpp evaluator.cpp culling.cpp distance_grid.cpp texture_image.cpp)
 target_include_directories(dfm_sdf PUBLIC "${PROJECT_SOURCE_DIR}/server")
 target_link_libraries(dfm_sdf PUBLIC glm::glm dfm_sdf_glsl Threads::Threads PRIVATE dfm_warnings)
 # GLM's configuration changes the layout and calling convention of glm::vec3 (the swizzle

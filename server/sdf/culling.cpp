@@ -1,7 +1,8 @@
 #include "sdf/culling.h"
 
+#include "sdf/check.h"
+
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -54,8 +55,6 @@ Bound make_box(vec3 lo, vec3 hi, float kappa, float extra = 0.0f) {
   b.err = kRound * (magnitude(lo, hi) + extra);
   return b;
 }
-
-Bound make_symmetric(vec3 half, float kappa, float extra = 0.0f) { return make_box(-half, half, kappa, extra); }
 
 Bound make_unbounded(bool huge = false) {
   Bound b;
@@ -124,80 +123,14 @@ struct Scratch {
 
 Bound leaf_bound(const Program& program, const Instruction& ins, Scratch& scratch) {
   const vec4* P = program.params.data();
-  const vec4 s = slots_read(ins.op) ? P[ins.slot] : vec4(0.0f);
-  constexpr float kInvSqrt2 = 0.70710678f, kInvSqrt3 = 0.57735027f;
-  switch (ins.op) {
-    case OpCode::kSphere:  // exact; a negative radius only raises the field
-      return make_symmetric(vec3(std::fabs(s.x)), 1.0f);
-    case OpCode::kPlane:
-    case OpCode::kHalfSpace:
-      return make_unbounded();
-    case OpCode::kBox: {
-      // Exact (eq. 3.3): the distance to the box itself. Approximate (eq. 3.4):
-      // max(q) >= |max(q, 0)| / sqrt(3) outside. Both grow with |size|, so |size| bounds.
-      const float kappa = s.w > 0.5f ? 1.0f : kInvSqrt3;
-      return make_symmetric(0.5f * glm::abs(vec3(s)), kappa);
+  const OpRow& row = op_row(ins.op);
+  switch (row.bound_rule) {
+    case BoundRule::kLeafBox: {
+      // The row's rule (sdf/ops.cpp states and proves each).
+      const LeafBox box = row.bound(P + ins.slot);
+      return box.bounded ? make_box(box.lo, box.hi, box.kappa) : make_unbounded();
     }
-    case OpCode::kCylinder: {
-      // max(rho - r, |y| - h/2) >= sqrt(max(.,0)^2 + max(.,0)^2) / sqrt(2) = the exact
-      // distance to the cylinder / sqrt(2) >= the distance to its box / sqrt(2).
-      const float r = std::fabs(s.x), hh = 0.5f * std::fabs(s.y);
-      return make_symmetric(vec3(r, hh, r), kInvSqrt2);
-    }
-    case OpCode::kCone: {
-      // In the (rho, y) half-plane, with theta = atan(r/h), the field is
-      // max(rho cos(theta) - |y| sin(theta), y - h, -y) and the box [0, r] x [0, h]
-      // (the xz square contains the disk, so its 3D distance is at most this one):
-      //  - 0 <= y <= h, rho > r: the side term is >= (rho - r) cos(theta), the distance;
-      //  - y > h or y < 0, rho <= r: |y - h| or |y| is the distance;
-      //  - y > h, rho > r, u = y - h, v = rho - r: r cos - h sin = 0, so the side term is
-      //    v cos - u sin and max(u, v cos - u sin) over unit (u, v) is smallest where they
-      //    are equal, u = cos(pi/4 + theta/2); y < 0 only adds r cos(theta) to the side.
-      // cos(pi/4 + theta/2) <= cos(theta) on (0, pi/2), so it is kappa for all cases.
-      if (!(s.x > 0.0f && s.y > 0.0f)) return make_unbounded();
-      const double theta = std::atan(double(s.x) / double(s.y));
-      const float kappa = float(std::cos(0.78539816339744831 + 0.5 * theta));
-      if (!(kappa >= kMinKappa)) return make_unbounded();
-      return make_box(vec3(-s.x, 0.0f, -s.x), vec3(s.x, s.y, s.x), kappa);
-    }
-    case OpCode::kTorus: {
-      // Exact: the distance to the circle of radius R, minus r (for R < 0 the first term
-      // is the distance to the circle's far side, larger still).
-      const float R = std::fabs(s.x), r = std::fabs(s.y);
-      return make_symmetric(vec3(R + r, r, R + r), 1.0f);
-    }
-    case OpCode::kCapsule: {
-      const float r = std::fabs(s.x), hh = 0.5f * std::fabs(s.y);
-      return make_symmetric(vec3(r, hh + r, r), 1.0f);
-    }
-    case OpCode::kRoundedBox: {
-      // q = |p| - (size/2 - r). For 0 <= r <= size/2 the exact distance to the rounded
-      // box, which lies in the box. For r < 0 the exact distance to the box of half
-      // extents size/2 + |r|, plus |r|. For r beyond half an extent, outside the box
-      // some q_i > r >= 0, so the field is |max(q, 0)| - r >= max_i q_i - r =
-      // max_i(|p_i| - size_i/2) >= distance / sqrt(3).
-      vec3 half = 0.5f * glm::abs(vec3(s));
-      const float r = s.w;
-      if (r < 0.0f) return make_symmetric(half - r, 1.0f);
-      const float smallest = std::min(half.x, std::min(half.y, half.z));
-      return make_symmetric(half, r <= smallest ? 1.0f : kInvSqrt3);
-    }
-    case OpCode::kHexPrism: {
-      // Exact; `radius` is the apothem a, the side faces perpendicular to z and at
-      // +-30 degrees from it: vertices at (+-2a/sqrt(3), 0) and (+-a/sqrt(3), +-a) in xz.
-      if (!(s.x > 0.0f)) return make_unbounded();
-      const float a = s.x, hh = 0.5f * std::fabs(s.y);
-      return make_symmetric(vec3(a * 1.15470054f, hh, a), 1.0f);
-    }
-    case OpCode::kEllipsoid: {
-      // min(r) * sd_sphere(p / r, 1): the unit ball's distance at p / r is at least the
-      // unit cube's, and dividing by r shrinks distances by at most 1 / max(r).
-      const vec3 r = glm::abs(vec3(s));
-      const float lo = std::min(r.x, std::min(r.y, r.z)), hi = std::max(r.x, std::max(r.y, r.z));
-      if (!(lo > 0.0f)) return make_unbounded();
-      return make_symmetric(r, lo / hi);
-    }
-    case OpCode::kGrid: {
+    case BoundRule::kGrid: {
       // sample_grid: |p - q| + inside(q), q = clamp(p, box). Outside, |p - q| is the
       // distance to the box and inside(q) interpolates samples of the boundary layer (the
       // clamp to the far face can leave a weight of a few ulps times the side on the next
@@ -214,12 +147,18 @@ Bound leaf_bound(const Program& program, const Instruction& ins, Scratch& scratc
       b.err += leak;
       return grow(b, std::max(0.0f, -m.boundary));
     }
-    case OpCode::kEmpty:
+    case BoundRule::kEmpty:
       return make_empty();
-    default:
-      assert(false && "leaf_bound(): not a leaf");
-      return make_unbounded();
+    case BoundRule::kLinearMap: case BoundRule::kScaleMap: case BoundRule::kRepeat:
+    case BoundRule::kRepeatFinite: case BoundRule::kMirror: case BoundRule::kTwist: case BoundRule::kBend:
+    case BoundRule::kHyperize: case BoundRule::kPop: case BoundRule::kDilate: case BoundRule::kShell:
+    case BoundRule::kDisplace: case BoundRule::kDisplaceMap: case BoundRule::kUnion: case BoundRule::kSmoothUnion:
+    case BoundRule::kChamferUnion: case BoundRule::kIntersection: case BoundRule::kSmoothIntersection:
+    case BoundRule::kChamferIntersection: case BoundRule::kDifference: case BoundRule::kMorph:
+    case BoundRule::kBlend:
+      break;
   }
+  DFM_UNREACHABLE("not a leaf's rule");
 }
 
 // ---- point transforms (shaders/sdf/transforms.glsl), applied when they are popped ----
@@ -258,9 +197,9 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
   }
   const float child_mag = magnitude(b.lo, b.hi);
   Bound out = b;
-  switch (push.op) {
-    case OpCode::kPushRigid:
-    case OpCode::kPushAffine: {
+  const BoundRule rule = op_row(push.op).bound_rule;
+  switch (rule) {
+    case BoundRule::kLinearMap: {
       // q = M p + c. With z the nearest point of B to q and x = F (z - c), F = M^-1:
       // |q - z| = |M (p - x)| >= |p - x| / sigma_max(F) >= d(p, F(B)) / sigma_max(F),
       // and F(B) lies in the box of its corners: centre F(centre - c), half extents
@@ -288,7 +227,7 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
       out.err = b.err * w + kRound * (magnitude(out.lo, out.hi) + child_mag * w);
       return out;
     }
-    case OpCode::kPushScale: {
+    case BoundRule::kScaleMap: {
       // q = p / f, field = w * child with w = min(f) (eq. 3.13; f for a uniform scale):
       // |q - z| >= |p - f z| / max|f|, so field >= kappa * w / max|f| * d(p, f B).
       const vec3 inv(s);
@@ -302,11 +241,11 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
       out.err = b.err * w + kRound * (magnitude(out.lo, out.hi) + child_mag * w);
       return out;
     }
-    case OpCode::kPushRepeat:
+    case BoundRule::kRepeat:
       // A positive period repeats the child without end; all periods <= 0 leave p alone.
       if (s.x > 0.0f || s.y > 0.0f || s.z > 0.0f) return make_unbounded(b.huge);
       return out;
-    case OpCode::kPushRepeatFinite: {
+    case BoundRule::kRepeatFinite: {
       // q = p - period (cell - half_span) with cell clamped to [0, count - 1] (when
       // count < 1 glm's clamp gives count - 1): q is p minus one offset o of the range
       // below, so field >= kappa d(p - o, B) = kappa d(p, B + o) >= kappa d(p, hull).
@@ -320,7 +259,7 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
       out.err = b.err + kRound * (magnitude(out.lo, out.hi) + magnitude(o0, o1));
       return out;
     }
-    case OpCode::kPushMirror: {
+    case BoundRule::kMirror: {
       // q is p reflected on some of the flagged axes: field >= kappa d(p, reflected B).
       for (int i = 0; i < 3; ++i)
         if (s[i] > 0.5f) {
@@ -330,15 +269,15 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
       out.err = b.err + kRound * magnitude(out.lo, out.hi);
       return out;
     }
-    case OpCode::kPushTwist:
-    case OpCode::kPushBend: {
+    case BoundRule::kTwist:
+    case BoundRule::kBend: {
       // The twist rotates x, z about the y axis (the bend x, y about the z axis) by an
       // angle that depends on p: it keeps the radius about that axis and the coordinate
       // along it. The cylinder slab C around B (radius the farthest corner) is made of
       // such radii and coordinates, so d(q, C) = d(p, C) and
       // field >= kappa d(q, B) >= kappa d(q, C) = kappa d(p, C) >= kappa d(p, box of C).
       if (s.x == 0.0f) return out;  // angle 0: the identity, exactly
-      const int axis = push.op == OpCode::kPushTwist ? 1 : 2;
+      const int axis = rule == BoundRule::kTwist ? 1 : 2;
       float r2 = 0.0f;
       for (int i = 0; i < 3; ++i)
         if (i != axis) r2 += std::max(b.lo[i] * b.lo[i], b.hi[i] * b.hi[i]);
@@ -351,7 +290,7 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
       out.err = b.err + kRound * magnitude(out.lo, out.hi) * (1.0f + std::fabs(s.x) * r);
       return out;
     }
-    case OpCode::kPushHyperize: {
+    case BoundRule::kHyperize: {
       // In the plane through the centre c perpendicular to the axis, q keeps p's
       // direction from c and the coordinate along the axis, and its radius is the L^n
       // norm of p's plane part: at least m times its Euclidean radius, m = 1 for n <= 2,
@@ -380,10 +319,14 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
       out.err = b.err + kRound * (magnitude(out.lo, out.hi) + child_mag);
       return out;
     }
-    default:
-      assert(false && "pop_bound(): not a push");
-      return make_unbounded(true);
+    case BoundRule::kLeafBox: case BoundRule::kGrid: case BoundRule::kEmpty: case BoundRule::kPop:
+    case BoundRule::kDilate: case BoundRule::kShell: case BoundRule::kDisplace: case BoundRule::kDisplaceMap:
+    case BoundRule::kUnion: case BoundRule::kSmoothUnion: case BoundRule::kChamferUnion:
+    case BoundRule::kIntersection: case BoundRule::kSmoothIntersection: case BoundRule::kChamferIntersection:
+    case BoundRule::kDifference: case BoundRule::kMorph: case BoundRule::kBlend:
+      break;
   }
+  DFM_UNREACHABLE("not a push's rule");
 }
 
 // ---- modifiers (operators.glsl, texturing.glsl) ----
@@ -391,20 +334,20 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
 Bound modify_bound(Bound b, const Instruction& ins, const vec4* P) {
   const vec4 s = P[ins.slot];
   const vec2 empty(kEmptyDistance, -1.0f);
-  switch (ins.op) {
-    case OpCode::kDilate:  // field - r
+  switch (op_row(ins.op).bound_rule) {
+    case BoundRule::kDilate:  // field - r
       if (b.shape == Shape::kEmpty) return empty_if(glsl::op_dilate(empty, s.x) == empty);
       return grow(b, std::max(s.x, 0.0f));
-    case OpCode::kShell:  // |field| - t/2, and outside the box the field is >= 0
+    case BoundRule::kShell:  // |field| - t/2, and outside the box the field is >= 0
       if (b.shape == Shape::kEmpty) return empty_if(glsl::op_shell(empty, s.x) == empty);
       return grow(b, std::max(0.5f * s.x, 0.0f));
-    case OpCode::kDisplace: {  // field + amplitude * fBm, fBm in [-1, 1]
+    case BoundRule::kDisplace: {  // field + amplitude * fBm, fBm in [-1, 1]
       const float a = std::fabs(s.x);
       if (b.shape == Shape::kEmpty)
         return empty_if(kEmptyDistance + a == kEmptyDistance && kEmptyDistance - a == kEmptyDistance);
       return grow(b, a);
     }
-    case OpCode::kDisplaceMap: {
+    case BoundRule::kDisplaceMap: {
       // displace_far: d - |a| where d - |a| > band; else (d - amount h) * scale with h in
       // [0, 1] (or d + |a| deep inside). Outside the box grown by |a| / kappa,
       // d - |a| >= kappa d(p, grown box) >= 0, and both branches are at least
@@ -418,10 +361,16 @@ Bound modify_bound(Bound b, const Instruction& ins, const vec4* P) {
       }
       return out;
     }
-    default:
-      assert(false && "modify_bound(): not a modifier");
-      return make_unbounded(true);
+    case BoundRule::kLeafBox: case BoundRule::kGrid: case BoundRule::kEmpty: case BoundRule::kLinearMap:
+    case BoundRule::kScaleMap: case BoundRule::kRepeat: case BoundRule::kRepeatFinite:
+    case BoundRule::kMirror: case BoundRule::kTwist: case BoundRule::kBend: case BoundRule::kHyperize:
+    case BoundRule::kPop: case BoundRule::kUnion: case BoundRule::kSmoothUnion:
+    case BoundRule::kChamferUnion: case BoundRule::kIntersection: case BoundRule::kSmoothIntersection:
+    case BoundRule::kChamferIntersection: case BoundRule::kDifference: case BoundRule::kMorph:
+    case BoundRule::kBlend:
+      break;
   }
+  DFM_UNREACHABLE("not a modifier's rule");
 }
 
 // ---- folds ----
@@ -456,19 +405,18 @@ float volume(const Bound& b) {
   return e.x * e.y * e.z;
 }
 
-// Whether folding `op` over `n` empty fields gives the empty field exactly.
-bool empties_fold_to_empty(OpCode op, size_t n, float r) {
+// Whether folding `ins` over `n` empty fields gives the empty field exactly, through the
+// row's own C++ fold (a union's).
+bool empties_fold_to_empty(const Instruction& ins, size_t n, const vec4* P) {
+  const OpRow& row = op_row(ins.op);
+  DFM_CHECK(row.fold != nullptr, "a fold of one call");
   const vec2 e(kEmptyDistance, -1.0f);
-  vec2 acc = e;
+  vec2 pair[2] = {e, e};
   for (size_t i = 1; i < n; ++i) {
-    switch (op) {
-      case OpCode::kUnion: acc = glsl::op_union(acc, e); break;
-      case OpCode::kSmoothUnion: acc = glsl::op_smooth_union(acc, e, r); break;
-      case OpCode::kChamferUnion: acc = glsl::op_chamfer_union(acc, e, r); break;
-      default: return false;
-    }
+    row.fold(pair, 1, 2, 1, P + ins.slot);
+    pair[1] = e;
   }
-  return acc == e;
+  return pair[0] == e;
 }
 
 Bound fold_bound(const Instruction& ins, const Bound* c, size_t n, const vec4* P) {
@@ -480,36 +428,37 @@ Bound fold_bound(const Instruction& ins, const Bound* c, size_t n, const vec4* P
     any_unbounded = any_unbounded || c[i].shape == Shape::kUnbounded;
     empties += c[i].shape == Shape::kEmpty;
   }
-  switch (ins.op) {
-    case OpCode::kUnion:
-    case OpCode::kSmoothUnion:
-    case OpCode::kChamferUnion: {
+  const BoundRule rule = op_row(ins.op).bound_rule;
+  switch (rule) {
+    case BoundRule::kUnion:
+    case BoundRule::kSmoothUnion:
+    case BoundRule::kChamferUnion: {
       // The union is the hull: every operand is >= min kappa * d(p, hull). Empty
       // operands lose every min to a realistic distance, so they drop out. The smooth
       // union lowers the min by at most k/4 per step; the chamfer union of operands
       // >= K - delta and >= K (K = kappa d) is >= min(K - delta, (2K - delta - r)/sqrt2)
       // >= K - max(delta, (delta + r)/sqrt2): the deficit's recurrence, below.
       Bound out = hull(c, n);
-      if (out.shape == Shape::kEmpty) return empties_fold_to_empty(ins.op, n, r) ? out : make_unbounded(true);
+      if (out.shape == Shape::kEmpty) return empties_fold_to_empty(ins, n, P) ? out : make_unbounded(true);
       if (out.shape != Shape::kBox) return out;
       const float k = std::fabs(r);
-      if (ins.op == OpCode::kSmoothUnion) return grow(out, 0.25f * k * float(n - 1));
-      if (ins.op == OpCode::kChamferUnion) {
+      if (rule == BoundRule::kSmoothUnion) return grow(out, 0.25f * k * float(n - 1));
+      if (rule == BoundRule::kChamferUnion) {
         float deficit = 0.0f;
         for (size_t i = 1; i < n; ++i) deficit = std::max(deficit, (deficit + k) * 0.70710678f);
         return grow(out, deficit);
       }
       return out;
     }
-    case OpCode::kIntersection:
-    case OpCode::kSmoothIntersection:
-    case OpCode::kChamferIntersection: {
+    case BoundRule::kIntersection:
+    case BoundRule::kSmoothIntersection:
+    case BoundRule::kChamferIntersection: {
       // Each step is >= the max of its operands (the smooth one adds k h^2/4 >= 0, the
       // chamfer one maxes with the sharp result), so the field is >= every operand: the
       // bounded one with the smallest box serves. An empty operand wins every max against
       // realistic distances (not a chamfer of two empties: (2E + r)/sqrt2 > E).
       const bool empty = empties > 0 && !any_huge &&
-                         (ins.op != OpCode::kChamferIntersection || empties == 1);
+                         (rule != BoundRule::kChamferIntersection || empties == 1);
       if (empty) return make_empty();
       const Bound* best = nullptr;
       for (size_t i = 0; i < n; ++i)
@@ -519,16 +468,14 @@ Bound fold_bound(const Instruction& ins, const Bound* c, size_t n, const vec4* P
       out.huge = any_huge;
       return out;
     }
-    case OpCode::kDifference:
-    case OpCode::kSmoothDifference:
-    case OpCode::kChamferDifference: {
+    case BoundRule::kDifference: {
       // max(a, -b) and its smooth and chamfered forms are >= a at every step. An empty
       // first operand stays empty: -b never beats kEmptyDistance.
       Bound out = c[0];
       out.huge = any_huge;
       return out;
     }
-    case OpCode::kMorph: {
+    case BoundRule::kMorph: {
       // sum w_i f_i with w >= 0, sum 1: >= min kappa * d(p, hull of the operands with
       // w_i > 0); operands of weight 0 add 0 whatever they are. An empty operand adds a
       // huge term, still above the bound.
@@ -544,18 +491,22 @@ Bound fold_bound(const Instruction& ins, const Bound* c, size_t n, const vec4* P
       if (out.shape == Shape::kEmpty) return make_unbounded(true);
       return out;
     }
-    case OpCode::kBlend: {
+    case BoundRule::kBlend: {
       // beta a + (1 - beta) b with beta in [0, 1]: a convex combination, as the morph.
       Bound out = hull(c, n);
       if (empties) out.huge = true;
       if (out.shape == Shape::kEmpty) return make_unbounded(true);
       return out;
     }
-    default:
-      assert(false && "fold_bound(): not a fold");
-      (void)any_unbounded;
-      return make_unbounded(true);
+    case BoundRule::kLeafBox: case BoundRule::kGrid: case BoundRule::kEmpty: case BoundRule::kLinearMap:
+    case BoundRule::kScaleMap: case BoundRule::kRepeat: case BoundRule::kRepeatFinite:
+    case BoundRule::kMirror: case BoundRule::kTwist: case BoundRule::kBend: case BoundRule::kHyperize:
+    case BoundRule::kPop: case BoundRule::kDilate: case BoundRule::kShell: case BoundRule::kDisplace:
+    case BoundRule::kDisplaceMap:
+      break;
   }
+  (void)any_unbounded;
+  DFM_UNREACHABLE("not a fold's rule");
 }
 
 Bound interpret(const Program& program, const SceneObject& object, Scratch& scratch) {
@@ -566,26 +517,33 @@ Bound interpret(const Program& program, const SceneObject& object, Scratch& scra
   pushes.clear();
   for (uint32_t i = object.begin; i < object.end; ++i) {
     const Instruction& ins = program.object_code[i];
-    if (is_leaf(ins.op)) {
-      hits.push_back(leaf_bound(program, ins, scratch));
-    } else if (is_push(ins.op)) {
-      pushes.push_back(&ins);
-    } else if (ins.op == OpCode::kPopPoint || ins.op == OpCode::kPopScale) {
-      assert(!pushes.empty() && !hits.empty());
-      hits.back() = pop_bound(hits.back(), *pushes.back(), ins, P);
-      pushes.pop_back();
-    } else if (is_modifier(ins.op)) {
-      assert(!hits.empty());
-      hits.back() = modify_bound(hits.back(), ins, P);
-    } else {
-      assert(ins.arg >= 1 && ins.arg <= hits.size());
-      const size_t first = hits.size() - ins.arg;
-      const Bound folded = fold_bound(ins, hits.data() + first, ins.arg, P);
-      hits.resize(first);
-      hits.push_back(folded);
+    switch (op_row(ins.op).role) {
+      case OpRole::kLeaf:
+        hits.push_back(leaf_bound(program, ins, scratch));
+        break;
+      case OpRole::kPush:
+        pushes.push_back(&ins);
+        break;
+      case OpRole::kPop:
+        DFM_CHECK(!pushes.empty() && !hits.empty(), "a pop without its push or a hit");
+        hits.back() = pop_bound(hits.back(), *pushes.back(), ins, P);
+        pushes.pop_back();
+        break;
+      case OpRole::kModifier:
+        DFM_CHECK(!hits.empty(), "a modifier without a hit");
+        hits.back() = modify_bound(hits.back(), ins, P);
+        break;
+      case OpRole::kFold: {
+        DFM_CHECK(ins.arg >= 1 && ins.arg <= hits.size(), "a fold over more hits than exist");
+        const size_t first = hits.size() - ins.arg;
+        const Bound folded = fold_bound(ins, hits.data() + first, ins.arg, P);
+        hits.resize(first);
+        hits.push_back(folded);
+        break;
+      }
     }
   }
-  assert(hits.size() == 1 && pushes.empty() && "interpret(): unbalanced object");
+  DFM_CHECK(hits.size() == 1 && pushes.empty(), "unbalanced object");
   return hits.empty() ? make_unbounded(true) : hits.back();
 }
 

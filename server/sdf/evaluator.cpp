@@ -1,9 +1,9 @@
 #include "sdf/evaluator.h"
 
+#include "sdf/check.h"
 #include "sdf/culling.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -29,38 +29,11 @@ struct Stacks {
         hits(size_t(objects ? program.max_object_hit_depth : program.max_hit_depth) * kBlock) {}
 };
 
-template <typename F>
-inline void push_leaf(vec2* out, const vec3* p, size_t n, float leaf, F&& f) {
-  for (size_t i = 0; i < n; ++i) out[i] = vec2(f(p[i]), leaf);
-}
-
-// Pushes f(point) for the block onto the point stack.
-template <typename F>
-inline void push_point(Stacks& s, size_t& pd, const vec3* p, size_t n, F&& f) {
-  vec3* q = &s.points[pd * kBlock];
-  for (size_t i = 0; i < n; ++i) q[i] = f(p[i]);
-  ++pd;
-}
-
-// Replaces the top hit of the block by f(hit).
-template <typename F>
-inline void modify_top(Stacks& s, size_t hd, size_t n, F&& f) {
-  vec2* top = &s.hits[(hd - 1) * kBlock];
-  for (size_t i = 0; i < n; ++i) top[i] = f(top[i]);
-}
-
-template <typename F>
-inline void fold(vec2* base, uint32_t operands, size_t n, F&& f) {
-  for (uint32_t k = 1; k < operands; ++k) {
-    const vec2* rhs = base + size_t(k) * kBlock;
-    for (size_t i = 0; i < n; ++i) base[i] = f(base[i], rhs[i]);
-  }
-}
-
 // Runs the instructions [begin, end) (program.code or one object's stretch of
 // object_code) over n <= kBlock points; leaves the one resulting hit per point in
-// s.hits[0, n). kOne: n is 1, known to the compiler (the culled path's one point), so
-// the per-point loops vanish.
+// s.hits[0, n). kOne: n is 1 (the culled path's one point). Instructions of OpForm::kCall
+// run their row's C++ block (sdf/ops.h), the same function the shader calls; the other
+// forms are written out here.
 template <bool kOne>
 void run_code(const Program& program, const Instruction* begin, const Instruction* end, Stacks& s,
               const vec3* points, size_t block) {
@@ -72,102 +45,49 @@ void run_code(const Program& program, const Instruction* begin, const Instructio
   pd = 1;
   for (const Instruction* it = begin; it != end; ++it) {
     const Instruction& ins = *it;
+    const OpRow& row = op_row(ins.op);
     const vec3* p = &s.points[(pd - 1) * kBlock];
-    vec2* h = &s.hits[hd * kBlock];
-    const float leaf = float(ins.arg);
     const uint32_t k = ins.slot;
-    switch (ins.op) {
-      case OpCode::kSphere:
-        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_sphere(q, P[k].x); });
-        ++hd;
+    switch (row.form) {
+      case OpForm::kCall:
+        switch (row.role) {
+          case OpRole::kLeaf:
+            row.leaf(&s.hits[hd * kBlock], p, n, float(ins.arg), P + k);
+            ++hd;
+            break;
+          case OpRole::kPush:
+            row.push(&s.points[pd * kBlock], p, n, P + k);
+            ++pd;
+            break;
+          case OpRole::kModifier:
+            row.modify(&s.hits[(hd - 1) * kBlock], p, n, P + k);
+            break;
+          case OpRole::kFold:
+            hd -= ins.arg;
+            row.fold(&s.hits[hd * kBlock], kBlock, ins.arg, n, P + k);
+            ++hd;
+            break;
+          case OpRole::kPop:
+            DFM_UNREACHABLE("a pop has a form of its own");
+        }
         break;
-      case OpCode::kPlane:
-        push_leaf(h, p, n, leaf,
-                  [&](vec3 q) { return glsl::sd_plane(q, vec3(P[k]), P[k].w); });
-        ++hd;
-        break;
-      case OpCode::kBox:
-        push_leaf(h, p, n, leaf,
-                  [&](vec3 q) { return glsl::sd_box(q, vec3(P[k]), P[k].w); });
-        ++hd;
-        break;
-      case OpCode::kCylinder:
-        push_leaf(h, p, n, leaf,
-                  [&](vec3 q) { return glsl::sd_cylinder(q, P[k].x, P[k].y); });
-        ++hd;
-        break;
-      case OpCode::kCone:
-        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_cone(q, P[k].x, P[k].y); });
-        ++hd;
-        break;
-      case OpCode::kTorus:
-        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_torus(q, P[k].x, P[k].y); });
-        ++hd;
-        break;
-      case OpCode::kCapsule:
-        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_capsule(q, P[k].x, P[k].y); });
-        ++hd;
-        break;
-      case OpCode::kRoundedBox:
-        push_leaf(h, p, n, leaf,
-                  [&](vec3 q) { return glsl::sd_rounded_box(q, vec3(P[k]), P[k].w); });
-        ++hd;
-        break;
-      case OpCode::kHexPrism:
-        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_hex_prism(q, P[k].x, P[k].y); });
-        ++hd;
-        break;
-      case OpCode::kEllipsoid:
-        push_leaf(h, p, n, leaf, [&](vec3 q) { return glsl::sd_ellipsoid(q, vec3(P[k])); });
-        ++hd;
-        break;
-      case OpCode::kHalfSpace:
-        push_leaf(h, p, n, leaf,
-                  [&](vec3 q) { return glsl::sd_half_space(q, P[k].x, P[k].y, P[k].z); });
-        ++hd;
-        break;
-      case OpCode::kGrid: {
+      case OpForm::kGrid: {
         // §3.9 through the same sample_grid the mesh exporter and tests use; slot + 1 .w
         // holds the grid's index (checked by compute_stack_depths).
         const DistanceGrid& grid = *program.grids[size_t(P[k + 1].w)];
-        push_leaf(h, p, n, leaf, [&](vec3 q) { return sample_grid(grid, q); });
+        vec2* h = &s.hits[hd * kBlock];
+        const float leaf = float(ins.arg);
+        for (size_t i = 0; i < n; ++i) h[i] = vec2(sample_grid(grid, p[i]), leaf);
         ++hd;
         break;
       }
-      case OpCode::kEmpty:
+      case OpForm::kEmpty: {
+        vec2* h = &s.hits[hd * kBlock];
         for (size_t i = 0; i < n; ++i) h[i] = vec2(kEmptyDistance, -1.0f);
         ++hd;
         break;
-      case OpCode::kPushRepeat:
-        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_repeat(q, vec3(P[k])); });
-        break;
-      case OpCode::kPushRepeatFinite:
-        push_point(s, pd, p, n,
-                   [&](vec3 q) { return glsl::tr_repeat_finite(q, vec3(P[k]), vec3(P[k + 1])); });
-        break;
-      case OpCode::kPushMirror:
-        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_mirror(q, vec3(P[k])); });
-        break;
-      case OpCode::kPushTwist:
-        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_twist(q, P[k].x); });
-        break;
-      case OpCode::kPushBend:
-        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_bend(q, P[k].x); });
-        break;
-      case OpCode::kPushHyperize: {
-        const vec3 center = vec3(P[k]);
-        const float exponent = P[k].w, axis = P[k + 1].x;
-        push_point(s, pd, p, n,
-                   [&](vec3 q) { return glsl::tr_hyperize(q, center, axis, exponent); });
-        break;
       }
-      case OpCode::kDisplace: {
-        // The point the displaced hits were computed at: the top of the point stack.
-        vec2* top = &s.hits[(hd - 1) * kBlock];
-        for (size_t i = 0; i < n; ++i) top[i] = glsl::op_displace(top[i], p[i], P[k].x, P[k].y, P[k].z);
-        break;
-      }
-      case OpCode::kDisplaceMap: {
+      case OpForm::kDisplaceMap: {
         // §5.9.3 through the same coordinates as the shader and GL_LINEAR's sampling.
         vec2* top = &s.hits[(hd - 1) * kBlock];
         const TextureImage& image = *program.images[size_t(P[k + 3].w)];
@@ -183,7 +103,7 @@ void run_code(const Program& program, const Instruction* begin, const Instructio
         }
         break;
       }
-      case OpCode::kMorph: {
+      case OpForm::kMorph: {
         hd -= ins.arg;
         vec2* base = &s.hits[hd * kBlock];
         const vec2* b = base + kBlock;
@@ -194,7 +114,7 @@ void run_code(const Program& program, const Instruction* begin, const Instructio
         ++hd;
         break;
       }
-      case OpCode::kBlend: {
+      case OpForm::kBlend: {
         hd -= ins.arg;
         vec2* base = &s.hits[hd * kBlock];
         const vec2* b = base + kBlock;
@@ -204,79 +124,19 @@ void run_code(const Program& program, const Instruction* begin, const Instructio
         ++hd;
         break;
       }
-      case OpCode::kDilate:
-        modify_top(s, hd, n, [&](vec2 t) { return glsl::op_dilate(t, P[k].x); });
-        break;
-      case OpCode::kShell:
-        modify_top(s, hd, n, [&](vec2 t) { return glsl::op_shell(t, P[k].x); });
-        break;
-      case OpCode::kPushRigid: {
-        const vec4 r0 = P[k], r1 = P[k + 1], r2 = P[k + 2];
-        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_rigid_inverse(q, r0, r1, r2); });
-        break;
-      }
-      case OpCode::kPushAffine: {
-        const vec4 r0 = P[k], r1 = P[k + 1], r2 = P[k + 2];
-        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_rigid_inverse(q, r0, r1, r2); });
-        break;
-      }
-      case OpCode::kPushScale: {
-        const vec3 inv = vec3(P[k]);
-        push_point(s, pd, p, n, [&](vec3 q) { return glsl::tr_scale_point(q, inv); });
-        break;
-      }
-      case OpCode::kPopPoint:
+      case OpForm::kPopPoint:
         --pd;
         break;
-      case OpCode::kPopScale: {
+      case OpForm::kPopScale: {
         --pd;
         const float factor = P[k].w;
-        modify_top(s, hd, n, [&](vec2 t) { return glsl::tr_scale_distance(t, factor); });
-        break;
-      }
-      case OpCode::kUnion:
-      case OpCode::kIntersection:
-      case OpCode::kDifference:
-      case OpCode::kSmoothUnion:
-      case OpCode::kSmoothIntersection:
-      case OpCode::kSmoothDifference:
-      case OpCode::kChamferUnion:
-      case OpCode::kChamferIntersection:
-      case OpCode::kChamferDifference: {
-        hd -= ins.arg;
-        vec2* base = &s.hits[hd * kBlock];
-        const float r = slots_read(ins.op) ? P[k].x : 0.0f;
-        switch (ins.op) {
-          case OpCode::kUnion: fold(base, ins.arg, n, glsl::op_union); break;
-          case OpCode::kIntersection: fold(base, ins.arg, n, glsl::op_intersection); break;
-          case OpCode::kDifference: fold(base, ins.arg, n, glsl::op_difference); break;
-          case OpCode::kSmoothUnion:
-            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_smooth_union(a, b, r); });
-            break;
-          case OpCode::kSmoothIntersection:
-            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_smooth_intersection(a, b, r); });
-            break;
-          case OpCode::kSmoothDifference:
-            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_smooth_difference(a, b, r); });
-            break;
-          case OpCode::kChamferUnion:
-            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_chamfer_union(a, b, r); });
-            break;
-          case OpCode::kChamferIntersection:
-            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_chamfer_intersection(a, b, r); });
-            break;
-          default:
-            fold(base, ins.arg, n, [r](vec2 a, vec2 b) { return glsl::op_chamfer_difference(a, b, r); });
-            break;
-        }
-        ++hd;
+        vec2* top = &s.hits[(hd - 1) * kBlock];
+        for (size_t i = 0; i < n; ++i) top[i] = glsl::tr_scale_distance(top[i], factor);
         break;
       }
     }
   }
-  assert(hd == 1 && pd == 1 && "run_code(): unbalanced program");
-  (void)hd;
-  (void)pd;
+  DFM_CHECK(hd == 1 && pd == 1, "unbalanced program");
 }
 
 void write_results(const Program& program, const vec2* result, size_t n, float* distances, uint32_t* ids,

@@ -11,86 +11,11 @@
 #include "sdf/distance_grid.h"
 #include "sdf/texture_image.h"
 #include "sdf/glsl.h"
+#include "sdf/ops.h"
 
 namespace dfm::sdf {
 
-enum class OpCode : uint8_t {
-  // Leaves: push a hit {distance, leaf index}. `slot` is the first parameter slot.
-  kSphere,
-  kPlane,
-  kBox,
-  kCylinder,
-  kCone,
-  kTorus,
-  kCapsule,
-  kRoundedBox,
-  kHexPrism,
-  kEllipsoid,
-  kHalfSpace,
-  // A sampled field (§3.9): slots (origin, spacing), (samples per axis, index into
-  // Program::grids), (atlas texel of sample (0, 0, 0), 0). See scene/flatten.h.
-  kGrid,
-  kEmpty,  // the empty field: distance kEmptyDistance, leaf -1 (background)
-  // Point transforms: push a transformed copy of the current point.
-  kPushRigid,        // slots [slot, slot+2]: inverse rigid rows
-  kPushScale,        // slot: (1/sx, 1/sy, 1/sz, distance factor)
-  kPushRepeat,       // slot: (period, 0)
-  kPushRepeatFinite, // slots: (period, 0), (count, 0)
-  kPushMirror,       // slot: (axis flags, 0)
-  kPushTwist,        // slot: (rate, radius, 0, 0); eq. 3.20
-  kPushBend,         // slot: (rate, radius, 0, 0)
-  kPushHyperize,     // slots: (centre, exponent), (axis, 0, 0, 0)
-  kPushAffine,       // slots [slot, slot+2]: inverse affine rows; closed by kPopScale
-  // Closers: pop the point pushed by the matching kPush*.
-  kPopPoint,  // after every push but kPushScale and kPushAffine
-  kPopScale,  // closes kPushScale or kPushAffine; multiplies the top hit's distance by slot.w
-  // Modifiers of the top hit.
-  kDilate,  // slot.x: radius
-  kShell,   // slot.x: thickness
-  kDisplace,  // slot: (amplitude, frequency, octaves, 0); reads the current point (§3.7.3)
-  // A displacement map (§5.9.3) on the top hit, a leaf's: slots (offset, mapping),
-  // (scale, amount), (centre, 0), (half extents, index into Program::images); reads the
-  // current point, the leaf's frame.
-  kDisplaceMap,
-  // Boolean folds over the top `arg` hits, left to right in child order; the smooth and
-  // chamfered ones read their radius from slot.x.
-  kUnion,
-  kIntersection,
-  kDifference,
-  kSmoothUnion,
-  kSmoothIntersection,
-  kSmoothDifference,
-  kChamferUnion,
-  kChamferIntersection,
-  kChamferDifference,
-  // Folds with operand-specific behaviour, whole rather than pairwise.
-  kMorph,  // 2 or 3 operands; slot: (normalized weights, index of the heaviest operand)
-  kBlend,  // 2 operands; slot: (centre, k); reads the current point (eq. 3.19)
-};
-
-constexpr bool is_leaf(OpCode op) { return op <= OpCode::kEmpty; }
-constexpr bool is_push(OpCode op) { return op >= OpCode::kPushRigid && op <= OpCode::kPushAffine; }
-// Pushes closed by kPopScale (they change distances) rather than kPopPoint.
-constexpr bool is_scaling_push(OpCode op) { return op == OpCode::kPushScale || op == OpCode::kPushAffine; }
-constexpr bool is_fold(OpCode op) { return op >= OpCode::kUnion; }
-// Modifiers of the top hit (no operands of their own).
-constexpr bool is_modifier(OpCode op) {
-  return op == OpCode::kDilate || op == OpCode::kShell || op == OpCode::kDisplace ||
-         op == OpCode::kDisplaceMap;
-}
-
-// How many parameter slots an instruction reads, starting at its `slot`.
-constexpr uint32_t slots_read(OpCode op) {
-  switch (op) {
-    case OpCode::kPushRigid: case OpCode::kPushAffine: return 3;
-    case OpCode::kGrid: return 3;
-    case OpCode::kDisplaceMap: return 4;
-    case OpCode::kPushRepeatFinite: case OpCode::kPushHyperize: return 2;
-    case OpCode::kEmpty: case OpCode::kPopPoint: case OpCode::kUnion:
-    case OpCode::kIntersection: case OpCode::kDifference: return 0;
-    default: return 1;
-  }
-}
+// The instructions (OpCode) and what each reads and does: sdf/ops.h.
 
 struct Instruction {
   OpCode op;
