@@ -1,12 +1,14 @@
 #include "scene/catalogue.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
+#include <glm/gtc/quaternion.hpp>
+
 #include "scene/assets.h"
+#include "sdf/check.h"
 
 namespace dfm::scene {
 
@@ -39,6 +41,19 @@ float fbm_gradient_bound(float frequency, int octaves) {
   return 3.0f * std::sqrt(3.0f) * frequency * float(n) / (2.0f - std::ldexp(1.0f, 1 - n));
 }
 
+glm::vec4 morph_weights(glm::vec3 weights, size_t count) {
+  float w[3] = {weights.x, count > 1 ? weights.y : 0.0f, count > 2 ? weights.z : 0.0f};
+  float sum = w[0] + w[1] + w[2];
+  if (!(sum > 0.0f)) {
+    for (size_t i = 0; i < 3; ++i) w[i] = i < count ? 1.0f : 0.0f;
+    sum = float(count);
+  }
+  int heaviest = 0;
+  for (int i = 1; i < 3; ++i)
+    if (w[i] > w[heaviest]) heaviest = i;
+  return glm::vec4(w[0] / sum, w[1] / sum, w[2] / sum, float(heaviest));
+}
+
 float blend_lipschitz(float la, float lb, float gap, float k) {
   // eq. 3.19: grad d = beta grad dA + (1 - beta) grad dB + (dA - dB) grad beta. The first
   // two terms are at most max(La, Lb). beta = smoothstep(0, k, r) has slope 6 t (1 - t) / k
@@ -61,14 +76,137 @@ ParamSpec color_param(float r, float g, float b) {
   return {"color", ParamType::kColor, {r, g, b, 0}, 0.0f, 1.0f, "diffuse colour (linear RGB)"};
 }
 
+// ---- lowering (Lowering in catalogue.h) ----
+
+using glm::vec3;
+using glm::vec4;
+using sdf::OpCode;
+
+// Slots an instruction reads: a kind owns at least those.
+uint8_t op_slots(OpCode op) { return uint8_t(sdf::slots_read(op)); }
+
+Lowering primitive(OpCode op, std::vector<PackField> fields, Mapping mapping, MappingBoxFunction box,
+                   PackFunction pack = nullptr) {
+  Lowering l;
+  l.in_field = true;
+  l.op = op;
+  l.slots = op_slots(op);
+  l.fields = std::move(fields);
+  l.pack = pack;
+  l.mapping = mapping;
+  l.mapping_box = box;
+  return l;
+}
+
+// `slots` 0: those the push reads.
+Lowering transform(OpCode op, std::vector<PackField> fields, PackFunction pack = nullptr,
+                   LipschitzRule rule = LipschitzRule::kFactor, uint8_t slots = 0, uint8_t factor_slot = 0) {
+  Lowering l;
+  l.in_field = true;
+  l.op = op;
+  l.slots = slots ? slots : op_slots(op);
+  l.fields = std::move(fields);
+  l.pack = pack;
+  l.lipschitz_rule = rule;
+  l.factor_slot = factor_slot;
+  return l;
+}
+
+Lowering operation(OpCode op, std::vector<PackField> fields, PackFunction pack = nullptr,
+                   LipschitzRule rule = LipschitzRule::kFactor) {
+  Lowering l;
+  l.in_field = true;
+  l.op = op;
+  l.slots = op_slots(op);
+  l.fields = std::move(fields);
+  l.pack = pack;
+  l.lipschitz_rule = rule;
+  return l;
+}
+
+// The Distance Field node: the union of its children, no instruction of its own.
+Lowering field_lowering() {
+  Lowering l;
+  l.lipschitz_rule = LipschitzRule::kLargest;
+  return l;
+}
+
+// Packing that is more than copying (the slot layouts of sdf/ops.cpp's rows).
+void pack_plane(const ParamValues& v, size_t, vec4* s) {
+  s[0] = vec4(glm::normalize(v.v3("normal")), v.f("offset"));
+}
+
+void pack_rigid(const ParamValues& v, size_t, vec4* s) {
+  const vec3 t = v.v3("translation");
+  const vec4 q = v.v4("rotation");  // x, y, z, w
+  const glm::mat3 r = glm::mat3_cast(glm::quat(q[3], q[0], q[1], q[2]));
+  const glm::mat3 rt = glm::transpose(r);  // R^-1 for a rotation
+  const vec3 off = -(rt * t);
+  // Rows of [R^T | -R^T t]; glm matrices are column-major, so row i is rt[.][i].
+  for (int i = 0; i < 3; ++i) s[i] = vec4(rt[0][i], rt[1][i], rt[2][i], off[i]);
+}
+
+void pack_uniform_scale(const ParamValues& v, size_t, vec4* s) {
+  const float f = v.f("factor");
+  s[0] = vec4(1.0f / f, 1.0f / f, 1.0f / f, f);  // eq. 3.11
+}
+
+void pack_scale(const ParamValues& v, size_t, vec4* s) {
+  const vec3 f = v.v3("factors");
+  s[0] = vec4(1.0f / f.x, 1.0f / f.y, 1.0f / f.z, std::min(f.x, std::min(f.y, f.z)));  // eq. 3.13
+}
+
+void pack_shear(const ParamValues& v, size_t, vec4* s) {
+  // eq. 3.14: S moves coordinate `axis` by lambda times coordinate `by`; the domain
+  // gets S^-1 (the same with -lambda). sigma = 1 / ||S^-1||_2, the largest singular
+  // value of a shear: sqrt(1 + l^2/4) + |l|/2. d(S^-1 p) * sigma never overestimates,
+  // since d is 1-Lipschitz and S^-1 stretches no distance by more than ||S^-1||.
+  const float l = v.f("factor");
+  const int axis = int(v.f("axis")), by = int(v.f("by"));
+  glm::mat3 inv(1.0f);
+  inv[by][axis] = -l;  // column `by`, row `axis`
+  for (int i = 0; i < 3; ++i) s[i] = vec4(inv[0][i], inv[1][i], inv[2][i], 0.0f);
+  const float norm = std::sqrt(1.0f + 0.25f * l * l) + 0.5f * std::fabs(l);
+  s[3] = vec4(0, 0, 0, 1.0f / norm);
+}
+
+void pack_morph(const ParamValues& v, size_t children, vec4* s) { s[0] = morph_weights(v.v3("weights"), children); }
+
+// Texture boxes (texturing.glsl).
+void box_sphere(const ParamValues& v, vec3*, vec3* ext) { *ext = vec3(v.f("radius")); }
+void box_box(const ParamValues& v, vec3*, vec3* ext) { *ext = 0.5f * v.v3("size"); }
+void box_rounded_box(const ParamValues& v, vec3*, vec3* ext) { *ext = 0.5f * v.v3("size") + v.f("radius"); }
+void box_ellipsoid(const ParamValues& v, vec3*, vec3* ext) { *ext = v.v3("radii"); }
+void box_cylinder(const ParamValues& v, vec3*, vec3* ext) {  // and the hexagonal prism
+  *ext = vec3(v.f("radius"), 0.5f * v.f("height"), v.f("radius"));
+}
+void box_cone(const ParamValues& v, vec3* centre, vec3* ext) {  // apex at the origin, cap at y = h
+  *centre = vec3(0.0f, 0.5f * v.f("height"), 0.0f);
+  *ext = vec3(v.f("radius"), 0.5f * v.f("height"), v.f("radius"));
+}
+void box_capsule(const ParamValues& v, vec3*, vec3* ext) {
+  *ext = vec3(v.f("radius"), 0.5f * v.f("height") + v.f("radius"), v.f("radius"));
+}
+void box_torus(const ParamValues& v, vec3*, vec3* ext) {
+  const float r = v.f("inner_radius"), R = v.f("outer_radius");
+  *ext = vec3(R + r, r, R + r);
+}
+void box_plane(const ParamValues& v, vec3*, vec3* ext) { *ext = v.v3("normal"); }  // planar: the normal's axis
+void box_half_space(const ParamValues& v, vec3*, vec3* ext) {
+  vec3 axis(0.0f);
+  axis[std::clamp(int(v.f("axis")), 0, 2)] = 1.0f;
+  *ext = axis;
+}
+
 std::vector<KindSpec> build_catalogue() {
   using C = NodeCategory;
   using E = Exactness;
   std::vector<KindSpec> k;
   k.push_back({NodeKind::kRoot, "root", "Scene", C::kRoot, {}, 2, 2, E::kExact, nullptr, 1,
-               "§5.4"});
+               "§5.4", Lowering{}});
   k.push_back({NodeKind::kDistanceField, "distance_field", "Distance Field", C::kDistanceField,
-               {}, 0, -1, E::kBound, nullptr, 1, "§5.4, eq. 3.15"});
+               {}, 0, -1, E::kBound, nullptr, 1, "§5.4, eq. 3.15",
+               field_lowering()});
   k.push_back({NodeKind::kLighting,
                "lighting",
                "Lighting",
@@ -89,10 +227,11 @@ std::vector<KindSpec> build_catalogue() {
                E::kExact,
                nullptr,
                1,
-               "§4.4, §4.6"});
+               "§4.4, §4.6", Lowering{}});
   k.push_back({NodeKind::kSphere, "sphere", "Sphere", C::kPrimitive,
                {length_param("radius", 1.0f, "radius r"), color_param(0.85f, 0.25f, 0.2f)}, 0, 0,
-               E::kExact, nullptr, 1, "eq. 3.1"});
+               E::kExact, nullptr, 1, "eq. 3.1",
+               primitive(OpCode::kSphere, {{"radius", 0, 0}}, Mapping::kSphere, box_sphere)});
   k.push_back({NodeKind::kPlane,
                "plane",
                "Plane",
@@ -107,7 +246,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kExact,
                nullptr,
                1,
-               "eq. 3.2"});
+               "eq. 3.2",
+               primitive(OpCode::kPlane, {}, Mapping::kPlanar, box_plane, pack_plane)});
   k.push_back({NodeKind::kBox,
                "box",
                "Box",
@@ -122,27 +262,32 @@ std::vector<KindSpec> build_catalogue() {
                E::kExactIfParam,
                "exact",
                1,
-               "eq. 3.3, eq. 3.4"});
+               "eq. 3.3, eq. 3.4",
+               primitive(OpCode::kBox, {{"size", 0, 0}, {"exact", 0, 3}}, Mapping::kBox, box_box)});
   k.push_back({NodeKind::kCylinder, "cylinder", "Cylinder", C::kPrimitive,
                {length_param("radius", 0.5f, "radius r"),
                 length_param("height", 1.0f, "height h, centred on the origin"),
                 color_param(0.3f, 0.75f, 0.35f)},
-               0, 0, E::kBound, nullptr, 1, "eq. 3.5"});
+               0, 0, E::kBound, nullptr, 1, "eq. 3.5",
+               primitive(OpCode::kCylinder, {{"radius", 0, 0}, {"height", 0, 1}}, Mapping::kCylinder, box_cylinder)});
   k.push_back({NodeKind::kCone, "cone", "Cone", C::kPrimitive,
                {length_param("radius", 0.5f, "radius r of the cap at y = h"),
                 length_param("height", 1.0f, "height h; the apex is at the origin"),
                 color_param(0.9f, 0.7f, 0.2f)},
-               0, 0, E::kBound, nullptr, 1, "eq. 3.6"});
+               0, 0, E::kBound, nullptr, 1, "eq. 3.6",
+               primitive(OpCode::kCone, {{"radius", 0, 0}, {"height", 0, 1}}, Mapping::kCylinder, box_cone)});
   k.push_back({NodeKind::kTorus, "torus", "Torus", C::kPrimitive,
                {length_param("outer_radius", 1.0f, "radius ro of the circular inner axis"),
                 length_param("inner_radius", 0.25f, "radius ri of the revolving circle"),
                 color_param(0.7f, 0.35f, 0.8f)},
-               0, 0, E::kExact, nullptr, 1, "eq. 3.7"});
+               0, 0, E::kExact, nullptr, 1, "eq. 3.7",
+               primitive(OpCode::kTorus, {{"outer_radius", 0, 0}, {"inner_radius", 0, 1}}, Mapping::kTorus, box_torus)});
   k.push_back({NodeKind::kCapsule, "capsule", "Capsule", C::kPrimitive,
                {length_param("radius", 0.3f, "radius r"),
                 length_param("height", 1.0f, "length of the axis segment, centred, along y"),
                 color_param(0.35f, 0.7f, 0.75f)},
-               0, 0, E::kExact, nullptr, 1, "segment thickened by r"});
+               0, 0, E::kExact, nullptr, 1, "segment thickened by r",
+               primitive(OpCode::kCapsule, {{"radius", 0, 0}, {"height", 0, 1}}, Mapping::kCylinder, box_capsule)});
   k.push_back({NodeKind::kRoundedBox,
                "rounded_box",
                "Rounded Box",
@@ -157,12 +302,14 @@ std::vector<KindSpec> build_catalogue() {
                E::kExact,
                nullptr,
                1,
-               "eq. 3.3 dilated (§3.7.5)"});
+               "eq. 3.3 dilated (§3.7.5)",
+               primitive(OpCode::kRoundedBox, {{"size", 0, 0}, {"radius", 0, 3}}, Mapping::kBox, box_rounded_box)});
   k.push_back({NodeKind::kHexPrism, "hex_prism", "Hexagonal Prism", C::kPrimitive,
                {length_param("radius", 0.5f, "distance from the axis to a side face (apothem)"),
                 length_param("height", 1.0f, "height, centred on the origin, along y"),
                 color_param(0.8f, 0.5f, 0.3f)},
-               0, 0, E::kExact, nullptr, 1, "hexagon extruded along y"});
+               0, 0, E::kExact, nullptr, 1, "hexagon extruded along y",
+               primitive(OpCode::kHexPrism, {{"radius", 0, 0}, {"height", 0, 1}}, Mapping::kCylinder, box_cylinder)});
   k.push_back({NodeKind::kEllipsoid,
                "ellipsoid",
                "Ellipsoid",
@@ -175,7 +322,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                1,
-               "§3.8.1 (bound of eq. 3.13)"});
+               "§3.8.1 (bound of eq. 3.13)",
+               primitive(OpCode::kEllipsoid, {{"radii", 0, 0}}, Mapping::kSphere, box_ellipsoid)});
   k.push_back({NodeKind::kHalfSpace,
                "half_space",
                "Half-Space",
@@ -192,7 +340,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kExact,
                nullptr,
                1,
-               "eq. 3.2 with an axis normal"});
+               "eq. 3.2 with an axis normal",
+               primitive(OpCode::kHalfSpace, {{"axis", 0, 0}, {"offset", 0, 1}, {"flip", 0, 2}}, Mapping::kPlanar, box_half_space)});
   // A bound with Lipschitz factor sqrt(2), not 1 (§4.2.2). Inside the box trilinear
   // interpolation of a sampled distance field is 1-Lipschitz up to the curvature the
   // samples resolve. Outside, §3.9's |p - q| + field(q) grows by 1 normal to a face plus
@@ -216,7 +365,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                1.41421356f,
-               "§3.9, §5.11.1 (trilinear inside the box, box distance plus boundary value outside)"});
+               "§3.9, §5.11.1 (trilinear inside the box, box distance plus boundary value outside)",
+               primitive(OpCode::kGrid, {}, Mapping::kBoundingBox, nullptr)});
   k.push_back({NodeKind::kRigidTransform,
                "rigid_transform",
                "Transform",
@@ -230,7 +380,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kExact,
                nullptr,
                1,
-               "eq. 3.8-3.10"});
+               "eq. 3.8-3.10",
+               transform(OpCode::kPushRigid, {}, pack_rigid)});
   k.push_back({NodeKind::kUniformScale,
                "uniform_scale",
                "Uniform Scale",
@@ -242,7 +393,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kExact,
                nullptr,
                1,
-               "eq. 3.11"});
+               "eq. 3.11",
+               transform(OpCode::kPushScale, {}, pack_uniform_scale)});
   k.push_back({NodeKind::kScale,
                "scale",
                "Scale",
@@ -254,11 +406,13 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                1,
-               "eq. 3.12, eq. 3.13"});
+               "eq. 3.12, eq. 3.13",
+               transform(OpCode::kPushScale, {}, pack_scale)});
   k.push_back({NodeKind::kRepeat, "repeat", "Repeat", C::kTransform,
                {{"period", ParamType::kVec3, {2, 2, 2, 0}, 0.0f, kMaxLength,
                  "cell size per axis; 0 leaves that axis unrepeated"}},
-               1, -1, E::kBound, nullptr, 1, "§3.7.4 (exact while the child fits its cell)"});
+               1, -1, E::kBound, nullptr, 1, "§3.7.4 (exact while the child fits its cell)",
+               transform(OpCode::kPushRepeat, {{"period", 0, 0}})});
   k.push_back({NodeKind::kRepeatFinite,
                "repeat_finite",
                "Repeat Finite",
@@ -272,11 +426,13 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                1,
-               "§3.7.4, finite"});
+               "§3.7.4, finite",
+               transform(OpCode::kPushRepeatFinite, {{"period", 0, 0}, {"count", 1, 0}})});
   k.push_back({NodeKind::kMirror, "mirror", "Mirror", C::kTransform,
                {{"axes", ParamType::kVec3, {1, 0, 0, 0}, 0.0f, 1.0f,
                  "per axis 1 mirrors the positive half onto the negative, 0 leaves it"}},
-               1, -1, E::kBound, nullptr, 1, "symmetry by abs() per axis"});
+               1, -1, E::kBound, nullptr, 1, "symmetry by abs() per axis",
+               transform(OpCode::kPushMirror, {{"axes", 0, 0}})});
   k.push_back({NodeKind::kShear,
                "shear",
                "Shear",
@@ -290,7 +446,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                1,
-               "eq. 3.14, sigma = 1 / largest singular value of the inverse shear"});
+               "eq. 3.14, sigma = 1 / largest singular value of the inverse shear",
+               transform(OpCode::kPushAffine, {}, pack_shear, LipschitzRule::kFactor, 4, 3)});
   // eq. 3.20 and its sibling: the factor is 1 + |rate| * radius (twist_lipschitz).
   const ParamSpec rate{"rate", ParamType::kFloat, {0.5f, 0, 0, 0}, -50.0f, 50.0f,
                        "rotation in radians per unit length along the axis"};
@@ -307,7 +464,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                twist_lipschitz(0.5f, 1.0f),
-               "eq. 3.20 about y; Lipschitz 1 + |rate| radius"});
+               "eq. 3.20 about y; Lipschitz 1 + |rate| radius",
+               transform(OpCode::kPushTwist, {{"rate", 0, 0}, {"radius", 0, 1}}, nullptr, LipschitzRule::kTwist)});
   k.push_back({NodeKind::kBend,
                "bend",
                "Bend",
@@ -321,7 +479,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                twist_lipschitz(0.5f, 1.0f),
-               "x-y rotation by rate * x (eq. 3.20 turned); Lipschitz 1 + |rate| radius"});
+               "x-y rotation by rate * x (eq. 3.20 turned); Lipschitz 1 + |rate| radius",
+               transform(OpCode::kPushBend, {{"rate", 0, 0}, {"radius", 0, 1}}, nullptr, LipschitzRule::kTwist)});
   k.push_back({NodeKind::kHyperize,
                "hyperize",
                "Hyperize",
@@ -337,37 +496,49 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                hyperize_lipschitz(4.0f),
-               "§5.8 (Fig. 5.15b); Lipschitz from the exponent"});
+               "§5.8 (Fig. 5.15b); Lipschitz from the exponent",
+               transform(OpCode::kPushHyperize, {{"center", 0, 0}, {"exponent", 0, 3}, {"axis", 1, 0}}, nullptr, LipschitzRule::kHyperize)});
   k.push_back({NodeKind::kUnion, "union", "Union", C::kOperator, {}, 1, -1, E::kBound, nullptr,
-               1, "eq. 3.15"});
+               1, "eq. 3.15",
+               operation(OpCode::kUnion, {})});
   k.push_back({NodeKind::kIntersection, "intersection", "Intersection", C::kOperator, {}, 2, -1,
-               E::kBound, nullptr, 1, "eq. 3.16"});
+               E::kBound, nullptr, 1, "eq. 3.16",
+               operation(OpCode::kIntersection, {})});
   k.push_back({NodeKind::kDifference, "difference", "Difference", C::kOperator, {}, 2, -1,
-               E::kBound, nullptr, 1, "eq. 3.17 (first child minus the rest)"});
+               E::kBound, nullptr, 1, "eq. 3.17 (first child minus the rest)",
+               operation(OpCode::kDifference, {})});
   // The chamfer's bevel plane (a + b - r) / sqrt(2) grows at up to sqrt(2) where the two
   // operands' gradients agree, so the chamfers are sqrt(2)-Lipschitz, not 1.
   constexpr float kSqrt2 = 1.41421356f;
   const ParamSpec blend{"radius", ParamType::kFloat, {0.25f, 0, 0, 0}, kMinLength, kMaxLength,
                         "blend radius k: the width of the fillet or bevel"};
   k.push_back({NodeKind::kSmoothUnion, "smooth_union", "Smooth Union", C::kOperator, {blend}, 2, -1,
-               E::kBound, nullptr, 1, "polynomial smooth minimum"});
+               E::kBound, nullptr, 1, "polynomial smooth minimum",
+               operation(OpCode::kSmoothUnion, {{"radius", 0, 0}})});
   k.push_back({NodeKind::kSmoothIntersection, "smooth_intersection", "Smooth Intersection",
-               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, 1, "polynomial smooth maximum"});
+               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, 1, "polynomial smooth maximum",
+               operation(OpCode::kSmoothIntersection, {{"radius", 0, 0}})});
   k.push_back({NodeKind::kSmoothDifference, "smooth_difference", "Smooth Difference", C::kOperator,
-               {blend}, 2, -1, E::kBound, nullptr, 1, "first child minus the rest, smoothed"});
+               {blend}, 2, -1, E::kBound, nullptr, 1, "first child minus the rest, smoothed",
+               operation(OpCode::kSmoothDifference, {{"radius", 0, 0}})});
   k.push_back({NodeKind::kChamferUnion, "chamfer_union", "Chamfer Union", C::kOperator, {blend}, 2,
-               -1, E::kBound, nullptr, kSqrt2, "union with a 45-degree bevel"});
+               -1, E::kBound, nullptr, kSqrt2, "union with a 45-degree bevel",
+               operation(OpCode::kChamferUnion, {{"radius", 0, 0}})});
   k.push_back({NodeKind::kChamferIntersection, "chamfer_intersection", "Chamfer Intersection",
-               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, kSqrt2, "intersection with a bevel"});
+               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, kSqrt2, "intersection with a bevel",
+               operation(OpCode::kChamferIntersection, {{"radius", 0, 0}})});
   k.push_back({NodeKind::kChamferDifference, "chamfer_difference", "Chamfer Difference",
-               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, kSqrt2, "difference with a bevel"});
+               C::kOperator, {blend}, 2, -1, E::kBound, nullptr, kSqrt2, "difference with a bevel",
+               operation(OpCode::kChamferDifference, {{"radius", 0, 0}})});
   k.push_back({NodeKind::kDilate, "dilate", "Dilate", C::kOperator,
                {{"radius", ParamType::kFloat, {0.1f, 0, 0, 0}, -kMaxLength, kMaxLength,
                  "dilation by a sphere of this radius; negative erodes"}},
-               1, -1, E::kBound, nullptr, 1, "§3.7.5"});
+               1, -1, E::kBound, nullptr, 1, "§3.7.5",
+               operation(OpCode::kDilate, {{"radius", 0, 0}})});
   k.push_back({NodeKind::kShell, "shell", "Shell", C::kOperator,
                {length_param("thickness", 0.05f, "thickness of the hollow skin")}, 1, -1, E::kBound,
-               nullptr, 1, "onion: abs(d) - thickness / 2"});
+               nullptr, 1, "onion: abs(d) - thickness / 2",
+               operation(OpCode::kShell, {{"thickness", 0, 0}})});
   k.push_back({NodeKind::kMorph,
                "morph",
                "Morph",
@@ -380,7 +551,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                1,
-               "eq. 3.18, weighted mean of two or three children"});
+               "eq. 3.18, weighted mean of two or three children",
+               operation(OpCode::kMorph, {}, pack_morph, LipschitzRule::kMorph)});
   k.push_back({NodeKind::kBlend,
                "blend",
                "Blend",
@@ -394,7 +566,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                blend_lipschitz(1.0f, 1.0f, 0.0f, 1.0f),
-               "eq. 3.19; Lipschitz max(La, Lb) + 8/9 (La + Lb) + 1.5 |dA(c) - dB(c)| / k"});
+               "eq. 3.19; Lipschitz max(La, Lb) + 8/9 (La + Lb) + 1.5 |dA(c) - dB(c)| / k",
+               operation(OpCode::kBlend, {{"center", 0, 0}, {"radius", 0, 3}}, nullptr, LipschitzRule::kBlend)});
   k.push_back({NodeKind::kDisplace,
                "displace",
                "Displace",
@@ -409,7 +582,8 @@ std::vector<KindSpec> build_catalogue() {
                E::kBound,
                nullptr,
                1.0f + 0.1f * fbm_gradient_bound(2.0f, 4),
-               "§3.7.3 fBm displacement; Lipschitz L + |amplitude| G(frequency, octaves)"});
+               "§3.7.3 fBm displacement; Lipschitz L + |amplitude| G(frequency, octaves)",
+               operation(OpCode::kDisplace, {{"amplitude", 0, 0}, {"frequency", 0, 1}, {"octaves", 0, 2}}, nullptr, LipschitzRule::kDisplace)});
   k.push_back({NodeKind::kMaterial,
                "material",
                "Material",
@@ -432,7 +606,7 @@ std::vector<KindSpec> build_catalogue() {
                E::kExact,
                nullptr,
                1,
-               "§5.9, §4.5"});
+               "§5.9, §4.5", Lowering{}});
   k.push_back({NodeKind::kPointLight,
                "point_light",
                "Point Light",
@@ -451,12 +625,22 @@ std::vector<KindSpec> build_catalogue() {
                E::kExact,
                nullptr,
                1,
-               "§4.4.2, §4.6"});
+               "§4.4.2, §4.6", Lowering{}});
   // Every primitive takes a material and a texture placement (§4.5.1, §5.9) after its own
   // parameters.
   for (KindSpec& spec : k)
     if (spec.category == C::kPrimitive)
       spec.params.insert(spec.params.end(), appearance_params().begin(), appearance_params().end());
+  // Resolve the packing's parameter names once (flattening packs every node on every
+  // parameter edit).
+  for (KindSpec& spec : k)
+    for (PackField& f : spec.lowering.fields) {
+      const int i = find_param(spec, f.param);
+      DFM_CHECK(i >= 0, "a packed parameter the kind does not have");
+      f.offset = uint16_t(value_offset(spec, i));
+      f.count = uint8_t(component_count(spec.params[size_t(i)].type));
+      DFM_CHECK(f.slot < spec.lowering.slots && f.at + f.count <= 4, "a packed parameter outside the kind's slots");
+    }
   return k;
 }
 
@@ -528,6 +712,22 @@ const KindSpec& kind_spec(NodeKind kind) {
     std::abort();
   }
   return *s;
+}
+
+size_t ParamValues::offset(std::string_view name) const {
+  const int i = find_param(spec_, name);
+  DFM_CHECK(i >= 0, "no parameter of that name");
+  return value_offset(spec_, i);
+}
+
+glm::vec3 ParamValues::v3(std::string_view name) const {
+  const float* v = values_ + offset(name);
+  return glm::vec3(v[0], v[1], v[2]);
+}
+
+glm::vec4 ParamValues::v4(std::string_view name) const {
+  const float* v = values_ + offset(name);
+  return glm::vec4(v[0], v[1], v[2], v[3]);
 }
 
 int find_param(const KindSpec& spec, std::string_view name) {

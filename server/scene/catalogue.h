@@ -10,6 +10,9 @@
 #include <string_view>
 #include <vector>
 
+#include "sdf/glsl.h"
+#include "sdf/ops.h"
+
 namespace dfm::scene {
 
 enum class NodeKind : uint32_t {
@@ -57,6 +60,78 @@ enum class Exactness {
   kExactIfParam,  // exact when the bool parameter `exact_param` is set, a bound otherwise
 };
 
+// Texture parameterizations (§4.5.1), the values of a primitive's `mapping`.
+enum class Mapping : int {
+  kAuto = 0, kSphere = 1, kBox = 2, kCylinder = 3, kTorus = 4, kBoundingBox = 5, kPlanar = 6,
+};
+
+struct KindSpec;
+
+// Read access to one node's parameter values (flattened in catalogue order) by name, for
+// the kinds' packing and mapping functions. Names are the catalogue's; an unknown name is
+// a programmer error (DFM_CHECK).
+class ParamValues {
+ public:
+  ParamValues(const KindSpec& spec, const float* values) : spec_(spec), values_(values) {}
+  float f(std::string_view name) const { return values_[offset(name)]; }
+  glm::vec3 v3(std::string_view name) const;
+  glm::vec4 v4(std::string_view name) const;
+
+ private:
+  size_t offset(std::string_view name) const;
+  const KindSpec& spec_;
+  const float* values_;
+};
+
+// Copies parameter `param` (all its components) into the node's slot `slot` from
+// component `at`. `offset` and `count` are filled in when the catalogue is built.
+struct PackField {
+  const char* param;
+  uint8_t slot;
+  uint8_t at;
+  uint16_t offset = 0;  // in the node's values
+  uint8_t count = 0;    // components
+};
+
+// Writes a node's own slots from its values where they are not plain copies (a
+// normalized normal, an inverse matrix). `children`: the node's number of children.
+using PackFunction = void (*)(const ParamValues& values, size_t children, glm::vec4* slots);
+// A primitive's texture box (texturing.glsl, §4.5.1): centre and half extents in its frame.
+using MappingBoxFunction = void (*)(const ParamValues& values, glm::vec3* centre, glm::vec3* ext);
+
+// How the flattener composes the factor of a node (§4.2.2) from its children's.
+enum class LipschitzRule {
+  kFactor,    // the kind's constant `lipschitz` times the largest child factor
+  kLargest,   // the largest child factor (the Distance Field)
+  kTwist,     // twist_lipschitz(rate, radius) times the largest (twist, bend)
+  kHyperize,  // hyperize_lipschitz(exponent) times the largest
+  kDisplace,  // the largest plus |amplitude| fbm_gradient_bound(frequency, octaves)
+  kMorph,     // the weighted mean of the children's
+  kBlend,     // blend_lipschitz of the children and their gap at the centre
+};
+
+// How a kind compiles into the flat program (scene/flatten.h): the instruction it
+// becomes, the slots it owns and how its parameters fill them. The instruction's own
+// row (sdf/ops.h) says how the evaluator, the shader and culling treat it; together the
+// two rows are everything the pipeline knows about a kind.
+struct Lowering {
+  bool in_field = false;  // becomes an instruction (primitives, transforms, operators)
+  // The leaf (primitives), push (transforms), modifier (effects) or fold (Booleans). A
+  // transform's children are unioned between its push and the pop; an effect's children
+  // are unioned, then modified.
+  sdf::OpCode op = sdf::OpCode::kEmpty;
+  uint8_t slots = 0;  // own slots; a primitive's kAppearanceSlots follow them
+  std::vector<PackField> fields;  // copied into the own slots (zeroed first) ...
+  PackFunction pack = nullptr;    // ... then this, where set
+  // Transforms closed by kPopScale: the own slot whose .w is the distance factor.
+  uint8_t factor_slot = 0;
+  LipschitzRule lipschitz_rule = LipschitzRule::kFactor;
+  // Primitives: the parameterization `mapping` 0 stands for, and the texture box. A grid
+  // (sdf::OpForm::kGrid) takes its box from its samples instead.
+  Mapping mapping = Mapping::kBoundingBox;
+  MappingBoxFunction mapping_box = nullptr;
+};
+
 struct KindSpec {
   NodeKind kind;
   const char* name;          // file/proto name: "sphere"
@@ -74,16 +149,13 @@ struct KindSpec {
   // depends on parameters (the functions below); for the rest it is this constant.
   float lipschitz;
   const char* equation;  // where the thesis defines it
+  Lowering lowering;     // into the flat program
 };
 
 // The parameters every primitive has after its own (catalogue order): `material`,
 // `mapping`, `texture_offset`, `texture_scale`, `displacement`, `displacement_amount`.
 const std::vector<ParamSpec>& appearance_params();
 
-// Texture parameterizations (§4.5.1), the values of a primitive's `mapping`.
-enum class Mapping : int {
-  kAuto = 0, kSphere = 1, kBox = 2, kCylinder = 3, kTorus = 4, kBoundingBox = 5, kPlanar = 6,
-};
 // Material types, the values of a material's `type`.
 enum class MaterialType : int { kColor = 0, kImage = 1, kChecker = 2, kWood = 3, kMarble = 4 };
 
@@ -97,6 +169,10 @@ float fbm_gradient_bound(float frequency, int octaves);
 // Blend (eq. 3.19) of children with factors la, lb whose distances differ by `gap` at
 // the centre, threshold k.
 float blend_lipschitz(float la, float lb, float gap, float k);
+// eq. 3.18 weights of a morph over `count` children, normalized to sum 1 (all zero: equal
+// weights), in xyz; in w the index of the heaviest child (the first of equals), whose leaf
+// the morph reports.
+glm::vec4 morph_weights(glm::vec3 weights, size_t count);
 
 // All kinds, in catalogue order.
 const std::vector<KindSpec>& catalogue();

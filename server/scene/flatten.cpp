@@ -1,7 +1,6 @@
 #include "scene/flatten.h"
 
 #include <algorithm>
-#include <cassert>
 #include <climits>
 #include <cstdio>
 #include <cmath>
@@ -10,6 +9,7 @@
 
 #include <glm/gtc/quaternion.hpp>
 
+#include "sdf/check.h"
 #include "sdf/culling.h"
 #include "sdf/evaluator.h"
 
@@ -21,115 +21,28 @@ using glm::vec4;
 using sdf::Instruction;
 using sdf::OpCode;
 
+const Lowering& lowering(NodeKind kind) { return kind_spec(kind).lowering; }
+
+// Slots a node owns (flatten.h): its kind's, and a primitive's appearance after them.
 uint32_t slot_count(NodeKind kind) {
-  switch (kind) {
-    case NodeKind::kDistanceGrid: return 3 + kAppearanceSlots;  // (origin, spacing), (size, index), atlas offset
-    case NodeKind::kRigidTransform: return 3;
-    case NodeKind::kShear: return 4;  // inverse rows, then the distance factor in .w
-    case NodeKind::kRepeatFinite: case NodeKind::kHyperize: return 2;
-    case NodeKind::kTwist: case NodeKind::kBend: case NodeKind::kMorph: case NodeKind::kBlend:
-    case NodeKind::kDisplace:
-      return 1;
-    case NodeKind::kUniformScale: case NodeKind::kScale: case NodeKind::kRepeat:
-    case NodeKind::kMirror: case NodeKind::kSmoothUnion: case NodeKind::kSmoothIntersection:
-    case NodeKind::kSmoothDifference: case NodeKind::kChamferUnion:
-    case NodeKind::kChamferIntersection: case NodeKind::kChamferDifference:
-    case NodeKind::kDilate: case NodeKind::kShell:
-      return 1;
-    default:
-      return kind_spec(kind).category == NodeCategory::kPrimitive ? 1 + kAppearanceSlots : 0;
-  }
+  const KindSpec& k = kind_spec(kind);
+  return k.lowering.slots + (k.category == NodeCategory::kPrimitive ? kAppearanceSlots : 0);
 }
 
 // The first appearance slot of a primitive, after its geometry: the second for every
 // primitive but the grid, whose three slots of geometry stay contiguous (what its
 // instruction reads).
-uint32_t color_offset(NodeKind kind) { return kind == NodeKind::kDistanceGrid ? 3 : 1; }
-
-OpCode leaf_op(NodeKind kind) {
-  switch (kind) {
-    case NodeKind::kSphere: return OpCode::kSphere;
-    case NodeKind::kPlane: return OpCode::kPlane;
-    case NodeKind::kBox: return OpCode::kBox;
-    case NodeKind::kCylinder: return OpCode::kCylinder;
-    case NodeKind::kCone: return OpCode::kCone;
-    case NodeKind::kTorus: return OpCode::kTorus;
-    case NodeKind::kCapsule: return OpCode::kCapsule;
-    case NodeKind::kRoundedBox: return OpCode::kRoundedBox;
-    case NodeKind::kHexPrism: return OpCode::kHexPrism;
-    case NodeKind::kEllipsoid: return OpCode::kEllipsoid;
-    case NodeKind::kHalfSpace: return OpCode::kHalfSpace;
-    case NodeKind::kDistanceGrid: return OpCode::kGrid;
-    default:
-      std::fprintf(stderr, "dfm::scene::leaf_op(): kind %u is not a primitive\n", unsigned(kind));
-      std::abort();
-  }
-}
-
-OpCode push_op(NodeKind kind) {
-  switch (kind) {
-    case NodeKind::kRigidTransform: return OpCode::kPushRigid;
-    case NodeKind::kUniformScale: case NodeKind::kScale: return OpCode::kPushScale;
-    case NodeKind::kRepeat: return OpCode::kPushRepeat;
-    case NodeKind::kRepeatFinite: return OpCode::kPushRepeatFinite;
-    case NodeKind::kMirror: return OpCode::kPushMirror;
-    case NodeKind::kShear: return OpCode::kPushAffine;
-    case NodeKind::kTwist: return OpCode::kPushTwist;
-    case NodeKind::kBend: return OpCode::kPushBend;
-    case NodeKind::kHyperize: return OpCode::kPushHyperize;
-    default:
-      std::fprintf(stderr, "dfm::scene::push_op(): kind %u is not a transform\n", unsigned(kind));
-      std::abort();
-  }
-}
-
-OpCode fold_op(NodeKind kind) {
-  switch (kind) {
-    case NodeKind::kUnion: return OpCode::kUnion;
-    case NodeKind::kIntersection: return OpCode::kIntersection;
-    case NodeKind::kDifference: return OpCode::kDifference;
-    case NodeKind::kSmoothUnion: return OpCode::kSmoothUnion;
-    case NodeKind::kSmoothIntersection: return OpCode::kSmoothIntersection;
-    case NodeKind::kSmoothDifference: return OpCode::kSmoothDifference;
-    case NodeKind::kChamferUnion: return OpCode::kChamferUnion;
-    case NodeKind::kChamferIntersection: return OpCode::kChamferIntersection;
-    case NodeKind::kChamferDifference: return OpCode::kChamferDifference;
-    case NodeKind::kMorph: return OpCode::kMorph;
-    case NodeKind::kBlend: return OpCode::kBlend;
-    default:
-      std::fprintf(stderr, "dfm::scene::fold_op(): kind %u is not a Boolean\n", unsigned(kind));
-      std::abort();
-  }
-}
+uint32_t color_offset(NodeKind kind) { return lowering(kind).slots; }
 
 vec3 v3(const std::vector<float>& v) { return vec3(v.at(0), v.at(1), v.at(2)); }
 
 // Effects that modify their children's union (§3.7): picks pass through them.
 bool is_effect(NodeKind kind) {
-  return kind == NodeKind::kDilate || kind == NodeKind::kShell || kind == NodeKind::kDisplace;
+  const KindSpec& k = kind_spec(kind);
+  return k.category == NodeCategory::kOperator && sdf::is_modifier(k.lowering.op);
 }
 
-OpCode effect_op(NodeKind kind) {
-  return kind == NodeKind::kDilate ? OpCode::kDilate
-         : kind == NodeKind::kShell ? OpCode::kShell
-                                    : OpCode::kDisplace;
-}
-
-// eq. 3.18 weights of a morph over `count` children, normalized to sum 1 (all zero: equal
-// weights), in xyz; in w the index of the heaviest child (the first of equals), whose leaf
-// the morph reports.
-vec4 morph_weights(vec3 weights, size_t count) {
-  float w[3] = {weights.x, count > 1 ? weights.y : 0.0f, count > 2 ? weights.z : 0.0f};
-  float sum = w[0] + w[1] + w[2];
-  if (!(sum > 0.0f)) {
-    for (size_t i = 0; i < 3; ++i) w[i] = i < count ? 1.0f : 0.0f;
-    sum = float(count);
-  }
-  int heaviest = 0;
-  for (int i = 1; i < 3; ++i)
-    if (w[i] > w[heaviest]) heaviest = i;
-  return vec4(w[0] / sum, w[1] / sum, w[2] / sum, float(heaviest));
-}
+bool is_grid(NodeKind kind) { return sdf::op_row(lowering(kind).op).form == sdf::OpForm::kGrid; }
 
 // Index of `grid` in program.grids; -1 when absent.
 int grid_index(const sdf::Program& program, const std::shared_ptr<const sdf::DistanceGrid>& grid) {
@@ -151,59 +64,25 @@ int image_index(const sdf::Program& program, const std::shared_ptr<const sdf::Te
 }
 
 // The box a primitive's texture maps are placed by (texturing.glsl): centre and half
-// extents in its own frame.
+// extents in its own frame. A grid's is the box of its samples.
 void mapping_box(const SceneGraph& g, const Node& n, vec3* centre, vec3* ext) {
-  auto p = [&](const char* name) { return g.param(n.id, name); };
   *centre = vec3(0.0f);
-  switch (n.kind) {
-    case NodeKind::kSphere: *ext = vec3(p("radius")[0]); break;
-    case NodeKind::kBox: *ext = 0.5f * v3(p("size")); break;
-    case NodeKind::kRoundedBox: *ext = 0.5f * v3(p("size")) + p("radius")[0]; break;
-    case NodeKind::kEllipsoid: *ext = v3(p("radii")); break;
-    case NodeKind::kCylinder: case NodeKind::kHexPrism:
-      *ext = vec3(p("radius")[0], 0.5f * p("height")[0], p("radius")[0]);
-      break;
-    case NodeKind::kCone:  // apex at the origin, cap at y = h (primitives.glsl)
-      *centre = vec3(0.0f, 0.5f * p("height")[0], 0.0f);
-      *ext = vec3(p("radius")[0], 0.5f * p("height")[0], p("radius")[0]);
-      break;
-    case NodeKind::kCapsule:
-      *ext = vec3(p("radius")[0], 0.5f * p("height")[0] + p("radius")[0], p("radius")[0]);
-      break;
-    case NodeKind::kTorus: {
-      const float r = p("inner_radius")[0], R = p("outer_radius")[0];
-      *ext = vec3(R + r, r, R + r);
-      break;
-    }
-    case NodeKind::kPlane: *ext = v3(p("normal")); break;  // planar: the normal's axis
-    case NodeKind::kHalfSpace: {
-      vec3 axis(0.0f);
-      axis[std::clamp(int(p("axis")[0]), 0, 2)] = 1.0f;
-      *ext = axis;
-      break;
-    }
-    case NodeKind::kDistanceGrid: {
-      const std::shared_ptr<const sdf::DistanceGrid> grid = g.node_grid(n.id);
-      *centre = 0.5f * (grid->box_min() + grid->box_max());
-      *ext = 0.5f * (grid->box_max() - grid->box_min());
-      break;
-    }
-    default: *ext = vec3(1.0f); break;
+  *ext = vec3(1.0f);
+  if (is_grid(n.kind)) {
+    const std::shared_ptr<const sdf::DistanceGrid> grid = g.node_grid(n.id);
+    *centre = 0.5f * (grid->box_min() + grid->box_max());
+    *ext = 0.5f * (grid->box_max() - grid->box_min());
+    return;
   }
+  const KindSpec& k = kind_spec(n.kind);
+  DFM_CHECK(k.lowering.mapping_box != nullptr, "a primitive without a texture box");
+  k.lowering.mapping_box(ParamValues(k, n.values.data()), centre, ext);
 }
 
 // The kind's own parameterization (§4.5.1) for `mapping` 0.
 int resolve_mapping(NodeKind kind, int mapping) {
   if (mapping != int(Mapping::kAuto)) return mapping;
-  switch (kind) {
-    case NodeKind::kSphere: case NodeKind::kEllipsoid: return int(Mapping::kSphere);
-    case NodeKind::kBox: case NodeKind::kRoundedBox: return int(Mapping::kBox);
-    case NodeKind::kCylinder: case NodeKind::kCone: case NodeKind::kCapsule: case NodeKind::kHexPrism:
-      return int(Mapping::kCylinder);
-    case NodeKind::kTorus: return int(Mapping::kTorus);
-    case NodeKind::kPlane: case NodeKind::kHalfSpace: return int(Mapping::kPlanar);
-    default: return int(Mapping::kBoundingBox);  // grids: two-part through their box
-  }
+  return int(lowering(kind).mapping);
 }
 
 // What a displacement map adds to its primitive's factor: |amount| times the map's
@@ -256,127 +135,31 @@ void pack_appearance(const SceneGraph& g, const FlatScene& flat, const Node& n, 
   s[4] = vec4(ext, float(layer));
 }
 
-// Writes the derived values of one node into its slots (see flatten.h).
+// Writes the derived values of one node into its slots (see flatten.h): its kind's
+// packing (catalogue.h, Lowering), or for a grid where the program holds it.
 void pack_node(const SceneGraph& g, const FlatScene& flat, const Node& n, vec4* s) {
-  const sdf::Program& program = flat.program;
-  auto p = [&](const char* name) { return g.param(n.id, name); };
-  switch (n.kind) {
-    case NodeKind::kDistanceGrid: {
-      // Only nodes naming a grid have slots (flatten.h); which grid is topology, so it is in
-      // program.grids whenever the code is current (pack_parameters asserts that).
-      const std::shared_ptr<const sdf::DistanceGrid> grid = g.node_grid(n.id);
-      const int index = grid ? grid_index(program, grid) : -1;
-      if (index < 0) {
-        std::fprintf(stderr, "dfm::scene::pack_node(): %s names a grid the program lacks\n",
-                     describe_node(n).c_str());
-        std::abort();
-      }
-      // Integers (sample counts, the index, atlas texels: all below 2^24, see flatten.h) are
-      // stored as plain floats, exact; bit-cast integers would be denormals or NaNs, which
-      // GPUs may flush and ParamAccess::kLiterals cannot print.
-      s[0] = vec4(grid->origin, grid->spacing);
-      s[1] = vec4(vec3(grid->size), float(index));
-      s[2] = vec4(vec3(program.grid_atlas.offsets.at(size_t(index))), 0.0f);
-      break;
-    }
-    case NodeKind::kSphere:
-      s[0] = vec4(p("radius")[0], 0, 0, 0);
-      break;
-    case NodeKind::kPlane:
-      s[0] = vec4(glm::normalize(v3(p("normal"))), p("offset")[0]);
-      break;
-    case NodeKind::kBox:
-      s[0] = vec4(v3(p("size")), p("exact")[0]);
-      break;
-    case NodeKind::kCylinder: case NodeKind::kCone: case NodeKind::kCapsule:
-    case NodeKind::kHexPrism:
-      s[0] = vec4(p("radius")[0], p("height")[0], 0, 0);
-      break;
-    case NodeKind::kRoundedBox:
-      s[0] = vec4(v3(p("size")), p("radius")[0]);
-      break;
-    case NodeKind::kEllipsoid:
-      s[0] = vec4(v3(p("radii")), 0);
-      break;
-    case NodeKind::kRepeat:
-      s[0] = vec4(v3(p("period")), 0);
-      break;
-    case NodeKind::kRepeatFinite:
-      s[0] = vec4(v3(p("period")), 0);
-      s[1] = vec4(v3(p("count")), 0);
-      break;
-    case NodeKind::kMirror:
-      s[0] = vec4(v3(p("axes")), 0);
-      break;
-    case NodeKind::kShear: {
-      // eq. 3.14: S moves coordinate `axis` by lambda times coordinate `by`; the domain
-      // gets S^-1 (the same with -lambda). sigma = 1 / ||S^-1||_2, the largest singular
-      // value of a shear: sqrt(1 + l^2/4) + |l|/2. d(S^-1 p) * sigma never overestimates,
-      // since d is 1-Lipschitz and S^-1 stretches no distance by more than ||S^-1||.
-      const float l = p("factor")[0];
-      const int axis = int(p("axis")[0]), by = int(p("by")[0]);
-      glm::mat3 inv(1.0f);
-      inv[by][axis] = -l;  // column `by`, row `axis`
-      for (int i = 0; i < 3; ++i) s[i] = vec4(inv[0][i], inv[1][i], inv[2][i], 0.0f);
-      const float norm = std::sqrt(1.0f + 0.25f * l * l) + 0.5f * std::fabs(l);
-      s[3] = vec4(0, 0, 0, 1.0f / norm);
-      break;
-    }
-    case NodeKind::kSmoothUnion: case NodeKind::kSmoothIntersection:
-    case NodeKind::kSmoothDifference: case NodeKind::kChamferUnion:
-    case NodeKind::kChamferIntersection: case NodeKind::kChamferDifference:
-    case NodeKind::kDilate:
-      s[0] = vec4(p("radius")[0], 0, 0, 0);
-      break;
-    case NodeKind::kShell:
-      s[0] = vec4(p("thickness")[0], 0, 0, 0);
-      break;
-    case NodeKind::kHalfSpace:
-      s[0] = vec4(p("axis")[0], p("offset")[0], p("flip")[0], 0);
-      break;
-    case NodeKind::kTwist: case NodeKind::kBend:
-      s[0] = vec4(p("rate")[0], p("radius")[0], 0, 0);
-      break;
-    case NodeKind::kHyperize:
-      s[0] = vec4(v3(p("center")), p("exponent")[0]);
-      s[1] = vec4(p("axis")[0], 0, 0, 0);
-      break;
-    case NodeKind::kMorph:
-      s[0] = morph_weights(v3(p("weights")), n.children.size());
-      break;
-    case NodeKind::kBlend:
-      s[0] = vec4(v3(p("center")), p("radius")[0]);
-      break;
-    case NodeKind::kDisplace:
-      s[0] = vec4(p("amplitude")[0], p("frequency")[0], p("octaves")[0], 0);
-      break;
-    case NodeKind::kTorus:
-      s[0] = vec4(p("outer_radius")[0], p("inner_radius")[0], 0, 0);
-      break;
-    case NodeKind::kRigidTransform: {
-      const vec3 t = v3(p("translation"));
-      const std::vector<float> q = p("rotation");  // x, y, z, w
-      const glm::mat3 r = glm::mat3_cast(glm::quat(q[3], q[0], q[1], q[2]));
-      const glm::mat3 rt = glm::transpose(r);  // R^-1 for a rotation
-      const vec3 off = -(rt * t);
-      // Rows of [R^T | -R^T t]; glm matrices are column-major, so row i is rt[.][i].
-      for (int i = 0; i < 3; ++i) s[i] = vec4(rt[0][i], rt[1][i], rt[2][i], off[i]);
-      break;
-    }
-    case NodeKind::kUniformScale: {
-      const float f = p("factor")[0];
-      s[0] = vec4(1.0f / f, 1.0f / f, 1.0f / f, f);  // eq. 3.11
-      break;
-    }
-    case NodeKind::kScale: {
-      const vec3 f = v3(p("factors"));
-      s[0] = vec4(1.0f / f.x, 1.0f / f.y, 1.0f / f.z, std::min(f.x, std::min(f.y, f.z)));  // eq. 3.13
-      break;
-    }
-    default:
-      break;
+  const KindSpec& k = kind_spec(n.kind);
+  const Lowering& l = k.lowering;
+  if (is_grid(n.kind)) {
+    // Only nodes naming a grid have slots (flatten.h); which grid is topology, so it is in
+    // program.grids whenever the code is current (pack_parameters checks that).
+    const sdf::Program& program = flat.program;
+    const std::shared_ptr<const sdf::DistanceGrid> grid = g.node_grid(n.id);
+    const int index = grid ? grid_index(program, grid) : -1;
+    DFM_CHECK(index >= 0, "a grid node names a grid the program lacks");
+    // Integers (sample counts, the index, atlas texels: all below 2^24, see flatten.h) are
+    // stored as plain floats, exact; bit-cast integers would be denormals or NaNs, which
+    // GPUs may flush and ParamAccess::kLiterals cannot print.
+    s[0] = vec4(grid->origin, grid->spacing);
+    s[1] = vec4(vec3(grid->size), float(index));
+    s[2] = vec4(vec3(program.grid_atlas.offsets.at(size_t(index))), 0.0f);
+  } else {
+    for (uint32_t i = 0; i < l.slots; ++i) s[i] = vec4(0.0f);
+    for (const PackField& f : l.fields)
+      for (uint8_t c = 0; c < f.count; ++c) s[f.slot][f.at + c] = n.values[f.offset + c];
+    if (l.pack) l.pack(ParamValues(k, n.values.data()), n.children.size(), s);
   }
-  if (kind_spec(n.kind).category == NodeCategory::kPrimitive) pack_appearance(g, flat, n, s + color_offset(n.kind));
+  if (k.category == NodeCategory::kPrimitive) pack_appearance(g, flat, n, s + color_offset(n.kind));
 }
 
 void pack_lighting(const SceneGraph& g, const std::vector<NodeId>& lights, vec4* s) {
@@ -503,7 +286,7 @@ struct Flattener {
     auto& code = flat.program.code;
     switch (k.category) {
       case NodeCategory::kPrimitive: {
-        if (n.kind == NodeKind::kDistanceGrid && !g.node_grid(id)) {
+        if (is_grid(n.kind) && !g.node_grid(id)) {
           // grid 0: the empty field, with no slots and no leaf (nothing to colour or pick).
           code.push_back({OpCode::kEmpty, 0, 0});
           break;
@@ -512,7 +295,7 @@ struct Flattener {
         const uint32_t leaf = uint32_t(flat.leaves.size());
         flat.leaves.push_back({id, slot + color_offset(n.kind)});
         flat.program.leaf_pick_ids.push_back(pick_target(g, id));
-        code.push_back({leaf_op(n.kind), slot, leaf});
+        code.push_back({k.lowering.op, slot, leaf});
         // A displacement map (§5.9.3) modifies the leaf's own distance, in its own frame.
         if (g.param(id, "displacement").at(0) != 0.0f && g.material_image(NodeId(g.param(id, "displacement")[0])))
           code.push_back({OpCode::kDisplaceMap, slot + color_offset(n.kind) + 1, 0});
@@ -520,23 +303,25 @@ struct Flattener {
       }
       case NodeCategory::kTransform: {
         const uint32_t slot = allocate(n);
-        const OpCode push = push_op(n.kind);
+        const OpCode push = k.lowering.op;
         code.push_back({push, slot, 0});
         for (NodeId c : n.children) emit(c);
         fold(OpCode::kUnion, n.children.size());
-        // kPopScale reads its factor from .w of its slot: a shear keeps it in its 4th slot.
-        const uint32_t factor_slot = push == OpCode::kPushAffine ? slot + 3 : slot;
+        // kPopScale reads its factor from .w of the kind's factor slot (a shear's 4th).
+        const uint32_t factor_slot = slot + k.lowering.factor_slot;
         code.push_back({sdf::is_scaling_push(push) ? OpCode::kPopScale : OpCode::kPopPoint, factor_slot, 0});
         break;
       }
       case NodeCategory::kOperator: {
         const uint32_t slot = allocate(n);
-        if (n.kind != NodeKind::kBlend)
+        const OpCode op = k.lowering.op;
+        const bool blend = sdf::op_row(op).form == sdf::OpForm::kBlend;
+        if (!blend)
           for (NodeId c : n.children) emit(c);
         if (is_effect(n.kind)) {
           fold(OpCode::kUnion, n.children.size());
-          code.push_back({effect_op(n.kind), slot, 0});
-        } else if (n.kind == NodeKind::kBlend) {
+          code.push_back({op, slot, 0});
+        } else if (blend) {
           // The children's code ranges let pack_parameters evaluate them at the centre
           // for the blend's Lipschitz factor.
           BlendProbe probe{id, {}};
@@ -546,9 +331,9 @@ struct Flattener {
             probe.ranges[i][1] = uint32_t(code.size());
           }
           flat.blends.push_back(probe);
-          fold(OpCode::kBlend, 2, slot);
+          fold(op, 2, slot);
         } else {
-          fold(fold_op(n.kind), n.children.size(), slot);
+          fold(op, n.children.size(), slot);
         }
         break;
       }
@@ -558,9 +343,12 @@ struct Flattener {
         fold(OpCode::kUnion, n.children.size());
         break;
       }
-      default:
-        std::fprintf(stderr, "dfm::scene::Flattener::emit(): %s in the distance field\n", k.name);
-        std::abort();
+      case NodeCategory::kRoot:
+      case NodeCategory::kLighting:
+      case NodeCategory::kLight:
+      case NodeCategory::kMaterial:
+        // graph.cpp's children rules keep these out of the distance field.
+        DFM_UNREACHABLE("a node that is not part of the distance field below it");
     }
   }
 };
@@ -573,10 +361,7 @@ float probe_child(const FlatScene& flat, const uint32_t range[2], glm::vec3 poin
   sub.params = flat.program.params;
   sub.grids = flat.program.grids;  // pointers: the samples are shared, not copied
   sub.images = flat.program.images;
-  if (!sdf::compute_stack_depths(sub)) {
-    std::fprintf(stderr, "dfm::scene::probe_child(): a blend child's code is not self-contained\n");
-    std::abort();
-  }
+  DFM_CHECK(sdf::compute_stack_depths(sub), "a blend child's code is not self-contained");
   return sdf::evaluate_distance(sub, point).distance;
 }
 
@@ -597,34 +382,35 @@ float node_lipschitz(const SceneGraph& g, const FlatScene& flat, NodeId id) {
     largest = std::max(largest, child[i]);
   }
   auto p = [&](const char* name) { return g.param(id, name)[0]; };
-  switch (n.kind) {
-    case NodeKind::kDistanceField:
+  switch (k.lowering.lipschitz_rule) {
+    case LipschitzRule::kFactor:
+      return k.lipschitz * largest;
+    case LipschitzRule::kLargest:
       return largest;
-    case NodeKind::kTwist: case NodeKind::kBend:
+    case LipschitzRule::kTwist:
       return twist_lipschitz(p("rate"), p("radius")) * largest;
-    case NodeKind::kHyperize:
+    case LipschitzRule::kHyperize:
       return hyperize_lipschitz(p("exponent")) * largest;
-    case NodeKind::kDisplace:
+    case LipschitzRule::kDisplace:
       return largest + std::fabs(p("amplitude")) * fbm_gradient_bound(p("frequency"), int(p("octaves")));
-    case NodeKind::kMorph: {
+    case LipschitzRule::kMorph: {
       // A convex combination: at most the weighted mean of the children's factors.
       const vec4 w = morph_weights(v3(g.param(id, "weights")), n.children.size());
       float sum = 0.0f;
       for (size_t i = 0; i < child.size(); ++i) sum += w[int(i)] * child[i];
       return std::max(1.0f, sum);
     }
-    case NodeKind::kBlend: {
+    case LipschitzRule::kBlend: {
       const auto probe = std::find_if(flat.blends.begin(), flat.blends.end(),
                                       [&](const BlendProbe& b) { return b.node == id; });
-      assert(probe != flat.blends.end() && "node_lipschitz(): blend without a probe");
+      DFM_CHECK(probe != flat.blends.end(), "a blend without a probe");
       const vec3 center = v3(g.param(id, "center"));
       const float gap = std::fabs(probe_child(flat, probe->ranges[0], center) -
                                   probe_child(flat, probe->ranges[1], center));
       return blend_lipschitz(child[0], child[1], gap, p("radius"));
     }
-    default:
-      return k.lipschitz * largest;
   }
+  DFM_UNREACHABLE("not a LipschitzRule");
 }
 
 }  // namespace
@@ -718,16 +504,13 @@ FlatScene flatten_scene(const SceneGraph& scene) {
   f.split_objects();
   flat.program.params.assign(std::max<uint32_t>(f.next_slot, 1), vec4(0.0f));
   pack_parameters(scene, flat);
-  if (!sdf::compute_stack_depths(flat.program) || !sdf::compute_object_stack_depths(flat.program)) {
-    std::fprintf(stderr, "dfm::scene::flatten_scene(): generated an unbalanced program\n");
-    std::abort();
-  }
+  DFM_CHECK(sdf::compute_stack_depths(flat.program) && sdf::compute_object_stack_depths(flat.program),
+            "generated an unbalanced program");
   return flat;
 }
 
 void pack_parameters(const SceneGraph& scene, FlatScene& flat) {
-  assert(flat.topology_revision == scene.topology_revision() &&
-         "pack_parameters(): topology changed; flatten again");
+  DFM_CHECK(flat.topology_revision == scene.topology_revision(), "topology changed; flatten again");
   vec4* s = flat.program.params.data();
   pack_lighting(scene, flat.lights, s);
   for (const NodeSlots& ns : flat.slots) pack_node(scene, flat, scene.node(ns.node), s + ns.first);
