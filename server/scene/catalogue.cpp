@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 
 #include "scene/assets.h"
@@ -100,7 +101,8 @@ Lowering primitive(OpCode op, std::vector<PackField> fields, Mapping mapping, Ma
 
 // `slots` 0: those the push reads.
 Lowering transform(OpCode op, std::vector<PackField> fields, PackFunction pack = nullptr,
-                   LipschitzRule rule = LipschitzRule::kFactor, uint8_t slots = 0, uint8_t factor_slot = 0) {
+                   LipschitzRule rule = LipschitzRule::kFactor, uint8_t slots = 0, uint8_t factor_slot = 0,
+                   ObjectMatrixFunction matrix = nullptr) {
   Lowering l;
   l.in_field = true;
   l.op = op;
@@ -109,6 +111,7 @@ Lowering transform(OpCode op, std::vector<PackField> fields, PackFunction pack =
   l.pack = pack;
   l.lipschitz_rule = rule;
   l.factor_slot = factor_slot;
+  l.object_matrix = matrix;
   return l;
 }
 
@@ -145,6 +148,16 @@ void pack_rigid(const ParamValues& v, size_t, vec4* s) {
   // Rows of [R^T | -R^T t]; glm matrices are column-major, so row i is rt[.][i].
   for (int i = 0; i < 3; ++i) s[i] = vec4(rt[0][i], rt[1][i], rt[2][i], off[i]);
 }
+
+glm::mat4 matrix_rigid(const ParamValues& v) {
+  const vec4 q = v.v4("rotation");  // stored x y z w
+  const glm::quat rot(q[3], q[0], q[1], q[2]);
+  // Object to world: rotate about the object's centre, then translate (§3.5.1).
+  return glm::translate(glm::mat4(1.0f), v.v3("translation")) * glm::mat4_cast(rot);
+}
+
+glm::mat4 matrix_uniform_scale(const ParamValues& v) { return glm::scale(glm::mat4(1.0f), vec3(v.f("factor"))); }
+glm::mat4 matrix_scale(const ParamValues& v) { return glm::scale(glm::mat4(1.0f), v.v3("factors")); }
 
 void pack_uniform_scale(const ParamValues& v, size_t, vec4* s) {
   const float f = v.f("factor");
@@ -381,7 +394,7 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1,
                "eq. 3.8-3.10",
-               transform(OpCode::kPushRigid, {}, pack_rigid)});
+               transform(OpCode::kPushRigid, {}, pack_rigid, LipschitzRule::kFactor, 0, 0, matrix_rigid)});
   k.push_back({NodeKind::kUniformScale,
                "uniform_scale",
                "Uniform Scale",
@@ -394,7 +407,7 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1,
                "eq. 3.11",
-               transform(OpCode::kPushScale, {}, pack_uniform_scale)});
+               transform(OpCode::kPushScale, {}, pack_uniform_scale, LipschitzRule::kFactor, 0, 0, matrix_uniform_scale)});
   k.push_back({NodeKind::kScale,
                "scale",
                "Scale",
@@ -407,7 +420,7 @@ std::vector<KindSpec> build_catalogue() {
                nullptr,
                1,
                "eq. 3.12, eq. 3.13",
-               transform(OpCode::kPushScale, {}, pack_scale)});
+               transform(OpCode::kPushScale, {}, pack_scale, LipschitzRule::kFactor, 0, 0, matrix_scale)});
   k.push_back({NodeKind::kRepeat, "repeat", "Repeat", C::kTransform,
                {{"period", ParamType::kVec3, {2, 2, 2, 0}, 0.0f, kMaxLength,
                  "cell size per axis; 0 leaves that axis unrepeated"}},

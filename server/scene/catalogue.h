@@ -11,6 +11,9 @@
 #include <vector>
 
 #include "sdf/glsl.h"
+
+#include <glm/mat4x4.hpp>
+
 #include "sdf/ops.h"
 
 namespace dfm::scene {
@@ -99,6 +102,9 @@ using PackFunction = void (*)(const ParamValues& values, size_t children, glm::v
 // A primitive's texture box (texturing.glsl, §4.5.1): centre and half extents in its frame.
 using MappingBoxFunction = void (*)(const ParamValues& values, glm::vec3* centre, glm::vec3* ext);
 
+// A transform's object-to-parent matrix (the manipulators' frames, manipulator.h).
+using ObjectMatrixFunction = glm::mat4 (*)(const ParamValues& values);
+
 // How the flattener composes the factor of a node (§4.2.2) from its children's.
 enum class LipschitzRule {
   kFactor,    // the kind's constant `lipschitz` times the largest child factor
@@ -130,6 +136,9 @@ struct Lowering {
   // (sdf::OpForm::kGrid) takes its box from its samples instead.
   Mapping mapping = Mapping::kBoundingBox;
   MappingBoxFunction mapping_box = nullptr;
+  // Transforms a manipulator edits: object to parent. nullptr: the identity (shear,
+  // repetitions and bends move the manipulator nowhere).
+  ObjectMatrixFunction object_matrix = nullptr;
 };
 
 struct KindSpec {

@@ -25,26 +25,12 @@ glm::vec3 handle_axis(Handle h) {
 
 namespace {
 
+// The node's own object-to-parent matrix, from its kind's row (catalogue.h); identity
+// for kinds without one (every non-transform, and transforms no matrix describes).
 glm::mat4 own_matrix(const SceneGraph& scene, const Node& n) {
-  switch (n.kind) {
-    case NodeKind::kRigidTransform: {
-      const std::vector<float> t = scene.param(n.id, "translation");
-      const std::vector<float> q = scene.param(n.id, "rotation");
-      const glm::quat rot(q[3], q[0], q[1], q[2]);  // stored x y z w
-      // Object to world: rotate about the object's centre, then translate (§3.5.1).
-      return glm::translate(glm::mat4(1.0f), glm::vec3(t[0], t[1], t[2])) * glm::mat4_cast(rot);
-    }
-    case NodeKind::kUniformScale: {
-      const float s = scene.param(n.id, "factor")[0];
-      return glm::scale(glm::mat4(1.0f), glm::vec3(s));
-    }
-    case NodeKind::kScale: {
-      const std::vector<float> f = scene.param(n.id, "factors");
-      return glm::scale(glm::mat4(1.0f), glm::vec3(f[0], f[1], f[2]));
-    }
-    default:
-      return glm::mat4(1.0f);
-  }
+  const KindSpec& k = kind_spec(n.kind);
+  if (!k.lowering.object_matrix) return glm::mat4(1.0f);
+  return k.lowering.object_matrix(ParamValues(k, n.values.data()));
 }
 
 }  // namespace

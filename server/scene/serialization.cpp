@@ -39,12 +39,15 @@ json param_json(const ParamSpec& spec, const float* v) {
     case ParamType::kFloat: return readable(v[0]);
     case ParamType::kInt: return int(v[0]);
     case ParamType::kBool: return v[0] != 0.0f;
-    default: {
+    case ParamType::kVec3:
+    case ParamType::kColor:
+    case ParamType::kQuat: {
       json a = json::array();
       for (int c = 0; c < component_count(spec.type); ++c) a.push_back(readable(v[c]));
       return a;
     }
   }
+  return json();  // not reached: every ParamType is a case above
 }
 
 json node_json(const SceneGraph& g, const Node& n) {
