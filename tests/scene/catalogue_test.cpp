@@ -140,6 +140,7 @@ TEST(Catalogue, ChildrenRulesByCategory) {
     switch (s.category) {
       case NodeCategory::kPrimitive:
       case NodeCategory::kLight:
+      case NodeCategory::kMaterial:
         EXPECT_EQ(s.min_children, 0) << s.name;
         EXPECT_EQ(s.max_children, 0) << s.name;  // leaves
         break;
@@ -323,6 +324,84 @@ TEST(ValidateParam, NormalizesQuaternions) {
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("rotation"), std::string::npos);
   EXPECT_NE(s.message().find("zero"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dfm::scene
+
+namespace dfm::scene {
+namespace {
+
+// Issue 17 item 6: a kind's catalogue row says how it lowers into the flat program, and
+// that row is complete: the instruction fits the category, the slots hold what the
+// instruction reads, every own parameter is packed (by a field or the kind's function),
+// and primitives say how they are textured.
+TEST(Catalogue, EveryKindInTheFieldHasACompleteLowering) {
+  const std::vector<ParamSpec>& appearance = appearance_params();
+  for (const KindSpec& s : catalogue()) {
+    SCOPED_TRACE(s.name);
+    const Lowering& l = s.lowering;
+    const bool field = s.category == NodeCategory::kPrimitive || s.category == NodeCategory::kTransform ||
+                       s.category == NodeCategory::kOperator;
+    EXPECT_EQ(l.in_field, field);
+    if (!field) {
+      EXPECT_TRUE(l.fields.empty());
+      EXPECT_EQ(l.pack, nullptr);
+      EXPECT_EQ(l.slots, 0);
+      EXPECT_EQ(l.lipschitz_rule, s.kind == NodeKind::kDistanceField ? LipschitzRule::kLargest : LipschitzRule::kFactor);
+      continue;
+    }
+    const sdf::OpRow& row = sdf::op_row(l.op);
+    switch (s.category) {
+      case NodeCategory::kPrimitive: EXPECT_EQ(row.role, sdf::OpRole::kLeaf); break;
+      case NodeCategory::kTransform: EXPECT_EQ(row.role, sdf::OpRole::kPush); break;
+      case NodeCategory::kOperator:
+        EXPECT_TRUE(row.role == sdf::OpRole::kFold || row.role == sdf::OpRole::kModifier);
+        break;
+      case NodeCategory::kRoot: case NodeCategory::kDistanceField: case NodeCategory::kLighting:
+      case NodeCategory::kLight: case NodeCategory::kMaterial:
+        ADD_FAILURE();
+        break;
+    }
+    EXPECT_NE(row.form, sdf::OpForm::kEmpty) << "the empty field is no kind's instruction";
+    EXPECT_GE(l.slots, row.slots) << "fewer slots than the instruction reads";
+    if (sdf::is_scaling_push(l.op)) {
+      EXPECT_LT(l.factor_slot, l.slots);
+    } else {
+      EXPECT_EQ(l.factor_slot, 0);
+    }
+    // Fields lie in the own slots and never overlap.
+    uint32_t written[8] = {};
+    for (const PackField& f : l.fields) {
+      ASSERT_LT(f.slot, 8);
+      ASSERT_GE(find_param(s, f.param), 0) << f.param;
+      for (uint8_t c = 0; c < f.count; ++c) {
+        const uint32_t bit = 1u << (f.at + c);
+        EXPECT_EQ(written[f.slot] & bit, 0u) << f.param << " overlaps another field";
+        written[f.slot] |= bit;
+      }
+    }
+    // Every own parameter (not the appearance a primitive shares) is packed.
+    const size_t own = s.params.size() - (s.category == NodeCategory::kPrimitive ? appearance.size() : 0);
+    for (size_t i = 0; i < own; ++i) {
+      // A primitive's colour goes to its first appearance slot, with the appearance.
+      if (s.category == NodeCategory::kPrimitive && std::strcmp(s.params[i].name, "color") == 0) continue;
+      const bool in_fields = std::any_of(l.fields.begin(), l.fields.end(), [&](const PackField& f) {
+        return std::strcmp(f.param, s.params[i].name) == 0;
+      });
+      const bool grid = row.form == sdf::OpForm::kGrid;  // packs its asset's samples
+      EXPECT_TRUE(in_fields || l.pack || grid) << s.params[i].name << " reaches no slot";
+    }
+    if (s.category == NodeCategory::kPrimitive) {
+      EXPECT_NE(l.mapping, Mapping::kAuto);
+      EXPECT_EQ(l.mapping_box != nullptr, row.form != sdf::OpForm::kGrid) << "texture box";
+    } else {
+      EXPECT_EQ(l.mapping_box, nullptr);
+    }
+    if (s.category != NodeCategory::kTransform) {
+      EXPECT_EQ(l.object_matrix, nullptr);
+    }
+  }
 }
 
 }  // namespace

@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -1050,6 +1052,85 @@ TEST(FlattenObjects, ObjectsEqualTheWholeProgramOnTheDemoScene) {
     const sdf::Sample whole = evaluate_distance(flat.program, p);
     const sdf::Sample split = fold_objects(flat.program, p);
     ASSERT_EQ(whole.distance, split.distance);
+  }
+}
+
+}  // namespace
+}  // namespace dfm::scene
+
+namespace dfm::scene {
+namespace {
+
+// A value of `spec`'s component other than `current`, in range; for integers the n-th
+// other whole number (n = 0, 1, ...), so a kind that refuses one (a shear's `by` equal to
+// its `axis`) can be given the next.
+std::optional<float> other_value(const ParamSpec& spec, float current, int n) {
+  if (spec.type == ParamType::kBool) return n == 0 ? std::optional<float>(current != 0.0f ? 0.0f : 1.0f) : std::nullopt;
+  if (spec.type == ParamType::kInt) {
+    int seen = 0;
+    for (float v = spec.min; v <= spec.max; v += 1.0f)
+      if (v != current && seen++ == n) return v;
+    return std::nullopt;
+  }
+  // Far enough from `current` to matter, inside the range (wide ranges: nearby): up,
+  // then down (a rounded box's radius may not grow past half its size).
+  const float hi = std::min(spec.max, current + 1.0f), lo = std::max(spec.min, current - 1.0f);
+  // Last, whole steps (a finite repetition's counts are whole numbers).
+  const float candidates[] = {0.5f * (current + hi), 0.5f * (current + lo), current + 1.0f, current - 1.0f};
+  int seen = 0;
+  for (float v : candidates)
+    if (v != current && v >= spec.min && v <= spec.max && seen++ == n) return v;
+  return std::nullopt;
+}
+
+// Issue 17 item 6: flattening follows each kind's catalogue row (Lowering): every own
+// parameter of every kind in the field reaches the node's own slots (a field forgotten
+// in the row, or a pack function that ignores one, fails here).
+using glm::vec4;
+using test_util::must_add;
+
+TEST(Flatten, EveryOwnParameterOfEveryKindReachesItsSlots) {
+  const size_t appearance = appearance_params().size();
+  for (const KindSpec& s : catalogue()) {
+    // Grids pack their asset's samples (GridNodesPackTheirGridAndShareOneCopyOfEach);
+    // kinds without slots (plain Booleans) have nothing to pack.
+    if (!s.lowering.in_field || sdf::op_row(s.lowering.op).form == sdf::OpForm::kGrid || s.lowering.slots == 0)
+      continue;
+    SCOPED_TRACE(s.name);
+    SceneGraph g;
+    std::vector<NodeId> children;
+    for (int i = 0; i < s.min_children; ++i) children.push_back(must_add(g, NodeKind::kSphere, {{"radius", {0.5f + 0.25f * float(i)}}}));
+    const NodeId id = must_add(g, s.kind, {}, children);
+    ASSERT_NE(id, kNoNode);
+    auto own_slots = [&](const FlatScene& flat) {
+      for (const NodeSlots& ns : flat.slots)
+        if (ns.node == id)
+          return std::vector<vec4>(flat.program.params.begin() + ns.first,
+                                   flat.program.params.begin() + ns.first + s.lowering.slots);
+      ADD_FAILURE() << "the node has no slots";
+      return std::vector<vec4>{};
+    };
+    const std::vector<vec4> before = own_slots(flatten_scene(g));
+    ASSERT_EQ(before.size(), s.lowering.slots);
+    const size_t own = s.params.size() - (s.category == NodeCategory::kPrimitive ? appearance : 0);
+    for (size_t i = 0; i < own; ++i) {
+      // A primitive's colour goes to its first appearance slot, with the appearance.
+      if (s.category == NodeCategory::kPrimitive && std::strcmp(s.params[i].name, "color") == 0) continue;
+      const ParamSpec& spec = s.params[i];
+      SCOPED_TRACE(spec.name);
+      SceneGraph edited = g;
+      const std::vector<float> current = g.param(id, spec.name);
+      bool accepted = false;
+      for (int n = 0; !accepted; ++n) {
+        const std::optional<float> v = other_value(spec, current[0], n);
+        if (!v) break;
+        std::vector<float> value = current;
+        value[0] = *v;
+        accepted = edited.set_params(id, {{spec.name, value}}).ok();
+      }
+      ASSERT_TRUE(accepted) << "no other value of the parameter is accepted";
+      EXPECT_NE(own_slots(flatten_scene(edited)), before) << "the parameter changes none of the node's slots";
+    }
   }
 }
 
