@@ -2,12 +2,8 @@
 
 #include <algorithm>
 #include <climits>
-#include <cstdio>
 #include <cmath>
-#include <cstdlib>
 #include <unordered_map>
-
-#include <glm/gtc/quaternion.hpp>
 
 #include "sdf/check.h"
 #include "sdf/culling.h"

@@ -19,8 +19,6 @@ using glm::vec4;
 // contributes this fraction of itself to a bound's absolute error, about 80 float ulps
 // per step, far above what one instruction's float arithmetic can lose.
 constexpr float kRound = 1.0e-5f;
-// Below this kappa a bound is worthless (a cone flattened to a disk): unbounded instead.
-constexpr float kMinKappa = 1.0e-4f;
 // Boxes reaching beyond this are treated as unbounded: distances there are not realistic
 // and the padding arithmetic would lose its meaning.
 constexpr float kMaxCoordinate = 1.0e15f;

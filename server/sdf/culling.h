@@ -33,6 +33,9 @@ namespace dfm::sdf {
 // Leaves of the BVH hold at most this many objects.
 constexpr uint32_t kBvhLeafSize = 4;
 
+// Below this kappa a bound is worthless (a cone flattened to a disk): unbounded instead.
+constexpr float kMinKappa = 1.0e-4f;
+
 // Relative slack taken off every kappa (see above).
 constexpr float kKappaSlack = 1.0e-5f;
 

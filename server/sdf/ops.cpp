@@ -7,6 +7,7 @@
 #include <tuple>
 
 #include "sdf/check.h"
+#include "sdf/culling.h"
 
 namespace dfm::sdf {
 namespace {
@@ -188,12 +189,12 @@ LeafBox bound_cone(const vec4* p) {
   //    v cos - u sin and max(u, v cos - u sin) over unit (u, v) is smallest where they
   //    are equal, u = cos(pi/4 + theta/2); y < 0 only adds r cos(theta) to the side.
   // cos(pi/4 + theta/2) <= cos(theta) on (0, pi/2), so it is kappa for all cases.
-  // Below kMinKappa (culling.cpp) a flattened cone is not worth a box.
+  // Below kMinKappa a flattened cone is not worth a box.
   const vec4 s = p[0];
   if (!(s.x > 0.0f && s.y > 0.0f)) return unbounded();
   const double theta = std::atan(double(s.x) / double(s.y));
   const float kappa = float(std::cos(0.78539816339744831 + 0.5 * theta));
-  if (!(kappa >= 1.0e-4f)) return unbounded();
+  if (!(kappa >= kMinKappa)) return unbounded();
   return {vec3(-s.x, 0.0f, -s.x), vec3(s.x, s.y, s.x), kappa, true};
 }
 
