@@ -58,9 +58,10 @@ int main(int argc, char** argv) {
       backend = *k;
     } else { std::fprintf(stderr, "usage: frame_bench [--frames N] [--backend B]\n"); return 2; }
   }
-  std::string error, log;
-  auto renderer = dfm::render::Renderer::create(backend, &error);
-  if (!renderer) { std::fprintf(stderr, "%s\n", error.c_str()); return 1; }
+  dfm::scene::Result<std::unique_ptr<dfm::render::Renderer>> created =
+      dfm::render::Renderer::create(backend);
+  if (!created.ok()) { std::fprintf(stderr, "%s\n", created.status().message().c_str()); return 1; }
+  const std::unique_ptr<dfm::render::Renderer>& renderer = created.value();
   const auto& info = renderer->context_info();
   std::printf("backend %s | GL_RENDERER %s | GL_VERSION %s | %u hardware threads\n",
               info.backend.c_str(), info.gl_renderer.c_str(), info.gl_version.c_str(),
@@ -106,19 +107,20 @@ int main(int argc, char** argv) {
     // the driver's lazy code generation.
     for (int round = 0; round < (frames + 2) / 3; ++round) {
       for (int which = 0; which < 3; ++which) {
-        if (!renderer->set_programs(*programs[which], &log) ||
-            !renderer->upload_parameters(flat, &log)) {
-          std::fprintf(stderr, "compile failed:\n%s\n", log.c_str());
+        dfm::scene::Status failed = renderer->set_programs(*programs[which]);
+        if (failed.ok()) failed = renderer->upload_parameters(flat);
+        if (!failed.ok()) {
+          std::fprintf(stderr, "compile failed:\n%s\n", failed.message().c_str());
           return 1;
         }
         compile[which] = std::max(compile[which], renderer->last_compile_ms());
         dfm::render::Frame frame;
         // The first frame after a link pays the driver's lazy code generation; not timed.
-        renderer->render(camera, settings, size.w, size.h, &frame, &error);
+        (void)renderer->render(camera, settings, size.w, size.h, &frame);
         first_frame[which] = std::max(first_frame[which], frame.render_ms);
         for (int k = 0; k < 3; ++k) {
-          if (!renderer->render(camera, settings, size.w, size.h, &frame, &error)) {
-            std::fprintf(stderr, "%s\n", error.c_str());
+          if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame); !failed.ok()) {
+            std::fprintf(stderr, "%s\n", failed.message().c_str());
             return 1;
           }
           times[which].push_back(frame.render_ms);
@@ -140,8 +142,10 @@ int main(int argc, char** argv) {
   // generated program with the ground grid, axes and the selection outline of the sphere,
   // against the bare ray-marched frame. Wall time includes overlays, outline and readback.
   {
-    if (!renderer->set_programs(generated, &log) || !renderer->upload_parameters(flat, &log)) {
-      std::fprintf(stderr, "compile failed:\n%s\n", log.c_str());
+    dfm::scene::Status failed = renderer->set_programs(generated);
+    if (failed.ok()) failed = renderer->upload_parameters(flat);
+    if (!failed.ok()) {
+      std::fprintf(stderr, "compile failed:\n%s\n", failed.message().c_str());
       return 1;
     }
     dfm::render::ViewRenderer view(*renderer);
@@ -166,8 +170,8 @@ int main(int argc, char** argv) {
       dfm::render::ViewImage image;
       for (int k = 0; k < frames + 1; ++k) {
         const auto start = std::chrono::steady_clock::now();
-        if (!view.render(request, &image, &error)) {
-          std::fprintf(stderr, "%s\n", error.c_str());
+        if (dfm::scene::Status failed = view.render(request, &image); !failed.ok()) {
+          std::fprintf(stderr, "%s\n", failed.message().c_str());
           return 1;
         }
         if (k == 0) continue;  // lazy code generation of the overlay and outline programs

@@ -444,12 +444,13 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::string error, log;
-  auto renderer = dfm::render::Renderer::create(backend, &error);
-  if (!renderer) {
-    std::fprintf(stderr, "%s\n", error.c_str());
+  dfm::scene::Result<std::unique_ptr<dfm::render::Renderer>> created =
+      dfm::render::Renderer::create(backend);
+  if (!created.ok()) {
+    std::fprintf(stderr, "%s\n", created.status().message().c_str());
     return 1;
   }
+  const std::unique_ptr<dfm::render::Renderer>& renderer = created.value();
   if (eglGetCurrentContext() == EGL_NO_CONTEXT) {
     std::fprintf(stderr, "frame_code_bench: the renderer's EGL context is not current\n");
     return 1;
@@ -518,16 +519,16 @@ int main(int argc, char** argv) {
   {
     dfm::render::Frame frame;
     const auto start = Clock::now();
-    const bool ok = frame_path.empty() ? renderer->set_scene(flat, &log)
-                                       : (renderer->set_programs(served, &log) &&
-                                          renderer->upload_parameters(flat, &log));
-    if (!ok) {
-      std::fprintf(stderr, "dfm program: %s\n", log.c_str());
+    dfm::scene::Status loaded =
+        frame_path.empty() ? renderer->set_scene(flat) : renderer->set_programs(served);
+    if (loaded.ok() && !frame_path.empty()) loaded = renderer->upload_parameters(flat);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "dfm program: %s\n", loaded.message().c_str());
       return 1;
     }
     dfm_compile_ms = renderer->last_compile_ms();
-    if (!renderer->render(camera, settings, 640, 480, &frame, &error)) {
-      std::fprintf(stderr, "%s\n", error.c_str());
+    if (dfm::scene::Status failed = renderer->render(camera, settings, 640, 480, &frame); !failed.ok()) {
+      std::fprintf(stderr, "%s\n", failed.message().c_str());
       return 1;
     }
     dfm_first_ms = frame.render_ms;
@@ -558,8 +559,10 @@ int main(int argc, char** argv) {
                        raymarch.param_slots};
   }
   auto load = [&](const dfm::render::ProgramSources& s) {
-    if (!renderer->set_programs(s, &log) || !renderer->upload_parameters(flat, &log)) {
-      std::fprintf(stderr, "dfm program: %s\n", log.c_str());
+    dfm::scene::Status failed = renderer->set_programs(s);
+    if (failed.ok()) failed = renderer->upload_parameters(flat);
+    if (!failed.ok()) {
+      std::fprintf(stderr, "dfm program: %s\n", failed.message().c_str());
       std::exit(1);
     }
   };
@@ -573,8 +576,8 @@ int main(int argc, char** argv) {
     std::vector<double> times[kCount];
     dfm::render::Frame frame;
     auto render_dfm = [&]() {
-      if (!renderer->render(camera, settings, size.w, size.h, &frame, &error)) {
-        std::fprintf(stderr, "%s\n", error.c_str());
+      if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame); !failed.ok()) {
+        std::fprintf(stderr, "%s\n", failed.message().c_str());
         std::exit(1);
       }
       return frame.render_ms;
@@ -633,8 +636,8 @@ int main(int argc, char** argv) {
     const dfm::render::Image ref_img = reference.read();
     const std::string ref_path = out_dir + "/frame_code_reference.png";
     const std::string dfm_path = out_dir + "/frame_code_dfm.png";
-    if (!dfm::render::write_png(ref_path, ref_img, &error)) {
-      std::fprintf(stderr, "%s\n", error.c_str());
+    if (dfm::scene::Status failed = dfm::render::write_png(ref_path, ref_img); !failed.ok()) {
+      std::fprintf(stderr, "%s\n", failed.message().c_str());
       return 1;
     }
     // dfm's three view modes; the shaded one last, so `frame` holds it below.
@@ -647,23 +650,24 @@ int main(int argc, char** argv) {
     for (int m = 0; m < 3; ++m) {
       dfm::render::ViewOptions view;
       view.mode = modes[m];
-      if (!renderer->render(camera, settings, size.w, size.h, &frame, &error, nullptr, view)) {
-        std::fprintf(stderr, "%s\n", error.c_str());
+      if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame, nullptr, view); !failed.ok()) {
+        std::fprintf(stderr, "%s\n", failed.message().c_str());
         return 1;
       }
       dfm_img = to_rgb(frame);
-      if (!dfm::render::write_png(out_dir + "/" + mode_files[m], dfm_img, &error)) {
-        std::fprintf(stderr, "%s\n", error.c_str());
+      if (dfm::scene::Status failed = dfm::render::write_png(out_dir + "/" + mode_files[m], dfm_img); !failed.ok()) {
+        std::fprintf(stderr, "%s\n", failed.message().c_str());
         return 1;
       }
       if (compare_dir.empty()) continue;
       // Against the same image of an earlier run (other frame code: the image must not move).
-      dfm::render::Image before;
-      if (!dfm::render::read_image_rgb(compare_dir + "/" + mode_files[m], &before, &error) ||
-          before.pixels.size() != dfm_img.pixels.size()) {
+      const dfm::scene::Result<dfm::render::Image> read =
+          dfm::render::read_image_rgb(compare_dir + "/" + mode_files[m]);
+      if (!read.ok() || read.value().pixels.size() != dfm_img.pixels.size()) {
         std::fprintf(stderr, "cannot compare with %s/%s\n", compare_dir.c_str(), mode_files[m]);
         continue;
       }
+      const dfm::render::Image& before = read.value();
       double diff = 0;
       int worst = 0;
       size_t changed = 0;

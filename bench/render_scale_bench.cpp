@@ -72,11 +72,10 @@ Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluat
   Figures f;
   dfm::codegen::GeneratorOptions options = r.generator_options();
   options.evaluation = evaluation;
-  std::string log;
   auto t = Clock::now();
   const dfm::scene::FlatScene flat = dfm::scene::flatten_scene(g);
-  if (!r.set_scene(flat, options, &log)) {
-    std::printf("    set_scene failed: %.200s\n", log.c_str());
+  if (dfm::scene::Status failed = r.set_scene(flat, options); !failed.ok()) {
+    std::printf("    set_scene failed: %.200s\n", failed.message().c_str());
     return f;
   }
   f.set_scene_ms = ms_since(t);
@@ -84,14 +83,15 @@ Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluat
   const dfm::scene::Camera camera = dfm::scene::demo_camera();
   dfm::render::Frame frame;
   t = Clock::now();
-  if (!r.render(camera, g.render_settings(), width, height, &frame, &log)) {
-    std::printf("    render failed: %s\n", log.c_str());
+  if (dfm::scene::Status failed = r.render(camera, g.render_settings(), width, height, &frame);
+      !failed.ok()) {
+    std::printf("    render failed: %s\n", failed.message().c_str());
     return f;
   }
   f.first_frame_ms = ms_since(t);
   std::vector<double> times;
   for (int i = 0; i < frames; ++i) {
-    r.render(camera, g.render_settings(), width, height, &frame, &log);
+    (void)r.render(camera, g.render_settings(), width, height, &frame);
     times.push_back(frame.render_ms);
   }
   std::sort(times.begin(), times.end());
@@ -102,8 +102,9 @@ Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluat
     image.height = frame.height;
     image.channels = 4;
     image.pixels = frame.rgba;
-    std::string error;
-    if (!dfm::render::write_png(save, image, &error)) std::printf("    %s\n", error.c_str());
+    if (dfm::scene::Status failed = dfm::render::write_png(save, image); !failed.ok()) {
+      std::printf("    %s\n", failed.message().c_str());
+    }
   }
   // A topology edit: one more sphere under its own transform (a shape already present),
   // flattened and handed to the renderer.
@@ -113,8 +114,8 @@ Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluat
   if (s.ok()) {
     t = Clock::now();
     const dfm::scene::FlatScene edited = dfm::scene::flatten_scene(g);
-    r.set_scene(edited, options, &log);
-    r.render(camera, g.render_settings(), 1, 1, &frame, &log);  // includes any lazy compile
+    (void)r.set_scene(edited, options);
+    (void)r.render(camera, g.render_settings(), 1, 1, &frame);  // includes any lazy compile
     f.edit_ms = ms_since(t);
   }
   f.ok = true;
@@ -159,12 +160,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "render_scale_bench: unknown backend %s\n", backend.c_str());
     return 2;
   }
-  std::string error;
-  auto r = dfm::render::Renderer::create(*kind, &error);
-  if (!r) {
-    std::fprintf(stderr, "render_scale_bench: %s\n", error.c_str());
+  dfm::scene::Result<std::unique_ptr<dfm::render::Renderer>> created =
+      dfm::render::Renderer::create(*kind);
+  if (!created.ok()) {
+    std::fprintf(stderr, "render_scale_bench: %s\n", created.status().message().c_str());
     return 1;
   }
+  const std::unique_ptr<dfm::render::Renderer>& r = created.value();
   std::printf("backend %s (%s), %dx%d, median of %d frames\n", r->context_info().backend.c_str(),
               r->context_info().gl_renderer.c_str(), width, height, frames);
   std::printf("%7s %6s %-13s %10s %10s %12s %10s %12s\n", "N", "instr", "evaluation", "set_scene", "compile",

@@ -698,15 +698,17 @@ void jpeg_inprocess_section(const Options& opt) {
     }
     backend = *k;
   }
-  std::string error, log;
-  auto renderer = dfm::render::Renderer::create(backend, &error);
-  if (!renderer) {
-    std::printf("  skipped: no in-process renderer: %s\n", error.c_str());
+  dfm::scene::Result<std::unique_ptr<dfm::render::Renderer>> created =
+      dfm::render::Renderer::create(backend);
+  if (!created.ok()) {
+    std::printf("  skipped: no in-process renderer: %s\n", created.status().message().c_str());
     return;
   }
+  const std::unique_ptr<dfm::render::Renderer>& renderer = created.value();
   const dfm::scene::SceneGraph scene = dfm::scene::make_demo_scene();
-  if (!renderer->set_scene(dfm::scene::flatten_scene(scene), &log)) {
-    std::printf("  skipped: the demo scene does not compile: %s\n", log.c_str());
+  if (dfm::scene::Status failed = renderer->set_scene(dfm::scene::flatten_scene(scene));
+      !failed.ok()) {
+    std::printf("  skipped: the demo scene does not compile: %s\n", failed.message().c_str());
     return;
   }
   std::printf("  renderer %s (%s)\n", renderer->context_info().gl_renderer.c_str(),
@@ -715,11 +717,14 @@ void jpeg_inprocess_section(const Options& opt) {
   struct Size { int w, h; };
   for (Size size : {Size{640, 480}, Size{1280, 720}}) {
     dfm::render::Frame frame;
-    if (!renderer->render(dfm::scene::demo_camera(), scene.render_settings(), size.w, size.h,
-                          &frame, &error) ||
-        !renderer->render(dfm::scene::demo_camera(), scene.render_settings(), size.w, size.h,
-                          &frame, &error)) {
-      std::printf("  %dx%d: render failed: %s\n", size.w, size.h, error.c_str());
+    dfm::scene::Status drawn = renderer->render(dfm::scene::demo_camera(), scene.render_settings(),
+                                                size.w, size.h, &frame);
+    if (drawn.ok()) {
+      drawn = renderer->render(dfm::scene::demo_camera(), scene.render_settings(), size.w, size.h,
+                               &frame);
+    }
+    if (!drawn.ok()) {
+      std::printf("  %dx%d: render failed: %s\n", size.w, size.h, drawn.message().c_str());
       continue;
     }
     // render_ms is the draw alone (glFinish-bounded); the call also reads back colour, ids
@@ -727,8 +732,8 @@ void jpeg_inprocess_section(const Options& opt) {
     std::vector<double> call_ms, draw_ms;
     for (int r = 0; r < std::min(reps, 5); ++r) {
       const auto t0 = Clock::now();
-      renderer->render(dfm::scene::demo_camera(), scene.render_settings(), size.w, size.h, &frame,
-                       &error);
+      (void)renderer->render(dfm::scene::demo_camera(), scene.render_settings(), size.w, size.h,
+                             &frame);
       call_ms.push_back(ms_between(t0, Clock::now()));
       draw_ms.push_back(frame.render_ms);
     }
@@ -738,8 +743,8 @@ void jpeg_inprocess_section(const Options& opt) {
     for (int r = 0; r < std::min(reps, 5); ++r) {
       dfm::render::Frame fresh;
       const auto t0 = Clock::now();
-      renderer->render(dfm::scene::demo_camera(), scene.render_settings(), size.w, size.h, &fresh,
-                       &error);
+      (void)renderer->render(dfm::scene::demo_camera(), scene.render_settings(), size.w, size.h,
+                             &fresh);
       fresh_ms.push_back(ms_between(t0, Clock::now()));
       fresh_draw_ms.push_back(fresh.render_ms);
     }
@@ -776,13 +781,14 @@ void jpeg_inprocess_section(const Options& opt) {
       size_t bytes = 0;
       for (int r = 0; r < reps; ++r) {
         const auto t0 = Clock::now();
-        std::vector<uint8_t> jpeg = dfm::render::encode_jpeg(rgb, quality, &error);
+        const dfm::scene::Result<std::vector<uint8_t>> jpeg = dfm::render::encode_jpeg(rgb, quality);
         times.push_back(ms_between(t0, Clock::now()));
-        if (jpeg.empty()) {
-          std::printf("  %dx%d q%d: encode failed: %s\n", size.w, size.h, quality, error.c_str());
+        if (!jpeg.ok()) {
+          std::printf("  %dx%d q%d: encode failed: %s\n", size.w, size.h, quality,
+                      jpeg.status().message().c_str());
           break;
         }
-        bytes = jpeg.size();
+        bytes = jpeg.value().size();
       }
       std::printf("  %4dx%-4d q%d: encode median %6.2f ms | %7zu bytes | (RGBA->RGB %.2f ms;"
                   " %d reps)\n",

@@ -112,20 +112,20 @@ const EglClient& egl_client() {
 std::mutex g_display_mutex;
 std::map<EGLDisplay, int> g_display_refs;
 
-bool acquire_display(EGLDisplay display, std::string* error) {
+scene::Status acquire_display(EGLDisplay display) {
   std::lock_guard<std::mutex> lock(g_display_mutex);
   int& refs = g_display_refs[display];
   if (refs == 0) {
     EGLint major = 0;
     EGLint minor = 0;
     if (eglInitialize(display, &major, &minor) != EGL_TRUE) {
-      *error = "eglInitialize failed: " + last_egl_error();
+      const std::string error = "eglInitialize failed: " + last_egl_error();
       g_display_refs.erase(display);
-      return false;
+      return scene::Status::precondition(error);
     }
   }
   ++refs;
-  return true;
+  return {};
 }
 
 void release_display(EGLDisplay display) {
@@ -162,20 +162,18 @@ class EglContext final : public GlContext {
     });
   }
 
-  bool make_current(std::string* error) override {
+  scene::Status make_current() override {
     begin_make_current();
     // The bound API is per-thread state, so a thread that never created a context has
     // EGL_OPENGL_ES_API bound; binding here makes make_current work from any thread.
     if (eglBindAPI(EGL_OPENGL_API) != EGL_TRUE) {
-      if (error != nullptr) *error = "eglBindAPI(EGL_OPENGL_API) failed: " + last_egl_error();
-      return false;
+      return scene::Status::precondition("eglBindAPI(EGL_OPENGL_API) failed: " + last_egl_error());
     }
     if (eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_) != EGL_TRUE) {
-      if (error != nullptr) *error = "eglMakeCurrent failed: " + last_egl_error();
-      return false;
+      return scene::Status::precondition("eglMakeCurrent failed: " + last_egl_error());
     }
     end_make_current();
-    return true;
+    return {};
   }
 
   void* get_proc_address(const char* name) override {
@@ -183,11 +181,11 @@ class EglContext final : public GlContext {
   }
 
   // Creates a GL 4.5, 4.3 or 3.3 core context (the first the driver gives), makes it
-  // current with no surface and fills info(). Returns false with one reason in *error.
-  bool init(std::string* error) {
+  // current with no surface and fills info(). Fails with one reason.
+  scene::Status init() {
     if (eglBindAPI(EGL_OPENGL_API) != EGL_TRUE) {
-      *error = "eglBindAPI(EGL_OPENGL_API) failed (no desktop OpenGL?): " + last_egl_error();
-      return false;
+      return scene::Status::precondition("eglBindAPI(EGL_OPENGL_API) failed (no desktop OpenGL?): " +
+                                         last_egl_error());
     }
     const char* extensions = eglQueryString(display_, EGL_EXTENSIONS);
 
@@ -209,8 +207,8 @@ class EglContext final : public GlContext {
       configs.push_back(EGL_NO_CONFIG_KHR);
     }
     if (configs.empty()) {
-      *error = "no EGL config with EGL_OPENGL_BIT, and no EGL_KHR_no_config_context";
-      return false;
+      return scene::Status::precondition(
+          "no EGL config with EGL_OPENGL_BIT, and no EGL_KHR_no_config_context");
     }
 
     std::string last_failure;
@@ -228,19 +226,18 @@ class EglContext final : public GlContext {
       if (context_ != EGL_NO_CONTEXT) break;
     }
     if (context_ == EGL_NO_CONTEXT) {
-      *error = "eglCreateContext failed for OpenGL 4.5, 4.3 and 3.3 core: " + last_failure;
-      return false;
+      return scene::Status::precondition(
+          "eglCreateContext failed for OpenGL 4.5, 4.3 and 3.3 core: " + last_failure);
     }
 
-    std::string current_error;
-    if (!make_current(&current_error)) {
-      *error = current_error;
+    if (scene::Status current = make_current(); !current.ok()) {
+      std::string error = current.message();
       if (!has_extension(extensions, "EGL_KHR_surfaceless_context")) {
-        *error += " (display lacks EGL_KHR_surfaceless_context)";
+        error += " (display lacks EGL_KHR_surfaceless_context)";
       }
-      return false;
+      return scene::Status::precondition(error);
     }
-    return query_gl_strings(error);
+    return query_gl_strings();
   }
 
  protected:
@@ -281,11 +278,10 @@ std::string describe_device(const DeviceCandidate& candidate, int count,
 
 namespace detail {
 
-std::unique_ptr<GlContext> create_egl_device_context(std::string* log) {
+ContextResult create_egl_device_context() {
   const EglClient& client = egl_client();
-  auto fail = [&](const std::string& reason) -> std::unique_ptr<GlContext> {
-    *log += "egl-device: " + reason + "\n";
-    return nullptr;
+  auto fail = [&](const std::string& reason) {
+    return ContextResult{nullptr, "egl-device: " + reason + "\n"};
   };
   if (!client.has("EGL_EXT_platform_device") || client.get_platform_display == nullptr) {
     return fail("EGL_EXT_platform_device not supported by libEGL");
@@ -353,20 +349,21 @@ std::unique_ptr<GlContext> create_egl_device_context(std::string* log) {
       failures.push_back(label + ": eglGetPlatformDisplayEXT failed: " + last_egl_error());
       continue;
     }
-    std::string error;
-    if (!acquire_display(display, &error)) {
-      failures.push_back(label + ": " + error);
+    if (scene::Status acquired = acquire_display(display); !acquired.ok()) {
+      failures.push_back(label + ": " + acquired.message());
       continue;
     }
     auto context = std::make_unique<EglContext>(
         display, "egl-device", describe_device(candidate, count, egl_vendor(display)));
-    if (!context->init(&error)) {
-      failures.push_back(label + ": " + error);
+    if (scene::Status ready = context->init(); !ready.ok()) {
+      failures.push_back(label + ": " + ready.message());
       continue;  // the context's destructor releases the display
     }
     // Success, possibly after skipping devices: say which, so a fallback is never silent.
-    for (const std::string& failure : failures) *log += "egl-device: skipped " + failure + "\n";
-    return context;
+    ContextResult result;
+    result.context = std::move(context);
+    for (const std::string& failure : failures) result.error += "egl-device: skipped " + failure + "\n";
+    return result;
   }
 
   std::string reasons;
@@ -377,11 +374,10 @@ std::unique_ptr<GlContext> create_egl_device_context(std::string* log) {
   return fail(reasons);
 }
 
-std::unique_ptr<GlContext> create_egl_surfaceless_context(std::string* log) {
+ContextResult create_egl_surfaceless_context() {
   const EglClient& client = egl_client();
-  auto fail = [&](const std::string& reason) -> std::unique_ptr<GlContext> {
-    *log += "egl-surfaceless: " + reason + "\n";
-    return nullptr;
+  auto fail = [&](const std::string& reason) {
+    return ContextResult{nullptr, "egl-surfaceless: " + reason + "\n"};
   };
   if (!client.has("EGL_MESA_platform_surfaceless") || client.get_platform_display == nullptr) {
     return fail("EGL_MESA_platform_surfaceless not supported by libEGL");
@@ -391,12 +387,13 @@ std::unique_ptr<GlContext> create_egl_surfaceless_context(std::string* log) {
   if (display == EGL_NO_DISPLAY) {
     return fail("eglGetPlatformDisplayEXT failed: " + last_egl_error());
   }
-  std::string error;
-  if (!acquire_display(display, &error)) return fail(error);
+  if (scene::Status acquired = acquire_display(display); !acquired.ok()) {
+    return fail(acquired.message());
+  }
   auto context = std::make_unique<EglContext>(
       display, "egl-surfaceless", "surfaceless display, EGL vendor " + egl_vendor(display));
-  if (!context->init(&error)) return fail(error);
-  return context;
+  if (scene::Status ready = context->init(); !ready.ok()) return fail(ready.message());
+  return ContextResult{std::move(context), ""};
 }
 
 }  // namespace detail

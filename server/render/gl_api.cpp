@@ -4,23 +4,20 @@
 
 namespace dfm::render {
 
-bool GlApi::load(GlContext& ctx, std::string* missing) {
-  bool all = true;
-  if (missing != nullptr) missing->clear();
+scene::Status GlApi::load(GlContext& ctx) {
+  std::string missing;
   // get_proc_address returns void*; converting that to a function pointer is conditionally
   // supported in C++ and always fine on the POSIX platforms this builds for (dlsym relies on it).
 #define DFM_GL_LOAD_MEMBER(type, name)                                      \
   name = reinterpret_cast<type>(ctx.get_proc_address("gl" #name));         \
   if (name == nullptr) {                                                    \
-    all = false;                                                            \
-    if (missing != nullptr) {                                               \
-      if (!missing->empty()) missing->push_back(' ');                       \
-      missing->append("gl" #name);                                          \
-    }                                                                       \
+    if (!missing.empty()) missing.push_back(' ');                           \
+    missing.append("gl" #name);                                             \
   }
   DFM_GL_FUNCTIONS(DFM_GL_LOAD_MEMBER)
 #undef DFM_GL_LOAD_MEMBER
-  return all;
+  if (!missing.empty()) return scene::Status::precondition(missing);
+  return {};
 }
 
 std::string gl_string(const GlApi& gl, GLenum name) {

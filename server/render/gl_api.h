@@ -8,6 +8,8 @@
 
 #include <string>
 
+#include "scene/status.h"
+
 namespace dfm::render {
 
 class GlContext;
@@ -149,14 +151,13 @@ struct GlApi {
   DFM_GL_FUNCTIONS(DFM_GL_DECLARE_MEMBER)
 #undef DFM_GL_DECLARE_MEMBER
 
-  // Resolves every entry through ctx.get_proc_address. Returns true when all resolved;
-  // otherwise false. *missing (when non-null) is overwritten with the unresolved "gl..."
-  // names, space separated, or "" when none. Entries that failed stay null; the others
-  // are usable either way.
+  // Resolves every entry through ctx.get_proc_address. Fails when any is unresolved, with
+  // the unresolved "gl..." names, space separated, as the message. Entries that failed
+  // stay null; the others are usable either way.
   // Note: glvnd (EGL) and Mesa's glapi (OSMesa) hand out a dispatch stub for any "gl*"
   // name, so an empty report does not prove the driver implements every entry; the context
   // being 3.3+ core is what guarantees that, and a null here means the loader itself failed.
-  bool load(GlContext& ctx, std::string* missing);
+  scene::Status load(GlContext& ctx);
 };
 
 // glGetString(name) as a std::string; "" when GetString is unloaded or returns null.

@@ -26,7 +26,7 @@ constexpr KindName kKindNames[] = {
     {BackendKind::kOsMesa, "osmesa"},
 };
 
-using Factory = std::unique_ptr<GlContext> (*)(std::string* log);
+using Factory = ContextResult (*)();
 
 struct Attempt {
   const char* name;    // the backend name the error lines start with
@@ -144,7 +144,7 @@ void GlContext::teardown(const std::function<void()>& destroy) {
       alive = it != live.serials.end() && it->second == other_serial;
     }
     // Best effort: the caller had it current and expects it still to be.
-    if (alive) other->make_current(nullptr);
+    if (alive) (void)other->make_current();
   }
 }
 
@@ -170,29 +170,23 @@ bool is_software_renderer(std::string_view renderer) {
   return false;
 }
 
-bool GlContext::query_gl_strings(std::string* error) {
+scene::Status GlContext::query_gl_strings() {
   // Only glGetString is needed here, so resolve it alone rather than the whole GlApi.
   auto get_string = reinterpret_cast<PFNGLGETSTRINGPROC>(get_proc_address("glGetString"));
-  if (get_string == nullptr) {
-    *error = "glGetString could not be resolved";
-    return false;
-  }
-  auto read = [&](GLenum name, const char* label, std::string* out) {
-    const GLubyte* text = get_string(name);
+  if (get_string == nullptr) return scene::Status::precondition("glGetString could not be resolved");
+  const std::pair<GLenum, const char*> names[] = {
+      {GL_VENDOR, "GL_VENDOR"}, {GL_RENDERER, "GL_RENDERER"}, {GL_VERSION, "GL_VERSION"}};
+  std::string* const outs[] = {&info_.gl_vendor, &info_.gl_renderer, &info_.gl_version};
+  for (size_t i = 0; i < 3; ++i) {
+    const GLubyte* text = get_string(names[i].first);
     if (text == nullptr) {
-      *error = std::string("glGetString(") + label + ") returned null (context not current?)";
-      return false;
+      return scene::Status::precondition(std::string("glGetString(") + names[i].second +
+                                         ") returned null (context not current?)");
     }
-    *out = reinterpret_cast<const char*>(text);
-    return true;
-  };
-  if (!read(GL_VENDOR, "GL_VENDOR", &info_.gl_vendor) ||
-      !read(GL_RENDERER, "GL_RENDERER", &info_.gl_renderer) ||
-      !read(GL_VERSION, "GL_VERSION", &info_.gl_version)) {
-    return false;
+    *outs[i] = reinterpret_cast<const char*>(text);
   }
   info_.software = is_software_renderer(info_.gl_renderer);
-  return true;
+  return {};
 }
 
 ContextResult create_gl_context(BackendKind kind) {
@@ -216,7 +210,9 @@ ContextResult create_gl_context(BackendKind kind) {
              "=ON)\n";
       continue;
     }
-    result.context = attempt.factory(&log);
+    ContextResult tried = attempt.factory();
+    log += tried.error;
+    result.context = std::move(tried.context);
     if (result.context) break;
   }
   if (plan.empty()) log = "unknown backend kind\n";

@@ -10,6 +10,8 @@
 #include <string>
 #include <string_view>
 
+#include "scene/status.h"
+
 namespace dfm::render {
 
 enum class BackendKind {
@@ -44,9 +46,8 @@ class GlContext {
   GlContext(const GlContext&) = delete;
   GlContext& operator=(const GlContext&) = delete;
 
-  // Makes the context current on the calling thread. Returns false with the driver's
-  // error in *error on failure.
-  virtual bool make_current(std::string* error) = 0;
+  // Makes the context current on the calling thread; on failure the driver's error.
+  virtual scene::Status make_current() = 0;
   // Resolves a GL entry point (core or extension) for this context; nullptr if absent.
   virtual void* get_proc_address(const char* name) = 0;
 
@@ -74,9 +75,9 @@ class GlContext {
 
   // Fills info_.gl_vendor/gl_renderer/gl_version and info_.software from glGetString,
   // resolved through get_proc_address. The context must be current. Backends call it once
-  // before handing the context out; returns false with the reason in *error when
-  // glGetString is unavailable or returns null.
-  bool query_gl_strings(std::string* error);
+  // before handing the context out; fails with the reason when glGetString is
+  // unavailable or returns null.
+  scene::Status query_gl_strings();
 
   ContextInfo info_;
 
@@ -108,12 +109,13 @@ bool is_software_renderer(std::string_view renderer);
 namespace detail {
 
 // One backend attempt each, used by create_gl_context. On success the context is current
-// and info() is complete. On failure they return null; either way they may append lines
-// (each ending in '\n', prefixed with the backend name) to *log. Defined only when the
-// backend is built (DFM_HAVE_EGL / DFM_HAVE_OSMESA).
-std::unique_ptr<GlContext> create_egl_device_context(std::string* log);
-std::unique_ptr<GlContext> create_egl_surfaceless_context(std::string* log);
-std::unique_ptr<GlContext> create_osmesa_context(std::string* log);
+// and info() is complete. On failure `context` is null; either way `error` may hold lines
+// (here each ending in '\n', prefixed with the backend name: a success can carry notes,
+// e.g. skipped devices), which create_gl_context joins. Defined only when the backend is
+// built (DFM_HAVE_EGL / DFM_HAVE_OSMESA).
+ContextResult create_egl_device_context();
+ContextResult create_egl_surfaceless_context();
+ContextResult create_osmesa_context();
 
 }  // namespace detail
 

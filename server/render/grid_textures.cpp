@@ -7,6 +7,11 @@
 namespace dfm::render {
 namespace {
 
+// Hardware trilinear inside one level; clamping keeps the atlas's outer faces from
+// wrapping (the shader clamps each grid to its own region anyway).
+constexpr TextureSlot kAtlasSlot{GL_TEXTURE_3D, kGridTextureUnit, GL_CLAMP_TO_EDGE,
+                                 codegen::kGridAtlasName};
+
 std::string extent(glm::ivec3 s) {
   return std::to_string(s.x) + " x " + std::to_string(s.y) + " x " + std::to_string(s.z);
 }
@@ -18,75 +23,56 @@ bool GridTextures::Atlas::holds(const sdf::Program& program) const {
 }
 
 void GridTextures::drop(Atlas& atlas) {
-  if (atlas.texture) gl_.DeleteTextures(1, &atlas.texture);
+  delete_texture(gl_, &atlas.texture);
   atlas = Atlas{};
 }
 
-bool GridTextures::stage(const sdf::Program& program, std::string* error) {
+scene::Status GridTextures::stage(const sdf::Program& program) {
   return atlas_.stage([&](const Atlas& a) { return a.holds(program); },
-                      [&](Atlas* next) { return program.grids.empty() || upload(program, next, error); });
+                      [&](Atlas* next) {
+                        return program.grids.empty() ? scene::Status() : upload(program, next);
+                      });
 }
 
 void GridTextures::bind(uint32_t program_id) {
-  if (!atlas_.current().texture) return;
-  gl_.ActiveTexture(GL_TEXTURE0 + kGridTextureUnit);
-  gl_.BindTexture(GL_TEXTURE_3D, atlas_.current().texture);
-  gl_.ActiveTexture(GL_TEXTURE0);
-  const GLint location = gl_.GetUniformLocation(program_id, codegen::kGridAtlasName);
-  if (location >= 0) gl_.Uniform1i(location, kGridTextureUnit);
+  bind_texture(gl_, kAtlasSlot, atlas_.current().texture, program_id);
 }
 
-bool GridTextures::upload(const sdf::Program& program, Atlas* out, std::string* error) {
+scene::Status GridTextures::upload(const sdf::Program& program, Atlas* out) {
   const sdf::GridAtlas& layout = program.grid_atlas;
   if (layout.offsets.size() != program.grids.size()) {
-    *error = "dfm::render::GridTextures::upload(): the program's atlas layout does not match its grids";
-    return false;
+    return scene::Status::precondition(
+        "dfm::render::GridTextures::upload(): the program's atlas layout does not match its grids");
   }
   GLint max_side = 0;
   gl_.GetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_side);
   const std::string what = std::to_string(program.grids.size()) + " distance grid" +
                            (program.grids.size() == 1 ? "" : "s");
   if (layout.size.x > max_side || layout.size.y > max_side || layout.size.z > max_side) {
-    *error = "the scene's " + what + " need a 3D texture atlas of " + extent(layout.size) +
-             " texels; this GL allows at most " + std::to_string(max_side) +
-             " per side (GL_MAX_3D_TEXTURE_SIZE): use fewer or smaller grids";
-    return false;
+    return scene::Status::precondition(
+        "the scene's " + what + " need a 3D texture atlas of " + extent(layout.size) +
+        " texels; this GL allows at most " + std::to_string(max_side) +
+        " per side (GL_MAX_3D_TEXTURE_SIZE): use fewer or smaller grids");
   }
-  // Errors recorded earlier would be taken for ours below; they were reported already
-  // (or never looked at) by the draw calls that made them.
-  for (int i = 0; i < 64 && gl_.GetError() != GL_NO_ERROR; ++i) {
-  }
-  Atlas a;
+  Atlas& a = *out;
   a.size = layout.size;
   a.grids = program.grids;
   a.offsets = layout.offsets;
-  gl_.GenTextures(1, &a.texture);
-  gl_.ActiveTexture(GL_TEXTURE0 + kGridTextureUnit);
-  gl_.BindTexture(GL_TEXTURE_3D, a.texture);
-  // Hardware trilinear inside one level; clamping keeps the atlas's outer faces from
-  // wrapping (the shader clamps each grid to its own region anyway).
-  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
-  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_BASE_LEVEL, 0);
-  gl_.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-  gl_.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  a.texture = create_texture(gl_, kAtlasSlot);
   // Texels between the grids' blocks stay undefined: the shader never reads them.
   gl_.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, a.size.x, a.size.y, a.size.z, 0, GL_RED, GL_FLOAT, nullptr);
   GLenum e = gl_.GetError();
-  bool ok = e == GL_NO_ERROR;
-  if (!ok) {
-    *error = std::string(e == GL_OUT_OF_MEMORY ? "out of GPU memory for" : "GL error while allocating") +
-             " the 3D texture atlas of the scene's " + what + " (" + extent(a.size) + " texels, " +
-             std::to_string(a.bytes() >> 20) + " MiB)";
+  scene::Status status;
+  if (e != GL_NO_ERROR) {
+    status = scene::Status::precondition(
+        allocation_failure(e) + " the 3D texture atlas of the scene's " + what + " (" +
+        extent(a.size) + " texels, " + std::to_string(a.bytes() >> 20) + " MiB)");
   }
   // Each grid as its block: samples plus a border of copies of the outermost samples
   // (sdf::GridAtlas), one z slice at a time to bound the staging memory.
   const int pad = sdf::kGridAtlasPadding;
   std::vector<float> slice;
-  for (size_t g = 0; ok && g < program.grids.size(); ++g) {
+  for (size_t g = 0; status.ok() && g < program.grids.size(); ++g) {
     const sdf::DistanceGrid& grid = *program.grids[g];
     const glm::ivec3 n = grid.size, block = n + 2 * pad, corner = layout.offsets[g] - pad;
     slice.resize(size_t(block.x) * size_t(block.y));
@@ -101,20 +87,13 @@ bool GridTextures::upload(const sdf::Program& program, Atlas* out, std::string* 
                         GL_FLOAT, slice.data());
     }
   }
-  if (ok && (e = gl_.GetError()) != GL_NO_ERROR) {
-    ok = false;
-    *error = std::string(e == GL_OUT_OF_MEMORY ? "out of GPU memory" : "GL error") +
-             " while uploading the scene's " + what + " to the 3D texture atlas";
+  if (status.ok() && (e = gl_.GetError()) != GL_NO_ERROR) {
+    status = scene::Status::precondition(upload_failure(e) + " while uploading the scene's " + what +
+                                         " to the 3D texture atlas");
   }
-  gl_.BindTexture(GL_TEXTURE_3D, 0);
-  gl_.ActiveTexture(GL_TEXTURE0);
-  if (!ok) {
-    drop(a);
-    return false;
-  }
-  ++uploads_;
-  *out = std::move(a);
-  return true;
+  unbind_texture(gl_, kAtlasSlot);
+  if (status.ok()) ++uploads_;
+  return status;  // a failure's texture is dropped by Staged::stage
 }
 
 }  // namespace dfm::render

@@ -21,6 +21,7 @@
 
 #include "render/gl_api.h"
 #include "render/staged.h"
+#include "scene/status.h"
 #include "sdf/program.h"
 
 namespace dfm::render {
@@ -37,9 +38,9 @@ class GridTextures {
   // Readies the atlas for `program` without touching the one in use, so a program that
   // then fails to compile leaves the previous program with its own atlas: stage, then
   // commit() once the new program is in use, or discard(). Nothing is uploaded when the
-  // program's grids are the atlas's (or the staged one's). False, with the reason in
-  // *error, when the atlas exceeds GL_MAX_3D_TEXTURE_SIZE or the GPU's memory.
-  bool stage(const sdf::Program& program, std::string* error);
+  // program's grids are the atlas's (or the staged one's). Fails, with the reason, when the
+  // atlas exceeds GL_MAX_3D_TEXTURE_SIZE or the GPU's memory.
+  scene::Status stage(const sdf::Program& program);
   void commit() { atlas_.commit(); }
   void discard() { atlas_.discard(); }
 
@@ -65,7 +66,9 @@ class GridTextures {
     size_t bytes() const { return size_t(size.x) * size_t(size.y) * size_t(size.z) * sizeof(float); }
     bool holds(const sdf::Program& program) const;
   };
-  bool upload(const sdf::Program& program, Atlas* out, std::string* error);
+  // Makes *out (a default Atlas) for `program`'s grids; on failure *out may hold a texture
+  // for drop() to delete.
+  scene::Status upload(const sdf::Program& program, Atlas* out);
   void drop(Atlas& atlas);
 
   GlApi& gl_;

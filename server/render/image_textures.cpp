@@ -3,74 +3,60 @@
 #include "codegen/shader_generator.h"
 
 namespace dfm::render {
+namespace {
+
+constexpr TextureSlot kArraySlot{GL_TEXTURE_2D_ARRAY, kImageTextureUnit, GL_REPEAT,
+                                 codegen::kImageArrayName};
+
+}  // namespace
 
 void ImageTextures::drop(Array& array) {
-  if (array.texture) gl_.DeleteTextures(1, &array.texture);
+  delete_texture(gl_, &array.texture);
   array = Array{};
 }
 
-bool ImageTextures::stage(const sdf::Program& program, std::string* error) {
+scene::Status ImageTextures::stage(const sdf::Program& program) {
   return array_.stage([&](const Array& a) { return a.images == program.images; },
-                      [&](Array* next) { return program.images.empty() || upload(program, next, error); });
+                      [&](Array* next) {
+                        return program.images.empty() ? scene::Status() : upload(program, next);
+                      });
 }
 
 void ImageTextures::bind(uint32_t program_id) {
-  if (!array_.current().texture) return;
-  gl_.ActiveTexture(GL_TEXTURE0 + kImageTextureUnit);
-  gl_.BindTexture(GL_TEXTURE_2D_ARRAY, array_.current().texture);
-  gl_.ActiveTexture(GL_TEXTURE0);
-  const GLint location = gl_.GetUniformLocation(program_id, codegen::kImageArrayName);
-  if (location >= 0) gl_.Uniform1i(location, kImageTextureUnit);
+  bind_texture(gl_, kArraySlot, array_.current().texture, program_id);
 }
 
-bool ImageTextures::upload(const sdf::Program& program, Array* out, std::string* error) {
+scene::Status ImageTextures::upload(const sdf::Program& program, Array* out) {
   const int n = sdf::TextureImage::kLayerSize;
   const GLsizei layers = GLsizei(program.images.size());
   GLint max_layers = 0;
   gl_.GetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
   if (layers > max_layers) {
-    *error = "the scene's " + std::to_string(layers) + " images exceed this GL's " + std::to_string(max_layers) +
-             " texture-array layers (GL_MAX_ARRAY_TEXTURE_LAYERS)";
-    return false;
+    return scene::Status::precondition(
+        "the scene's " + std::to_string(layers) + " images exceed this GL's " +
+        std::to_string(max_layers) + " texture-array layers (GL_MAX_ARRAY_TEXTURE_LAYERS)");
   }
-  for (int i = 0; i < 64 && gl_.GetError() != GL_NO_ERROR; ++i) {
-  }
-  Array a;
+  Array& a = *out;
   a.images = program.images;
-  gl_.GenTextures(1, &a.texture);
-  gl_.ActiveTexture(GL_TEXTURE0 + kImageTextureUnit);
-  gl_.BindTexture(GL_TEXTURE_2D_ARRAY, a.texture);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_REPEAT);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_REPEAT);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_BASE_LEVEL, 0);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
-  gl_.PixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  a.texture = create_texture(gl_, kArraySlot);
   gl_.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA8, n, n, layers, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
   GLenum e = gl_.GetError();
-  bool ok = e == GL_NO_ERROR;
-  if (!ok)
-    *error = std::string(e == GL_OUT_OF_MEMORY ? "out of GPU memory for" : "GL error while allocating") +
-             " the texture array of the scene's " + std::to_string(layers) + " images (" +
-             std::to_string(a.bytes() >> 20) + " MiB)";
-  for (GLsizei i = 0; ok && i < layers; ++i)
+  scene::Status status;
+  if (e != GL_NO_ERROR) {
+    status = scene::Status::precondition(allocation_failure(e) + " the texture array of the scene's " +
+                                         std::to_string(layers) + " images (" +
+                                         std::to_string(a.bytes() >> 20) + " MiB)");
+  }
+  for (GLsizei i = 0; status.ok() && i < layers; ++i)
     gl_.TexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, i, n, n, 1, GL_RGBA, GL_UNSIGNED_BYTE,
                       program.images[size_t(i)]->rgba.data());
-  if (ok && (e = gl_.GetError()) != GL_NO_ERROR) {
-    ok = false;
-    *error = std::string(e == GL_OUT_OF_MEMORY ? "out of GPU memory" : "GL error") +
-             " while uploading the scene's images to the texture array";
+  if (status.ok() && (e = gl_.GetError()) != GL_NO_ERROR) {
+    status = scene::Status::precondition(upload_failure(e) +
+                                         " while uploading the scene's images to the texture array");
   }
-  gl_.BindTexture(GL_TEXTURE_2D_ARRAY, 0);
-  gl_.ActiveTexture(GL_TEXTURE0);
-  if (!ok) {
-    drop(a);
-    return false;
-  }
-  ++uploads_;
-  *out = std::move(a);
-  return true;
+  unbind_texture(gl_, kArraySlot);
+  if (status.ok()) ++uploads_;
+  return status;  // a failure's texture is dropped by Staged::stage
 }
 
 }  // namespace dfm::render

@@ -18,6 +18,7 @@
 
 #include "render/gl_api.h"
 #include "render/staged.h"
+#include "scene/status.h"
 #include "sdf/program.h"
 
 namespace dfm::render {
@@ -31,7 +32,9 @@ class ImageTextures {
   ImageTextures(const ImageTextures&) = delete;
   ImageTextures& operator=(const ImageTextures&) = delete;
 
-  bool stage(const sdf::Program& program, std::string* error);
+  // As GridTextures::stage: fails, with the reason, when the images exceed
+  // GL_MAX_ARRAY_TEXTURE_LAYERS or the GPU's memory.
+  scene::Status stage(const sdf::Program& program);
   void commit() { array_.commit(); }
   void discard() { array_.discard(); }
   // Binds the array in use to kImageTextureUnit and points the program's sampler at it;
@@ -49,7 +52,8 @@ class ImageTextures {
       return images.size() * sdf::TextureImage::kLayerSize * sdf::TextureImage::kLayerSize * 4;
     }
   };
-  bool upload(const sdf::Program& program, Array* out, std::string* error);
+  // Makes *out (a default Array); on failure *out may hold a texture for drop() to delete.
+  scene::Status upload(const sdf::Program& program, Array* out);
   void drop(Array& array);
 
   GlApi& gl_;

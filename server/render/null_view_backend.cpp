@@ -14,26 +14,30 @@ uint32_t NullViewBackend::revision_colour(uint64_t revision) {
   return uint32_t(revision * 2654435761u) & 0xFFFFFFu;
 }
 
-bool NullViewBackend::set_scene(const scene::FlatScene& flat, std::string* log) {
-  if (hooks_.on_compile && !hooks_.on_compile(log)) return false;
+scene::Status NullViewBackend::set_scene(const scene::FlatScene& flat) {
+  if (hooks_.on_compile) {
+    if (scene::Status s = hooks_.on_compile(); !s.ok()) return s;
+  }
   source_ = "// null backend: " + std::to_string(flat.program.code.size()) + " instructions\n";
   ++generation_;
   compiles_.fetch_add(1);
   uploads_.fetch_add(1);
-  return true;
+  return {};
 }
 
-bool NullViewBackend::upload_parameters(const scene::FlatScene&, std::string*) {
+scene::Status NullViewBackend::upload_parameters(const scene::FlatScene&) {
   uploads_.fetch_add(1);
-  return true;
+  return {};
 }
 
-bool NullViewBackend::set_raymarch_fragment(const std::string& fragment, std::string* log) {
-  if (hooks_.on_compile && !hooks_.on_compile(log)) return false;
+scene::Status NullViewBackend::set_raymarch_fragment(const std::string& fragment) {
+  if (hooks_.on_compile) {
+    if (scene::Status s = hooks_.on_compile(); !s.ok()) return s;
+  }
   source_ = fragment;
   ++generation_;
   compiles_.fetch_add(1);
-  return true;
+  return {};
 }
 
 void NullViewBackend::show(std::shared_ptr<const scene::SceneGraph>,
@@ -42,11 +46,8 @@ void NullViewBackend::show(std::shared_ptr<const scene::SceneGraph>,
   revision_ = revision;
 }
 
-bool NullViewBackend::render(const ViewRequest& request, ViewImage* out, std::string* error) {
-  if (scene::Status s = check_request(request); !s.ok()) {
-    *error = s.message();
-    return false;
-  }
+scene::Status NullViewBackend::render(const ViewRequest& request, ViewImage* out) {
+  if (scene::Status s = check_request(request); !s.ok()) return s;
   if (hooks_.on_render) hooks_.on_render(request);
   const size_t n = size_t(request.width) * size_t(request.height);
   const uint32_t c = revision_colour(revision_);
@@ -66,7 +67,7 @@ bool NullViewBackend::render(const ViewRequest& request, ViewImage* out, std::st
   out->abandoned = false;
   out->abandoned_at_row = 0;
   renders_.fetch_add(1);
-  return true;
+  return {};
 }
 
 }  // namespace dfm::render

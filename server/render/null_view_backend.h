@@ -19,8 +19,8 @@ class NullViewBackend : public ViewBackend {
   struct Hooks {
     // Runs inside render(), on the render thread, before the frame is filled.
     std::function<void(const ViewRequest&)> on_render;
-    // Returns false (with a log) to refuse a set_scene or set_raymarch_fragment.
-    std::function<bool(std::string* log)> on_compile;
+    // A failure (its message: the log) refuses a set_scene or set_raymarch_fragment.
+    std::function<scene::Status()> on_compile;
   };
   explicit NullViewBackend(Hooks hooks = {});
 
@@ -29,9 +29,9 @@ class NullViewBackend : public ViewBackend {
 
   const ContextInfo& context_info() const override { return info_; }
   int max_param_slots() const override { return 1 << 26; }
-  bool set_scene(const scene::FlatScene& flat, std::string* log) override;
-  bool upload_parameters(const scene::FlatScene& flat, std::string* error) override;
-  bool set_raymarch_fragment(const std::string& fragment, std::string* log) override;
+  scene::Status set_scene(const scene::FlatScene& flat) override;
+  scene::Status upload_parameters(const scene::FlatScene& flat) override;
+  scene::Status set_raymarch_fragment(const std::string& fragment) override;
   const std::string& raymarch_fragment_source() const override { return source_; }
   uint64_t program_generation() const override { return generation_; }
   double last_compile_ms() const override { return 0; }
@@ -40,7 +40,7 @@ class NullViewBackend : public ViewBackend {
   void show(std::shared_ptr<const scene::SceneGraph> scene,
             std::shared_ptr<const scene::FlatScene> flat, const scene::RenderSettings& settings,
             uint64_t revision) override;
-  bool render(const ViewRequest& request, ViewImage* out, std::string* error) override;
+  scene::Status render(const ViewRequest& request, ViewImage* out) override;
 
   uint64_t renders() const { return renders_.load(); }
   uint64_t compiles() const { return compiles_.load(); }

@@ -45,15 +45,14 @@ class OsMesaContext final : public GlContext {
     if (library_ != nullptr) dlclose(library_);
   }
 
-  bool make_current(std::string* error) override {
+  scene::Status make_current() override {
     begin_make_current();
     if (make_current_fn_(context_, buffer_.data(), GL_UNSIGNED_BYTE, kBufferSize,
                          kBufferSize) != GL_TRUE) {
-      if (error != nullptr) *error = "OSMesaMakeCurrent failed";
-      return false;
+      return scene::Status::precondition("OSMesaMakeCurrent failed");
     }
     end_make_current();
-    return true;
+    return {};
   }
 
   void* get_proc_address(const char* name) override {
@@ -61,25 +60,26 @@ class OsMesaContext final : public GlContext {
   }
 
   // Loads the library, creates a core context (4.5, else 3.3), makes it current and fills
-  // info(). Returns false with one reason in *error.
-  bool init(std::string* error) {
+  // info(). Fails with one reason.
+  scene::Status init() {
+    std::string error;
     for (const char* name : {"libOSMesa.so.8", "libOSMesa.so"}) {
       library_ = dlopen(name, RTLD_NOW | RTLD_LOCAL);
       if (library_ != nullptr) {
         info_.device = name;
         break;
       }
-      if (!error->empty()) *error += "; ";
-      *error += dl_error();
+      if (!error.empty()) error += "; ";
+      error += dl_error();
     }
-    if (library_ == nullptr) return false;
-    error->clear();
+    if (library_ == nullptr) return scene::Status::precondition(error);
 
-    if (!resolve(&create_context_attribs_, "OSMesaCreateContextAttribs", error) ||
-        !resolve(&make_current_fn_, "OSMesaMakeCurrent", error) ||
-        !resolve(&destroy_context_, "OSMesaDestroyContext", error) ||
-        !resolve(&get_proc_address_, "OSMesaGetProcAddress", error)) {
-      return false;
+    for (scene::Status resolved :
+         {resolve(&create_context_attribs_, "OSMesaCreateContextAttribs"),
+          resolve(&make_current_fn_, "OSMesaMakeCurrent"),
+          resolve(&destroy_context_, "OSMesaDestroyContext"),
+          resolve(&get_proc_address_, "OSMesaGetProcAddress")}) {
+      if (!resolved.ok()) return resolved;
     }
 
     for (const auto& [major, minor] : {std::pair<int, int>{4, 5}, {3, 3}}) {
@@ -93,10 +93,11 @@ class OsMesaContext final : public GlContext {
       if (context_ != nullptr) break;
     }
     if (context_ == nullptr) {
-      *error = "OSMesaCreateContextAttribs failed for OpenGL 4.5 and 3.3 core";
-      return false;
+      return scene::Status::precondition(
+          "OSMesaCreateContextAttribs failed for OpenGL 4.5 and 3.3 core");
     }
-    return make_current(error) && query_gl_strings(error);
+    if (scene::Status current = make_current(); !current.ok()) return current;
+    return query_gl_strings();
   }
 
  protected:
@@ -106,13 +107,13 @@ class OsMesaContext final : public GlContext {
 
  private:
   template <typename Fn>
-  bool resolve(Fn* out, const char* name, std::string* error) {
+  scene::Status resolve(Fn* out, const char* name) {
     *out = reinterpret_cast<Fn>(dlsym(library_, name));
     if (*out == nullptr) {
-      *error = std::string(name) + " not found in " + info_.device + " (Mesa older than 11.2?)";
-      return false;
+      return scene::Status::precondition(std::string(name) + " not found in " + info_.device +
+                                         " (Mesa older than 11.2?)");
     }
-    return true;
+    return {};
   }
 
   void* library_ = nullptr;
@@ -130,14 +131,12 @@ class OsMesaContext final : public GlContext {
 
 namespace detail {
 
-std::unique_ptr<GlContext> create_osmesa_context(std::string* log) {
+ContextResult create_osmesa_context() {
   auto context = std::make_unique<OsMesaContext>();
-  std::string error;
-  if (!context->init(&error)) {
-    *log += "osmesa: " + error + "\n";
-    return nullptr;
+  if (scene::Status ready = context->init(); !ready.ok()) {
+    return ContextResult{nullptr, "osmesa: " + ready.message() + "\n"};
   }
-  return context;
+  return ContextResult{std::move(context), ""};
 }
 
 }  // namespace detail

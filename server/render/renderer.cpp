@@ -34,14 +34,13 @@ constexpr int kObjectTextureUnit = 4;
 constexpr int kCellTextureUnit = 5;
 constexpr int kListTextureUnit = 6;
 
-// False with "GL error 0x0505 while <what>" when the context has recorded an error.
-bool check_gl_error(GlApi& gl, const char* what, std::string* error) {
+// Fails with "GL error 0x0505 while <what>" when the context has recorded an error.
+scene::Status check_gl_error(GlApi& gl, const char* what) {
   const GLenum e = gl.GetError();
-  if (e == GL_NO_ERROR) return true;
+  if (e == GL_NO_ERROR) return {};
   char code[16];
   std::snprintf(code, sizeof code, "0x%04x", unsigned(e));
-  *error = std::string("GL error ") + code + " while " + what;
-  return false;
+  return scene::Status::precondition(std::string("GL error ") + code + " while " + what);
 }
 
 struct Program {
@@ -145,7 +144,8 @@ struct Renderer::Impl {
     return log;
   }
 
-  GLuint compile(GLenum type, const std::string& source, std::string* log) {
+  // The shader, or the compiler's log prefixed with the stage.
+  scene::Result<GLuint> compile(GLenum type, const std::string& source) {
     GLuint s = gl.CreateShader(type);
     const char* text = source.c_str();
     const GLint length = GLint(source.size());
@@ -154,20 +154,26 @@ struct Renderer::Impl {
     GLint ok = GL_FALSE;
     gl.GetShaderiv(s, GL_COMPILE_STATUS, &ok);
     if (!ok) {
-      *log += (type == GL_VERTEX_SHADER ? "vertex shader: " : "fragment shader: ") + shader_log(s);
+      std::string log =
+          (type == GL_VERTEX_SHADER ? "vertex shader: " : "fragment shader: ") + shader_log(s);
       gl.DeleteShader(s);
-      return 0;
+      return scene::Status::precondition(std::move(log));
     }
     return s;
   }
 
-  bool link(const std::string& vs_src, const std::string& fs_src, Program* out, std::string* log) {
-    GLuint vs = compile(GL_VERTEX_SHADER, vs_src, log);
-    GLuint fs = vs ? compile(GL_FRAGMENT_SHADER, fs_src, log) : 0;
-    if (!vs || !fs) {
-      if (vs) gl.DeleteShader(vs);
-      return false;
+  // The linked program, or the compiler's or linker's log in full (codegen::parse_compile_log
+  // reads it).
+  scene::Result<Program> link(const std::string& vs_src, const std::string& fs_src) {
+    scene::Result<GLuint> vs_compiled = compile(GL_VERTEX_SHADER, vs_src);
+    if (!vs_compiled.ok()) return vs_compiled.status();
+    const GLuint vs = vs_compiled.value();
+    scene::Result<GLuint> fs_compiled = compile(GL_FRAGMENT_SHADER, fs_src);
+    if (!fs_compiled.ok()) {
+      gl.DeleteShader(vs);
+      return fs_compiled.status();
     }
+    const GLuint fs = fs_compiled.value();
     GLuint p = gl.CreateProgram();
     gl.AttachShader(p, vs);
     gl.AttachShader(p, fs);
@@ -181,9 +187,8 @@ struct Renderer::Impl {
       gl.GetProgramiv(p, GL_INFO_LOG_LENGTH, &len);
       std::string text(size_t(std::max(len, 1)), '\0');
       gl.GetProgramInfoLog(p, len, nullptr, text.data());
-      *log += "link: " + std::string(text.c_str());
       gl.DeleteProgram(p);
-      return false;
+      return scene::Status::precondition("link: " + std::string(text.c_str()));
     }
     Program r;
     r.id = p;
@@ -223,8 +228,7 @@ struct Renderer::Impl {
     r.grid_cell = loc("u_grid_cell");
     r.grid_dims = loc("u_grid_dims");
     r.outside_kappa = loc("u_outside_kappa");
-    *out = r;
-    return true;
+    return r;
   }
 
   void ensure_targets(Targets& t, int w, int h) {
@@ -294,20 +298,16 @@ struct Renderer::Impl {
   // wide; manipulator handles (drawn over the object) are neither inside nor outside. The
   // pass writes colour through a framebuffer that holds only the colour target, so the
   // id target it samples is not attached while it draws (no feedback loop).
-  bool draw_outline(uint32_t selected, int width, int height, std::string* error) {
+  scene::Status draw_outline(uint32_t selected, int width, int height) {
     if (!outline_program) {
-      if (!outline_error.empty()) {
-        *error = outline_error;
-        return false;
+      if (!outline_error.empty()) return scene::Status::precondition(outline_error);
+      scene::Result<Program> linked = link(std::string(shader_sources::find("fullscreen.vert")),
+                                           std::string(shader_sources::find("outline.frag")));
+      if (!linked.ok()) {
+        outline_error = "outline shader: " + linked.status().message();
+        return scene::Status::precondition(outline_error);
       }
-      Program p;
-      std::string log;
-      if (!link(std::string(shader_sources::find("fullscreen.vert")),
-                std::string(shader_sources::find("outline.frag")), &p, &log)) {
-        outline_error = "outline shader: " + log;
-        *error = outline_error;
-        return false;
-      }
+      const Program& p = linked.value();
       outline_program = p.id;
       ol_ids = gl.GetUniformLocation(p.id, "u_ids");
       ol_selected = gl.GetUniformLocation(p.id, "u_selected");
@@ -337,23 +337,19 @@ struct Renderer::Impl {
     gl.ColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
     gl.Enable(GL_DEPTH_TEST);
     gl.BindFramebuffer(GL_FRAMEBUFFER, targets.fbo);
-    return check_gl_error(gl, "drawing the selection outline", error);
+    return check_gl_error(gl, "drawing the selection outline");
   }
 
-  bool ensure_overlay_program(std::string* error) {
-    if (overlay_program) return true;
-    if (!overlay_error.empty()) {
-      *error = overlay_error;
-      return false;
+  scene::Status ensure_overlay_program() {
+    if (overlay_program) return {};
+    if (!overlay_error.empty()) return scene::Status::precondition(overlay_error);
+    scene::Result<Program> linked = link(std::string(shader_sources::find("overlay.vert")),
+                                         std::string(shader_sources::find("overlay.frag")));
+    if (!linked.ok()) {
+      overlay_error = "overlay shader: " + linked.status().message();
+      return scene::Status::precondition(overlay_error);
     }
-    Program p;
-    std::string log;
-    if (!link(std::string(shader_sources::find("overlay.vert")),
-              std::string(shader_sources::find("overlay.frag")), &p, &log)) {
-      overlay_error = "overlay shader: " + log;
-      *error = overlay_error;
-      return false;
-    }
+    const Program& p = linked.value();
     overlay_program = p.id;
     ov_view = gl.GetUniformLocation(p.id, "u_view");
     ov_projection = gl.GetUniformLocation(p.id, "u_projection");
@@ -376,15 +372,15 @@ struct Renderer::Impl {
     gl.VertexAttribIPointer(2, 1, GL_UNSIGNED_INT, stride,
                             reinterpret_cast<const void*>(offsetof(scene::OverlayVertex, id)));
     gl.BindVertexArray(0);
-    return true;
+    return {};
   }
 
   // Rasterizes the overlay draws into the bound frame targets. Depth is tested against
   // the ray-marched depth but never written, so picking positions stay the scene's.
-  bool draw_overlays(const std::vector<scene::OverlayDraw>& draws, int width, int height,
-                     std::string* error) {
-    if (draws.empty()) return true;
-    if (!ensure_overlay_program(error)) return false;
+  scene::Status draw_overlays(const std::vector<scene::OverlayDraw>& draws, int width,
+                              int height) {
+    if (draws.empty()) return {};
+    if (scene::Status ready = ensure_overlay_program(); !ready.ok()) return ready;
     gl.UseProgram(overlay_program);
     gl.BindVertexArray(overlay_vao);
     gl.BindBuffer(GL_ARRAY_BUFFER, overlay_vbo);
@@ -429,7 +425,7 @@ struct Renderer::Impl {
     gl.DepthMask(GL_TRUE);
     gl.Viewport(0, 0, width, height);
     gl.BindVertexArray(0);
-    return check_gl_error(gl, "drawing overlays", error);
+    return check_gl_error(gl, "drawing overlays");
   }
 
   // Points `p`'s samplers at the scene's buffer textures and sets the table offsets.
@@ -477,21 +473,15 @@ Renderer::Renderer(std::unique_ptr<GlContext> context, std::unique_ptr<Impl> imp
     : context_(std::move(context)), impl_(std::move(impl)) {}
 
 Renderer::~Renderer() {
-  std::string ignored;
-  if (context_ && context_->make_current(&ignored)) impl_->release();
+  if (context_ && context_->make_current().ok()) impl_->release();
 }
 
-std::unique_ptr<Renderer> Renderer::create(BackendKind backend, std::string* error) {
+scene::Result<std::unique_ptr<Renderer>> Renderer::create(BackendKind backend) {
   ContextResult ctx = create_gl_context(backend);
-  if (!ctx.context) {
-    *error = "no GL context: " + ctx.error;
-    return nullptr;
-  }
+  if (!ctx.context) return scene::Status::precondition("no GL context: " + ctx.error);
   auto impl = std::make_unique<Impl>();
-  std::string missing;
-  if (!impl->gl.load(*ctx.context, &missing)) {
-    *error = "GL entry points missing: " + missing;
-    return nullptr;
+  if (scene::Status loaded = impl->gl.load(*ctx.context); !loaded.ok()) {
+    return scene::Status::precondition("GL entry points missing: " + loaded.message());
   }
   GlApi& gl = impl->gl;
   gl.GenVertexArrays(1, &impl->vao);
@@ -502,20 +492,24 @@ std::unique_ptr<Renderer> Renderer::create(BackendKind backend, std::string* err
   return r;
 }
 
-bool Renderer::set_programs(const ProgramSources& sources, std::string* log) {
-  log->clear();
+scene::Status Renderer::set_programs(const ProgramSources& sources) {
   if (int(sources.param_slots) > max_param_slots_) {
-    *log = "the scene needs " + std::to_string(sources.param_slots) +
-           " parameter slots; this GL allows " + std::to_string(max_param_slots_);
-    return false;
+    return scene::Status::precondition("the scene needs " + std::to_string(sources.param_slots) +
+                                       " parameter slots; this GL allows " +
+                                       std::to_string(max_param_slots_));
   }
   const auto start = Clock::now();
-  Program raymarch, probe;
-  if (!impl_->link(sources.vertex, sources.raymarch_fragment, &raymarch, log)) return false;
-  if (!sources.probe_fragment.empty() &&
-      !impl_->link(sources.vertex, sources.probe_fragment, &probe, log)) {
-    impl_->gl.DeleteProgram(raymarch.id);
-    return false;
+  scene::Result<Program> raymarch_linked = impl_->link(sources.vertex, sources.raymarch_fragment);
+  if (!raymarch_linked.ok()) return raymarch_linked.status();
+  const Program raymarch = raymarch_linked.value();
+  Program probe;
+  if (!sources.probe_fragment.empty()) {
+    scene::Result<Program> probe_linked = impl_->link(sources.vertex, sources.probe_fragment);
+    if (!probe_linked.ok()) {
+      impl_->gl.DeleteProgram(raymarch.id);
+      return probe_linked.status();
+    }
+    probe = probe_linked.value();
   }
   impl_->gl.Finish();
   last_compile_ms_ = ms_since(start);
@@ -528,19 +522,16 @@ bool Renderer::set_programs(const ProgramSources& sources, std::string* log) {
   impl_->raymarch_source = sources.raymarch_fragment;
   impl_->vertex_source = sources.vertex;
   ++program_generation_;
-  return true;
+  return {};
 }
 
-bool Renderer::set_raymarch_fragment(const std::string& fragment, std::string* log) {
-  log->clear();
-  if (!impl_->raymarch.id) {
-    *log = "no scene program is loaded";
-    return false;
-  }
-  if (!context_->make_current(log)) return false;
+scene::Status Renderer::set_raymarch_fragment(const std::string& fragment) {
+  if (!impl_->raymarch.id) return scene::Status::precondition("no scene program is loaded");
+  if (scene::Status current = context_->make_current(); !current.ok()) return current;
   const auto start = Clock::now();
-  Program raymarch;
-  if (!impl_->link(impl_->vertex_source, fragment, &raymarch, log)) return false;
+  scene::Result<Program> linked = impl_->link(impl_->vertex_source, fragment);
+  if (!linked.ok()) return linked.status();
+  const Program raymarch = linked.value();
   // A straight-line shader reads the slots of the scene it was generated for: one made
   // for another topology would show other parameters (a buffer texture reads zeros past
   // its end, never outside memory). Its slot count says which scene that was.
@@ -549,10 +540,10 @@ bool Renderer::set_raymarch_fragment(const std::string& fragment, std::string* l
   if (marker != std::string::npos && impl_->evaluation == codegen::SceneEvaluation::kStraightLine) {
     const unsigned long slots = std::strtoul(fragment.c_str() + marker + std::strlen(codegen::kParamSlotsDefine), nullptr, 10);
     if (slots != impl_->param_slots) {
-      *log = "the shader's parameter block holds " + std::to_string(slots) + " slots; the scene's holds " +
-             std::to_string(impl_->param_slots) + " (was the shader generated for another version of the scene?)";
       gl.DeleteProgram(raymarch.id);
-      return false;
+      return scene::Status::precondition(
+          "the shader's parameter block holds " + std::to_string(slots) + " slots; the scene's holds " +
+          std::to_string(impl_->param_slots) + " (was the shader generated for another version of the scene?)");
     }
   }
   gl.Finish();
@@ -562,7 +553,7 @@ bool Renderer::set_raymarch_fragment(const std::string& fragment, std::string* l
   impl_->raymarch = raymarch;
   impl_->raymarch_source = fragment;
   ++program_generation_;
-  return true;
+  return {};
 }
 
 const std::string& Renderer::raymarch_fragment_source() const { return impl_->raymarch_source; }
@@ -575,14 +566,13 @@ codegen::GeneratorOptions Renderer::generator_options() const {
   return o;
 }
 
-bool Renderer::set_scene(const scene::FlatScene& flat, std::string* log) {
-  return set_scene(flat, generator_options(), log);
+scene::Status Renderer::set_scene(const scene::FlatScene& flat) {
+  return set_scene(flat, generator_options());
 }
 
-bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options,
-                         std::string* log) {
-  log->clear();
-  if (!context_->make_current(log)) return false;
+scene::Status Renderer::set_scene(const scene::FlatScene& flat,
+                                  const codegen::GeneratorOptions& options) {
+  if (scene::Status current = context_->make_current(); !current.ok()) return current;
   const codegen::GeneratedShader raymarch =
       codegen::generate_shader(flat, codegen::ShaderVariant::kRaymarch, options);
   const codegen::GeneratedShader probe =
@@ -591,9 +581,10 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
                          raymarch.param_slots};
   const bool interpret = raymarch.evaluation == codegen::SceneEvaluation::kTemplates;
   if (interpret && flat.program.params.size() > size_t(max_param_slots_)) {
-    *log = "the scene needs " + std::to_string(flat.program.params.size()) +
-           " parameter slots; this GL's buffer textures hold " + std::to_string(max_param_slots_);
-    return false;
+    return scene::Status::precondition("the scene needs " +
+                                       std::to_string(flat.program.params.size()) +
+                                       " parameter slots; this GL's buffer textures hold " +
+                                       std::to_string(max_param_slots_));
   }
   // The templates' source is the same for most topologies (every one of the same shapes):
   // then the programs in use stay, and the edit is an upload (no compile,
@@ -606,10 +597,10 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
   });
   // The grid atlas is staged first (an atlas that cannot fit fails like a compile error)
   // and only takes over with the new programs, so a failure keeps the previous pair.
-  if (!impl_->grids.stage(flat.program, log)) return false;
-  if (!impl_->images.stage(flat.program, log)) {
+  if (scene::Status staged = impl_->grids.stage(flat.program); !staged.ok()) return staged;
+  if (scene::Status staged = impl_->images.stage(flat.program); !staged.ok()) {
     impl_->grids.discard();
-    return false;
+    return staged;
   }
   if (!same_program && interpret && cached != cache.end()) {
     // A program linked before: serve it again, no compile (program_generation moves on:
@@ -624,10 +615,12 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
     ++program_generation_;
     same_program = true;
   }
-  if (!same_program && !set_programs(sources, log)) {
-    impl_->grids.discard();
-    impl_->images.discard();
-    return false;
+  if (!same_program) {
+    if (scene::Status compiled = set_programs(sources); !compiled.ok()) {
+      impl_->grids.discard();
+      impl_->images.discard();
+      return compiled;
+    }
   }
   if (interpret && !impl_->serving_cached) {
     // Keep the new template program for later (cache owns it from now on).
@@ -651,17 +644,17 @@ bool Renderer::set_scene(const scene::FlatScene& flat, const codegen::GeneratorO
     impl_->tables_topology = flat.topology_revision;
     impl_->tables_valid = true;
   }
-  return upload_parameters(flat, log);
+  return upload_parameters(flat);
 }
 
-bool Renderer::upload_parameters(const scene::FlatScene& flat, std::string* error) {
+scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
   const std::vector<glm::vec4>& params = flat.program.params;
   GlApi& gl = impl_->gl;
   if (impl_->evaluation == codegen::SceneEvaluation::kTemplates) {
     if (!impl_->tables_valid || impl_->tables_topology != flat.topology_revision) {
-      *error = "the parameters are for topology " + std::to_string(flat.topology_revision) +
-               "; the object tables are for " + std::to_string(impl_->tables_topology);
-      return false;
+      return scene::Status::precondition(
+          "the parameters are for topology " + std::to_string(flat.topology_revision) +
+          "; the object tables are for " + std::to_string(impl_->tables_topology));
     }
     impl_->grid = codegen::build_candidate_grid(flat.program, scene::scene_lipschitz(flat));
     codegen::CandidateGrid& g = impl_->grid;
@@ -671,12 +664,12 @@ bool Renderer::upload_parameters(const scene::FlatScene& flat, std::string* erro
     g.cells = {};
     g.lists = {};
   } else if (params.size() != impl_->param_slots) {
-    *error = "parameter buffer has " + std::to_string(params.size()) + " slots; the program expects " +
-             std::to_string(impl_->param_slots);
-    return false;
+    return scene::Status::precondition("parameter buffer has " + std::to_string(params.size()) +
+                                       " slots; the program expects " +
+                                       std::to_string(impl_->param_slots));
   }
   impl_->params.upload(gl, GL_RGBA32F, params.data(), params.size() * sizeof(glm::vec4));
-  return true;
+  return {};
 }
 
 codegen::SceneEvaluation Renderer::evaluation() const { return impl_->evaluation; }
@@ -686,19 +679,17 @@ uint64_t Renderer::grid_uploads() const { return impl_->grids.upload_count(); }
 size_t Renderer::image_memory_bytes() const { return impl_->images.memory_bytes(); }
 uint64_t Renderer::image_uploads() const { return impl_->images.upload_count(); }
 
-bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& s, int width,
-                      int height, Frame* frame, std::string* error,
-                      const std::vector<scene::OverlayDraw>* overlays, const ViewOptions& view) {
-  if (!impl_->raymarch.id) {
-    *error = "no scene program is loaded";
-    return false;
-  }
+scene::Status Renderer::render(const scene::Camera& camera, const scene::RenderSettings& s,
+                               int width, int height, Frame* frame,
+                               const std::vector<scene::OverlayDraw>* overlays,
+                               const ViewOptions& view) {
+  if (!impl_->raymarch.id) return scene::Status::precondition("no scene program is loaded");
   if (width < 1 || height < 1 || width > kMaxFrameSide || height > kMaxFrameSide) {
-    *error = "frame size " + std::to_string(width) + "x" + std::to_string(height) +
-             " is outside [1, " + std::to_string(kMaxFrameSide) + "]";
-    return false;
+    return scene::Status::invalid("frame size " + std::to_string(width) + "x" +
+                                  std::to_string(height) + " is outside [1, " +
+                                  std::to_string(kMaxFrameSide) + "]");
   }
-  if (!context_->make_current(error)) return false;
+  if (scene::Status current = context_->make_current(); !current.ok()) return current;
   GlApi& gl = impl_->gl;
   // Ray-marched at (rw, rh): the frame's size, or twice it when supersampling.
   const int ss = (view.supersample >= 2 && 2 * width <= kMaxFrameSide &&
@@ -778,8 +769,12 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
   }
   frame->render_ms = ms_since(start);
   gl.DepthFunc(GL_LESS);
-  if (overlays && !impl_->draw_overlays(*overlays, width, height, error)) return false;
-  if (view.outline != 0 && !impl_->draw_outline(view.outline, width, height, error)) return false;
+  if (overlays) {
+    if (scene::Status drawn = impl_->draw_overlays(*overlays, width, height); !drawn.ok()) return drawn;
+  }
+  if (view.outline != 0) {
+    if (scene::Status drawn = impl_->draw_outline(view.outline, width, height); !drawn.ok()) return drawn;
+  }
 
   frame->width = width;
   frame->height = height;
@@ -803,27 +798,19 @@ bool Renderer::render(const scene::Camera& camera, const scene::RenderSettings& 
     std::swap_ranges(frame->depth.begin() + long(a), frame->depth.begin() + long(a + size_t(width)),
                      frame->depth.begin() + long(b));
   }
-  if (!check_gl_error(gl, "rendering", error)) return false;
-  return true;
+  return check_gl_error(gl, "rendering");
 }
 
-bool Renderer::probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2>* out,
-                     std::string* error) {
-  if (!impl_->probe.id) {
-    *error = "no probe program is loaded";
-    return false;
-  }
-  if (!context_->make_current(error)) return false;
+scene::Status Renderer::probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2>* out) {
+  if (!impl_->probe.id) return scene::Status::precondition("no probe program is loaded");
+  if (scene::Status current = context_->make_current(); !current.ok()) return current;
   out->clear();
-  if (points.empty()) return true;
+  if (points.empty()) return {};
   GlApi& gl = impl_->gl;
   // Points go into a square-ish RGBA32F texture, one texel per point.
   const int w = int(std::min<size_t>(points.size(), 1024));
   const int h = int((points.size() + size_t(w) - 1) / size_t(w));
-  if (h > kMaxFrameSide) {
-    *error = "too many points for one probe";
-    return false;
-  }
+  if (h > kMaxFrameSide) return scene::Status::invalid("too many points for one probe");
   std::vector<float> texels(size_t(w) * size_t(h) * 4, 0.0f);
   for (size_t i = 0; i < points.size(); ++i) {
     texels[i * 4 + 0] = points[i].x;
@@ -864,7 +851,7 @@ bool Renderer::probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2
   gl.DeleteTextures(2, tex);
   out->resize(points.size());
   for (size_t i = 0; i < points.size(); ++i) (*out)[i] = glm::vec2(result[i * 4], result[i * 4 + 1]);
-  return check_gl_error(gl, "probing", error);
+  return check_gl_error(gl, "probing");
 }
 
 }  // namespace dfm::render

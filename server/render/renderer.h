@@ -16,6 +16,7 @@
 #include "scene/camera.h"
 #include "scene/catalogue.h"
 #include "scene/overlay.h"
+#include "scene/status.h"
 
 namespace dfm::render {
 
@@ -68,28 +69,28 @@ struct ProgramSources {
 
 class Renderer {
  public:
-  // Creates the context and loads GL. Null with every failed attempt in *error.
-  static std::unique_ptr<Renderer> create(BackendKind backend, std::string* error);
+  // Creates the context and loads GL; on failure every failed attempt, one per line.
+  static scene::Result<std::unique_ptr<Renderer>> create(BackendKind backend);
   ~Renderer();
 
   const ContextInfo& context_info() const { return context_->info(); }
 
-  // Compiles and links new programs. On failure returns false with the compiler's or
-  // linker's log in *log and keeps serving the previous programs (DESIGN.md).
-  bool set_programs(const ProgramSources& sources, std::string* log);
+  // Compiles and links new programs. On failure the message is the compiler's or linker's
+  // log in full (codegen::parse_compile_log reads it), and the previous programs keep
+  // serving (DESIGN.md).
+  scene::Status set_programs(const ProgramSources& sources);
   // Generator options suited to this context (private parameter copy on software
   // rasterizers, see codegen::ParamAccess).
   codegen::GeneratorOptions generator_options() const;
   // Generates and compiles both variants for `flat`, then uploads its parameters.
-  bool set_scene(const scene::FlatScene& flat, std::string* log);
+  scene::Status set_scene(const scene::FlatScene& flat);
   // The same with explicit generator options (e.g. ParamAccess::kLiterals for a one-shot
   // render).
-  bool set_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options,
-                 std::string* log);
+  scene::Status set_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options);
   // Replaces only the ray-marching fragment shader (a custom shader, §5.2.4), keeping the
-  // vertex and probe programs and the parameter layout. On failure returns false with the
-  // compiler's log and keeps serving the previous program.
-  bool set_raymarch_fragment(const std::string& fragment, std::string* log);
+  // vertex and probe programs and the parameter layout. On failure the message is the
+  // compiler's log, and the previous program keeps serving.
+  scene::Status set_raymarch_fragment(const std::string& fragment);
   // The fragment source of the ray-marching program now serving (generated or custom).
   const std::string& raymarch_fragment_source() const;
   // A time budget for the ray-marching pass, 0 = none. With a budget the pass is drawn
@@ -103,22 +104,22 @@ class Renderer {
   // Uploads the parameters of `flat` (a parameter edit: no compile), and for the
   // interpreter the bounding volume hierarchy built from them. `flat` must have the
   // topology of the last set_scene (or the straight-line program's slot count).
-  bool upload_parameters(const scene::FlatScene& flat, std::string* error);
+  scene::Status upload_parameters(const scene::FlatScene& flat);
   // Which scene function serves (codegen::SceneEvaluation; never kAuto).
   codegen::SceneEvaluation evaluation() const;
 
-  // Renders one frame. False (with a reason) if no program is loaded or the size is bad.
+  // Renders one frame into *frame (its buffers are reused). Fails if no program is loaded
+  // or the size is bad.
   // `overlays` (grid, manipulators, axes) are rasterized over the ray-marched image.
   // Overlays are drawn at the frame's size after any supersampling resolve.
-  bool render(const scene::Camera& camera, const scene::RenderSettings& settings, int width,
-              int height, Frame* frame, std::string* error,
-              const std::vector<scene::OverlayDraw>* overlays = nullptr,
-              const ViewOptions& view = {});
+  scene::Status render(const scene::Camera& camera, const scene::RenderSettings& settings,
+                       int width, int height, Frame* frame,
+                       const std::vector<scene::OverlayDraw>* overlays = nullptr,
+                       const ViewOptions& view = {});
 
   // Evaluates the loaded scene's distance function on the GPU at `points`: out[i] =
   // (distance, leaf index). For CPU/GPU agreement tests and GPU distance queries.
-  bool probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2>* out,
-             std::string* error);
+  scene::Status probe(const std::vector<glm::vec3>& points, std::vector<glm::vec2>* out);
 
   // Grows by one with every successful set_programs: parameter edits never change it.
   uint64_t program_generation() const { return program_generation_; }

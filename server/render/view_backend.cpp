@@ -14,14 +14,14 @@ class GlViewBackend : public ViewBackend {
 
   const ContextInfo& context_info() const override { return renderer_->context_info(); }
   int max_param_slots() const override { return renderer_->max_param_slots(); }
-  bool set_scene(const scene::FlatScene& flat, std::string* log) override {
-    return renderer_->set_scene(flat, log);
+  scene::Status set_scene(const scene::FlatScene& flat) override {
+    return renderer_->set_scene(flat);
   }
-  bool upload_parameters(const scene::FlatScene& flat, std::string* error) override {
-    return renderer_->upload_parameters(flat, error);
+  scene::Status upload_parameters(const scene::FlatScene& flat) override {
+    return renderer_->upload_parameters(flat);
   }
-  bool set_raymarch_fragment(const std::string& fragment, std::string* log) override {
-    return renderer_->set_raymarch_fragment(fragment, log);
+  scene::Status set_raymarch_fragment(const std::string& fragment) override {
+    return renderer_->set_raymarch_fragment(fragment);
   }
   const std::string& raymarch_fragment_source() const override {
     return renderer_->raymarch_fragment_source();
@@ -35,8 +35,8 @@ class GlViewBackend : public ViewBackend {
             uint64_t revision) override {
     view_.set_scene(std::move(scene), std::move(flat), settings, revision);
   }
-  bool render(const ViewRequest& request, ViewImage* out, std::string* error) override {
-    return view_.render(request, out, error);
+  scene::Status render(const ViewRequest& request, ViewImage* out) override {
+    return view_.render(request, out);
   }
 
  private:
@@ -46,10 +46,10 @@ class GlViewBackend : public ViewBackend {
 
 }  // namespace
 
-std::unique_ptr<ViewBackend> create_gl_view_backend(BackendKind kind, std::string* error) {
-  std::unique_ptr<Renderer> renderer = Renderer::create(kind, error);
-  if (!renderer) return nullptr;
-  return std::make_unique<GlViewBackend>(std::move(renderer));
+scene::Result<std::unique_ptr<ViewBackend>> create_gl_view_backend(BackendKind kind) {
+  scene::Result<std::unique_ptr<Renderer>> renderer = Renderer::create(kind);
+  if (!renderer.ok()) return renderer.status();
+  return std::unique_ptr<ViewBackend>(std::make_unique<GlViewBackend>(std::move(renderer.value())));
 }
 
 }  // namespace dfm::render

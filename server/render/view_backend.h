@@ -14,6 +14,7 @@
 #include "render/view_renderer.h"
 #include "scene/flatten.h"
 #include "scene/graph.h"
+#include "scene/status.h"
 
 namespace dfm::render {
 
@@ -25,12 +26,14 @@ class ViewBackend {
   // The most parameter slots a scene may have (Renderer::max_param_slots).
   virtual int max_param_slots() const = 0;
   // Loads `flat`'s programs (compiling when its topology needs it) and parameters. On
-  // failure: false with the log, and the previous programs keep serving.
-  virtual bool set_scene(const scene::FlatScene& flat, std::string* log) = 0;
+  // failure the message is the compiler's log in full, and the previous programs keep
+  // serving.
+  virtual scene::Status set_scene(const scene::FlatScene& flat) = 0;
   // A parameter edit: `flat` has the topology of the last set_scene.
-  virtual bool upload_parameters(const scene::FlatScene& flat, std::string* error) = 0;
-  // A custom ray-marching fragment (§5.2.4); false with the log keeps the previous one.
-  virtual bool set_raymarch_fragment(const std::string& fragment, std::string* log) = 0;
+  virtual scene::Status upload_parameters(const scene::FlatScene& flat) = 0;
+  // A custom ray-marching fragment (§5.2.4); a failure (message: the compiler's log) keeps
+  // the previous one.
+  virtual scene::Status set_raymarch_fragment(const std::string& fragment) = 0;
   virtual const std::string& raymarch_fragment_source() const = 0;
   // Grows by one with every program change (never with a parameter upload).
   virtual uint64_t program_generation() const = 0;
@@ -42,10 +45,10 @@ class ViewBackend {
                     std::shared_ptr<const scene::FlatScene> flat,
                     const scene::RenderSettings& settings, uint64_t revision) = 0;
   // Draws `request` (ViewRenderer::render).
-  virtual bool render(const ViewRequest& request, ViewImage* out, std::string* error) = 0;
+  virtual scene::Status render(const ViewRequest& request, ViewImage* out) = 0;
 };
 
-// The GL backend on `kind`; null with every failed attempt in *error.
-std::unique_ptr<ViewBackend> create_gl_view_backend(BackendKind kind, std::string* error);
+// The GL backend on `kind`; on failure every failed attempt (Renderer::create).
+scene::Result<std::unique_ptr<ViewBackend>> create_gl_view_backend(BackendKind kind);
 
 }  // namespace dfm::render

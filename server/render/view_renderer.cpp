@@ -116,11 +116,8 @@ std::vector<scene::OverlayDraw> ViewRenderer::build_overlays(const ViewOverlays&
   return draws;
 }
 
-bool ViewRenderer::render(const ViewRequest& request, ViewImage* out, std::string* error) {
-  if (Status s = check_request(request); !s.ok()) {
-    *error = s.message();
-    return false;
-  }
+Status ViewRenderer::render(const ViewRequest& request, ViewImage* out) {
+  if (Status s = check_request(request); !s.ok()) return s;
   const int width = request.width, height = request.height;
   out->width = width;
   out->height = height;
@@ -152,8 +149,9 @@ bool ViewRenderer::render(const ViewRequest& request, ViewImage* out, std::strin
     view.outline = request.selected;
     renderer_.set_frame_budget_ms(budget_left());
     Frame& frame = scratch_;
-    if (!renderer_.render(r.camera, settings_, r.width, r.height, &frame, error, &draws, view)) {
-      return false;
+    if (Status drawn = renderer_.render(r.camera, settings_, r.width, r.height, &frame, &draws, view);
+        !drawn.ok()) {
+      return drawn;
     }
     out->render_ms += frame.render_ms;
     if (frame.abandoned) {
@@ -187,7 +185,7 @@ bool ViewRenderer::render(const ViewRequest& request, ViewImage* out, std::strin
       if (r.y > 0) for (int x = r.x; x < r.x + r.width; ++x) darken(x, r.y);
     }
   }
-  return true;
+  return {};
 }
 
 }  // namespace dfm::render

@@ -89,8 +89,8 @@ class ViewRenderer {
                  std::shared_ptr<const scene::FlatScene> flat,
                  const scene::RenderSettings& settings, uint64_t revision);
 
-  // Renders `request` into *out (its buffers are reused). False with a reason.
-  bool render(const ViewRequest& request, ViewImage* out, std::string* error);
+  // Renders `request` into *out (its buffers are reused); fails with a reason.
+  scene::Status render(const ViewRequest& request, ViewImage* out);
 
  private:
   std::vector<scene::OverlayDraw> build_overlays(const ViewOverlays& o, uint32_t selected,

@@ -63,53 +63,32 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-std::vector<uint8_t> rgba_to_rgb(const std::vector<uint8_t>& rgba) {
-  std::vector<uint8_t> rgb(rgba.size() / 4 * 3);
-  for (size_t i = 0, j = 0; i + 3 < rgba.size(); i += 4, j += 3) {
-    rgb[j] = rgba[i];
-    rgb[j + 1] = rgba[i + 1];
-    rgb[j + 2] = rgba[i + 2];
-  }
-  return rgb;
-}
-
-// Encodes into frame->data; false with a reason.
-bool encode_into(std::vector<uint8_t> rgba, int width, int height, Encoding encoding,
-                 int jpeg_quality, v1::Frame* frame, std::string* error) {
+// Encodes the frame's pixels (render::encode_rgba) into frame->data.
+Status encode_into(const std::vector<uint8_t>& rgba, int width, int height, Encoding encoding,
+                   int jpeg_quality, v1::Frame* frame) {
   const Clock::time_point t0 = Clock::now();
-  render::Image image{width, height, 4, {}};
-  if (encoding == Encoding::kJpeg) {
-    image.pixels = std::move(rgba);  // TurboJPEG reads RGBA and drops alpha: no conversion
-  } else {
-    image = render::Image{width, height, 3, rgba_to_rgb(rgba)};
-  }
+  render::ImageEncoding how = render::ImageEncoding::kRawRgb;
+  v1::Encoding wire = v1::ENCODING_RAW_RGB;
   switch (encoding) {
-    case Encoding::kJpeg: {
-      std::vector<uint8_t> jpeg = render::encode_jpeg(image, jpeg_quality, error);
-      if (jpeg.empty()) return false;
-      frame->set_data(jpeg.data(), jpeg.size());
-      frame->set_encoding(v1::ENCODING_JPEG);
+    case Encoding::kJpeg:
+      how = render::ImageEncoding::kJpeg;
+      wire = v1::ENCODING_JPEG;
       break;
-    }
-    case Encoding::kPng: {
-      std::vector<uint8_t> png = render::encode_png(image);
-      if (png.empty()) {
-        *error = "PNG encoding failed";
-        return false;
-      }
-      frame->set_data(png.data(), png.size());
-      frame->set_encoding(v1::ENCODING_PNG);
+    case Encoding::kPng:
+      how = render::ImageEncoding::kPng;
+      wire = v1::ENCODING_PNG;
       break;
-    }
     case Encoding::kRawRgb:
-      frame->set_data(image.pixels.data(), image.pixels.size());
-      frame->set_encoding(v1::ENCODING_RAW_RGB);
       break;
   }
+  Result<std::vector<uint8_t>> data = render::encode_rgba(rgba, width, height, how, jpeg_quality);
+  if (!data.ok()) return data.status();
+  frame->set_data(data.value().data(), data.value().size());
+  frame->set_encoding(wire);
   frame->set_width(uint32_t(width));
   frame->set_height(uint32_t(height));
   frame->set_encode_ms(ms_since(t0));
-  return true;
+  return {};
 }
 
 // One camera filling the image, without overlays (RenderImage, PickCamera).
@@ -191,8 +170,15 @@ EngineStats RenderEngine::stats() const {
 
 void RenderEngine::run(std::promise<std::string>* started) {
   std::string error;
-  backend_ = options_.make_backend ? options_.make_backend(&error)
-                                   : render::create_gl_view_backend(options_.backend, &error);
+  if (options_.make_backend) {
+    backend_ = options_.make_backend(&error);
+  } else if (Result<std::unique_ptr<render::ViewBackend>> made =
+                 render::create_gl_view_backend(options_.backend);
+             made.ok()) {
+    backend_ = std::move(made.value());
+  } else {
+    error = made.status().message();
+  }
   if (!backend_) {
     started->set_value(error.empty() ? "no GL context" : error);
     return;
@@ -236,10 +222,10 @@ void RenderEngine::run(std::promise<std::string>* started) {
 void RenderEngine::sync_scene() {
   FlatSnapshot snap = host_.flat_snapshot();
   if (snap.revision == shown_revision_) return;
-  std::string log;
   if (snap.topology_revision != compiled_topology_) {
     if (snap.topology_revision == failed_topology_) return;  // reported once; keep serving
-    if (!backend_->set_scene(*snap.flat, &log)) {
+    if (Status compiled = backend_->set_scene(*snap.flat); !compiled.ok()) {
+      const std::string& log = compiled.message();  // the compiler's log in full
       failed_topology_ = snap.topology_revision;
       {
         std::lock_guard<std::mutex> lock(stats_mutex_);
@@ -260,7 +246,7 @@ void RenderEngine::sync_scene() {
           "the custom shader was replaced by the generated shader, because a topology "
           "edit changed the scene's shader");
     }
-  } else if (!backend_->upload_parameters(*snap.flat, &log)) {
+  } else if (!backend_->upload_parameters(*snap.flat).ok()) {
     return;
   }
   shown_revision_ = snap.revision;
@@ -324,10 +310,11 @@ void RenderEngine::set_custom_shader(std::string source, uint64_t based_on_topol
       result.diagnostics.push_back(std::move(d));
       return done(std::move(result));
     }
-    std::string log;
-    result.ok = backend_->set_raymarch_fragment(guarded.value(), &log);
-    result.log = log;
-    result.diagnostics = codegen::parse_compile_log(log);
+    // A failure's message is the compiler's log; a success has none.
+    const Status compiled = backend_->set_raymarch_fragment(guarded.value());
+    result.ok = compiled.ok();
+    result.log = compiled.ok() ? std::string() : compiled.message();
+    result.diagnostics = codegen::parse_compile_log(result.log);
     if (result.ok) {
       custom_active_ = true;
       custom_source_ = source;
@@ -342,8 +329,7 @@ void RenderEngine::set_custom_shader(std::string source, uint64_t based_on_topol
 void RenderEngine::regenerate_shader(std::function<void()> done) {
   post([this, done = std::move(done)](bool alive) {
     if (alive && custom_active_) {
-      std::string log;
-      if (backend_->set_raymarch_fragment(generated_source_, &log)) {
+      if (backend_->set_raymarch_fragment(generated_source_).ok()) {
         custom_active_ = false;
         custom_source_.clear();
         invalidate_frames();
@@ -394,7 +380,10 @@ bool RenderEngine::render_view(render::ViewRequest request, render::ViewImage* o
                                std::string* error) {
   // Only a custom shader's cost is unknown to the server: the budget is for it alone.
   request.budget_ms = custom_active_ ? options_.frame_budget_ms : 0;
-  if (!backend_->render(request, out, error)) return false;
+  if (Status drawn = backend_->render(request, out); !drawn.ok()) {
+    *error = drawn.message();
+    return false;
+  }
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.frames_rendered += 1;
   return true;
@@ -458,8 +447,7 @@ void RenderEngine::render_viewer(const ViewerSnapshot& v, ServedViewer& book, bo
   const int quality = reduced ? s.quality.interactive_jpeg_quality : s.quality.jpeg_quality;
   encoder_.post([sink = v.sink, frame = std::shared_ptr<v1::Frame>(std::move(frame)),
                  rgba = std::move(c.rgba), w, h, encoding, quality]() mutable {
-    std::string error;
-    if (!encode_into(std::move(rgba), w, h, encoding, quality, frame.get(), &error)) {
+    if (!encode_into(rgba, w, h, encoding, quality, frame.get()).ok()) {
       sink->cancel_render();
       return;
     }
@@ -549,10 +537,10 @@ void RenderEngine::render_image(const scene::Camera& camera, int width, int heig
       frame->set_full_width(uint32_t(c->width));
       frame->set_full_height(uint32_t(c->height));
       frame->set_render_ms(c->render_ms);
-      std::string error;
-      if (!encode_into(std::move(c->rgba), c->width, c->height, encoding, jpeg_quality, frame.get(),
-                       &error)) {
-        return done(Status::precondition(error));
+      if (Status encoded = encode_into(c->rgba, c->width, c->height, encoding, jpeg_quality,
+                                       frame.get());
+          !encoded.ok()) {
+        return done(Status::precondition(encoded.message()));
       }
       done(frame);
     });

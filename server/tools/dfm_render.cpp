@@ -80,14 +80,14 @@ bool ends_with(const std::string& s, const char* suffix) {
 }
 
 // PNG, or JPEG (quality 92) when the name ends in .jpg or .jpeg.
-bool write_image(const std::string& path, const dfm::render::Image& image, std::string* error) {
-  if (!ends_with(path, ".jpg") && !ends_with(path, ".jpeg")) return dfm::render::write_png(path, image, error);
-  const std::vector<uint8_t> jpeg = dfm::render::encode_jpeg(image, 92, error);
-  if (jpeg.empty()) return false;
+dfm::scene::Status write_image(const std::string& path, const dfm::render::Image& image) {
+  if (!ends_with(path, ".jpg") && !ends_with(path, ".jpeg")) return dfm::render::write_png(path, image);
+  const dfm::scene::Result<std::vector<uint8_t>> jpeg = dfm::render::encode_jpeg(image, 92);
+  if (!jpeg.ok()) return jpeg.status();
   std::ofstream f(path, std::ios::binary);
-  f.write(reinterpret_cast<const char*>(jpeg.data()), std::streamsize(jpeg.size()));
-  if (!f) *error = "could not write " + path;
-  return bool(f);
+  f.write(reinterpret_cast<const char*>(jpeg.value().data()), std::streamsize(jpeg.value().size()));
+  if (!f) return dfm::scene::Status::precondition("could not write " + path);
+  return {};
 }
 
 }  // namespace
@@ -206,24 +206,25 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::string error;
-  auto renderer = dfm::render::Renderer::create(backend, &error);
-  if (!renderer) {
-    std::fprintf(stderr, "dfm-render: %s\n", error.c_str());
+  dfm::scene::Result<std::unique_ptr<dfm::render::Renderer>> created =
+      dfm::render::Renderer::create(backend);
+  if (!created.ok()) {
+    std::fprintf(stderr, "dfm-render: %s\n", created.status().message().c_str());
     return 1;
   }
+  const std::unique_ptr<dfm::render::Renderer>& renderer = created.value();
   const auto& info = renderer->context_info();
   std::fprintf(stderr, "dfm-render: backend %s, GL_RENDERER \"%s\"%s\n", info.backend.c_str(),
                info.gl_renderer.c_str(), info.software ? " (software rendering)" : "");
   auto flat = std::make_shared<const dfm::scene::FlatScene>(dfm::scene::flatten_scene(scene));
-  std::string log;
   // One frame of fixed parameters: the specialization with folded constants is fastest
   // for small scenes; large ones use the data-driven program (its compile time does not
   // grow with the scene), as the server does.
   dfm::codegen::GeneratorOptions options = renderer->generator_options();
   options.param_access = dfm::codegen::ParamAccess::kLiterals;
-  if (!renderer->set_scene(*flat, options, &log)) {
-    std::fprintf(stderr, "dfm-render: the scene's shader does not compile:\n%s\n", log.c_str());
+  if (dfm::scene::Status compiled = renderer->set_scene(*flat, options); !compiled.ok()) {
+    std::fprintf(stderr, "dfm-render: the scene's shader does not compile:\n%s\n",
+                 compiled.message().c_str());
     return 1;
   }
   dfm::render::ViewRenderer view(*renderer);
@@ -243,13 +244,13 @@ int main(int argc, char** argv) {
   request.selected = selected;
   request.supersample = supersample;
   dfm::render::ViewImage frame;
-  if (!view.render(request, &frame, &error)) {
-    std::fprintf(stderr, "dfm-render: %s\n", error.c_str());
+  if (dfm::scene::Status drawn = view.render(request, &frame); !drawn.ok()) {
+    std::fprintf(stderr, "dfm-render: %s\n", drawn.message().c_str());
     return 1;
   }
   dfm::render::Image image{frame.width, frame.height, 4, frame.rgba};
-  if (!write_image(output, image, &error)) {
-    std::fprintf(stderr, "dfm-render: %s\n", error.c_str());
+  if (dfm::scene::Status written = write_image(output, image); !written.ok()) {
+    std::fprintf(stderr, "dfm-render: %s\n", written.message().c_str());
     return 1;
   }
   std::fprintf(stderr, "dfm-render: %dx%d in %.1f ms (shader compile %.1f ms)\n", width, height,

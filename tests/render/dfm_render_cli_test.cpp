@@ -43,9 +43,9 @@ TEST(DfmRenderCli, RendersTheDemoSceneOnEveryBackend) {
     const ProcessResult r = run_cli("-o " + png + " --width 64 --height 48 --backend " + backend);
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_NE(r.output.find("GL_RENDERER"), std::string::npos) << r.output;  // never silent
-    dfm::render::Image img;
-    std::string error;
-    ASSERT_TRUE(dfm::render::read_image_rgb(png, &img, &error)) << error;
+    dfm::scene::Result<dfm::render::Image> read = dfm::render::read_image_rgb(png);
+    ASSERT_TRUE(read.ok()) << (read.ok() ? "" : read.status().message());
+    const dfm::render::Image img = read.ok() ? read.value() : dfm::render::Image{};
     EXPECT_EQ(img.width, 64);
     EXPECT_EQ(img.height, 48);
   }
@@ -56,9 +56,9 @@ TEST(DfmRenderCli, RendersASceneFile) {
   write(scene, dfm::scene::save_scene_json(dfm::scene::make_demo_scene()));
   const ProcessResult r = run_cli(scene + " -o " + png + " --width 40 --height 30");
   ASSERT_EQ(r.status, 0) << r.output;
-  dfm::render::Image img;
-  std::string error;
-  ASSERT_TRUE(dfm::render::read_image_rgb(png, &img, &error)) << error;
+  dfm::scene::Result<dfm::render::Image> read = dfm::render::read_image_rgb(png);
+  ASSERT_TRUE(read.ok()) << (read.ok() ? "" : read.status().message());
+  const dfm::render::Image img = read.ok() ? read.value() : dfm::render::Image{};
   EXPECT_EQ(img.width, 40);
 }
 
@@ -69,9 +69,9 @@ TEST(DfmRenderCli, WritesJpegForJpgNames) {
   ASSERT_EQ(r.status, 0) << r.output;
   std::ifstream f(jpg, std::ios::binary);
   const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  dfm::render::Image img;
-  std::string error;
-  ASSERT_TRUE(dfm::render::decode_jpeg(bytes, &img, &error)) << error;
+  dfm::scene::Result<dfm::render::Image> read = dfm::render::decode_jpeg(bytes);
+  ASSERT_TRUE(read.ok()) << (read.ok() ? "" : read.status().message());
+  const dfm::render::Image img = read.ok() ? read.value() : dfm::render::Image{};
   EXPECT_EQ(img.width, 64);
   EXPECT_EQ(img.height, 48);
 }
@@ -111,9 +111,9 @@ TEST(DfmRenderCli, SelectOutlinesAndOverlaysDecorateTheViewersFrame) {
     const std::string png = kOut + "/cli_" + name + ".png";
     const ProcessResult r = run_cli("-o " + png + " --width 160 --height 120 " + flags);
     EXPECT_EQ(r.status, 0) << r.output;
-    dfm::render::Image img;
-    std::string error;
-    EXPECT_TRUE(dfm::render::read_image_rgb(png, &img, &error)) << error;
+    dfm::scene::Result<dfm::render::Image> read = dfm::render::read_image_rgb(png);
+    EXPECT_TRUE(read.ok()) << (read.ok() ? "" : read.status().message());
+    const dfm::render::Image img = read.ok() ? read.value() : dfm::render::Image{};
     return img;
   };
   auto yellow = [](const dfm::render::Image& img) {

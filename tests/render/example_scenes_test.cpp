@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/renderer.h"
 #include "scene/flatten.h"
 #include "scene/serialization.h"
@@ -81,18 +82,18 @@ TEST(ExampleScenes, EffectsSceneShowsEveryEffect) {
 }
 
 TEST(ExampleScenes, AllRender) {
-  std::string error;
-  auto r = Renderer::create(BackendKind::kAuto, &error);
-  ASSERT_TRUE(r) << error;
+  scene::Result<std::unique_ptr<Renderer>> created = Renderer::create(BackendKind::kAuto);
+  ASSERT_TRUE(testing::succeeded(created));
+  const std::unique_ptr<Renderer>& r = created.value();
   for (const char* name : {"menger_sponge.json", "sphere_grid.json", "effects.json"}) {
     const scene::SceneGraph g = load(name);
-    ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &error)) << error;
+    ASSERT_TRUE(testing::succeeded(r->set_scene(scene::flatten_scene(g))));
     scene::Camera c;
     c.eye = {4.5f, 4.2f, 6.0f};
     c.target = {0, 1.3f, 0};
     c.fov_y_degrees = 40;
     Frame f;
-    ASSERT_TRUE(r->render(c, g.render_settings(), 80, 60, &f, &error)) << error;
+    ASSERT_TRUE(testing::succeeded(r->render(c, g.render_settings(), 80, 60, &f)));
     size_t hit = 0;
     for (uint32_t id : f.ids) hit += id != 0;
     EXPECT_GT(hit, f.ids.size() / 5) << name;

@@ -2,6 +2,7 @@
 // to integer and colour attachments, and backends must be able to follow and coexist with
 // each other in one process. Mesa's llvmpipe is required on the test machines, so no
 // backend is skipped: a failure to create a context is a failure.
+#include "render/status_test_util.h"
 #include "render/gl_context.h"
 
 #include <gtest/gtest.h>
@@ -81,9 +82,8 @@ std::unique_ptr<GlContext> create_or_fail(BackendKind kind) {
 }
 
 void load_api(GlContext& context, GlApi* gl) {
-  std::string missing = "not cleared";
-  EXPECT_TRUE(gl->load(context, &missing)) << "missing: " << missing;
-  EXPECT_EQ(missing, "");
+  const scene::Status loaded = gl->load(context);
+  EXPECT_TRUE(loaded.ok()) << "missing: " << loaded.message();
 }
 
 GLuint compile(const GlApi& gl, GLenum stage, const char* source, std::string* log) {
@@ -282,8 +282,7 @@ TEST_P(GlContextBackendTest, CreatesCurrentContextThatDraws) {
   }
 
   // create_gl_context leaves the context current; make_current again must also succeed.
-  std::string error;
-  EXPECT_TRUE(context->make_current(&error)) << error;
+  EXPECT_TRUE(testing::succeeded(context->make_current()));
 
   GlApi gl;
   load_api(*context, &gl);
@@ -366,12 +365,11 @@ TEST(GlContextTest, EglAndOsMesaContextsCoexist) {
   ASSERT_NO_FATAL_FAILURE(draw(osmesa_gl, osmesa_target, kOrange, kIdB));
   ASSERT_NO_FATAL_FAILURE(check_pixels(osmesa_gl, osmesa_target, kOrange, kIdB));
 
-  std::string error;
-  ASSERT_TRUE(egl->make_current(&error)) << error;
+  ASSERT_TRUE(testing::succeeded(egl->make_current()));
   ASSERT_NO_FATAL_FAILURE(check_pixels(egl_gl, egl_target, kBlue, kIdA));
   destroy_target(egl_gl, &egl_target);
 
-  ASSERT_TRUE(osmesa->make_current(&error)) << error;
+  ASSERT_TRUE(testing::succeeded(osmesa->make_current()));
   ASSERT_NO_FATAL_FAILURE(check_pixels(osmesa_gl, osmesa_target, kOrange, kIdB));
 
   // Destroying the one that is not current leaves the current one current and intact.
@@ -399,11 +397,10 @@ TEST(GlContextTest, OsMesaDestroyedWhileEglCurrent) {
   ASSERT_NO_FATAL_FAILURE(create_target(egl_gl, &egl_target));
   ASSERT_NO_FATAL_FAILURE(draw(egl_gl, egl_target, kBlue, kIdA));
 
-  std::string error;
-  ASSERT_TRUE(osmesa->make_current(&error)) << error;
+  ASSERT_TRUE(testing::succeeded(osmesa->make_current()));
   ASSERT_NO_FATAL_FAILURE(check_pixels(osmesa_gl, osmesa_target, kOrange, kIdB));
   destroy_target(osmesa_gl, &osmesa_target);
-  ASSERT_TRUE(egl->make_current(&error)) << error;
+  ASSERT_TRUE(testing::succeeded(egl->make_current()));
   osmesa.reset();
   ASSERT_NO_FATAL_FAILURE(check_pixels(egl_gl, egl_target, kBlue, kIdA));
   ASSERT_NO_FATAL_FAILURE(draw(egl_gl, egl_target, kOrange, kIdB));
@@ -421,8 +418,7 @@ TEST(GlContextTest, TwoContextsOnOneEglDisplay) {
   EXPECT_EQ(first->info().device, second->info().device);
   first.reset();
 
-  std::string error;
-  ASSERT_TRUE(second->make_current(&error)) << error;
+  ASSERT_TRUE(testing::succeeded(second->make_current()));
   GlApi gl;
   load_api(*second, &gl);
   Target target;

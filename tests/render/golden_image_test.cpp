@@ -18,6 +18,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/image_io.h"
 #include "render/renderer.h"
 #include "render/test_scenes.h"
@@ -41,20 +42,21 @@ Image to_rgb(const Frame& f) {
 class GoldenImage : public ::testing::TestWithParam<BackendKind> {};
 
 TEST_P(GoldenImage, DemoScene) {
-  std::string error;
-  auto r = Renderer::create(GetParam(), &error);
-  ASSERT_TRUE(r) << error;
+  scene::Result<std::unique_ptr<Renderer>> created = Renderer::create(GetParam());
+  ASSERT_TRUE(testing::succeeded(created));
+  const std::unique_ptr<Renderer>& r = created.value();
   const scene::SceneGraph g = scene::make_demo_scene();
-  ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &error)) << error;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(scene::flatten_scene(g))));
   Frame frame;
-  ASSERT_TRUE(r->render(scene::demo_camera(), g.render_settings(), kW, kH, &frame, &error)) << error;
+  ASSERT_TRUE(testing::succeeded(r->render(scene::demo_camera(), g.render_settings(), kW, kH, &frame)));
   const Image actual = to_rgb(frame);
   if (std::getenv("DFM_UPDATE_GOLDEN")) {
-    ASSERT_TRUE(write_png(kGolden, actual, &error)) << error;
+    ASSERT_TRUE(testing::succeeded(write_png(kGolden, actual)));
     GTEST_SKIP() << "golden image rewritten: " << kGolden;
   }
-  Image golden;
-  ASSERT_TRUE(read_image_rgb(kGolden, &golden, &error)) << error;
+  scene::Result<Image> read = read_image_rgb(kGolden);
+  ASSERT_TRUE(testing::succeeded(read));
+  const Image& golden = read.value();
   ASSERT_EQ(golden.width, kW);
   ASSERT_EQ(golden.height, kH);
   double sum = 0;
@@ -75,8 +77,8 @@ TEST_P(GoldenImage, DemoScene) {
   const bool pass = mean < 1.5 && bad_fraction <= 0.005;
   if (!pass) {
     const std::string base = std::string(DFM_TEST_OUTPUT_DIR) + "/demo_" + backend_kind_name(GetParam());
-    write_png(base + "_actual.png", actual, &error);
-    write_png(base + "_diff.png", diff, &error);
+    (void)write_png(base + "_actual.png", actual);  // for looking at; the test fails anyway
+    (void)write_png(base + "_diff.png", diff);
   }
   EXPECT_LT(mean, 1.5) << "mean absolute difference; see " << DFM_TEST_OUTPUT_DIR;
   EXPECT_LE(bad_fraction, 0.005) << bad << " pixels differ by more than 32 levels";

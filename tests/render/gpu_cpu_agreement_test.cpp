@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/test_scenes.h"
 #include "scene/demo_scene.h"
 #include "scene/flatten.h"
@@ -35,19 +36,17 @@ Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
                  std::optional<codegen::ParamAccess> access = std::nullopt, float tolerance = kTolerance,
                  codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine) {
   const scene::FlatScene flat = scene::flatten_scene(g);
-  std::string log;
   codegen::GeneratorOptions options = r.generator_options();
   options.evaluation = evaluation;
   if (access) options.param_access = *access;
-  EXPECT_TRUE(r.set_scene(flat, options, &log)) << log;
+  EXPECT_TRUE(testing::succeeded(r.set_scene(flat, options)));
   EXPECT_EQ(r.evaluation(), evaluation);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-0.5f * kSceneSize, 0.5f * kSceneSize);
   std::vector<glm::vec3> points(kPoints);
   for (auto& p : points) p = {u(rng), u(rng), u(rng)};
   std::vector<glm::vec2> gpu;
-  std::string error;
-  EXPECT_TRUE(r.probe(points, &gpu, &error)) << error;
+  EXPECT_TRUE(testing::succeeded(r.probe(points, &gpu)));
   std::vector<float> cpu(kPoints);
   std::vector<uint32_t> ids(kPoints);
   std::vector<int32_t> leaves(kPoints);
@@ -143,19 +142,18 @@ TEST_P(GpuCpuAgreement, ParameterUploadIsSeenWithoutRecompiling) {
   ASSERT_TRUE(r);
   scene::SceneGraph g = scene::make_demo_scene();
   scene::FlatScene flat = scene::flatten_scene(g);
-  std::string log;
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   const uint64_t generation = r->program_generation();
   scene::NodeId sphere = 0;
   for (const auto& [id, n] : g.nodes())
     if (n.kind == scene::NodeKind::kSphere) sphere = id;
   ASSERT_TRUE(g.set_params(sphere, {{"radius", {1.25f}}}).ok());
   scene::pack_parameters(g, flat);
-  ASSERT_TRUE(r->upload_parameters(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->upload_parameters(flat)));
   EXPECT_EQ(r->program_generation(), generation);
   // The sphere's centre is at (-3, 0.75, 0): its distance is now -1.25.
   std::vector<glm::vec2> out;
-  ASSERT_TRUE(r->probe({{-3.0f, 0.75f, 0.0f}}, &out, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->probe({{-3.0f, 0.75f, 0.0f}}, &out)));
   ASSERT_EQ(out.size(), 1u);
   EXPECT_NEAR(out[0].x, -1.25f, 1e-5f);
 }
@@ -188,12 +186,11 @@ TEST_P(GpuCpuAgreement, GridScenesWithinTheTrilinearTolerance) {
   std::mt19937 rng(4);
   std::uniform_real_distribution<float> u(-1.9f, 1.9f);
   const scene::FlatScene flat = scene::flatten_scene(grids.graph);
-  std::string log;
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   std::vector<glm::vec3> points(kPoints);
   for (auto& p : points) p = {u(rng), 0.2f + 0.6f * u(rng), u(rng)};
   std::vector<glm::vec2> gpu;
-  ASSERT_TRUE(r->probe(points, &gpu, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->probe(points, &gpu)));
   std::vector<float> cpu(kPoints);
   sdf::evaluate_distances(flat.program, points.data(), kPoints, cpu.data(), nullptr);
   float worst = 0;
@@ -256,8 +253,7 @@ TEST_P(GpuCpuAgreement, TemplateTopologyEditsDoNotCompile) {
   auto r = testing::make_renderer(GetParam());
   ASSERT_TRUE(r);
   scene::SceneGraph g = testing::make_many_objects_scene(43, 200);
-  std::string log;
-  ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(scene::flatten_scene(g))));
   ASSERT_EQ(r->evaluation(), codegen::SceneEvaluation::kTemplates);
   const uint64_t generation = r->program_generation();
   const glm::vec3 far_away(40.0f, 0.0f, 40.0f);
@@ -270,16 +266,16 @@ TEST_P(GpuCpuAgreement, TemplateTopologyEditsDoNotCompile) {
     ASSERT_TRUE(moved.ok()) << moved.status().message();
     added.push_back(moved.value());
     const scene::FlatScene flat = scene::flatten_scene(g);
-    ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+    ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
     std::vector<glm::vec2> out;
-    ASSERT_TRUE(r->probe({far_away + glm::vec3(0.0f, 0.0f, 3.0f * float(i))}, &out, &log)) << log;
+    ASSERT_TRUE(testing::succeeded(r->probe({far_away + glm::vec3(0.0f, 0.0f, 3.0f * float(i))}, &out)));
     ASSERT_EQ(out.size(), 1u);
     EXPECT_NEAR(out[0].x, -(0.5f + 0.1f * float(i)), 1e-5f);
   }
   for (scene::NodeId id : added) ASSERT_TRUE(g.delete_node(id, true).ok());
-  ASSERT_TRUE(r->set_scene(scene::flatten_scene(g), &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(scene::flatten_scene(g))));
   std::vector<glm::vec2> out;
-  ASSERT_TRUE(r->probe({far_away}, &out, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->probe({far_away}, &out)));
   EXPECT_NEAR(out.at(0).x, 0.5f, 1e-5f);  // the spheres are gone: the ground, 0.5 below
   EXPECT_EQ(r->program_generation(), generation);
 }

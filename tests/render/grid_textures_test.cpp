@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/image_io.h"
 #include "render/test_scenes.h"
 #include "scene/camera.h"
@@ -32,8 +33,7 @@ vec3 g_light(const scene::SceneGraph& g, scene::NodeId light) {
 
 float probe_one(Renderer& r, vec3 p) {
   std::vector<glm::vec2> out;
-  std::string error;
-  EXPECT_TRUE(r.probe({p}, &out, &error)) << error;
+  EXPECT_TRUE(testing::succeeded(r.probe({p}, &out)));
   return out.empty() ? NAN : out[0].x;
 }
 
@@ -43,9 +43,8 @@ TEST_P(GridAtlas, UploadsOnlyWhenTheSetOfGridsChanges) {
   testing::GridScene s = testing::make_grid_scene();
   scene::SceneGraph& g = s.graph;
   scene::FlatScene flat = scene::flatten_scene(g);
-  std::string log;
   EXPECT_EQ(r->grid_memory_bytes(), 0u);
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   EXPECT_EQ(r->grid_uploads(), 1u);
   EXPECT_EQ(r->grid_memory_bytes(), flat.program.grid_atlas.texel_count() * sizeof(float));
   // Both grids, padded: at least their samples, at most a few times that.
@@ -55,7 +54,7 @@ TEST_P(GridAtlas, UploadsOnlyWhenTheSetOfGridsChanges) {
   // A parameter edit (a grid node's colour, its transform): numbers only.
   ASSERT_TRUE(g.set_params(s.box_node, {{"color", {0.1f, 0.9f, 0.1f}}}).ok());
   scene::pack_parameters(g, flat);
-  ASSERT_TRUE(r->upload_parameters(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->upload_parameters(flat)));
   EXPECT_EQ(r->grid_uploads(), 1u);
   // A topology edit that leaves the grids alone (a new sphere, a third node showing the
   // sphere grid): a new program, the same atlas.
@@ -63,7 +62,7 @@ TEST_P(GridAtlas, UploadsOnlyWhenTheSetOfGridsChanges) {
   testing::add(g, NodeKind::kSphere, {{"radius", {0.2f}}});
   testing::add(g, NodeKind::kDistanceGrid, {{"grid", g.param(s.sphere_node, "grid")}});
   flat = scene::flatten_scene(g);
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   EXPECT_GT(r->program_generation(), generation);
   EXPECT_EQ(r->grid_uploads(), 1u);
   // The box node showing the sphere grid instead: one grid left, a new (smaller) atlas.
@@ -74,7 +73,7 @@ TEST_P(GridAtlas, UploadsOnlyWhenTheSetOfGridsChanges) {
   ASSERT_TRUE(g.set_params(s.box_node, {{"grid", g.param(s.sphere_node, "grid")}}).ok());
   flat = scene::flatten_scene(g);
   ASSERT_EQ(flat.program.grids.size(), 1u);
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   EXPECT_EQ(r->grid_uploads(), 2u);
   EXPECT_LT(r->grid_memory_bytes(), both);
   // And the field follows: the box node's place now holds the sampled sphere (r = 0.9,
@@ -83,7 +82,7 @@ TEST_P(GridAtlas, UploadsOnlyWhenTheSetOfGridsChanges) {
   EXPECT_NEAR(sphere_value, sdf::evaluate_distance(flat.program, box_centre).distance, 1e-3f);
   EXPECT_GT(std::fabs(sphere_value - box_value), 0.3f);
   // A scene without grids frees the atlas.
-  ASSERT_TRUE(r->set_scene(scene::flatten_scene(testing::make_csg_scene()), &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(scene::flatten_scene(testing::make_csg_scene()))));
   EXPECT_EQ(r->grid_memory_bytes(), 0u);
   EXPECT_EQ(r->grid_uploads(), 2u);
 }
@@ -93,8 +92,7 @@ TEST_P(GridAtlas, BeyondTheGlLimitFailsLikeACompileErrorAndKeepsThePreviousScene
   ASSERT_TRUE(r);
   const testing::GridScene s = testing::make_grid_scene();
   const scene::FlatScene flat = scene::flatten_scene(s.graph);
-  std::string log;
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   const vec3 p(-1.3f, 0.2f, -0.3f);  // inside the sampled sphere, away from the hole
   const float before = probe_one(*r, p);
   EXPECT_NEAR(before, std::sqrt(0.55f * 0.55f + 0.3f * 0.3f) - 0.9f, 2e-3f);  // trilinear error
@@ -104,15 +102,16 @@ TEST_P(GridAtlas, BeyondTheGlLimitFailsLikeACompileErrorAndKeepsThePreviousScene
   // on current GPUs); no scene the graph accepts is that wide, so it is forged here.
   scene::FlatScene wide = flat;
   wide.program.grid_atlas.size.x = 1 << 20;
-  ASSERT_FALSE(r->set_scene(wide, &log));
+  const scene::Status refused = r->set_scene(wide);
+  ASSERT_FALSE(refused.ok());
+  const std::string& log = refused.message();
   EXPECT_NE(log.find("GL_MAX_3D_TEXTURE_SIZE"), std::string::npos) << log;
   EXPECT_NE(log.find("2 distance grids"), std::string::npos) << log;
   EXPECT_EQ(r->program_generation(), generation);
   EXPECT_EQ(r->grid_memory_bytes(), bytes);
   EXPECT_EQ(probe_one(*r, p), before);  // the previous program and atlas still serve
   Frame frame;
-  std::string error;
-  EXPECT_TRUE(r->render(scene::Camera{}, s.graph.render_settings(), 32, 24, &frame, &error)) << error;
+  EXPECT_TRUE(testing::succeeded(r->render(scene::Camera{}, s.graph.render_settings(), 32, 24, &frame)));
 }
 
 // The CPU's sphere tracing of one frame, as shaders/raymarch.frag traces it (same start on
@@ -159,8 +158,7 @@ TEST_P(GridAtlas, RenderedDepthAgreesWithTheCpuAndTheImageIsWritten) {
   ASSERT_TRUE(r);
   const testing::GridScene s = testing::make_grid_scene();
   const scene::FlatScene flat = scene::flatten_scene(s.graph);
-  std::string log;
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   scene::Camera cam;
   cam.eye = {0.6f, 2.4f, 4.6f};
   cam.target = {0.0f, 0.3f, 0.0f};
@@ -168,12 +166,12 @@ TEST_P(GridAtlas, RenderedDepthAgreesWithTheCpuAndTheImageIsWritten) {
   const scene::RenderSettings settings = s.graph.render_settings();
   constexpr int kW = 320, kH = 240;
   Frame frame;
-  ASSERT_TRUE(r->render(cam, settings, kW, kH, &frame, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->render(cam, settings, kW, kH, &frame)));
   Image img{kW, kH, 3, {}};
   for (size_t i = 0; i < frame.rgba.size(); i += 4)
     img.pixels.insert(img.pixels.end(), {frame.rgba[i], frame.rgba[i + 1], frame.rgba[i + 2]});
   const std::string path = std::string(DFM_TEST_OUTPUT_DIR) + "/grid_scene_" + backend_kind_name(GetParam()) + ".png";
-  ASSERT_TRUE(write_png(path, img, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(write_png(path, img)));
   std::printf("[ info ] wrote %s\n", path.c_str());
 
   const std::vector<float> cpu = cpu_trace(flat, cam, settings, kW, kH);
@@ -225,8 +223,7 @@ TEST_P(GridAtlas, SoftShadowsDarkenNoClearlyLitSurface) {
   ASSERT_TRUE(r);
   testing::GridScene s = testing::make_grid_scene();
   scene::FlatScene flat = scene::flatten_scene(s.graph);
-  std::string log;
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   scene::Camera cam;
   cam.eye = {0.6f, 2.4f, 4.6f};
   cam.target = {0.3f, 0.3f, 0.0f};
@@ -234,14 +231,14 @@ TEST_P(GridAtlas, SoftShadowsDarkenNoClearlyLitSurface) {
   const scene::RenderSettings settings = s.graph.render_settings();
   constexpr int kW = 200, kH = 150;
   Frame shadowed, plain;
-  ASSERT_TRUE(r->render(cam, settings, kW, kH, &shadowed, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->render(cam, settings, kW, kH, &shadowed)));
   scene::NodeId light = 0;
   for (const auto& [id, n] : s.graph.nodes())
     if (n.kind == NodeKind::kPointLight) light = id;
   ASSERT_TRUE(s.graph.set_params(light, {{"shadow", {0}}}).ok());
   scene::pack_parameters(s.graph, flat);
-  ASSERT_TRUE(r->upload_parameters(flat, &log)) << log;
-  ASSERT_TRUE(r->render(cam, settings, kW, kH, &plain, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->upload_parameters(flat)));
+  ASSERT_TRUE(testing::succeeded(r->render(cam, settings, kW, kH, &plain)));
   const vec3 light_pos(g_light(s.graph, light));
   const vec3 forward = scene::camera_basis(cam).forward;
   auto field = [&](vec3 p) { return sdf::evaluate_distance(flat.program, p).distance; };

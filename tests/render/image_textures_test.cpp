@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/test_scenes.h"
 #include "scene/flatten.h"
 #include "scene/image_test_util.h"
@@ -30,37 +31,36 @@ TEST_P(ImageArray, UploadsOnlyWhenTheSetOfImagesChangesAndDisplacesLikeTheCpu) {
   ASSERT_TRUE(r);
   scene::SceneGraph g;
   const scene::NodeId ball = testing::add(g, NodeKind::kSphere, {{"radius", {1.0f}}});
-  std::string log;
   scene::FlatScene flat = scene::flatten_scene(g);
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   EXPECT_EQ(r->image_uploads(), 0u);
   EXPECT_EQ(r->image_memory_bytes(), 0u);
   // One image material, assigned: a new program and one layer.
   const scene::NodeId a = image_material(g, 3);
   ASSERT_TRUE(g.set_params(ball, {{"material", {float(a)}}}).ok());
   flat = scene::flatten_scene(g);
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   EXPECT_EQ(r->image_uploads(), 1u);
   EXPECT_EQ(r->image_memory_bytes(), size_t(1024) * 1024 * 4);
   // Editing the material or assigning another: parameters only.
   ASSERT_TRUE(g.set_params(a, {{"color", {0.5f, 0.5f, 1.0f}}}).ok());
   scene::pack_parameters(g, flat);
-  ASSERT_TRUE(r->upload_parameters(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->upload_parameters(flat)));
   // A topology edit elsewhere: the same array.
   testing::add(g, NodeKind::kBox, {});
   flat = scene::flatten_scene(g);
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   EXPECT_EQ(r->image_uploads(), 1u);
   // A second image: a new array of two layers.
   const scene::NodeId b = image_material(g, 5);
   flat = scene::flatten_scene(g);
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   EXPECT_EQ(r->image_uploads(), 2u);
   EXPECT_EQ(r->image_memory_bytes(), size_t(2) * 1024 * 1024 * 4);
   // The second as the ball's displacement map: GPU and CPU fields agree near the surface.
   ASSERT_TRUE(g.set_params(ball, {{"displacement", {float(b)}}, {"displacement_amount", {0.1f}}}).ok());
   flat = scene::flatten_scene(g);
-  ASSERT_TRUE(r->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat)));
   EXPECT_EQ(r->image_uploads(), 2u);  // the same two images
   std::vector<vec3> points;
   for (int i = 0; i < 64; ++i) {
@@ -70,7 +70,7 @@ TEST_P(ImageArray, UploadsOnlyWhenTheSetOfImagesChangesAndDisplacesLikeTheCpu) {
                      (0.95f + 0.002f * float(i)));
   }
   std::vector<glm::vec2> gpu;
-  ASSERT_TRUE(r->probe(points, &gpu, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(r->probe(points, &gpu)));
   ASSERT_EQ(gpu.size(), points.size());
   for (size_t i = 0; i < points.size(); ++i)
     EXPECT_NEAR(gpu[i].x, sdf::evaluate_distance(flat.program, points[i]).distance, 2e-3f) << i;

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/test_scenes.h"
 #include "scene/flatten.h"
 
@@ -63,10 +64,9 @@ class RendererTest : public ::testing::TestWithParam<BackendKind> {
     ASSERT_TRUE(renderer_);
   }
   Frame render(const scene::SceneGraph& g, const Camera& c) {
-    std::string log;
-    EXPECT_TRUE(renderer_->set_scene(scene::flatten_scene(g), &log)) << log;
+    EXPECT_TRUE(testing::succeeded(renderer_->set_scene(scene::flatten_scene(g))));
     Frame f;
-    EXPECT_TRUE(renderer_->render(c, g.render_settings(), kW, kH, &f, &log)) << log;
+    EXPECT_TRUE(testing::succeeded(renderer_->render(c, g.render_settings(), kW, kH, &f)));
     return f;
   }
   std::unique_ptr<Renderer> renderer_;
@@ -158,21 +158,20 @@ TEST_P(RendererTest, ClickOnADifferenceSelectsTheDifference) {
 TEST_P(RendererTest, ParameterEditsDoNotRecompileAndChangeTheImage) {
   SphereScene s = sphere_scene();
   scene::FlatScene flat = scene::flatten_scene(s.graph);
-  std::string log;
-  ASSERT_TRUE(renderer_->set_scene(flat, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(renderer_->set_scene(flat)));
   const uint64_t generation = renderer_->program_generation();
   Frame before, after;
-  ASSERT_TRUE(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &before, &log));
+  ASSERT_TRUE(testing::succeeded(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &before)));
   ASSERT_TRUE(s.graph.set_params(s.sphere, {{"radius", {0.4f}}, {"color", {0.1f, 0.9f, 0.1f}}}).ok());
   scene::pack_parameters(s.graph, flat);
-  ASSERT_TRUE(renderer_->upload_parameters(flat, &log)) << log;
-  ASSERT_TRUE(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &after, &log));
+  ASSERT_TRUE(testing::succeeded(renderer_->upload_parameters(flat)));
+  ASSERT_TRUE(testing::succeeded(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &after)));
   EXPECT_EQ(renderer_->program_generation(), generation);
   const auto count = [&](const Frame& f) { return std::count(f.ids.begin(), f.ids.end(), s.sphere); };
   EXPECT_LT(count(after) * 4, count(before));  // radius 1.1 -> 0.4: a fraction of the area
   // A topology edit recompiles.
   testing::add(s.graph, NodeKind::kTorus, {});
-  ASSERT_TRUE(renderer_->set_scene(scene::flatten_scene(s.graph), &log)) << log;
+  ASSERT_TRUE(testing::succeeded(renderer_->set_scene(scene::flatten_scene(s.graph))));
   EXPECT_EQ(renderer_->program_generation(), generation + 1);
 }
 
@@ -184,14 +183,16 @@ TEST_P(RendererTest, ABrokenShaderKeepsThePreviousProgramServing) {
                                                renderer_->generator_options());
   std::string broken = shader.fragment_source;
   broken.insert(broken.find("void main() {") + 13, "\n  this is not glsl;\n");
-  std::string log;
-  EXPECT_FALSE(renderer_->set_programs({shader.vertex_source, broken, "", shader.param_slots}, &log));
+  const scene::Status refused =
+      renderer_->set_programs({shader.vertex_source, broken, "", shader.param_slots});
+  ASSERT_FALSE(refused.ok());
+  const std::string& log = refused.message();  // the compiler's log in full
   EXPECT_NE(log.find("fragment shader"), std::string::npos) << log;
   // The driver's log carries a source position: Mesa "0:123(3): error", NVIDIA "0(123) : error".
   EXPECT_TRUE(std::regex_search(log, std::regex("[0-9]+[:(][0-9]+"))) << log;
   EXPECT_EQ(renderer_->program_generation(), generation);
   Frame again;
-  ASSERT_TRUE(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &again, &log)) << log;
+  ASSERT_TRUE(testing::succeeded(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &again)));
   EXPECT_EQ(again.ids, good.ids);
   EXPECT_EQ(again.rgba, good.rgba);
 }
@@ -200,10 +201,10 @@ TEST_P(RendererTest, RejectsBadFrameSizes) {
   const SphereScene s = sphere_scene();
   render(s.graph, front_camera());
   Frame f;
-  std::string error;
-  EXPECT_FALSE(renderer_->render(front_camera(), s.graph.render_settings(), 0, 10, &f, &error));
-  EXPECT_NE(error.find("frame size"), std::string::npos);
-  EXPECT_FALSE(renderer_->render(front_camera(), s.graph.render_settings(), 10, 100000, &f, &error));
+  scene::Status refused = renderer_->render(front_camera(), s.graph.render_settings(), 0, 10, &f);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("frame size"), std::string::npos);
+  EXPECT_FALSE(renderer_->render(front_camera(), s.graph.render_settings(), 10, 100000, &f).ok());
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, RendererTest, ::testing::ValuesIn(testing::kBackends),

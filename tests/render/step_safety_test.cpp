@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/test_scenes.h"
 #include "scene/camera.h"
 #include "scene/flatten.h"
@@ -73,11 +74,10 @@ Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<sce
                           bool honest = true, float deceleration = 0.0f) {
   Outcome out;
   scene::FlatScene flat = scene::flatten_scene(c.graph);
-  std::string log;
-  EXPECT_TRUE(r.set_scene(flat, &log)) << log;
+  EXPECT_TRUE(testing::succeeded(r.set_scene(flat)));
   if (!honest) {
     flat.program.params[scene::kMarchSlot] = glm::vec4(1, 1, 0, 0);
-    EXPECT_TRUE(r.upload_parameters(flat, &log)) << log;
+    EXPECT_TRUE(testing::succeeded(r.upload_parameters(flat)));
   }
   scene::RenderSettings settings = c.graph.render_settings();
   settings.epsilon = kEpsilon;
@@ -87,8 +87,7 @@ Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<sce
   settings.deceleration = deceleration;
   for (const scene::Camera& cam : cameras) {
     Frame frame;
-    std::string error;
-    EXPECT_TRUE(r.render(cam, settings, kSide, kSide, &frame, &error)) << error;
+    EXPECT_TRUE(testing::succeeded(r.render(cam, settings, kSide, kSide, &frame)));
     if (frame.depth.size() != size_t(kSide * kSide)) return out;
     const vec3 forward = scene::camera_basis(cam).forward;
     // Fine stepping through the bounding sphere for every ray, in one batch.

@@ -26,10 +26,9 @@ inline std::string backend_test_name(const ::testing::TestParamInfo<BackendKind>
 }
 
 inline std::unique_ptr<Renderer> make_renderer(BackendKind kind) {
-  std::string error;
-  auto r = Renderer::create(kind, &error);
-  EXPECT_TRUE(r) << error;
-  return r;
+  scene::Result<std::unique_ptr<Renderer>> r = Renderer::create(kind);
+  EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.status().message());
+  return r.ok() ? std::move(r.value()) : nullptr;
 }
 
 inline scene::NodeId add(scene::SceneGraph& g, scene::NodeKind kind, scene::ParamList params,

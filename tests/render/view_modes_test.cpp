@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/image_io.h"
 #include "render/test_scenes.h"
 #include "render/work_image.h"
@@ -86,8 +87,7 @@ void write(const Frame& f, const std::string& name, BackendKind backend) {
     img.pixels.insert(img.pixels.end(), {f.rgba[i], f.rgba[i + 1], f.rgba[i + 2]});
   const std::string path = std::string(DFM_TEST_OUTPUT_DIR) + "/view_mode_" + name + "_" +
                            backend_kind_name(backend) + ".png";
-  std::string error;
-  EXPECT_TRUE(write_png(path, img, &error)) << error;
+  EXPECT_TRUE(testing::succeeded(write_png(path, img)));
   std::printf("[ info ] wrote %s\n", path.c_str());
 }
 
@@ -98,14 +98,12 @@ class ViewModesTest : public ::testing::TestWithParam<BackendKind> {
     ASSERT_TRUE(renderer_);
   }
   void load(const scene::SceneGraph& g) {
-    std::string log;
-    ASSERT_TRUE(renderer_->set_scene(scene::flatten_scene(g), &log)) << log;
+    ASSERT_TRUE(testing::succeeded(renderer_->set_scene(scene::flatten_scene(g))));
   }
   Frame render(const scene::SceneGraph& g, const Camera& c, ViewOptions view, int w = kW,
                int h = kH) {
     Frame f;
-    std::string log;
-    EXPECT_TRUE(renderer_->render(c, g.render_settings(), w, h, &f, &log, nullptr, view)) << log;
+    EXPECT_TRUE(testing::succeeded(renderer_->render(c, g.render_settings(), w, h, &f, nullptr, view)));
     return f;
   }
   std::unique_ptr<Renderer> renderer_;

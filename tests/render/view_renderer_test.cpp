@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "render/status_test_util.h"
 #include "render/image_io.h"
 #include "render/test_scenes.h"
 #include "render/view_renderer.h"
@@ -90,8 +91,7 @@ void write(const ViewImage& v, const std::string& name, BackendKind backend) {
     img.pixels.insert(img.pixels.end(), {v.rgba[i], v.rgba[i + 1], v.rgba[i + 2]});
   const std::string path = std::string(DFM_TEST_OUTPUT_DIR) + "/view_renderer_" + name + "_" +
                            backend_kind_name(backend) + ".png";
-  std::string error;
-  EXPECT_TRUE(write_png(path, img, &error)) << error;
+  EXPECT_TRUE(testing::succeeded(write_png(path, img)));
   std::printf("[ info ] wrote %s\n", path.c_str());
 }
 
@@ -104,15 +104,13 @@ class ViewRendererTest : public ::testing::TestWithParam<BackendKind> {
   }
   void load(const Scene& s) {
     auto flat = std::make_shared<scene::FlatScene>(scene::flatten_scene(*s.graph));
-    std::string log;
-    ASSERT_TRUE(renderer_->set_scene(*flat, &log)) << log;
+    ASSERT_TRUE(testing::succeeded(renderer_->set_scene(*flat)));
     view_->set_scene(s.graph, flat, s.graph->render_settings(), 1);
     flat_ = flat;
   }
   ViewImage render(const ViewRequest& r) {
     ViewImage v;
-    std::string error;
-    EXPECT_TRUE(view_->render(r, &v, &error)) << error;
+    EXPECT_TRUE(testing::succeeded(view_->render(r, &v)));
     return v;
   }
   std::unique_ptr<Renderer> renderer_;
@@ -266,17 +264,18 @@ TEST_P(ViewRendererTest, BadRequestsAreRefused) {
   r.width = kW;
   r.height = kH;
   ViewImage v;
-  std::string error;
-  EXPECT_FALSE(view_->render(r, &v, &error));
-  EXPECT_NE(error.find("at least one cell"), std::string::npos) << error;
+  scene::Status refused = view_->render(r, &v);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("at least one cell"), std::string::npos) << refused.message();
   r.cells = {whole(front_camera(), kW + 1, kH)};
-  EXPECT_FALSE(view_->render(r, &v, &error));
-  EXPECT_NE(error.find("not inside"), std::string::npos) << error;
+  refused = view_->render(r, &v);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("not inside"), std::string::npos) << refused.message();
   r.cells = {whole(front_camera())};
   r.width = 0;
-  EXPECT_FALSE(view_->render(r, &v, &error));
+  EXPECT_FALSE(view_->render(r, &v).ok());
   r.width = kW;
-  EXPECT_TRUE(view_->render(r, &v, &error)) << error;
+  EXPECT_TRUE(testing::succeeded(view_->render(r, &v)));
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, ViewRendererTest, ::testing::ValuesIn(testing::kBackends),

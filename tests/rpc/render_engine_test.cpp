@@ -112,10 +112,9 @@ class RenderEngineTest : public ::testing::Test {
           gate_.pass();
         }
       };
-      hooks.on_compile = [this](std::string* log) {
-        if (!refuse_compiles_.load()) return true;
-        *log = "refused by the test";
-        return false;
+      hooks.on_compile = [this]() {
+        if (!refuse_compiles_.load()) return scene::Status();
+        return scene::Status::precondition("refused by the test");
       };
       auto b = std::make_unique<render::NullViewBackend>(hooks);
       backend_ = b.get();

@@ -29,16 +29,19 @@ constexpr uint32_t kBall = 5;
 
 render::Image decode(const v1::Frame& f) {
   render::Image img;
-  std::string error;
+  auto take = [&img](scene::Result<render::Image> read) {
+    EXPECT_TRUE(read.ok()) << (read.ok() ? "" : read.status().message());
+    if (read.ok()) img = std::move(read.value());
+  };
   if (f.encoding() == v1::ENCODING_PNG) {
     const std::string path = std::string(DFM_TEST_OUTPUT_DIR) + "/decode_tmp.png";
     FILE* out = std::fopen(path.c_str(), "wb");
     std::fwrite(f.data().data(), 1, f.data().size(), out);
     std::fclose(out);
-    EXPECT_TRUE(render::read_image_rgb(path, &img, &error)) << error;
+    take(render::read_image_rgb(path));
   } else if (f.encoding() == v1::ENCODING_JPEG) {
     std::vector<uint8_t> bytes(f.data().begin(), f.data().end());
-    EXPECT_TRUE(render::decode_jpeg(bytes, &img, &error)) << error;
+    take(render::decode_jpeg(bytes));
   } else {
     img.width = int(f.width());
     img.height = int(f.height());
