@@ -119,7 +119,8 @@ int main(int argc, char** argv) {
         (void)renderer->render(camera, settings, size.w, size.h, &frame);
         first_frame[which] = std::max(first_frame[which], frame.render_ms);
         for (int k = 0; k < 3; ++k) {
-          if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame); !failed.ok()) {
+          if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame);
+              !failed.ok()) {
             std::fprintf(stderr, "%s\n", failed.message().c_str());
             return 1;
           }

@@ -527,7 +527,8 @@ int main(int argc, char** argv) {
       return 1;
     }
     dfm_compile_ms = renderer->last_compile_ms();
-    if (dfm::scene::Status failed = renderer->render(camera, settings, 640, 480, &frame); !failed.ok()) {
+    if (dfm::scene::Status failed = renderer->render(camera, settings, 640, 480, &frame);
+        !failed.ok()) {
       std::fprintf(stderr, "%s\n", failed.message().c_str());
       return 1;
     }
@@ -576,7 +577,8 @@ int main(int argc, char** argv) {
     std::vector<double> times[kCount];
     dfm::render::Frame frame;
     auto render_dfm = [&]() {
-      if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame); !failed.ok()) {
+      if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame);
+          !failed.ok()) {
         std::fprintf(stderr, "%s\n", failed.message().c_str());
         std::exit(1);
       }
@@ -650,12 +652,14 @@ int main(int argc, char** argv) {
     for (int m = 0; m < 3; ++m) {
       dfm::render::ViewOptions view;
       view.mode = modes[m];
-      if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame, nullptr, view); !failed.ok()) {
+      if (dfm::scene::Status failed = renderer->render(camera, settings, size.w, size.h, &frame, nullptr, view);
+          !failed.ok()) {
         std::fprintf(stderr, "%s\n", failed.message().c_str());
         return 1;
       }
       dfm_img = to_rgb(frame);
-      if (dfm::scene::Status failed = dfm::render::write_png(out_dir + "/" + mode_files[m], dfm_img); !failed.ok()) {
+      if (dfm::scene::Status failed = dfm::render::write_png(out_dir + "/" + mode_files[m], dfm_img);
+          !failed.ok()) {
         std::fprintf(stderr, "%s\n", failed.message().c_str());
         return 1;
       }

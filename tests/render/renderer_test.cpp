@@ -161,11 +161,13 @@ TEST_P(RendererTest, ParameterEditsDoNotRecompileAndChangeTheImage) {
   ASSERT_TRUE(testing::succeeded(renderer_->set_scene(flat)));
   const uint64_t generation = renderer_->program_generation();
   Frame before, after;
-  ASSERT_TRUE(testing::succeeded(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &before)));
+  ASSERT_TRUE(testing::succeeded(
+      renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &before)));
   ASSERT_TRUE(s.graph.set_params(s.sphere, {{"radius", {0.4f}}, {"color", {0.1f, 0.9f, 0.1f}}}).ok());
   scene::pack_parameters(s.graph, flat);
   ASSERT_TRUE(testing::succeeded(renderer_->upload_parameters(flat)));
-  ASSERT_TRUE(testing::succeeded(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &after)));
+  ASSERT_TRUE(testing::succeeded(
+      renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &after)));
   EXPECT_EQ(renderer_->program_generation(), generation);
   const auto count = [&](const Frame& f) { return std::count(f.ids.begin(), f.ids.end(), s.sphere); };
   EXPECT_LT(count(after) * 4, count(before));  // radius 1.1 -> 0.4: a fraction of the area
@@ -192,7 +194,8 @@ TEST_P(RendererTest, ABrokenShaderKeepsThePreviousProgramServing) {
   EXPECT_TRUE(std::regex_search(log, std::regex("[0-9]+[:(][0-9]+"))) << log;
   EXPECT_EQ(renderer_->program_generation(), generation);
   Frame again;
-  ASSERT_TRUE(testing::succeeded(renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &again)));
+  ASSERT_TRUE(testing::succeeded(
+      renderer_->render(front_camera(), s.graph.render_settings(), kW, kH, &again)));
   EXPECT_EQ(again.ids, good.ids);
   EXPECT_EQ(again.rgba, good.rgba);
 }
