@@ -2,6 +2,7 @@
 # frame streams (DESIGN.md "Frames over the wire").
 add_library(dfm_rpc STATIC
   scene_host.cpp
+  journal.cpp
   viewer_session.cpp
   render_engine.cpp
   manipulate.cpp

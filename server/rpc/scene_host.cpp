@@ -1,5 +1,6 @@
 #include "rpc/scene_host.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "scene/serialization.h"
@@ -10,6 +11,7 @@ using scene::Result;
 using scene::SceneGraph;
 using scene::Status;
 using Kind = SceneEvent::Kind;
+using journal::Op;
 
 SceneHost::SceneHost(SceneGraph initial, SceneLimits limits)
     : scene_(std::move(initial)), history_(limits.history_steps, limits.history_bytes), limits_(limits) {}
@@ -95,6 +97,13 @@ Status SceneHost::check_limits_locked(const SceneGraph& trial) const {
 
 Result<AddResult> SceneHost::add_node(const scene::AddNodeRequest& request, EditOrigin origin) {
   AddResult out;
+  std::string fields;
+  if (journaling()) {
+    journal::Writer w;
+    w.add_request(request);
+    fields = w.take();
+  }
+  uint64_t ticket = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     const scene::KindSpec* spec = scene::find_kind(request.kind);
@@ -119,20 +128,37 @@ Result<AddResult> SceneHost::add_node(const scene::AddNodeRequest& request, Edit
     e.label = "Add " + out.node.name;
     e.origin_viewer = origin.viewer;
     push_event_locked(std::move(e));
+    ticket = journal_locked(Op::kAddNode, fields);
   }
+  commit(ticket);
   notify();
   return out;
 }
 
 Result<AddResult> SceneHost::add_grid(scene::Asset asset, scene::AddNodeRequest request,
                                       EditOrigin origin) {
+  std::string fields;
+  if (journaling()) {
+    journal::Writer w;
+    w.asset(asset);
+    w.add_request(request);
+    fields = w.take();
+  }
   request.kind = scene::NodeKind::kDistanceGrid;
   const std::string label = "Import " + asset.name;
-  return add_with_asset(std::move(asset), std::move(request), "grid", label, origin);
+  return add_with_asset(std::move(asset), std::move(request), "grid", label, origin, Op::kAddGrid,
+                        std::move(fields));
 }
 
 Result<AddResult> SceneHost::add_image(scene::Asset asset, scene::AddNodeRequest request,
                                        EditOrigin origin) {
+  std::string fields;
+  if (journaling()) {
+    journal::Writer w;
+    w.asset(asset);
+    w.add_request(request);
+    fields = w.take();
+  }
   request.kind = scene::NodeKind::kMaterial;
   const std::string label = "Add image " + asset.name;
   for (const scene::ParamValue& p : request.params)
@@ -141,13 +167,15 @@ Result<AddResult> SceneHost::add_image(scene::Asset asset, scene::AddNodeRequest
   for (const scene::ParamValue& p : request.params) typed = typed || p.name == "type";
   if (!typed) request.params.push_back({"type", {float(int(scene::MaterialType::kImage))}});
   if (request.name.empty()) request.name = asset.name;
-  return add_with_asset(std::move(asset), std::move(request), "image", label, origin);
+  return add_with_asset(std::move(asset), std::move(request), "image", label, origin, Op::kAddImage,
+                        std::move(fields));
 }
 
 Result<AddResult> SceneHost::add_with_asset(scene::Asset asset, scene::AddNodeRequest request,
                                             const char* param, const std::string& label,
-                                            EditOrigin origin) {
+                                            EditOrigin origin, Op op, std::string fields) {
   AddResult out;
+  uint64_t ticket = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     // The asset and the node as one step: either failing rolls both back (history.h).
@@ -172,7 +200,9 @@ Result<AddResult> SceneHost::add_with_asset(scene::Asset asset, scene::AddNodeRe
     e.label = label;
     e.origin_viewer = origin.viewer;
     push_event_locked(std::move(e));
+    ticket = journal_locked(op, fields);
   }
+  commit(ticket);
   notify();
   return out;
 }
@@ -184,8 +214,9 @@ Result<AddResult> SceneHost::add_with_asset(scene::Asset asset, scene::AddNodeRe
 // (kNoNode: none, the step is then labelled `verb` alone, else "<verb> <node's name>").
 template <typename Change, typename Describe>
 Result<uint64_t> SceneHost::edit(NodeId id, const char* verb, Kind kind, EditOrigin origin,
-                                 Change&& change, Describe&& describe) {
+                                 Op op, std::string fields, Change&& change, Describe&& describe) {
   uint64_t revision = 0;
+  uint64_t ticket = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     std::string label = verb;
@@ -203,7 +234,9 @@ Result<uint64_t> SceneHost::edit(NodeId id, const char* verb, Kind kind, EditOri
     e.origin_viewer = origin.viewer;
     describe(e);
     push_event_locked(std::move(e));
+    ticket = journal_locked(op, fields);
   }
+  commit(ticket);
   notify();
   return revision;
 }
@@ -211,8 +244,13 @@ Result<uint64_t> SceneHost::edit(NodeId id, const char* verb, Kind kind, EditOri
 Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin origin) {
   std::vector<NodeId> removed;
   NodeId parent = scene::kNoNode;
+  journal::Writer w;
+  if (journaling()) {
+    w.u32(id);
+    w.u8(subtree ? 1 : 0);
+  }
   return edit(
-      id, "Delete", Kind::kNodeDeleted, origin,
+      id, "Delete", Kind::kNodeDeleted, origin, Op::kDelete, w.take(),
       [&](SceneGraph& s) {
         parent = s.node(id).parent;
         for (std::vector<NodeId> stack{id}; !stack.empty();) {
@@ -231,23 +269,39 @@ Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin orig
 
 Result<uint64_t> SceneHost::set_params(NodeId id, const scene::ParamList& params,
                                        EditOrigin origin) {
+  journal::Writer w;
+  if (journaling()) {
+    w.u32(id);
+    w.params(params);
+  }
   return edit(
-      id, "Edit", Kind::kParamsChanged, origin,
+      id, "Edit", Kind::kParamsChanged, origin, Op::kSetParams, w.take(),
       [&](SceneGraph& s) { return s.set_params(id, params); },
       [&](SceneEvent& e) { e.nodes = {scene_.node(id)}; });
 }
 
 Result<uint64_t> SceneHost::rename(NodeId id, const std::string& name, EditOrigin origin) {
+  journal::Writer w;
+  if (journaling()) {
+    w.u32(id);
+    w.bytes(name);
+  }
   return edit(
-      id, "Rename", Kind::kNodeRenamed, origin,
+      id, "Rename", Kind::kNodeRenamed, origin, Op::kRename, w.take(),
       [&](SceneGraph& s) { return s.rename(id, name); },
       [&](SceneEvent& e) { e.nodes = {scene_.node(id)}; });
 }
 
 Result<uint64_t> SceneHost::move_node(NodeId id, NodeId new_parent, int index, EditOrigin origin) {
   NodeId old_parent = scene::kNoNode;
+  journal::Writer w;
+  if (journaling()) {
+    w.u32(id);
+    w.u32(new_parent);
+    w.i32(index);
+  }
   return edit(
-      id, "Move", Kind::kNodeMoved, origin,
+      id, "Move", Kind::kNodeMoved, origin, Op::kMove, w.take(),
       [&](SceneGraph& s) {
         old_parent = s.node(id).parent;
         return s.move_node(id, new_parent, index);
@@ -260,8 +314,11 @@ Result<uint64_t> SceneHost::move_node(NodeId id, NodeId new_parent, int index, E
 
 Result<uint64_t> SceneHost::set_render_settings(const scene::ParamList& settings,
                                                 EditOrigin origin) {
+  journal::Writer w;
+  if (journaling()) w.params(settings);
   return edit(
       scene::kNoNode, "Ray marching settings", Kind::kRenderSettingsChanged, origin,
+      Op::kRenderSettings, w.take(),
       [&](SceneGraph& s) { return s.set_render_settings(settings); },
       [&](SceneEvent& e) { e.scene = snapshot_locked(); });
 }
@@ -272,11 +329,31 @@ Result<UndoResult> SceneHost::redo(EditOrigin origin) { return travel(false, ori
 
 Result<UndoResult> SceneHost::travel(bool back, EditOrigin origin) {
   UndoResult out;
+  uint64_t ticket = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     out.label = back ? history_.undo_label() : history_.redo_label();
+    std::deque<bool>& from = back ? undo_replayable_ : redo_replayable_;
+    std::deque<bool>& to = back ? redo_replayable_ : undo_replayable_;
+    const bool replayable = !from.empty() && from.back();
     if (Status st = back ? history_.undo(scene_) : history_.redo(scene_); !st.ok()) return st;
     group_owner_ = 0;
+    group_step_pending_ = false;
+    if (!from.empty()) {
+      from.pop_back();
+      to.push_back(replayable);
+    }
+    if (journaling()) {
+      if (replayable) {
+        ticket = journal_locked(back ? Op::kUndo : Op::kRedo, {});
+      } else {
+        // Replay would not hold this step: journal the scene it led to.
+        journal::Writer w;
+        w.bytes(scene::save_scene_json(scene_));
+        w.u64(scene_.topology_revision());
+        ticket = journal_locked(Op::kState, w.str());
+      }
+    }
     out.revision = scene_.revision();
     SceneEvent e;
     e.kind = Kind::kSceneReplaced;
@@ -286,30 +363,51 @@ Result<UndoResult> SceneHost::travel(bool back, EditOrigin origin) {
     e.origin_viewer = origin.viewer;
     push_event_locked(std::move(e));
   }
+  commit(ticket);
   notify();
   return out;
 }
 
 uint64_t SceneHost::begin_group(const std::string& label, EditOrigin origin) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  history_.begin_group(label.empty() ? std::string("Drag") : label);
-  group_owner_ = origin.viewer;
-  return scene_.revision();
+  uint64_t revision = 0, ticket = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    history_.begin_group(label.empty() ? std::string("Drag") : label);
+    group_owner_ = origin.viewer;
+    revision = scene_.revision();
+    journal::Writer w;
+    if (journaling()) w.bytes(label);
+    ticket = journal_locked(Op::kBeginGroup, w.str());
+  }
+  commit(ticket);
+  return revision;
 }
 
 uint64_t SceneHost::end_group(EditOrigin origin) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  history_.end_group();
-  group_owner_ = 0;
-  return scene_.revision();
+  (void)origin;
+  uint64_t revision = 0, ticket = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    history_.end_group();
+    group_owner_ = 0;
+    revision = scene_.revision();
+    ticket = journal_locked(Op::kEndGroup, {});
+  }
+  commit(ticket);
+  return revision;
 }
 
 void SceneHost::viewer_closed(uint32_t viewer) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (viewer != 0 && group_owner_ == viewer && history_.group_open()) {
-    history_.end_group();
-    group_owner_ = 0;
+  uint64_t ticket = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (viewer != 0 && group_owner_ == viewer && history_.group_open()) {
+      history_.end_group();
+      group_owner_ = 0;
+      ticket = journal_locked(Op::kEndGroup, {});
+    }
   }
+  commit(ticket);
 }
 
 Result<uint64_t> SceneHost::load(const std::string& content, EditOrigin origin) {
@@ -322,6 +420,7 @@ Result<uint64_t> SceneHost::load(const std::string& content, EditOrigin origin) 
   Result<SceneGraph> parsed = scene::parse_scene_json(content);
   if (!parsed.ok()) return parsed.status();
   uint64_t revision = 0;
+  uint64_t ticket = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (Status st = check_limits_locked(parsed.value()); !st.ok()) return st;
@@ -338,7 +437,15 @@ Result<uint64_t> SceneHost::load(const std::string& content, EditOrigin origin) 
     e.label = "Load scene";
     e.origin_viewer = origin.viewer;
     push_event_locked(std::move(e));
+    if (journaling()) {
+      journal::Writer w;
+      w.bytes(content);
+      ticket = journal_locked(Op::kLoad, w.str());
+    } else {
+      journal_locked(Op::kLoad, {});
+    }
   }
+  commit(ticket);
   notify();
   return revision;
 }
@@ -449,6 +556,95 @@ void SceneHost::report_shader_changed(uint64_t revision, const std::string& mess
 void SceneHost::set_max_param_slots(uint32_t slots) {
   std::lock_guard<std::mutex> lock(mutex_);
   limits_.max_param_slots = slots;
+}
+
+}  // namespace dfm::rpc
+
+namespace dfm::rpc {
+
+uint64_t SceneHost::journal_locked(Op op, std::string_view fields) {
+  // The step tracking mirrors SceneHistory::record: an accepted edit makes a new step
+  // unless it continues the open group's, and clears the redo steps.
+  switch (op) {
+    case Op::kBeginGroup:
+      group_step_pending_ = true;
+      break;
+    case Op::kEndGroup:
+      group_step_pending_ = false;
+      break;
+    case Op::kUndo:
+    case Op::kRedo:
+      break;  // travel() moved the flag
+    case Op::kState:
+      // Replay sets this scene with a fresh history: no step before it is rebuilt.
+      std::fill(undo_replayable_.begin(), undo_replayable_.end(), false);
+      std::fill(redo_replayable_.begin(), redo_replayable_.end(), false);
+      break;
+    default:
+      if (!history_.group_open() || group_step_pending_) undo_replayable_.push_back(true);
+      if (history_.group_open()) group_step_pending_ = false;
+      redo_replayable_.clear();
+      break;
+  }
+  while (undo_replayable_.size() > history_.undo_steps()) undo_replayable_.pop_front();
+  while (redo_replayable_.size() > history_.redo_steps()) redo_replayable_.pop_front();
+  if (!journal_) return 0;
+  return journal_->append(op, scene_.revision(), fields);
+}
+
+void SceneHost::commit(uint64_t ticket) {
+  if (ticket && journal_) journal_->wait(ticket);
+}
+
+void SceneHost::attach_journal(journal::StateDir* journal) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  journal_ = journal;
+  undo_replayable_.assign(history_.undo_steps(), true);
+  redo_replayable_.assign(history_.redo_steps(), true);
+}
+
+bool SceneHost::cut_snapshot(journal::Cut* out) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!journal_ || history_.group_open()) return false;
+  std::fill(undo_replayable_.begin(), undo_replayable_.end(), false);
+  std::fill(redo_replayable_.begin(), redo_replayable_.end(), false);
+  out->position = journal_->rotate_locked();
+  out->scene = snapshot_locked();
+  return true;
+}
+
+void SceneHost::set_revisions(SceneGraph& graph, uint64_t revision, uint64_t topology_revision) {
+  // An empty delta restores the counters alone (SceneGraph::rollback).
+  scene::SceneDelta counters;
+  counters.next_id = graph.next_id();
+  counters.next_asset_id = graph.next_asset_id();
+  counters.revision = revision;
+  counters.topology_revision = topology_revision;
+  graph.rollback(std::move(counters));
+}
+
+Status SceneHost::restore_state(const std::string& content, uint64_t revision,
+                                uint64_t topology_revision) {
+  Result<SceneGraph> parsed = scene::parse_scene_json(content);
+  if (!parsed.ok()) return parsed.status();
+  set_revisions(parsed.value(), revision, topology_revision);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    scene_ = std::move(parsed.value());
+    history_ = scene::SceneHistory(limits_.history_steps, limits_.history_bytes);
+    undo_replayable_.clear();
+    redo_replayable_.clear();
+    group_step_pending_ = false;
+    group_owner_ = 0;
+    SceneEvent e;
+    e.kind = Kind::kSceneReplaced;
+    e.revision = scene_.revision();
+    e.scene = snapshot_locked();
+    e.label = "Restore";
+    push_event_locked(std::move(e));
+  }
+  notify();
+  return {};
 }
 
 }  // namespace dfm::rpc

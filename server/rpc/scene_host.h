@@ -16,6 +16,7 @@
 #include "scene/flatten.h"
 #include "scene/graph.h"
 #include "scene/history.h"
+#include "rpc/journal.h"
 
 namespace dfm::rpc {
 
@@ -153,14 +154,40 @@ class SceneHost {
   // Listeners are held weakly: one that is gone is dropped.
   void add_listener(std::weak_ptr<SceneListener> listener);
 
+  // -- durability (journal.h) --
+  // From now on every accepted edit is journaled in `journal` and acknowledged only once
+  // it is on disk. Called once, after recovery's replay and before the server serves
+  // (not thread-safe against edits). The steps the history holds now are those replay
+  // rebuilt, so a later restart rebuilds them too.
+  void attach_journal(journal::StateDir* journal);
+  // A snapshot's cut, taken under the lock (the journal's compaction thread): false while
+  // a group is open (its step would straddle the cut). The history's steps become ones
+  // replay cannot rebuild.
+  bool cut_snapshot(journal::Cut* out);
+  // Replay of a kState record: the scene becomes `content` with these revisions, outside
+  // the history, which starts afresh.
+  scene::Status restore_state(const std::string& content, uint64_t revision,
+                              uint64_t topology_revision);
+  // `graph` with its revision counters set (a snapshot's scene, read back).
+  static void set_revisions(scene::SceneGraph& graph, uint64_t revision,
+                            uint64_t topology_revision);
+
  private:
   // The one path of delete, set_params, rename, move and render settings (scene_host.cpp).
   template <typename Change, typename Describe>
   scene::Result<uint64_t> edit(NodeId id, const char* verb, SceneEvent::Kind kind,
-                               EditOrigin origin, Change&& change, Describe&& describe);
+                               EditOrigin origin, journal::Op op, std::string fields,
+                               Change&& change, Describe&& describe);
   scene::Result<AddResult> add_with_asset(scene::Asset asset, scene::AddNodeRequest request,
                                           const char* param, const std::string& label,
-                                          EditOrigin origin);
+                                          EditOrigin origin, journal::Op op, std::string fields);
+  // Under the lock, after an accepted edit: keeps the step tracking below in step with the
+  // history and appends the record (kState for an undo / redo of a step replay cannot
+  // rebuild). Returns the ticket to wait for (0: no journal).
+  uint64_t journal_locked(journal::Op op, std::string_view fields);
+  // Outside the lock: waits until the ticket's record is durable.
+  void commit(uint64_t ticket);
+  bool journaling() const { return journal_ != nullptr; }
   scene::Result<UndoResult> travel(bool back, EditOrigin origin);  // undo or redo
   void push_event_locked(SceneEvent event);
   size_t event_bytes_locked(const SceneEvent& event) const;
@@ -172,6 +199,14 @@ class SceneHost {
   scene::SceneGraph scene_;
   scene::SceneHistory history_;
   uint32_t group_owner_ = 0;
+  journal::StateDir* journal_ = nullptr;
+  // For each undo and redo step (oldest first, as the history holds them): whether replay
+  // from the newest snapshot rebuilds it. Kept the sizes of the history's stacks (trimming
+  // drops the oldest, as the history does).
+  std::deque<bool> undo_replayable_;
+  std::deque<bool> redo_replayable_;
+  // A group was begun and its first edit (which makes its step) has not come yet.
+  bool group_step_pending_ = false;
   SceneLimits limits_;
   struct LoggedEvent {
     SceneEvent event;

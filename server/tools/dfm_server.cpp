@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "rpc/journal.h"
 #include "rpc/modeler_service.h"
 #include "rpc/render_engine.h"
 #include "rpc/scene_host.h"
@@ -26,12 +27,21 @@ namespace {
 void usage(FILE* out) {
   std::fprintf(out,
       "usage: dfm-server [--listen HOST:PORT] [--backend B] [--scene FILE] [--token T]\n"
+      "                  [--state-dir DIR | --no-state]\n"
       "Serves one scene to every client over gRPC (proto/dfm.proto).\n"
       "  --listen HOST:PORT   address to listen on (default 127.0.0.1:50051; port 0 picks a\n"
       "                       free port). A non-loopback address requires --token.\n"
       "  --backend B          GL backend: auto|egl|egl-device|egl-surfaceless|osmesa\n"
       "                       (default auto: EGL device, EGL surfaceless, OSMesa)\n"
-      "  --scene FILE         scene file to serve (default: the built-in demo scene)\n"
+      "  --scene FILE         scene to start an empty state with (default: the built-in\n"
+      "                       demo scene); a state already in the state directory wins\n"
+      "  --state-dir DIR      keep the scene in DIR: every edit is journaled (fsync'd before\n"
+      "                       it is acknowledged) and restored on the next start, with its\n"
+      "                       revision and undo history (default: $XDG_STATE_HOME, else\n"
+      "                       ~/.local/state, /dfm/<listen address>; none for port 0)\n"
+      "  --no-state           keep nothing: the scene lasts as long as the process\n"
+      "  --state-compact-records N\n"
+      "                       cut a snapshot every N journal records (default 4096)\n"
       "  --token T            clients must send T as call metadata 'dfm-token' (also read\n"
       "                       from the environment variable DFM_TOKEN)\n"
       "  --encoder-threads N  threads encoding frames (default 2)\n"
@@ -72,6 +82,9 @@ int main(int argc, char** argv) {
   int viewer_timeout_s = 60;
   bool allow_custom_shaders = false;
   double frame_budget_ms = 1000;
+  std::string state_dir;
+  bool no_state = false;
+  long compact_records = 4096;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -90,6 +103,20 @@ int main(int argc, char** argv) {
       backend_name = value("--backend");
     } else if (a == "--scene") {
       scene_path = value("--scene");
+    } else if (a == "--state-dir") {
+      state_dir = value("--state-dir");
+      if (state_dir.empty()) {
+        std::fprintf(stderr, "dfm-server: --state-dir needs a directory\n");
+        return 2;
+      }
+    } else if (a == "--no-state") {
+      no_state = true;
+    } else if (a == "--state-compact-records") {
+      compact_records = std::atol(value("--state-compact-records"));
+      if (compact_records < 1) {
+        std::fprintf(stderr, "dfm-server: --state-compact-records must be at least 1\n");
+        return 2;
+      }
     } else if (a == "--token") {
       token = value("--token");
     } else if (a == "--encoder-threads") {
@@ -155,6 +182,46 @@ int main(int argc, char** argv) {
     initial = std::move(parsed.value());
   }
 
+  if (no_state && !state_dir.empty()) {
+    std::fprintf(stderr, "dfm-server: --no-state and --state-dir exclude each other\n");
+    return 2;
+  }
+  auto log = [](const std::string& line) { std::fprintf(stderr, "dfm-server: %s\n", line.c_str()); };
+  if (no_state) {
+    log("no state kept (--no-state): the scene lasts as long as this process");
+  } else if (state_dir.empty() && port == 0) {
+    // Port 0 is a new address every run (tests, benchmarks): nothing could find the state.
+    log("no state kept: port 0 is a new address every run (give --state-dir DIR to keep it)");
+  } else if (state_dir.empty()) {
+    state_dir = dfm::rpc::journal::default_state_dir(listen);
+    if (state_dir.empty()) log("no state kept: neither XDG_STATE_HOME nor HOME is set (give --state-dir DIR)");
+  }
+  std::unique_ptr<dfm::rpc::journal::StateDir> state;
+  dfm::rpc::journal::Recovered recovered;
+  if (!state_dir.empty()) {
+    dfm::rpc::journal::Options options;
+    options.dir = state_dir;
+    options.compact_records = uint64_t(compact_records);
+    auto opened = dfm::rpc::journal::StateDir::open(options, log);
+    if (!opened.ok()) {
+      std::fprintf(stderr, "dfm-server: %s\n", opened.status().message().c_str());
+      return 1;
+    }
+    state = std::move(opened.value());
+    auto found = state->recover([&initial] { return initial; });
+    if (!found.ok()) {
+      std::fprintf(stderr, "dfm-server: %s\n", found.status().message().c_str());
+      return 1;
+    }
+    recovered = std::move(found.value());
+    if (!recovered.fresh && !scene_path.empty())
+      log("the state in " + state_dir + " wins over --scene " + scene_path +
+          " (which seeds an empty state only; --no-state or a new --state-dir serves the file)");
+    else if (recovered.fresh)
+      log("state: " + state_dir + " starts with " + (scene_path.empty() ? std::string("the demo scene") : scene_path));
+    initial = std::move(recovered.base);
+  }
+
   // Signals are taken by one thread with sigwait, so no handler runs inside gRPC or GL.
   sigset_t signals;
   sigemptyset(&signals);
@@ -164,6 +231,32 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
 
   dfm::rpc::SceneHost scene_host(std::move(initial));
+  // The journal's compaction thread reads the host: it stops before the host goes.
+  struct CloseState {
+    dfm::rpc::journal::StateDir* state;
+    ~CloseState() {
+      if (state) state->close();
+    }
+  } close_state{state.get()};
+  if (state) {
+    const size_t replayed = dfm::rpc::journal::replay(scene_host, recovered.records, log);
+    if (replayed != recovered.records.size())
+      log("state: " + std::to_string(recovered.records.size() - replayed) + " of " +
+          std::to_string(recovered.records.size()) + " journal records did not replay as recorded");
+    recovered.records.clear();
+    scene_host.attach_journal(state.get());
+    if (dfm::scene::Status st = state->start(recovered.next_sequence,
+                                             [&scene_host](dfm::rpc::journal::Cut* cut) {
+                                               return scene_host.cut_snapshot(cut);
+                                             });
+        !st.ok()) {
+      std::fprintf(stderr, "dfm-server: %s\n", st.message().c_str());
+      return 1;
+    }
+    // A group open when the last server stopped belonged to a viewer that is gone.
+    scene_host.end_group({});
+    log("state: serving revision " + std::to_string(scene_host.revision()) + " from " + state_dir);
+  }
   dfm::rpc::ViewerRegistry viewers{std::chrono::seconds(viewer_timeout_s)};
   dfm::rpc::RenderEngine::Options engine_options;
   engine_options.backend = *backend;
@@ -211,5 +304,9 @@ int main(int argc, char** argv) {
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
   engine.stop();
   server->Wait();
+  if (state) {
+    state->close();
+    log("state: journal closed");
+  }
   return 0;
 }

@@ -2,6 +2,8 @@
 # against a real dfm-server process on a free loopback port.
 dfm_add_test(scene_host_test SOURCES scene_host_test.cpp LIBS dfm_rpc LABELS pure)
 dfm_add_test(proto_convert_test SOURCES proto_convert_test.cpp LIBS dfm_rpc LABELS pure)
+# The journal's record format, and recovery + replay through SceneHost (no server process).
+dfm_add_test(journal_format_test SOURCES journal_format_test.cpp LIBS dfm_rpc dfm_scene LABELS pure)
 # The render thread on the null backend: scheduling without GL.
 dfm_add_test(render_engine_test SOURCES render_engine_test.cpp LIBS dfm_rpc LABELS pure)
 
@@ -25,3 +27,10 @@ dfm_add_test(service_glue_test SOURCES service_glue_test.cpp
   LIBS dfm_server_process dfm_proto gRPC::grpc++ dfm_scene LABELS "gl;integration")
 target_compile_definitions(service_glue_test PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
 add_dependencies(service_glue_test dfm-server)
+
+# The state directory (journal, snapshots, recovery) against real processes: kill -9,
+# damaged files, SIGTERM, --no-state and the per-user default.
+dfm_add_test(journal_test SOURCES journal_test.cpp
+  LIBS dfm_server_process dfm_proto gRPC::grpc++ dfm_scene LABELS "gl;integration")
+target_compile_definitions(journal_test PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
+add_dependencies(journal_test dfm-server)
