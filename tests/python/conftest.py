@@ -62,7 +62,9 @@ class ServerProcess:
         if not binary.is_file():
             pytest.fail(f"dfm-server not found at {binary} (build the project or set "
                         "DFM_SERVER)", pytrace=False)
-        self.args = [str(binary), "--listen", "127.0.0.1:0", "--backend", "auto", *args]
+        # --no-state: a test never keeps (or finds) a scene in the per-user state directory.
+        self.args = [str(binary), "--listen", "127.0.0.1:0", "--backend", "auto", "--no-state",
+                     *args]
         self._stderr = tempfile.TemporaryFile(mode="w+b")
         env = dict(os.environ)
         env.pop("DFM_TOKEN", None)  # the server reads its token from there too

@@ -34,14 +34,23 @@ inline std::unique_ptr<Stub> connect(const std::string& address) {
 }
 
 // Starts dfm-server with `args` plus a free loopback port; fails the test when it cannot.
-inline std::unique_ptr<ServerProcess> start_server(std::vector<std::string> args = {}) {
+// Tests keep no state unless they say where (--state-dir): `--no-state` is added, so no
+// test writes into the real home (a fixed --listen port would otherwise use the per-user
+// state directory). `default_state`: add neither, for the test of that default (it points
+// XDG_STATE_HOME at a temporary directory first).
+inline std::unique_ptr<ServerProcess> start_server(std::vector<std::string> args = {},
+                                                   bool default_state = false) {
   auto server = std::make_unique<ServerProcess>();
-  bool has_listen = false;
-  for (const auto& a : args) has_listen |= a == "--listen";
+  bool has_listen = false, has_state = false;
+  for (const auto& a : args) {
+    has_listen |= a == "--listen";
+    has_state |= a == "--state-dir" || a == "--no-state";
+  }
   if (!has_listen) {
     args.push_back("--listen");
     args.push_back("127.0.0.1:0");
   }
+  if (!has_state && !default_state) args.push_back("--no-state");
   std::string error;
   if (!server->start(DFM_SERVER_BINARY, args, &error)) {
     ADD_FAILURE() << error;
