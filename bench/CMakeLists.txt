@@ -61,3 +61,9 @@ target_link_libraries(slow_consumer_bench PRIVATE dfm_server_process dfm_proto g
   dfm_warnings)
 target_compile_definitions(slow_consumer_bench PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
 add_dependencies(slow_consumer_bench dfm-server)
+
+# Edits per second with and without the journal (issue 14 item 1). Starts its own dfm-server.
+add_executable(journal_bench journal_bench.cpp)
+target_link_libraries(journal_bench PRIVATE dfm_server_process dfm_proto gRPC::grpc++ dfm_warnings)
+target_compile_definitions(journal_bench PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
+add_dependencies(journal_bench dfm-server)
