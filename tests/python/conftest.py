@@ -1,8 +1,8 @@
 """Fixtures: a real dfm-server process on a loopback port, and clients of it.
 
 The server binary is $DFM_SERVER, else build/server/tools/dfm-server of this repository.
-It is started with ``--listen 127.0.0.1:0 --backend auto`` and prints
-``dfm-server: listening on 127.0.0.1:PORT`` once it serves. When a test fails, the tail
+It is started with ``--listen 127.0.0.1:0 --backend auto --no-state`` (no test keeps
+state) and prints ``dfm-server: listening on 127.0.0.1:PORT`` once it serves. When a test fails, the tail
 of every running server's stderr is attached to the report.
 """
 
