@@ -435,12 +435,15 @@ Result<Recovered> StateDir::recover(const std::function<scene::SceneGraph()>& se
   std::map<uint64_t, Cut> valid;
   for (const auto& [position, name] : snapshots) {
     Result<Cut> cut = read_snapshot(path(name));
+    // A snapshot that cannot be used is renamed, so that later starts do not try it again.
     if (!cut.ok()) {
       log_("state: snapshot " + name + " is damaged (" + cut.status().message() +
-           "); it is not used");
+           "); it is not used (kept as " + name + ".damaged)");
+      std::rename(path(name).c_str(), (path(name) + ".damaged").c_str());
     } else if (cut.value().position != position) {
       log_("state: snapshot " + name + " says it is at record " +
-           std::to_string(cut.value().position) + "; it is not used");
+           std::to_string(cut.value().position) + "; it is not used (kept as " + name + ".damaged)");
+      std::rename(path(name).c_str(), (path(name) + ".damaged").c_str());
     } else {
       valid.emplace(position, std::move(cut.value()));
     }
