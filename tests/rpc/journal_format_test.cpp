@@ -14,6 +14,7 @@
 
 #include "rpc/scene_host.h"
 #include "scene/demo_scene.h"
+#include "scene/image_asset.h"
 #include "scene/serialization.h"
 
 namespace dfm::rpc::journal {
@@ -214,6 +215,47 @@ TEST(JournalRecovery, ReplayEqualsTheOriginalWithItsUndoHistory) {
   ASSERT_TRUE(drag.ok());
   EXPECT_EQ(drag.value().label, "Drag");
   EXPECT_TRUE(b.host->undo({}).ok());
+}
+
+TEST(JournalRecovery, AssetsMovesDeletesAndLoadsReplay) {
+  TempDir dir;
+  std::string saved;
+  uint64_t revision = 0;
+  {
+    Life a(dir.path);
+    scene::Asset grid;
+    grid.name = "Blob";
+    auto g = std::make_shared<sdf::DistanceGrid>();
+    g->size = {3, 3, 3};
+    g->spacing = 0.5f;
+    for (int i = 0; i < 27; ++i) g->values.push_back(float(i % 5) * 0.25f - 0.5f);
+    grid.grid = g;
+    ASSERT_TRUE(a.host->add_grid(grid, {}, {}).ok());
+    std::ifstream png(std::string(DFM_TEST_DATA_DIR) + "/golden/demo_320x240.png", std::ios::binary);
+    std::stringstream bytes;
+    bytes << png.rdbuf();
+    auto image = scene::decode_image_asset(bytes.str(), "Demo");
+    ASSERT_TRUE(image.ok()) << image.status().message();
+    ASSERT_TRUE(a.host->add_image(image.value(), {}, {}).ok());
+    const scene::NodeId s1 = add_sphere(*a.host, 1);
+    const scene::NodeId s2 = add_sphere(*a.host, 2);
+    scene::AddNodeRequest wrap;
+    wrap.kind = scene::NodeKind::kRigidTransform;
+    wrap.adopt = {s1};
+    auto t = a.host->add_node(wrap, {});
+    ASSERT_TRUE(t.ok());
+    ASSERT_TRUE(a.host->move_node(s2, t.value().id, 0, {}).ok());
+    ASSERT_TRUE(a.host->delete_node(s1, false, {}).ok());
+    ASSERT_TRUE(a.host->load(scene::save_scene_json(scene::make_demo_scene()), {}).ok());
+    ASSERT_TRUE(a.host->undo({}).ok());  // the load: back to the edited scene
+    saved = a.host->save(&revision);
+  }
+  Life b(dir.path);
+  EXPECT_EQ(b.replayed, b.records) << b.log;
+  uint64_t back = 0;
+  EXPECT_EQ(b.host->save(&back), saved);  // assets' data included (serialization.h)
+  EXPECT_EQ(back, revision);
+  EXPECT_EQ(b.host->snapshot()->assets().size(), 2u);
 }
 
 TEST(JournalRecovery, UndoPastASnapshotIsKeptAsItsState) {
