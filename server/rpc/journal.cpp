@@ -479,9 +479,10 @@ Result<Recovered> StateDir::recover(const std::function<scene::SceneGraph()>& se
       }
     }
     if (!damage.empty()) {
-      log_("state: " + name + ": " + damage + " at byte " + std::to_string(good) + " (a write cut short by a crash or a damaged file); " +
-           std::to_string(seg.text.size() - good) + " bytes after record " +
-           std::to_string(start + s.bodies.size()) + " dropped");
+      log_("state: " + name + ": " + damage + " at byte " + std::to_string(good) +
+           " (a write cut short by a crash, or a damaged file): its last " +
+           std::to_string(seg.text.size() - good) + " bytes are dropped, its " +
+           std::to_string(s.bodies.size()) + " records before them kept");
       if (::truncate(path(name).c_str(), off_t(good)) != 0)
         log_("state: cannot truncate " + name + ": " + errno_text());
     }
