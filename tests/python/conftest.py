@@ -1,8 +1,8 @@
 """Fixtures: a real dfm-server process on a loopback port, and clients of it.
 
 The server binary is $DFM_SERVER, else build/server/tools/dfm-server of this repository.
-It is started with ``--listen 127.0.0.1:0 --backend auto`` and prints
-``dfm-server: listening on 127.0.0.1:PORT`` once it serves. When a test fails, the tail
+It is started with ``--listen 127.0.0.1:0 --backend auto --no-state`` (no test keeps
+state) and prints ``dfm-server: listening on 127.0.0.1:PORT`` once it serves. When a test fails, the tail
 of every running server's stderr is attached to the report.
 """
 
@@ -62,7 +62,9 @@ class ServerProcess:
         if not binary.is_file():
             pytest.fail(f"dfm-server not found at {binary} (build the project or set "
                         "DFM_SERVER)", pytrace=False)
-        self.args = [str(binary), "--listen", "127.0.0.1:0", "--backend", "auto", *args]
+        # --no-state: a test never keeps (or finds) a scene in the per-user state directory.
+        self.args = [str(binary), "--listen", "127.0.0.1:0", "--backend", "auto", "--no-state",
+                     *args]
         self._stderr = tempfile.TemporaryFile(mode="w+b")
         env = dict(os.environ)
         env.pop("DFM_TOKEN", None)  # the server reads its token from there too
