@@ -289,9 +289,15 @@ int main(int argc, char** argv) {
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 5000);
+  // One server per port: with SO_REUSEPORT (gRPC's default on Linux) a second server on a
+  // taken port starts too and the kernel splits new connections between two scenes.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || selected_port == 0) {
-    std::fprintf(stderr, "dfm-server: cannot listen on %s\n", listen.c_str());
+    std::fprintf(stderr,
+                 "dfm-server: cannot listen on %s: the port is taken (another dfm-server?) "
+                 "or the address is not one of this machine's; pick another with --listen\n",
+                 listen.c_str());
     return 1;
   }
   if (auto* health = server->GetHealthCheckService()) health->SetServingStatus(true);

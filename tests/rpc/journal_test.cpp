@@ -326,5 +326,21 @@ TEST(Journal, DefaultStateDirectoryIsPerUserAndAddress) {
   EXPECT_NE(error.find("in use by another dfm-server"), std::string::npos) << error;
 }
 
+// One server per port (issue 14): a second one on a taken port exits with a message that
+// names the port, even with a state of its own, instead of sharing the port.
+TEST(OneServerPerPort, ASecondServerOnATakenPortIsAStartupError) {
+  auto first = start_server({"--listen", "127.0.0.1:0", "--no-state"}, true);
+  ASSERT_TRUE(first);
+  auto second = std::make_unique<ServerProcess>();
+  std::string error;
+  EXPECT_FALSE(second->start(DFM_SERVER_BINARY, {"--listen", first->address(), "--no-state"},
+                             &error, 20000));
+  EXPECT_NE(error.find("cannot listen on " + first->address()), std::string::npos) << error;
+  EXPECT_NE(error.find("port is taken"), std::string::npos) << error;
+  // The first server still answers.
+  auto stub = connect(first->address());
+  EXPECT_GT(test_util::info(*stub).scene_revision(), 0u);
+}
+
 }  // namespace
 }  // namespace dfm::rpc
