@@ -83,6 +83,15 @@ std::vector<uint8_t> outline_of(const ViewImage& v, uint32_t selected) {
   return edge;
 }
 
+// The whole kW x kH image seen by front_camera(), nothing over it.
+ViewRequest front_request() {
+  ViewRequest r;
+  r.width = kW;
+  r.height = kH;
+  r.cells = {whole(front_camera())};
+  return r;
+}
+
 bool is_outline_yellow(const uint8_t* p) { return p[0] == 255 && p[1] == 221 && p[2] == 0; }
 
 void write(const ViewImage& v, const std::string& name, BackendKind backend) {
@@ -121,10 +130,7 @@ class ViewRendererTest : public ::testing::TestWithParam<BackendKind> {
 TEST_P(ViewRendererTest, OutlineIsExactlyTheSelectedObjectsEdgeInTheIdTarget) {
   const Scene s = two_spheres();
   load(s);
-  ViewRequest r;
-  r.width = kW;
-  r.height = kH;
-  r.cells = {whole(front_camera())};
+  ViewRequest r = front_request();
   const ViewImage plain = render(r);
   r.selected = s.right;
   const ViewImage outlined = render(r);
@@ -152,10 +158,7 @@ TEST_P(ViewRendererTest, OutlineIsExactlyTheSelectedObjectsEdgeInTheIdTarget) {
 TEST_P(ViewRendererTest, ManipulatorHandlesGetNoOutlineAndAreInTheIdTarget) {
   const Scene s = two_spheres();
   load(s);
-  ViewRequest r;
-  r.width = kW;
-  r.height = kH;
-  r.cells = {whole(front_camera())};
+  ViewRequest r = front_request();
   r.selected = s.left;
   r.overlays.manipulator = scene::ManipulatorMode::kTranslate;
   const ViewImage v = render(r);
@@ -225,10 +228,7 @@ TEST_P(ViewRendererTest, QuadCellsAreTheirCamerasFramesWithLinesBetween) {
 TEST_P(ViewRendererTest, GridAndAxesOnlyAddPixelsAndHitsLieOnTheSurface) {
   const Scene s = two_spheres();
   load(s);
-  ViewRequest r;
-  r.width = kW;
-  r.height = kH;
-  r.cells = {whole(front_camera())};
+  ViewRequest r = front_request();
   const ViewImage plain = render(r);
   r.overlays.grid = true;
   r.overlays.axes = true;
