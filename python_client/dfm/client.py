@@ -215,25 +215,30 @@ class Client:
     # -- images --
     def render_frame(self, width: int, height: int, camera: Optional[Camera] = None,
                      encoding: str = "png", jpeg_quality: int = 0,
-                     antialias: bool = False) -> Frame:
+                     supersample: int = 1) -> Frame:
         """Renders one image (RenderImage) without a viewer and returns the
         :class:`dfm.Frame` ("png", "jpeg" or "raw"). ``camera`` None: the demo camera.
-        ``antialias``: 2x2 supersampling (four times the cost), as viewers have it."""
+        ``supersample`` 2: 2x2 supersampled anti-aliasing (four times the cost), as
+        viewers have it; 1: none."""
+        if isinstance(supersample, bool) or supersample not in (1, 2):
+            raise ValueError(f"supersample is 1 or 2, got {supersample!r}")
         request = pb.RenderImageRequest(width=_size(width, "width"),
                                         height=_size(height, "height"),
                                         encoding=encoding_value(encoding),
                                         jpeg_quality=int(jpeg_quality),
-                                        supersample=2 if antialias else 1)
+                                        supersample=int(supersample))
         cam = camera_proto(camera)
         if cam is not None:
             request.camera.CopyFrom(cam)
         return Frame(self._call("RenderImage", request))
 
     def render(self, width: int, height: int, camera: Optional[Camera] = None,
-               antialias: bool = False) -> np.ndarray:
+               supersample: int = 1) -> np.ndarray:
         """Renders the scene and returns an H×W×3 uint8 array (rows top to bottom).
-        ``camera`` None: the server's demo camera; ``antialias`` 2x2 supersampling."""
-        frame = self.render_frame(width, height, camera, encoding="raw", antialias=antialias)
+        ``camera`` None: the server's demo camera; ``supersample`` 2: 2x2 supersampled
+        anti-aliasing."""
+        frame = self.render_frame(width, height, camera, encoding="raw",
+                                  supersample=supersample)
         if (frame.width, frame.height) != (width, height):
             raise RuntimeError(f"RenderImage answered {frame.width}x{frame.height} for "
                                f"{width}x{height}")

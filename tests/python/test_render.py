@@ -120,13 +120,13 @@ def test_pick_selects_the_outermost_boolean(client):
         client.pick(W, 0, W, H, CAMERA)
 
 
-def test_render_antialias_softens_the_silhouette_only(client):
-    """client.render(antialias=True): 2x2 supersampling (RenderImage.supersample). The
+def test_render_supersample_softens_the_silhouette_only(client):
+    """client.render(supersample=2): 2x2 supersampling (RenderImage.supersample). The
     silhouette gets intermediate colours, the inside of the sphere and the background stay
     as they are, and a supersample the proto does not define is refused."""
     client.scene.sphere(radius=1.0)
     plain = client.render(W, H, CAMERA).astype(int)
-    smooth = client.render(W, H, CAMERA, antialias=True).astype(int)
+    smooth = client.render(W, H, CAMERA, supersample=2).astype(int)
     assert plain.shape == smooth.shape
     diff = np.abs(plain - smooth).sum(axis=2)
     changed = diff > 12
@@ -141,6 +141,8 @@ def test_render_antialias_softens_the_silhouette_only(client):
     assert changed.sum() >= 20, "a supersampled sphere has a softened outline"
     assert (changed & ~edge).sum() <= changed.sum() // 4, "changes away from the outline"
     assert diff[H // 2, W // 2] <= 12 and diff[0, 0] <= 3
+    with pytest.raises(ValueError, match="supersample"):
+        client.render(W, H, CAMERA, supersample=4)
     request = dfm._stubs.pb.RenderImageRequest(width=W, height=H, supersample=3)
     with pytest.raises(dfm.InvalidArgument, match="supersample"):
         client._call("RenderImage", request)
