@@ -2,7 +2,10 @@
 # frame streams (DESIGN.md "Frames over the wire").
 add_library(dfm_rpc STATIC
   scene_host.cpp
+  scene_host_journal.cpp
   journal.cpp
+  journal_format.cpp
+  journal_replay.cpp
   viewer_session.cpp
   render_engine.cpp
   manipulate.cpp
