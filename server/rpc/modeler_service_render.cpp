@@ -30,8 +30,8 @@ void vec_to_proto(glm::vec3 v, v1::Vec3* o) {
   o->set_z(v.z);
 }
 
-void to_proto(const RenderEngine& engine, v1::ShaderInfo* out) {
-  const RenderEngine::ShaderState st = engine.shader_state();
+void to_proto(const RenderEngine& engine, const RenderEngine::ShaderState& st,
+              v1::ShaderInfo* out) {
   out->set_generated_source(st.generated_source);
   out->set_custom_source(st.custom_source);
   out->set_custom_active(st.custom_active);
@@ -139,9 +139,12 @@ ModelerService::Unary* ModelerService::Manipulate(Ctx* ctx, const v1::Manipulate
 
 ModelerService::Unary* ModelerService::GetShader(Ctx* ctx, const v1::GetShaderRequest*,
                                                  v1::ShaderInfo* out) {
-  return unary(auth_, ctx, [&] {
-    to_proto(engine_, out);
-    return grpc::Status::OK;
+  return deferred(auth_, ctx, [&](const Reply& reply) -> Status {
+    engine_.current_shader([this, reply, out](RenderEngine::ShaderState st) {
+      to_proto(engine_, st, out);
+      reply.finish(grpc::Status::OK);
+    });
+    return {};
   });
 }
 
@@ -171,7 +174,7 @@ ModelerService::Unary* ModelerService::SetCustomShader(Ctx* ctx,
         p->set_severity(d.severity);
         p->set_message(d.message);
       }
-      to_proto(engine_, out->mutable_shader());
+      to_proto(engine_, engine_.shader_state(), out->mutable_shader());
       reply.finish(grpc::Status::OK);
     });
     return grpc::Status::OK;
@@ -183,7 +186,7 @@ ModelerService::Unary* ModelerService::RegenerateShader(Ctx* ctx,
                                                         v1::ShaderInfo* out) {
   return deferred(auth_, ctx, [&](const Reply& reply) {
     engine_.regenerate_shader([this, reply, out] {
-      to_proto(engine_, out);
+      to_proto(engine_, engine_.shader_state(), out);
       reply.finish(grpc::Status::OK);
     });
     return grpc::Status::OK;

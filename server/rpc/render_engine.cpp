@@ -282,6 +282,13 @@ void RenderEngine::invalidate_frames() {
   }
 }
 
+void RenderEngine::current_shader(std::function<void(ShaderState)> done) {
+  post([this, done = std::move(done)](bool alive) {
+    if (alive) sync_scene();
+    done(shader_state());
+  });
+}
+
 void RenderEngine::set_custom_shader(std::string source, uint64_t based_on_topology,
                                      CustomShaderDone done) {
   post([this, source = std::move(source), based_on_topology, done = std::move(done)](bool alive) {

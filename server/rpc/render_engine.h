@@ -123,6 +123,10 @@ class RenderEngine {
   // -- the shader panel --
   const Options& options() const { return options_; }
   ShaderState shader_state() const;
+  // The shader of the scene as it is now: the render thread first catches up with the
+  // newest topology (compiling it if needed), so a source fetched right after an edit is
+  // not already stale. `done` runs on the render thread.
+  void current_shader(std::function<void(ShaderState)> done);
   // Guards, compiles and (on success) serves `source` instead of the generated shader.
   // The caller checks options().allow_custom_shaders. `done` runs on the render thread.
   using CustomShaderDone = std::function<void(CustomShaderResult)>;
