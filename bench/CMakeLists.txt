@@ -19,8 +19,12 @@ target_compile_definitions(mesh_bench PRIVATE DFM_MESH_DATA_DIR="${PROJECT_SOURC
 
 # The frame's cost against the scene's size (issue 17), straight-line against templates,
 # in process.
-add_executable(render_scale_bench render_scale_bench.cpp)
+add_executable(render_scale_bench render_scale_bench.cpp scale_scene.cpp)
 target_link_libraries(render_scale_bench PRIVATE dfm_render dfm_scene dfm_sdf dfm_warnings)
+
+# The same scenes' frame code, generated against variants of it read from files (a lab).
+add_executable(frame_lab frame_lab.cpp scale_scene.cpp)
+target_link_libraries(frame_lab PRIVATE dfm_render dfm_scene dfm_sdf dfm_warnings)
 
 # Memory and time of edits, undo history and scene files at 10,000 objects (issue 17 item 5).
 add_executable(scene_memory_bench scene_memory_bench.cpp)

@@ -9,8 +9,12 @@
 //
 //   render_scale_bench [--sizes 1,10,100,1000] [--frames K] [--backend B] [--width W --height H]
 //                      [--save DIR]   (DIR/scale_<N>_<evaluation>.png, to compare the two)
+//                      [--only straight|templates]
+// "frame cpu" is the process's CPU time over one frame (llvmpipe's threads included), which
+// a loaded machine disturbs far less than the wall time.
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -24,6 +28,7 @@
 #include "scene/demo_scene.h"
 #include "scene/flatten.h"
 #include "scene/graph.h"
+#include "scale_scene.h"
 
 namespace {
 
@@ -35,35 +40,16 @@ double ms_since(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
-// The demo's ground and lights, and N objects on a square grid in front of the camera.
-dfm::scene::SceneGraph make_scene(int n) {
-  dfm::scene::SceneGraph g = dfm::scene::make_demo_scene();
-  // Keep the ground and the lights; drop the demo's objects.
-  std::vector<dfm::scene::NodeId> drop;
-  for (dfm::scene::NodeId c : g.node(dfm::scene::kDistanceFieldId).children)
-    if (g.node(c).kind != NodeKind::kPlane) drop.push_back(c);
-  for (dfm::scene::NodeId c : drop) g.delete_node(c, true);
-  const int side = std::max(1, int(std::ceil(std::sqrt(double(n)))));
-  const float span = 8.0f, spacing = span / float(side), r = 0.35f * spacing;
-  for (int i = 0; i < n; ++i) {
-    const float x = -0.5f * span + spacing * (0.5f + float(i % side));
-    const float z = 1.0f - spacing * (0.5f + float(i / side));
-    dfm::scene::ParamList p;
-    const NodeKind kind = i % 2 ? NodeKind::kBox : NodeKind::kSphere;
-    if (kind == NodeKind::kSphere) p = {{"radius", {r}}};
-    else p = {{"size", {1.6f * r, 1.6f * r, 1.6f * r}}};
-    p.push_back({"color", {0.3f + 0.6f * float(i % 7) / 6.0f, 0.5f, 0.9f - 0.6f * float(i % 5) / 4.0f}});
-    auto prim = g.add_node({kind, dfm::scene::kNoNode, -1, "", p, {}});
-    if (!prim.ok()) std::abort();
-    auto t = g.add_node({NodeKind::kRigidTransform, dfm::scene::kNoNode, -1, "",
-                         {{"translation", {x, r, z}}}, {prim.value()}});
-    if (!t.ok()) std::abort();
-  }
-  return g;
+
+double cpu_ms_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
 }
 
 struct Figures {
   double set_scene_ms = 0, compile_ms = 0, first_frame_ms = 0, median_ms = 0, edit_ms = 0;
+  double cpu_ms = 0;  // process CPU time of a frame (all llvmpipe threads): steadier under load
   bool ok = false;
 };
 
@@ -89,13 +75,17 @@ Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluat
     return f;
   }
   f.first_frame_ms = ms_since(t);
-  std::vector<double> times;
+  std::vector<double> times, cpu;
   for (int i = 0; i < frames; ++i) {
+    const double c0 = cpu_ms_now();
     (void)r.render(camera, g.render_settings(), width, height, &frame);
+    cpu.push_back(cpu_ms_now() - c0);
     times.push_back(frame.render_ms);
   }
   std::sort(times.begin(), times.end());
+  std::sort(cpu.begin(), cpu.end());
   f.median_ms = times[times.size() / 2];
+  f.cpu_ms = cpu[cpu.size() / 2];
   if (!save.empty()) {
     dfm::render::Image image;
     image.width = frame.width;
@@ -127,7 +117,7 @@ Figures measure(dfm::render::Renderer& r, dfm::scene::SceneGraph g, SceneEvaluat
 int main(int argc, char** argv) {
   std::vector<int> sizes = {1, 10, 30, 100, 1000};
   int frames = 5, width = 640, height = 480;
-  std::string backend = "auto", save_dir;
+  std::string backend = "auto", save_dir, only;  // only: "straight" or "templates"
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : ""; };
@@ -146,12 +136,14 @@ int main(int argc, char** argv) {
       backend = next();
     } else if (a == "--save") {
       save_dir = next();
+    } else if (a == "--only") {
+      only = next();
     } else if (a == "--width") {
       width = std::atoi(next());
     } else if (a == "--height") {
       height = std::atoi(next());
     } else {
-      std::fprintf(stderr, "usage: render_scale_bench [--sizes 1,10,100] [--frames K] [--backend B] [--width W --height H] [--save DIR]\n");
+      std::fprintf(stderr, "usage: render_scale_bench [--sizes 1,10,100] [--frames K] [--backend B] [--width W --height H] [--save DIR] [--only straight|templates]\n");
       return 2;
     }
   }
@@ -169,21 +161,22 @@ int main(int argc, char** argv) {
   const std::unique_ptr<dfm::render::Renderer>& r = created.value();
   std::printf("backend %s (%s), %dx%d, median of %d frames\n", r->context_info().backend.c_str(),
               r->context_info().gl_renderer.c_str(), width, height, frames);
-  std::printf("%7s %6s %-13s %10s %10s %12s %10s %12s\n", "N", "instr", "evaluation", "set_scene", "compile",
-              "first frame", "frame", "topo edit");
+  std::printf("%7s %6s %-13s %10s %10s %12s %10s %10s %12s\n", "N", "instr", "evaluation", "set_scene", "compile",
+              "first frame", "frame", "frame cpu", "topo edit");
   for (int n : sizes) {
-    const dfm::scene::SceneGraph g = make_scene(n);
+    const dfm::scene::SceneGraph g = dfm::bench::scale_scene(n);
     const size_t instructions = dfm::scene::flatten_scene(g).program.code.size();
     for (SceneEvaluation e : {SceneEvaluation::kStraightLine, SceneEvaluation::kTemplates}) {
       // The straight-line program of a large scene takes minutes to compile on llvmpipe.
       if (e == SceneEvaluation::kStraightLine && n > 120) continue;
+      if (!only.empty() && only != (e == SceneEvaluation::kStraightLine ? "straight" : "templates")) continue;
       const std::string save = save_dir.empty() ? "" : save_dir + "/scale_" + std::to_string(n) +
                                    (e == SceneEvaluation::kStraightLine ? "_straight.png" : "_templates.png");
       const Figures f = measure(*r, g, e, frames, width, height, save);
       if (!f.ok) continue;
-      std::printf("%7d %6zu %-13s %8.1fms %8.1fms %10.1fms %8.1fms %10.1fms\n", n, instructions,
+      std::printf("%7d %6zu %-13s %8.1fms %8.1fms %10.1fms %8.1fms %8.1fms %10.1fms\n", n, instructions,
                   e == SceneEvaluation::kStraightLine ? "straight-line" : "templates", f.set_scene_ms,
-                  f.compile_ms, f.first_frame_ms, f.median_ms, f.edit_ms);
+                  f.compile_ms, f.first_frame_ms, f.median_ms, f.cpu_ms, f.edit_ms);
       std::fflush(stdout);
     }
   }

@@ -7,6 +7,8 @@
 #include <limits>
 #include <map>
 
+#include <glm/common.hpp>
+
 #include "sdf/culling.h"
 #include "sdf/evaluator.h"
 
@@ -106,7 +108,7 @@ SceneTemplates find_templates(const scene::FlatScene& flat) {
     }
     place.template_index = it->second;
   }
-  out.fits = out.templates.size() <= kMaxTemplates;
+  out.fits = out.templates.size() <= kMaxTemplates && out.objects.size() < (size_t(1) << kTemplateShift);
   return out;
 }
 
@@ -117,8 +119,8 @@ ObjectTables object_tables(const scene::FlatScene& flat, const SceneTemplates& t
   std::vector<glm::uvec2> leaf_place(flat.leaves.size(), glm::uvec2(0u));
   for (size_t o = 0; o < t.objects.size(); ++o) {
     const SceneTemplates::Placement& place = t.objects[o];
-    out.texels.push_back(glm::uvec4(place.template_index, place.first_leaf, 0u, 0u));
-    out.texels.push_back(glm::uvec4(place.bases[0], place.bases[1], place.bases[2], place.bases[3]));
+    out.texels.push_back(glm::uvec4(place.first_leaf, place.bases[0], place.bases[1], place.bases[2]));
+    out.texels.push_back(glm::uvec4(place.bases[3], place.template_index, 0u, 0u));
     for (uint32_t pc = p.objects[o].begin; pc < p.objects[o].end; ++pc) {
       const Instruction& ins = p.object_code[pc];
       if (sdf::is_leaf(ins.op) && ins.op != OpCode::kEmpty && ins.arg < leaf_place.size())
@@ -157,7 +159,8 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
   }
   g.hull_lo = lo;
   g.hull_hi = hi;
-  const size_t target = target_cells ? target_cells : std::clamp<size_t>(8 * bounded.size(), 64, 1u << 20);
+  const size_t target =
+      target_cells ? target_cells : std::clamp<size_t>(kCellsPerObject * bounded.size(), 64, 1u << 20);
   // The margin (CandidateGrid): 5% of the largest side, and at least three cells of the
   // hull's own resolution.
   const glm::vec3 hull = glm::max(hi - lo, glm::vec3(1e-3f));
@@ -240,6 +243,35 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
     for (const auto& f : found) g.lists.push_back(f.second);
   }
   return g;
+}
+
+GpuGrid pack_grid(const CandidateGrid& g, const SceneTemplates& t) {
+  GpuGrid out;
+  auto entry = [&t](uint32_t object) {
+    const SceneTemplates::Placement& place = t.objects.at(object);
+    return glm::uvec4(object | (place.template_index << kTemplateShift), place.first_leaf, place.bases[0],
+                      place.bases[1]);
+  };
+  // By template first; within one template by object (the key's low bits).
+  auto by_key = [](const glm::uvec4& a, const glm::uvec4& b) { return a.x < b.x; };
+  std::vector<glm::uvec4> unbounded;
+  unbounded.reserve(g.unbounded);
+  for (uint32_t k = 0; k < g.unbounded; ++k) unbounded.push_back(entry(g.lists[k]));
+  std::sort(unbounded.begin(), unbounded.end(), by_key);
+  out.entries = unbounded;
+  out.cells.reserve(g.cells.size());
+  std::vector<glm::uvec4> list;
+  for (const glm::vec4& c : g.cells) {
+    const size_t first = size_t(c.x), count = size_t(c.y);
+    list = unbounded;
+    for (size_t k = first; k < first + count; ++k) list.push_back(entry(g.lists[k]));
+    std::sort(list.begin(), list.end(), by_key);
+    out.cells.push_back(glm::uvec4(uint32_t(out.entries.size()), uint32_t(list.size()),
+                                   glm::floatBitsToUint(c.z), 0u));
+    out.entries.insert(out.entries.end(), list.begin(), list.end());
+  }
+  out.entries.push_back(glm::uvec4(UINT32_MAX));
+  return out;
 }
 
 float grid_bound_at(const CandidateGrid& g, glm::vec3 p) {

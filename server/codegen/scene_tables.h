@@ -52,9 +52,15 @@ constexpr uint32_t kMaxSegments = 4;
 // Most templates a program holds; scenes with more distinct shapes use the straight-line
 // program (their source grows with the scene anyway).
 constexpr uint32_t kMaxTemplates = 48;
-// Longer lists cost every ray that passes the cell (a loop iteration per candidate); the
-// nearest eight hold the nearest object wherever the field is below the ninth's bound.
-constexpr uint32_t kMaxCandidates = 64;
+// Longer lists cost every ray that passes the cell (a loop iteration per candidate, some
+// six fetches each); the nearest sixteen hold the nearest object wherever the field is
+// below the seventeenth's bound, which far from surfaces (where lists grow) is nearly
+// everywhere. 64 measured 5-15% slower frames (bench/frame_lab) for no visible change.
+constexpr uint32_t kMaxCandidates = 16;
+// Cells per bounded object: smaller cells have shorter lists (a candidate must be within
+// the cell's field plus its half diagonal) at the cost of memory and rebuild time
+// (8: -5 to -15% frame against 32, 16 between; rebuild at 10,000 objects 0.45 / 0.6 s).
+constexpr size_t kCellsPerObject = 16;
 
 struct SceneTemplates {
   std::vector<ObjectTemplate> templates;
@@ -65,14 +71,15 @@ struct SceneTemplates {
     uint32_t bases[kMaxSegments] = {0, 0, 0, 0};
   };
   std::vector<Placement> objects;
-  bool fits = true;  // false: more than kMaxTemplates shapes
+  bool fits = true;  // false: more than kMaxTemplates shapes, or 2^kTemplateShift objects
 };
 
 // Groups the objects of `flat` by shape. Follows the topology only.
 SceneTemplates find_templates(const scene::FlatScene& flat);
 
 // The object and leaf tables (RGBA32UI texels), following the topology:
-//   [0, 2 objects)     per object: (template, first leaf, 0, 0), (bases 0..3)
+//   [0, 2 objects)     per object: (first leaf, bases 0..2), (base 3, template, 0, 0):
+//                      a template of at most three segments reads only the first texel
 //   [leaf_table, +leaves) per leaf: (pick id, colour slot, object, leaf within the object)
 struct ObjectTables {
   std::vector<glm::uvec4> texels;
@@ -97,8 +104,28 @@ struct CandidateGrid {
   std::vector<uint32_t> lists;
   uint32_t unbounded = 0;
 };
-// `target_cells`: about how many cells to use (0: twice the bounded objects, at most 2^18).
+// `target_cells`: about how many cells to use (0: kCellsPerObject per bounded object, at
+// most 2^20).
 CandidateGrid build_candidate_grid(const sdf::Program& program, float lipschitz, size_t target_cells = 0);
+
+// The candidate lists as the shader reads them (shaders/sdf/scene_grid.glsl): each cell's
+// list holds the unbounded objects and the cell's candidates, sorted by (template,
+// object), so the generated scene function runs one loop per template, each iteration
+// the same work on every SIMD lane (a dispatch over templates would run every template's
+// code for every candidate). An entry (RGBA32UI) is (object | template << kTemplateShift,
+// first leaf, base 0, base 1): what a template of at most two segments needs, in one
+// fetch (llvmpipe pays some 25 instructions a fetched component, far more than a
+// primitive costs, so the entry carries what the object table would). Entries
+// [0, unbounded) are the list of points outside the grid; one padding entry ends the
+// buffer (the loop reads one entry past a list's end).
+struct GpuGrid {
+  // Per cell (first entry, count with the unbounded, bits of the bound, 0): RGBA32UI, so
+  // that entry offsets stay exact past 2^24.
+  std::vector<glm::uvec4> cells;
+  std::vector<glm::uvec4> entries;
+};
+constexpr uint32_t kTemplateShift = 24;  // objects below 2^24 (SceneTemplates::fits)
+GpuGrid pack_grid(const CandidateGrid& grid, const SceneTemplates& templates);
 
 // The culled field at p is min(its candidates' fields, this bound): the cell's bound
 // inside the grid, outside_kappa * dist(p, hull) outside it, kEmptyDistance without a

@@ -291,10 +291,12 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
   out += "  return h0;\n}\n";
 }
 
-// Templates (scene_tables.h): one straight-line function per object shape, and the
-// dispatch by template index that shaders/sdf/scene_grid.glsl calls per candidate. On
-// software rasterizers every branch of the dispatch runs under a mask, so its cost is the
-// sum of the templates' — small, as long as shapes are few (kMaxTemplates).
+// Templates (scene_tables.h): one straight-line function per object shape, and a scene
+// function that walks the point's candidate list with one loop per template (the list is
+// sorted by template, scene_tables.h GpuGrid). Every iteration of a loop does the same
+// work, so on software rasterizers, which run both sides of a branch under a mask, a
+// candidate costs its own template, not the sum of all (a dispatch by template index
+// measured 2-3x slower on two templates and a plane).
 void emit_templates(std::string& out, const scene::FlatScene& flat) {
   const SceneTemplates t = find_templates(flat);
   for (size_t i = 0; i < t.templates.size(); ++i) {
@@ -306,15 +308,7 @@ void emit_templates(std::string& out, const scene::FlatScene& flat) {
     emit_leaf_point_function(out, "dfm_template_point_" + num(i) + "(vec3 p0, ivec4 b, int leaf)", tp.code,
                              tp.max_point_depth, n);
   }
-  out += "vec2 dfm_object(vec3 p, int t, ivec4 b, int l) {\n";
-  if (t.templates.size() == 1) {
-    out += "  return dfm_template_0(p, b, l);\n}\n";
-  } else {
-    out += "  vec2 h = vec2(1.0e20, -1.0);\n";
-    for (size_t i = 0; i < t.templates.size(); ++i)
-      out += "  if (t == " + num(i) + ") h = dfm_template_" + num(i) + "(p, b, l);\n";
-    out += "  return h;\n}\n";
-  }
+  // Texturing only: once per pixel, so a dispatch is fine.
   out += "vec3 dfm_object_point(vec3 p, int t, ivec4 b, int leaf) {\n";
   for (size_t i = 0; i < t.templates.size(); ++i)
     out += "  if (t == " + num(i) + ") return dfm_template_point_" + num(i) + "(p, b, leaf);\n";
@@ -322,6 +316,28 @@ void emit_templates(std::string& out, const scene::FlatScene& flat) {
   out += "// ---- shaders/sdf/scene_grid.glsl ----\n";
   out += embedded("sdf/scene_grid.glsl");
   out += "\n";
+  out += "vec2 dfm_scene(vec3 p) {\n";
+  out += "  int i, count;\n  float bound;\n  dfm_cell(p, i, count, bound);\n";
+  out += "  int end = i + count;\n";
+  out += "  vec2 best = vec2(bound, -1.0);\n  int best_object = 0x7fffffff;\n";
+  out += "  uvec4 e = dfm_list_entry(i);\n";
+  for (size_t k = 0; k < t.templates.size(); ++k) {
+    const uint32_t segments = t.templates[k].segments;
+    out += "  while (i < end && (e.x >> " + num(kTemplateShift) + "u) == " + num(k) + "u) {\n";
+    out += "    int object = int(e.x & " + num((1u << kTemplateShift) - 1) + "u);\n";
+    // Bases 2 and 3 from the object table, only for templates with that many segments.
+    std::string b2 = "0", b3 = "0";
+    if (segments > 2) {
+      out += "    uvec4 o0 = texelFetch(dfm_objects, 2 * object);\n";
+      b2 = "int(o0.w)";
+    }
+    if (segments > 3) b3 = "int(texelFetch(dfm_objects, 2 * object + 1).x)";
+    out += "    vec2 h = dfm_template_" + num(k) + "(p, ivec4(int(e.z), int(e.w), " + b2 + ", " + b3 + "), int(e.y));\n";
+    out += "    if (h.x < best.x || (h.x == best.x && object < best_object)) {\n";
+    out += "      best = h;\n      best_object = object;\n    }\n";
+    out += "    e = dfm_list_entry(++i);\n  }\n";
+  }
+  out += "  return best;\n}\n";
 }
 
 }  // namespace

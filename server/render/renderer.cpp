@@ -105,6 +105,7 @@ struct Renderer::Impl {
   codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine;
   int leaf_table = 0;        // of the object table in use
   codegen::CandidateGrid grid;  // its cells and lists are dropped once uploaded
+  codegen::SceneTemplates templates;  // of the object tables in use (pack_grid's entries)
   uint64_t tables_topology = 0;
   bool tables_valid = false;
   Program raymarch, probe;
@@ -430,8 +431,9 @@ struct Renderer::Impl {
 
   // Points `p`'s samplers at the scene's buffer textures and sets the table offsets.
   void bind_scene(const Program& p) {
+    // Each only where the program reads it (the straight-line program reads none of the
+    // tables; a probe of templates without leaf lookups reads no object table).
     params.bind(gl, kParamTextureUnit, p.params);
-    if (p.objects < 0) return;  // the straight-line program
     objects.bind(gl, kObjectTextureUnit, p.objects);
     cells.bind(gl, kCellTextureUnit, p.cells);
     lists.bind(gl, kListTextureUnit, p.lists);
@@ -638,7 +640,8 @@ scene::Status Renderer::set_scene(const scene::FlatScene& flat,
   if (!interpret) impl_->param_slots = raymarch.param_slots;
   impl_->tables_valid = false;
   if (interpret) {
-    const codegen::ObjectTables tables = codegen::object_tables(flat, codegen::find_templates(flat));
+    impl_->templates = codegen::find_templates(flat);
+    const codegen::ObjectTables tables = codegen::object_tables(flat, impl_->templates);
     impl_->objects.upload(impl_->gl, GL_RGBA32UI, tables.texels.data(), tables.texels.size() * sizeof(glm::uvec4));
     impl_->leaf_table = tables.leaf_table;
     impl_->tables_topology = flat.topology_revision;
@@ -658,9 +661,9 @@ scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
     }
     impl_->grid = codegen::build_candidate_grid(flat.program, scene::scene_lipschitz(flat));
     codegen::CandidateGrid& g = impl_->grid;
-    impl_->cells.upload(gl, GL_RGBA32F, g.cells.data(), g.cells.size() * sizeof(glm::vec4));
-    if (g.lists.empty()) g.lists.push_back(0u);  // GL has no empty buffer textures
-    impl_->lists.upload(gl, GL_R32UI, g.lists.data(), g.lists.size() * sizeof(uint32_t));
+    const codegen::GpuGrid packed = codegen::pack_grid(g, impl_->templates);
+    impl_->cells.upload(gl, GL_RGBA32UI, packed.cells.data(), packed.cells.size() * sizeof(glm::uvec4));
+    impl_->lists.upload(gl, GL_RGBA32UI, packed.entries.data(), packed.entries.size() * sizeof(glm::uvec4));
     g.cells = {};
     g.lists = {};
   } else if (params.size() != impl_->param_slots) {

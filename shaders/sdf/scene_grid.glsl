@@ -1,19 +1,23 @@
 // The scene function of large scenes (issue 17, codegen/scene_tables.h): the field is
 // the union of the scene's objects, each evaluated by the generated function of its
-// template (dfm_object, emitted before this file), and only the objects the candidate
-// grid lists for the point's cell are evaluated. GLSL only.
+// template, and only the objects the candidate grid lists for the point's cell are
+// evaluated. The generator emits dfm_scene() after this file: dfm_cell() finds the list,
+// then one loop per template walks that template's entries (lists are sorted by
+// template). GLSL only.
 //
-// dfm_objects (RGBA32UI, topology): per object (template, first leaf, 0, 0), (slot bases);
-//   from u_leaf_table, per leaf (pick id, colour slot, object, leaf within the object).
-// dfm_cells (RGBA32F, parameters): per cell (first candidate, count, bound, 0).
-// dfm_lists (R32UI, parameters): object indices, the u_unbounded objects evaluated
-//   everywhere first, then the cells' candidate lists.
+// dfm_objects (RGBA32UI, topology): per object (first leaf, bases 0..2), (base 3,
+//   template, 0, 0); from u_leaf_table, per leaf (pick id, colour slot, object, leaf
+//   within the object).
+// dfm_cells (RGBA32UI, parameters): per cell (first entry, count, bits of the bound, 0).
+// dfm_lists (RGBA32UI, parameters): entries (object | template << 24, first leaf, base 0,
+//   base 1); [0, u_unbounded) the unbounded objects, the list outside the grid; every
+//   cell's list holds them too.
 // The result equals the full union wherever the full field is below the cell's bound
 // (everywhere, for cells whose candidates all fit) and is never above it; ties keep the
 // lower object index, as op_union keeps its first operand.
 
 uniform usamplerBuffer dfm_objects;
-uniform samplerBuffer dfm_cells;
+uniform usamplerBuffer dfm_cells;
 uniform usamplerBuffer dfm_lists;
 uniform int u_leaf_table;
 uniform int u_unbounded;
@@ -29,41 +33,32 @@ uint dfm_leaf_id(float leaf) {
 }
 int dfm_leaf_color_slot(int leaf) { return int(texelFetch(dfm_objects, u_leaf_table + leaf).y); }
 
-vec2 dfm_scene(vec3 p) {
-  float bound = 1.0e20;
-  int first = 0;
-  int count = 0;
+// The list of p's cell, [first, first + count), and the bound below which the field of
+// its candidates is the full field.
+void dfm_cell(vec3 p, out int first, out int count, out float bound) {
+  first = 0;
+  count = u_unbounded;
+  bound = 1.0e20;
   if (u_grid_dims.x > 0) {
     ivec3 c = ivec3(floor((p - u_grid_lo) / u_grid_cell));
     if (all(greaterThanEqual(c, ivec3(0))) && all(lessThan(c, u_grid_dims))) {
-      vec4 cell = texelFetch(dfm_cells, c.x + u_grid_dims.x * (c.y + u_grid_dims.y * c.z));
+      uvec4 cell = texelFetch(dfm_cells, c.x + u_grid_dims.x * (c.y + u_grid_dims.y * c.z));
       first = int(cell.x);
       count = int(cell.y);
-      bound = cell.z;
+      bound = uintBitsToFloat(cell.z);
     } else {
       bound = u_outside_kappa * length(max(max(u_hull_lo - p, p - u_hull_hi), vec3(0.0)));
     }
   }
-  vec2 best = vec2(bound, -1.0);
-  int best_object = 0x7fffffff;
-  int total = u_unbounded + count;
-  for (int i = 0; i < total; ++i) {
-    int object = int(texelFetch(dfm_lists, i < u_unbounded ? i : first + i - u_unbounded).x);
-    uvec4 r0 = texelFetch(dfm_objects, 2 * object);
-    ivec4 bases = ivec4(texelFetch(dfm_objects, 2 * object + 1));
-    vec2 h = dfm_object(p, int(r0.x), bases, int(r0.y));
-    if (h.x < best.x || (h.x == best.x && object < best_object)) {
-      best = h;
-      best_object = object;
-    }
-  }
-  return best;
 }
+
+uvec4 dfm_list_entry(int i) { return texelFetch(dfm_lists, i); }
 
 // The point in the leaf's own frame (texturing, §4.5.1): its object's transforms.
 vec3 dfm_leaf_point(vec3 p0, int leaf) {
   uvec4 l = texelFetch(dfm_objects, u_leaf_table + leaf);
   int object = int(l.z);
-  uvec4 r0 = texelFetch(dfm_objects, 2 * object);
-  return dfm_object_point(p0, int(r0.x), ivec4(texelFetch(dfm_objects, 2 * object + 1)), int(l.w));
+  uvec4 o0 = texelFetch(dfm_objects, 2 * object);
+  uvec4 o1 = texelFetch(dfm_objects, 2 * object + 1);
+  return dfm_object_point(p0, int(o1.y), ivec4(o0.yzw, o1.x), int(l.w));
 }
