@@ -21,7 +21,8 @@ add_library(dfm_gui_core STATIC
   viewport.cpp
   scene_mirror.cpp
   viewer_model.cpp
-  script.cpp)
+  script.cpp
+  file_list.cpp)
 target_include_directories(dfm_gui_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(dfm_gui_core PUBLIC dfm_proto glm::glm PRIVATE dfm_warnings)
 
@@ -38,7 +39,9 @@ add_executable(dfm-gui
   materials_page.cpp
   gui_jobs.cpp
   scene_panel.cpp
-  script_runner.cpp)
+  script_runner.cpp
+  dialogs.cpp
+  file_dialog.cpp)
 target_link_libraries(dfm-gui PRIVATE
   dfm_gui_core dfm_proto gRPC::grpc++
   PkgConfig::IMGUI glfw OpenGL::GL PkgConfig::TURBOJPEG PkgConfig::STB

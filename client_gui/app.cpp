@@ -32,6 +32,7 @@ App::App(AppOptions options)
         ConnectionOptions c;
         c.address = options_.server;
         c.token = options_.token;
+        c.certificate = options_.certificate;
         c.client_name = "dfm-gui";
         c.wake = [] { glfwPostEmptyEvent(); };  // thread-safe in GLFW
         return c;
@@ -124,6 +125,8 @@ int App::run() {
   connection_->on_session_started = [this](const SessionInfo& i) { session_started(i); };
   connection_->on_session_lost = [this](const std::string& r) { session_lost(r); };
   connection_->on_scene_event = [this](const v1::SceneEvent& e) { scene_event(e); };
+  panels_.on_connect = [this](const std::string& address, const std::string& token, const std::string& cert,
+                              std::string* error) { return switch_server(address, token, cert, error); };
   {
     // The first viewer opens at about the size the view will have; set_size corrects it.
     v1::OpenViewerRequest open;
@@ -154,7 +157,15 @@ int App::run() {
 // ---------------------------------------------------------------------------------------
 
 void App::session_started(const SessionInfo& info) {
-  const bool reconnect = sessions_seen_ > 0 && !viewer_.cameras.empty();
+  // A reconnect to the same server restores the client's view; another server's scene
+  // is another scene, so its viewer is taken as it opens.
+  const bool reconnect = sessions_seen_ > 0 && !viewer_.cameras.empty() && !fresh_server_;
+  if (fresh_server_) {
+    viewer_ = ViewerModel();
+    have_frame_ = false;
+    topology_revision_ = 0;
+    fresh_server_ = false;
+  }
   const uint32_t previous_selection = viewer_.selected;
   ++sessions_seen_;
   catalogue_.reset(info.catalogue);
@@ -180,6 +191,14 @@ void App::session_lost(const std::string& reason) {
 
 void App::scene_event(const v1::SceneEvent& event) {
   if (!scene_.apply(event)) return;  // before the snapshot; the stream starts with one
+  switch (event.kind()) {
+    case v1::SceneEvent::NODE_ADDED: case v1::SceneEvent::NODE_DELETED:
+    case v1::SceneEvent::NODE_MOVED: case v1::SceneEvent::SCENE_REPLACED:
+      // The tree's shape changed: the server compiles a new program for it.
+      topology_revision_ = std::max(topology_revision_, event.revision());
+      break;
+    default: break;
+  }
   if (event.kind() == v1::SceneEvent::COMPILE_FAILED)
     commands_.notify("the shader did not compile (see Scene page)", true);
   if (event.kind() == v1::SceneEvent::SHADER_CHANGED) {
@@ -203,6 +222,7 @@ void App::show_frame(DecodedFrame frame) {
   if (viewer_.viewer_id) connection_->ack(viewer_.viewer_id, shown_.sequence());
   const Clock::time_point now = Clock::now();
   frame_times_.push_back(now);
+  last_frame_at_ = now;
   ++stats_.frames;
   stats_.width = frame.width;
   stats_.height = frame.height;
@@ -257,6 +277,9 @@ void App::draw_view(const Rect& view) {
         dl->AddRect(im(a), im(b), active ? IM_COL32(140, 190, 255, 255) : IM_COL32(20, 20, 20, 255),
                     0.0f, 0, active ? 2.0f : 1.0f);
       }
+      draw_cell_labels(cells, m);
+    } else {
+      cell_labels_.clear();
     }
   }
   const LinkStatus link = connection_->status();
@@ -291,6 +314,78 @@ void App::draw_view(const Rect& view) {
   }
 }
 
+void App::draw_cell_labels(const std::vector<CellRect>& cells, const FrameMapping& m) {
+  // Which camera each cell shows ("Top", "Front", "Left", "Main Perspective", or a camera
+  // the user added), in its top-left corner on a dark plate so it reads on any scene.
+  ImDrawList* dl = ImGui::GetBackgroundDrawList();
+  const std::vector<v1::Camera> cameras = viewer_.cell_cameras();
+  cell_labels_.clear();
+  for (size_t i = 0; i < cells.size(); ++i) {
+    std::string label = i < cameras.size() ? cameras[i].name() : "";
+    if (label.empty()) label = "Viewport " + std::to_string(i + 1);
+    if (i < cameras.size()) {
+      const bool ortho = cameras[i].projection() == v1::Camera::ORTHOGRAPHIC;
+      if (ortho && label.find("rtho") == std::string::npos) label += " (ortho)";
+    }
+    cell_labels_.push_back(label);
+    const glm::vec2 a = m.to_window({float(cells[i].x), float(cells[i].y)});
+    const ImVec2 size = ImGui::CalcTextSize(label.c_str());
+    const ImVec2 at(a.x + 6.0f, a.y + 4.0f);
+    dl->AddRectFilled(ImVec2(at.x - 4.0f, at.y - 2.0f), ImVec2(at.x + size.x + 4.0f, at.y + size.y + 2.0f),
+                      IM_COL32(0, 0, 0, 150), 3.0f);
+    dl->AddText(at, int(i) == viewer_.active_cell ? IM_COL32(170, 210, 255, 255) : IM_COL32(235, 235, 235, 255),
+                label.c_str());
+  }
+}
+
+std::string App::compute_activity(Clock::time_point now) {
+  char buf[128];
+  // A mesh job outlasts any frame: say how far it is.
+  if (const MeshJob* job = panels_.mesh_job(); job && job->state().running) {
+    std::snprintf(buf, sizeof buf, "%s %.0f%%", job->state().stage.c_str(), job->state().progress * 100.0);
+    return buf;
+  }
+  if (connection_->status().state != LinkState::kConnected || viewer_.viewer_id == 0) {
+    waiting_ = false;
+    return "no frames";  // the link's state beside it says why
+  }
+  if (!have_frame_) return "waiting for the first frame";
+  const double since_frame = std::chrono::duration<double>(now - last_frame_at_).count();
+  if (!frame_current() && shown_.program_error().empty()) {
+    if (since_frame < 0.25) return "";  // frames flow (a drag): the frame rate says it
+    if (!waiting_) waiting_since_ = now;
+    waiting_ = true;
+    const double waited = std::chrono::duration<double>(now - waiting_since_).count();
+    const bool compiling = topology_revision_ > shown_.scene_revision();
+    std::snprintf(buf, sizeof buf, "%s... %.1f s", compiling ? "compiling" : "rendering", waited);
+    return buf;
+  }
+  waiting_ = false;
+  if (since_frame < 1.0) return "";
+  std::snprintf(buf, sizeof buf, "idle - last frame %.0f ms", stats_.render_ms);
+  return buf;
+}
+
+bool App::switch_server(const std::string& address, const std::string& token, const std::string& certificate,
+                        std::string* error) {
+  if (!connection_->retarget(address, token, certificate, error)) return false;
+  options_.server = address;
+  options_.token = token;
+  options_.certificate = certificate;
+  fresh_server_ = true;
+  glfwSetWindowTitle(window_, ("dfm-gui - " + address).c_str());
+  commands_.notify("switching to " + address, false);
+  return true;
+}
+
+bool App::ui_item(const std::string& name, Rect* rect) const {
+  const auto& items = panels_.ui_items();
+  const auto it = items.find(name);
+  if (it == items.end()) return false;
+  *rect = it->second;
+  return true;
+}
+
 void App::ui_frame() {
   connection_->drain_ui();
   if (std::optional<DecodedFrame> f = connection_->take_frame()) show_frame(std::move(*f));
@@ -298,6 +393,7 @@ void App::ui_frame() {
   while (!frame_times_.empty() && now - frame_times_.front() > std::chrono::seconds(1))
     frame_times_.pop_front();
   stats_.fps = double(frame_times_.size());
+  stats_.activity = compute_activity(now);
 
   if (script_) script_->tick(now);
   controller_.tick(now);
@@ -421,7 +517,19 @@ std::string App::state_line() const {
                 double(m.image.y), double(m.image.w), double(m.image.h),
                 static_cast<unsigned long long>(viewer_.state_revision),
                 static_cast<unsigned long long>(scene_.revision()));
-  return buf;
+  // Words with spaces are written with '_' (one token each); the activity comes last and
+  // runs to the end of the line.
+  auto token = [](std::string t) {
+    std::replace(t.begin(), t.end(), ' ', '_');
+    return t.empty() ? std::string("-") : t;
+  };
+  std::string labels;
+  for (const std::string& l : cell_labels_) labels += (labels.empty() ? "" : "|") + token(l);
+  std::string out = buf;
+  out += " server=" + token(connection_->address()) + " cell_labels=" + token(labels) +
+         " pages_clipped=" + std::to_string(panels_.pages_clipped()) + " dialog=" + token(panels_.dialog_name()) +
+         " activity=" + stats_.activity;
+  return out;
 }
 
 // ---------------------------------------------------------------------------------------

@@ -27,6 +27,7 @@ namespace dfm::gui {
 struct AppOptions {
   std::string server = "127.0.0.1:50051";
   std::string token;
+  std::string certificate;          // --cert FILE: TLS with this root; empty: plaintext
   std::string script;               // --script FILE or "-"
   std::string save_path = "scene.json";
   int width = 1280, height = 800;   // window size in screen coordinates
@@ -71,6 +72,9 @@ class App : public ScriptHost {
     ui_mouse_held_ = true;
   }
   void ui_mouse_end() override { ui_mouse_held_ = false; }
+  bool ui_item(const std::string& name, Rect* rect) const override;
+  bool ui_set(const std::string& name, const std::string& text) override { return panels_.set_field(name, text); }
+  std::string activity() const override { return stats_.activity; }
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -87,6 +91,13 @@ class App : public ScriptHost {
   void session_started(const SessionInfo& info);
   void session_lost(const std::string& reason);
   void scene_event(const v1::SceneEvent& event);
+  // The connect dialog's Connect: another server (or the same with other credentials).
+  bool switch_server(const std::string& address, const std::string& token, const std::string& certificate,
+                     std::string* error);
+  // What the status bar says instead of the frame rate (FrameStats::activity).
+  std::string compute_activity(Clock::time_point now);
+  // Names of the layout cells' cameras over each cell (dual and quad).
+  void draw_cell_labels(const std::vector<CellRect>& cells, const FrameMapping& m);
 
   static void on_mouse_button(GLFWwindow* w, int button, int action, int mods);
   static void on_cursor_pos(GLFWwindow* w, double x, double y);
@@ -115,6 +126,12 @@ class App : public ScriptHost {
   FrameStats stats_;
   std::deque<Clock::time_point> frame_times_;  // the last second's frames, for fps
   uint64_t sessions_seen_ = 0;
+  bool fresh_server_ = false;     // the next session is another server's: adopt, not restore
+  uint64_t topology_revision_ = 0;  // newest scene event that changed the tree's shape
+  Clock::time_point last_frame_at_{};
+  Clock::time_point waiting_since_{};
+  bool waiting_ = false;
+  std::vector<std::string> cell_labels_;  // drawn last UI frame
   int mods_ = 0;                  // modifiers held, from key events
   unsigned int pressed_buttons_ = 0;  // presses the view took (so it gets their releases)
   Rect view_rect_;                // the modeling view, window pixels

@@ -427,6 +427,44 @@ void Commands::save_scene(const std::string& path) {
   });
 }
 
+void Commands::load_scene(const std::string& path) {
+  if (custom_shader_active_) {
+    return topology_edit("Load scene", [this, path] {
+      custom_shader_active_ = false;
+      load_scene(path);
+    });
+  }
+  const v1::EditOrigin from = origin(false);
+  // Read on the command thread, like save_scene's write.
+  connection_.submit("", [this, path, from](Stub& stub) {
+    std::string content, error;
+    if (FILE* f = std::fopen(path.c_str(), "rb")) {
+      char buf[65536];
+      for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) content.append(buf, n);
+      if (std::ferror(f)) error = "cannot read " + path;
+      std::fclose(f);
+    } else {
+      error = "cannot open " + path;
+    }
+    uint64_t revision = 0;
+    if (error.empty()) {
+      v1::LoadSceneRequest req;
+      req.set_content(std::move(content));
+      *req.mutable_origin() = from;
+      v1::EditResponse resp;
+      const grpc::Status st = connection_.invoke(stub, &Stub::LoadScene, req, &resp);
+      if (!st.ok()) error = "LoadScene: " + describe_status(st);
+      revision = resp.revision();
+    }
+    connection_.post_ui([this, path, error, revision] {
+      if (!error.empty()) return notify(error, true);
+      saw_scene_revision(revision);
+      select(0);  // the loaded scene's ids are not the old ones
+      notify("loaded " + path, false);
+    });
+  });
+}
+
 void Commands::add_node(const v1::KindSpec& kind) {
   if (custom_shader_active_) {
     return topology_edit("Add " + kind.display_name(), [this, kind] {

@@ -68,6 +68,9 @@ class Commands {
   // `done`, when given, also sees the answer (the Materials page shows a refusal itself).
   void delete_node(uint32_t id, std::function<void(const grpc::Status&)> done = nullptr);
   void save_scene(const std::string& path);
+  // Reads a scene file on this computer and replaces the server's scene with it
+  // (LoadScene, one undo step); a refusal is reported in the server's words.
+  void load_scene(const std::string& path);
   void add_node(const v1::KindSpec& kind);
   void move_node(uint32_t id, uint32_t new_parent, int index);
   void rename_node(uint32_t id, const std::string& name);

@@ -32,7 +32,33 @@ std::string describe_status(const grpc::Status& st) {
 
 namespace {
 std::string describe(const grpc::Status& st) { return describe_status(st); }
+
+bool read_file(const std::string& path, std::string* out) {
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  char buf[16384];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) out->append(buf, n);
+  const bool ok = std::ferror(f) == 0;
+  std::fclose(f);
+  return ok;
+}
 }  // namespace
+
+std::string check_address(const std::string& address) {
+  if (address.empty()) return "give the server's address as HOST:PORT, e.g. 127.0.0.1:50051";
+  const size_t colon = address.find_last_of(':');
+  const size_t bracket = address.find_last_of(']');
+  if (colon == std::string::npos || (bracket != std::string::npos && colon < bracket)) {
+    return "'" + address + "' has no port: write HOST:PORT, e.g. " + address + ":50051 (dfm-server --listen prints it)";
+  }
+  const std::string port = address.substr(colon + 1);
+  if (colon == 0) return "'" + address + "' has no host: write HOST:PORT, e.g. 127.0.0.1" + address;
+  if (port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos ||
+      std::stoi(port) < 1 || std::stoi(port) > 65535) {
+    return "'" + port + "' is not a port (1 to 65535): write HOST:PORT, e.g. 127.0.0.1:50051";
+  }
+  return "";
+}
 
 // ---------------------------------------------------------------------------------------
 
@@ -85,6 +111,15 @@ struct Connection::Session {
 
 Connection::Connection(ConnectionOptions options)
     : options_(std::move(options)), ui_(options_.wake) {
+  if (!options_.certificate.empty() && !read_file(options_.certificate, &root_pem_)) {
+    // Shown as the reason of every attempt; the channel then has no root to trust.
+    std::fprintf(stderr, "dfm-gui: cannot read the certificate %s\n", options_.certificate.c_str());
+  }
+  build_channel();
+  open_request_.set_client_name(options_.client_name);
+}
+
+void Connection::build_channel() {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
   // Reconnect quickly once a restarted server listens again; the supervisor adds its own
@@ -94,9 +129,87 @@ Connection::Connection(ConnectionOptions options)
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 5000);
-  channel_ = grpc::CreateCustomChannel(options_.address, grpc::InsecureChannelCredentials(), args);
-  stub_ = v1::Modeler::NewStub(channel_);
-  open_request_.set_client_name(options_.client_name);
+  std::shared_ptr<grpc::Channel> channel;
+  std::string address, certificate, pem;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    address = options_.address;
+    certificate = options_.certificate;
+    pem = root_pem_;
+  }
+  std::shared_ptr<grpc::ChannelCredentials> creds = grpc::InsecureChannelCredentials();
+  if (!certificate.empty()) {
+    grpc::SslCredentialsOptions ssl;
+    ssl.pem_root_certs = pem;
+    creds = grpc::SslCredentials(ssl);
+  }
+  channel = grpc::CreateCustomChannel(address, creds, args);
+  auto stub = std::shared_ptr<Stub>(v1::Modeler::NewStub(channel));
+  std::lock_guard<std::mutex> lock(mutex_);
+  channel_ = std::move(channel);
+  stub_ = std::move(stub);
+}
+
+std::shared_ptr<Stub> Connection::current_stub() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stub_;
+}
+
+std::string Connection::address() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return options_.address;
+}
+
+std::string Connection::token() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return options_.token;
+}
+
+std::string Connection::certificate() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return options_.certificate;
+}
+
+std::shared_ptr<grpc::Channel> Connection::make_channel() const {
+  std::string address, certificate, pem;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    address = options_.address;
+    certificate = options_.certificate;
+    pem = root_pem_;
+  }
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  if (certificate.empty()) return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  grpc::SslCredentialsOptions ssl;
+  ssl.pem_root_certs = pem;
+  return grpc::CreateCustomChannel(address, grpc::SslCredentials(ssl), args);
+}
+
+bool Connection::retarget(const std::string& address, const std::string& token,
+                          const std::string& certificate, std::string* error) {
+  if (std::string bad = check_address(address); !bad.empty()) {
+    *error = bad;
+    return false;
+  }
+  std::string pem;
+  if (!certificate.empty() && !read_file(certificate, &pem)) {
+    *error = "cannot read the certificate " + certificate;
+    return false;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ConnectionOptions next = options_;
+    next.address = address;
+    next.token = token;
+    next.certificate = certificate;
+    retarget_ = std::move(next);
+    root_pem_next_ = std::move(pem);
+    // Calls in flight to the old server end now; their answers report CANCELLED.
+    for (grpc::ClientContext* ctx : running_calls_) ctx->TryCancel();
+  }
+  cv_.notify_all();
+  return true;
 }
 
 Connection::~Connection() {
@@ -156,7 +269,8 @@ void Connection::submit(std::string key, std::function<void(Stub&)> job) {
 }
 
 void Connection::prepare(grpc::ClientContext* ctx, milliseconds deadline) const {
-  if (!options_.token.empty()) ctx->AddMetadata("dfm-token", options_.token);
+  const std::string t = token();
+  if (!t.empty()) ctx->AddMetadata("dfm-token", t);
   // gRPC takes deadlines on the system clock only.
   if (deadline.count() > 0) ctx->set_deadline(std::chrono::system_clock::now() + deadline);
 }
@@ -179,7 +293,7 @@ void Connection::set_status(LinkState state, const std::string& reason, double r
 
 bool Connection::sleep_unless_stopping(milliseconds d) {
   std::unique_lock<std::mutex> lock(mutex_);
-  cv_.wait_for(lock, d, [this] { return stopping_; });
+  cv_.wait_for(lock, d, [this] { return stopping_ || retarget_.has_value(); });
   return !stopping_;
 }
 
@@ -188,9 +302,22 @@ bool Connection::sleep_unless_stopping(milliseconds d) {
 void Connection::supervise() {
   double backoff = kFirstBackoffS;
   for (;;) {
+    bool switched = false;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (stopping_) return;
+      if (retarget_) {
+        // Between sessions: nothing else uses channel_ now, workers take stub_ anew.
+        options_ = std::move(*retarget_);
+        retarget_.reset();
+        root_pem_ = std::move(root_pem_next_);
+        switched = true;
+      }
+    }
+    if (switched) {
+      build_channel();
+      backoff = kFirstBackoffS;
+      set_status(LinkState::kConnecting, "", 0.0);
     }
     set_status(LinkState::kConnecting, status().reason, 0.0);
     std::string reason;
@@ -213,6 +340,8 @@ void Connection::supervise() {
       const double left = std::chrono::duration<double>(retry_at - Clock::now()).count();
       set_status(LinkState::kDisconnected, reason, left);
       if (!sleep_unless_stopping(milliseconds(100))) return;
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (retarget_) break;  // another server: try it at once
     }
     backoff = std::min(kMaxBackoffS, backoff * 2.0);
   }
@@ -220,7 +349,8 @@ void Connection::supervise() {
 
 bool Connection::open_session(Session* session, std::string* reason) {
   if (!channel_->WaitForConnected(std::chrono::system_clock::now() + kConnectTimeout)) {
-    *reason = "cannot reach " + options_.address;
+    *reason = "cannot reach " + address() +
+              (certificate().empty() ? "" : " over TLS (is the certificate the server's?)");
     return false;
   }
   Stub& stub = *stub_;
@@ -279,9 +409,13 @@ void Connection::watch_session(Session* session, std::string* reason) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
       cv_.wait_until(lock, next_ping,
-                     [&] { return stopping_ || session->ended || link_check_; });
+                     [&] { return stopping_ || session->ended || link_check_ || retarget_.has_value(); });
       if (stopping_) {
         *reason = "closing";
+        return;
+      }
+      if (retarget_) {
+        *reason = "switching to " + retarget_->address;
         return;
       }
       if (session->ended) {
@@ -377,7 +511,8 @@ void Connection::run_commands() {
       job = std::move(jobs_.front());
       jobs_.pop_front();
     }
-    job.run(*stub_);
+    const std::shared_ptr<Stub> stub = current_stub();
+    job.run(*stub);
     --pending_;
     // The job's result closure (if any) is already posted; wake the UI so an idle check
     // sees pending() drop.
@@ -401,7 +536,7 @@ void Connection::run_acks() {
     v1::AckFramesResponse resp;
     grpc::ClientContext ctx;
     prepare(&ctx, milliseconds(3000));
-    (void)stub_->AckFrames(&ctx, req, &resp);  // a lost ack ends with the session anyway
+    (void)current_stub()->AckFrames(&ctx, req, &resp);  // a lost ack ends with the session anyway
   }
 }
 

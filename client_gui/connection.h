@@ -79,9 +79,16 @@ struct SessionInfo {
   v1::ServerInfo server;
 };
 
+// "HOST:PORT" with a port in 1..65535 (a bracketed IPv6 host is fine): empty when it is
+// one, else what is wrong with it, in words for the connect dialog.
+std::string check_address(const std::string& address);
+
 struct ConnectionOptions {
   std::string address;
   std::string token;                // sent as `dfm-token` metadata when not empty
+  // PEM file with the server's certificate or its CA: TLS with it as the root; empty:
+  // plaintext (loopback, or a tunnel).
+  std::string certificate;
   std::string client_name = "dfm-gui";
   std::function<void()> wake;       // from any thread: wake the UI loop
 };
@@ -105,8 +112,19 @@ class Connection {
   void set_open_request(const v1::OpenViewerRequest& request);
 
   LinkStatus status() const;
-  const std::string& address() const { return options_.address; }
-  const std::string& token() const { return options_.token; }
+  // The server now aimed at (retarget changes it, from the UI thread).
+  std::string address() const;
+  std::string token() const;
+  std::string certificate() const;
+  // A channel to the current server with the connection's credentials (mesh jobs open
+  // their own).
+  std::shared_ptr<grpc::Channel> make_channel() const;
+  // Switches to another server: ends the current session (its viewer closes with its
+  // streams), and the supervisor connects to `options`' address with its token and
+  // certificate at once, without backoff. The client name and wake stay. False, with
+  // why, when the certificate cannot be read (nothing changes then).
+  bool retarget(const std::string& address, const std::string& token, const std::string& certificate,
+                std::string* error);
   std::optional<DecodedFrame> take_frame() { return frames_.take(); }
   // The frame `sequence` of `viewer` was shown: acknowledged on the ack thread.
   void ack(uint32_t viewer, uint64_t sequence);
@@ -181,9 +199,17 @@ class Connection {
   void set_status(LinkState state, const std::string& reason, double retry_in_s);
   bool sleep_unless_stopping(std::chrono::milliseconds d);
 
-  ConnectionOptions options_;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<Stub> stub_;
+  // The stub of the current server, for a worker thread (kept alive by the caller).
+  std::shared_ptr<Stub> current_stub() const;
+  // Builds channel_ and stub_ for options_ (the supervisor, between sessions).
+  void build_channel();
+
+  ConnectionOptions options_;       // address, token, certificate under mutex_ once started
+  std::string root_pem_;            // the certificate file's contents, under mutex_
+  std::shared_ptr<grpc::Channel> channel_;  // replaced only by the supervisor between
+  std::shared_ptr<Stub> stub_;              // sessions; read through current_stub()
+  std::optional<ConnectionOptions> retarget_;  // a switch the supervisor has yet to make
+  std::string root_pem_next_;                  // its certificate's contents
   UiQueue ui_;
   FrameMailbox frames_;
 

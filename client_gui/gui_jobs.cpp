@@ -30,13 +30,12 @@ void MeshJob::launch(std::function<void(v1::Modeler::Stub&, grpc::ClientContext&
   state_.running = true;
   state_.stage = "starting";
   cancelled_ = false;
-  const std::string address = connection_.address();
   const std::string token = connection_.token();
-  thread_ = std::thread([this, address, token, body = std::move(body)] {
-    grpc::ChannelArguments args;
-    args.SetMaxReceiveMessageSize(64 << 20);
-    auto stub = v1::Modeler::NewStub(
-        grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
+  // The server and credentials of now: a switch of servers later leaves this job where
+  // it started.
+  std::shared_ptr<grpc::Channel> channel = connection_.make_channel();
+  thread_ = std::thread([this, channel, token, body = std::move(body)] {
+    auto stub = v1::Modeler::NewStub(channel);
     grpc::ClientContext ctx;
     if (!token.empty()) ctx.AddMetadata("dfm-token", token);
     {
@@ -173,11 +172,13 @@ void MeshJob::start_import(std::string path, v1::ImportMeshRequest request) {
                   done.grid_size_size() > 2 ? done.grid_size(2) : 0, double(done.grid_bytes()) / 1e6,
                   done.report().seconds());
     const std::string text = line;
-    post([text](JobState& s) {
+    const uint32_t node = done.node_id();
+    post([text, node](JobState& s) {
       s.running = false;
       s.progress = 1.0f;
       s.result = text;
       s.error = false;
+      s.imported_node = node;
     });
   });
 }

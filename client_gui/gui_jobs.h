@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -19,6 +20,7 @@ struct JobState {
   std::string stage;
   std::string result;  // a sentence for the page once done (or the error)
   bool error = false;
+  uint32_t imported_node = 0;  // a finished import's new node
 };
 
 class MeshJob {

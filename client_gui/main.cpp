@@ -10,10 +10,11 @@ namespace {
 
 void usage(FILE* out) {
   std::fprintf(out,
-               "usage: dfm-gui [--server HOST:PORT] [--token T] [--size WxH]\n"
+               "usage: dfm-gui [--server HOST:PORT] [--token T] [--cert FILE] [--size WxH]\n"
                "               [--save-path FILE] [--script FILE|-]\n"
                "  --server HOST:PORT  the dfm-server to use (default 127.0.0.1:50051)\n"
                "  --token T           the server's token (also from $DFM_TOKEN)\n"
+               "  --cert FILE         TLS: PEM of the server's certificate or its CA (default: plaintext)\n"
                "  --size WxH          window size (default 1280x800)\n"
                "  --save-path FILE    where Ctrl+S saves the scene (default scene.json)\n"
                "  --script FILE|-     run scripted input (README.md, \"Scripts\"); - reads stdin\n");
@@ -51,6 +52,8 @@ int main(int argc, char** argv) {
       options.server = value("--server");
     } else if (a == "--token") {
       options.token = value("--token");
+    } else if (a == "--cert") {
+      options.certificate = value("--cert");
     } else if (a == "--script") {
       options.script = value("--script");
     } else if (a == "--save-path") {
@@ -65,6 +68,10 @@ int main(int argc, char** argv) {
       usage(stderr);
       return 2;
     }
+  }
+  if (const std::string bad = dfm::gui::check_address(options.server); !bad.empty()) {
+    std::fprintf(stderr, "dfm-gui: --server: %s\n", bad.c_str());
+    return 2;
   }
   dfm::gui::App app(options);
   return app.run();

@@ -151,7 +151,13 @@ void Panels::draw_materials_page() {
         else materials_.error = "Add: " + (st.error_message().empty() ? describe_status(st) : st.error_message());
       });
     }
+    note_item(adds[i].label);
   }
+  if (ImGui::Button("Browse...##image")) {
+    open_file_dialog("image", FileDialog::Mode::kOpen, "Choose an image", m.image_path, {".png", ".jpg", ".jpeg"});
+  }
+  note_item("materials:browse");
+  ImGui::SameLine();
   const float load_width = ImGui::CalcTextSize("Load image...").x + 2.0f * ImGui::GetStyle().FramePadding.x;
   ImGui::SetNextItemWidth(std::max(60.0f, ImGui::GetContentRegionAvail().x - load_width -
                                               ImGui::GetStyle().ItemSpacing.x));
@@ -210,6 +216,7 @@ void Panels::draw_material_row(const v1::Node& mat) {
   if (ImGui::Selectable("##row", m.selected == id, ImGuiSelectableFlags_None, ImVec2(0, kRowHeight)))
     m.selected = id;
   const ImVec2 row_max = ImGui::GetItemRectMax();
+  note_item("material:" + mat.name());
   if (ImGui::IsItemHovered() && !ImGui::GetDragDropPayload())
     ImGui::SetTooltip("drag onto an object in the view to assign %s", mat.name().c_str());
   if (ImGui::BeginDragDropSource(ImGuiDragDropFlags_None)) {
@@ -309,7 +316,9 @@ void Panels::draw_material_editor(const v1::Node& mat) {
   if (type != kTypeImage && ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
     ImGui::SetTooltip("environments are images (§3.6.3)");
   ImGui::SameLine();
-  if (ImGui::Button("Delete")) {
+  const bool delete_pressed = ImGui::Button("Delete");
+  note_item("material:delete");
+  if (delete_pressed) {
     m.error.clear();
     const std::string name = mat.name();
     commands_.delete_node(id, [this, name](const grpc::Status& st) {

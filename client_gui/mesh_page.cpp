@@ -65,6 +65,12 @@ void Panels::draw_mesh_page() {
   }
   ImGui::Checkbox("Selected object only", &m.selected_only);
   ImGui::InputText("File##export", m.export_path, sizeof m.export_path);
+  note_item("meshes:export_path");
+  ImGui::SameLine();
+  if (ImGui::Button("Browse...##export")) {
+    open_file_dialog("export", FileDialog::Mode::kSave, "Export to", m.export_path, {kExtensions[m.format]});
+  }
+  note_item("meshes:browse_export");
   if (ImGui::Button("Export")) {
     v1::ExportMeshRequest req;
     *req.mutable_box_min() = vec3(m.box_min);
@@ -79,19 +85,37 @@ void Panels::draw_mesh_page() {
     if (m.selected_only) req.set_node_id(viewer_.selected);
     mesh_job_->start_export(std::move(req), m.export_path);
   }
+  note_item("meshes:export");
 
   ImGui::Separator();
   ImGui::TextDisabled("Import");
   ImGui::InputText("File##import", m.import_path, sizeof m.import_path);
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("OFF, PLY, OBJ, STL or .df, on this computer");
+  note_item("meshes:import_path");
+  ImGui::SameLine();
+  if (ImGui::Button("Browse...##import")) {
+    open_file_dialog("import", FileDialog::Mode::kOpen, "Import a mesh or .df grid", m.import_path,
+                     {".off", ".obj", ".ply", ".stl", ".df"});
+  }
+  note_item("meshes:browse_import");
   ImGui::SliderInt("Resolution", &m.resolution, 16, 512);
   ImGui::SliderFloat("Margin", &m.margin, 0.01f, 0.5f, "%.2f");
+  static const char* const kPlacements[] = {"as in the file", "fit: largest side", "scale by"};
+  ImGui::Combo("Placement", &m.placement, kPlacements, 3);
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("fit: scaled so its largest side is this long, standing on the ground at the origin;\n"
+                      "scale: every coordinate multiplied");
+  if (m.placement == 1) ImGui::DragFloat("Size", &m.fit, 0.01f, 0.01f, 1000.0f, "%.2f units");
+  if (m.placement == 2) ImGui::DragFloat("Scale", &m.scale, 0.01f, 0.001f, 1000.0f, "%.3f");
   if (ImGui::Button("Import") && m.import_path[0]) {
     v1::ImportMeshRequest req;
     req.set_resolution(uint32_t(m.resolution));
     req.set_margin(m.margin);
+    if (m.placement == 1) req.set_fit(m.fit);
+    if (m.placement == 2) req.set_scale(m.scale);
     mesh_job_->start_import(m.import_path, std::move(req));
   }
+  note_item("meshes:import");
   ImGui::EndDisabled();
 
   if (job.running || !job.result.empty()) ImGui::Separator();

@@ -68,6 +68,7 @@ Panels::Panels(Commands& commands, ViewerModel& viewer, SceneMirror& scene,
 Rect Panels::draw(const glm::vec2& window_size, const LinkStatus& link, const std::string& address,
                   const FrameStats& stats, v1::ViewerMode effective_mode) {
   edit_seen_ = false;
+  ui_items_.clear();
   const float top = draw_toolbar(window_size.x);
   const float bottom = draw_status_bar(window_size, link, address, stats, effective_mode);
   panel_width_ = std::clamp(panel_width_, kMinPanelWidth, std::max(kMinPanelWidth, window_size.x * 0.6f));
@@ -75,6 +76,8 @@ Rect Panels::draw(const glm::vec2& window_size, const LinkStatus& link, const st
   draw_settings(settings);
   draw_slice_window();
   draw_topology_warning();
+  draw_dialogs();
+  frame_new_import();
   finish_stale_edit();
   const Rect view{0.0f, top, std::max(1.0f, settings.x - kSplitterWidth), std::max(1.0f, bottom - top)};
   draw_view_drop_target(view);
@@ -114,8 +117,24 @@ float Panels::draw_toolbar(float width) {
   if (ImGui::Button("Frame")) commands_.frame_selection();
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("F: frame the selection");
   ImGui::SameLine();
+  if (ImGui::Button("Connect...")) connect_.open_request = true;
+  note_item("Connect...");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("another server, a token, a TLS certificate");
+  ImGui::SameLine();
+  if (ImGui::Button("Open...")) {
+    open_file_dialog("load", FileDialog::Mode::kOpen, "Open a scene", save_path_, {".json"});
+  }
+  note_item("Open...");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("load a scene file from this computer (replaces the scene; undo brings it back)");
+  ImGui::SameLine();
   if (ImGui::Button("Save")) commands_.save_scene(save_path_);
+  note_item("Save");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Ctrl+S: save the scene to this file");
+  ImGui::SameLine();
+  if (ImGui::Button("Save as...")) {
+    open_file_dialog("save", FileDialog::Mode::kSave, "Save the scene", save_path_, {".json"});
+  }
+  note_item("Save as...");
   ImGui::SameLine();
   ImGui::SetNextItemWidth(std::max(80.0f, ImGui::GetContentRegionAvail().x));
   if (ImGui::InputText("##save_path", save_path_buf_, sizeof save_path_buf_)) save_path_ = save_path_buf_;
@@ -132,8 +151,11 @@ float Panels::draw_status_bar(const glm::vec2& window_size, const LinkStatus& li
   ImGui::SetNextWindowPos(ImVec2(0, y));
   ImGui::SetNextWindowSize(ImVec2(window_size.x, height));
   ImGui::Begin("##status", nullptr, kFixedWindow | ImGuiWindowFlags_NoScrollbar);
-  // Frames per second at the very left, as in §5.2.1.
-  ImGui::Text("%5.1f fps", stats.fps);
+  // Frames per second at the very left, as in §5.2.1, while frames come; otherwise what
+  // the GUI waits for (a compile, a render, a job) or that it is idle, never "0.0 fps".
+  if (!stats.activity.empty()) ImGui::TextUnformatted(stats.activity.c_str());
+  else ImGui::Text("%5.1f fps", stats.fps);
+  note_item("status:activity");
   if (ImGui::IsItemHovered())
     ImGui::SetTooltip("%d x %d%s, render %.1f ms, %llu frames", stats.width, stats.height,
                       stats.reduced ? " (reduced while interacting)" : "", stats.render_ms,
@@ -211,9 +233,6 @@ void Panels::draw_settings(const Rect& area) {
   ImGui::Begin("Settings", nullptr, kFixedWindow);
   // Widgets take 60 % of the width, the labels the rest.
   ImGui::PushItemWidth(ImGui::GetContentRegionAvail().x * 0.6f);
-  auto flags = [this](int page) {
-    return page_request_ == page ? ImGuiTabItemFlags_SetSelected : ImGuiTabItemFlags_None;
-  };
   // In tab order; the numbers are show_page's.
   struct Page {
     const char* label;
@@ -226,17 +245,44 @@ void Panels::draw_settings(const Rect& area) {
       {"Materials", 7, &Panels::draw_materials_page},        {"Distance Analysis", 4, &Panels::draw_analysis_page},
       {"Shader", 5, &Panels::draw_shader_page},              {"Meshes", 6, &Panels::draw_mesh_page},
   };
-  page_shown_ = -1;
-  if (ImGui::BeginTabBar("##pages")) {
-    for (const Page& page : kPages) {
-      if (ImGui::BeginTabItem(page.label, nullptr, flags(page.number))) {
-        page_shown_ = page.number;
-        (this->*page.draw)();
-        ImGui::EndTabItem();
-      }
+  // The page buttons wrap onto as many rows as the panel's width needs, so every label is
+  // shown whole at any width (an ImGui tab bar shrinks them to "View...", "Ray...").
+  if (page_request_ >= 0) current_page_ = page_request_;
+  const ImGuiStyle& style = ImGui::GetStyle();
+  const float avail = ImGui::GetContentRegionAvail().x;
+  float row_x = 0.0f;
+  pages_clipped_ = 0;
+  for (const Page& page : kPages) {
+    const float w = ImGui::CalcTextSize(page.label).x + 2.0f * style.FramePadding.x;
+    if (row_x > 0.0f && row_x + style.ItemSpacing.x + w <= avail) {
+      ImGui::SameLine();
+      row_x += style.ItemSpacing.x + w;
+    } else {
+      row_x = w;
     }
-    ImGui::EndTabBar();
+    const bool current = page.number == current_page_;
+    ImGui::PushStyleColor(ImGuiCol_Button, ImGui::GetStyleColorVec4(current ? ImGuiCol_TabActive : ImGuiCol_Tab));
+    ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImGui::GetStyleColorVec4(ImGuiCol_TabHovered));
+    if (ImGui::Button(page.label, ImVec2(w, 0.0f))) current_page_ = page.number;
+    ImGui::PopStyleColor(2);
+    note_item(std::string("page:") + page.label);
+    // What a user sees cut: a button narrower than its label, or one past the panel's edge.
+    if (ImGui::GetItemRectSize().x + 0.5f < w ||
+        ImGui::GetItemRectMax().x > ImGui::GetWindowPos().x + ImGui::GetWindowWidth() + 0.5f)
+      ++pages_clipped_;
   }
+  ImGui::Separator();
+  page_shown_ = -1;
+  // The page scrolls below the buttons, which stay in view.
+  ImGui::BeginChild("##page", ImVec2(0.0f, 0.0f), false);
+  ImGui::PushItemWidth(ImGui::GetContentRegionAvail().x * 0.6f);
+  for (const Page& page : kPages) {
+    if (page.number != current_page_) continue;
+    page_shown_ = page.number;
+    (this->*page.draw)();
+  }
+  ImGui::PopItemWidth();
+  ImGui::EndChild();
   page_request_ = -1;
   ImGui::PopItemWidth();
   ImGui::End();
@@ -469,7 +515,8 @@ bool Panels::choice_widget(const v1::ParamSpec& spec, const char* label, std::ve
   for (const auto& c : choices)
     if (c.first == current) preview = c.second;
   const bool open = ImGui::BeginCombo(label, preview.c_str());
-  if (!open && !spec.doc().empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", spec.doc().c_str());
+  if (!open && ImGui::IsItemHovered()) param_tooltip(spec);
+  note_item("param:" + spec.name());
   if (open) {
     for (const auto& c : choices) {
       ImGui::PushID(c.first);
@@ -501,7 +548,10 @@ void Panels::param_widget(const v1::ParamSpec& spec, const v1::Param* current, c
   }
   value.resize(n, 0.0f);
   const float lo = spec.min(), hi = spec.max();
-  const char* label = spec.name().c_str();
+  // The catalogue's display name ("Outer radius"); the identifier and the doc in the
+  // tooltip. (An older server sends no display name: the identifier then.)
+  const std::string& display = spec.display_name().empty() ? spec.name() : spec.display_name();
+  const char* label = display.c_str();
   bool changed = false;
   ImGui::PushID(key.c_str());
   if (spec.type() == "bool") {
@@ -540,7 +590,7 @@ void Panels::param_widget(const v1::ParamSpec& spec, const v1::Param* current, c
   } else if (spec.type() == "quat") {
     // Rotations are edited as Euler angles and sent as the quaternion the server keeps.
     glm::vec3 euler = key == edit_key_ ? edit_euler_ : quat_to_euler_degrees(value);
-    if (ImGui::DragFloat3((spec.name() + " (deg)").c_str(), &euler.x, 0.5f, -360.0f, 360.0f, "%.1f")) {
+    if (ImGui::DragFloat3((display + " (deg)").c_str(), &euler.x, 0.5f, -360.0f, 360.0f, "%.1f")) {
       value = euler_degrees_to_quat(euler);
       changed = true;
     }
@@ -551,7 +601,8 @@ void Panels::param_widget(const v1::ParamSpec& spec, const v1::Param* current, c
   const bool activated = ImGui::IsItemActivated();
   const bool active = ImGui::IsItemActive();
   const bool deactivated = ImGui::IsItemDeactivated();
-  if (!spec.doc().empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", spec.doc().c_str());
+  if (ImGui::IsItemHovered()) param_tooltip(spec);
+  note_item("param:" + spec.name());
   ImGui::PopID();
 
   if (activated) {
@@ -573,6 +624,18 @@ void Panels::param_widget(const v1::ParamSpec& spec, const v1::Param* current, c
     if (group_open_) commands_.end_group();
     group_open_ = false;
   }
+}
+
+void Panels::param_tooltip(const v1::ParamSpec& spec) {
+  if (spec.doc().empty()) ImGui::SetTooltip("%s", spec.name().c_str());
+  else ImGui::SetTooltip("%s: %s", spec.name().c_str(), spec.doc().c_str());
+}
+
+void Panels::note_item(const std::string& name) {
+  const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+  // Only what is on screen: a row scrolled out of the page cannot be clicked.
+  if (!ImGui::IsItemVisible()) return;
+  ui_items_[name] = Rect{a.x, a.y, b.x - a.x, b.y - a.y};
 }
 
 void Panels::finish_stale_edit() {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -15,6 +16,7 @@
 
 #include "commands.h"
 #include "connection.h"
+#include "file_dialog.h"
 #include "gui_jobs.h"
 #include "scene_mirror.h"
 #include "viewer_model.h"
@@ -30,6 +32,10 @@ struct FrameStats {
   double render_ms = 0.0;
   uint64_t frames = 0;
   std::string program_error;
+  // What the status bar says instead of the frame rate when frames do not flow: "idle -
+  // last frame 12 ms", "compiling... 1.2 s", "rendering...", "importing 40%"; empty while
+  // frames come (the fps then).
+  std::string activity;
 };
 
 class Panels {
@@ -53,6 +59,20 @@ class Panels {
   // Where the frame was drawn last UI frame (window pixels -> frame pixels): a material
   // dropped on the view is picked there.
   void set_frame_mapping(const FrameMapping& mapping) { mapping_ = mapping; }
+  // Rectangles (window pixels) of the named widgets the last draw showed, for scripts
+  // (ui_press, ui_where): "page:Lighting", "param:radius", "Connect...", ...
+  const std::map<std::string, Rect>& ui_items() const { return ui_items_; }
+  // Page buttons drawn narrower than their label or past the panel's edge last draw.
+  int pages_clipped() const { return pages_clipped_; }
+  // The connect dialog's Connect (App::switch_server): false, with the reason it shows.
+  std::function<bool(const std::string& address, const std::string& token, const std::string& certificate,
+                     std::string* error)>
+      on_connect;
+  // Scripts (ui_set): a named text field of an open dialog ("connect:address",
+  // "connect:token", "connect:cert", "file:name", "file:dir"). False when not open.
+  bool set_field(const std::string& name, const std::string& text);
+  // The dialog in front: "connect", "file_load", "file_save", "file_import", ...; "" none.
+  std::string dialog_name() const;
 
  private:
   // Which server value a parameter widget edits.
@@ -82,6 +102,14 @@ class Panels {
   void draw_shader_page();
   void draw_topology_warning();
   void draw_mesh_page();  // mesh_page.cpp: import and export (§5.11)
+  // dialogs.cpp: the connect dialog and the file dialog's requests and answers.
+  void draw_dialogs();
+  void draw_connect_dialog();
+  void open_file_dialog(const std::string& purpose, FileDialog::Mode mode, const std::string& title,
+                        const std::string& path, std::vector<std::string> extensions);
+  void file_chosen(const std::string& purpose, const std::string& path);
+  // A finished import: select the new object and frame it in the active viewport.
+  void frame_new_import();
   // materials_page.cpp: the Materials page (§5.2.3, §5.9) and the modeling view as the
   // target of a material dragged out of it.
   void draw_materials_page();
@@ -104,6 +132,10 @@ class Panels {
   // A render setting's widget (SetRenderSettings), with its current value.
   void render_setting_widget(const v1::ParamSpec& spec);
   void finish_stale_edit();
+  // The identifier and the doc of a parameter, as the hovered widget's tooltip.
+  void param_tooltip(const v1::ParamSpec& spec);
+  // Records the last item's rectangle under `name` (ui_items).
+  void note_item(const std::string& name);
 
   Commands& commands_;
   ViewerModel& viewer_;
@@ -113,6 +145,9 @@ class Panels {
   FrameMapping mapping_;
 
   float panel_width_ = 400.0f;
+  int current_page_ = 0;
+  int pages_clipped_ = 0;
+  std::map<std::string, Rect> ui_items_;
   int page_request_ = -1;
   int page_shown_ = -1;
   // Consecutive draws that drew the warning: ImGui lays out an auto-resizing popup unseen
@@ -171,8 +206,17 @@ class Panels {
     char import_path[512] = "";
     int resolution = 128;
     float margin = 0.1f;
+    int placement = 1;           // 0 as in the file, 1 fit (largest side), 2 scale
+    float fit = 2.0f, scale = 1.0f;
   } mesh_;
   std::unique_ptr<MeshJob> mesh_job_;
+  uint32_t framed_import_ = 0;   // the imported node last framed (frame_new_import)
+  FileDialog file_dialog_;
+  struct ConnectUi {
+    bool open_request = false, open = false;
+    char address[256] = "", token[256] = "", certificate[512] = "";
+    std::string error;
+  } connect_;
   struct MaterialsUi {
     uint32_t selected = 0;         // the material the editor shows
     char image_path[512] = "";

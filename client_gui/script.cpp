@@ -54,7 +54,7 @@ bool is_wait(ScriptOp op) {
   switch (op) {
     case ScriptOp::kWaitFrame: case ScriptOp::kWaitIdle: case ScriptOp::kWaitLink:
     case ScriptOp::kWaitScene: case ScriptOp::kWaitShader: case ScriptOp::kWaitWarning:
-    case ScriptOp::kWaitJob:
+    case ScriptOp::kWaitJob: case ScriptOp::kWaitActivity:
       return true;
     default:
       return false;
@@ -124,7 +124,40 @@ bool parse_script_line(const std::string& line, ScriptCommand* out, std::string*
       {"quit", {ScriptOp::kQuit, 0, 0, false, false, false}},
       {"ui_click", {ScriptOp::kUiClick, 2, 2, false, false, false}},
       {"ui_drag", {ScriptOp::kUiDrag, 4, 5, false, false, false}},
+      {"wait_activity", {ScriptOp::kWaitActivity, 0, 1, false, false, true}},
   };
+  if (op == "ui_press" || op == "ui_where") {
+    // The widget's name is the rest of the line ("Add checkerboard", "page:Ray Marching").
+    std::string rest = line.substr(line.find(words[0]) + words[0].size());
+    const size_t b = rest.find_first_not_of(" \t");
+    rest = b == std::string::npos ? "" : rest.substr(b);
+    while (!rest.empty() && (rest.back() == ' ' || rest.back() == '\t' || rest.back() == '\r')) rest.pop_back();
+    if (rest.empty()) {
+      *error = words[0] + " takes a widget's name";
+      return false;
+    }
+    cmd.op = op == "ui_press" ? ScriptOp::kUiPress : ScriptOp::kUiWhere;
+    cmd.text = rest;
+    *out = cmd;
+    return true;
+  }
+  if (op == "ui_set") {
+    // A name, then the rest of the line as written (a path, an address; may be empty).
+    if (words.size() < 2) {
+      *error = "ui_set takes a field name and its text";
+      return false;
+    }
+    cmd.op = ScriptOp::kUiSet;
+    cmd.text = words[1];
+    const size_t at = line.find(words[1], line.find(words[0]) + words[0].size()) + words[1].size();
+    std::string rest = line.substr(at);
+    const size_t b = rest.find_first_not_of(" \t");
+    rest = b == std::string::npos ? "" : rest.substr(b);
+    while (!rest.empty() && (rest.back() == ' ' || rest.back() == '\t' || rest.back() == '\r')) rest.pop_back();
+    cmd.words = {rest};
+    *out = cmd;
+    return true;
+  }
   const auto it = kOps.find(op);
   if (it == kOps.end()) {
     *error = "unknown command '" + words[0] + "'";

@@ -38,6 +38,12 @@ enum class ScriptOp {
   kUiClick,    // ui_click X Y: a left click on the panels' widgets at window pixel X Y
                // (done once the widgets have seen the release)
   kUiDrag,     // ui_drag X1 Y1 X2 Y2 [STEPS]: a left drag that ImGui sees, window pixels
+  kUiPress,    // ui_press NAME: a ui_click at the centre of the named widget (Panels::ui_items),
+               // once it is drawn
+  kUiWhere,    // ui_where NAME: prints "item NAME X0 Y0 X1 Y1" (window pixels) once drawn
+  kUiSet,      // ui_set NAME TEXT: sets a named text field of an open dialog (TEXT may be empty)
+  kWaitActivity,  // wait_activity PREFIX [TIMEOUT_MS]: the status bar's activity starts with
+                  // PREFIX (idle, compiling, rendering, ...)
 };
 
 enum class MouseButton { kLeft = 0, kRight = 1, kMiddle = 2 };
@@ -54,6 +60,7 @@ struct ScriptCommand {
   KeyChord chord;
   std::string text;            // path, coordinate space, page, link state, shader
   uint64_t revision = 0;       // wait_scene
+  std::vector<std::string> words;  // ui_set: the text
   std::string line;            // as written, for the acknowledgement
 };
 

@@ -324,6 +324,36 @@ void ScriptRunner::tick(Clock::time_point now) {
       else if (now > deadline_) finish(false, "timeout (the page was not drawn)");
       return;
     }
+    case ScriptOp::kUiPress:
+    case ScriptOp::kUiWhere: {
+      // Named widgets appear a frame after what opens them (a dialog, a page): wait for it.
+      Rect r;
+      if (step_ == 0) {
+        if (!host_.ui_item(c.text, &r)) {
+          if (now > deadline_) finish(false, "no widget '" + c.text + "' on screen");
+          return;
+        }
+        if (c.op == ScriptOp::kUiWhere) {
+          std::printf("item %s %.1f %.1f %.1f %.1f\n", c.text.c_str(), double(r.x), double(r.y), double(r.x + r.w),
+                      double(r.y + r.h));
+          finish(true);
+          return;
+        }
+        host_.ui_click(r.x + 0.5f * r.w, r.y + 0.5f * r.h);
+        ++step_;
+        return;
+      }
+      if (!host_.ui_click_pending()) finish(true);
+      return;
+    }
+    case ScriptOp::kUiSet:
+      if (host_.ui_set(c.text, c.words.empty() ? std::string() : c.words[0])) finish(true);
+      else if (now > deadline_) finish(false, "no open field '" + c.text + "'");
+      return;
+    case ScriptOp::kWaitActivity:
+      if (host_.activity().rfind(c.text, 0) == 0) finish(true);
+      else if (now > deadline_) finish(false, "timeout (the status bar says '" + host_.activity() + "')");
+      return;
     case ScriptOp::kPrint:
       std::printf("state %s\n", host_.state_line().c_str());
       finish(true);

@@ -66,6 +66,13 @@ class ScriptHost {
   // not), until ui_mouse_end gives the real mouse back (ui_drag).
   virtual void ui_mouse(float x, float y, bool down) = 0;
   virtual void ui_mouse_end() = 0;
+  // The rectangle (window pixels) of a named widget drawn last UI frame (ui_press,
+  // ui_where); false when none of that name was drawn.
+  virtual bool ui_item(const std::string& name, Rect* rect) const = 0;
+  // Sets a named text field of an open dialog (ui_set); false when there is none.
+  virtual bool ui_set(const std::string& name, const std::string& text) = 0;
+  // What the status bar says instead of the frame rate ("" while frames flow).
+  virtual std::string activity() const = 0;
 };
 
 class ScriptRunner {

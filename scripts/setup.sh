@@ -2,10 +2,17 @@
 # Installs the Debian packages dfm needs (only the missing ones; through sudo when not
 # root), then configures and builds into build/. Sourced by run.sh and test.sh; safe to
 # run again: a second run installs nothing and rebuilds only what changed.
+# DFM_CLIENT_ONLY=1 (what scripts/client.sh sets) installs and builds the client only:
+# dfm-gui and the Python client, into build-client/, without the server's libraries.
 set -euo pipefail
 
 DFM_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-DFM_BUILD="${DFM_BUILD:-$DFM_ROOT/build}"
+DFM_CLIENT_ONLY="${DFM_CLIENT_ONLY:-0}"
+if [[ "$DFM_CLIENT_ONLY" == 1 ]]; then
+  DFM_BUILD="${DFM_BUILD:-$DFM_ROOT/build-client}"
+else
+  DFM_BUILD="${DFM_BUILD:-$DFM_ROOT/build}"
+fi
 
 # Why each one is here: README.md, "Dependencies".
 DFM_PACKAGES=(
@@ -30,6 +37,21 @@ DFM_PACKAGES=(
   xvfb                               # gui_test: a real X server without a display
 )
 
+# The client's share of the list: no CGAL, EGL, OSMesa, JSON library, tests or Xvfb.
+DFM_CLIENT_PACKAGES=(
+  cmake g++ make pkg-config          # toolchain
+  libglm-dev                         # dfm-gui's camera math
+  libstb-dev libturbojpeg0-dev       # dfm-gui decodes the streamed PNG and JPEG frames
+  libgl-dev                          # GL headers for the window
+  libgrpc++-dev libprotobuf-dev      # the API
+  protobuf-compiler protobuf-compiler-grpc  # protoc and its C++/Python gRPC plugins
+  python3 python3-grpcio python3-protobuf python3-numpy python3-pil  # the Python client
+  libglfw3-dev libimgui-dev          # dfm-gui: window and input; Dear ImGui
+)
+if [[ "$DFM_CLIENT_ONLY" == 1 ]]; then
+  DFM_PACKAGES=("${DFM_CLIENT_PACKAGES[@]}")
+fi
+
 dfm_install_packages() {
   local missing=()
   for p in "${DFM_PACKAGES[@]}"; do
@@ -52,7 +74,9 @@ dfm_install_packages() {
 dfm_build() {
   local jobs
   jobs="$(nproc 2>/dev/null || echo 2)"
-  cmake -S "$DFM_ROOT" -B "$DFM_BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo
+  local server=ON
+  [[ "$DFM_CLIENT_ONLY" == 1 ]] && server=OFF
+  cmake -S "$DFM_ROOT" -B "$DFM_BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDFM_BUILD_SERVER="$server"
   cmake --build "$DFM_BUILD" -j "$jobs"
 }
 

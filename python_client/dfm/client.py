@@ -352,16 +352,22 @@ class Client:
     # -- meshes in and out (§5.11) --
     def import_mesh(self, path, resolution: int = 128, margin: float = 0.1,
                     name: Optional[str] = None, parent=None, progress=None,
-                    timeout: Optional[float] = None) -> "ImportResult":
+                    timeout: Optional[float] = None, fit: Optional[float] = None,
+                    scale: Optional[float] = None) -> "ImportResult":
         """Uploads a mesh file (OFF, PLY, OBJ, STL; or a .df grid) and turns it into a
         distance_grid node: signed distances sampled on a grid with ``resolution`` samples
         along the box's longest side, over the mesh's bounding box plus ``margin`` (a
         fraction of the longest side) each side. The sign comes from the generalized
         winding number, so meshes with holes work. Returns a :class:`dfm.ImportResult`
         (``.node``, ``.grid_size``, ``.grid_bytes``). ``progress(fraction, stage)`` sees
-        the job's progress; returning False cancels it (:class:`dfm.Cancelled`)."""
+        the job's progress; returning False cancels it (:class:`dfm.Cancelled`).
+
+        Placement (one of the two): ``fit=SIZE`` scales the object so the largest side of
+        its bounding box is SIZE world units and stands it on the ground (lowest point at
+        y = 0) centred on the y axis; ``scale=S`` multiplies every coordinate by S about
+        the file's origin. Neither: the file's units and position."""
         return import_mesh(self._transport, self.scene, str(path), resolution, margin, name,
-                           parent, progress, timeout)
+                           parent, progress, timeout, fit, scale)
 
     def export_mesh(self, path, bounds, format: Optional[str] = None, mode: str = "delaunay",
                     facet_angle: float = 30.0, facet_size: float = 0.0,

@@ -107,11 +107,19 @@ def upload(transport: Transport, path: str) -> str:
 
 def import_mesh(transport: Transport, scene: Scene, path: str, resolution: int = 128,
                 margin: float = 0.1, name: Optional[str] = None, parent=None,
-                progress: Progress = None, timeout: Optional[float] = None) -> ImportResult:
+                progress: Progress = None, timeout: Optional[float] = None,
+                fit: Optional[float] = None, scale: Optional[float] = None) -> ImportResult:
+    if fit is not None and scale is not None:
+        raise ValueError("give fit or scale, not both: fit sets the largest side's length, "
+                         "scale multiplies the file's coordinates")
+    for label, value in (("fit", fit), ("scale", scale)):
+        if value is not None and not (isinstance(value, (int, float)) and 1e-4 <= value <= 1e4):
+            raise ValueError(f"{label} must be a number in [1e-4, 1e4], got {value!r}")
     upload_id = upload(transport, path)
     parent_id = 0 if parent is None else int(getattr(parent, "id", parent))
     request = pb.ImportMeshRequest(upload_id=upload_id, resolution=int(resolution),
-                                   margin=float(margin), name=name or "", parent=parent_id)
+                                   margin=float(margin), name=name or "", parent=parent_id,
+                                   fit=float(fit or 0.0), scale=float(scale or 0.0))
     done, _ = _run_job(transport, "ImportMesh", request, progress, timeout)
     return ImportResult(scene.node(done.node_id), done.asset_id, tuple(done.grid_size),
                         done.grid_bytes, done.report.seconds, done.revision)

@@ -225,9 +225,17 @@ class Node:
         return hash(("dfm.Node", self._id))
 
     def __repr__(self) -> str:
+        """``<dfm.Node 17 sphere 'Ball'>``: the id, the kind and the name. A handle that
+        knows neither yet (a picked node, a selection) fetches them once (GetNode); when
+        that fails (the node is gone, the client closed) the repr says what it knows."""
+        if self.snapshot is None:
+            try:
+                self.data()
+            except Exception:  # noqa: BLE001 — a repr never raises
+                pass
         kind = f" {self._kind}" if self._kind else ""
         name = f" {self.snapshot.name!r}" if self.snapshot is not None else ""
-        return f"<dfm.Node{kind}{name} id={self._id}>"
+        return f"<dfm.Node {self._id}{kind}{name}>"
 
     # -- fresh data --
     def data(self) -> NodeSnapshot:

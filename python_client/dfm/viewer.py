@@ -376,7 +376,13 @@ class Viewer:
     def drag(self, start: Sequence[float], end: Sequence[float], steps: int = 10,
              handle: Optional[str] = None) -> Optional[dict]:
         """A whole manipulator drag from pixel ``start`` to ``end`` in ``steps`` moves:
-        begin, drags, end (one undo step). None when no handle was grabbed at ``start``."""
+        begin, drags, end (one undo step), acting on the viewer's selection in its mode.
+        ``handle`` (e.g. "translate_x") grabs that handle wherever ``start`` is, so a drag
+        may begin on a point of the object (found with :meth:`pick`); None grabs the handle
+        drawn under ``start``. Returns the last :meth:`manipulate` dict (``node``, the
+        transform or scale node edited; ``translation``, ``rotation``, ``scale``, ...), or
+        None when nothing was grabbed (no handle under ``start`` and none named, or
+        nothing selected) and nothing changed."""
         begun = self.manipulate("begin", start[0], start[1], handle)
         if begun["handle"] is None:
             return None

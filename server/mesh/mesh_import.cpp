@@ -183,4 +183,85 @@ Result<sdf::DistanceGrid> grid_from_mesh(const TriangleMesh& mesh, const ImportO
   return grid;
 }
 
+// -- placement (ImportMeshRequest fit and scale) ---------------------------------------
+
+namespace {
+
+constexpr float kMinPlacement = 1.0e-4f, kMaxPlacement = 1.0e4f;
+
+template <typename V>
+auto largest(V v) { return std::max(v.x, std::max(v.y, v.z)); }
+
+// The uniform factor and the offset (applied after scaling) of a placement for an object
+// whose box is [lo, hi] (unscaled).
+void placement_map(const Placement& p, glm::vec3 lo, glm::vec3 hi, float* factor, glm::vec3* offset) {
+  *offset = glm::vec3(0.0f);
+  if (p.fit > 0.0f) {
+    *factor = p.fit / largest(hi - lo);
+    const glm::vec3 lo_s = lo * *factor, hi_s = hi * *factor;
+    *offset = glm::vec3(-0.5f * (lo_s.x + hi_s.x), -lo_s.y, -0.5f * (lo_s.z + hi_s.z));
+  } else {
+    *factor = p.scale > 0.0f ? p.scale : 1.0f;
+  }
+}
+
+}  // namespace
+
+Status check_placement(const Placement& p) {
+  if (p.fit != 0.0f && p.scale != 0.0f) {
+    return Status::invalid("import: give fit or scale, not both (fit sets the size, scale multiplies it)");
+  }
+  auto in_range = [](float v) { return v == 0.0f || (std::isfinite(v) && v >= kMinPlacement && v <= kMaxPlacement); };
+  if (!in_range(p.fit)) return Status::invalid("import: fit must be in [1e-4, 1e4] world units (0: no fit)");
+  if (!in_range(p.scale)) return Status::invalid("import: scale must be in [1e-4, 1e4] (0: the file's units)");
+  return Status();
+}
+
+Status place_mesh(TriangleMesh* mesh, const Placement& p) {
+  if (Status st = check_placement(p); !st.ok()) return st;
+  if (p.fit == 0.0f && p.scale == 0.0f) return Status();
+  glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+  for (const glm::uvec3& f : mesh->faces)
+    for (int k = 0; k < 3; ++k) {
+      if (f[k] >= mesh->vertices.size()) return Status::invalid("import: a face names a vertex the mesh does not have");
+      lo = glm::min(lo, mesh->vertices[f[k]]);
+      hi = glm::max(hi, mesh->vertices[f[k]]);
+    }
+  if (mesh->faces.empty() || !(largest(hi - lo) > 0.0f)) {
+    return Status::invalid("import: the mesh has no extent to fit");
+  }
+  float factor = 1.0f;
+  glm::vec3 offset(0.0f);
+  placement_map(p, lo, hi, &factor, &offset);
+  for (glm::vec3& v : mesh->vertices) v = v * factor + offset;
+  return Status();
+}
+
+Status place_grid(sdf::DistanceGrid* grid, const Placement& p) {
+  if (Status st = check_placement(p); !st.ok()) return st;
+  if (p.fit == 0.0f && p.scale == 0.0f) return Status();
+  glm::vec3 lo = grid->box_min(), hi = grid->box_max();
+  if (p.fit > 0.0f) {
+    glm::ivec3 a(std::numeric_limits<int>::max()), b(-1);
+    for (int z = 0; z < grid->size.z; ++z)
+      for (int y = 0; y < grid->size.y; ++y)
+        for (int x = 0; x < grid->size.x; ++x)
+          if (grid->at(x, y, z) <= 0.0f) {
+            a = glm::min(a, glm::ivec3(x, y, z));
+            b = glm::max(b, glm::ivec3(x, y, z));
+          }
+    if (b.x >= 0 && largest(b - a) > 0) {
+      lo = grid->origin + glm::vec3(a) * grid->spacing;
+      hi = grid->origin + glm::vec3(b) * grid->spacing;
+    }
+  }
+  float factor = 1.0f;
+  glm::vec3 offset(0.0f);
+  placement_map(p, lo, hi, &factor, &offset);
+  grid->origin = grid->origin * factor + offset;
+  grid->spacing *= factor;
+  for (float& v : grid->values) v *= factor;
+  return Status();
+}
+
 }  // namespace dfm::mesh

@@ -23,6 +23,22 @@ struct ImportOptions {
   unsigned threads = 0;
 };
 
+// Where an imported object goes (ImportMeshRequest's fit and scale): at most one of them
+// is non-zero. `fit` > 0 scales it so its bounding box's largest side is `fit` and moves
+// it to stand on y = 0, centred on x = z = 0; `scale` > 0 multiplies every coordinate.
+struct Placement {
+  float fit = 0.0f;
+  float scale = 0.0f;
+};
+// Refuses both at once, negative or non-finite values, and values outside [1e-4, 1e4].
+Status check_placement(const Placement& placement);
+// Moves the vertices (the bounding box is that of the vertices faces use). Errors: the
+// placement's, a mesh with no extent to fit.
+Status place_mesh(TriangleMesh* mesh, const Placement& placement);
+// Scales the grid's origin, spacing and distances; the fit's box is that of the samples
+// at or below zero (the whole grid when none is). Errors: the placement's.
+Status place_grid(sdf::DistanceGrid* grid, const Placement& placement);
+
 // The grid: spacing = longest padded side / (resolution - 1), origin = the padded box's
 // minimum corner, size = enough samples on each axis to cover the padded box (exactly
 // `resolution` on the longest). Values are signed distances in the mesh's units,

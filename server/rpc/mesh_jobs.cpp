@@ -282,17 +282,22 @@ grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::import_mesh(const v1::ImportM
   if (req.name().size() > scene::kMaxAssetNameLength) {
     return refuse({grpc::StatusCode::INVALID_ARGUMENT, "name is longer than 128 bytes"});
   }
+  const mesh::Placement placement{req.fit(), req.scale()};
+  if (Status st = mesh::check_placement(placement); !st.ok()) return refuse(status_of(st));
   Result<UploadStore::Upload> upload = uploads_.take(req.upload_id());
   if (!upload.ok()) return refuse(status_of(upload.status()));
   auto ch = std::make_shared<JobChannel>();
   auto* reactor = ch->start();
   ch->progress(0.0f, "queued");
-  jobs_.post([this, ch, req, resolution, margin, up = std::move(upload.value())]() mutable {
+  jobs_.post([this, ch, req, resolution, margin, placement, up = std::move(upload.value())]() mutable {
     auto progress = [&ch](float f, const std::string& stage) { ch->progress(f, stage); };
     const auto start = Clock::now();
     Result<sdf::DistanceGrid> grid = Status::invalid("unread");
     if (ends_with(up.file_name, ".df")) {
       grid = mesh::read_df(up.data);
+      if (grid.ok()) {
+        if (Status st = mesh::place_grid(&grid.value(), placement); !st.ok()) return ch->fail(status_of(st));
+      }
     } else {
       Result<mesh::MeshFormat> format = mesh::format_from_name(up.file_name);
       if (!format.ok()) return ch->fail(status_of(format.status()));
@@ -301,6 +306,7 @@ grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::import_mesh(const v1::ImportM
       up.data.clear();
       up.data.shrink_to_fit();
       if (!m.ok()) return ch->fail(status_of(m.status()));
+      if (Status st = mesh::place_mesh(&m.value(), placement); !st.ok()) return ch->fail(status_of(st));
       mesh::ImportOptions options;
       options.resolution = resolution;
       options.margin_fraction = margin;

@@ -164,6 +164,7 @@ void catalogue_to_proto(v1::Catalogue* out) {
     o->set_min(p.min);
     o->set_max(p.max);
     o->set_doc(p.doc);
+    o->set_display_name(p.display_name ? p.display_name : p.name);
   };
   for (const scene::KindSpec& k : scene::catalogue()) {
     v1::KindSpec* o = out->add_kinds();

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <iterator>
+#include <string_view>
+#include <utility>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
@@ -64,7 +67,84 @@ float blend_lipschitz(float la, float lb, float gap, float k) {
   return std::max(la, lb) + (8.0f / 9.0f) * (la + lb) + 1.5f * gap / k;
 }
 
+const char* param_display_name(const char* name) {
+  // One table for every kind and setting: sorted by identifier.
+  static constexpr std::pair<std::string_view, const char*> kNames[] = {
+      {"ambient", "Ambient light"},
+      {"amplitude", "Amplitude"},
+      {"ao_k1", "AO strength (k1)"},
+      {"ao_k2", "AO falloff (k2)"},
+      {"ao_samples", "AO samples"},
+      {"ao_step", "AO step"},
+      {"axes", "Mirror axes"},
+      {"axis", "Axis"},
+      {"background", "Background colour"},
+      {"background_mode", "Background"},
+      {"by", "Moves with"},
+      {"center", "Centre"},
+      {"color", "Colour"},
+      {"color2", "Second colour"},
+      {"count", "Copies"},
+      {"deceleration", "Deceleration"},
+      {"displacement", "Displacement map"},
+      {"displacement_amount", "Displacement amount"},
+      {"environment", "Environment"},
+      {"epsilon", "Hit threshold"},
+      {"exact", "Exact distance"},
+      {"exponent", "Exponent"},
+      {"factor", "Factor"},
+      {"factors", "Factors"},
+      {"flip", "Flip"},
+      {"frequency", "Frequency"},
+      {"grid", "Grid"},
+      {"height", "Height"},
+      {"image", "Image"},
+      {"inner_radius", "Inner radius"},
+      {"intensity", "Intensity"},
+      {"mapping", "Texture mapping"},
+      {"material", "Material"},
+      {"max_distance", "Max distance"},
+      {"max_steps", "Max steps"},
+      {"normal", "Normal"},
+      {"normal_h", "Normal spacing"},
+      {"octaves", "Octaves"},
+      {"offset", "Offset"},
+      {"outer_radius", "Outer radius"},
+      {"penumbra", "Penumbra"},
+      {"period", "Period"},
+      {"position", "Position"},
+      {"radii", "Radii"},
+      {"radius", "Radius"},
+      {"rate", "Rate"},
+      {"rotation", "Rotation"},
+      {"shadow", "Shadow"},
+      {"shadow_steps", "Shadow steps"},
+      {"size", "Size"},
+      {"specular_exponent", "Specular exponent"},
+      {"step_factor", "Step factor"},
+      {"texture_offset", "Texture offset"},
+      {"texture_scale", "Texture scale"},
+      {"thickness", "Thickness"},
+      {"translation", "Translation"},
+      {"turbulence", "Turbulence"},
+      {"type", "Type"},
+      {"weights", "Weights"},
+  };
+  const std::string_view key(name);
+  const auto* end = std::end(kNames);
+  const auto* it = std::lower_bound(std::begin(kNames), end, key,
+                                    [](const auto& row, std::string_view k) { return row.first < k; });
+  return it != end && it->first == key ? it->second : name;
+}
+
 namespace {
+
+// Every spec of `specs` gets its display name (ParamSpec::display_name).
+std::vector<ParamSpec> with_display_names(std::vector<ParamSpec> specs) {
+  for (ParamSpec& p : specs)
+    if (!p.display_name) p.display_name = param_display_name(p.name);
+  return specs;
+}
 
 constexpr float kMaxLength = 1.0e4f;    // largest size or radius accepted (scene units)
 constexpr float kMinLength = 1.0e-4f;   // smallest; zero-size objects are rejected
@@ -644,6 +724,7 @@ std::vector<KindSpec> build_catalogue() {
   for (KindSpec& spec : k)
     if (spec.category == C::kPrimitive)
       spec.params.insert(spec.params.end(), appearance_params().begin(), appearance_params().end());
+  for (KindSpec& spec : k) spec.params = with_display_names(std::move(spec.params));
   // Resolve the packing's parameter names once (flattening packs every node on every
   // parameter edit).
   for (KindSpec& spec : k)
@@ -660,7 +741,7 @@ std::vector<KindSpec> build_catalogue() {
 }  // namespace
 
 const std::vector<ParamSpec>& appearance_params() {
-  static const std::vector<ParamSpec> kParams = {
+  static const std::vector<ParamSpec> kParams = with_display_names({
       {"material", ParamType::kInt, {0, 0, 0, 0}, 0.0f, float(kMaxAssetId),
        "id of the material node that colours the object; 0: its own `color`"},
       {"mapping", ParamType::kInt, {0, 0, 0, 0}, 0.0f, 6.0f,
@@ -676,7 +757,7 @@ const std::vector<ParamSpec>& appearance_params() {
        "id of an image material used as a displacement map (§5.9.3); 0: none"},
       {"displacement_amount", ParamType::kFloat, {0.05f, 0, 0, 0}, -10.0f, 10.0f,
        "how far the map's brightest texels raise the surface (negative: engrave)"},
-  };
+  });
   return kParams;
 }
 
@@ -767,7 +848,7 @@ std::vector<float> default_values(const KindSpec& spec) {
 namespace dfm::scene {
 
 const std::vector<ParamSpec>& render_setting_specs() {
-  static const std::vector<ParamSpec> kSpecs = {
+  static const std::vector<ParamSpec> kSpecs = with_display_names({
       {"max_steps", ParamType::kInt, {256, 0, 0, 0}, 1, 4096, "sphere-tracing steps per ray"},
       {"epsilon", ParamType::kFloat, {1e-3f, 0, 0, 0}, 1e-6f, 1.0f, "hit threshold"},
       {"max_distance", ParamType::kFloat, {100, 0, 0, 0}, 0.1f, 1e5f, "longest ray"},
@@ -784,7 +865,7 @@ const std::vector<ParamSpec>& render_setting_specs() {
        "t of Fig. 4.4: steps are multiplied by 1 - exp(-t d^2), slowing down near "
        "surfaces (d in scene units; t near 1 / epsilon^2 slows within a few epsilon); "
        "0 disables"},
-  };
+  });
   return kSpecs;
 }
 

@@ -54,7 +54,15 @@ struct ParamSpec {
   float min;                    // inclusive range of every component
   float max;
   const char* doc;
+  // What a user interface shows ("Outer radius"; `name` goes into its tooltip). Filled in
+  // by catalogue(), appearance_params() and render_setting_specs() for every spec they
+  // return (param_display_name); rows need not spell it.
+  const char* display_name = nullptr;
 };
+
+// The display name of the parameter called `name` (the same word means the same thing in
+// every kind), or `name` itself for one the table does not know yet.
+const char* param_display_name(const char* name);
 
 enum class Exactness {
   kExact,         // the Euclidean distance

@@ -1,12 +1,18 @@
 // The GUI's parts without a window: camera control (§5.2.1, §5.3.1), the layout cells and
 // letterbox mapping, the scene mirror fed by scene events, the viewer model's cameras and
-// the script parser.
+// the script parser, the file dialog's listing.
 #include <GLFW/glfw3.h>
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 
 #include "camera_math.h"
+#include "file_list.h"
 #include "scene_mirror.h"
 #include "script.h"
 #include "viewer_model.h"
@@ -323,6 +329,84 @@ TEST(Script, ParsesTheWaits) {
     EXPECT_TRUE(is_wait(op));
   EXPECT_FALSE(is_wait(ScriptOp::kSleep)) << "a sleep's number is its length, not a timeout";
   EXPECT_FALSE(is_wait(ScriptOp::kPage));
+}
+
+TEST(Script, ParsesTheWidgetCommands) {
+  ScriptCommand c;
+  std::string error;
+  ASSERT_TRUE(parse_script_line("ui_press Connect...", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kUiPress);
+  EXPECT_EQ(c.text, "Connect...");
+  ASSERT_TRUE(parse_script_line("ui_where page:Lighting", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kUiWhere);
+  EXPECT_EQ(c.text, "page:Lighting");
+  // ui_set keeps the rest of the line as written, spaces inside included.
+  ASSERT_TRUE(parse_script_line("ui_set file:name  my scene.json ", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kUiSet);
+  EXPECT_EQ(c.text, "file:name");
+  ASSERT_EQ(c.words.size(), 1u);
+  EXPECT_EQ(c.words[0], "my scene.json");
+  ASSERT_TRUE(parse_script_line("ui_set connect:token", &c, &error)) << error;
+  EXPECT_EQ(c.words[0], "");
+  EXPECT_FALSE(parse_script_line("ui_set", &c, &error));
+  ASSERT_TRUE(parse_script_line("wait_activity idle 5000", &c, &error)) << error;
+  EXPECT_EQ(c.op, ScriptOp::kWaitActivity);
+  EXPECT_EQ(c.text, "idle");
+  EXPECT_TRUE(is_wait(c.op));
+  EXPECT_FALSE(parse_script_line("ui_press", &c, &error));
+}
+
+// A scratch folder with two folders, two meshes, a scene and a hidden file.
+struct ScratchDir {
+  std::filesystem::path root;
+  ScratchDir() {
+    root = std::filesystem::temp_directory_path() / ("dfm_file_list_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(root);
+    std::filesystem::create_directories(root / "meshes");
+    std::filesystem::create_directories(root / "b_folder");
+    for (const char* f : {"bunny.OBJ", "cube.off", "scene.json", ".hidden.obj", "notes.txt"})
+      std::ofstream(root / f) << "12345";
+  }
+  ~ScratchDir() { std::filesystem::remove_all(root); }
+};
+
+TEST(FileList, FoldersFirstThenMatchingFilesSortedWithoutHiddenOnes) {
+  ScratchDir d;
+  std::vector<DirEntry> entries;
+  std::string error;
+  ASSERT_TRUE(list_directory(d.root.string(), {".obj", ".off"}, &entries, &error)) << error;
+  ASSERT_EQ(entries.size(), 4u);
+  EXPECT_EQ(entries[0].name, "b_folder");
+  EXPECT_TRUE(entries[0].directory);
+  EXPECT_EQ(entries[1].name, "meshes");
+  EXPECT_TRUE(entries[1].directory);
+  EXPECT_EQ(entries[2].name, "bunny.OBJ");  // extensions match without regard to case
+  EXPECT_FALSE(entries[2].directory);
+  EXPECT_EQ(entries[2].size, 5u);
+  EXPECT_EQ(entries[3].name, "cube.off");
+  // No filter: every file.
+  ASSERT_TRUE(list_directory(d.root.string(), {}, &entries, &error));
+  EXPECT_EQ(entries.size(), 6u);
+  // A folder that is not there: false with the reason, nothing listed.
+  EXPECT_FALSE(list_directory((d.root / "missing").string(), {}, &entries, &error));
+  EXPECT_TRUE(entries.empty());
+  EXPECT_NE(error.find("missing"), std::string::npos);
+}
+
+TEST(FileList, PathsForTheDialog) {
+  ScratchDir d;
+  const std::string root = d.root.lexically_normal().string();
+  EXPECT_EQ(starting_directory(root), root);
+  EXPECT_EQ(starting_directory((d.root / "cube.off").string()), root);       // a file: its folder
+  EXPECT_EQ(starting_directory((d.root / "new.json").string()), root);       // not there yet: its folder
+  EXPECT_EQ(starting_directory(""), std::filesystem::current_path().string());
+  EXPECT_EQ(parent_directory((d.root / "meshes").string()), root);
+  EXPECT_EQ(parent_directory((d.root / "meshes/").string()), root);
+  EXPECT_EQ(parent_directory("/"), "/");
+  EXPECT_EQ(join_path(root, "cube.off"), (d.root / "cube.off").string());
+  EXPECT_TRUE(has_extension("a.PLY", {".ply"}));
+  EXPECT_FALSE(has_extension(".ply", {".ply"}));  // a name that is only the extension
+  EXPECT_FALSE(has_extension("a.plyx", {".ply"}));
 }
 
 }  // namespace

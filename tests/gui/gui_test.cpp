@@ -12,6 +12,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <map>
 #include <optional>
 
@@ -31,12 +35,6 @@ using namespace std::chrono_literals;
 constexpr uint32_t kMove = 4;  // one_sphere_scene: the rigid transform above the ball
 constexpr uint32_t kBall = 5;  // radius 0.8 at (x, 0.8, 0)
 
-// Widgets of the Materials page in the test's 1100 x 760 window (the settings panel starts
-// at x = 700; see materials_empty.png and materials.png).
-constexpr int kAddCheckerboardX = 850, kAddButtonsY = 110;
-constexpr int kFirstRowX = 790, kFirstRowY = 164;  // the first material's row (its middle)
-constexpr int kSwatchX0 = 718;                       // its swatch, 24 pixels square
-constexpr int kDeleteX = 875, kDeleteY = 443;        // Delete, once the status line shows
 
 struct Image {
   int width = 0, height = 0;
@@ -174,9 +172,9 @@ class GuiTest : public ::testing::Test {
     }
   }
 
-  void start_gui(const std::string& address) {
+  void start_gui(const std::string& address, const std::string& size = "1100x760") {
     std::string error;
-    ASSERT_TRUE(gui_.start({DFM_GUI_BINARY, "--server", address, "--size", "1100x760", "--script", "-",
+    ASSERT_TRUE(gui_.start({DFM_GUI_BINARY, "--server", address, "--size", size, "--script", "-",
                             "--save-path", out_ + "/gui_scene.json"},
                            {"DISPLAY=" + xvfb_.display(), "LIBGL_ALWAYS_SOFTWARE=1"},
                            out_ + "/dfm-gui.stderr", &error))
@@ -193,7 +191,7 @@ class GuiTest : public ::testing::Test {
     std::string got;
     while (gui_.read_line(&got, std::chrono::duration_cast<std::chrono::milliseconds>(
                                     deadline - std::chrono::steady_clock::now()))) {
-      if (reply && got.rfind("state ", 0) == 0) *reply = got;
+      if (reply && (got.rfind("state ", 0) == 0 || got.rfind("item ", 0) == 0)) *reply = got;
       if (got == "ok " + line) return true;
       if (got.rfind("error " + line, 0) == 0) {
         ADD_FAILURE() << got;
@@ -216,6 +214,34 @@ class GuiTest : public ::testing::Test {
       return {};
     }
     return {int(std::ceil(x)), int(std::ceil(y)), int(x + w), int(y + h)};
+  }
+
+  // Where the GUI drew the named widget last UI frame (window pixels), from `ui_where`.
+  Region item(const std::string& name) {
+    std::string reply;
+    if (!run("ui_where " + name, 30s, &reply)) return {};
+    float x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    const std::string head = "item " + name + " ";
+    if (reply.rfind(head, 0) != 0 ||
+        std::sscanf(reply.c_str() + head.size(), "%f %f %f %f", &x0, &y0, &x1, &y1) != 4) {
+      ADD_FAILURE() << "no rectangle in " << reply;
+      return {};
+    }
+    return {int(std::lround(x0)), int(std::lround(y0)), int(std::lround(x1)), int(std::lround(y1))};
+  }
+
+  // A key=value of the `print` line (the activity runs to the end of the line).
+  std::string state_value(const std::string& key) {
+    std::string state;
+    if (!run("print", 30s, &state)) return "";
+    const size_t at = state.find(" " + key + "=");
+    if (at == std::string::npos) {
+      ADD_FAILURE() << "no " << key << " in " << state;
+      return "";
+    }
+    const size_t from = at + key.size() + 2;
+    if (key == "activity") return state.substr(from);
+    return state.substr(from, state.find(' ', from) - from);
   }
 
   // The GUI's viewer on `stub`'s server, found by its client name.
@@ -528,6 +554,27 @@ TEST_F(GuiTest, CameraControlAndQuadLayout) {
   ASSERT_TRUE(run("page scene"));
   ASSERT_TRUE(run("wait_idle"));
   ASSERT_TRUE(run("screenshot " + out_ + "/5_quad.png"));
+  // Each cell says which camera it shows, in its top-left corner: light text on a dark
+  // plate, over the sky of the Front cell as over the others.
+  EXPECT_EQ(state_value("cell_labels"), "Main_Perspective|Front_(ortho)|Left_(ortho)|Top_(ortho)");
+  {
+    const Image quad = load_png(out_ + "/5_quad.png");
+    const Region view = view_region();
+    const float scale = float(view.x1 - view.x0) / float(v->width());
+    const int corners[4][2] = {{0, 0}, {hw, 0}, {0, hh}, {hw, hh}};
+    for (int c = 0; c < 4; ++c) {
+      const int x0 = view.x0 + int(float(corners[c][0]) * scale), y0 = view.y0 + int(float(corners[c][1]) * scale);
+      int text = 0, plate = 0;
+      for (int y = y0 + 3; y < y0 + 20; ++y)
+        for (int x = x0 + 3; x < x0 + 60; ++x) {
+          const uint8_t* p = quad.at(x, y);
+          text += p[0] > 215 && p[1] > 215 && p[2] > 215;
+          plate += p[0] < 60 && p[1] < 60 && p[2] < 70;
+        }
+      EXPECT_GT(text, 25) << "cell " << c << " has no label text (5_quad.png)";
+      EXPECT_GT(plate, 100) << "cell " << c << " has no dark plate behind its label";
+    }
+  }
   ASSERT_TRUE(run("quit"));
   EXPECT_EQ(gui_.wait_exit(15s), 0);
 }
@@ -621,9 +668,9 @@ TEST_F(GuiTest, MeshesPageExports) {
   ASSERT_TRUE(run("wait_idle"));
   ASSERT_TRUE(run("page meshes"));
   ASSERT_TRUE(run("screenshot " + out_ + "/meshes_page.png"));
-  // The Export button, below the export settings (see meshes_page.png): the panel's left
-  // edge plus a few pixels, at the 12th widget row.
-  ASSERT_TRUE(run("ui_click 732 300"));  // done once the button has seen the release
+  // The Export button, below the export settings (see meshes_page.png).
+  const Region import_button = item("meshes:import");
+  ASSERT_TRUE(run("ui_press meshes:export"));  // done once the button has seen the release
   ASSERT_TRUE(run("screenshot " + out_ + "/meshes_running.png"));
   // The job writes the whole file before it reports, so once the page has the report the
   // file is complete: it parses as a mesh, every face naming a vertex of the file.
@@ -644,8 +691,8 @@ TEST_F(GuiTest, MeshesPageExports) {
   // The report line is green on the page: some bright green text appeared.
   const Image done = load_png(out_ + "/meshes_done.png");
   int green = 0;
-  for (int y = 300; y < std::min(done.height, 460); ++y) {
-    for (int x = 700; x < done.width; ++x) {
+  for (int y = import_button.y1; y < std::min(done.height, import_button.y1 + 160); ++y) {
+    for (int x = import_button.x0 - 10; x < done.width; ++x) {
       const uint8_t* p = done.at(x, y);
       green += p[1] > 200 && p[0] < 180 && p[2] < 180;
     }
@@ -713,7 +760,7 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
 
   // "Add checkerboard": the second button of the row under the page's two lines of text
   // (see materials_empty.png).
-  ASSERT_TRUE(run("ui_click " + std::to_string(kAddCheckerboardX) + " " + std::to_string(kAddButtonsY)));
+  ASSERT_TRUE(run("ui_press Add checkerboard"));
   ASSERT_TRUE(run("wait_idle"));
   std::vector<v1::Node> added = materials();
   ASSERT_EQ(added.size(), 1u) << "Add checkerboard added one material";
@@ -723,7 +770,9 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
   EXPECT_EQ(param(kBall, "material"), 0.0f);
 
   // Drag its row (the list's first) onto the sky first: nothing is assigned.
-  const std::string row = std::to_string(kFirstRowX) + " " + std::to_string(kFirstRowY);
+  const Region row_rect = item("material:" + added[0].name());
+  const int row_y = (row_rect.y0 + row_rect.y1) / 2, swatch_x0 = row_rect.x0 + 2;
+  const std::string row = std::to_string((row_rect.x0 + row_rect.x1) / 2) + " " + std::to_string(row_y);
   ASSERT_TRUE(run("ui_drag " + row + " " + std::to_string(view.x0 + 20) + " " + std::to_string(view.y0 + 20)));
   ASSERT_TRUE(run("wait_idle"));
   EXPECT_EQ(param(kBall, "material"), 0.0f) << "a drop on the background assigns nothing";
@@ -743,8 +792,8 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
   const Image shot = load_png(out_ + "/materials.png");
   // The row's swatch is a 4 x 4 checker of the defaults 0.8 and 0.2 grey.
   int light = 0, dark = 0;
-  for (int y = kFirstRowY - 12; y < kFirstRowY + 12; ++y)
-    for (int x = kSwatchX0; x < kSwatchX0 + 24; ++x) {
+  for (int y = row_y - 12; y < row_y + 12; ++y)
+    for (int x = swatch_x0; x < swatch_x0 + 24; ++x) {
       const uint8_t* p = shot.at(x, y);
       const bool grey = std::abs(int(p[0]) - int(p[1])) < 8 && std::abs(int(p[1]) - int(p[2])) < 8;
       light += grey && p[0] > 180;
@@ -756,17 +805,18 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
 
   // Delete (the selected material's editor, see materials.png): the server refuses, the
   // ball uses it; the page says why in red, under the Load image row.
-  auto error_text = [](const Image& img) {
+  const Region browse = item("materials:browse");
+  auto error_text = [&](const Image& img) {
     int n = 0;
-    for (int y = 138; y < 180; ++y)
-      for (int x = 705; x < img.width; ++x) {
+    for (int y = browse.y1; y < browse.y1 + 42; ++y)
+      for (int x = browse.x0; x < img.width; ++x) {
         const uint8_t* p = img.at(x, y);
         n += p[0] > 200 && p[1] < 150 && p[2] < 140;
       }
     return n;
   };
   EXPECT_LT(error_text(shot), 10) << "no error shown yet";
-  ASSERT_TRUE(run("ui_click " + std::to_string(kDeleteX) + " " + std::to_string(kDeleteY)));
+  ASSERT_TRUE(run("ui_press material:delete"));
   ASSERT_TRUE(run("wait_idle"));
   EXPECT_EQ(materials().size(), 1u) << "a material in use stays";
   ASSERT_TRUE(run("screenshot " + out_ + "/materials_refused.png"));
@@ -799,8 +849,9 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
   {
     const Image img = load_png(out_ + "/materials_image.png");
     int thumb = 0;
-    for (int y = 140; y < 280; ++y)
-      for (int x = kSwatchX0 - 6; x < kSwatchX0 + 30; ++x) {
+    const Region green_row = item("material:Green");
+    for (int y = green_row.y0; y < green_row.y1; ++y)
+      for (int x = swatch_x0 - 6; x < swatch_x0 + 30; ++x) {
         const uint8_t* p = img.at(x, y);
         thumb += p[1] > 200 && p[0] < 80 && p[2] < 80;
       }
@@ -809,6 +860,179 @@ TEST_F(GuiTest, MaterialsPageDragOntoObject) {
 
   ASSERT_TRUE(run("page lighting"));
   ASSERT_TRUE(run("screenshot " + out_ + "/lighting_page.png"));
+  ASSERT_TRUE(run("quit"));
+  EXPECT_EQ(gui_.wait_exit(15s), 0);
+}
+
+// The settings pages' buttons show whole labels at the common widths (an ImGui tab bar cut
+// them to "View...", "Ray..."), and parameters are labelled with the catalogue's display
+// names ("AO strength (k1)"), the identifier and doc in the tooltip.
+TEST_F(GuiTest, WholePageLabelsAndDisplayNames) {
+  std::unique_ptr<rpc::ServerProcess> server = start_server();
+  ASSERT_TRUE(server);
+  std::unique_ptr<Stub> stub = connect(server->address());
+  load(*stub, one_sphere_scene(0.0f));
+  start_gui(server->address(), "1600x900");
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_EQ(state_value("pages_clipped"), "0");
+  const char* const pages[] = {"Viewport & Camera", "Scene", "Ray Marching", "Lighting", "Materials",
+                               "Distance Analysis", "Shader", "Meshes"};
+  for (const char* page : pages) {
+    const Region r = item(std::string("page:") + page);
+    EXPECT_GT(r.x1 - r.x0, int(std::strlen(page)) * 6) << page << " is narrower than its label";
+    EXPECT_LE(r.x1, 1600) << page;
+  }
+  ASSERT_TRUE(run("page raymarching"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/pages_1600.png"));
+  // Every widget has the same width, so the row's width follows its label: the display
+  // name "AO strength (k1)" is longer than "Hit threshold" (epsilon), where the identifiers
+  // ao_k1 and epsilon are the other way round.
+  const Region ao = item("param:ao_k1"), eps = item("param:epsilon");
+  EXPECT_GT((ao.x1 - ao.x0) - (eps.x1 - eps.x0), 12) << "ao_k1 shows its display name";
+  ASSERT_TRUE(run("ui_press page:Lighting"));
+  ASSERT_TRUE(run("print"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/lighting_1600.png"));
+  item("param:specular_exponent");  // the Lighting page is on screen
+  ASSERT_TRUE(run("quit"));
+  EXPECT_EQ(gui_.wait_exit(15s), 0);
+}
+
+// The connect dialog: an address without a port is refused in the dialog, and Connect
+// moves the GUI to another server at run time (a viewer there; the status bar names it).
+// The status bar says "idle - last frame N ms" rather than "0.0 fps" once frames stop.
+TEST_F(GuiTest, ConnectDialogSwitchesServersAndIdleSaysSo) {
+  std::unique_ptr<rpc::ServerProcess> a = start_server();
+  std::unique_ptr<rpc::ServerProcess> b = start_server();
+  ASSERT_TRUE(a && b);
+  std::unique_ptr<Stub> stub_a = connect(a->address()), stub_b = connect(b->address());
+  load(*stub_a, one_sphere_scene(0.0f));
+  start_gui(a->address(), "1280x800");
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_EQ(state_value("pages_clipped"), "0") << "at 1280 pixels too";
+  ASSERT_TRUE(run("wait_activity idle 20000"));
+  const std::string idle = state_value("activity");
+  EXPECT_EQ(idle.rfind("idle - last frame ", 0), 0u) << idle;
+  EXPECT_NE(idle.find(" ms"), std::string::npos) << idle;
+  ASSERT_TRUE(run("screenshot " + out_ + "/idle_status.png"));
+
+  ASSERT_TRUE(run("ui_press Connect..."));
+  ASSERT_TRUE(run("ui_where connect:address"));
+  EXPECT_EQ(state_value("dialog"), "connect");
+  ASSERT_TRUE(run("ui_set connect:address 127.0.0.1"));
+  ASSERT_TRUE(run("ui_press connect:ok"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/connect_no_port.png"));
+  EXPECT_EQ(state_value("dialog"), "connect") << "the dialog stays open with the reason";
+  EXPECT_EQ(state_value("server"), a->address()) << "and nothing changed";
+  ASSERT_TRUE(run("ui_set connect:cert " + out_ + "/no_such_certificate.pem"));
+  ASSERT_TRUE(run("ui_set connect:address " + b->address()));
+  ASSERT_TRUE(run("ui_press connect:ok"));
+  EXPECT_EQ(state_value("dialog"), "connect") << "an unreadable certificate is refused";
+  EXPECT_EQ(state_value("server"), a->address());
+  ASSERT_TRUE(run("ui_set connect:cert"));
+  ASSERT_TRUE(run("ui_press connect:ok"));
+  EXPECT_EQ(state_value("dialog"), "-") << "the dialog closed";
+  EXPECT_EQ(state_value("server"), b->address());
+  ASSERT_TRUE(run("wait_link connected 30000"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_TRUE(gui_viewer(*stub_b)) << "the GUI opened a viewer on the second server";
+  ASSERT_TRUE(run("screenshot " + out_ + "/connected_b.png"));
+  ASSERT_TRUE(run("quit"));
+  EXPECT_EQ(gui_.wait_exit(15s), 0);
+}
+
+// The file dialog: Save as writes the scene where the dialog says, Open loads a file picked
+// from its listing, and the Meshes page's Browse walks into a folder, picks a mesh, and the
+// import (fit to 2 units) is selected and framed.
+TEST_F(GuiTest, FileDialogsSaveLoadAndImportFramesTheNewObject) {
+  std::unique_ptr<rpc::ServerProcess> server = start_server();
+  ASSERT_TRUE(server);
+  std::unique_ptr<Stub> stub = connect(server->address());
+  load(*stub, one_sphere_scene(0.0f));
+  const std::string dir = out_ + "/dialog";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir + "/meshes");
+  {
+    // A cube of side 0.5 far from the origin: fit makes it 2 units, on the ground.
+    std::ofstream off(dir + "/meshes/cube.off");
+    off << "OFF\n8 12 0\n";
+    for (int i = 0; i < 8; ++i)
+      off << 6.0f + 0.5f * float(i & 1) << " " << 4.0f + 0.5f * float((i >> 1) & 1) << " "
+          << -3.0f + 0.5f * float((i >> 2) & 1) << "\n";
+    const int quads[6][4] = {{0, 4, 6, 2}, {1, 3, 7, 5}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 2, 3, 1}, {4, 5, 7, 6}};
+    for (const auto& q : quads) off << "3 " << q[0] << " " << q[1] << " " << q[2] << "\n3 " << q[0] << " " << q[2] << " " << q[3] << "\n";
+  }
+  start_gui(server->address());
+  ASSERT_TRUE(run("wait_idle"));
+  auto node_count = [&] {
+    grpc::ClientContext ctx;
+    v1::Scene scene;
+    EXPECT_TRUE(stub->GetScene(&ctx, v1::GetSceneRequest(), &scene).ok());
+    return scene.nodes_size();
+  };
+  const int nodes_saved = node_count();
+
+  // Save as: the dialog lists the folder; the name typed there is where the scene goes.
+  ASSERT_TRUE(run("ui_press Save as..."));
+  EXPECT_EQ(state_value("dialog"), "file_save");
+  ASSERT_TRUE(run("ui_set file:dir " + dir));
+  ASSERT_TRUE(run("ui_where file:entry:meshes"));  // the folder is listed
+  ASSERT_TRUE(run("ui_set file:name saved.json"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/file_save.png"));
+  ASSERT_TRUE(run("ui_press file:ok"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_EQ(state_value("dialog"), "-") << "the dialog closed";
+  {
+    std::ifstream in(dir + "/saved.json");
+    std::stringstream text;
+    text << in.rdbuf();
+    EXPECT_NE(text.str().find("dfm-scene"), std::string::npos) << "no scene file at " << dir << "/saved.json";
+  }
+
+  // Another client adds a node; Open with the saved file brings the saved scene back.
+  {
+    grpc::ClientContext ctx;
+    v1::AddNodeRequest req;
+    req.set_kind(v1::NODE_KIND_SPHERE);
+    v1::AddNodeResponse r;
+    ASSERT_TRUE(stub->AddNode(&ctx, req, &r).ok());
+  }
+  ASSERT_EQ(node_count(), nodes_saved + 1);
+  ASSERT_TRUE(run("ui_press Open..."));
+  EXPECT_EQ(state_value("dialog"), "file_load");
+  ASSERT_TRUE(run("ui_set file:dir " + dir));
+  ASSERT_TRUE(run("ui_press file:entry:saved.json"));  // a click on the file names it
+  ASSERT_TRUE(run("screenshot " + out_ + "/file_open.png"));
+  ASSERT_TRUE(run("ui_press file:ok"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_EQ(node_count(), nodes_saved) << "the saved scene is back";
+
+  // Import through Browse: into meshes/, pick cube.off, import with the page's fit.
+  ASSERT_TRUE(run("page meshes"));
+  ASSERT_TRUE(run("ui_press meshes:browse_import"));
+  EXPECT_EQ(state_value("dialog"), "file_import");
+  ASSERT_TRUE(run("ui_set file:dir " + dir));
+  ASSERT_TRUE(run("ui_press file:entry:meshes"));      // walks into the folder
+  ASSERT_TRUE(run("ui_press file:entry:cube.off"));
+  ASSERT_TRUE(run("screenshot " + out_ + "/file_import.png"));
+  ASSERT_TRUE(run("ui_press file:ok"));
+  EXPECT_EQ(state_value("dialog"), "-") << "the dialog closed";
+  ASSERT_TRUE(run("ui_press meshes:import"));
+  ASSERT_TRUE(run("wait_job 120000", 150s));
+  ASSERT_TRUE(run("wait_idle"));
+  std::optional<v1::ViewerState> v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  ASSERT_NE(v->selected(), 0u) << "the import is selected";
+  {
+    grpc::ClientContext ctx;
+    v1::GetNodeRequest req;
+    req.set_id(v->selected());
+    v1::Node node;
+    ASSERT_TRUE(stub->GetNode(&ctx, req, &node).ok());
+    EXPECT_EQ(node.kind(), v1::NODE_KIND_DISTANCE_GRID);
+  }
+  // Framed: the main camera looks at the fitted cube's centre, (0, 1, 0).
+  EXPECT_NEAR(glm::length(target_of(v->cameras(0)) - glm::vec3(0.0f, 1.0f, 0.0f)), 0.0f, 0.25f);
+  ASSERT_TRUE(run("screenshot " + out_ + "/imported_framed.png"));
   ASSERT_TRUE(run("quit"));
   EXPECT_EQ(gui_.wait_exit(15s), 0);
 }
