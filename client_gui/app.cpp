@@ -332,7 +332,7 @@ void App::draw_cell_labels(const std::vector<CellRect>& cells, const FrameMappin
     const ImVec2 size = ImGui::CalcTextSize(label.c_str());
     const ImVec2 at(a.x + 6.0f, a.y + 4.0f);
     dl->AddRectFilled(ImVec2(at.x - 4.0f, at.y - 2.0f), ImVec2(at.x + size.x + 4.0f, at.y + size.y + 2.0f),
-                      IM_COL32(0, 0, 0, 150), 3.0f);
+                      IM_COL32(0, 0, 0, 190), 3.0f);
     dl->AddText(at, int(i) == viewer_.active_cell ? IM_COL32(170, 210, 255, 255) : IM_COL32(235, 235, 235, 255),
                 label.c_str());
   }

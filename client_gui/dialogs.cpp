@@ -27,6 +27,7 @@ bool Panels::set_field(const std::string& name, const std::string& text) {
                 : name == "connect:cert"  ? connect_.certificate
                                           : nullptr;
   if (!field) return false;
+  connect_.error.clear();  // as typing in the field does
   const size_t size = name == "connect:cert" ? sizeof connect_.certificate : sizeof connect_.address;
   std::snprintf(field, size, "%s", text.c_str());
   return true;
@@ -59,7 +60,7 @@ void Panels::draw_connect_dialog() {
   ImGui::TextWrapped("The server's address as dfm-server --listen printed it (HOST:PORT). A server "
                      "off loopback needs its token; a certificate file (PEM) makes the link TLS.");
   ImGui::PushItemWidth(360.0f);
-  ImGui::InputText("Address", connect_.address, sizeof connect_.address);
+  if (ImGui::InputText("Address", connect_.address, sizeof connect_.address)) connect_.error.clear();
   note_item("connect:address");
   ImGui::InputText("Token", connect_.token, sizeof connect_.token, ImGuiInputTextFlags_Password);
   note_item("connect:token");
@@ -74,8 +75,10 @@ void Panels::draw_connect_dialog() {
   }
   note_item("connect:browse");
   const std::string problem = check_address(connect_.address);
+  // One line, always there, so the buttons below never move.
   if (!connect_.error.empty()) ImGui::TextColored(ImVec4(1, 0.45f, 0.45f, 1), "%s", connect_.error.c_str());
   else if (!problem.empty()) ImGui::TextColored(ImVec4(0.95f, 0.8f, 0.3f, 1), "%s", problem.c_str());
+  else ImGui::TextUnformatted("");
   if (ImGui::Button("Connect", ImVec2(120, 0))) {
     std::string error;
     if (!problem.empty()) {

@@ -59,11 +59,11 @@ bool list_directory(const std::string& dir, const std::vector<std::string>& exte
 }
 
 std::string starting_directory(const std::string& path) {
-  std::error_code ec;
-  fs::path p = path.empty() ? fs::current_path(ec) : fs::absolute(path, ec);
-  if (!ec && fs::is_directory(p, ec)) return p.lexically_normal().string();
+  std::error_code ec, e2, e3;
+  const fs::path p = (path.empty() ? fs::current_path(ec) : fs::absolute(path, ec)).lexically_normal();
+  if (!ec && fs::is_directory(p, e2)) return p.string();
   const fs::path parent = p.parent_path();
-  if (!ec && !parent.empty() && fs::is_directory(parent, ec)) return parent.lexically_normal().string();
+  if (!ec && !parent.empty() && fs::is_directory(parent, e3)) return parent.string();
   const fs::path cwd = fs::current_path(ec);
   return ec ? std::string("/") : cwd.string();
 }

@@ -261,7 +261,7 @@ void Panels::draw_settings(const Rect& area) {
       row_x = w;
     }
     const bool current = page.number == current_page_;
-    ImGui::PushStyleColor(ImGuiCol_Button, ImGui::GetStyleColorVec4(current ? ImGuiCol_TabActive : ImGuiCol_Tab));
+    ImGui::PushStyleColor(ImGuiCol_Button, ImGui::GetStyleColorVec4(current ? ImGuiCol_ButtonActive : ImGuiCol_Tab));
     ImGui::PushStyleColor(ImGuiCol_ButtonHovered, ImGui::GetStyleColorVec4(ImGuiCol_TabHovered));
     if (ImGui::Button(page.label, ImVec2(w, 0.0f))) current_page_ = page.number;
     ImGui::PopStyleColor(2);

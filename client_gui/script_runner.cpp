@@ -327,12 +327,19 @@ void ScriptRunner::tick(Clock::time_point now) {
     case ScriptOp::kUiPress:
     case ScriptOp::kUiWhere: {
       // Named widgets appear a frame after what opens them (a dialog, a page): wait for it.
+      // The rectangle must be where it was a frame ago: a window that grows or centres
+      // itself (a dialog whose error line appears) moves its widgets for a frame.
       Rect r;
       if (step_ == 0) {
-        if (!host_.ui_item(c.text, &r)) {
+        const bool drawn = host_.ui_item(c.text, &r);
+        const bool settled = drawn && have_item_rect_ && r == item_rect_;
+        have_item_rect_ = drawn;
+        item_rect_ = r;
+        if (!settled) {
           if (now > deadline_) finish(false, "no widget '" + c.text + "' on screen");
           return;
         }
+        have_item_rect_ = false;
         if (c.op == ScriptOp::kUiWhere) {
           std::printf("item %s %.1f %.1f %.1f %.1f\n", c.text.c_str(), double(r.x), double(r.y), double(r.x + r.w),
                       double(r.y + r.h));

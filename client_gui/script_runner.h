@@ -114,6 +114,8 @@ class ScriptRunner {
   bool quiet_seen_ = false;
   bool window_coords_ = false;  // `coords window`; frame pixels by default
   int held_mods_ = 0;           // modifiers held by key_down
+  Rect item_rect_;                // ui_press, ui_where: the widget's rectangle last tick
+  bool have_item_rect_ = false;
   std::string screenshot_error_;
   bool screenshot_done_ = false;
 };

@@ -568,7 +568,7 @@ TEST_F(GuiTest, CameraControlAndQuadLayout) {
       for (int y = y0 + 3; y < y0 + 20; ++y)
         for (int x = x0 + 3; x < x0 + 60; ++x) {
           const uint8_t* p = quad.at(x, y);
-          text += p[0] > 215 && p[1] > 215 && p[2] > 215;
+          text += p[0] > 160 && p[1] > 200 && p[2] > 215;  // white, or the active cell's light blue
           plate += p[0] < 60 && p[1] < 60 && p[2] < 70;
         }
       EXPECT_GT(text, 25) << "cell " << c << " has no label text (5_quad.png)";
@@ -922,6 +922,18 @@ TEST_F(GuiTest, ConnectDialogSwitchesServersAndIdleSaysSo) {
   ASSERT_TRUE(run("ui_press connect:ok"));
   ASSERT_TRUE(run("screenshot " + out_ + "/connect_no_port.png"));
   EXPECT_EQ(state_value("dialog"), "connect") << "the dialog stays open with the reason";
+  {
+    // The reason, in red, on the line above the buttons.
+    const Region ok = item("connect:ok");
+    const Image shot = load_png(out_ + "/connect_no_port.png");
+    int red = 0;
+    for (int y = ok.y0 - 22; y < ok.y0 - 2; ++y)
+      for (int x = ok.x0; x < std::min(shot.width, ok.x0 + 500); ++x) {
+        const uint8_t* p = shot.at(x, y);
+        red += p[0] > 200 && p[1] < 150 && p[2] < 150;
+      }
+    EXPECT_GT(red, 40) << "no red reason in the dialog (connect_no_port.png)";
+  }
   EXPECT_EQ(state_value("server"), a->address()) << "and nothing changed";
   ASSERT_TRUE(run("ui_set connect:cert " + out_ + "/no_such_certificate.pem"));
   ASSERT_TRUE(run("ui_set connect:address " + b->address()));
