@@ -1,5 +1,7 @@
 #include "app.h"
 
+#include "camera_math.h"
+
 // GLFW's header brings the GL 1.x declarations the texture and the readback need.
 #include <GLFW/glfw3.h>
 #include <backends/imgui_impl_glfw.h>
@@ -281,6 +283,9 @@ void App::draw_view(const Rect& view) {
     } else {
       cell_labels_.clear();
     }
+    draw_light_gizmos(layout_rects(viewer_.layout, m.frame_width, m.frame_height, viewer_.split_x, viewer_.split_y), m);
+  } else {
+    gizmos_.clear();
   }
   const LinkStatus link = connection_->status();
   std::string text;
@@ -335,6 +340,75 @@ void App::draw_cell_labels(const std::vector<CellRect>& cells, const FrameMappin
                       IM_COL32(0, 0, 0, 190), 3.0f);
     dl->AddText(at, int(i) == viewer_.active_cell ? IM_COL32(170, 210, 255, 255) : IM_COL32(235, 235, 235, 255),
                 label.c_str());
+  }
+}
+
+void App::draw_light_gizmos(const std::vector<CellRect>& cells, const FrameMapping& m) {
+  gizmos_.clear();
+  const v1::Node* lighting = scene_.find(kLightingId);
+  if (!lighting || viewer_.overlays.hide_manipulators()) return;
+  const std::vector<v1::Camera> cameras = viewer_.cell_cameras();
+  ImDrawList* dl = ImGui::GetBackgroundDrawList();
+  const glm::vec2 mouse(ImGui::GetIO().MousePos.x, ImGui::GetIO().MousePos.y);
+  for (uint32_t child : lighting->children()) {
+    const v1::Node* light = scene_.find(child);
+    const v1::KindSpec* kind = light ? catalogue_.find(light->kind()) : nullptr;
+    if (!kind || kind->category() != v1::NODE_CATEGORY_LIGHT) continue;
+    const v1::Param* pos = scene_.param(child, "position");
+    if (!pos || pos->value_size() != 3) continue;
+    const glm::vec3 p(pos->value(0), pos->value(1), pos->value(2));
+    for (size_t c = 0; c < cells.size() && c < cameras.size(); ++c) {
+      glm::vec2 px;
+      if (!project_to_cell(cameras[c], p, cells[c].w, cells[c].h, &px)) continue;
+      if (px.x < 0 || px.y < 0 || px.x >= float(cells[c].w) || px.y >= float(cells[c].h)) continue;
+      const glm::vec2 w = m.to_window({float(cells[c].x) + px.x + 0.5f, float(cells[c].y) + px.y + 0.5f});
+      gizmos_.push_back({child, int(c), w});
+      const bool hot = light_drag_.id == child || glm::length(mouse - w) <= 10.0f;
+      const ImU32 sun = hot ? IM_COL32(255, 245, 170, 255) : IM_COL32(255, 205, 60, 255);
+      for (int r = 0; r < 8; ++r) {
+        const float a = float(r) * 0.78539816f;
+        const glm::vec2 d(std::cos(a), std::sin(a));
+        dl->AddLine(im(w + d * 8.0f), im(w + d * 12.0f), IM_COL32(30, 25, 10, 255), 3.0f);
+        dl->AddLine(im(w + d * 8.0f), im(w + d * 12.0f), sun, 1.5f);
+      }
+      dl->AddCircleFilled(im(w), 6.0f, sun, 16);
+      dl->AddCircle(im(w), 6.0f, IM_COL32(30, 25, 10, 255), 16, 1.5f);
+      if (hot) dl->AddText(im(w + glm::vec2(14.0f, -7.0f)), IM_COL32(255, 245, 170, 255), light->name().c_str());
+    }
+  }
+}
+
+bool App::begin_light_drag(const InputEvent& e) {
+  for (auto it = gizmos_.rbegin(); it != gizmos_.rend(); ++it) {  // the one drawn on top
+    if (glm::length(e.pos - it->window) > 10.0f) continue;
+    const v1::Param* pos = scene_.param(it->id, "position");
+    const v1::Node* light = scene_.find(it->id);
+    if (!pos || pos->value_size() != 3 || !light) return false;
+    light_drag_ = LightDrag{it->id, it->cell, e.pos, glm::vec3(pos->value(0), pos->value(1), pos->value(2)), false};
+    commands_.begin_group("Move " + light->name());
+    return true;
+  }
+  return false;
+}
+
+void App::drag_light(glm::vec2 window, bool final) {
+  const FrameMapping& m = controller_.mapping();
+  const std::vector<CellRect> cells =
+      layout_rects(viewer_.layout, m.frame_width, m.frame_height, viewer_.split_x, viewer_.split_y);
+  const std::vector<v1::Camera> cameras = viewer_.cell_cameras();
+  const size_t c = size_t(light_drag_.cell);
+  if (c < cells.size() && c < cameras.size() && m.valid()) {
+    // Window pixels to frame pixels: the letterbox's scale.
+    const glm::vec2 delta = (window - light_drag_.start) * (float(m.frame_width) / m.image.w);
+    if (glm::length(delta) > 0.0f || light_drag_.moved) {
+      const glm::vec3 p = move_in_view_plane(cameras[c], light_drag_.from, delta, cells[c].h);
+      commands_.set_param(light_drag_.id, "position", {p.x, p.y, p.z}, !final);
+      light_drag_.moved = true;
+    }
+  }
+  if (final) {
+    commands_.end_group();
+    light_drag_ = LightDrag{};
   }
 }
 
@@ -527,7 +601,15 @@ std::string App::state_line() const {
   for (const std::string& l : cell_labels_) labels += (labels.empty() ? "" : "|") + token(l);
   std::string out = buf;
   out += " server=" + token(connection_->address()) + " cell_labels=" + token(labels) +
-         " pages_clipped=" + std::to_string(panels_.pages_clipped()) + " dialog=" + token(panels_.dialog_name()) +
+         " pages_clipped=" + std::to_string(panels_.pages_clipped()) + " dialog=" + token(panels_.dialog_name());
+  std::string lights;
+  for (const LightGizmo& g : gizmos_) {
+    char one[64];
+    std::snprintf(one, sizeof one, "%s%u:%d@%.1f,%.1f", lights.empty() ? "" : "|", g.id, g.cell, double(g.window.x),
+                  double(g.window.y));
+    lights += one;
+  }
+  out += " lights=" + token(lights) +
          " activity=" + stats_.activity;
   return out;
 }
@@ -544,16 +626,19 @@ void App::dispatch(const InputEvent& e) {
       if (e.press) {
         if ((!e.scripted && io.WantCaptureMouse) || !view_rect_.contains(e.pos)) return;
         pressed_buttons_ |= bit;
+        if (e.button == MouseButton::kLeft && !light_drag_.id && begin_light_drag(e)) return;
         controller_.on_button(e);
       } else if (pressed_buttons_ & bit) {
         // A release always reaches the view that took the press, wherever it happens.
         pressed_buttons_ &= ~bit;
+        if (e.button == MouseButton::kLeft && light_drag_.id) return drag_light(e.pos, true);
         controller_.on_button(e);
       }
       return;
     }
     case InputEvent::Type::kMove:
       if (!e.scripted && io.WantCaptureMouse && !pressed_buttons_) return;
+      if (light_drag_.id) return drag_light(e.pos, false);
       controller_.on_move(e);
       return;
     case InputEvent::Type::kScroll:

@@ -98,6 +98,13 @@ class App : public ScriptHost {
   std::string compute_activity(Clock::time_point now);
   // Names of the layout cells' cameras over each cell (dual and quad).
   void draw_cell_labels(const std::vector<CellRect>& cells, const FrameMapping& m);
+  // Point lights as gizmos over the frame: a sun at each light's position in every cell,
+  // grabbed with the left button (any mode) and moved in the view plane at its depth
+  // (SetParams `position`, one undo step per drag). Drawn by the client: the server's
+  // frame has no lights in it.
+  void draw_light_gizmos(const std::vector<CellRect>& cells, const FrameMapping& m);
+  bool begin_light_drag(const InputEvent& e);  // true when the press grabbed a gizmo
+  void drag_light(glm::vec2 window, bool final);
 
   static void on_mouse_button(GLFWwindow* w, int button, int action, int mods);
   static void on_cursor_pos(GLFWwindow* w, double x, double y);
@@ -132,6 +139,19 @@ class App : public ScriptHost {
   Clock::time_point waiting_since_{};
   bool waiting_ = false;
   std::vector<std::string> cell_labels_;  // drawn last UI frame
+  struct LightGizmo {
+    uint32_t id = 0;
+    int cell = 0;
+    glm::vec2 window{0.0f};
+  };
+  std::vector<LightGizmo> gizmos_;  // drawn last UI frame, in drawing order
+  struct LightDrag {
+    uint32_t id = 0;  // 0: none
+    int cell = 0;
+    glm::vec2 start{0.0f};
+    glm::vec3 from{0.0f};
+    bool moved = false;
+  } light_drag_;
   int mods_ = 0;                  // modifiers held, from key events
   unsigned int pressed_buttons_ = 0;  // presses the view took (so it gets their releases)
   Rect view_rect_;                // the modeling view, window pixels

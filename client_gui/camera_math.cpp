@@ -79,6 +79,35 @@ float world_per_pixel(const v1::Camera& camera, int cell_height) {
   return 2.0f * distance * std::tan(glm::radians(effective_fov_y(camera)) * 0.5f) / h;
 }
 
+bool project_to_cell(const v1::Camera& camera, glm::vec3 p, int width, int height, glm::vec2* pixel) {
+  const CameraBasis b = camera_basis(camera);
+  const glm::vec3 v = p - to_glm(camera.eye());
+  const float z = glm::dot(v, b.forward);
+  const float aspect = float(std::max(1, width)) / float(std::max(1, height));
+  glm::vec2 ndc;
+  if (camera.projection() == v1::Camera::ORTHOGRAPHIC) {
+    const float half_h = 0.5f * effective_ortho_height(camera);
+    ndc = {glm::dot(v, b.right) / (aspect * half_h), glm::dot(v, b.up) / half_h};
+  } else {
+    if (z <= 1e-6f) return false;
+    const float t = std::tan(glm::radians(effective_fov_y(camera)) * 0.5f);
+    ndc = {glm::dot(v, b.right) / (z * aspect * t), glm::dot(v, b.up) / (z * t)};
+  }
+  // ndc = 2 (pixel + 0.5) / size - 1, with y up in GL's window coordinates.
+  *pixel = {(ndc.x + 1.0f) * 0.5f * float(width) - 0.5f, (1.0f - ndc.y) * 0.5f * float(height) - 0.5f};
+  return true;
+}
+
+glm::vec3 move_in_view_plane(const v1::Camera& camera, glm::vec3 p, glm::vec2 delta, int cell_height) {
+  const CameraBasis b = camera_basis(camera);
+  float s = effective_ortho_height(camera) / float(std::max(1, cell_height));
+  if (camera.projection() != v1::Camera::ORTHOGRAPHIC) {
+    const float z = std::max(1e-3f, glm::dot(p - to_glm(camera.eye()), b.forward));
+    s = 2.0f * z * std::tan(glm::radians(effective_fov_y(camera)) * 0.5f) / float(std::max(1, cell_height));
+  }
+  return p + (delta.x * b.right - delta.y * b.up) * s;
+}
+
 void pan(v1::Camera* camera, float dx, float dy, int cell_height) {
   const CameraBasis b = camera_basis(*camera);
   const float s = world_per_pixel(*camera, cell_height);

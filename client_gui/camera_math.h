@@ -46,4 +46,13 @@ void zoom(v1::Camera* camera, float steps);
 // World units covered by one pixel at the target's depth (pan speed, tests).
 float world_per_pixel(const v1::Camera& camera, int cell_height);
 
+// Where world point `p` shows in a layout cell `width` x `height` pixels (origin top-left,
+// pixel centres at .5 as the server's ray marcher casts its rays: raymarch.frag); false
+// when `p` is not in front of the camera.
+bool project_to_cell(const v1::Camera& camera, glm::vec3 p, int width, int height, glm::vec2* pixel);
+
+// `p` moved in the view plane through it so that it follows the cursor: `delta` pixels
+// (right, down) in a cell `cell_height` pixels high, at p's depth (a light gizmo's drag).
+glm::vec3 move_in_view_plane(const v1::Camera& camera, glm::vec3 p, glm::vec2 delta, int cell_height);
+
 }  // namespace dfm::gui

@@ -2,8 +2,10 @@
 // answers to the file dialog (file_dialog.h) for load, save, import, export and images.
 #include <imgui.h>
 
+#include <cmath>
 #include <cstdio>
 
+#include "camera_math.h"
 #include "panels.h"
 
 namespace dfm::gui {
@@ -127,7 +129,29 @@ void Panels::frame_new_import() {
   // 0.15 units of bunny far from the camera is invisible: show what came in.
   framed_import_ = job.imported_node;
   commands_.select(job.imported_node);
-  commands_.frame_selection();
+  v1::Camera* cam = viewer_.cell_camera_ptr(viewer_.active_cell);
+  if (mesh_.fit_used > 0.0f && cam) {
+    // A fitted import's box is known: `fit` on its largest side, standing on y = 0 at
+    // the origin. Aim at its middle from where the camera looks now, far enough to see
+    // the whole ball around the box. (FrameSelection frames the node's origin, which a
+    // grid has on its bottom face here, and comes too close.)
+    const float s = mesh_.fit_used;
+    const glm::vec3 target(0.0f, 0.5f * s, 0.0f);
+    const float radius = 0.5f * s * std::sqrt(3.0f);
+    const CameraBasis b = camera_basis(*cam);
+    if (cam->projection() == v1::Camera::ORTHOGRAPHIC) {
+      const float distance = glm::length(to_glm(cam->eye()) - to_glm(cam->target()));
+      set_vec3(cam->mutable_eye(), target - b.forward * distance);
+      cam->set_ortho_height(2.4f * radius);
+    } else {
+      const float half = glm::radians(effective_fov_y(*cam)) * 0.5f;
+      set_vec3(cam->mutable_eye(), target - b.forward * (1.1f * radius / std::sin(half)));
+    }
+    set_vec3(cam->mutable_target(), target);
+    commands_.send_cameras(false);
+  } else {
+    commands_.frame_selection();
+  }
 }
 
 }  // namespace dfm::gui

@@ -113,6 +113,7 @@ void Panels::draw_mesh_page() {
     req.set_margin(m.margin);
     if (m.placement == 1) req.set_fit(m.fit);
     if (m.placement == 2) req.set_scale(m.scale);
+    m.fit_used = m.placement == 1 ? m.fit : 0.0f;
     mesh_job_->start_import(m.import_path, std::move(req));
   }
   note_item("meshes:import");

@@ -208,6 +208,7 @@ class Panels {
     float margin = 0.1f;
     int placement = 1;           // 0 as in the file, 1 fit (largest side), 2 scale
     float fit = 2.0f, scale = 1.0f;
+    float fit_used = 0.0f;       // of the import running or last run (0: not fitted)
   } mesh_;
   std::unique_ptr<MeshJob> mesh_job_;
   uint32_t framed_import_ = 0;   // the imported node last framed (frame_new_import)

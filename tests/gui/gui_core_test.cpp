@@ -331,6 +331,32 @@ TEST(Script, ParsesTheWaits) {
   EXPECT_FALSE(is_wait(ScriptOp::kPage));
 }
 
+TEST(CameraMath, ProjectsAsTheRayMarcherCastsAndMovesInTheViewPlane) {
+  const v1::Camera cam = perspective({0, 2, 8}, {0, 1, 0});
+  glm::vec2 px;
+  // The centre of interest is the middle of the cell (between the two middle pixels).
+  ASSERT_TRUE(project_to_cell(cam, {0, 1, 0}, 640, 480, &px));
+  EXPECT_NEAR(px.x, 319.5f, 1e-3f);
+  EXPECT_NEAR(px.y, 239.5f, 1e-3f);
+  // A point moved 30 pixels right and 20 down at the target's depth projects there.
+  const glm::vec3 moved = move_in_view_plane(cam, {0, 1, 0}, {30, 20}, 480);
+  ASSERT_TRUE(project_to_cell(cam, moved, 640, 480, &px));
+  EXPECT_NEAR(px.x, 349.5f, 1e-2f);
+  EXPECT_NEAR(px.y, 259.5f, 1e-2f);
+  EXPECT_NEAR(glm::length(moved - glm::vec3(0, 1, 0)), world_per_pixel(cam, 480) * std::sqrt(1300.0f), 1e-4f);
+  // Behind the eye: not shown.
+  EXPECT_FALSE(project_to_cell(cam, {0, 2, 10}, 640, 480, &px));
+  // Orthographic: a view height of 6 over 480 pixels.
+  v1::Camera ortho = cam;
+  ortho.set_projection(v1::Camera::ORTHOGRAPHIC);
+  ortho.set_ortho_height(6.0f);
+  set_vec3(ortho.mutable_eye(), {0, 1, 20});
+  set_vec3(ortho.mutable_target(), {0, 1, 0});
+  ASSERT_TRUE(project_to_cell(ortho, {1.5f, 1, -3}, 640, 480, &px));
+  EXPECT_NEAR(px.x, 319.5f + 1.5f * 80.0f, 1e-2f);
+  EXPECT_NEAR(px.y, 239.5f, 1e-2f);
+}
+
 TEST(Script, ParsesTheWidgetCommands) {
   ScriptCommand c;
   std::string error;

@@ -1024,7 +1024,10 @@ TEST_F(GuiTest, FileDialogsSaveLoadAndImportFramesTheNewObject) {
   EXPECT_EQ(state_value("dialog"), "file_import");
   ASSERT_TRUE(run("ui_set file:dir " + dir));
   ASSERT_TRUE(run("ui_press file:entry:meshes"));      // walks into the folder
-  ASSERT_TRUE(run("ui_press file:entry:cube.off"));
+  ASSERT_TRUE(run("ui_where file:entry:cube.off"));    // which lists the mesh
+  // (A click on it now would land where the folder's row was a moment ago, a double
+  // click to ImGui, which chooses the file at once; a name in the field is as good.)
+  ASSERT_TRUE(run("ui_set file:name cube.off"));
   ASSERT_TRUE(run("screenshot " + out_ + "/file_import.png"));
   ASSERT_TRUE(run("ui_press file:ok"));
   EXPECT_EQ(state_value("dialog"), "-") << "the dialog closed";
