@@ -1052,5 +1052,80 @@ TEST_F(GuiTest, FileDialogsSaveLoadAndImportFramesTheNewObject) {
   EXPECT_EQ(gui_.wait_exit(15s), 0);
 }
 
+// Lights are drawn as gizmos over the frame (the server's frame has no lights in it); a
+// left drag on one moves the light in the view plane at its depth, so it stays under the
+// cursor, in one undo step.
+TEST_F(GuiTest, LightGizmoIsDrawnAndDragsTheLight) {
+  std::unique_ptr<rpc::ServerProcess> server = start_server();
+  ASSERT_TRUE(server);
+  std::unique_ptr<Stub> stub = connect(server->address());
+  load(*stub, one_sphere_scene(0.0f));
+  // "Key" (id 6), moved into the main camera's view.
+  const glm::vec3 from(1.5f, 2.2f, 1.0f);
+  {
+    grpc::ClientContext ctx;
+    v1::SetParamsRequest req;
+    req.set_id(6);
+    v1::Param* p = req.add_params();
+    p->set_name("position");
+    for (int k = 0; k < 3; ++k) p->add_value(from[k]);
+    v1::EditResponse r;
+    ASSERT_TRUE(stub->SetParams(&ctx, req, &r).ok());
+  }
+  start_gui(server->address());
+  ASSERT_TRUE(run("wait_idle"));
+  const std::optional<v1::ViewerState> v = gui_viewer(*stub);
+  ASSERT_TRUE(v);
+  const Region view = view_region();
+  ASSERT_EQ(view.x1 - view.x0, int(v->width())) << "the frame is shown 1:1";
+  const scene::Camera cam = to_scene(v->cameras(0));
+  const glm::vec2 at = project(cam, from, int(v->width()), int(v->height()));
+  const std::string lights = state_value("lights");
+  float gx = 0, gy = 0;
+  ASSERT_EQ(std::sscanf(lights.c_str(), "6:0@%f,%f", &gx, &gy), 2) << lights;
+  EXPECT_NEAR(gx, float(view.x0) + at.x + 0.5f, 1.0f) << "the gizmo sits where the light projects";
+  EXPECT_NEAR(gy, float(view.y0) + at.y + 0.5f, 1.0f);
+  ASSERT_TRUE(run("screenshot " + out_ + "/light_gizmo.png"));
+  {
+    const Image img = load_png(out_ + "/light_gizmo.png");
+    int sun = 0;
+    for (int y = int(gy) - 12; y <= int(gy) + 12; ++y)
+      for (int x = int(gx) - 12; x <= int(gx) + 12; ++x) {
+        const uint8_t* p = img.at(x, y);
+        sun += p[0] > 230 && p[1] > 180 && p[2] < 120;
+      }
+    EXPECT_GT(sun, 40) << "a yellow sun at the light (light_gizmo.png)";
+  }
+  auto light_position = [&] {
+    grpc::ClientContext ctx;
+    v1::GetNodeRequest req;
+    req.set_id(6);
+    v1::Node node;
+    EXPECT_TRUE(stub->GetNode(&ctx, req, &node).ok());
+    for (const v1::Param& p : node.params())
+      if (p.name() == "position" && p.value_size() == 3) return glm::vec3(p.value(0), p.value(1), p.value(2));
+    ADD_FAILURE() << "the light has no position";
+    return glm::vec3(0.0f);
+  };
+  ASSERT_TRUE(run("coords window"));
+  ASSERT_TRUE(run("drag " + std::to_string(gx) + " " + std::to_string(gy) + " " + std::to_string(gx + 60) + " " +
+                  std::to_string(gy + 30) + " 8"));
+  ASSERT_TRUE(run("wait_idle"));
+  const glm::vec3 moved = light_position();
+  const glm::vec2 now = project(cam, moved, int(v->width()), int(v->height()));
+  EXPECT_NEAR(now.x - at.x, 60.0f, 0.5f) << "the light followed the cursor";
+  EXPECT_NEAR(now.y - at.y, 30.0f, 0.5f);
+  const glm::vec3 fwd = glm::normalize(cam.target - cam.eye);
+  EXPECT_NEAR(glm::dot(moved - cam.eye, fwd), glm::dot(from - cam.eye, fwd), 1e-3f) << "at its depth";
+  const std::optional<v1::ViewerState> after = gui_viewer(*stub);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->cameras(0).SerializeAsString(), v->cameras(0).SerializeAsString()) << "the camera did not orbit";
+  ASSERT_TRUE(run("key ctrl+z"));
+  ASSERT_TRUE(run("wait_idle"));
+  EXPECT_NEAR(glm::length(light_position() - from), 0.0f, 1e-5f) << "one undo step takes it back";
+  ASSERT_TRUE(run("quit"));
+  EXPECT_EQ(gui_.wait_exit(15s), 0);
+}
+
 }  // namespace
 }  // namespace dfm::gui::test
