@@ -141,3 +141,14 @@ def test_every_parameter_has_a_display_name(client):
     assert names["outer_radius"] == "Outer radius"
     assert names["normal_h"] == "Normal spacing"
     assert names["specular_exponent"] == "Specular exponent"
+
+
+def test_fit_places_a_df_grid_by_its_inside_samples(client, tmp_path):
+    client.scene.clear(lights=False)
+    client.scene.sphere(radius=0.5)
+    client.export_mesh(tmp_path / "ball.df", ((-1, -1, -1), (1, 1, 1)), samples_per_unit=32)
+    client.scene.clear(lights=False)
+    client.import_mesh(tmp_path / "ball.df", fit=3.0)
+    # A ball 3 across, standing on y = 0: centre (0, 1.5, 0).
+    d = client.distance([(0, 1.5, 0), (0, 4.0, 0), (2.5, 1.5, 0)])
+    assert d == pytest.approx([-1.5, 1.0, 1.0], abs=0.12)
