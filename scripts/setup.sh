@@ -47,6 +47,7 @@ DFM_CLIENT_PACKAGES=(
   protobuf-compiler protobuf-compiler-grpc  # protoc and its C++/Python gRPC plugins
   python3 python3-grpcio python3-protobuf python3-numpy python3-pil  # the Python client
   libglfw3-dev libimgui-dev          # dfm-gui: window and input; Dear ImGui
+  libglx-mesa0 libgl1-mesa-dri       # GL for its window on Mesa (a vendor's driver does too)
 )
 if [[ "$DFM_CLIENT_ONLY" == 1 ]]; then
   DFM_PACKAGES=("${DFM_CLIENT_PACKAGES[@]}")
