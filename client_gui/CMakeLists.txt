@@ -41,7 +41,8 @@ add_executable(dfm-gui
   scene_panel.cpp
   script_runner.cpp
   dialogs.cpp
-  file_dialog.cpp)
+  file_dialog.cpp
+  view_overlays.cpp)
 target_link_libraries(dfm-gui PRIVATE
   dfm_gui_core dfm_proto gRPC::grpc++
   PkgConfig::IMGUI glfw OpenGL::GL PkgConfig::TURBOJPEG PkgConfig::STB
