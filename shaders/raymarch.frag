@@ -78,7 +78,7 @@ int opaque_count(int n) { return hoisted(u_max_steps) > 0 ? n : 0; }
 // shrink drastically where overshooting would tunnel. Returns the hit {t, leaf}; leaf < 0
 // is a miss. `steps` counts iterations. The hit test reads the field itself, so a hit
 // means the same with any L.
-vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps) {
+vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps, out float hit_distance) {
   int max_steps = hoisted(u_max_steps);
   float epsilon = hoisted(u_epsilon), far = hoisted(u_max_distance);
   float deceleration = hoisted(u_deceleration);
@@ -86,11 +86,13 @@ vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps) {
   float t = t_start;
   vec2 hit = vec2(t, -1.0);
   steps = 0;
+  hit_distance = 0.0;
   for (int i = 0; i < max_steps; ++i) {
     steps = i + 1;
     vec2 h = dfm_scene(ro + rd * t);
     if (h.x < epsilon) {
       hit = vec2(t, h.y);
+      hit_distance = h.x;
       break;
     }
     float step = h.x * scale;
@@ -107,9 +109,9 @@ vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps) {
 // of a frame on llvmpipe, which runs both sides of every branch). The two calls are two
 // loops, the only pass with two dfm_scene sites; on llvmpipe the one not taken runs one
 // masked step per pixel block (2% of a frame).
-vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps) {
-  if (u_deceleration > 0.0) return march(ro, rd, t_start, true, steps);
-  return march(ro, rd, t_start, false, steps);
+vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps, out float hit_distance) {
+  if (u_deceleration > 0.0) return march(ro, rd, t_start, true, steps, hit_distance);
+  return march(ro, rd, t_start, false, steps, hit_distance);
 }
 
 // eq. 4.2: central differences with spacing h, normalized: six evaluations, at p -+ h/2
@@ -301,11 +303,24 @@ void main() {
     t_start = u_near / dot(rd, u_forward);  // start on the near plane
   }
   int steps;
-  vec2 hit = trace(ro, rd, t_start, steps);
+  float hit_distance;
+  vec2 hit = trace(ro, rd, t_start, steps, hit_distance);
   vec3 p = ro + rd * hit.x;
+  // A ray that starts inside a solid (an orthographic view of the ground from the side,
+  // or a near plane inside an object) shows the cut: the albedo under ambient and a flat
+  // key light, since its normal, occlusion and shadows would all say "buried" and paint
+  // it black.
+  bool cut = steps == 1 && hit_distance < -hoisted(u_epsilon);
   // Shaded first, the background after, so that it is not held through the shading's loops.
   vec3 color = vec3(0.0);
-  if (hit.y >= 0.0 && u_view_mode != 1) color = surface_color(p, rd, hit.y);
+  if (hit.y >= 0.0 && u_view_mode != 1) {
+    if (cut) {
+      vec3 albedo = u_view_mode == 2 ? vec3(1.0) : dfm_surface_albedo(p, hit.y);
+      color = albedo * (dfm_param(DFM_LIGHTING_SLOT).rgb + vec3(0.45));
+    } else {
+      color = surface_color(p, rd, hit.y);
+    }
+  }
   vec3 background = dfm_background(rd);
   // The shadows-and-AO view is grey throughout: its background is the gradient's luminance.
   if (u_view_mode == 2) background = vec3(dot(background, vec3(0.2126, 0.7152, 0.0722)));
