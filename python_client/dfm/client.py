@@ -38,6 +38,8 @@ MAX_POINTS_PER_REQUEST = 1_048_576
 POINTS_PER_CHUNK = 65_536
 #: Requests of one query in flight at once.
 CHUNKS_IN_FLIGHT = 3
+#: Bytes per message of a scene file on its way to or from the server.
+FILE_CHUNK_BYTES = 1 << 20
 
 
 class _Group:
@@ -261,29 +263,75 @@ class Client:
         return pick(self._transport, self.scene, request)
 
     # -- files --
-    def dumps(self) -> str:
-        """The scene as the JSON scene file text (SaveScene)."""
-        return self._call("SaveScene", pb.SaveSceneRequest()).content
+    # Scene files travel in chunks (SaveSceneStream, LoadSceneStream), so a scene of any
+    # size the server holds saves and loads; a server without the streams gets the
+    # one-message calls.
+    def _save_bytes(self) -> Tuple[bytes, int]:
+        """The scene file's bytes and the revision saved."""
+        self._transport.check_open()
+        call = self._transport.stream("SaveSceneStream", pb.SaveSceneRequest(),
+                                      self._transport.deadline(DEFAULT_TIMEOUT))
+        parts, revision = [], 0
+        try:
+            for i, chunk in enumerate(call):
+                if i == 0:
+                    revision = chunk.revision
+                parts.append(chunk.data)
+        except grpc.RpcError as e:
+            if e.code() == grpc.StatusCode.UNIMPLEMENTED:
+                response = self._call("SaveScene", pb.SaveSceneRequest())
+                return response.content.encode("utf-8"), response.revision
+            raise from_rpc_error(e) from None
+        return b"".join(parts), revision
 
-    def loads(self, content: str) -> int:
-        """Replaces the scene by a scene file's text (LoadScene; one undo step). A
-        damaged or unknown file raises InvalidArgument and changes nothing. Returns the
-        new revision."""
-        if isinstance(content, bytes):
-            content = content.decode("utf-8")
-        return self._call("LoadScene", pb.LoadSceneRequest(content=content)).revision
+    def _load_bytes(self, content: bytes) -> int:
+        self._transport.check_open()
+        view = memoryview(content)
+
+        def chunks():
+            yield pb.LoadSceneChunk(total_bytes=len(content), data=bytes(view[:FILE_CHUNK_BYTES]))
+            for at in range(FILE_CHUNK_BYTES, len(content), FILE_CHUNK_BYTES):
+                yield pb.LoadSceneChunk(data=bytes(view[at:at + FILE_CHUNK_BYTES]))
+
+        # A big file takes its time to travel and parse: no shorter deadline than 10 s a
+        # hundred MB beyond the transport's own.
+        timeout = self._transport.deadline(DEFAULT_TIMEOUT)
+        if timeout is not None:
+            timeout += 10.0 * len(content) / 100e6
+        try:
+            return self._transport.stub.LoadSceneStream(
+                chunks(), timeout=timeout, metadata=self._transport.metadata).revision
+        except grpc.RpcError as e:
+            if e.code() == grpc.StatusCode.UNIMPLEMENTED and not e.details():
+                return self._call("LoadScene", pb.LoadSceneRequest(
+                    content=content.decode("utf-8"))).revision
+            raise from_rpc_error(e) from None
+
+    def dumps(self) -> str:
+        """The scene as the JSON scene file text (SaveSceneStream)."""
+        return self._save_bytes()[0].decode("utf-8")
+
+    def loads(self, content) -> int:
+        """Replaces the scene by a scene file's text (str or bytes; LoadSceneStream; one
+        undo step). A damaged or unknown file raises InvalidArgument and changes nothing;
+        a file the server has no memory for raises ResourceExhausted. Returns the new
+        revision."""
+        if isinstance(content, str):
+            content = content.encode("utf-8")
+        return self._load_bytes(bytes(content))
 
     def save(self, path) -> int:
-        """Saves the scene to ``path`` on this machine; returns the revision saved."""
-        response = self._call("SaveScene", pb.SaveSceneRequest())
-        with open(os.fspath(path), "w", encoding="utf-8") as f:
-            f.write(response.content)
-        return response.revision
+        """Saves the scene to ``path`` on this machine; returns the revision saved. Only
+        the assets some node uses are written."""
+        content, revision = self._save_bytes()
+        with open(os.fspath(path), "wb") as f:
+            f.write(content)
+        return revision
 
     def load(self, path) -> int:
         """Loads the scene file at ``path`` on this machine (see :meth:`loads`)."""
-        with open(os.fspath(path), "r", encoding="utf-8") as f:
-            return self.loads(f.read())
+        with open(os.fspath(path), "rb") as f:
+            return self._load_bytes(f.read())
 
     # -- history --
     def undo(self) -> str:

@@ -17,7 +17,7 @@ from dfm._stubs import pb
 from dfm._transport import Transport
 from dfm._values import Value, params_dict, vec3
 from dfm.catalogue import Catalogue, KindInfo, kind_name_of
-from dfm.errors import NotFound
+from dfm.errors import NotFound, Unimplemented
 
 ROOT_ID = 1
 DISTANCE_FIELD_ID = 2
@@ -640,14 +640,23 @@ class Scene:
             settings=self._catalogue.encode_render_settings(settings))
         return self._transport.call("SetRenderSettings", request).revision
 
-    def clear(self, lights: bool = False) -> None:
-        """Deletes every object under Distance Field (and every light too with
-        ``lights=True``), as one undo step."""
+    def clear(self, lights: bool = False) -> int:
+        """Deletes every object under Distance Field (and every light and material too
+        with ``lights=True``, an environment image included), as one undo step in one
+        server call (ClearScene). Returns the scene revision after it."""
+        request = pb.ClearSceneRequest(lights=bool(lights))
+        try:
+            return self._transport.call("ClearScene", request).revision
+        except Unimplemented as e:
+            if e.message:
+                raise
+        # An older server: node by node, inside one group.
         with self._group("Clear scene"):
             parents = [DISTANCE_FIELD_ID] + ([LIGHTING_ID] if lights else [])
             for pid in parents:
                 for child in self._handle(pid).data().children:
                     self._handle(child).delete(subtree=True)
+        return self.revision
 
 
 # -- one method per node kind ---------------------------------------------------------

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <limits>
+#include <utility>
 #include <memory>
 
 #include "mesh/df_file.h"
@@ -208,14 +210,38 @@ v1::MeshReport to_proto(const mesh::ExportReport& r) {
 
 // -- uploads --------------------------------------------------------------------------
 
-void UploadStore::expire_locked() {
-  const auto now = Clock::now();
-  for (auto it = uploads_.begin(); it != uploads_.end();) {
-    it = now - it->second.touched > kUploadLifetime ? uploads_.erase(it) : std::next(it);
+UploadStore::UploadStore() : sweeper_([this] { sweep(); }) {}
+
+UploadStore::~UploadStore() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  sweeper_.join();
+}
+
+void UploadStore::sweep() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stopping_) {
+    cv_.wait_for(lock, std::chrono::seconds(1));
+    expire_locked();
   }
 }
 
-Result<std::string> UploadStore::begin(const std::string& file_name, uint64_t total_bytes) {
+void UploadStore::expire_locked() {
+  const auto now = Clock::now();
+  for (auto it = uploads_.begin(); it != uploads_.end();) {
+    const Upload& u = it->second;
+    const auto lifetime = u.data.size() == u.total
+                              ? std::chrono::duration_cast<Clock::duration>(kUploadLifetime)
+                              : std::chrono::duration_cast<Clock::duration>(kUploadIdleLifetime);
+    it = now - u.touched > lifetime ? uploads_.erase(it) : std::next(it);
+  }
+}
+
+Result<std::string> UploadStore::begin(const std::string& file_name, uint64_t total_bytes,
+                                       const std::string& client) {
   if (file_name.empty() || file_name.size() > 255) return Status::invalid("file_name must be 1..255 bytes");
   if (total_bytes == 0) return Status::invalid("total_bytes is 0: the file is empty");
   if (total_bytes > kMaxUploadBytes) {
@@ -224,14 +250,33 @@ Result<std::string> UploadStore::begin(const std::string& file_name, uint64_t to
   }
   std::lock_guard<std::mutex> lock(mutex_);
   expire_locked();
+  size_t mine = 0;
+  uint64_t claimed = 0;
+  for (const auto& [id, u] : uploads_) {
+    if (u.client != client) continue;
+    ++mine;
+    claimed += u.total;
+  }
+  if (mine >= kMaxUploadsPerClient) {
+    return Status::precondition("this client has " + std::to_string(mine) +
+                                " uploads in progress, the most one client may have (" +
+                                std::to_string(kMaxUploadsPerClient) +
+                                "); finish one, or an unfinished one goes 30 s after its last chunk");
+  }
+  if (claimed + total_bytes > kMaxUploadClaimPerClient) {
+    return Status::precondition("this client's uploads would hold " +
+                                std::to_string(claimed + total_bytes) + " bytes; one client may hold " +
+                                std::to_string(kMaxUploadClaimPerClient >> 20) + " MiB at a time");
+  }
   if (uploads_.size() >= kMaxUploads) {
-    return Status::precondition("too many uploads in progress (" + std::to_string(kMaxUploads) +
-                                "); finish or abandon one");
+    return Status::precondition("the server holds " + std::to_string(kMaxUploads) +
+                                " uploads of all its clients, its limit; try again shortly");
   }
   const std::string id = "upload-" + std::to_string(next_++);
   Upload u;
   u.file_name = file_name;
   u.total = total_bytes;
+  u.client = client;
   u.touched = Clock::now();
   uploads_[id] = std::move(u);
   return id;
@@ -253,9 +298,28 @@ Result<uint64_t> UploadStore::append(const std::string& id, uint64_t offset, con
   if (u.data.size() + data.size() > u.total) {
     return Status::invalid("the chunks exceed the upload's total_bytes " + std::to_string(u.total));
   }
+  if (!data.empty() && u.data.capacity() < u.total) u.data.reserve(size_t(u.total));
   u.data += data;
   u.touched = Clock::now();
   return uint64_t(u.data.size());
+}
+
+void UploadStore::abandon(const std::string& id) {
+  Upload gone;  // freed outside the lock
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = uploads_.find(id);
+  if (it == uploads_.end()) return;
+  gone = std::move(it->second);
+  uploads_.erase(it);
+}
+
+UploadStore::Stats UploadStore::stats() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  expire_locked();
+  Stats out;
+  out.count = uploads_.size();
+  for (const auto& [id, u] : uploads_) out.bytes += u.data.capacity();
+  return out;
 }
 
 Result<UploadStore::Upload> UploadStore::take(const std::string& id) {
@@ -270,6 +334,94 @@ Result<UploadStore::Upload> UploadStore::take(const std::string& id) {
   Upload u = std::move(it->second);
   uploads_.erase(it);
   return u;
+}
+
+namespace {
+
+// UploadStream: reads messages into one upload; the stream's end decides its fate.
+class UploadReactor final : public grpc::ServerReadReactor<v1::UploadStreamRequest> {
+ public:
+  UploadReactor(UploadStore& store, v1::BeginUploadResponse* out, std::string client)
+      : store_(store), out_(out), client_(std::move(client)) {
+    StartRead(&message_);
+  }
+  void OnReadDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (finished_) return;
+    if (!ok) return end_locked();
+    if (id_.empty()) {
+      Result<std::string> id = store_.begin(message_.file_name(), message_.total_bytes(), client_);
+      if (!id.ok()) return finish_locked(to_grpc(id.status()));
+      id_ = id.value();
+      claimed_ = message_.total_bytes();
+    } else if (!message_.file_name().empty() || message_.total_bytes() != 0) {
+      return finish_locked({grpc::StatusCode::INVALID_ARGUMENT,
+                            "only the first UploadStream message names the file and its size"});
+    }
+    if (!message_.data().empty()) {
+      Result<uint64_t> r = store_.append(id_, received_, message_.data());
+      if (!r.ok()) return finish_locked(to_grpc(r.status()));
+      received_ = r.value();
+    }
+    message_.Clear();
+    StartRead(&message_);
+  }
+  void OnCancel() override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    cancelled_ = true;
+    if (!id_.empty() && !complete_) store_.abandon(id_);
+  }
+  void OnDone() override {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!id_.empty() && !complete_) store_.abandon(id_);
+    }
+    delete this;
+  }
+
+ private:
+  // The client ended its side (or the call broke): complete, or released now.
+  void end_locked() {
+    if (id_.empty()) {
+      return finish_locked({grpc::StatusCode::INVALID_ARGUMENT,
+                            "the upload stream ended before its first message"});
+    }
+    if (cancelled_) return finish_locked(grpc::Status::CANCELLED);
+    if (received_ != claimed_) {
+      return finish_locked({grpc::StatusCode::INVALID_ARGUMENT,
+                            "the upload stream ended after " + std::to_string(received_) +
+                                " bytes of the " + std::to_string(claimed_) +
+                                " it announced; nothing was kept"});
+    }
+    complete_ = true;
+    out_->set_upload_id(id_);
+    finish_locked(grpc::Status::OK);
+  }
+  void finish_locked(const grpc::Status& status) {
+    if (finished_) return;
+    finished_ = true;
+    if (!status.ok() && !id_.empty() && !complete_) store_.abandon(id_);
+    Finish(status);
+  }
+
+  UploadStore& store_;
+  v1::BeginUploadResponse* out_;
+  std::string client_;
+  std::mutex mutex_;
+  v1::UploadStreamRequest message_;
+  std::string id_;
+  uint64_t received_ = 0;
+  uint64_t claimed_ = 0;
+  bool complete_ = false;
+  bool cancelled_ = false;
+  bool finished_ = false;
+};
+
+}  // namespace
+
+grpc::ServerReadReactor<v1::UploadStreamRequest>* MeshJobs::upload_stream(
+    v1::BeginUploadResponse* out, std::string client) {
+  return new UploadReactor(uploads_, out, std::move(client));
 }
 
 // -- import ---------------------------------------------------------------------------
@@ -288,6 +440,7 @@ grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::import_mesh(const v1::ImportM
   auto* reactor = ch->start();
   ch->progress(0.0f, "queued");
   jobs_.post([this, ch, req, resolution, margin, up = std::move(upload.value())]() mutable {
+    if (ch->cancel.load()) return ch->fail(grpc::Status::CANCELLED);  // gone while queued
     auto progress = [&ch](float f, const std::string& stage) { ch->progress(f, stage); };
     const auto start = Clock::now();
     Result<sdf::DistanceGrid> grid = Status::invalid("unread");
@@ -334,13 +487,51 @@ grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::import_mesh(const v1::ImportM
 
 // -- export ---------------------------------------------------------------------------
 
+namespace {
+
+// The box of everything `program` draws, padded by a tenth of its size on every side (the
+// mesher needs the surface strictly inside): dfm.proto's "both zero: the scene's bounds".
+Result<std::pair<glm::vec3, glm::vec3>> scene_bounds(const sdf::Program& program) {
+  if (!program.unbounded_objects.empty()) {
+    return Status::invalid("the scene holds an object without bounds (a plane, a half-space, an "
+                           "infinite repetition): give box_min and box_max");
+  }
+  glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+  for (const sdf::ObjectBounds& b : program.object_bounds) {
+    if (!b.bounded || b.lo.x > b.hi.x || b.lo.y > b.hi.y || b.lo.z > b.hi.z) continue;
+    lo = glm::min(lo, b.lo);
+    hi = glm::max(hi, b.hi);
+  }
+  if (!(lo.x <= hi.x)) return Status::invalid("the scene is empty: there is nothing to export");
+  const glm::vec3 pad = glm::max(0.1f * (hi - lo), glm::vec3(1.0e-3f));
+  return std::make_pair(lo - pad, hi + pad);
+}
+
+}  // namespace
+
 grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::export_mesh(const v1::ExportMeshRequest& req) {
-  const glm::vec3 lo(req.box_min().x(), req.box_min().y(), req.box_min().z());
-  const glm::vec3 hi(req.box_max().x(), req.box_max().y(), req.box_max().z());
+  std::shared_ptr<const scene::FlatScene> flat;
+  if (req.node_id() != 0) {
+    std::shared_ptr<const scene::SceneGraph> scene = host_.snapshot();
+    Result<scene::SceneGraph> part = subtree_scene(*scene, req.node_id());
+    if (!part.ok()) return refuse(status_of(part.status()));
+    flat = std::make_shared<const scene::FlatScene>(scene::flatten_scene(part.value()));
+  } else {
+    flat = host_.flat_snapshot().flat;
+  }
+  glm::vec3 lo(req.box_min().x(), req.box_min().y(), req.box_min().z());
+  glm::vec3 hi(req.box_max().x(), req.box_max().y(), req.box_max().z());
+  if (lo == glm::vec3(0.0f) && hi == glm::vec3(0.0f)) {
+    Result<std::pair<glm::vec3, glm::vec3>> bounds = scene_bounds(flat->program);
+    if (!bounds.ok()) return refuse(status_of(bounds.status()));
+    lo = bounds.value().first;
+    hi = bounds.value().second;
+  }
   for (int k = 0; k < 3; ++k) {
     if (!std::isfinite(lo[k]) || !std::isfinite(hi[k]) || !(lo[k] < hi[k])) {
       return refuse({grpc::StatusCode::INVALID_ARGUMENT,
-                     "box_min must be below box_max on every axis (the region to mesh)"});
+                     "box_min must be below box_max on every axis (the region to mesh; both "
+                     "zero: the scene's bounds)"});
     }
   }
   if (glm::length(hi - lo) > 1.0e5f) return refuse({grpc::StatusCode::INVALID_ARGUMENT, "the box is too large"});
@@ -358,19 +549,11 @@ grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::export_mesh(const v1::ExportM
   if (req.samples_per_unit() > 1024) return refuse({grpc::StatusCode::INVALID_ARGUMENT, "samples_per_unit is at most 1024"});
   const int format = int(req.format());
   if (format < 0 || format > 6) return refuse({grpc::StatusCode::INVALID_ARGUMENT, "unknown format"});
-  std::shared_ptr<const scene::SceneGraph> scene = host_.snapshot();
-  std::shared_ptr<const scene::FlatScene> flat;
-  if (req.node_id() != 0) {
-    Result<scene::SceneGraph> part = subtree_scene(*scene, req.node_id());
-    if (!part.ok()) return refuse(status_of(part.status()));
-    flat = std::make_shared<const scene::FlatScene>(scene::flatten_scene(part.value()));
-  } else {
-    flat = host_.flat_snapshot().flat;
-  }
   auto ch = std::make_shared<JobChannel>();
   auto* reactor = ch->start();
   ch->progress(0.0f, "queued");
   jobs_.post([ch, req, lo, hi, flat, format] {
+    if (ch->cancel.load()) return ch->fail(grpc::Status::CANCELLED);  // gone while queued
     auto progress = [&ch](float f, const std::string& stage) { ch->progress(f, stage); };
     std::string bytes;
     v1::JobUpdate done;

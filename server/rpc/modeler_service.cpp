@@ -132,6 +132,11 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
     out->set_program_bytes(flat_scene_bytes(*flat.flat));
     out->set_history_bytes(host_.history_bytes());
     out->set_event_log_bytes(host_.event_log_bytes());
+    const UploadStore::Stats uploads = mesh_jobs_.uploads().stats();
+    out->set_upload_count(uint32_t(uploads.count));
+    out->set_upload_bytes(uploads.bytes);
+    out->set_scene_file_streams(uint32_t(file_streams_.load()));
+    out->set_scene_file_stream_bytes(file_stream_bytes_.load());
     return grpc::Status::OK;
   });
 }

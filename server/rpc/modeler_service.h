@@ -54,6 +54,10 @@ class ModelerService final : public v1::Modeler::CallbackService {
   Unary* EndGroup(Ctx*, const v1::EndGroupRequest*, v1::GroupResponse*) override;
   Unary* SaveScene(Ctx*, const v1::SaveSceneRequest*, v1::SaveSceneResponse*) override;
   Unary* LoadScene(Ctx*, const v1::LoadSceneRequest*, v1::EditResponse*) override;
+  grpc::ServerWriteReactor<v1::SceneFileChunk>* SaveSceneStream(Ctx*,
+                                                                const v1::SaveSceneRequest*) override;
+  grpc::ServerReadReactor<v1::LoadSceneChunk>* LoadSceneStream(Ctx*, v1::EditResponse*) override;
+  Unary* ClearScene(Ctx*, const v1::ClearSceneRequest*, v1::EditResponse*) override;
   grpc::ServerWriteReactor<v1::SceneEvent>* SubscribeScene(
       Ctx*, const v1::SubscribeSceneRequest*) override;
 
@@ -82,6 +86,8 @@ class ModelerService final : public v1::Modeler::CallbackService {
   Unary* GetImage(Ctx*, const v1::GetImageRequest*, v1::ImageData*) override;
   Unary* BeginUpload(Ctx*, const v1::BeginUploadRequest*, v1::BeginUploadResponse*) override;
   Unary* UploadChunk(Ctx*, const v1::UploadChunkRequest*, v1::UploadChunkResponse*) override;
+  grpc::ServerReadReactor<v1::UploadStreamRequest>* UploadStream(
+      Ctx*, v1::BeginUploadResponse*) override;
   grpc::ServerWriteReactor<v1::JobUpdate>* ImportMesh(Ctx*, const v1::ImportMeshRequest*) override;
   grpc::ServerWriteReactor<v1::JobUpdate>* ExportMesh(Ctx*, const v1::ExportMeshRequest*) override;
 
@@ -100,6 +106,9 @@ class ModelerService final : public v1::Modeler::CallbackService {
   TokenCheck auth_;
   WorkQueue compute_{1};  // CPU distance queries (the evaluator itself uses every core)
   std::atomic<int> scene_subscribers_{0};
+  // LoadSceneStream calls receiving, and the bytes they hold (GetServerInfo).
+  std::atomic<int> file_streams_{0};
+  std::atomic<size_t> file_stream_bytes_{0};
   MeshJobs mesh_jobs_{host_};
 };
 

@@ -16,6 +16,21 @@ namespace dfm::rpc {
 using scene::Result;
 using scene::Status;
 
+namespace {
+
+// Who a call comes from, for per-client upload limits: the `dfm-client-id` metadata when
+// the client sends one (the Python client does: one id per dfm.Client), else the peer
+// address, which names one connection ("ipv4:127.0.0.1:53412").
+std::string client_key(const grpc::CallbackServerContext* ctx) {
+  const auto& md = ctx->client_metadata();
+  const auto it = md.find("dfm-client-id");
+  if (it != md.end() && !it->second.empty() && it->second.size() <= 128)
+    return "id:" + std::string(it->second.data(), it->second.size());
+  return "peer:" + ctx->peer();
+}
+
+}  // namespace
+
 // Validation and the copy out of the request run on the gRPC thread, so a refused query
 // answers at once and queues nothing; evaluation runs on the compute thread. The packed
 // form computes node ids only when asked (they cost evaluator work and 4 bytes a point).
@@ -120,7 +135,7 @@ ModelerService::Unary* ModelerService::GetImage(Ctx* ctx, const v1::GetImageRequ
 ModelerService::Unary* ModelerService::BeginUpload(Ctx* ctx, const v1::BeginUploadRequest* req,
                                                    v1::BeginUploadResponse* out) {
   return unary(auth_, ctx, [&] {
-    return reply(mesh_jobs_.uploads().begin(req->file_name(), req->total_bytes()),
+    return reply(mesh_jobs_.uploads().begin(req->file_name(), req->total_bytes(), client_key(ctx)),
                  [out](const std::string& id) { out->set_upload_id(id); });
   });
 }
@@ -131,6 +146,15 @@ ModelerService::Unary* ModelerService::UploadChunk(Ctx* ctx, const v1::UploadChu
     return reply(mesh_jobs_.uploads().append(req->upload_id(), req->offset(), req->data()),
                  [out](uint64_t received) { out->set_received(received); });
   });
+}
+
+grpc::ServerReadReactor<v1::UploadStreamRequest>* ModelerService::UploadStream(
+    Ctx* ctx, v1::BeginUploadResponse* out) {
+  if (!auth_.admits(ctx)) {
+    return new grpc::internal::FinishOnlyReactor<grpc::ServerReadReactor<v1::UploadStreamRequest>>(
+        TokenCheck::refusal());
+  }
+  return mesh_jobs_.upload_stream(out, client_key(ctx));
 }
 
 grpc::ServerWriteReactor<v1::JobUpdate>* ModelerService::ImportMesh(

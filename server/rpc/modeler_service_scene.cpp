@@ -1,6 +1,9 @@
 // ModelerService, the scene: reading it, edits, undo and redo, groups, files, and the
 // stream of scene events (modeler_service.h).
+#include <algorithm>
+#include <cstdio>
 #include <memory>
+#include <string>
 #include <mutex>
 #include <utility>
 #include <vector>
@@ -86,6 +89,161 @@ class SceneEventReactor final : public grpc::ServerWriteReactor<v1::SceneEvent> 
   v1::SceneEvent message_;
 };
 
+// Scene files stream in and out in chunks of this size.
+constexpr size_t kFileChunkBytes = size_t(1) << 20;
+// Loading a file needs about this many times its size at the peak (the text, the parsed
+// values and the scene they become).
+constexpr uint64_t kLoadMemoryFactor = 3;
+
+// MemAvailable of /proc/meminfo in bytes; 0 when unknown (then nothing is refused for it).
+uint64_t available_memory_bytes() {
+  std::FILE* f = std::fopen("/proc/meminfo", "r");
+  if (!f) return 0;
+  char line[256];
+  unsigned long long kib = 0;
+  while (std::fgets(line, sizeof line, f))
+    if (std::sscanf(line, "MemAvailable: %llu kB", &kib) == 1) break;
+  std::fclose(f);
+  return uint64_t(kib) * 1024;
+}
+
+// Refuses a file of `bytes` the server has no memory to load (RESOURCE_EXHAUSTED, naming
+// both numbers).
+grpc::Status check_file_memory(uint64_t bytes) {
+  const uint64_t free = available_memory_bytes();
+  if (free == 0 || bytes * kLoadMemoryFactor <= free) return grpc::Status::OK;
+  return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+          "a scene file of " + std::to_string(bytes) + " bytes needs about " +
+              std::to_string(bytes * kLoadMemoryFactor) + " bytes of memory to load; the server has " +
+              std::to_string(free) + " bytes available"};
+}
+
+// SaveSceneStream: the file, saved once, written in chunks.
+class SaveStreamReactor final : public grpc::ServerWriteReactor<v1::SceneFileChunk> {
+ public:
+  explicit SaveStreamReactor(const SceneHost& host) {
+    content_ = host.save(&revision_);  // serialized from a snapshot, outside the host's lock
+    next();
+  }
+  void OnWriteDone(bool ok) override {
+    if (!ok) return Finish(grpc::Status(grpc::StatusCode::CANCELLED, "the client went away"));
+    next();
+  }
+  void OnDone() override { delete this; }
+
+ private:
+  void next() {
+    if (started_ && at_ >= content_.size()) return Finish(grpc::Status::OK);
+    message_.Clear();
+    if (!started_) {
+      started_ = true;
+      message_.set_total_bytes(content_.size());
+      message_.set_revision(revision_);
+    }
+    const size_t n = std::min(kFileChunkBytes, content_.size() - at_);
+    message_.set_data(content_.data() + at_, n);
+    at_ += n;
+    message_.set_last(at_ >= content_.size());
+    StartWrite(&message_);
+  }
+  std::string content_;
+  uint64_t revision_ = 0;
+  size_t at_ = 0;
+  bool started_ = false;
+  v1::SceneFileChunk message_;
+};
+
+// LoadSceneStream: gathers the file, loads it when the client ends the stream; a stream
+// that breaks or is cancelled first loads nothing and frees what it held.
+class LoadStreamReactor final : public grpc::ServerReadReactor<v1::LoadSceneChunk> {
+ public:
+  LoadStreamReactor(SceneHost& host, v1::EditResponse* out, std::atomic<int>& streams,
+                    std::atomic<size_t>& stream_bytes)
+      : host_(host), out_(out), streams_(streams), stream_bytes_(stream_bytes) {
+    ++streams_;
+    StartRead(&message_);
+  }
+  void OnReadDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (finished_) return;
+    if (!ok) return end_locked();
+    if (first_) {
+      first_ = false;
+      origin_ = from_proto(message_.origin());
+      total_ = message_.total_bytes();
+      if (total_) {
+        if (grpc::Status st = check_file_memory(total_); !st.ok()) return finish_locked(st);
+        content_.reserve(size_t(total_));
+      }
+    }
+    if (total_ && content_.size() + message_.data().size() > total_) {
+      return finish_locked(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                                        "the chunks exceed the announced total_bytes " +
+                                            std::to_string(total_)));
+    }
+    const size_t before = content_.capacity();
+    content_ += message_.data();
+    // Without a total, the memory check runs as the file grows (every 64 MiB).
+    if (!total_ && (content_.size() >> 26) != ((content_.size() - message_.data().size()) >> 26)) {
+      if (grpc::Status st = check_file_memory(content_.size()); !st.ok()) return finish_locked(st);
+    }
+    account(content_.capacity() - before);
+    message_.Clear();
+    StartRead(&message_);
+  }
+  void OnCancel() override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    cancelled_ = true;
+  }
+  void OnDone() override {
+    release();
+    --streams_;
+    delete this;
+  }
+
+ private:
+  void end_locked() {
+    if (cancelled_) return finish_locked(grpc::Status::CANCELLED);
+    if (total_ && content_.size() != total_) {
+      return finish_locked(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                                        "the stream ended after " + std::to_string(content_.size()) +
+                                            " of the " + std::to_string(total_) +
+                                            " bytes announced; nothing was loaded"));
+    }
+    const Result<uint64_t> r = host_.load(content_, origin_);
+    release();
+    finish_locked(reply(r, [this](uint64_t revision) { out_->set_revision(revision); }));
+  }
+  void finish_locked(const grpc::Status& status) {
+    if (finished_) return;
+    finished_ = true;
+    release();
+    Finish(status);
+  }
+  void account(size_t more) {
+    held_ += more;
+    stream_bytes_ += more;
+  }
+  void release() {
+    stream_bytes_ -= held_;
+    held_ = 0;
+    std::string().swap(content_);
+  }
+  SceneHost& host_;
+  v1::EditResponse* out_;
+  std::atomic<int>& streams_;
+  std::atomic<size_t>& stream_bytes_;
+  std::mutex mutex_;
+  v1::LoadSceneChunk message_;
+  std::string content_;
+  size_t held_ = 0;
+  EditOrigin origin_;
+  uint64_t total_ = 0;
+  bool first_ = true;
+  bool cancelled_ = false;
+  bool finished_ = false;
+};
+
 // The reply to an edit: its revision.
 grpc::Status edit_reply(const Result<uint64_t>& r, v1::EditResponse* out) {
   return reply(r, [out](uint64_t revision) { out->set_revision(revision); });
@@ -137,7 +295,13 @@ ModelerService::Unary* ModelerService::AddNode(Ctx* ctx, const v1::AddNodeReques
     const scene::KindSpec* spec = nullptr;
     if (req->kind_of_case() == v1::AddNodeRequest::kKindName) {
       spec = scene::find_kind(req->kind_name());
-      if (!spec) return invalid("unknown node kind '" + req->kind_name() + "'");
+      if (!spec) {
+        // The echo is cut: a long name would make the status too big for its header and
+        // turn INVALID_ARGUMENT into RESOURCE_EXHAUSTED.
+        const std::string& name = req->kind_name();
+        return invalid("unknown node kind '" + name.substr(0, 64) +
+                       (name.size() > 64 ? "...' (" + std::to_string(name.size()) + " bytes)" : "'"));
+      }
     } else if (req->kind_of_case() == v1::AddNodeRequest::kKind) {
       spec = scene::find_kind(scene::NodeKind(uint32_t(req->kind())));
       if (!spec) return invalid("unknown node kind " + std::to_string(int(req->kind())));
@@ -239,6 +403,27 @@ ModelerService::Unary* ModelerService::LoadScene(Ctx* ctx, const v1::LoadSceneRe
                                                  v1::EditResponse* out) {
   return unary(auth_, ctx, [&] {
     return edit_reply(host_.load(req->content(), from_proto(req->origin())), out);
+  });
+}
+
+grpc::ServerWriteReactor<v1::SceneFileChunk>* ModelerService::SaveSceneStream(
+    Ctx* ctx, const v1::SaveSceneRequest*) {
+  return stream<v1::SceneFileChunk>(auth_, ctx, [&] { return new SaveStreamReactor(host_); });
+}
+
+grpc::ServerReadReactor<v1::LoadSceneChunk>* ModelerService::LoadSceneStream(
+    Ctx* ctx, v1::EditResponse* out) {
+  if (!auth_.admits(ctx)) {
+    return new grpc::internal::FinishOnlyReactor<grpc::ServerReadReactor<v1::LoadSceneChunk>>(
+        TokenCheck::refusal());
+  }
+  return new LoadStreamReactor(host_, out, file_streams_, file_stream_bytes_);
+}
+
+ModelerService::Unary* ModelerService::ClearScene(Ctx* ctx, const v1::ClearSceneRequest* req,
+                                                  v1::EditResponse* out) {
+  return unary(auth_, ctx, [&] {
+    return edit_reply(host_.clear(req->lights(), from_proto(req->origin())), out);
   });
 }
 

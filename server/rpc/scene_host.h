@@ -65,7 +65,9 @@ struct SceneLimits {
   // from taking all of it. 100,000 nodes take about XX MB (README, bench/scale_bench).
   size_t max_nodes = 1u << 20;
   uint32_t max_param_slots = 0;  // 0: unlimited (set from the GL context's buffer-texture size)
-  size_t max_file_bytes = 8u << 20;
+  // Scene files (load): 0, the default, leaves memory as the only limit (the service
+  // refuses a streamed file the server has no memory for, modeler_service_scene.cpp).
+  size_t max_file_bytes = 0;
   // The event log keeps at most this many events and about this many bytes (an event
   // that carries the whole scene counts the scene's structure), oldest dropped first; a
   // subscriber that falls behind it starts over from a snapshot.
@@ -120,8 +122,13 @@ class SceneHost {
   // Groups (history.h): the group belongs to origin.viewer and ends when it closes.
   uint64_t begin_group(const std::string& label, EditOrigin origin);
   uint64_t end_group(EditOrigin origin);
-  // Replaces the scene by a scene file's content (an undoable step).
+  // Replaces the scene by a scene file's content (an undoable step). Assets the file
+  // holds but no node names are not loaded (scene/serialization.h).
   scene::Result<uint64_t> load(const std::string& content, EditOrigin origin);
+  // Deletes every object under Distance Field and, with `lights`, everything under
+  // Lighting (its environment reset to none first), as one undoable step "Clear scene";
+  // the assets nothing names then leave the scene (their undo step keeps them).
+  scene::Result<uint64_t> clear(bool lights, EditOrigin origin);
 
   // -- queries --
   std::string save(uint64_t* revision) const;
@@ -189,6 +196,13 @@ class SceneHost {
   void commit(uint64_t ticket);
   bool journaling() const { return journal_ != nullptr; }
   scene::Result<UndoResult> travel(bool back, EditOrigin origin);  // undo or redo
+  // The one path of load and clear: under the lock, `make(current scene)` gives the scene
+  // that replaces it as one step `label`. The journal records it as a load of `content`
+  // (null: the new scene saved as a file).
+  scene::Result<uint64_t> replace(
+      const std::string& label, EditOrigin origin,
+      const std::function<scene::Result<scene::SceneGraph>(const scene::SceneGraph&)>& make,
+      const std::string* content);
   void push_event_locked(SceneEvent event);
   size_t event_bytes_locked(const SceneEvent& event) const;
   std::shared_ptr<const scene::SceneGraph> snapshot_locked() const;

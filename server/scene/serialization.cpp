@@ -9,6 +9,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <set>
 #include <string_view>
 #include <unordered_map>
 
@@ -501,6 +502,17 @@ struct Reader {
   }
 };
 
+// The asset a node names: a distance_grid's `grid` (its first value), a material's `image`.
+AssetId asset_reference(const Node& n) {
+  if (n.kind == NodeKind::kDistanceGrid && !n.values.empty()) return AssetId(n.values[0]);
+  if (n.kind == NodeKind::kMaterial) {
+    const KindSpec& k = kind_spec(n.kind);
+    const int i = find_param(k, "image");
+    if (i >= 0 && n.values.size() > value_offset(k, i)) return AssetId(n.values[value_offset(k, i)]);
+  }
+  return kNoAsset;
+}
+
 }  // namespace
 
 std::string save_scene_json(const SceneGraph& scene) {
@@ -516,7 +528,12 @@ std::string save_scene_json(const SceneGraph& scene) {
     r[specs[i].name] = param_json(specs[i], &scene.render_values()[i]);
   j["render"] = r;
   json assets = json::array();
-  for (const auto& [id, a] : scene.assets()) assets.push_back(asset_json(a));
+  if (!scene.assets().empty()) {
+    std::set<AssetId> named;  // only these are written: a file keeps what its nodes use
+    for (const auto& [nid, n] : scene.nodes()) named.insert(asset_reference(n));
+    for (const auto& [id, a] : scene.assets())
+      if (named.count(id)) assets.push_back(asset_json(a));
+  }
   j["assets"] = assets;
   j["root"] = node_json(scene, scene.node(kRootId));
   return j.dump(2) + "\n";
@@ -596,6 +613,13 @@ Result<SceneGraph> parse_scene_json(std::string_view text) {
   Reader reader{sax.raw, {}};
   Status s = reader.read(SceneSax::raw_index(j["root"]), kNoNode, 0, [] { return std::string("root"); });
   if (!s.ok()) return s;
+  if (!assets.empty()) {
+    // Assets no node names are dropped, as save_scene_json leaves them out (older files
+    // may hold some): a loaded scene holds only what it uses.
+    std::set<AssetId> named;
+    for (const auto& [nid, n] : reader.nodes) named.insert(asset_reference(n));
+    for (auto it = assets.begin(); it != assets.end();) it = named.count(it->first) ? std::next(it) : assets.erase(it);
+  }
   Result<SceneGraph> g = SceneGraph::from_parts(std::move(reader.nodes), NodeId(j["next_id"].get<uint64_t>()),
                                                 std::move(counters), std::move(render), std::move(assets),
                                                 next_asset_id);

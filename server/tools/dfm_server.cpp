@@ -5,11 +5,14 @@
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 
+#include <chrono>
+#include <condition_variable>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -307,12 +310,45 @@ int main(int argc, char** argv) {
   int signal_number = 0;
   sigwait(&signals, &signal_number);
   std::fprintf(stderr, "dfm-server: %s, shutting down\n", strsignal(signal_number));
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  // The process is gone within 2 s of the signal whatever it is doing: a shader compile,
+  // a CGAL mesh or a big render cannot be interrupted, so after kExitDeadline a watchdog
+  // ends the process. That loses nothing acknowledged: an edit is acknowledged only once
+  // its journal record is fsync'd, and a record cut short is dropped on recovery.
+  constexpr auto kExitDeadline = std::chrono::milliseconds(1700);
+  const auto signalled = std::chrono::steady_clock::now();
+  std::mutex exit_mutex;
+  std::condition_variable exit_cv;
+  bool exited = false;
+  std::thread watchdog([&] {
+    std::unique_lock<std::mutex> lock(exit_mutex);
+    if (exit_cv.wait_until(lock, signalled + kExitDeadline, [&] { return exited; })) return;
+    std::fprintf(stderr,
+                 "dfm-server: work still running %.1f s after the signal (a compile, a job or a "
+                 "render); exiting now (every acknowledged edit is on disk)\n",
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - signalled).count());
+    std::fflush(stderr);
+    std::_Exit(0);
+  });
+  // Calls still open after the grace time are cancelled: jobs see their cancel flag, and
+  // frame streams end.
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(300));
   engine.stop();
   server->Wait();
   if (state) {
     state->close();
     log("state: journal closed");
   }
-  return 0;
+  {
+    std::lock_guard<std::mutex> lock(exit_mutex);
+    exited = true;
+  }
+  exit_cv.notify_all();
+  watchdog.join();
+  std::fprintf(stderr, "dfm-server: stopped %.2f s after the signal\n",
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - signalled).count());
+  // What is left (the service's job thread finishing a queued job) must not hold the exit
+  // either: the scene and the journal are closed, nothing else needs an orderly end.
+  std::fflush(stderr);
+  std::fflush(stdout);
+  std::_Exit(0);
 }
