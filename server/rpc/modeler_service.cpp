@@ -36,7 +36,9 @@ grpc::Status TokenCheck::refusal() {
 
 ModelerService::ModelerService(SceneHost& host, ViewerRegistry& viewers, RenderEngine& engine,
                                std::string token)
-    : host_(host), viewers_(viewers), engine_(engine), auth_(std::move(token)) {}
+    : host_(host), viewers_(viewers), engine_(engine), auth_(std::move(token)) {
+  limit_protobuf_logs();  // before any request can make protobuf log
+}
 
 ModelerService::~ModelerService() { compute_.shutdown(); }
 

@@ -29,6 +29,10 @@ constexpr size_t kMaxMessageBytes = 16u << 20;
 constexpr size_t kMaxDistancePoints = 1u << 20;
 constexpr const char* kTokenMetadataKey = "dfm-token";
 
+// Rate-limits protobuf's own log lines (one per request that does not parse); the
+// service's constructor calls it (modeler_service_scene.cpp).
+void limit_protobuf_logs();
+
 class ModelerService final : public v1::Modeler::CallbackService {
  public:
   // An empty token: no authentication (loopback only; dfm_server.cpp enforces that).

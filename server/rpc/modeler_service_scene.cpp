@@ -1,12 +1,16 @@
 // ModelerService, the scene: reading it, edits, undo and redo, groups, files, and the
 // stream of scene events (modeler_service.h).
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <string>
 #include <mutex>
 #include <utility>
 #include <vector>
+
+#include <google/protobuf/stubs/logging.h>
 
 #include "rpc/modeler_service.h"
 
@@ -256,7 +260,45 @@ grpc::Status undo_reply(const Result<UndoResult>& r, v1::UndoResponse* out) {
   });
 }
 
+// protobuf's log handler, rate-limited: a request that does not parse (invalid UTF-8 in a
+// LoadScene's content, say) makes protobuf log one line each, so a client could fill the
+// log at its request rate. Each message site prints at most once a second, and the next
+// line it prints says how many were left out. protobuf takes a plain function, so the
+// counters must live in a static: the one piece of process-wide mutable state here, and
+// protobuf's own hook is process-wide too.
+void limited_protobuf_log(google::protobuf::LogLevel level, const char* filename, int line,
+                          const std::string& message) {
+  struct Site {
+    std::chrono::steady_clock::time_point last{};
+    uint64_t dropped = 0;
+  };
+  static std::mutex mutex;
+  static std::map<std::pair<std::string, int>, Site> sites;
+  const auto now = std::chrono::steady_clock::now();
+  uint64_t dropped = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (sites.size() > 1024) sites.clear();  // bounded whatever logs
+    Site& site = sites[{filename ? filename : "", line}];
+    if (site.last != std::chrono::steady_clock::time_point{} &&
+        now - site.last < std::chrono::seconds(1)) {
+      ++site.dropped;
+      return;
+    }
+    site.last = now;
+    dropped = site.dropped;
+    site.dropped = 0;
+  }
+  static const char* const kLevels[] = {"INFO", "WARNING", "ERROR", "FATAL"};
+  std::fprintf(stderr, "[libprotobuf %s %s:%d] %s%s\n", kLevels[std::clamp(int(level), 0, 3)],
+               filename ? filename : "?", line, message.c_str(),
+               dropped ? (" (" + std::to_string(dropped) + " more like it in the last second(s) not shown)").c_str()
+                       : "");
+}
+
 }  // namespace
+
+void limit_protobuf_logs() { google::protobuf::SetLogHandler(&limited_protobuf_log); }
 
 grpc::Status ModelerService::add_reply(const Result<AddResult>& r, EditOrigin origin,
                                        v1::AddNodeResponse* out) {
