@@ -38,6 +38,19 @@ bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
 }
 
+// The assets some node of `g` names (what a file keeps: issue 14 leaves the rest out).
+std::map<AssetId, Asset> named_assets(const SceneGraph& g) {
+  std::map<AssetId, Asset> out;
+  for (const auto& [nid, n] : g.nodes()) {
+    if (n.kind != NodeKind::kDistanceGrid && n.kind != NodeKind::kMaterial) continue;
+    const KindSpec& k = kind_spec(n.kind);
+    const int i = find_param(k, n.kind == NodeKind::kDistanceGrid ? "grid" : "image");
+    if (i < 0) continue;
+    if (const Asset* a = g.find_asset(AssetId(n.values[value_offset(k, i)]))) out.emplace(a->id, *a);
+  }
+  return out;
+}
+
 // Everything the file stores, compared field by field and floats bit for bit.
 void expect_same_scene(const SceneGraph& a, const SceneGraph& b) {
   EXPECT_EQ(a.next_id(), b.next_id());
@@ -55,8 +68,9 @@ void expect_same_scene(const SceneGraph& a, const SceneGraph& b) {
     EXPECT_TRUE(same_bits(m->values, n.values)) << describe_node(n);
   }
   EXPECT_EQ(a.next_asset_id(), b.next_asset_id());
-  ASSERT_EQ(a.assets().size(), b.assets().size());
-  for (const auto& [id, x] : a.assets()) {
+  const std::map<AssetId, Asset> kept = named_assets(a);
+  ASSERT_EQ(kept.size(), b.assets().size());
+  for (const auto& [id, x] : kept) {
     const Asset* y = b.find_asset(id);
     ASSERT_NE(y, nullptr) << "asset " << id;
     EXPECT_EQ(y->name, x.name);
@@ -175,8 +189,8 @@ SceneGraph every_kind_scene(uint32_t seed) {
   const NodeId c2 = must_add(g, K::kCone, {});
   const NodeId bl = must_add(g, K::kBlend, {{"center", position()}, {"radius", {length()}}}, {mo, c2});
   must_add(g, K::kDisplace, {{"amplitude", {-0.03f}}, {"frequency", {length()}}, {"octaves", {7}}}, {bl});
-  // Sampled fields (§3.9): two grid assets, one shown twice, one unused, and a node
-  // naming none.
+  // Sampled fields (§3.9): two grid assets, one shown twice, one unused (files leave
+  // it out), and a node naming none.
   const AssetId ga = test_util::must_add_grid(g, awkward_grid(seed, {3, 4, 5}), "Grid \"a\" \xc3\xa9");
   const AssetId gb = test_util::must_add_grid(g, awkward_grid(seed + 1, {2, 2, 7}));
   test_util::must_add_grid(g, awkward_grid(seed + 2, {2, 3, 2}), "Unused");
