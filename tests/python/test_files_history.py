@@ -5,6 +5,7 @@ import json
 import pytest
 
 import dfm
+from dfm._stubs import pb
 
 
 def structure(client):
@@ -171,9 +172,12 @@ def test_group_ends_when_the_block_raises(fresh_client):
 
 
 def test_size_limits(client):
+    """Scene files stream in chunks, with no cap but memory (test_durable.py): 17 MiB of
+    blanks is refused for what it is, not for its size. The one-message LoadScene keeps
+    the 16 MiB request limit."""
     revision = client.scene.revision
-    with pytest.raises(dfm.InvalidArgument):
-        client.loads(" " * (9 << 20))            # a scene file is at most 8 MiB
+    with pytest.raises(dfm.InvalidArgument, match="not a scene file"):
+        client.loads(" " * (17 << 20))
     with pytest.raises(dfm.ResourceExhausted):
-        client.loads(" " * (17 << 20))           # a request is at most 16 MiB
+        client._transport.call("LoadScene", pb.LoadSceneRequest(content=" " * (17 << 20)))
     assert client.scene.revision == revision
