@@ -220,6 +220,77 @@ def test_clear_without_lights_keeps_them(client):
     assert [n.id for n in client.scene.lighting.children] == lights
 
 
+class StatefulServer:
+    """A dfm-server keeping its state in `state_dir` (conftest's servers keep none)."""
+
+    def __init__(self, state_dir):
+        from conftest import server_binary, _LISTENING
+        self.log_path = Path(state_dir).with_suffix(".log")
+        self._log = open(self.log_path, "ab")
+        self.proc = subprocess.Popen(
+            [str(server_binary()), "--listen", "127.0.0.1:0", "--backend", "auto",
+             "--state-dir", str(state_dir), "--scene", str(EMPTY_SCENE)],
+            stdout=subprocess.PIPE, stderr=self._log, stdin=subprocess.DEVNULL)
+        for raw in self.proc.stdout:
+            m = _LISTENING.search(raw.decode("utf-8", "replace"))
+            if m:
+                self.address = f"{m.group(1)}:{m.group(2)}"
+                return
+        raise AssertionError(f"dfm-server with --state-dir {state_dir} did not start")
+
+    def kill(self):
+        self.proc.kill()
+        self.proc.wait(30)
+        self._log.close()
+
+    def log(self):
+        return self.log_path.read_text(encoding="utf-8", errors="replace")
+
+
+def same_but_id_counters(a, b):
+    """Scene files equal but for next_id and next_asset_id (undo never hands ids back)."""
+    a, b = json.loads(a), json.loads(b)
+    for f in (a, b):
+        f.pop("next_id"), f.pop("next_asset_id")
+    return a == b
+
+
+def test_clear_and_a_purged_grid_survive_a_crash_with_their_undo(tmp_path):
+    """The journal records a clear as the scene it made and a grid's purge as part of its
+    delete: after kill -9 and a restart the scene, its revision and its undo are back."""
+    state = tmp_path / "state"
+    server = StatefulServer(state)
+    try:
+        with dfm.connect(server.address, timeout=60) as c:
+            sky = c.scene.image(png_bytes(), name="Sky")
+            c.scene.lighting.set(background_mode="sphere", environment=sky)
+            c.scene.sphere()
+            full = c.dumps()
+            c.scene.clear(lights=True)
+            cleared, revision = c.dumps(), c.scene.revision
+            grid = c.import_mesh(MESHES / "cow.obj", resolution=16, timeout=120)
+            with_grid = c.dumps()
+            grid.node.delete()
+            final, final_revision = c.dumps(), c.scene.revision
+    finally:
+        server.kill()
+    server = StatefulServer(state)
+    try:
+        assert "did not replay" not in server.log() and "replayed to revision" not in server.log()
+        with dfm.connect(server.address, timeout=60) as c:
+            assert c.dumps() == final and c.scene.revision == final_revision
+            assert c.info()["grid_count"] == 0
+            c.undo()  # the delete, with its grid
+            assert c.dumps() == with_grid and c.info()["grid_count"] == 1
+            c.undo()  # the import
+            assert same_but_id_counters(c.dumps(), cleared)
+            c.undo()  # the clear: journaled as the scene it made, undone as a load
+            assert same_but_id_counters(c.dumps(), full)
+            assert c.info()["image_count"] == 1
+    finally:
+        server.kill()
+
+
 # -- uploads --------------------------------------------------------------------------------
 
 
