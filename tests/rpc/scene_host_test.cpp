@@ -295,5 +295,65 @@ TEST(SceneHostTest, FlatSnapshotRepacksParametersWithoutReflattening) {
   EXPECT_GT(b.revision, a.revision);
 }
 
+scene::Asset small_grid() {
+  auto g = std::make_shared<sdf::DistanceGrid>();
+  g->size = {2, 2, 2};
+  g->spacing = 1.0f;
+  g->values = {-1, 1, 1, 1, 1, 1, 1, 1};
+  scene::Asset a;
+  a.name = "Cell";
+  a.kind = scene::AssetKind::kGrid;
+  a.grid = g;
+  return a;
+}
+
+// Issue 14: a grid whose last user goes leaves the scene in the same step, so undo brings
+// both back; files never hold it.
+TEST(SceneHostTest, AGridLeavesWithItsLastUserAndUndoBringsItBack) {
+  SceneHost host{scene::SceneGraph()};
+  AddNodeRequest add;
+  auto first = host.add_grid(small_grid(), add, {});
+  ASSERT_TRUE(first.ok()) << first.status().message();
+  const auto asset = scene::AssetId(first.value().node.values[0]);
+  AddNodeRequest twin;
+  twin.kind = NodeKind::kDistanceGrid;
+  twin.params = {{"grid", {float(asset)}}};
+  auto second = host.add_node(twin, {});
+  ASSERT_TRUE(second.ok());
+  ASSERT_TRUE(host.delete_node(first.value().id, false, {}).ok());
+  EXPECT_NE(host.snapshot()->find_asset(asset), nullptr);  // still used by the twin
+  ASSERT_TRUE(host.set_params(second.value().id, {{"grid", {0.0f}}}, {}).ok());
+  EXPECT_EQ(host.snapshot()->find_asset(asset), nullptr);  // its last user let go
+  EXPECT_EQ(host.save(nullptr).find("\"Cell\""), std::string::npos);
+  ASSERT_TRUE(host.undo({}).ok());
+  EXPECT_NE(host.snapshot()->find_asset(asset), nullptr);
+  ASSERT_TRUE(host.set_params(second.value().id, {{"grid", {0.0f}}}, {}).ok());
+  ASSERT_TRUE(host.undo({}).ok());
+  ASSERT_TRUE(host.delete_node(second.value().id, false, {}).ok());
+  EXPECT_TRUE(host.snapshot()->assets().empty());
+  ASSERT_TRUE(host.undo({}).ok());
+  EXPECT_EQ(host.snapshot()->assets().size(), 1u);
+}
+
+TEST(SceneHostTest, ClearIsOneStepOfOneRevision) {
+  SceneHost host{scene::make_demo_scene()};
+  ASSERT_TRUE(host.add_grid(small_grid(), AddNodeRequest{}, {}).ok());
+  const std::string before = host.save(nullptr);
+  const uint64_t revision = host.revision();
+  auto cleared = host.clear(false, {});
+  ASSERT_TRUE(cleared.ok()) << cleared.status().message();
+  EXPECT_EQ(cleared.value(), revision + 1);
+  auto snap = host.snapshot();
+  EXPECT_TRUE(snap->node(scene::kDistanceFieldId).children.empty());
+  EXPECT_FALSE(snap->node(scene::kLightingId).children.empty());  // lights stay
+  EXPECT_TRUE(snap->assets().empty());
+  EXPECT_EQ(host.undo_label(), "Clear scene");
+  ASSERT_TRUE(host.clear(true, {}).ok());
+  EXPECT_TRUE(host.snapshot()->node(scene::kLightingId).children.empty());
+  ASSERT_TRUE(host.undo({}).ok());
+  ASSERT_TRUE(host.undo({}).ok());
+  EXPECT_EQ(without_next_id(host.save(nullptr)), without_next_id(before));
+}
+
 }  // namespace
 }  // namespace dfm::rpc
