@@ -3,6 +3,8 @@
 add_library(dfm_rpc STATIC
   scene_host.cpp
   scene_host_journal.cpp
+  scene_host_assets.cpp
+  uploads.cpp
   journal.cpp
   journal_format.cpp
   journal_replay.cpp

@@ -1,7 +1,8 @@
 // Meshes in and out over gRPC (dfm.proto "Meshes in and out", §5.11): chunked uploads, and
 // the import and export jobs that stream their progress. Jobs run on a worker thread of
 // their own (the CPU evaluator and CGAL), beside the render thread and the distance
-// queries, so other clients keep working; cancelling the call cancels the job.
+// queries, so other clients keep working; cancelling the call cancels the job. The uploads
+// are in uploads.cpp.
 #pragma once
 
 #include <atomic>

@@ -10,6 +10,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -157,6 +158,14 @@ class SceneHost {
 
   void set_max_param_slots(uint32_t slots);
   const SceneLimits& limits() const { return limits_; }
+
+  // The asset a node names: a distance_grid's `grid`, a material's `image` (or none).
+  static scene::AssetId asset_reference(const scene::Node& node);
+  // Inside an edit (so the history records what goes and undo brings it back): removes
+  // the assets among `candidates` that no node names any more. One pass over the nodes,
+  // and only when there is a candidate (scene_host_assets.cpp).
+  static scene::Status purge_unused_assets(scene::SceneGraph& scene,
+                                           std::set<scene::AssetId> candidates);
 
   // Listeners are held weakly: one that is gone is dropped.
   void add_listener(std::weak_ptr<SceneListener> listener);
