@@ -18,6 +18,8 @@
 // alphabet, with padding): 4 * x * y * z bytes, bit for bit. Damaged base64, a length
 // that does not match "size", or a NaN or infinite sample make the file invalid.
 // "next_asset_id" keeps asset ids unique across save and load, as "next_id" does nodes'.
+// A file holds only the assets some node names (a distance_grid's "grid", a material's
+// "image"): saving leaves the others out, and loading drops any an older file holds.
 //
 // Versions: 1 (no assets) and 2 are read; 2 is written. A version-1 file naming a field
 // of version 2 is refused like any unknown field.
