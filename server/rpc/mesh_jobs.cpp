@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <limits>
+#include <utility>
 #include <memory>
 
 #include "mesh/df_file.h"
@@ -206,72 +208,6 @@ v1::MeshReport to_proto(const mesh::ExportReport& r) {
 
 }  // namespace
 
-// -- uploads --------------------------------------------------------------------------
-
-void UploadStore::expire_locked() {
-  const auto now = Clock::now();
-  for (auto it = uploads_.begin(); it != uploads_.end();) {
-    it = now - it->second.touched > kUploadLifetime ? uploads_.erase(it) : std::next(it);
-  }
-}
-
-Result<std::string> UploadStore::begin(const std::string& file_name, uint64_t total_bytes) {
-  if (file_name.empty() || file_name.size() > 255) return Status::invalid("file_name must be 1..255 bytes");
-  if (total_bytes == 0) return Status::invalid("total_bytes is 0: the file is empty");
-  if (total_bytes > kMaxUploadBytes) {
-    return Status::invalid("uploads are at most " + std::to_string(kMaxUploadBytes >> 20) +
-                           " MiB; this one is " + std::to_string(total_bytes) + " bytes");
-  }
-  std::lock_guard<std::mutex> lock(mutex_);
-  expire_locked();
-  if (uploads_.size() >= kMaxUploads) {
-    return Status::precondition("too many uploads in progress (" + std::to_string(kMaxUploads) +
-                                "); finish or abandon one");
-  }
-  const std::string id = "upload-" + std::to_string(next_++);
-  Upload u;
-  u.file_name = file_name;
-  u.total = total_bytes;
-  u.touched = Clock::now();
-  uploads_[id] = std::move(u);
-  return id;
-}
-
-Result<uint64_t> UploadStore::append(const std::string& id, uint64_t offset, const std::string& data) {
-  if (data.size() > kMaxUploadChunkBytes) {
-    return Status::invalid("a chunk is at most " + std::to_string(kMaxUploadChunkBytes >> 20) + " MiB");
-  }
-  std::lock_guard<std::mutex> lock(mutex_);
-  expire_locked();
-  auto it = uploads_.find(id);
-  if (it == uploads_.end()) return Status::not_found("no upload '" + id + "' (expired?)");
-  Upload& u = it->second;
-  if (offset != u.data.size()) {
-    return Status::invalid("chunk at offset " + std::to_string(offset) + ", expected " +
-                           std::to_string(u.data.size()));
-  }
-  if (u.data.size() + data.size() > u.total) {
-    return Status::invalid("the chunks exceed the upload's total_bytes " + std::to_string(u.total));
-  }
-  u.data += data;
-  u.touched = Clock::now();
-  return uint64_t(u.data.size());
-}
-
-Result<UploadStore::Upload> UploadStore::take(const std::string& id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  expire_locked();
-  auto it = uploads_.find(id);
-  if (it == uploads_.end()) return Status::not_found("no upload '" + id + "' (expired?)");
-  if (it->second.data.size() != it->second.total) {
-    return Status::invalid("upload '" + id + "' has " + std::to_string(it->second.data.size()) +
-                           " of " + std::to_string(it->second.total) + " bytes");
-  }
-  Upload u = std::move(it->second);
-  uploads_.erase(it);
-  return u;
-}
-
 // -- import ---------------------------------------------------------------------------
 
 grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::import_mesh(const v1::ImportMeshRequest& req) {
@@ -290,6 +226,7 @@ grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::import_mesh(const v1::ImportM
   auto* reactor = ch->start();
   ch->progress(0.0f, "queued");
   jobs_.post([this, ch, req, resolution, margin, placement, up = std::move(upload.value())]() mutable {
+    if (ch->cancel.load()) return ch->fail(grpc::Status::CANCELLED);  // gone while queued
     auto progress = [&ch](float f, const std::string& stage) { ch->progress(f, stage); };
     const auto start = Clock::now();
     Result<sdf::DistanceGrid> grid = Status::invalid("unread");
@@ -340,13 +277,51 @@ grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::import_mesh(const v1::ImportM
 
 // -- export ---------------------------------------------------------------------------
 
+namespace {
+
+// The box of everything `program` draws, padded by a tenth of its size on every side (the
+// mesher needs the surface strictly inside): dfm.proto's "both zero: the scene's bounds".
+Result<std::pair<glm::vec3, glm::vec3>> scene_bounds(const sdf::Program& program) {
+  if (!program.unbounded_objects.empty()) {
+    return Status::invalid("the scene holds an object without bounds (a plane, a half-space, an "
+                           "infinite repetition): give box_min and box_max");
+  }
+  glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+  for (const sdf::ObjectBounds& b : program.object_bounds) {
+    if (!b.bounded || b.lo.x > b.hi.x || b.lo.y > b.hi.y || b.lo.z > b.hi.z) continue;
+    lo = glm::min(lo, b.lo);
+    hi = glm::max(hi, b.hi);
+  }
+  if (!(lo.x <= hi.x)) return Status::invalid("the scene is empty: there is nothing to export");
+  const glm::vec3 pad = glm::max(0.1f * (hi - lo), glm::vec3(1.0e-3f));
+  return std::make_pair(lo - pad, hi + pad);
+}
+
+}  // namespace
+
 grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::export_mesh(const v1::ExportMeshRequest& req) {
-  const glm::vec3 lo(req.box_min().x(), req.box_min().y(), req.box_min().z());
-  const glm::vec3 hi(req.box_max().x(), req.box_max().y(), req.box_max().z());
+  std::shared_ptr<const scene::FlatScene> flat;
+  if (req.node_id() != 0) {
+    std::shared_ptr<const scene::SceneGraph> scene = host_.snapshot();
+    Result<scene::SceneGraph> part = subtree_scene(*scene, req.node_id());
+    if (!part.ok()) return refuse(status_of(part.status()));
+    flat = std::make_shared<const scene::FlatScene>(scene::flatten_scene(part.value()));
+  } else {
+    flat = host_.flat_snapshot().flat;
+  }
+  glm::vec3 lo(req.box_min().x(), req.box_min().y(), req.box_min().z());
+  glm::vec3 hi(req.box_max().x(), req.box_max().y(), req.box_max().z());
+  if (lo == glm::vec3(0.0f) && hi == glm::vec3(0.0f)) {
+    Result<std::pair<glm::vec3, glm::vec3>> bounds = scene_bounds(flat->program);
+    if (!bounds.ok()) return refuse(status_of(bounds.status()));
+    lo = bounds.value().first;
+    hi = bounds.value().second;
+  }
   for (int k = 0; k < 3; ++k) {
     if (!std::isfinite(lo[k]) || !std::isfinite(hi[k]) || !(lo[k] < hi[k])) {
       return refuse({grpc::StatusCode::INVALID_ARGUMENT,
-                     "box_min must be below box_max on every axis (the region to mesh)"});
+                     "box_min must be below box_max on every axis (the region to mesh; both "
+                     "zero: the scene's bounds)"});
     }
   }
   if (glm::length(hi - lo) > 1.0e5f) return refuse({grpc::StatusCode::INVALID_ARGUMENT, "the box is too large"});
@@ -364,19 +339,11 @@ grpc::ServerWriteReactor<v1::JobUpdate>* MeshJobs::export_mesh(const v1::ExportM
   if (req.samples_per_unit() > 1024) return refuse({grpc::StatusCode::INVALID_ARGUMENT, "samples_per_unit is at most 1024"});
   const int format = int(req.format());
   if (format < 0 || format > 6) return refuse({grpc::StatusCode::INVALID_ARGUMENT, "unknown format"});
-  std::shared_ptr<const scene::SceneGraph> scene = host_.snapshot();
-  std::shared_ptr<const scene::FlatScene> flat;
-  if (req.node_id() != 0) {
-    Result<scene::SceneGraph> part = subtree_scene(*scene, req.node_id());
-    if (!part.ok()) return refuse(status_of(part.status()));
-    flat = std::make_shared<const scene::FlatScene>(scene::flatten_scene(part.value()));
-  } else {
-    flat = host_.flat_snapshot().flat;
-  }
   auto ch = std::make_shared<JobChannel>();
   auto* reactor = ch->start();
   ch->progress(0.0f, "queued");
   jobs_.post([ch, req, lo, hi, flat, format] {
+    if (ch->cancel.load()) return ch->fail(grpc::Status::CANCELLED);  // gone while queued
     auto progress = [&ch](float f, const std::string& stage) { ch->progress(f, stage); };
     std::string bytes;
     v1::JobUpdate done;

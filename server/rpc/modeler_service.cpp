@@ -36,7 +36,9 @@ grpc::Status TokenCheck::refusal() {
 
 ModelerService::ModelerService(SceneHost& host, ViewerRegistry& viewers, RenderEngine& engine,
                                std::string token)
-    : host_(host), viewers_(viewers), engine_(engine), auth_(std::move(token)) {}
+    : host_(host), viewers_(viewers), engine_(engine), auth_(std::move(token)) {
+  limit_protobuf_logs();  // before any request can make protobuf log
+}
 
 ModelerService::~ModelerService() { compute_.shutdown(); }
 
@@ -132,6 +134,11 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
     out->set_program_bytes(flat_scene_bytes(*flat.flat));
     out->set_history_bytes(host_.history_bytes());
     out->set_event_log_bytes(host_.event_log_bytes());
+    const UploadStore::Stats uploads = mesh_jobs_.uploads().stats();
+    out->set_upload_count(uint32_t(uploads.count));
+    out->set_upload_bytes(uploads.bytes);
+    out->set_scene_file_streams(uint32_t(file_streams_.load()));
+    out->set_scene_file_stream_bytes(file_stream_bytes_.load());
     return grpc::Status::OK;
   });
 }

@@ -13,6 +13,7 @@ using scene::Status;
 using Kind = SceneEvent::Kind;
 using journal::Op;
 
+
 SceneHost::SceneHost(SceneGraph initial, SceneLimits limits)
     : scene_(std::move(initial)), history_(limits.history_steps, limits.history_bytes), limits_(limits) {}
 
@@ -253,13 +254,17 @@ Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin orig
       id, "Delete", Kind::kNodeDeleted, origin, Op::kDelete, w.take(),
       [&](SceneGraph& s) {
         parent = s.node(id).parent;
+        std::set<scene::AssetId> named;  // assets the deleted nodes name
         for (std::vector<NodeId> stack{id}; !stack.empty();) {
           const NodeId n = stack.back();
           stack.pop_back();
           removed.push_back(n);
+          if (const scene::AssetId a = SceneHost::asset_reference(s.node(n)); a != scene::kNoAsset) named.insert(a);
           for (NodeId c : s.node(n).children) stack.push_back(c);
         }
-        return s.delete_node(id, subtree);
+        if (Status st = s.delete_node(id, subtree); !st.ok()) return st;
+        // A grid whose last user goes leaves the scene with it (undo brings both back).
+        return SceneHost::purge_unused_assets(s, std::move(named));
       },
       [&](SceneEvent& e) {
         e.removed = std::move(removed);
@@ -276,7 +281,12 @@ Result<uint64_t> SceneHost::set_params(NodeId id, const scene::ParamList& params
   }
   return edit(
       id, "Edit", Kind::kParamsChanged, origin, Op::kSetParams, w.take(),
-      [&](SceneGraph& s) { return s.set_params(id, params); },
+      [&](SceneGraph& s) {
+        const scene::AssetId was = SceneHost::asset_reference(s.node(id));
+        if (Status st = s.set_params(id, params); !st.ok()) return st;
+        if (was == scene::kNoAsset || SceneHost::asset_reference(s.node(id)) == was) return Status{};
+        return SceneHost::purge_unused_assets(s, {was});  // the node names another asset now
+      },
       [&](SceneEvent& e) { e.nodes = {scene_.node(id)}; });
 }
 
@@ -408,46 +418,6 @@ void SceneHost::viewer_closed(uint32_t viewer) {
     }
   }
   commit(ticket);
-}
-
-Result<uint64_t> SceneHost::load(const std::string& content, EditOrigin origin) {
-  if (content.size() > limits_.max_file_bytes) {
-    return Status::invalid("scene file of " + std::to_string(content.size()) +
-                           " bytes is over the limit of " +
-                           std::to_string(limits_.max_file_bytes));
-  }
-  // Parsing and validation happen outside the lock: a large file never stalls edits.
-  Result<SceneGraph> parsed = scene::parse_scene_json(content);
-  if (!parsed.ok()) return parsed.status();
-  uint64_t revision = 0;
-  uint64_t ticket = 0;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (Status st = check_limits_locked(parsed.value()); !st.ok()) return st;
-    Status st = history_.apply(scene_, "Load scene", [&](SceneGraph& s) -> Status {
-      s.replace_with(std::move(parsed.value()));
-      return {};
-    });
-    (void)st;
-    revision = scene_.revision();
-    SceneEvent e;
-    e.kind = Kind::kSceneReplaced;
-    e.revision = revision;
-    e.scene = snapshot_locked();
-    e.label = "Load scene";
-    e.origin_viewer = origin.viewer;
-    push_event_locked(std::move(e));
-    if (journaling()) {
-      journal::Writer w;
-      w.bytes(content);
-      ticket = journal_locked(Op::kLoad, w.str());
-    } else {
-      journal_locked(Op::kLoad, {});
-    }
-  }
-  commit(ticket);
-  notify();
-  return revision;
 }
 
 std::string SceneHost::save(uint64_t* revision) const {
