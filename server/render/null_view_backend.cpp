@@ -49,16 +49,28 @@ void NullViewBackend::show(std::shared_ptr<const scene::SceneGraph>,
 scene::Status NullViewBackend::render(const ViewRequest& request, ViewImage* out) {
   if (scene::Status s = check_request(request); !s.ok()) return s;
   if (hooks_.on_render) hooks_.on_render(request);
-  const size_t n = size_t(request.width) * size_t(request.height);
+  const bool tile = request.region.width > 0;
+  const PixelRect part =
+      tile ? request.region : PixelRect{0, 0, request.width, request.height};
+  const size_t n = size_t(part.width) * size_t(part.height);
   const uint32_t c = revision_colour(revision_);
-  out->width = request.width;
-  out->height = request.height;
+  out->width = part.width;
+  out->height = part.height;
   out->rgba.resize(n * 4);
-  for (size_t i = 0; i < n; ++i) {
-    out->rgba[i * 4 + 0] = uint8_t(c >> 16);
-    out->rgba[i * 4 + 1] = uint8_t(c >> 8);
-    out->rgba[i * 4 + 2] = uint8_t(c);
-    out->rgba[i * 4 + 3] = 255;
+  for (int y = 0; y < part.height; ++y) {
+    for (int x = 0; x < part.width; ++x) {
+      uint8_t* p = &out->rgba[(size_t(y) * size_t(part.width) + size_t(x)) * 4];
+      if (hooks_.position_pattern) {
+        p[0] = uint8_t(part.x + x);
+        p[1] = uint8_t(part.y + y);
+        p[2] = uint8_t(revision_);
+      } else {
+        p[0] = uint8_t(c >> 16);
+        p[1] = uint8_t(c >> 8);
+        p[2] = uint8_t(c);
+      }
+      p[3] = 255;
+    }
   }
   out->ids.assign(n, 0);
   out->depth.assign(n, 1.0f);
@@ -67,6 +79,7 @@ scene::Status NullViewBackend::render(const ViewRequest& request, ViewImage* out
   out->abandoned = false;
   out->abandoned_at_row = 0;
   renders_.fetch_add(1);
+  if (tile) tiles_.fetch_add(1);
   return {};
 }
 

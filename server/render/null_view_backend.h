@@ -1,5 +1,5 @@
 // A ViewBackend without GL (render/view_backend.h): programs "compile" at once, frames are
-// filled with one colour that names the scene revision they show, ids are 0 and depth 1.
+// filled with one colour that names the scene revision they show (or a position pattern), ids are 0 and depth 1.
 // For tests of the render thread's scheduling (rpc/render_engine.h) on any machine. Hooks
 // let a test hold a render in flight or refuse a compile, so what happens then is observed
 // as an event, never guessed with a sleep. Counters are readable from any thread.
@@ -21,8 +21,13 @@ class NullViewBackend : public ViewBackend {
     std::function<void(const ViewRequest&)> on_render;
     // A failure (its message: the log) refuses a set_scene or set_raymarch_fragment.
     std::function<scene::Status()> on_compile;
+    // Fill pixel (x, y) of the whole image with (x & 255, y & 255, revision & 255) instead
+    // of one colour, so a still put together from tiles (ViewRequest::region) can be
+    // compared with the untiled image.
+    bool position_pattern = false;
   };
-  explicit NullViewBackend(Hooks hooks = {});
+  NullViewBackend() : NullViewBackend(Hooks()) {}
+  explicit NullViewBackend(Hooks hooks);
 
   // The colour of a frame that shows `revision` (red, green, blue from its low bytes).
   static uint32_t revision_colour(uint64_t revision);
@@ -45,6 +50,7 @@ class NullViewBackend : public ViewBackend {
   uint64_t renders() const { return renders_.load(); }
   uint64_t compiles() const { return compiles_.load(); }
   uint64_t uploads() const { return uploads_.load(); }
+  uint64_t tiles() const { return tiles_.load(); }  // renders of a region
 
  private:
   Hooks hooks_;
@@ -52,7 +58,7 @@ class NullViewBackend : public ViewBackend {
   std::string source_;
   uint64_t generation_ = 0;
   uint64_t revision_ = 0;
-  std::atomic<uint64_t> renders_{0}, compiles_{0}, uploads_{0};
+  std::atomic<uint64_t> renders_{0}, compiles_{0}, uploads_{0}, tiles_{0};
 };
 
 }  // namespace dfm::render

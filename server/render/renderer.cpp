@@ -134,6 +134,15 @@ struct Renderer::Impl {
     int w = 0, h = 0;
   };
   Targets targets, supersampled;
+  // The same for tiles (ViewOptions::region), kept apart, so that frames drawn between two tiles of a still leave them alone.
+  Targets region_targets, region_supersampled;
+  void release_targets(Targets& t) {
+    if (!t.fbo) return;
+    gl.DeleteFramebuffers(1, &t.fbo);
+    GLuint texs[3] = {t.color_tex, t.id_tex, t.depth_tex};
+    gl.DeleteTextures(3, texs);
+    t = Targets();
+  }
 
   std::string shader_log(GLuint shader) {
     GLint len = 0;
@@ -259,14 +268,13 @@ struct Renderer::Impl {
     t.h = h;
   }
 
-  // The supersampling resolve (§5.5), from `supersampled` (2w x 2h) into `targets` (w x h).
-  // At exactly 2:1 a linear blit samples each destination pixel at the shared corner of
+  // The supersampling resolve (§5.5), from `s` (2w x 2h) into `d` (w x h); with the
+  // scissor test on, only the scissor's pixels change, each exactly as in a whole
+  // resolve (the blit's rectangles are the frame's either way). At exactly 2:1 a linear blit samples each destination pixel at the shared corner of
   // its 2x2 source block, so colour is the block's mean; ids (an integer format, where
   // only nearest is allowed) and depth take one sample of the block, never a blend: a
   // blended id would name another object, a blended depth lies between surfaces.
-  void resolve_supersampled() {
-    const Targets& s = supersampled;
-    const Targets& d = targets;
+  void resolve_supersampled(const Targets& s, const Targets& d, int w, int h) {
     gl.BindFramebuffer(GL_READ_FRAMEBUFFER, s.fbo);
     gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, d.fbo);
     const GLenum color_only[2] = {GL_COLOR_ATTACHMENT0, GL_NONE};
@@ -274,11 +282,11 @@ struct Renderer::Impl {
     const GLenum both[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
     gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
     gl.DrawBuffers(2, color_only);
-    gl.BlitFramebuffer(0, 0, s.w, s.h, 0, 0, d.w, d.h, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+    gl.BlitFramebuffer(0, 0, 2 * w, 2 * h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_LINEAR);
     gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
     gl.DrawBuffers(2, id_only);
-    gl.BlitFramebuffer(0, 0, s.w, s.h, 0, 0, d.w, d.h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
-    gl.BlitFramebuffer(0, 0, s.w, s.h, 0, 0, d.w, d.h, GL_DEPTH_BUFFER_BIT, GL_NEAREST);
+    gl.BlitFramebuffer(0, 0, 2 * w, 2 * h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    gl.BlitFramebuffer(0, 0, 2 * w, 2 * h, 0, 0, w, h, GL_DEPTH_BUFFER_BIT, GL_NEAREST);
     gl.DrawBuffers(2, both);
     gl.BindFramebuffer(GL_FRAMEBUFFER, d.fbo);
   }
@@ -459,11 +467,8 @@ struct Renderer::Impl {
       gl.DeleteProgram(c.raymarch.id);
       if (c.probe.id) gl.DeleteProgram(c.probe.id);
     }
-    for (Targets* t : {&targets, &supersampled}) {
-      if (!t->fbo) continue;
-      gl.DeleteFramebuffers(1, &t->fbo);
-      GLuint texs[3] = {t->color_tex, t->id_tex, t->depth_tex};
-      gl.DeleteTextures(3, texs);
+    for (Targets* t : {&targets, &supersampled, &region_targets, &region_supersampled}) {
+      release_targets(*t);
     }
     if (vao) gl.DeleteVertexArrays(1, &vao);
   }
@@ -674,6 +679,12 @@ scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
 
 codegen::SceneEvaluation Renderer::evaluation() const { return impl_->evaluation; }
 
+void Renderer::release_region_targets() {
+  if (!context_->make_current().ok()) return;
+  impl_->release_targets(impl_->region_targets);
+  impl_->release_targets(impl_->region_supersampled);
+}
+
 size_t Renderer::grid_memory_bytes() const { return impl_->grids.memory_bytes(); }
 uint64_t Renderer::grid_uploads() const { return impl_->grids.upload_count(); }
 size_t Renderer::image_memory_bytes() const { return impl_->images.memory_bytes(); }
@@ -689,16 +700,47 @@ scene::Status Renderer::render(const scene::Camera& camera, const scene::RenderS
                                   std::to_string(height) + " is outside [1, " +
                                   std::to_string(kMaxFrameSide) + "]");
   }
+  const PixelRect& region = view.region;
+  const bool tile = region.width > 0;
+  if (tile && (region.x < 0 || region.y < 0 || region.height < 1 ||
+               region.x + region.width > width || region.y + region.height > height)) {
+    return scene::Status::invalid("tile (" + std::to_string(region.x) + ", " +
+                                  std::to_string(region.y) + ", " + std::to_string(region.width) +
+                                  "x" + std::to_string(region.height) + ") is not inside the " +
+                                  std::to_string(width) + "x" + std::to_string(height) + " frame");
+  }
+  if (tile && ((overlays && !overlays->empty()) || view.outline != 0)) {
+    return scene::Status::invalid("a tile is drawn without overlays or outline");
+  }
   if (scene::Status current = context_->make_current(); !current.ok()) return current;
   GlApi& gl = impl_->gl;
   // Ray-marched at (rw, rh): the frame's size, or twice it when supersampling.
   const int ss = (view.supersample >= 2 && 2 * width <= kMaxFrameSide &&
                   2 * height <= kMaxFrameSide) ? 2 : 1;
   const int rw = width * ss, rh = height * ss;
-  impl_->ensure_targets(impl_->targets, width, height);
-  if (ss > 1) impl_->ensure_targets(impl_->supersampled, rw, rh);
-  gl.BindFramebuffer(GL_FRAMEBUFFER, ss > 1 ? impl_->supersampled.fbo : impl_->targets.fbo);
+  // The part drawn, in GL pixels of the frame (rows bottom-up): all of it, or the tile.
+  const PixelRect part = tile ? PixelRect{region.x, height - region.y - region.height,
+                                          region.width, region.height}
+                              : PixelRect{0, 0, width, height};
+  Impl::Targets& targets = tile ? impl_->region_targets : impl_->targets;
+  Impl::Targets& supersampled = tile ? impl_->region_supersampled : impl_->supersampled;
+  if (tile) {
+    // Grown, never shrunk: the frame sits in the bottom-left corner. The supersampled one
+    // is the frame's size exactly, for the resolve's nearest samples of ids and depth
+    // depend on the source texture's size.
+    impl_->ensure_targets(targets, std::max(width, targets.w), std::max(height, targets.h));
+    if (ss > 1) impl_->ensure_targets(supersampled, rw, rh);
+  } else {
+    impl_->ensure_targets(targets, width, height);
+    if (ss > 1) impl_->ensure_targets(supersampled, rw, rh);
+  }
+  gl.BindFramebuffer(GL_FRAMEBUFFER, ss > 1 ? supersampled.fbo : targets.fbo);
   gl.Viewport(0, 0, rw, rh);
+  // A tile's clears and draws stay inside it (glClearBuffer* obey the scissor).
+  if (tile) {
+    gl.Enable(GL_SCISSOR_TEST);
+    gl.Scissor(part.x * ss, part.y * ss, part.width * ss, part.height * ss);
+  }
   const GLuint zero_id[4] = {0, 0, 0, 0};
   const GLfloat black[4] = {0, 0, 0, 1};
   gl.ClearBufferfv(GL_COLOR, 0, black);
@@ -744,29 +786,37 @@ scene::Status Renderer::render(const scene::Camera& camera, const scene::RenderS
     gl.DrawArrays(GL_TRIANGLES, 0, 3);
     gl.Finish();
   } else {
-    // Bands from the top of the image down (GL rows run bottom-up), so an abandoned frame
+    // Bands from the top of the part down (GL rows run bottom-up), so an abandoned frame
     // shows its finished part where the viewer expects the picture to start.
     constexpr int kBands = 16;
-    const int band = std::max(1, (rh + kBands - 1) / kBands);
+    const int part_rows = part.height * ss, part_top = (part.y + part.height) * ss;
+    const int band = std::max(1, (part_rows + kBands - 1) / kBands);
     gl.Enable(GL_SCISSOR_TEST);
-    for (int top = 0; top < rh; top += band) {
+    for (int top = 0; top < part_rows; top += band) {
       if (ms_since(start) > frame_budget_ms_) {
         frame->abandoned = true;
         frame->abandoned_at_row = top / ss;
         break;
       }
-      const int rows = std::min(band, rh - top);
-      gl.Scissor(0, rh - top - rows, rw, rows);
+      const int rows = std::min(band, part_rows - top);
+      gl.Scissor(part.x * ss, part_top - top - rows, part.width * ss, rows);
       gl.DrawArrays(GL_TRIANGLES, 0, 3);
       gl.Finish();
     }
-    gl.Disable(GL_SCISSOR_TEST);
   }
   if (ss > 1) {
-    impl_->resolve_supersampled();
+    // Blits obey the scissor: a tile's resolve writes the tile's pixels alone.
+    if (tile) {
+      gl.Enable(GL_SCISSOR_TEST);
+      gl.Scissor(part.x, part.y, part.width, part.height);
+    } else {
+      gl.Disable(GL_SCISSOR_TEST);
+    }
+    impl_->resolve_supersampled(supersampled, targets, width, height);
     gl.Viewport(0, 0, width, height);
     gl.Finish();
   }
+  gl.Disable(GL_SCISSOR_TEST);
   frame->render_ms = ms_since(start);
   gl.DepthFunc(GL_LESS);
   if (overlays) {
@@ -776,18 +826,22 @@ scene::Status Renderer::render(const scene::Camera& camera, const scene::RenderS
     if (scene::Status drawn = impl_->draw_outline(view.outline, width, height); !drawn.ok()) return drawn;
   }
 
+  // What is read back: the frame, or the tile (then the frame is the tile's pixels).
+  width = part.width;
+  height = part.height;
   frame->width = width;
   frame->height = height;
   const size_t n = size_t(width) * size_t(height);
   frame->rgba.resize(n * 4);  // reuses the caller's buffers frame after frame
   frame->ids.resize(n);
   frame->depth.resize(n);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, targets.fbo);
   gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
   gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-  gl.ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, frame->rgba.data());
+  gl.ReadPixels(part.x, part.y, width, height, GL_RGBA, GL_UNSIGNED_BYTE, frame->rgba.data());
   gl.ReadBuffer(GL_COLOR_ATTACHMENT1);
-  gl.ReadPixels(0, 0, width, height, GL_RED_INTEGER, GL_UNSIGNED_INT, frame->ids.data());
-  gl.ReadPixels(0, 0, width, height, GL_DEPTH_COMPONENT, GL_FLOAT, frame->depth.data());
+  gl.ReadPixels(part.x, part.y, width, height, GL_RED_INTEGER, GL_UNSIGNED_INT, frame->ids.data());
+  gl.ReadPixels(part.x, part.y, width, height, GL_DEPTH_COMPONENT, GL_FLOAT, frame->depth.data());
   // GL rows run bottom-up; frames are top row first: flip in place.
   for (int y = 0; y < height / 2; ++y) {
     const size_t a = size_t(y) * size_t(width), b = size_t(height - 1 - y) * size_t(width);

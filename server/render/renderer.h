@@ -47,6 +47,11 @@ enum class ViewMode : int {
   kShadowsAndAo = 2,  // white surfaces lit only by shadow and AO terms (Fig. 5.6e)
 };
 
+// A rectangle of a frame in pixels, rows from the top.
+struct PixelRect {
+  int x = 0, y = 0, width = 0, height = 0;
+};
+
 // Per-frame options of a viewer (dfm.proto ViewerState.view_modes, ViewerQuality.supersample).
 struct ViewOptions {
   ViewMode mode = ViewMode::kShaded;
@@ -58,6 +63,15 @@ struct ViewOptions {
   // The selected object, outlined in yellow where the id target changes between it and
   // anything else (§5.6), after the overlays; 0 = no outline.
   uint32_t outline = 0;
+  // A tile: when `region.width` > 0, only this rectangle of the width x height frame is
+  // drawn and read back, and *frame holds just its pixels (frame->width, height are the
+  // region's). Each pixel is computed as in the whole frame: the viewport is the whole
+  // frame's and a scissor bounds the draw, so gl_FragCoord and every uniform are the same
+  // and tiles put together equal the untiled frame bit for bit. Tiles draw into targets of
+  // their own (render_region_targets), so frames rendered between two tiles neither
+  // resize nor overwrite them. No overlays or outline with a region (they need
+  // neighbouring pixels): such a call is refused.
+  PixelRect region;
 };
 
 struct ProgramSources {
@@ -100,6 +114,10 @@ class Renderer {
   // overruns by.
   void set_frame_budget_ms(double ms) { frame_budget_ms_ = ms; }
   double frame_budget_ms() const { return frame_budget_ms_; }
+  // Tiles (ViewOptions::region) keep their targets between calls (at the largest frame
+  // asked for; the supersampled one at the last frame's size), so a still drawn tile by
+  // tile allocates once; this frees them (after the last tile).
+  void release_region_targets();
 
   // Uploads the parameters of `flat` (a parameter edit: no compile), and for the
   // interpreter the bounding volume hierarchy built from them. `flat` must have the

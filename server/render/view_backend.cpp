@@ -38,6 +38,7 @@ class GlViewBackend : public ViewBackend {
   scene::Status render(const ViewRequest& request, ViewImage* out) override {
     return view_.render(request, out);
   }
+  void release_tile_memory() override { renderer_->release_region_targets(); }
 
  private:
   std::unique_ptr<Renderer> renderer_;

@@ -46,6 +46,9 @@ class ViewBackend {
                     const scene::RenderSettings& settings, uint64_t revision) = 0;
   // Draws `request` (ViewRenderer::render).
   virtual scene::Status render(const ViewRequest& request, ViewImage* out) = 0;
+  // Frees what tiles (ViewRequest::region) keep between calls (Renderer::
+  // release_region_targets): called once no still is being drawn.
+  virtual void release_tile_memory() {}
 };
 
 // The GL backend on `kind`; on failure every failed attempt (Renderer::create).

@@ -28,6 +28,16 @@ Status check_request(const ViewRequest& r) {
                            std::to_string(kMaxFrameSide) + "]");
   }
   if (r.cells.empty()) return Status::invalid("a view needs at least one cell");
+  if (r.region.width > 0) {
+    const ViewOverlays& o = r.overlays;
+    const bool plain = !o.grid && !o.axes && o.manipulator == scene::ManipulatorMode::kNone &&
+                       !o.slice && r.selected == 0;
+    if (r.cells.size() != 1 || r.cells[0].x != 0 || r.cells[0].y != 0 ||
+        r.cells[0].width != r.width || r.cells[0].height != r.height || !plain) {
+      return Status::invalid("a tile is drawn only of one cell filling the image, with no "
+                             "overlays and nothing selected");
+    }
+  }
   for (size_t i = 0; i < r.cells.size(); ++i) {
     const ViewCell& c = r.cells[i];
     if (c.width < 1 || c.height < 1 || c.x < 0 || c.y < 0 || c.x + c.width > r.width ||
@@ -119,8 +129,9 @@ std::vector<scene::OverlayDraw> ViewRenderer::build_overlays(const ViewOverlays&
 Status ViewRenderer::render(const ViewRequest& request, ViewImage* out) {
   if (Status s = check_request(request); !s.ok()) return s;
   const int width = request.width, height = request.height;
-  out->width = width;
-  out->height = height;
+  const bool tile = request.region.width > 0;
+  out->width = tile ? request.region.width : width;
+  out->height = tile ? request.region.height : height;
   out->cells = request.cells;
   out->render_ms = 0;
   out->abandoned = false;
@@ -147,6 +158,7 @@ Status ViewRenderer::render(const ViewRequest& request, ViewImage* out) {
     view.mode = r.mode;
     view.supersample = request.supersample;
     view.outline = request.selected;
+    view.region = request.region;
     renderer_.set_frame_budget_ms(budget_left());
     Frame& frame = scratch_;
     if (Status drawn = renderer_.render(r.camera, settings_, r.width, r.height, &frame, &draws, view);

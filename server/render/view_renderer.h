@@ -53,6 +53,10 @@ struct ViewRequest {
   // The ray-marching passes of the whole image stop after this long (custom shaders);
   // 0 = no budget.
   double budget_ms = 0;
+  // A tile of the image (Renderer's ViewOptions::region), width 0 = the whole image. Only
+  // for one cell filling the image with no overlays and nothing selected (a still): the
+  // ViewImage then holds the tile's pixels, and tiles put together equal the whole image.
+  PixelRect region;
 };
 
 struct ViewImage {

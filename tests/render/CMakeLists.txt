@@ -3,6 +3,8 @@ dfm_add_test(gl_context_test SOURCES gl_context_test.cpp LIBS dfm_gl LABELS gl)
 dfm_add_test(renderer_test SOURCES renderer_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(view_modes_test SOURCES view_modes_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(view_renderer_test SOURCES view_renderer_test.cpp LIBS dfm_render dfm_scene LABELS gl)
+# Stills drawn in tiles equal untiled frames (ViewOptions::region).
+dfm_add_test(tiled_render_test SOURCES tiled_render_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(gpu_cpu_agreement_test SOURCES gpu_cpu_agreement_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(golden_image_test SOURCES golden_image_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(dfm_render_cli_test SOURCES dfm_render_cli_test.cpp LIBS dfm_render dfm_scene LABELS gl)
