@@ -56,6 +56,8 @@ scene::Status NullViewBackend::render(const ViewRequest& request, ViewImage* out
   const uint32_t c = revision_colour(revision_);
   out->width = part.width;
   out->height = part.height;
+  out->x0 = part.x;
+  out->y0 = part.y;
   out->rgba.resize(n * 4);
   for (int y = 0; y < part.height; ++y) {
     for (int x = 0; x < part.width; ++x) {

@@ -71,7 +71,7 @@ struct ViewOptions {
   // their own (render_region_targets), so frames rendered between two tiles neither
   // resize nor overwrite them. No overlays or outline with a region (they need
   // neighbouring pixels): such a call is refused.
-  PixelRect region;
+  PixelRect region{};
 };
 
 struct ProgramSources {

@@ -53,13 +53,14 @@ Status check_request(const ViewRequest& r) {
 }
 
 Result<ViewHit> hit_at(const ViewImage& image, int x, int y) {
-  if (x < 0 || y < 0 || x >= image.width || y >= image.height) {
+  const int tx = x - image.x0, ty = y - image.y0;
+  if (tx < 0 || ty < 0 || tx >= image.width || ty >= image.height) {
     return Status::invalid("pixel (" + std::to_string(x) + ", " + std::to_string(y) +
                            ") is outside the " + std::to_string(image.width) + "x" +
                            std::to_string(image.height) + " image");
   }
   ViewHit r;
-  const size_t i = size_t(y) * size_t(image.width) + size_t(x);
+  const size_t i = size_t(ty) * size_t(image.width) + size_t(tx);
   r.node = image.ids[i];
   r.depth = image.depth[i];
   for (size_t k = 0; k < image.cells.size(); ++k) {
@@ -132,6 +133,8 @@ Status ViewRenderer::render(const ViewRequest& request, ViewImage* out) {
   const bool tile = request.region.width > 0;
   out->width = tile ? request.region.width : width;
   out->height = tile ? request.region.height : height;
+  out->x0 = tile ? request.region.x : 0;
+  out->y0 = tile ? request.region.y : 0;
   out->cells = request.cells;
   out->render_ms = 0;
   out->abandoned = false;

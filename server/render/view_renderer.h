@@ -56,11 +56,13 @@ struct ViewRequest {
   // A tile of the image (Renderer's ViewOptions::region), width 0 = the whole image. Only
   // for one cell filling the image with no overlays and nothing selected (a still): the
   // ViewImage then holds the tile's pixels, and tiles put together equal the whole image.
-  PixelRect region;
+  PixelRect region{};
 };
 
 struct ViewImage {
   int width = 0, height = 0;
+  // Where these pixels lie in the whole image: (0, 0), or a tile's corner (region).
+  int x0 = 0, y0 = 0;
   std::vector<uint8_t> rgba;   // width * height * 4, top row first
   std::vector<uint32_t> ids;   // object id per pixel, 0 = background
   std::vector<float> depth;    // window depth per pixel, 1 = background
@@ -70,7 +72,7 @@ struct ViewImage {
   int abandoned_at_row = 0;
 };
 
-// What the pixel (x, y) of an image shows.
+// What the pixel (x, y) of the whole image shows; a tile answers for its own pixels.
 struct ViewHit {
   uint32_t node = 0;  // id target: 0 = background, scene::is_handle_id for handles
   glm::vec3 position{0.0f};  // world position of the surface there (node != 0)

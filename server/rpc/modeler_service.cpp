@@ -132,6 +132,12 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
     out->set_program_bytes(flat_scene_bytes(*flat.flat));
     out->set_history_bytes(host_.history_bytes());
     out->set_event_log_bytes(host_.event_log_bytes());
+    out->set_still_tiles_rendered(s.still_tiles_rendered);
+    out->set_stills_completed(s.stills_completed);
+    out->set_stills_cancelled(s.stills_cancelled);
+    out->set_stills_refused(s.stills_refused);
+    out->set_stills_in_flight(s.stills_in_flight);
+    out->set_still_step_budget(engine_.options().still_step_budget);
     return grpc::Status::OK;
   });
 }

@@ -2,6 +2,7 @@
 // and the shader panel (modeler_service.h). Requests are checked here, on the gRPC
 // thread; the engine answers through a Reply from its own thread.
 #include <algorithm>
+#include <chrono>
 #include <memory>
 #include <utility>
 
@@ -46,26 +47,38 @@ void to_proto(const RenderEngine& engine, const RenderEngine::ShaderState& st,
 
 ModelerService::Unary* ModelerService::RenderImage(Ctx* ctx, const v1::RenderImageRequest* req,
                                                    v1::Frame* out) {
-  return deferred(auth_, ctx, [&](const Reply& reply) -> Status {
-    if (Status st = check_image_size(req->width(), req->height(), "image"); !st.ok()) return st;
+  return deferred(auth_, ctx, [&](const Reply& reply) -> grpc::Status {
+    if (Status st = check_image_size(req->width(), req->height(), "image"); !st.ok()) {
+      return to_grpc(st);
+    }
     Result<scene::Camera> camera = request_camera(*req);
-    if (!camera.ok()) return camera.status();
+    if (!camera.ok()) return to_grpc(camera.status());
     Result<Encoding> enc = encoding_from_proto(req->encoding());
-    if (!enc.ok()) return enc.status();
+    if (!enc.ok()) return to_grpc(enc.status());
     const int quality = req->jpeg_quality() == 0 ? 90 : req->jpeg_quality();
-    if (quality < 1 || quality > 100) return Status::invalid("jpeg_quality must be in [1, 100]");
+    if (quality < 1 || quality > 100) return to_grpc(Status::invalid("jpeg_quality must be in [1, 100]"));
     if (req->supersample() > 2) {
-      return Status::invalid("supersample must be 0, 1 or 2, got " +
-                             std::to_string(req->supersample()));
+      return to_grpc(Status::invalid("supersample must be 0, 1 or 2, got " +
+                                     std::to_string(req->supersample())));
     }
     const int supersample = req->supersample() == 2 ? 2 : 1;
+    // What cannot finish is refused before any work (RenderEngine::still_cost).
+    if (const std::string refusal =
+            engine_.still_cost_refusal(int(req->width()), int(req->height()), supersample);
+        !refusal.empty()) {
+      return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, refusal);
+    }
+    // Asked between tiles, only until the call finishes (the context lives until then).
+    auto cancelled = [ctx] {
+      return ctx->IsCancelled() || std::chrono::system_clock::now() > ctx->deadline();
+    };
     engine_.render_image(camera.value(), int(req->width()), int(req->height()), enc.value(),
                          quality, supersample, [reply, out](Result<std::shared_ptr<v1::Frame>> r) {
                            reply.finish(r, [out](const std::shared_ptr<v1::Frame>& f) {
                              out->Swap(f.get());
                            });
-                         });
-    return {};
+                         }, std::move(cancelled));
+    return grpc::Status::OK;
   });
 }
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstring>
 #include <future>
 #include <utility>
 
@@ -104,6 +106,23 @@ render::ViewRequest single_view(const scene::Camera& camera, int width, int heig
   return r;
 }
 
+// Tiles are never smaller than this (a draw's fixed cost, and a software rasterizer's
+// threads, want some pixels) nor, across, wider than the image.
+constexpr int64_t kMinTilePixels = 32 * 32;
+// The first tile of a still with no measurement to size it by.
+constexpr int64_t kFirstTilePixels = 128 * 128;
+// A topology or shader change restarts a still; after this many it is given up.
+constexpr int kMaxStillRestarts = 3;
+// Viewers count as being served while their last frame is this recent.
+constexpr auto kViewersBusyWindow = std::chrono::milliseconds(250);
+
+int supersample_factor(const render::ViewRequest& r) {
+  return r.supersample >= 2 && 2 * r.width <= render::kMaxFrameSide &&
+                 2 * r.height <= render::kMaxFrameSide
+             ? 2
+             : 1;
+}
+
 }  // namespace
 
 RenderEngine::RenderEngine(SceneHost& host, ViewerRegistry& viewers, Options options)
@@ -168,6 +187,33 @@ EngineStats RenderEngine::stats() const {
   return stats_;
 }
 
+uint64_t RenderEngine::still_cost(int width, int height, int supersample) const {
+  const FlatSnapshot snap = host_.flat_snapshot();
+  const scene::RenderSettings& s = snap.settings;
+  const uint64_t lights = std::max<uint64_t>(1, snap.flat ? snap.flat->lights.size() : 1);
+  const uint64_t per_sample = uint64_t(std::max(0, s.max_steps)) +
+                              uint64_t(std::max(0, s.shadow_steps)) * lights +
+                              uint64_t(std::max(0, s.ao_samples));
+  const uint64_t ss = supersample >= 2 ? 4 : 1;
+  return uint64_t(width) * uint64_t(height) * ss * std::max<uint64_t>(1, per_sample);
+}
+
+std::string RenderEngine::still_cost_refusal(int width, int height, int supersample) {
+  const uint64_t budget = options_.still_step_budget;
+  if (budget == 0) return {};
+  const uint64_t cost = still_cost(width, height, supersample);
+  if (cost <= budget) return {};
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.stills_refused += 1;
+  }
+  return "a " + std::to_string(width) + "x" + std::to_string(height) + " image at supersample " +
+         std::to_string(supersample) + " costs up to " + std::to_string(cost) +
+         " ray-marching steps (pixels x supersample^2 x (max_steps + shadow_steps x lights + "
+         "ao_samples)), over the server's render budget of " + std::to_string(budget) +
+         " steps per request: render it smaller, without supersampling or with fewer steps";
+}
+
 void RenderEngine::run(std::promise<std::string>* started) {
   std::string error;
   if (options_.make_backend) {
@@ -198,7 +244,9 @@ void RenderEngine::run(std::promise<std::string>* started) {
     std::deque<Task> tasks;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait_until(lock, next_deadline, [&] { return stop_ || dirty_ || !tasks_.empty(); });
+      // Stills in flight: no wait, the next tile is work.
+      cv_.wait_until(lock, next_deadline,
+                     [&] { return stop_ || dirty_ || !tasks_.empty() || !stills_.empty(); });
       if (stop_) {
         tasks.swap(tasks_);
         lock.unlock();
@@ -214,7 +262,12 @@ void RenderEngine::run(std::promise<std::string>* started) {
     next_deadline = now + std::chrono::seconds(1);
     viewers_.expire_idle(now);
     serve_viewers(&next_deadline);
+    serve_stills();
   }
+  for (std::unique_ptr<Still>& still : stills_) {
+    still->done(Status::precondition("the server is shutting down"));
+  }
+  stills_.clear();
   served_.clear();
   backend_.reset();
 }
@@ -251,6 +304,7 @@ void RenderEngine::sync_scene() {
   }
   shown_revision_ = snap.revision;
   backend_->show(snap.scene, snap.flat, snap.settings, snap.revision);
+  shown_snap_ = snap;
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.program_generation = backend_->program_generation();
   stats_.last_compile_ms = backend_->last_compile_ms();
@@ -360,6 +414,8 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
   // Start each round one viewer later, so no viewer is always served first.
   const size_t n = snaps.size();
   const size_t start = round_robin_++ % n;
+  const Clock::time_point round_start = Clock::now();
+  bool rendered = false;
   for (size_t k = 0; k < n; ++k) {
     const ViewerSnapshot& v = snaps[(start + k) % n];
     if (!v.sink) continue;
@@ -379,7 +435,12 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
     if (!needed || !v.sink->ready_for_render()) continue;
     sync_scene();  // edits that arrived during this round show in its later frames
     render_viewer(v, book, reduced);
+    rendered = true;
     if (reduced) *next_deadline = std::min(*next_deadline, v.interacting_until);
+  }
+  if (rendered) {  // what a still's tile is measured against (tile_pixels)
+    last_viewer_frame_ = Clock::now();
+    viewer_round_ms_ = std::chrono::duration<double, std::milli>(last_viewer_frame_ - round_start).count();
   }
 }
 
@@ -412,10 +473,12 @@ void RenderEngine::render_viewer(const ViewerSnapshot& v, ServedViewer& book, bo
   render::ViewRequest request = view_request(s, w, h, true);
   // Frames reduced while interacting are never supersampled: they are meant to be cheap.
   if (reduced) request.supersample = 1;
+  const int samples = w * h * supersample_factor(request);
   if (!render_view(std::move(request), &c, &error)) {
     v.sink->cancel_render();
     return;
   }
+  if (c.render_ms > 0) viewer_ms_per_sample_ = c.render_ms / double(samples);
   if (!reduced) {  // keep ids and depth for picks at this state
     book.pick.width = c.width;
     book.pick.height = c.height;
@@ -518,43 +581,192 @@ void RenderEngine::pick_camera(const scene::Camera& camera, int width, int heigh
                                PickDone done) {
   post([this, camera, width, height, x, y, done = std::move(done)](bool alive) {
     if (!alive) return done(Status::precondition("the server is shutting down"));
+    // Only the picked pixel is drawn (a tile of one pixel: the same ids and depth as the
+    // whole image's), so a pick costs one pixel whatever the image's size.
     render::ViewImage c;
     std::string error;
-    if (!render_view(single_view(camera, width, height), &c, &error)) {
-      return done(Status::precondition(error));
-    }
+    render::ViewRequest request = single_view(camera, width, height);
+    request.region = {x, y, 1, 1};
+    const bool drawn = render_view(std::move(request), &c, &error);
+    if (stills_.empty()) backend_->release_tile_memory();
+    if (!drawn) return done(Status::precondition(error));
     done(pick_in(c, x, y));
   });
 }
 
 void RenderEngine::render_image(const scene::Camera& camera, int width, int height,
                                 Encoding encoding, int jpeg_quality, int supersample,
-                                ImageDone done) {
-  post([this, camera, width, height, encoding, jpeg_quality, supersample,
-        done = std::move(done)](bool alive) {
-    if (!alive) return done(Status::precondition("the server is shutting down"));
-    auto c = std::make_shared<render::ViewImage>();
-    std::string error;
-    render::ViewRequest request = single_view(camera, width, height);
-    request.supersample = supersample;
-    if (!render_view(std::move(request), c.get(), &error)) {
-      return done(Status::precondition(error));
+                                ImageDone done, std::function<bool()> cancelled) {
+  auto still = std::make_shared<std::unique_ptr<Still>>(std::make_unique<Still>());
+  Still& st = **still;
+  st.request = single_view(camera, width, height);
+  st.request.supersample = supersample;
+  st.encoding = encoding;
+  st.jpeg_quality = jpeg_quality;
+  st.done = std::move(done);
+  st.cancelled = std::move(cancelled);
+  post([this, still](bool alive) {
+    if (!alive) return (*still)->done(Status::precondition("the server is shutting down"));
+    stills_.push_back(std::move(*still));
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.stills_in_flight = uint32_t(stills_.size());
+  });
+}
+
+int64_t RenderEngine::tile_pixels(const Still& still) const {
+  const bool viewers_busy = Clock::now() - last_viewer_frame_ < kViewersBusyWindow;
+  const double target_ms = viewers_busy && viewer_round_ms_ > 0
+                               ? std::clamp(options_.still_share * viewer_round_ms_, 0.5,
+                                            options_.idle_tile_ms)
+                               : options_.idle_tile_ms;
+  const double per_sample = still.ms_per_sample > 0 ? still.ms_per_sample : viewer_ms_per_sample_;
+  const int64_t max_pixels = std::max<int64_t>(1, options_.max_tile_pixels);
+  if (per_sample <= 0) return std::min(kFirstTilePixels, max_pixels);
+  const int ss = supersample_factor(still.request);
+  const double pixels = target_ms / per_sample / double(ss * ss);
+  return std::clamp<int64_t>(int64_t(pixels), std::min(kMinTilePixels, max_pixels), max_pixels);
+}
+
+void RenderEngine::serve_stills() {
+  if (stills_.empty()) return;
+  const size_t i = still_turn_++ % stills_.size();
+  if (draw_tile(*stills_[i])) return;
+  std::unique_ptr<Still> still = std::move(stills_[i]);
+  stills_.erase(stills_.begin() + long(i));
+  if (stills_.empty()) backend_->release_tile_memory();  // up to 1 GiB for 4096^2 at 2x2
+  {
+    // Before the client hears: what it reads in GetServerInfo then counts this still.
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.stills_in_flight = uint32_t(stills_.size());
+    if (!still->error) stats_.stills_completed += 1;
+  }
+  if (still->error) return still->done(*still->error);
+  finish_still(*still);
+}
+
+bool RenderEngine::draw_tile(Still& still) {
+  const render::ViewRequest& r = still.request;
+  if (still.cancelled && still.cancelled()) {
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      stats_.stills_cancelled += 1;
     }
-    const uint64_t revision = shown_revision_;
-    encoder_.post([c, revision, encoding, jpeg_quality, done]() {
-      auto frame = std::make_shared<v1::Frame>();
-      frame->set_sequence(1);
-      frame->set_scene_revision(revision);
-      frame->set_full_width(uint32_t(c->width));
-      frame->set_full_height(uint32_t(c->height));
-      frame->set_render_ms(c->render_ms);
-      if (Status encoded = encode_into(c->rgba, c->width, c->height, encoding, jpeg_quality,
-                                       frame.get());
-          !encoded.ok()) {
-        return done(Status::precondition(encoded.message()));
-      }
-      done(frame);
-    });
+    still.error = Status::precondition(
+        "the render was stopped after " + std::to_string(still.tiles) +
+        " tiles: its client cancelled it or its deadline passed");
+    return false;
+  }
+  // The scene its tiles show: that of its first tile. A topology or shader change
+  // restarts it (the program it was drawn with may be gone).
+  const uint64_t generation = backend_->program_generation();
+  if (still.begun && (still.snap.topology_revision != compiled_topology_ ||
+                      still.generation != generation || !still.snap.flat)) {
+    if (++still.restarts > kMaxStillRestarts) {
+      still.error = Status::precondition(
+          "the scene's shader changed " + std::to_string(still.restarts) +
+          " times while the image was rendered: render it again");
+      return false;
+    }
+    still.begun = false;
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.stills_restarted += 1;
+  }
+  if (!still.begun) {
+    still.begun = true;
+    still.snap = shown_snap_;
+    still.generation = generation;
+    still.x = still.y = still.strip_height = 0;
+    still.tiles = 0;
+    still.render_ms = 0;
+  }
+  const int64_t pixels = tile_pixels(still);
+  const bool whole = still.tiles == 0 && int64_t(r.width) * int64_t(r.height) <= pixels;
+  render::ViewRequest request = r;
+  if (!whole) {
+    if (still.rgba.empty()) still.rgba.assign(size_t(r.width) * size_t(r.height) * 4, 0);
+    if (still.x == 0) {  // a new strip of rows, about as tall as a square tile
+      const int side = int(std::lround(std::sqrt(double(pixels))));
+      still.strip_height = std::clamp(side, 1, r.height - still.y);
+    }
+    int w = int(std::clamp<int64_t>(pixels / still.strip_height, 1, r.width - still.x));
+    if (r.width - still.x - w < w / 4) w = r.width - still.x;  // no sliver at the end
+    request.region = {still.x, still.y, w, still.strip_height};
+  }
+  // A parameter edit since its first tile is undone for this tile alone.
+  const bool pinned = shown_snap_.revision != still.snap.revision;
+  if (pinned) {
+    (void)backend_->upload_parameters(*still.snap.flat);
+    backend_->show(still.snap.scene, still.snap.flat, still.snap.settings, still.snap.revision);
+  }
+  request.budget_ms = custom_active_ ? options_.frame_budget_ms : 0;
+  render::ViewImage tile;
+  const Clock::time_point t0 = Clock::now();
+  const Status drawn = backend_->render(request, &tile);
+  const double ms = ms_since(t0);
+  if (pinned) {
+    (void)backend_->upload_parameters(*shown_snap_.flat);
+    backend_->show(shown_snap_.scene, shown_snap_.flat, shown_snap_.settings,
+                   shown_snap_.revision);
+  }
+  if (!drawn.ok()) {
+    still.error = Status::precondition(drawn.message());
+    return false;
+  }
+  still.tiles += 1;
+  still.render_ms += tile.render_ms;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.still_tiles_rendered += 1;
+  }
+  const int ss = supersample_factor(r);
+  const double samples = double(tile.width) * double(tile.height) * double(ss * ss);
+  if (samples > 0 && ms > 0) {  // the newest tile weighs most: cost varies over the image
+    still.ms_per_sample =
+        still.ms_per_sample > 0 ? 0.5 * (still.ms_per_sample + ms / samples) : ms / samples;
+  }
+  if (whole) {
+    still.rgba = std::move(tile.rgba);
+  } else {
+    for (int y = 0; y < tile.height; ++y) {
+      std::memcpy(&still.rgba[(size_t(still.y + y) * size_t(r.width) + size_t(still.x)) * 4],
+                  &tile.rgba[size_t(y) * size_t(tile.width) * 4], size_t(tile.width) * 4);
+    }
+    still.x += tile.width;
+    if (still.x >= r.width) {
+      still.x = 0;
+      still.y += still.strip_height;
+    }
+  }
+  still.cut_short = tile.abandoned;
+  const bool finished = whole || still.y >= r.height || tile.abandoned;
+  return !finished;
+}
+
+void RenderEngine::finish_still(Still& still) {
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.frames_rendered += 1;
+  }
+  auto frame = std::make_shared<v1::Frame>();
+  frame->set_sequence(1);
+  frame->set_scene_revision(still.snap.revision);
+  frame->set_full_width(uint32_t(still.request.width));
+  frame->set_full_height(uint32_t(still.request.height));
+  frame->set_render_ms(still.render_ms);
+  frame->set_custom_shader(custom_active_);
+  if (still.cut_short) {  // the rest of the image stays black
+    frame->set_abandoned(true);
+    frame->set_notice("image cut short: the custom shader ran past the frame budget of " +
+                      std::to_string(int(options_.frame_budget_ms)) + " ms in a tile");
+  }
+  auto rgba = std::make_shared<std::vector<uint8_t>>(std::move(still.rgba));
+  encoder_.post([rgba, frame, w = still.request.width, h = still.request.height,
+                 encoding = still.encoding, quality = still.jpeg_quality,
+                 done = std::move(still.done)]() {
+    if (Status encoded = encode_into(*rgba, w, h, encoding, quality, frame.get()); !encoded.ok()) {
+      return done(Status::precondition(encoded.message()));
+    }
+    done(frame);
   });
 }
 

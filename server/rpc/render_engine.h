@@ -6,6 +6,17 @@
 // state changed and whose mailbox is free, and runs one-shot work (picks, images) posted
 // by the service. Encoding happens on a small pool beside it, so the render thread only
 // renders. Nothing here blocks a gRPC thread: results come back through callbacks.
+//
+// Fair rendering: a still (render_image) larger than one tile is drawn tile by tile
+// (render::ViewRequest::region, identical to an untiled render), one tile per turn of
+// the loop, between the viewers' frames and the one-shot work; several stills take turns.
+// A tile is sized from the measured cost of the still's earlier tiles so that it takes a
+// small share (kStillShare) of the time the viewers' frames take, so live viewers keep
+// most of their frame rate and a small render or pick waits one tile at most. Between
+// tiles the still's client is asked whether it still wants the image (cancelled or past
+// its deadline: the still stops there). A still shows the scene of its first tile: a
+// parameter edit meanwhile is undone for its tiles alone (its parameters are uploaded
+// around each tile), a topology or shader change starts it again.
 #pragma once
 
 #include <atomic>
@@ -17,6 +28,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -50,6 +62,13 @@ struct EngineStats {
   double last_compile_ms = 0;
   uint64_t grid_gpu_bytes = 0;
   uint64_t image_gpu_bytes = 0;
+  // Stills (render_image), drawn in tiles between the viewers' frames.
+  uint64_t still_tiles_rendered = 0;
+  uint64_t stills_completed = 0;
+  uint64_t stills_cancelled = 0;  // their client cancelled or their deadline passed
+  uint64_t stills_refused = 0;    // over the cost budget (still_cost_refusal)
+  uint64_t stills_restarted = 0;  // a topology or shader change while they were drawn
+  uint32_t stills_in_flight = 0;
 };
 
 class RenderEngine {
@@ -61,6 +80,16 @@ class RenderEngine {
     bool allow_custom_shaders = false;
     // While a custom shader serves, a frame's ray-marching passes stop after this long.
     double frame_budget_ms = 1000;
+    // The most a still may cost, in ray-marching steps (still_cost): what is over it is
+    // refused before any work. The default admits a 4096x4096 still of the demo scene's
+    // settings with 2x2 supersampling; 0 = no budget.
+    uint64_t still_step_budget = kDefaultStillStepBudget;
+    // Tiles are sized to take this share of the viewers' frame time while viewers are
+    // being served (so they keep at least 1 / (1 + share) of their frame rate), and
+    // idle_tile_ms otherwise. Tests set max_tile_pixels to force small tiles.
+    double still_share = 0.15;
+    double idle_tile_ms = 50;
+    int64_t max_tile_pixels = 512 * 512;
     // Makes the renderer on the render thread; empty = the GL backend on `backend`. Tests
     // pass a render::NullViewBackend here.
     std::function<std::unique_ptr<render::ViewBackend>(std::string* error)> make_backend;
@@ -80,6 +109,7 @@ class RenderEngine {
     std::vector<codegen::ShaderDiagnostic> diagnostics;
     std::string log;
   };
+  static constexpr uint64_t kDefaultStillStepBudget = 32'000'000'000ull;
   RenderEngine(SceneHost& host, ViewerRegistry& viewers, Options options);
   ~RenderEngine();
 
@@ -97,8 +127,18 @@ class RenderEngine {
                    PickDone done);
   using ImageDone = std::function<void(scene::Result<std::shared_ptr<v1::Frame>>)>;
   // `supersample` 2: 2x2 supersampled anti-aliasing (render::ViewOptions), else 1.
+  // `cancelled` (may be empty) is asked on the render thread before each tile, never
+  // after `done`: true (the client cancelled, its deadline passed) stops the still there,
+  // and `done` gets an error.
   void render_image(const scene::Camera& camera, int width, int height, Encoding encoding,
-                    int jpeg_quality, int supersample, ImageDone done);
+                    int jpeg_quality, int supersample, ImageDone done,
+                    std::function<bool()> cancelled = {});
+  // The cost of a still in ray-marching steps, an upper bound: pixels x supersample^2 x
+  // (max_steps + shadow_steps x lights + ao_samples) at the scene's settings now.
+  uint64_t still_cost(int width, int height, int supersample) const;
+  // Why a still of this size is refused (over Options::still_step_budget; the service
+  // answers RESOURCE_EXHAUSTED with it), or empty when it is admitted. Counts refusals.
+  std::string still_cost_refusal(int width, int height, int supersample);
 
   // A manipulator command (dfm.proto Manipulate); runs on the render thread, where the
   // viewer's id target and its drag state live.
@@ -175,6 +215,26 @@ class RenderEngine {
   };
   using Task = std::function<void(bool alive)>;
 
+  // A still being drawn tile by tile (render_image), render thread only.
+  struct Still {
+    render::ViewRequest request;  // one camera filling the image
+    Encoding encoding = Encoding::kPng;
+    int jpeg_quality = 90;
+    ImageDone done;
+    std::function<bool()> cancelled;
+    FlatSnapshot snap;            // the scene its tiles show (that of its first tile)
+    uint64_t generation = 0;      // the program its tiles are drawn with
+    bool begun = false;
+    int restarts = 0;
+    std::vector<uint8_t> rgba;    // the whole image, filled tile by tile
+    int x = 0, y = 0, strip_height = 0;  // the next tile's corner; the current strip's rows
+    double ms_per_sample = 0;     // measured on its tiles
+    double render_ms = 0;
+    int tiles = 0;
+    bool cut_short = false;       // a tile ran past a custom shader's frame budget
+    std::optional<scene::Status> error;  // why it stopped unfinished
+  };
+
   void post(Task task);
   void run(std::promise<std::string>* started);
   void sync_scene();
@@ -182,6 +242,15 @@ class RenderEngine {
   void invalidate_frames();
   void publish_shader_state();
   void serve_viewers(Clock::time_point* next_deadline);
+  // One tile of the still whose turn it is (or the whole of a still that fits in one).
+  void serve_stills();
+  // Draws the next tile of `still`; false when it is finished or stopped (`error`).
+  bool draw_tile(Still& still);
+  // Encodes a finished still and answers its client (on the encoder pool).
+  void finish_still(Still& still);
+  // The pixel count of the next tile: what kStillShare of the viewers' frame time (or
+  // idle_tile_ms) buys at the still's measured cost.
+  int64_t tile_pixels(const Still& still) const;
   void render_viewer(const ViewerSnapshot& viewer, ServedViewer& served, bool reduced);
   // Renders `request` with the serving program (and the custom shader's budget).
   bool render_view(render::ViewRequest request, render::ViewImage* out, std::string* error);
@@ -210,6 +279,12 @@ class RenderEngine {
   uint64_t shown_revision_ = ~uint64_t(0);
   std::map<uint32_t, ServedViewer> served_;
   size_t round_robin_ = 0;
+  FlatSnapshot shown_snap_;  // the snapshot of shown_revision_
+  std::deque<std::unique_ptr<Still>> stills_;
+  size_t still_turn_ = 0;
+  double viewer_round_ms_ = 0;           // time of the last round that rendered frames
+  Clock::time_point last_viewer_frame_{};
+  double viewer_ms_per_sample_ = 0;      // measured on viewers' frames: a first guess
   bool custom_active_ = false;
   std::string custom_source_;     // as the client sent it
   std::string generated_source_;  // the raymarch fragment of compiled_topology_

@@ -3,7 +3,10 @@
 // asserted is what a viewer relies on: a new stream gets a frame, an edit shows, a slow
 // reader costs one render per frame it reads (newest wins), a new subscription takes the
 // stream over, idle viewers expire, a failed compile keeps the last good program serving,
-// and work posted after shutdown is refused. Every wait is on an event (a frame written,
+// and work posted after shutdown is refused; stills (render_image) are drawn in tiles that
+// put together give the untiled image, stop between tiles once their client gives up,
+// leave viewers and smaller stills their turn, and show the scene of their first tile.
+// Every wait is on an event (a frame written,
 // a callback run, a render begun), with a deadline only to fail instead of hanging.
 #include <atomic>
 #include <chrono>
@@ -26,6 +29,7 @@ namespace dfm::rpc {
 namespace {
 
 constexpr int kViewerW = 64, kViewerH = 48;
+constexpr int kStillMinSide = 16;  // stills in these tests are at least this wide
 constexpr auto kDeadline = std::chrono::seconds(30);
 
 // A stream's writer that keeps every frame; the test decides when a write completes.
@@ -104,9 +108,16 @@ class RenderEngineTest : public ::testing::Test {
     viewers_ = std::make_unique<ViewerRegistry>(idle_timeout);
     RenderEngine::Options options;
     options.encoder_threads = 1;
+    options.max_tile_pixels = max_tile_pixels_;
+    options.still_step_budget = still_step_budget_;
     options.make_backend = [this](std::string*) {
       render::NullViewBackend::Hooks hooks;
+      hooks.position_pattern = position_pattern_;
       hooks.on_render = [this](const render::ViewRequest& r) {
+        if (r.region.width > 0 && r.width >= kStillMinSide) {  // a still's tile, not a pick
+          tiles_.fetch_add(1);
+          if (tile_hook_) tile_hook_(r);
+        }
         if (r.width == kViewerW && r.height == kViewerH) {
           viewer_renders_.fetch_add(1);
           gate_.pass();
@@ -175,7 +186,26 @@ class RenderEngineTest : public ::testing::Test {
            uint8_t(f.data()[2]) == uint8_t(c);
   }
 
+  // A still on the engine; `done` gets its result.
+  void still(int width, int height, RenderEngine::ImageDone done,
+             std::function<bool()> cancelled = {}) {
+    engine_->render_image(scene::demo_camera(), width, height, Encoding::kRawRgb, 90, 1,
+                          std::move(done), std::move(cancelled));
+  }
+  void restart(int64_t max_tile_pixels, bool position_pattern) {
+    engine_->stop();
+    engine_.reset();
+    max_tile_pixels_ = max_tile_pixels;
+    position_pattern_ = position_pattern;
+    start();
+  }
+
   SceneHost host_{scene::make_demo_scene()};
+  int64_t max_tile_pixels_ = 512 * 512;
+  uint64_t still_step_budget_ = RenderEngine::kDefaultStillStepBudget;
+  bool position_pattern_ = false;
+  std::atomic<int> tiles_{0};
+  std::function<void(const render::ViewRequest&)> tile_hook_;  // render thread
   std::unique_ptr<ViewerRegistry> viewers_;
   std::unique_ptr<RenderEngine> engine_;
   render::NullViewBackend* backend_ = nullptr;  // owned by the engine
@@ -319,6 +349,172 @@ TEST_F(RenderEngineTest, WorkPostedAfterShutdownIsRefused) {
   });
   EXPECT_TRUE(called) << "refused at once, not queued";
   EXPECT_NE(status.message().find("shutting down"), std::string::npos) << status.message();
+}
+
+// A result slot a callback on another thread fills, waited for as an event.
+template <typename T>
+struct Slot {
+  std::promise<T> promise;
+  std::future<T> future = promise.get_future();
+  bool wait() { return future.wait_for(kDeadline) == std::future_status::ready; }
+};
+using StillResult = scene::Result<std::shared_ptr<v1::Frame>>;
+
+TEST_F(RenderEngineTest, AStillDrawnInTilesEqualsTheUntiledImage) {
+  restart(/*max_tile_pixels=*/700, /*position_pattern=*/true);
+  const int w = 100, h = 70;  // tiles that do not divide the image
+  Slot<StillResult> result;
+  still(w, h, [&](StillResult r) { result.promise.set_value(std::move(r)); });
+  ASSERT_TRUE(result.wait());
+  const StillResult r = result.future.get();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_GE(tiles_.load(), w * h / 700) << "drawn in tiles";
+  const std::string& data = r.value()->data();
+  ASSERT_EQ(data.size(), size_t(w * h * 3));
+  // The null backend's pattern of the whole image: (x, y, revision) in every pixel.
+  const uint8_t revision = uint8_t(host_.revision());
+  size_t wrong = 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const size_t i = (size_t(y) * w + size_t(x)) * 3;
+      wrong += uint8_t(data[i]) != uint8_t(x) || uint8_t(data[i + 1]) != uint8_t(y) ||
+               uint8_t(data[i + 2]) != revision;
+    }
+  }
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_EQ(engine_->stats().stills_completed, 1u);
+  EXPECT_EQ(engine_->stats().still_tiles_rendered, uint64_t(tiles_.load()));
+}
+
+TEST_F(RenderEngineTest, ACancelledStillStopsWithinOneTile) {
+  restart(/*max_tile_pixels=*/256, /*position_pattern=*/false);
+  std::atomic<bool> gave_up{false};
+  // The client gives up while the third tile is being drawn.
+  tile_hook_ = [&](const render::ViewRequest&) {
+    if (tiles_.load() == 3) gave_up = true;
+  };
+  Slot<StillResult> result;
+  still(64, 64, [&](StillResult r) { result.promise.set_value(std::move(r)); },
+        [&] { return gave_up.load(); });
+  ASSERT_TRUE(result.wait());
+  const StillResult r = result.future.get();
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("cancelled"), std::string::npos) << r.status().message();
+  EXPECT_EQ(tiles_.load(), 3) << "no tile after the one during which the client gave up";
+  EXPECT_EQ(engine_->stats().stills_cancelled, 1u);
+  EXPECT_EQ(engine_->stats().stills_completed, 0u);
+  EXPECT_EQ(engine_->stats().stills_in_flight, 0u);
+}
+
+TEST_F(RenderEngineTest, ASmallStillIssuedDuringABigOneFinishesFirst) {
+  restart(/*max_tile_pixels=*/256, /*position_pattern=*/false);
+  Gate first_tile;
+  first_tile.close();
+  tile_hook_ = [&](const render::ViewRequest&) {
+    if (tiles_.load() == 1) first_tile.pass();
+  };
+  std::atomic<int> order{0};
+  std::atomic<int> big_done{0}, small_done{0};
+  Slot<StillResult> big, small;
+  still(128, 128, [&](StillResult r) {  // 64 tiles
+    big_done = ++order;
+    big.promise.set_value(std::move(r));
+  });
+  ASSERT_TRUE(first_tile.wait_for_waiter()) << "the big still is being drawn";
+  still(16, 16, [&](StillResult r) {  // one tile
+    small_done = ++order;
+    small.promise.set_value(std::move(r));
+  });
+  first_tile.open();
+  ASSERT_TRUE(small.wait());
+  ASSERT_TRUE(big.wait());
+  EXPECT_TRUE(small.future.get().ok());
+  EXPECT_TRUE(big.future.get().ok());
+  EXPECT_LT(small_done.load(), big_done.load()) << "the small still waited for the big one";
+}
+
+TEST_F(RenderEngineTest, ViewersGetFramesBetweenTheTilesOfAStillThatShowsItsFirstScene) {
+  restart(/*max_tile_pixels=*/256, /*position_pattern=*/true);
+  RecordingWriter writer;
+  const uint32_t viewer = open_viewer();
+  std::shared_ptr<FrameSink> sink = attach(viewer, &writer);
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return !f.empty(); }));
+  sink->write_done();
+  const uint64_t first = host_.revision();
+  // Tile 5 waits while the test edits the scene; tile 6 waits until the viewer has its
+  // frame of the edit, which the render thread drew between the two tiles.
+  Gate tile5, tile6;
+  tile5.close();
+  tile6.close();
+  tile_hook_ = [&](const render::ViewRequest&) {
+    if (tiles_.load() == 5) tile5.pass();
+    if (tiles_.load() == 6) tile6.pass();
+  };
+  std::atomic<bool> still_done{false};
+  Slot<StillResult> result;
+  still(64, 64, [&](StillResult r) {  // 16 tiles
+    still_done = true;
+    result.promise.set_value(std::move(r));
+  });
+  ASSERT_TRUE(tile5.wait_for_waiter());
+  const uint64_t edited = param_edit(0.6f);
+  tile5.open();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) {
+    return !f.empty() && f.back().scene_revision() == edited;
+  })) << "the viewer's frame of the edit came while the still was in flight";
+  EXPECT_FALSE(still_done.load());
+  EXPECT_EQ(engine_->stats().stills_in_flight, 1u);
+  tile6.open();
+  ASSERT_TRUE(result.wait());
+  const StillResult r = result.future.get();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  // Every tile shows the scene of the first tile, those after the edit too.
+  EXPECT_EQ(r.value()->scene_revision(), first);
+  const std::string& data = r.value()->data();
+  size_t other = 0;
+  for (size_t i = 2; i < data.size(); i += 3) other += uint8_t(data[i]) != uint8_t(first);
+  EXPECT_EQ(other, 0u);
+}
+
+TEST_F(RenderEngineTest, ATopologyEditDuringAStillStartsItAgainOnTheNewScene) {
+  restart(/*max_tile_pixels=*/256, /*position_pattern=*/true);
+  Gate tile3;
+  tile3.close();
+  tile_hook_ = [&](const render::ViewRequest&) {
+    if (tiles_.load() == 3) tile3.pass();
+  };
+  Slot<StillResult> result;
+  still(64, 64, [&](StillResult r) { result.promise.set_value(std::move(r)); });
+  ASSERT_TRUE(tile3.wait_for_waiter());
+  const uint64_t added = topology_edit();
+  tile3.open();
+  ASSERT_TRUE(result.wait());
+  const StillResult r = result.future.get();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r.value()->scene_revision(), added);
+  const std::string& data = r.value()->data();
+  size_t other = 0;
+  for (size_t i = 2; i < data.size(); i += 3) other += uint8_t(data[i]) != uint8_t(added);
+  EXPECT_EQ(other, 0u) << "no tile of the old scene is left";
+  EXPECT_EQ(engine_->stats().stills_restarted, 1u);
+  EXPECT_EQ(tiles_.load(), 3 + 16);
+}
+
+TEST_F(RenderEngineTest, AStillOverTheStepBudgetIsRefusedNamingIt) {
+  engine_->stop();
+  engine_.reset();
+  // The demo scene: 256 steps, 96 shadow steps for each of its lights, 5 AO samples.
+  still_step_budget_ = 64 * 64 * 1000;
+  start();
+  EXPECT_EQ(engine_->still_cost_refusal(32, 32, 1), "") << "admitted";
+  const uint64_t cost = engine_->still_cost(256, 256, 2);
+  EXPECT_EQ(cost % (256 * 256 * 4), 0u);
+  EXPECT_GT(cost, 256u * 256 * 4 * 256) << "at least max_steps per sample";
+  const std::string refusal = engine_->still_cost_refusal(256, 256, 2);
+  EXPECT_NE(refusal.find("budget of " + std::to_string(still_step_budget_)), std::string::npos)
+      << refusal;
+  EXPECT_NE(refusal.find(std::to_string(cost)), std::string::npos) << refusal;
+  EXPECT_EQ(engine_->stats().stills_refused, 1u);
 }
 
 }  // namespace
