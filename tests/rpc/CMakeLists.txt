@@ -34,3 +34,10 @@ dfm_add_test(journal_test SOURCES journal_test.cpp
   LIBS dfm_server_process dfm_proto gRPC::grpc++ dfm_scene LABELS "gl;integration")
 target_compile_definitions(journal_test PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
 add_dependencies(journal_test dfm-server)
+
+# Fair, cancellable rendering (issue 14 item 2): a 4096x4096 still beside live viewers,
+# cancelled and late stills, the step budget.
+dfm_add_test(fair_render_test SOURCES fair_render_test.cpp
+  LIBS dfm_server_process dfm_proto gRPC::grpc++ LABELS "gl;integration")
+target_compile_definitions(fair_render_test PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
+add_dependencies(fair_render_test dfm-server)
