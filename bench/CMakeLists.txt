@@ -67,3 +67,10 @@ add_executable(journal_bench journal_bench.cpp)
 target_link_libraries(journal_bench PRIVATE dfm_server_process dfm_proto gRPC::grpc++ dfm_warnings)
 target_compile_definitions(journal_bench PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
 add_dependencies(journal_bench dfm-server)
+
+# Fair rendering (issue 14 item 2): viewers' frame rate with and without a 4096x4096 still
+# beside them, 1x1 render latency, the still's time. Starts its own dfm-server.
+add_executable(fair_bench fair_bench.cpp)
+target_link_libraries(fair_bench PRIVATE dfm_server_process dfm_proto gRPC::grpc++ dfm_warnings)
+target_compile_definitions(fair_bench PRIVATE DFM_SERVER_BINARY="$<TARGET_FILE:dfm-server>")
+add_dependencies(fair_bench dfm-server)
