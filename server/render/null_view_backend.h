@@ -1,5 +1,6 @@
 // A ViewBackend without GL (render/view_backend.h): programs "compile" at once, frames are
-// filled with one colour that names the scene revision they show (or a position pattern), ids are 0 and depth 1.
+// filled with one colour that names the scene revision they show (or a position pattern),
+// ids are 0 and depth 1.
 // For tests of the render thread's scheduling (rpc/render_engine.h) on any machine. Hooks
 // let a test hold a render in flight or refuse a compile, so what happens then is observed
 // as an event, never guessed with a sleep. Counters are readable from any thread.

@@ -134,7 +134,8 @@ struct Renderer::Impl {
     int w = 0, h = 0;
   };
   Targets targets, supersampled;
-  // The same for tiles (ViewOptions::region), kept apart, so that frames drawn between two tiles of a still leave them alone.
+  // The same for tiles (ViewOptions::region), kept apart, so that frames drawn between
+  // two tiles of a still leave them alone.
   Targets region_targets, region_supersampled;
   void release_targets(Targets& t) {
     if (!t.fbo) return;
@@ -270,10 +271,11 @@ struct Renderer::Impl {
 
   // The supersampling resolve (§5.5), from `s` (2w x 2h) into `d` (w x h); with the
   // scissor test on, only the scissor's pixels change, each exactly as in a whole
-  // resolve (the blit's rectangles are the frame's either way). At exactly 2:1 a linear blit samples each destination pixel at the shared corner of
-  // its 2x2 source block, so colour is the block's mean; ids (an integer format, where
-  // only nearest is allowed) and depth take one sample of the block, never a blend: a
-  // blended id would name another object, a blended depth lies between surfaces.
+  // resolve (the blit's rectangles are the frame's either way). At exactly 2:1 a linear
+  // blit samples each destination pixel at the shared corner of its 2x2 source block, so
+  // colour is the block's mean; ids (an integer format, where only nearest is allowed)
+  // and depth take one sample of the block, never a blend: a blended id would name
+  // another object, a blended depth lies between surfaces.
   void resolve_supersampled(const Targets& s, const Targets& d, int w, int h) {
     gl.BindFramebuffer(GL_READ_FRAMEBUFFER, s.fbo);
     gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, d.fbo);

@@ -56,7 +56,9 @@ ModelerService::Unary* ModelerService::RenderImage(Ctx* ctx, const v1::RenderIma
     Result<Encoding> enc = encoding_from_proto(req->encoding());
     if (!enc.ok()) return to_grpc(enc.status());
     const int quality = req->jpeg_quality() == 0 ? 90 : req->jpeg_quality();
-    if (quality < 1 || quality > 100) return to_grpc(Status::invalid("jpeg_quality must be in [1, 100]"));
+    if (quality < 1 || quality > 100) {
+      return to_grpc(Status::invalid("jpeg_quality must be in [1, 100]"));
+    }
     if (req->supersample() > 2) {
       return to_grpc(Status::invalid("supersample must be 0, 1 or 2, got " +
                                      std::to_string(req->supersample())));

@@ -113,8 +113,6 @@ constexpr int64_t kMinTilePixels = 32 * 32;
 constexpr int64_t kFirstTilePixels = 128 * 128;
 // A topology or shader change restarts a still; after this many it is given up.
 constexpr int kMaxStillRestarts = 3;
-// Viewers count as being served while their last frame is this recent.
-constexpr auto kViewersBusyWindow = std::chrono::milliseconds(250);
 
 int supersample_factor(const render::ViewRequest& r) {
   return r.supersample >= 2 && 2 * r.width <= render::kMaxFrameSide &&
@@ -244,9 +242,10 @@ void RenderEngine::run(std::promise<std::string>* started) {
     std::deque<Task> tasks;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      // Stills in flight: no wait, the next tile is work.
-      cv_.wait_until(lock, next_deadline,
-                     [&] { return stop_ || dirty_ || !tasks_.empty() || !stills_.empty(); });
+      // Stills in flight: the next tile is work, once still_share's pause is over.
+      const Clock::time_point until =
+          stills_.empty() ? next_deadline : std::min(next_deadline, next_tile_at_);
+      cv_.wait_until(lock, until, [&] { return stop_ || dirty_ || !tasks_.empty(); });
       if (stop_) {
         tasks.swap(tasks_);
         lock.unlock();
@@ -440,7 +439,8 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
   }
   if (rendered) {  // what a still's tile is measured against (tile_pixels)
     last_viewer_frame_ = Clock::now();
-    viewer_round_ms_ = std::chrono::duration<double, std::milli>(last_viewer_frame_ - round_start).count();
+    viewer_round_ms_ =
+        std::chrono::duration<double, std::milli>(last_viewer_frame_ - round_start).count();
   }
 }
 
@@ -614,9 +614,8 @@ void RenderEngine::render_image(const scene::Camera& camera, int width, int heig
 }
 
 int64_t RenderEngine::tile_pixels(const Still& still) const {
-  const bool viewers_busy = Clock::now() - last_viewer_frame_ < kViewersBusyWindow;
-  const double target_ms = viewers_busy && viewer_round_ms_ > 0
-                               ? std::clamp(options_.still_share * viewer_round_ms_, 0.5,
+  const double target_ms = viewers_busy(Clock::now()) && viewer_round_ms_ > 0
+                               ? std::clamp(options_.tile_share * viewer_round_ms_, 0.5,
                                             options_.idle_tile_ms)
                                : options_.idle_tile_ms;
   const double per_sample = still.ms_per_sample > 0 ? still.ms_per_sample : viewer_ms_per_sample_;
@@ -629,8 +628,36 @@ int64_t RenderEngine::tile_pixels(const Still& still) const {
 
 void RenderEngine::serve_stills() {
   if (stills_.empty()) return;
-  const size_t i = still_turn_++ % stills_.size();
-  if (draw_tile(*stills_[i])) return;
+  Clock::time_point now = Clock::now();
+  const bool busy = viewers_busy(now);
+  size_t i = still_turn_++ % stills_.size();
+  if (busy && now < next_tile_at_) {
+    // The viewers' turn; only a still that fits in one tile, small work like a pick,
+    // is drawn now (it adds no pause).
+    const auto small = std::find_if(stills_.begin(), stills_.end(), [&](const auto& st) {
+      return st->tiles == 0 &&
+             int64_t(st->request.width) * int64_t(st->request.height) <= tile_pixels(*st);
+    });
+    if (small == stills_.end()) return;
+    i = size_t(small - stills_.begin());
+    const Clock::time_point pause_end = next_tile_at_;
+    const bool more = draw_tile(*stills_[i]);
+    next_tile_at_ = pause_end;
+    if (!more) retire_still(i);
+    return;
+  }
+  const bool more = draw_tile(*stills_[i]);
+  now = Clock::now();
+  // The share of time stills take while viewers are served (Options::still_share).
+  const double share = std::clamp(options_.still_share, 0.01, 1.0);
+  next_tile_at_ = busy ? now + std::chrono::duration_cast<Clock::duration>(
+                                   std::chrono::duration<double, std::milli>(
+                                       last_tile_ms_ * (1.0 - share) / share))
+                       : now;
+  if (!more) retire_still(i);
+}
+
+void RenderEngine::retire_still(size_t i) {
   std::unique_ptr<Still> still = std::move(stills_[i]);
   stills_.erase(stills_.begin() + long(i));
   if (stills_.empty()) backend_->release_tile_memory();  // up to 1 GiB for 4096^2 at 2x2
@@ -703,6 +730,7 @@ bool RenderEngine::draw_tile(Still& still) {
   const Clock::time_point t0 = Clock::now();
   const Status drawn = backend_->render(request, &tile);
   const double ms = ms_since(t0);
+  last_tile_ms_ = ms;
   if (pinned) {
     (void)backend_->upload_parameters(*shown_snap_.flat);
     backend_->show(shown_snap_.scene, shown_snap_.flat, shown_snap_.settings,

@@ -11,8 +11,9 @@
 // (render::ViewRequest::region, identical to an untiled render), one tile per turn of
 // the loop, between the viewers' frames and the one-shot work; several stills take turns.
 // A tile is sized from the measured cost of the still's earlier tiles so that it takes a
-// small share (kStillShare) of the time the viewers' frames take, so live viewers keep
-// most of their frame rate and a small render or pick waits one tile at most. Between
+// fraction of a round of viewers' frames, and while viewers are served stills take a
+// small share of the time (Options::still_share), so live viewers keep most of their
+// frame rate; a small render or a pick waits one tile at most. Between
 // tiles the still's client is asked whether it still wants the image (cancelled or past
 // its deadline: the still stops there). A still shows the scene of its first tile: a
 // parameter edit meanwhile is undone for its tiles alone (its parameters are uploaded
@@ -84,10 +85,14 @@ class RenderEngine {
     // refused before any work. The default admits a 4096x4096 still of the demo scene's
     // settings with 2x2 supersampling; 0 = no budget.
     uint64_t still_step_budget = kDefaultStillStepBudget;
-    // Tiles are sized to take this share of the viewers' frame time while viewers are
-    // being served (so they keep at least 1 / (1 + share) of their frame rate), and
-    // idle_tile_ms otherwise. Tests set max_tile_pixels to force small tiles.
-    double still_share = 0.15;
+    // While viewers are being served, stills take at most this share of the time (a tile
+    // of T ms is followed by T (1 - share) / share ms without one), in tiles of about
+    // tile_share of a round of viewer frames, so viewers keep about 1 - still_share of
+    // their frame rate and a frame waits at most a fraction of its own time for a tile.
+    // With no viewer to serve, stills take all the time, in tiles of idle_tile_ms (what
+    // a pick or small render may wait). Tests set max_tile_pixels to force small tiles.
+    double still_share = 0.12;
+    double tile_share = 0.25;
     double idle_tile_ms = 50;
     int64_t max_tile_pixels = 512 * 512;
     // Makes the renderer on the render thread; empty = the GL backend on `backend`. Tests
@@ -110,6 +115,8 @@ class RenderEngine {
     std::string log;
   };
   static constexpr uint64_t kDefaultStillStepBudget = 32'000'000'000ull;
+  // Viewers count as being served while their last frame is this recent.
+  static constexpr std::chrono::milliseconds kViewersBusyWindow{250};
   RenderEngine(SceneHost& host, ViewerRegistry& viewers, Options options);
   ~RenderEngine();
 
@@ -246,11 +253,16 @@ class RenderEngine {
   void serve_stills();
   // Draws the next tile of `still`; false when it is finished or stopped (`error`).
   bool draw_tile(Still& still);
+  // Takes stills_[i], finished or stopped, out of the queue and answers its client.
+  void retire_still(size_t i);
   // Encodes a finished still and answers its client (on the encoder pool).
   void finish_still(Still& still);
-  // The pixel count of the next tile: what kStillShare of the viewers' frame time (or
+  // The pixel count of the next tile: what tile_share of a round of viewers' frames (or
   // idle_tile_ms) buys at the still's measured cost.
   int64_t tile_pixels(const Still& still) const;
+  bool viewers_busy(Clock::time_point now) const {
+    return now - last_viewer_frame_ < kViewersBusyWindow;
+  }
   void render_viewer(const ViewerSnapshot& viewer, ServedViewer& served, bool reduced);
   // Renders `request` with the serving program (and the custom shader's budget).
   bool render_view(render::ViewRequest request, render::ViewImage* out, std::string* error);
@@ -282,6 +294,8 @@ class RenderEngine {
   FlatSnapshot shown_snap_;  // the snapshot of shown_revision_
   std::deque<std::unique_ptr<Still>> stills_;
   size_t still_turn_ = 0;
+  Clock::time_point next_tile_at_{};     // while viewers are busy: still_share's pause
+  double last_tile_ms_ = 0;
   double viewer_round_ms_ = 0;           // time of the last round that rendered frames
   Clock::time_point last_viewer_frame_{};
   double viewer_ms_per_sample_ = 0;      // measured on viewers' frames: a first guess
