@@ -9,6 +9,7 @@
 // arriving) or on a server counter, polled, with a deadline only to fail.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <functional>
@@ -133,7 +134,7 @@ TEST_F(FairRenderTest, ViewersKeepTheirFramesAndSmallWorkIsAnsweredDuringABigSti
   auto frames_b = read_frames(*stub_b, vb.viewer_id());
   ASSERT_TRUE(frames_a->wait_for([](const v1::Frame&) { return true; }));
   ASSERT_TRUE(frames_b->wait_for([](const v1::Frame&) { return true; }));
-  Animator animator(server_->address());
+  auto animator = std::make_unique<Animator>(server_->address());
 
   const size_t a0 = frames_a->count(), b0 = frames_b->count();
   std::atomic<size_t> a1{0}, b1{0};
@@ -173,6 +174,24 @@ TEST_F(FairRenderTest, ViewersKeepTheirFramesAndSmallWorkIsAnsweredDuringABigSti
     EXPECT_EQ(resp.distances_size(), 1);
     EXPECT_FALSE(big.done()) << "the distance query waited for the still";
   }
+
+  // Each viewer gets a few frames more while the still is in flight; then the edits stop,
+  // so that the still has the render thread to itself and the test ends sooner.
+  const auto last = [](FrameReader& r) {  // the newest frame's sequence so far
+    uint64_t newest = 0;
+    (void)r.wait_for([&](const v1::Frame& f) {
+      newest = std::max(newest, f.sequence());
+      return false;
+    }, std::chrono::milliseconds(0));
+    return newest;
+  };
+  const uint64_t seq_a = last(*frames_a), seq_b = last(*frames_b);
+  ASSERT_TRUE(frames_a->wait_for([&](const v1::Frame& f) { return f.sequence() >= seq_a + 3; },
+                                 std::chrono::seconds(120)));
+  ASSERT_TRUE(frames_b->wait_for([&](const v1::Frame& f) { return f.sequence() >= seq_b + 3; },
+                                 std::chrono::seconds(120)));
+  EXPECT_FALSE(big.done()) << "the viewers' frames came only after the still";
+  animator.reset();
 
   big.join();
   ASSERT_TRUE(big.status().ok()) << big.status().error_message();
