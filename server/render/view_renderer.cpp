@@ -28,6 +28,16 @@ Status check_request(const ViewRequest& r) {
                            std::to_string(kMaxFrameSide) + "]");
   }
   if (r.cells.empty()) return Status::invalid("a view needs at least one cell");
+  if (r.region.width > 0) {
+    const ViewOverlays& o = r.overlays;
+    const bool plain = !o.grid && !o.axes && o.manipulator == scene::ManipulatorMode::kNone &&
+                       !o.slice && r.selected == 0;
+    if (r.cells.size() != 1 || r.cells[0].x != 0 || r.cells[0].y != 0 ||
+        r.cells[0].width != r.width || r.cells[0].height != r.height || !plain) {
+      return Status::invalid("a tile is drawn only of one cell filling the image, with no "
+                             "overlays and nothing selected");
+    }
+  }
   for (size_t i = 0; i < r.cells.size(); ++i) {
     const ViewCell& c = r.cells[i];
     if (c.width < 1 || c.height < 1 || c.x < 0 || c.y < 0 || c.x + c.width > r.width ||
@@ -43,13 +53,14 @@ Status check_request(const ViewRequest& r) {
 }
 
 Result<ViewHit> hit_at(const ViewImage& image, int x, int y) {
-  if (x < 0 || y < 0 || x >= image.width || y >= image.height) {
+  const int tx = x - image.x0, ty = y - image.y0;
+  if (tx < 0 || ty < 0 || tx >= image.width || ty >= image.height) {
     return Status::invalid("pixel (" + std::to_string(x) + ", " + std::to_string(y) +
                            ") is outside the " + std::to_string(image.width) + "x" +
                            std::to_string(image.height) + " image");
   }
   ViewHit r;
-  const size_t i = size_t(y) * size_t(image.width) + size_t(x);
+  const size_t i = size_t(ty) * size_t(image.width) + size_t(tx);
   r.node = image.ids[i];
   r.depth = image.depth[i];
   for (size_t k = 0; k < image.cells.size(); ++k) {
@@ -119,8 +130,11 @@ std::vector<scene::OverlayDraw> ViewRenderer::build_overlays(const ViewOverlays&
 Status ViewRenderer::render(const ViewRequest& request, ViewImage* out) {
   if (Status s = check_request(request); !s.ok()) return s;
   const int width = request.width, height = request.height;
-  out->width = width;
-  out->height = height;
+  const bool tile = request.region.width > 0;
+  out->width = tile ? request.region.width : width;
+  out->height = tile ? request.region.height : height;
+  out->x0 = tile ? request.region.x : 0;
+  out->y0 = tile ? request.region.y : 0;
   out->cells = request.cells;
   out->render_ms = 0;
   out->abandoned = false;
@@ -147,6 +161,7 @@ Status ViewRenderer::render(const ViewRequest& request, ViewImage* out) {
     view.mode = r.mode;
     view.supersample = request.supersample;
     view.outline = request.selected;
+    view.region = request.region;
     renderer_.set_frame_budget_ms(budget_left());
     Frame& frame = scratch_;
     if (Status drawn = renderer_.render(r.camera, settings_, r.width, r.height, &frame, &draws, view);

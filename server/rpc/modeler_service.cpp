@@ -139,6 +139,12 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
     out->set_upload_bytes(uploads.bytes);
     out->set_scene_file_streams(uint32_t(file_streams_.load()));
     out->set_scene_file_stream_bytes(file_stream_bytes_.load());
+    out->set_still_tiles_rendered(s.still_tiles_rendered);
+    out->set_stills_completed(s.stills_completed);
+    out->set_stills_cancelled(s.stills_cancelled);
+    out->set_stills_refused(s.stills_refused);
+    out->set_stills_in_flight(s.stills_in_flight);
+    out->set_still_step_budget(engine_.options().still_step_budget);
     return grpc::Status::OK;
   });
 }
