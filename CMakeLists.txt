@@ -7,6 +7,8 @@ option(DFM_BUILD_BENCH "Build the bench/ programs" ON)
 option(DFM_BACKEND_EGL "Build the EGL (device, surfaceless) render backends" ON)
 option(DFM_BACKEND_OSMESA "Build the OSMesa render backend" ON)
 option(DFM_BUILD_GUI "Build dfm-gui, the GLFW + Dear ImGui desktop client" ON)
+set(DFM_SANITIZE "" CACHE STRING
+  "Comma-separated sanitizers for every target, e.g. address,undefined (empty: none)")
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -18,6 +20,18 @@ endif()
 # Warnings through an interface target, never global flags.
 add_library(dfm_warnings INTERFACE)
 target_compile_options(dfm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+
+# Sanitizers are the one exception to "never global flags": every object and the link
+# must agree, or ASan reports false positives across the boundary. A build directory of
+# its own (build-asan) keeps the instrumented objects apart from the normal ones.
+if(DFM_SANITIZE)
+  add_compile_options(-fsanitize=${DFM_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${DFM_SANITIZE})
+  if(DFM_SANITIZE MATCHES "undefined")
+    # A UB report is a failure, not a line in the log.
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+endif()
 
 find_package(Threads REQUIRED)
 find_package(glm REQUIRED)
@@ -62,6 +76,9 @@ endif()
 message(STATUS "")
 message(STATUS "dfm ${PROJECT_VERSION} configuration")
 message(STATUS "  build type           : ${CMAKE_BUILD_TYPE}")
+if(DFM_SANITIZE)
+  message(STATUS "  sanitizers           : ${DFM_SANITIZE}")
+endif()
 message(STATUS "  glm                  : ${glm_VERSION} (${glm_DIR})")
 message(STATUS "  nlohmann_json        : ${nlohmann_json_VERSION}")
 message(STATUS "  stb                  : ${STB_LINK_LIBRARIES}")
