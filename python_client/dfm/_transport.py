@@ -8,7 +8,12 @@ imports nothing of the package but the stubs and the errors, and nothing imports
 client but the package itself.
 """
 
-from typing import Optional
+import os
+import socket
+import ssl
+import threading
+import time
+from typing import Optional, Union
 
 import grpc
 
@@ -42,34 +47,158 @@ def check_address(address) -> None:
                          f"got {port!r}")
 
 
+def read_ca_cert(ca_cert: Union[str, os.PathLike]) -> bytes:
+    """The PEM bytes of the file ``ca_cert``; ValueError naming the file when it cannot be
+    read or holds no certificate."""
+    try:
+        with open(ca_cert, "rb") as f:
+            pem = f.read(1 << 20)
+    except OSError as e:
+        raise ValueError(f"ca_cert {str(ca_cert)!r}: cannot read it: {e.strerror}") from None
+    if b"-----BEGIN CERTIFICATE-----" not in pem:
+        raise ValueError(f"ca_cert {str(ca_cert)!r} holds no PEM certificate (the server's "
+                         f"--tls-cert file, or the CA that signed it)")
+    return pem
+
+
+def _tls_probe(address: str, ca_pem: Optional[bytes], wait: float = 2.0):
+    """What one TLS handshake with ``address`` says about a channel that failed to
+    connect: (speaks_tls, verify_error). speaks_tls is None when nothing answered (no
+    server yet), False when the server answered but not in TLS, True when it completed a
+    handshake; verify_error is why its certificate does not verify against ``ca_pem``
+    (None when it does or when ``ca_pem`` is None)."""
+    host, _, port = address.rpartition(":")
+    host = host.strip("[]")
+    try:
+        sock = socket.create_connection((host, int(port)), timeout=wait)
+    except (OSError, ValueError):
+        return None, None
+
+    def handshake(context) -> None:
+        with context.wrap_socket(sock, server_hostname=host) as tls:
+            tls.do_handshake()
+
+    try:
+        anything = ssl.SSLContext(ssl.PROTOCOL_TLS_CLIENT)
+        anything.check_hostname = False
+        anything.verify_mode = ssl.CERT_NONE
+        anything.set_alpn_protocols(["h2"])
+        handshake(anything)
+    except (ssl.SSLError, OSError):
+        return False, None  # a plaintext HTTP/2 server drops a ClientHello
+    finally:
+        sock.close()
+    if ca_pem is None:
+        return True, None
+    try:
+        sock = socket.create_connection((host, int(port)), timeout=wait)
+    except OSError:
+        return True, None
+    try:
+        checked = ssl.create_default_context(cadata=ca_pem.decode("ascii", "replace"))
+        checked.set_alpn_protocols(["h2"])
+        handshake(checked)
+    except ssl.SSLCertVerificationError as e:
+        return True, e.verify_message or str(e)
+    except (ssl.SSLError, OSError):
+        pass
+    finally:
+        sock.close()
+    return True, None
+
+
 class Transport:
     """A channel to the server at ``address`` that is ready (or :class:`dfm.Unavailable`
     after ``timeout`` seconds). ``timeout`` is also the deadline of each unary call (None:
-    none) and may be changed at any time. Closing it ends every call and stream on it."""
+    none) and may be changed at any time. Closing it ends every call and stream on it.
+
+    ``ca_cert``: the path of a PEM certificate (the server's ``--tls-cert``, or the CA
+    that signed it); the channel then speaks TLS and checks the server against it. A
+    channel whose TLS expectation does not match the server fails at once with a message
+    saying so, instead of waiting ``timeout`` seconds."""
 
     def __init__(self, address: str, token: Optional[str] = None,
-                 timeout: Optional[float] = 10.0):
+                 timeout: Optional[float] = 10.0,
+                 ca_cert: Optional[Union[str, os.PathLike]] = None):
         check_address(address)
         self.address = address
         self.timeout = timeout
         self.metadata = (("dfm-token", token),) if token else None
         self.closed = False
         self._pending = set()  # fire-and-forget calls in flight (call_async)
-        self.channel = grpc.insecure_channel(address, options=CHANNEL_OPTIONS)
+        ca_pem = read_ca_cert(ca_cert) if ca_cert is not None else None
+        if ca_pem is None:
+            self.channel = grpc.insecure_channel(address, options=CHANNEL_OPTIONS)
+        else:
+            self.channel = grpc.secure_channel(
+                address, grpc.ssl_channel_credentials(root_certificates=ca_pem),
+                options=CHANNEL_OPTIONS)
         try:
-            grpc.channel_ready_future(self.channel).result(timeout=timeout)
-        except grpc.FutureTimeoutError:
-            self.channel.close()
-            raise Unavailable(grpc.StatusCode.UNAVAILABLE,
-                              f"no dfm-server answered at {address} within "
-                              f"{timeout} s: is one running there? Start it with "
-                              f"'dfm-server --listen {address}', or check the host and "
-                              f"port (dfm-server listens on 127.0.0.1:50051 by default)"
-                              ) from None
+            self._wait_ready(ca_cert, ca_pem)
         except BaseException:
             self.channel.close()
             raise
         self.stub = pb_grpc.ModelerStub(self.channel)
+
+    def _wait_ready(self, ca_cert, ca_pem: Optional[bytes]) -> None:
+        """Waits for the channel to be ready. Each failed connection attempt is looked
+        at with :func:`_tls_probe`: a TLS mismatch raises at once; anything else (no
+        server yet) keeps waiting until ``timeout``."""
+        address, timeout = self.address, self.timeout
+        changed = threading.Condition()
+        states = []
+
+        def watch(state) -> None:
+            with changed:
+                states.append(state)
+                changed.notify_all()
+
+        deadline = None if timeout is None else time.monotonic() + timeout
+        self.channel.subscribe(watch, try_to_connect=True)
+        try:
+            while True:
+                with changed:
+                    while not states:
+                        left = None if deadline is None else deadline - time.monotonic()
+                        if left is not None and left <= 0:
+                            raise Unavailable(
+                                grpc.StatusCode.UNAVAILABLE,
+                                f"no dfm-server answered at {address} within "
+                                f"{timeout} s: is one running there? Start it with "
+                                f"'dfm-server --listen {address}', or check the host and "
+                                f"port (dfm-server listens on 127.0.0.1:50051 by default)")
+                        changed.wait(left)
+                    seen, states[:] = list(states), []
+                if grpc.ChannelConnectivity.READY in seen:
+                    return
+                if grpc.ChannelConnectivity.TRANSIENT_FAILURE in seen:
+                    self._explain_failure(ca_cert, ca_pem)
+        finally:
+            self.channel.unsubscribe(watch)
+
+    def _explain_failure(self, ca_cert, ca_pem: Optional[bytes]) -> None:
+        """Raises :class:`dfm.Unavailable` when a failed connection was a TLS mismatch."""
+        address = self.address
+        if address.startswith("unix:"):
+            return
+        speaks_tls, verify_error = _tls_probe(address, ca_pem)
+        if speaks_tls and ca_pem is None:
+            raise Unavailable(grpc.StatusCode.UNAVAILABLE,
+                              f"the dfm-server at {address} speaks TLS and this client "
+                              f"connected in plaintext: pass ca_cert=PATH, the server's "
+                              f"certificate (its --tls-cert file) or the CA that signed it, "
+                              f"e.g. dfm.connect({address!r}, token=..., ca_cert='cert.pem')")
+        if speaks_tls is False and ca_pem is not None:
+            raise Unavailable(grpc.StatusCode.UNAVAILABLE,
+                              f"the dfm-server at {address} does not speak TLS but "
+                              f"ca_cert={str(ca_cert)!r} asks for it: connect without "
+                              f"ca_cert, or start the server with --tls-cert and --tls-key")
+        if speaks_tls and verify_error:
+            raise Unavailable(grpc.StatusCode.UNAVAILABLE,
+                              f"the TLS certificate of the dfm-server at {address} does not "
+                              f"verify against ca_cert={str(ca_cert)!r}: {verify_error} "
+                              f"(the certificate must name the host you connect to, e.g. "
+                              f"subjectAltName=IP:127.0.0.1 or DNS:gpu-box)")
 
     def deadline(self, timeout=DEFAULT_TIMEOUT) -> Optional[float]:
         """``timeout``, or the transport's own when it is :data:`DEFAULT_TIMEOUT`."""

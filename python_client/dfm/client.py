@@ -75,10 +75,10 @@ class Client:
     """
 
     def __init__(self, address: str = DEFAULT_ADDRESS, token: Optional[str] = None,
-                 timeout: Optional[float] = 10.0):
+                 timeout: Optional[float] = 10.0, ca_cert=None):
         self.address = address
         self._group_depth = 0
-        self._transport = Transport(address, token, timeout)
+        self._transport = Transport(address, token, timeout, ca_cert)
         try:
             # QueryDistance travels as raw bytes: numpy packs and unpacks the arrays, and
             # the messages are put together here, so a million points cost two copies
@@ -426,15 +426,18 @@ class Client:
 
 
 def connect(address: str = DEFAULT_ADDRESS, token: Optional[str] = None,
-            timeout: Optional[float] = 10.0) -> Client:
+            timeout: Optional[float] = 10.0, ca_cert=None) -> Client:
     """Connects to dfm-server at ``address`` ("host:port").
 
     ``token`` is sent as ``dfm-token`` metadata on every call (required by a server
-    listening off loopback). Waits up to ``timeout`` seconds for the server
+    listening off loopback). ``ca_cert`` is the path of a PEM certificate that the
+    server's TLS certificate is checked against (its ``--tls-cert`` file, or the CA that
+    signed it); with it the connection speaks TLS, without it plaintext (a mismatch with
+    the server is reported at once, saying which way). Waits up to ``timeout`` seconds for the server
     (:class:`dfm.Unavailable` otherwise), which is also the deadline of each call. Usable
     as a context manager: ``with dfm.connect(address) as client: ...``.
     """
-    return Client(address, token, timeout)
+    return Client(address, token, timeout, ca_cert)
 
 
 # -- QueryDistance wire format ------------------------------------------------------

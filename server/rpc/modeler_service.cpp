@@ -16,12 +16,22 @@
 
 namespace dfm::rpc {
 
-bool TokenCheck::admits(const grpc::CallbackServerContext* ctx) const {
-  if (token_.empty()) return true;
+namespace {
+
+// The token the call sent, or nullptr when it sent none.
+const grpc::string_ref* sent_token(const grpc::CallbackServerContext* ctx) {
   const auto& md = ctx->client_metadata();
   auto it = md.find(kTokenMetadataKey);
-  if (it == md.end()) return false;
-  const std::string given(it->second.data(), it->second.size());
+  return it == md.end() ? nullptr : &it->second;
+}
+
+}  // namespace
+
+bool TokenCheck::admits(const grpc::CallbackServerContext* ctx) const {
+  if (token_.empty()) return true;
+  const grpc::string_ref* sent = sent_token(ctx);
+  if (!sent) return false;
+  const std::string given(sent->data(), sent->size());
   // Constant-time comparison: the token's prefix must not leak through timing.
   if (given.size() != token_.size()) return false;
   unsigned char diff = 0;
@@ -29,9 +39,17 @@ bool TokenCheck::admits(const grpc::CallbackServerContext* ctx) const {
   return diff == 0;
 }
 
-grpc::Status TokenCheck::refusal() {
+grpc::Status TokenCheck::refusal(const grpc::CallbackServerContext* ctx) const {
+  // Two messages, so that a user can tell "I forgot the token" from "my token is stale";
+  // neither says anything about the right token.
+  if (!sent_token(ctx)) {
+    return {grpc::StatusCode::UNAUTHENTICATED,
+            "this server requires a token and the call sent none: send it as call metadata "
+            "'dfm-token' (dfm.connect(address, token=...), dfm-gui --token or $DFM_TOKEN)"};
+  }
   return {grpc::StatusCode::UNAUTHENTICATED,
-          "this server requires a token: send it as call metadata 'dfm-token'"};
+          "the token sent as call metadata 'dfm-token' is not this server's token (see the "
+          "server's --token-file or $DFM_TOKEN)"};
 }
 
 ModelerService::ModelerService(SceneHost& host, ViewerRegistry& viewers, RenderEngine& engine,

@@ -25,7 +25,9 @@ class TokenCheck {
   explicit TokenCheck(std::string token) : token_(std::move(token)) {}
   // Compares in time that depends on the lengths only: a prefix does not leak.
   bool admits(const grpc::CallbackServerContext* ctx) const;
-  static grpc::Status refusal();
+  // The refusal of a call that admits() turned away: a missing and a wrong token get
+  // different messages (both UNAUTHENTICATED).
+  grpc::Status refusal(const grpc::CallbackServerContext* ctx) const;
 
  private:
   std::string token_;
@@ -49,7 +51,7 @@ template <typename Handle>
 grpc::ServerUnaryReactor* unary(const TokenCheck& auth, grpc::CallbackServerContext* ctx,
                                 Handle&& handle) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  reactor->Finish(auth.admits(ctx) ? call_status(handle()) : TokenCheck::refusal());
+  reactor->Finish(auth.admits(ctx) ? call_status(handle()) : auth.refusal(ctx));
   return reactor;
 }
 
@@ -100,7 +102,7 @@ grpc::ServerUnaryReactor* deferred(const TokenCheck& auth, grpc::CallbackServerC
                                    Start&& start) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
   if (!auth.admits(ctx)) {
-    reactor->Finish(TokenCheck::refusal());
+    reactor->Finish(auth.refusal(ctx));
     return reactor;
   }
   const Reply r(reactor);
@@ -115,7 +117,7 @@ grpc::ServerWriteReactor<Message>* stream(const TokenCheck& auth,
                                           grpc::CallbackServerContext* ctx, Make&& make) {
   if (!auth.admits(ctx)) {
     return new grpc::internal::FinishOnlyReactor<grpc::ServerWriteReactor<Message>>(
-        TokenCheck::refusal());
+        auth.refusal(ctx));
   }
   return make();
 }

@@ -26,11 +26,13 @@ namespace {
 
 void usage(FILE* out) {
   std::fprintf(out,
-      "usage: dfm-server [--listen HOST:PORT] [--backend B] [--scene FILE] [--token T]\n"
+      "usage: dfm-server [--listen HOST:PORT] [--backend B] [--scene FILE]\n"
+      "                  [--token-file FILE] [--tls-cert FILE --tls-key FILE | --insecure]\n"
       "                  [--state-dir DIR | --no-state]\n"
       "Serves one scene to every client over gRPC (proto/dfm.proto).\n"
       "  --listen HOST:PORT   address to listen on (default 127.0.0.1:50051; port 0 picks a\n"
-      "                       free port). A non-loopback address requires --token.\n"
+      "                       free port). A non-loopback address requires a token and\n"
+      "                       TLS (or --insecure)\n"
       "  --backend B          GL backend: auto|egl|egl-device|egl-surfaceless|osmesa\n"
       "                       (default auto: EGL device, EGL surfaceless, OSMesa)\n"
       "  --scene FILE         scene to start an empty state with (default: the built-in\n"
@@ -42,8 +44,14 @@ void usage(FILE* out) {
       "  --no-state           keep nothing: the scene lasts as long as the process\n"
       "  --state-compact-records N\n"
       "                       cut a snapshot every N journal records (default 4096)\n"
-      "  --token T            clients must send T as call metadata 'dfm-token' (also read\n"
-      "                       from the environment variable DFM_TOKEN)\n"
+      "  --token-file FILE    clients must send the first line of FILE as call metadata\n"
+      "                       'dfm-token'; the environment variable DFM_TOKEN does the same\n"
+      "  --token T            the same with T itself, which every user of this machine can\n"
+      "                       read in ps: prefer --token-file or DFM_TOKEN\n"
+      "  --tls-cert FILE      serve TLS with this PEM certificate (chain); needs --tls-key\n"
+      "  --tls-key FILE       the PEM private key of --tls-cert\n"
+      "  --insecure           allow a non-loopback address without TLS (the token and every\n"
+      "                       scene travel in clear text: use a trusted network or a tunnel)\n"
       "  --encoder-threads N  threads encoding frames (default 2)\n"
       "  --viewer-timeout S   close viewers with no stream and no call for S seconds (60)\n"
       "  --allow-custom-shaders\n"
@@ -57,6 +65,32 @@ void usage(FILE* out) {
 
 bool is_loopback(const std::string& host) {
   return host == "localhost" || host == "[::1]" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+// The whole of a small file (certificates, keys, tokens); false with the reason.
+bool read_small_file(const std::string& path, std::string* text, std::string* error) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) {
+    *error = "cannot read " + path + ": " + std::strerror(errno);
+    return false;
+  }
+  std::stringstream s;
+  s << f.rdbuf();
+  *text = s.str();
+  if (text->size() > (1u << 20)) {
+    *error = path + " is over 1 MiB: not a certificate, key or token";
+    return false;
+  }
+  return true;
+}
+
+// A token file holds the token on its first line; the line end and trailing blanks are
+// not part of it (editors add a newline).
+std::string first_line(const std::string& text) {
+  std::string line = text.substr(0, text.find('\n'));
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t'))
+    line.pop_back();
+  return line;
 }
 
 bool split_address(const std::string& address, std::string* host, int* port) {
@@ -85,6 +119,9 @@ int main(int argc, char** argv) {
   std::string state_dir;
   bool no_state = false;
   long compact_records = 4096;
+  std::string tls_cert_path, tls_key_path;
+  bool insecure = false;
+  bool token_on_command_line = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -119,6 +156,26 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--token") {
       token = value("--token");
+      token_on_command_line = true;
+    } else if (a == "--token-file") {
+      const std::string path = value("--token-file");
+      std::string text, error;
+      if (!read_small_file(path, &text, &error)) {
+        std::fprintf(stderr, "dfm-server: --token-file: %s\n", error.c_str());
+        return 2;
+      }
+      token = first_line(text);
+      if (token.empty()) {
+        std::fprintf(stderr, "dfm-server: --token-file %s: the first line is empty\n", path.c_str());
+        return 2;
+      }
+      token_on_command_line = false;
+    } else if (a == "--tls-cert") {
+      tls_cert_path = value("--tls-cert");
+    } else if (a == "--tls-key") {
+      tls_key_path = value("--tls-key");
+    } else if (a == "--insecure") {
+      insecure = true;
     } else if (a == "--encoder-threads") {
       encoder_threads = std::atoi(value("--encoder-threads"));
       if (encoder_threads < 1 || encoder_threads > 64) {
@@ -152,12 +209,52 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "dfm-server: --listen wants HOST:PORT, got '%s'\n", listen.c_str());
     return 2;
   }
-  if (!is_loopback(host) && token.empty()) {
+  if (token_on_command_line)
     std::fprintf(stderr,
-                 "dfm-server: refusing to listen on %s without --token: anyone who can reach "
-                 "it could edit the scene\n",
-                 listen.c_str());
+                 "dfm-server: warning: --token puts the token in the process list (ps) for "
+                 "every user of this machine; use --token-file FILE or DFM_TOKEN instead\n");
+  if (tls_cert_path.empty() != tls_key_path.empty()) {
+    std::fprintf(stderr, "dfm-server: --tls-cert and --tls-key go together (got only %s)\n",
+                 tls_cert_path.empty() ? "--tls-key" : "--tls-cert");
     return 2;
+  }
+  const bool tls = !tls_cert_path.empty();
+  // gRPC reads the PEM only when the port is bound, and then says no more than that the
+  // port failed: read and sanity-check both files here, so the error names the file.
+  grpc::SslServerCredentialsOptions::PemKeyCertPair tls_pair;
+  if (tls) {
+    std::string error;
+    if (!read_small_file(tls_cert_path, &tls_pair.cert_chain, &error) ||
+        !read_small_file(tls_key_path, &tls_pair.private_key, &error)) {
+      std::fprintf(stderr, "dfm-server: %s\n", error.c_str());
+      return 2;
+    }
+    if (tls_pair.cert_chain.find("-----BEGIN CERTIFICATE-----") == std::string::npos) {
+      std::fprintf(stderr, "dfm-server: --tls-cert %s holds no PEM certificate\n", tls_cert_path.c_str());
+      return 2;
+    }
+    if (tls_pair.private_key.find("PRIVATE KEY-----") == std::string::npos) {
+      std::fprintf(stderr, "dfm-server: --tls-key %s holds no PEM private key\n", tls_key_path.c_str());
+      return 2;
+    }
+  }
+  if (!is_loopback(host)) {
+    // Off loopback anyone who can reach the port could edit the scene (no token), or read
+    // the token and every scene off the wire (no TLS).
+    std::string missing;
+    if (token.empty()) missing = "a token (--token-file FILE or DFM_TOKEN)";
+    if (!tls && !insecure)
+      missing += std::string(missing.empty() ? "" : " and ") +
+                 "TLS (--tls-cert FILE --tls-key FILE; or --insecure to send the token and "
+                 "scenes in clear text)";
+    if (!missing.empty()) {
+      std::fprintf(stderr,
+                   "dfm-server: refusing to listen on %s, which is not loopback, without %s. "
+                   "An SSH tunnel to a loopback server is the alternative (README.md, "
+                   "\"Security\")\n",
+                   listen.c_str(), missing.c_str());
+      return 2;
+    }
   }
   const auto backend = dfm::render::parse_backend_kind(backend_name);
   if (!backend) {
@@ -280,7 +377,13 @@ int main(int argc, char** argv) {
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int selected_port = 0;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &selected_port);
+  std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+  if (tls) {
+    grpc::SslServerCredentialsOptions options(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
+    options.pem_key_cert_pairs.push_back(tls_pair);
+    credentials = grpc::SslServerCredentials(options);
+  }
+  builder.AddListeningPort(listen, credentials, &selected_port);
   builder.RegisterService(&service);
   builder.SetMaxReceiveMessageSize(int(dfm::rpc::kMaxMessageBytes));
   // Dead peers (a laptop that went to sleep) are found by keepalive pings and their
@@ -296,11 +399,17 @@ int main(int argc, char** argv) {
   if (!server || selected_port == 0) {
     std::fprintf(stderr,
                  "dfm-server: cannot listen on %s: the port is taken (another dfm-server?) "
-                 "or the address is not one of this machine's; pick another with --listen\n",
-                 listen.c_str());
+                 "or the address is not one of this machine's; pick another with --listen%s\n",
+                 listen.c_str(),
+                 tls ? " (or gRPC refused the --tls-cert/--tls-key pair: does the key belong "
+                       "to the certificate?)"
+                     : "");
     return 1;
   }
   if (auto* health = server->GetHealthCheckService()) health->SetServingStatus(true);
+  if (tls) std::fprintf(stderr, "dfm-server: serving TLS with %s\n", tls_cert_path.c_str());
+  else if (!is_loopback(host))
+    std::fprintf(stderr, "dfm-server: warning: --insecure: tokens and scenes travel in clear text\n");
   std::printf("dfm-server: listening on %s:%d\n", host.c_str(), selected_port);
   std::fflush(stdout);
 
