@@ -32,6 +32,7 @@ App::App(AppOptions options)
         ConnectionOptions c;
         c.address = options_.server;
         c.token = options_.token;
+        c.ca_cert_pem = options_.ca_cert_pem;
         c.client_name = "dfm-gui";
         c.wake = [] { glfwPostEmptyEvent(); };  // thread-safe in GLFW
         return c;

@@ -27,6 +27,7 @@ namespace dfm::gui {
 struct AppOptions {
   std::string server = "127.0.0.1:50051";
   std::string token;
+  std::string ca_cert_pem;          // --ca-cert FILE's contents: TLS when not empty
   std::string script;               // --script FILE or "-"
   std::string save_path = "scene.json";
   int width = 1280, height = 800;   // window size in screen coordinates

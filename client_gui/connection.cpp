@@ -83,6 +83,13 @@ struct Connection::Session {
   std::string end_reason;
 };
 
+std::shared_ptr<grpc::ChannelCredentials> Connection::credentials() const {
+  if (options_.ca_cert_pem.empty()) return grpc::InsecureChannelCredentials();
+  grpc::SslCredentialsOptions ssl;
+  ssl.pem_root_certs = options_.ca_cert_pem;
+  return grpc::SslCredentials(ssl);
+}
+
 Connection::Connection(ConnectionOptions options)
     : options_(std::move(options)), ui_(options_.wake) {
   grpc::ChannelArguments args;
@@ -94,7 +101,7 @@ Connection::Connection(ConnectionOptions options)
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 5000);
-  channel_ = grpc::CreateCustomChannel(options_.address, grpc::InsecureChannelCredentials(), args);
+  channel_ = grpc::CreateCustomChannel(options_.address, credentials(), args);
   stub_ = v1::Modeler::NewStub(channel_);
   open_request_.set_client_name(options_.client_name);
 }

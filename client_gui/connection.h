@@ -82,6 +82,7 @@ struct SessionInfo {
 struct ConnectionOptions {
   std::string address;
   std::string token;                // sent as `dfm-token` metadata when not empty
+  std::string ca_cert_pem;          // not empty: TLS, the server checked against this PEM
   std::string client_name = "dfm-gui";
   std::function<void()> wake;       // from any thread: wake the UI loop
 };
@@ -107,6 +108,8 @@ class Connection {
   LinkStatus status() const;
   const std::string& address() const { return options_.address; }
   const std::string& token() const { return options_.token; }
+  // Plaintext, or TLS against ca_cert_pem: for every channel to the server (jobs too).
+  std::shared_ptr<grpc::ChannelCredentials> credentials() const;
   std::optional<DecodedFrame> take_frame() { return frames_.take(); }
   // The frame `sequence` of `viewer` was shown: acknowledged on the ack thread.
   void ack(uint32_t viewer, uint64_t sequence);

@@ -32,11 +32,12 @@ void MeshJob::launch(std::function<void(v1::Modeler::Stub&, grpc::ClientContext&
   cancelled_ = false;
   const std::string address = connection_.address();
   const std::string token = connection_.token();
-  thread_ = std::thread([this, address, token, body = std::move(body)] {
+  thread_ = std::thread([this, address, token, credentials = connection_.credentials(),
+                         body = std::move(body)] {
     grpc::ChannelArguments args;
     args.SetMaxReceiveMessageSize(64 << 20);
     auto stub = v1::Modeler::NewStub(
-        grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
+        grpc::CreateCustomChannel(address, credentials, args));
     grpc::ClientContext ctx;
     if (!token.empty()) ctx.AddMetadata("dfm-token", token);
     {

@@ -1,7 +1,10 @@
 // dfm-gui: the thin desktop client of dfm-server (client_gui/README.md).
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include "app.h"
@@ -10,10 +13,13 @@ namespace {
 
 void usage(FILE* out) {
   std::fprintf(out,
-               "usage: dfm-gui [--server HOST:PORT] [--token T] [--size WxH]\n"
+               "usage: dfm-gui [--server HOST:PORT] [--token T] [--ca-cert FILE] [--size WxH]\n"
                "               [--save-path FILE] [--script FILE|-]\n"
                "  --server HOST:PORT  the dfm-server to use (default 127.0.0.1:50051)\n"
-               "  --token T           the server's token (also from $DFM_TOKEN)\n"
+               "  --token T           the server's token (also from $DFM_TOKEN, which ps does\n"
+               "                      not show)\n"
+               "  --ca-cert FILE      speak TLS, checking the server's certificate against\n"
+               "                      this PEM file (its --tls-cert, or the CA that signed it)\n"
                "  --size WxH          window size (default 1280x800)\n"
                "  --save-path FILE    where Ctrl+S saves the scene (default scene.json)\n"
                "  --script FILE|-     run scripted input (README.md, \"Scripts\"); - reads stdin\n");
@@ -51,6 +57,17 @@ int main(int argc, char** argv) {
       options.server = value("--server");
     } else if (a == "--token") {
       options.token = value("--token");
+    } else if (a == "--ca-cert") {
+      const char* path = value("--ca-cert");
+      std::ifstream f(path, std::ios::binary);
+      std::stringstream pem;
+      pem << f.rdbuf();
+      options.ca_cert_pem = pem.str();
+      if (!f || options.ca_cert_pem.find("-----BEGIN CERTIFICATE-----") == std::string::npos) {
+        std::fprintf(stderr, "dfm-gui: --ca-cert %s: %s\n", path,
+                     f ? "holds no PEM certificate" : std::strerror(errno));
+        return 2;
+      }
     } else if (a == "--script") {
       options.script = value("--script");
     } else if (a == "--save-path") {
