@@ -25,6 +25,7 @@ DFM_PACKAGES=(
   libcgal-dev libgmp-dev libmpfr-dev # meshes: CGAL Mesh_3 export, AABB-tree import, PMP checks
   libgtest-dev googletest            # tests
   python3-pytest                     # the Python client's tests
+  openssl                            # test_tls.py makes its certificate with openssl req
   libglfw3-dev libimgui-dev          # dfm-gui: window and input; Dear ImGui (static, GLFW + GL3 backends)
   libglx-mesa0                       # dfm-gui: GLX on Mesa (llvmpipe) for its window
   xvfb                               # gui_test: a real X server without a display
