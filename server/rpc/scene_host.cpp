@@ -252,6 +252,8 @@ Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin orig
   return edit(
       id, "Delete", Kind::kNodeDeleted, origin, Op::kDelete, w.take(),
       [&](SceneGraph& s) {
+        // Id 0 (kNoNode) passes edit()'s check: delete_node's NOT_FOUND, not an abort here.
+        if (!s.find(id)) return s.delete_node(id, subtree);
         parent = s.node(id).parent;
         for (std::vector<NodeId> stack{id}; !stack.empty();) {
           const NodeId n = stack.back();
@@ -303,7 +305,8 @@ Result<uint64_t> SceneHost::move_node(NodeId id, NodeId new_parent, int index, E
   return edit(
       id, "Move", Kind::kNodeMoved, origin, Op::kMove, w.take(),
       [&](SceneGraph& s) {
-        old_parent = s.node(id).parent;
+        // find, not node(): an unknown id is move_node's NOT_FOUND, not an abort here.
+        if (const scene::Node* n = s.find(id)) old_parent = n->parent;
         return s.move_node(id, new_parent, index);
       },
       [&](SceneEvent& e) {
