@@ -214,3 +214,13 @@ def test_bad_tls_and_token_files_are_named(certs, tmp_path, args, message):
              "MISSING": str(tmp_path / "missing"), "EMPTY": str(empty)}
     text = run_refused("--listen", "127.0.0.1:0", *[names.get(a, a) for a in args])
     assert message in text, text
+
+
+def test_a_key_of_another_certificate_is_refused_at_start(certs, tmp_path):
+    other_cert, other_key = make_cert(tmp_path, "third")
+    result = subprocess.run([str(server_binary()), "--no-state", "--listen", "127.0.0.1:0",
+                             "--tls-cert", str(other_cert), "--tls-key", str(certs["key"])],
+                            capture_output=True, stdin=subprocess.DEVNULL, timeout=60)
+    assert result.returncode == 1, result.stderr
+    assert b"listening on" not in result.stdout
+    assert b"does the key belong to the certificate?" in result.stderr, result.stderr
