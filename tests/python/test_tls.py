@@ -224,3 +224,23 @@ def test_a_key_of_another_certificate_is_refused_at_start(certs, tmp_path):
     assert result.returncode == 1, result.stderr
     assert b"listening on" not in result.stdout
     assert b"does the key belong to the certificate?" in result.stderr, result.stderr
+
+
+def test_every_method_tells_a_missing_token_from_a_wrong_one(tls_server, certs):
+    """The token check runs before each handler, streams included, with both messages."""
+    from dfm._stubs import pb
+    service = pb.DESCRIPTOR.services_by_name["Modeler"]
+    credentials = grpc.ssl_channel_credentials(root_certificates=certs["cert"].read_bytes())
+    with grpc.secure_channel(tls_server.address, credentials) as channel:
+        for method in service.methods:
+            path = f"/{service.full_name}/{method.name}"
+            make = channel.unary_stream if method.server_streaming else channel.unary_unary
+            call = make(path, request_serializer=None, response_deserializer=None)
+            for metadata, expected in ((None, "sent none"),
+                                       ((("dfm-token", "wrong"),), "is not this server's token")):
+                with pytest.raises(grpc.RpcError) as e:
+                    reply = call(b"", timeout=30, metadata=metadata)
+                    if method.server_streaming:
+                        list(reply)
+                assert e.value.code() == grpc.StatusCode.UNAUTHENTICATED, method.name
+                assert expected in e.value.details(), (method.name, e.value.details())

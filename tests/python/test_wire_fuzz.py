@@ -424,3 +424,19 @@ def test_every_method_survives_hostile_requests(fuzz_server):
         [(n.id, n.kind, n.name, list(n.children), [list(p.value) for p in n.params])
          for n in before.nodes]
     assert fuzz_server.alive()
+
+
+def test_move_and_delete_of_node_zero_are_refused(fuzz_server):
+    """Id 0 is proto3's default (a field left out); MoveNode and DeleteNode of it aborted
+    the server once (SceneHost read the node before the graph checked it)."""
+    f = Fuzzer(fuzz_server.address, random.Random(SEED))
+    before = f.unary("GetScene", pb.GetSceneRequest())
+    for name, request in (("MoveNode", pb.MoveNodeRequest(id=0, new_parent=2, index=-1)),
+                          ("MoveNode", pb.MoveNodeRequest()),
+                          ("DeleteNode", pb.DeleteNodeRequest(id=0, subtree=True)),
+                          ("DeleteNode", pb.DeleteNodeRequest())):
+        with pytest.raises(grpc.RpcError) as e:
+            f.unary(name, request)
+        assert e.value.code() == grpc.StatusCode.NOT_FOUND, (name, e.value.details())
+        assert fuzz_server.alive()
+    assert f.unary("GetScene", pb.GetSceneRequest()) == before
