@@ -338,8 +338,10 @@ def describe(request) -> str:
 
 @pytest.fixture
 def fuzz_server():
+    # The default viewer timeout (60 s) outlasts the run: no viewer closes by itself
+    # (which ends its group) between the two looks at the scene around a call.
     s = ServerProcess("--scene", str(EMPTY_SCENE), "--allow-custom-shaders",
-                      "--frame-budget-ms", "200", "--viewer-timeout", "5")
+                      "--frame-budget-ms", "200")
     yield s
     s.stop()
 
