@@ -111,14 +111,22 @@ grpc::ServerUnaryReactor* deferred(const TokenCheck& auth, grpc::CallbackServerC
   return reactor;
 }
 
+// A stream refused before it starts: finishes with `status` and frees itself when gRPC is
+// done with it. (gRPC's internal FinishOnlyReactor only runs its destructor in OnDone, as
+// it expects arena memory: allocated with new it leaked once per refused stream, which
+// LeakSanitizer found.)
+template <typename Message>
+class RefusedStream : public grpc::ServerWriteReactor<Message> {
+ public:
+  explicit RefusedStream(grpc::Status status) { this->Finish(std::move(status)); }
+  void OnDone() override { delete this; }
+};
+
 // A server-streaming call: the token check, then the reactor `make()` returns.
 template <typename Message, typename Make>
 grpc::ServerWriteReactor<Message>* stream(const TokenCheck& auth,
                                           grpc::CallbackServerContext* ctx, Make&& make) {
-  if (!auth.admits(ctx)) {
-    return new grpc::internal::FinishOnlyReactor<grpc::ServerWriteReactor<Message>>(
-        auth.refusal(ctx));
-  }
+  if (!auth.admits(ctx)) return new RefusedStream<Message>(auth.refusal(ctx));
   return make();
 }
 
