@@ -17,6 +17,8 @@ if(NOT DFM_BUILD_SERVER)
   set(DFM_BACKEND_EGL OFF)
   set(DFM_BACKEND_OSMESA OFF)
 endif()
+set(DFM_SANITIZE "" CACHE STRING
+  "Comma-separated sanitizers for every target, e.g. address,undefined (empty: none)")
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -28,6 +30,18 @@ endif()
 # Warnings through an interface target, never global flags.
 add_library(dfm_warnings INTERFACE)
 target_compile_options(dfm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+
+# Sanitizers are the one exception to "never global flags": every object and the link
+# must agree, or ASan reports false positives across the boundary. A build directory of
+# its own (build-asan) keeps the instrumented objects apart from the normal ones.
+if(DFM_SANITIZE)
+  add_compile_options(-fsanitize=${DFM_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${DFM_SANITIZE})
+  if(DFM_SANITIZE MATCHES "undefined")
+    # A UB report is a failure, not a line in the log.
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+endif()
 
 find_package(Threads REQUIRED)
 find_package(glm REQUIRED)
@@ -80,6 +94,9 @@ if(DFM_BUILD_SERVER)
   message(STATUS "  server               : ON  (dfm-server, dfm-render)")
 else()
   message(STATUS "  server               : OFF (client only: dfm-gui, Python stubs)")
+endif()
+if(DFM_SANITIZE)
+  message(STATUS "  sanitizers           : ${DFM_SANITIZE}")
 endif()
 message(STATUS "  glm                  : ${glm_VERSION} (${glm_DIR})")
 if(DFM_BUILD_SERVER)

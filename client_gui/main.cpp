@@ -10,11 +10,12 @@ namespace {
 
 void usage(FILE* out) {
   std::fprintf(out,
-               "usage: dfm-gui [--server HOST:PORT] [--token T] [--cert FILE] [--size WxH]\n"
+               "usage: dfm-gui [--server HOST:PORT] [--token T] [--ca-cert FILE] [--size WxH]\n"
                "               [--save-path FILE] [--script FILE|-]\n"
                "  --server HOST:PORT  the dfm-server to use (default 127.0.0.1:50051)\n"
                "  --token T           the server's token (also from $DFM_TOKEN)\n"
-               "  --cert FILE         TLS: PEM of the server's certificate or its CA (default: plaintext)\n"
+               "  --ca-cert FILE      TLS: PEM of the server's certificate or its CA (default: plaintext;\n"
+               "                      --cert is the same)\n"
                "  --size WxH          window size (default 1280x800)\n"
                "  --save-path FILE    where Ctrl+S saves the scene (default scene.json)\n"
                "  --script FILE|-     run scripted input (README.md, \"Scripts\"); - reads stdin\n");
@@ -52,8 +53,8 @@ int main(int argc, char** argv) {
       options.server = value("--server");
     } else if (a == "--token") {
       options.token = value("--token");
-    } else if (a == "--cert") {
-      options.certificate = value("--cert");
+    } else if (a == "--ca-cert" || a == "--cert") {
+      options.certificate = value(a.c_str());
     } else if (a == "--script") {
       options.script = value("--script");
     } else if (a == "--save-path") {
