@@ -122,6 +122,22 @@ class RefusedStream : public grpc::ServerWriteReactor<Message> {
   void OnDone() override { delete this; }
 };
 
+// The same for a client-streaming call (uploads, scene files in chunks).
+template <typename Message>
+class RefusedReadStream : public grpc::ServerReadReactor<Message> {
+ public:
+  explicit RefusedReadStream(grpc::Status status) { this->Finish(std::move(status)); }
+  void OnDone() override { delete this; }
+};
+
+// A client-streaming call: the token check, then the reactor `make()` returns.
+template <typename Message, typename Make>
+grpc::ServerReadReactor<Message>* read_stream(const TokenCheck& auth,
+                                              grpc::CallbackServerContext* ctx, Make&& make) {
+  if (!auth.admits(ctx)) return new RefusedReadStream<Message>(auth.refusal(ctx));
+  return make();
+}
+
 // A server-streaming call: the token check, then the reactor `make()` returns.
 template <typename Message, typename Make>
 grpc::ServerWriteReactor<Message>* stream(const TokenCheck& auth,

@@ -150,11 +150,8 @@ ModelerService::Unary* ModelerService::UploadChunk(Ctx* ctx, const v1::UploadChu
 
 grpc::ServerReadReactor<v1::UploadStreamRequest>* ModelerService::UploadStream(
     Ctx* ctx, v1::BeginUploadResponse* out) {
-  if (!auth_.admits(ctx)) {
-    return new grpc::internal::FinishOnlyReactor<grpc::ServerReadReactor<v1::UploadStreamRequest>>(
-        TokenCheck::refusal());
-  }
-  return mesh_jobs_.upload_stream(out, client_key(ctx));
+  return read_stream<v1::UploadStreamRequest>(
+      auth_, ctx, [&] { return mesh_jobs_.upload_stream(out, client_key(ctx)); });
 }
 
 grpc::ServerWriteReactor<v1::JobUpdate>* ModelerService::ImportMesh(

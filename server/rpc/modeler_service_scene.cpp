@@ -455,11 +455,8 @@ grpc::ServerWriteReactor<v1::SceneFileChunk>* ModelerService::SaveSceneStream(
 
 grpc::ServerReadReactor<v1::LoadSceneChunk>* ModelerService::LoadSceneStream(
     Ctx* ctx, v1::EditResponse* out) {
-  if (!auth_.admits(ctx)) {
-    return new grpc::internal::FinishOnlyReactor<grpc::ServerReadReactor<v1::LoadSceneChunk>>(
-        TokenCheck::refusal());
-  }
-  return new LoadStreamReactor(host_, out, file_streams_, file_stream_bytes_);
+  return read_stream<v1::LoadSceneChunk>(
+      auth_, ctx, [&] { return new LoadStreamReactor(host_, out, file_streams_, file_stream_bytes_); });
 }
 
 ModelerService::Unary* ModelerService::ClearScene(Ctx* ctx, const v1::ClearSceneRequest* req,
