@@ -208,6 +208,12 @@ Result<AddResult> SceneHost::add_with_asset(scene::Asset asset, scene::AddNodeRe
   return out;
 }
 
+namespace {
+// Id 0 is kNoNode, which edit() reads as "a scene-wide edit": an edit of one node named 0
+// (a request that left the id out) is refused before it gets there.
+Status no_node_zero() { return Status::not_found("no node with id 0 (the request names no node)"); }
+}  // namespace
+
 // One edit through the history, written once for every edit that is not an add: under the
 // lock, `change` runs on the scene (it may first read what the event needs from the scene
 // before the edit), and when the history accepts it, `describe` fills the event from the
@@ -243,6 +249,7 @@ Result<uint64_t> SceneHost::edit(NodeId id, const char* verb, Kind kind, EditOri
 }
 
 Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin origin) {
+  if (id == scene::kNoNode) return no_node_zero();
   std::vector<NodeId> removed;
   NodeId parent = scene::kNoNode;
   journal::Writer w;
@@ -276,6 +283,7 @@ Result<uint64_t> SceneHost::delete_node(NodeId id, bool subtree, EditOrigin orig
 
 Result<uint64_t> SceneHost::set_params(NodeId id, const scene::ParamList& params,
                                        EditOrigin origin) {
+  if (id == scene::kNoNode) return no_node_zero();
   journal::Writer w;
   if (journaling()) {
     w.u32(id);
@@ -293,6 +301,7 @@ Result<uint64_t> SceneHost::set_params(NodeId id, const scene::ParamList& params
 }
 
 Result<uint64_t> SceneHost::rename(NodeId id, const std::string& name, EditOrigin origin) {
+  if (id == scene::kNoNode) return no_node_zero();
   journal::Writer w;
   if (journaling()) {
     w.u32(id);
@@ -305,6 +314,7 @@ Result<uint64_t> SceneHost::rename(NodeId id, const std::string& name, EditOrigi
 }
 
 Result<uint64_t> SceneHost::move_node(NodeId id, NodeId new_parent, int index, EditOrigin origin) {
+  if (id == scene::kNoNode) return no_node_zero();
   NodeId old_parent = scene::kNoNode;
   journal::Writer w;
   if (journaling()) {

@@ -901,7 +901,8 @@ TEST(ServerTokenTest, TokenRequiredOffLoopback) {
     EXPECT_FALSE(refused.start(DFM_SERVER_BINARY, {"--listen", "0.0.0.0:0"}, &error, 20000));
     EXPECT_NE(error.find("--token"), std::string::npos) << error;
   }
-  auto server = start_server({"--listen", "0.0.0.0:0", "--token", "s3cret"});
+  // Plaintext off loopback needs --insecure as well (TLS is tests/python/test_tls.py's).
+  auto server = start_server({"--listen", "0.0.0.0:0", "--token", "s3cret", "--insecure"});
   ASSERT_TRUE(server);
   const std::string port = server->address().substr(server->address().rfind(':') + 1);
   auto stub = connect("127.0.0.1:" + port);
