@@ -7,6 +7,7 @@
 #include <sys/types.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -230,6 +231,39 @@ class FrameStream {
   std::vector<FrameRecord> records_;
   bool ended_ = false;
   grpc::Status end_status_;
+};
+
+// Moves node `id` (a rigid transform) as fast as SetParams returns, on its own channel,
+// until stopped: the load of an editing user beside the viewers being measured.
+class Animator {
+ public:
+  Animator(const std::string& address, uint32_t id) : stub_(v1::Modeler::NewStub(make_channel(address))) {
+    thread_ = std::thread([this, id] {
+      for (int i = 0; running_; ++i) {
+        v1::SetParamsRequest req;
+        req.set_id(id);
+        v1::Param* p = req.add_params();
+        p->set_name("translation");
+        p->add_value(-1.5f + 0.01f * float(i % 300));
+        p->add_value(0.8f);
+        p->add_value(0.0f);
+        grpc::ClientContext ctx;
+        set_deadline(&ctx, 30);
+        v1::EditResponse out;
+        (void)stub_->SetParams(&ctx, req, &out);
+      }
+    });
+  }
+  ~Animator() { stop(); }
+  void stop() {
+    running_ = false;
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  std::unique_ptr<v1::Modeler::Stub> stub_;
+  std::atomic<bool> running_{true};
+  std::thread thread_;
 };
 
 }  // namespace dfm::bench

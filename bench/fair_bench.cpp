@@ -100,37 +100,6 @@ class Viewer {
   std::thread thread_;
 };
 
-// Moves the sphere as fast as SetParams returns, on its own channel, until stopped.
-class Animator {
- public:
-  explicit Animator(const std::string& address) : stub_(v1::Modeler::NewStub(make_channel(address))) {
-    thread_ = std::thread([this] {
-      for (int i = 0; running_; ++i) {
-        v1::SetParamsRequest req;
-        req.set_id(kMove);
-        v1::Param* p = req.add_params();
-        p->set_name("translation");
-        p->add_value(-1.5f + 0.01f * float(i % 300));
-        p->add_value(0.8f);
-        p->add_value(0.0f);
-        grpc::ClientContext ctx;
-        set_deadline(&ctx, 30);
-        v1::EditResponse out;
-        (void)stub_->SetParams(&ctx, req, &out);
-      }
-    });
-  }
-  ~Animator() { stop(); }
-  void stop() {
-    running_ = false;
-    if (thread_.joinable()) thread_.join();
-  }
-
- private:
-  std::unique_ptr<Stub> stub_;
-  std::atomic<bool> running_{true};
-  std::thread thread_;
-};
 
 v1::ServerInfo server_info(Stub& stub) {
   grpc::ClientContext ctx;
@@ -203,7 +172,7 @@ int run(const Options& opt) {
               opt.supersample);
   std::vector<std::unique_ptr<Viewer>> viewers;
   for (int i = 0; i < opt.viewers; ++i) viewers.push_back(std::make_unique<Viewer>(server.address()));
-  Animator animator(server.address());
+  Animator animator(server.address(), kMove);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // warm up
 
   // Without a still.

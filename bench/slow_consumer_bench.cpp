@@ -118,37 +118,6 @@ class PacedViewer {
   std::thread thread_;
 };
 
-// Moves the sphere as fast as SetParams returns, on its own channel, until stopped.
-class Animator {
- public:
-  explicit Animator(const std::string& address) : stub_(v1::Modeler::NewStub(make_channel(address))) {
-    thread_ = std::thread([this] {
-      for (int i = 0; running_; ++i) {
-        v1::SetParamsRequest req;
-        req.set_id(kMove);
-        v1::Param* p = req.add_params();
-        p->set_name("translation");
-        p->add_value(-1.5f + 0.01f * float(i % 300));
-        p->add_value(0.8f);
-        p->add_value(0.0f);
-        grpc::ClientContext ctx;
-        set_deadline(&ctx, 30);
-        v1::EditResponse out;
-        (void)stub_->SetParams(&ctx, req, &out);
-      }
-    });
-  }
-  ~Animator() { stop(); }
-  void stop() {
-    running_ = false;
-    if (thread_.joinable()) thread_.join();
-  }
-
- private:
-  std::unique_ptr<Stub> stub_;
-  std::atomic<bool> running_{true};
-  std::thread thread_;
-};
 
 // Frames per second the viewer receives during `window`.
 double fps_over(const PacedViewer& v, std::chrono::milliseconds window) {
@@ -173,7 +142,7 @@ int run(const Options& opt) {
     v1::EditResponse out;
     check(control->LoadScene(&ctx, req, &out), "LoadScene");
   }
-  Animator animator(server.address());
+  Animator animator(server.address(), kMove);
   PacedViewer fast(server.address(), 0);
   if (!fast.wait_first(60)) {
     std::fprintf(stderr, "slow_consumer_bench: the fast viewer got no frame\n");
