@@ -152,3 +152,18 @@ def test_fit_places_a_df_grid_by_its_inside_samples(client, tmp_path):
     # A ball 3 across, standing on y = 0: centre (0, 1.5, 0).
     d = client.distance([(0, 1.5, 0), (0, 4.0, 0), (2.5, 1.5, 0)])
     assert d == pytest.approx([-1.5, 1.0, 1.0], abs=0.12)
+
+
+def test_an_orthographic_side_view_shows_the_ground_below_the_horizon_not_black(fresh_client):
+    # Orthographic rays start on the image plane, so below y = 0 they start inside the
+    # ground's half-space: that must read as the ground's cut face (its albedo, lit flat),
+    # not as a buried surface with AO 0 and every shadow blocked (pure black).
+    fresh_client.scene.plane(normal=(0, 1, 0), offset=0, color=(0.6, 0.6, 0.6))
+    cam = dfm.Camera.orthographic(eye=(0, 1, 30), target=(0, 1, 0), height=6)
+    img = fresh_client.render(160, 120, camera=cam)[..., :3].astype(float)
+    below = img[-20:]     # the bottom rows: world y below -1.5, inside the ground
+    above = img[:10]      # the top rows: background
+    assert below.mean() > 60, f"the cut face below the ground is dark: mean {below.mean():.1f}"
+    # Flat: one colour across the cut, and not the background's.
+    assert below.std(axis=(0, 1)).max() < 4.0, below.std(axis=(0, 1))
+    assert np.abs(below.mean(axis=(0, 1)) - above.mean(axis=(0, 1))).max() > 5.0
