@@ -5,6 +5,7 @@
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
 #include <csignal>
@@ -56,6 +57,10 @@ void usage(FILE* out) {
       "  --insecure           allow a non-loopback address without TLS (the token and every\n"
       "                       scene travel in clear text: use a trusted network or a tunnel)\n"
       "  --encoder-threads N  threads encoding frames (default 2)\n"
+      "  --still-budget STEPS the most ray-marching steps one RenderImage may cost (pixels x\n"
+      "                       supersample^2 x (steps + shadow steps x lights + AO samples));\n"
+      "                       dearer stills are refused (RESOURCE_EXHAUSTED). 0: no limit.\n"
+      "                       Default 3.2e10, a 4096x4096 demo still at 2x2 supersampling\n"
       "  --viewer-timeout S   close viewers with no stream and no call for S seconds (60)\n"
       "  --allow-custom-shaders\n"
       "                       let clients replace the generated fragment shader with their\n"
@@ -116,6 +121,7 @@ int main(int argc, char** argv) {
   std::string scene_path;
   std::string token = std::getenv("DFM_TOKEN") ? std::getenv("DFM_TOKEN") : "";
   int encoder_threads = 2;
+  uint64_t still_budget = dfm::rpc::RenderEngine::Options{}.still_step_budget;
   int viewer_timeout_s = 60;
   bool allow_custom_shaders = false;
   double frame_budget_ms = 1000;
@@ -185,6 +191,16 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "dfm-server: --encoder-threads must be in [1, 64]\n");
         return 2;
       }
+    } else if (a == "--still-budget") {
+      const char* text = value("--still-budget");
+      char* end = nullptr;
+      errno = 0;
+      const double steps = std::strtod(text, &end);
+      if (end == text || *end != '\0' || errno != 0 || !(steps >= 0.0) || steps > 1e18) {
+        std::fprintf(stderr, "dfm-server: --still-budget takes a number of steps in [0, 1e18], not '%s'\n", text);
+        return 2;
+      }
+      still_budget = uint64_t(steps);
     } else if (a == "--viewer-timeout") {
       viewer_timeout_s = std::atoi(value("--viewer-timeout"));
       if (viewer_timeout_s < 1) {
@@ -361,6 +377,7 @@ int main(int argc, char** argv) {
   dfm::rpc::RenderEngine::Options engine_options;
   engine_options.backend = *backend;
   engine_options.encoder_threads = encoder_threads;
+  engine_options.still_step_budget = still_budget;
   engine_options.allow_custom_shaders = allow_custom_shaders;
   engine_options.frame_budget_ms = frame_budget_ms;
   dfm::rpc::RenderEngine engine(scene_host, viewers, engine_options);

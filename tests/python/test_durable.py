@@ -27,7 +27,7 @@ from PIL import Image
 import dfm
 from dfm._stubs import pb, pb_grpc
 
-from conftest import EMPTY_SCENE, ServerProcess, eventually
+from conftest import EMPTY_SCENE, ServerProcess, eventually, server_binary
 
 MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
 
@@ -464,3 +464,20 @@ def test_sigterm_during_an_export_job_exits_promptly():
         assert took < 10
     finally:
         server.stop()
+
+
+def test_still_budget_flag_sets_the_refusal_limit():
+    """--still-budget STEPS: GetServerInfo reports it, a dearer still is refused naming it
+    and a cheaper one renders; a malformed value is a startup error."""
+    server = ServerProcess("--scene", str(EMPTY_SCENE), "--still-budget", "2e6")
+    try:
+        with dfm.connect(server.address, timeout=30) as c:
+            assert c.info()["still_step_budget"] == 2_000_000
+            with pytest.raises(dfm.ResourceExhausted, match="2000000"):
+                c.render(256, 256)          # 65,536 pixels x hundreds of steps
+            assert c.render(4, 4).shape[:2] == (4, 4)  # 16 pixels fit
+    finally:
+        server.stop()
+    bad = subprocess.run([str(server_binary()), "--no-state", "--still-budget", "lots"],
+                         capture_output=True, text=True, timeout=30)
+    assert bad.returncode == 2 and "--still-budget" in bad.stderr, bad.stderr
