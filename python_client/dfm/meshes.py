@@ -12,7 +12,7 @@ import grpc
 import numpy as np
 
 from dfm._stubs import pb
-from dfm._transport import Transport
+from dfm._transport import DEFAULT_TIMEOUT, Transport
 from dfm.errors import Cancelled, from_rpc_error
 from dfm.scene import Scene
 
@@ -89,10 +89,37 @@ def _run_job(transport: Transport, method: str, request, progress: Progress,
 
 
 def upload(transport: Transport, path: str) -> str:
-    """Uploads a file in chunks; returns the upload id."""
+    """Uploads a file; returns the upload id. One client stream (UploadStream): if this
+    process dies or the call is cancelled half way, the server frees what it received at
+    once. A server without the stream gets BeginUpload and chunks."""
     size = os.path.getsize(path)
-    up = transport.call("BeginUpload", pb.BeginUploadRequest(file_name=os.path.basename(path),
-                                                             total_bytes=size))
+    name = os.path.basename(path)
+
+    def chunks():
+        with open(path, "rb") as f:
+            first = True
+            while True:
+                data = f.read(CHUNK_BYTES)
+                if not data and not first:
+                    return
+                if first:
+                    yield pb.UploadStreamRequest(file_name=name, total_bytes=size, data=data)
+                    first = False
+                else:
+                    yield pb.UploadStreamRequest(data=data)
+
+    transport.check_open()
+    # As long as a chunked upload would take at 100 MB/s, and the usual call deadline.
+    timeout = transport.deadline(DEFAULT_TIMEOUT)
+    if timeout is not None:
+        timeout += 10.0 * size / 100e6
+    try:
+        return transport.stub.UploadStream(chunks(), timeout=timeout,
+                                           metadata=transport.metadata).upload_id
+    except grpc.RpcError as e:
+        if not (e.code() == grpc.StatusCode.UNIMPLEMENTED and not e.details()):
+            raise from_rpc_error(e) from None
+    up = transport.call("BeginUpload", pb.BeginUploadRequest(file_name=name, total_bytes=size))
     with open(path, "rb") as f:
         offset = 0
         while True:
