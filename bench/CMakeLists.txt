@@ -33,7 +33,7 @@ target_link_libraries(scene_memory_bench PRIVATE dfm_scene dfm_warnings)
 # Issue 17's scaling figures (N = 1 ... 10,000 objects): frame, compile, edit-to-frame at a
 # second viewer, server RSS, CPU distance queries from C++ and the Python client, printed
 # against the issue's targets. Starts a dfm-server per size.
-add_executable(scale_bench scale_bench.cpp)
+add_executable(scale_bench scale_bench.cpp scale_scene.cpp)
 target_link_libraries(scale_bench PRIVATE dfm_server_process dfm_proto gRPC::grpc++ dfm_scene
   dfm_warnings)
 target_compile_definitions(scale_bench PRIVATE

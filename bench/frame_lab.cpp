@@ -5,7 +5,10 @@
 // hand and timed against it in one process.
 //
 //   frame_lab N [--evaluation straight|templates] [--dump FILE] [--frag FILE ...]
-//             [--frames K] [--save PREFIX] [--work]
+//             [--frames K] [--save PREFIX] [--work] [--bench-view]
+//
+// --bench-view: scale_bench's scene and fixed view (the targets) instead of the
+// demo camera's view of render_scale_bench's scene.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -21,6 +24,7 @@
 #include "scene/demo_scene.h"
 #include "scene/flatten.h"
 #include "scene/graph.h"
+#include "scene/serialization.h"
 #include "scale_scene.h"
 
 
@@ -43,6 +47,7 @@ int main(int argc, char** argv) {
   std::string evaluation = "templates", dump, save;
   std::vector<std::string> frags;
   int frames = 3;
+  bool bench_view = false;
   dfm::render::ViewOptions view;  // --work: the work image (steps per pixel)
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -52,6 +57,7 @@ int main(int argc, char** argv) {
     else if (a == "--frag") frags.push_back(next());
     else if (a == "--frames") frames = std::max(1, std::atoi(next().c_str()));
     else if (a == "--save") save = next();
+    else if (a == "--bench-view") bench_view = true;
     else if (a == "--work") view.mode = dfm::render::ViewMode::kWorkImage;
   }
   auto created = dfm::render::Renderer::create(dfm::render::BackendKind::kAuto);
@@ -60,7 +66,17 @@ int main(int argc, char** argv) {
     return 1;
   }
   dfm::render::Renderer& r = *created.value();
-  const dfm::scene::SceneGraph g = dfm::bench::scale_scene(n);
+  dfm::scene::SceneGraph g;
+  if (bench_view) {
+    auto parsed = dfm::scene::parse_scene_json(dfm::bench::make_grid_scene(n).json);
+    if (!parsed.ok()) {
+      std::fprintf(stderr, "grid scene: %s\n", parsed.status().message().c_str());
+      return 1;
+    }
+    g = std::move(parsed.value());
+  } else {
+    g = dfm::bench::scale_scene(n);
+  }
   const dfm::scene::FlatScene flat = dfm::scene::flatten_scene(g);
   dfm::codegen::GeneratorOptions options = r.generator_options();
   options.evaluation = evaluation == "straight" ? dfm::codegen::SceneEvaluation::kStraightLine
@@ -77,7 +93,8 @@ int main(int argc, char** argv) {
     text << std::ifstream(f).rdbuf();
     variants.push_back({f, text.str()});
   }
-  const dfm::scene::Camera camera = dfm::scene::demo_camera();
+  const dfm::scene::Camera camera =
+      bench_view ? dfm::bench::grid_scene_camera() : dfm::scene::demo_camera();
   // Alternate the variants, so a change in the machine's load hits all alike.
   std::vector<std::vector<double>> wall(variants.size()), cpu(variants.size());
   for (int round = 0; round <= frames; ++round) {
@@ -111,8 +128,8 @@ int main(int argc, char** argv) {
   for (size_t v = 0; v < variants.size(); ++v) {
     std::sort(wall[v].begin(), wall[v].end());
     std::sort(cpu[v].begin(), cpu[v].end());
-    std::printf("%-40s wall %8.1f ms  cpu %8.1f ms\n", variants[v].first.c_str(), wall[v][wall[v].size() / 2],
-                cpu[v][cpu[v].size() / 2]);
+    std::printf("%-40s wall %8.1f ms  cpu %8.1f ms (least %8.1f ms)\n", variants[v].first.c_str(),
+                wall[v][wall[v].size() / 2], cpu[v][cpu[v].size() / 2], cpu[v].front());
   }
   return 0;
 }

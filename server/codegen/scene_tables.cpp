@@ -15,6 +15,8 @@
 namespace dfm::codegen {
 namespace {
 
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
 using sdf::Instruction;
 using sdf::OpCode;
 
@@ -148,6 +150,7 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
   g.unbounded = uint32_t(g.lists.size());
   if (bounded.empty()) {
     g.cells.push_back(glm::vec4(0.0f, 0.0f, 1.0e20f, 0.0f));
+    g.far_bound.push_back(kInfinity);
     return g;
   }
   glm::vec3 lo(1e30f), hi(-1e30f);
@@ -192,6 +195,7 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
   sdf::evaluate_distances(p, centres.data(), cell_count, field.data(), nullptr);
   const float reach = std::max(1.0f, lipschitz) * 0.5f * glm::length(g.cell);
   g.cells.resize(cell_count);
+  g.far_bound.resize(cell_count);
   std::vector<std::pair<float, uint32_t>> found;
   std::vector<uint32_t> stack;
   for (size_t c = 0; c < cell_count; ++c) {
@@ -239,7 +243,16 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
         found.resize(keep);
       }
     }
-    g.cells[c] = glm::vec4(float(g.lists.size()), float(found.size()), bound, 0.0f);
+    // The near part first: the boxes that touch the cell and those whose lower bound is
+    // at most the field at the centre plus kNearReach of the reach (the nearest object at
+    // the centre is one of them).
+    const auto far = std::stable_partition(found.begin(), found.end(), [&](const std::pair<float, uint32_t>& f) {
+      return f.first <= field[c] + kNearReach * reach;
+    });
+    float far_bound = kInfinity;
+    for (auto it = far; it != found.end(); ++it) far_bound = std::min(far_bound, it->first);
+    g.cells[c] = glm::vec4(float(g.lists.size()), float(found.size()), bound, float(far - found.begin()));
+    g.far_bound[c] = far_bound;
     for (const auto& f : found) g.lists.push_back(f.second);
   }
   return g;
@@ -254,20 +267,31 @@ GpuGrid pack_grid(const CandidateGrid& g, const SceneTemplates& t) {
   };
   // By template first; within one template by object (the key's low bits).
   auto by_key = [](const glm::uvec4& a, const glm::uvec4& b) { return a.x < b.x; };
+  auto separator = [](float far_bound, size_t far_count) {
+    return glm::uvec4(kSeparator, glm::floatBitsToUint(far_bound), uint32_t(far_count), 0u);
+  };
   std::vector<glm::uvec4> unbounded;
   unbounded.reserve(g.unbounded);
   for (uint32_t k = 0; k < g.unbounded; ++k) unbounded.push_back(entry(g.lists[k]));
   std::sort(unbounded.begin(), unbounded.end(), by_key);
   out.entries = unbounded;
+  out.entries.push_back(separator(kInfinity, 0));
   out.cells.reserve(g.cells.size());
   std::vector<glm::uvec4> list;
-  for (const glm::vec4& c : g.cells) {
-    const size_t first = size_t(c.x), count = size_t(c.y);
+  for (size_t ci = 0; ci < g.cells.size(); ++ci) {
+    const glm::vec4& c = g.cells[ci];
+    const size_t first = size_t(c.x), count = size_t(c.y), near = size_t(c.w);
+    const float far_bound = ci < g.far_bound.size() ? g.far_bound[ci] : kInfinity;
     list = unbounded;
-    for (size_t k = first; k < first + count; ++k) list.push_back(entry(g.lists[k]));
+    for (size_t k = first; k < first + near; ++k) list.push_back(entry(g.lists[k]));
     std::sort(list.begin(), list.end(), by_key);
     out.cells.push_back(glm::uvec4(uint32_t(out.entries.size()), uint32_t(list.size()),
                                    glm::floatBitsToUint(c.z), 0u));
+    out.entries.insert(out.entries.end(), list.begin(), list.end());
+    list.clear();
+    for (size_t k = first + near; k < first + count; ++k) list.push_back(entry(g.lists[k]));
+    std::sort(list.begin(), list.end(), by_key);
+    out.entries.push_back(separator(far_bound, list.size()));
     out.entries.insert(out.entries.end(), list.begin(), list.end());
   }
   out.entries.push_back(glm::uvec4(UINT32_MAX));

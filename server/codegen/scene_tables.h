@@ -61,6 +61,12 @@ constexpr uint32_t kMaxCandidates = 16;
 // the cell's field plus its half diagonal) at the cost of memory and rebuild time
 // (8: -5 to -15% frame against 32, 16 between; rebuild at 10,000 objects 0.45 / 0.6 s).
 constexpr size_t kCellsPerObject = 16;
+// The near part of a cell's list (CandidateGrid::cells) reaches this fraction of the
+// cell's reach (L times its half diagonal) beyond the field at its centre. 0: shorter
+// near lists, but the far part runs more often; 1: no far part. On the scale scene of
+// 1,000 objects (bench/frame_lab 1000 --bench-view) 0, 0.5 and 1 measured 870, 830 and
+// 960 ms of CPU a frame.
+constexpr float kNearReach = 0.5f;
 
 struct SceneTemplates {
   std::vector<ObjectTemplate> templates;
@@ -98,8 +104,14 @@ struct CandidateGrid {
   // grid the bounded objects' field is at least outside_kappa * dist(p, hull).
   glm::vec3 hull_lo{0.0f}, hull_hi{0.0f};
   float outside_kappa = 1.0f;
-  // Per cell (x fastest, then y, then z): (first candidate in `lists`, count, bound, 0).
+  // Per cell (x fastest, then y, then z): (first candidate in `lists`, count, bound,
+  // near count). A cell's list is split in two: the near part, the candidates whose lower
+  // bound over the cell is at most the field at its centre plus kNearReach of its reach
+  // (which holds the nearest object there), then the far part, none of whose fields is below far_bound[c] (the
+  // least of their lower bounds). Wherever the near part's field is below far_bound, the
+  // far part cannot be nearest and the shader skips it.
   std::vector<glm::vec4> cells;
+  std::vector<float> far_bound;
   // Object indices: first the unbounded objects, then the cells' lists.
   std::vector<uint32_t> lists;
   uint32_t unbounded = 0;
@@ -118,13 +130,22 @@ CandidateGrid build_candidate_grid(const sdf::Program& program, float lipschitz,
 // primitive costs, so the entry carries what the object table would). Entries
 // [0, unbounded) are the list of points outside the grid; one padding entry ends the
 // buffer (the loop reads one entry past a list's end).
+//
+// Each list is the near part (with the unbounded objects), a separator entry
+// (kSeparator, bits of the far bound, far count, 0), then the far part; both parts sorted
+// as above. The loops read the separator as the entry after the near part's last, so the
+// far bound costs no fetch of its own; the far part's loops run only on the lanes whose
+// field is still at or above it.
 struct GpuGrid {
-  // Per cell (first entry, count with the unbounded, bits of the bound, 0): RGBA32UI, so
-  // that entry offsets stay exact past 2^24.
+  // Per cell (first entry, near count with the unbounded, bits of the bound, 0):
+  // RGBA32UI, so that entry offsets stay exact past 2^24.
   std::vector<glm::uvec4> cells;
   std::vector<glm::uvec4> entries;
 };
 constexpr uint32_t kTemplateShift = 24;  // objects below 2^24 (SceneTemplates::fits)
+// The separator's first component: its template field (255) matches no template.
+constexpr uint32_t kSeparator = 0xFF000000u;
+static_assert(kMaxTemplates < (kSeparator >> kTemplateShift));
 GpuGrid pack_grid(const CandidateGrid& grid, const SceneTemplates& templates);
 
 // The culled field at p is min(its candidates' fields, this bound): the cell's bound

@@ -16,6 +16,14 @@ namespace {
 using sdf::Instruction;
 using sdf::OpCode;
 
+// A sphere alone under a rigid transform needs only its centre: tr_translate in place of
+// tr_rigid, one slot fewer to read (a texel fetch per evaluation where parameters are
+// data) and no rotation. Texturing (the leaf point) still rotates.
+bool translation_only(const std::vector<Instruction>& code, size_t at) {
+  return code[at].op == OpCode::kPushRigid && at + 2 < code.size() && code[at + 1].op == OpCode::kSphere &&
+         code[at + 2].op == OpCode::kPopPoint;
+}
+
 std::string_view embedded(std::string_view path) {
   std::string_view text = shader_sources::find(path);
   if (text.empty()) {
@@ -71,8 +79,10 @@ void emit_param_access(std::string& out, const scene::FlatScene& flat, const Gen
   // Unrolled, and only the slots the distance function reads (not colours or lights):
   // constant indices let the compiler keep the copy in registers.
   std::vector<bool> used(slots, false);
-  for (const sdf::Instruction& ins : flat.program.code)
-    for (uint32_t k = 0; k < sdf::slots_read(ins.op); ++k) used[ins.slot + k] = true;
+  const std::vector<Instruction>& code = flat.program.code;
+  for (size_t at = 0; at < code.size(); ++at)
+    for (uint32_t k = translation_only(code, at) ? 1 : 0; k < sdf::slots_read(code[at].op); ++k)
+      used[code[at].slot + k] = true;
   out += "vec4 dfm_p[" + num(slots) + "];  // per-invocation copy of the slots dfm_scene reads\n";
   out += "void dfm_prepare() {\n";
   for (uint32_t i = 0; i < slots; ++i)
@@ -225,7 +235,10 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
             ++hd;
             break;
           case sdf::OpRole::kPush:
-            out += "  p" + num(pd + 1) + " = " + call(n, row, ins.slot, p) + ";\n";
+            if (translation_only(code, at))
+              out += "  p" + num(pd + 1) + " = tr_translate(" + p + ", " + n.param(ins.slot + 1) + ".xyz);\n";
+            else
+              out += "  p" + num(pd + 1) + " = " + call(n, row, ins.slot, p) + ";\n";
             ++pd;
             break;
           case sdf::OpRole::kModifier:
@@ -321,6 +334,11 @@ void emit_templates(std::string& out, const scene::FlatScene& flat) {
   out += "  int end = i + count;\n";
   out += "  vec2 best = vec2(bound, -1.0);\n  int best_object = 0x7fffffff;\n";
   out += "  uvec4 e = dfm_list_entry(i);\n";
+  // Two passes over the same loops: the near part, then, on the lanes whose field is
+  // still at or above the far bound, the far part (GpuGrid). The pass count is opaque so
+  // that the compiler does not unroll the loops into two copies.
+  out += "  int parts = 2 + min(u_unbounded, 0);\n";
+  out += "  for (int part = 0; part < parts; ++part) {\n";
   for (size_t k = 0; k < t.templates.size(); ++k) {
     const uint32_t segments = t.templates[k].segments;
     out += "  while (i < end && (e.x >> " + num(kTemplateShift) + "u) == " + num(k) + "u) {\n";
@@ -337,6 +355,10 @@ void emit_templates(std::string& out, const scene::FlatScene& flat) {
     out += "      best = h;\n      best_object = object;\n    }\n";
     out += "    e = dfm_list_entry(++i);\n  }\n";
   }
+  out += "  // e: the separator after the near part\n";
+  out += "  if (part > 0 || best.x < uintBitsToFloat(e.y)) break;\n";
+  out += "  i = end + 1;\n  end = i + int(e.z);\n  e = dfm_list_entry(i);\n";
+  out += "  }\n";
   out += "  return best;\n}\n";
 }
 

@@ -222,11 +222,11 @@ void pack_plane(const ParamValues& v, size_t, vec4* s) {
 void pack_rigid(const ParamValues& v, size_t, vec4* s) {
   const vec3 t = v.v3("translation");
   const vec4 q = v.v4("rotation");  // x, y, z, w
-  const glm::mat3 r = glm::mat3_cast(glm::quat(q[3], q[0], q[1], q[2]));
-  const glm::mat3 rt = glm::transpose(r);  // R^-1 for a rotation
-  const vec3 off = -(rt * t);
-  // Rows of [R^T | -R^T t]; glm matrices are column-major, so row i is rt[.][i].
-  for (int i = 0; i < 3; ++i) s[i] = vec4(rt[0][i], rt[1][i], rt[2][i], off[i]);
+  // tr_rigid (shaders/sdf/transforms.glsl): the inverse rotation as a unit quaternion
+  // (x, y, z, w), then the translation.
+  const glm::quat inverse = glm::conjugate(glm::normalize(glm::quat(q[3], q[0], q[1], q[2])));
+  s[0] = vec4(inverse.x, inverse.y, inverse.z, inverse.w);
+  s[1] = vec4(t, 0.0f);
 }
 
 glm::mat4 matrix_rigid(const ParamValues& v) {

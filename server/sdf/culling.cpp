@@ -7,6 +7,8 @@
 #include <limits>
 #include <vector>
 
+#include <glm/gtc/quaternion.hpp>
+
 namespace dfm::sdf {
 namespace {
 
@@ -206,10 +208,16 @@ Bound pop_bound(Bound b, const Instruction& push, const Instruction& pop, const 
       if (!(w > 0.0f)) return make_unbounded(b.huge);
       glm::dmat3 m;  // columns
       dvec3 c;
-      for (int i = 0; i < 3; ++i) {
-        const vec4 row = P[push.slot + uint32_t(i)];
-        for (int j = 0; j < 3; ++j) m[j][i] = double(row[j]);
-        c[i] = double(row.w);
+      if (push.op == OpCode::kPushRigid) {  // q = R^-1 (p - t): M = R^-1, c = -R^-1 t
+        const vec4 q = P[push.slot];
+        m = glm::dmat3(glm::mat3_cast(glm::quat(q.w, q.x, q.y, q.z)));
+        c = -(m * dvec3(vec3(P[push.slot + 1])));
+      } else {
+        for (int i = 0; i < 3; ++i) {
+          const vec4 row = P[push.slot + uint32_t(i)];
+          for (int j = 0; j < 3; ++j) m[j][i] = double(row[j]);
+          c[i] = double(row.w);
+        }
       }
       const double det = glm::determinant(m);
       if (!(std::fabs(det) > 1e-30) || !std::isfinite(det)) return make_unbounded(b.huge);

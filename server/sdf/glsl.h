@@ -18,6 +18,7 @@ using glm::vec3;
 using glm::vec4;
 using glm::abs;
 using glm::clamp;
+using glm::cross;
 using glm::dot;
 using glm::length;
 using glm::max;

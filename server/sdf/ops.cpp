@@ -272,8 +272,8 @@ constexpr OpRow kRows[] = {
     }(),
     base_row(OpCode::kEmpty, "empty", OpRole::kLeaf, F::kEmpty, R::kEmpty, 0),
     // Point transforms.
-    push(OpCode::kPushRigid, "push_rigid", 3, DFM_PUSH(tr_rigid_inverse, xyzw(0), xyzw(1), xyzw(2)),
-         R::kLinearMap),  // inverse rigid rows
+    push(OpCode::kPushRigid, "push_rigid", 2, DFM_PUSH(tr_rigid, xyzw(0), xyz(1)),
+         R::kLinearMap),  // (q^-1), (translation, 0)
     push(OpCode::kPushScale, "push_scale", 1, DFM_PUSH(tr_scale_point, xyz(0)),
          R::kScaleMap),  // (1/sx, 1/sy, 1/sz, distance factor)
     push(OpCode::kPushRepeat, "push_repeat", 1, DFM_PUSH(tr_repeat, xyz(0)), R::kRepeat),  // (period, 0)

@@ -61,7 +61,7 @@ enum class BoundRule : uint8_t {
   kLeafBox,
   kGrid,
   kEmpty,
-  kLinearMap,     // rigid and affine pushes: inverse rows in three slots
+  kLinearMap,     // affine pushes: inverse rows in three slots; rigid: (q^-1), (t, 0)
   kScaleMap,      // (1 / factors, distance factor)
   kRepeat,
   kRepeatFinite,

@@ -2,9 +2,26 @@
 // transform to the point (§3.5), so parameters are packed already inverted: the
 // renderer and the CPU evaluator never invert a matrix per sample.
 
-// eq. 3.10 rigid body transform. The rows r0..r2 hold the inverse [R^T | -R^T t], so the
-// result is R^-1 (p - t): rotate about the object's own centre, then translate (the
-// order §3.5.1 asks for; eq. 3.10 as printed subtracts t after rotating).
+// eq. 3.10 rigid body transform: R^-1 (p - t), so the object rotates about its own centre,
+// then moves by t (the order §3.5.1 asks for; eq. 3.10 as printed subtracts t after
+// rotating). The rotation is the unit quaternion q^-1 = (u, w), so two slots (q^-1),
+// (t, 0) hold the transform: R^-1 v = v + w c + u x c with c = 2 u x v. A slot costs a
+// texel fetch per evaluation where the parameters are data (codegen/scene_tables.h),
+// which is more than the six extra multiplies against three rows.
+vec3 tr_rigid(vec3 p, vec4 q, vec3 t) {
+  vec3 v = p - t;
+  vec3 u = vec3(q.x, q.y, q.z);
+  vec3 c = cross(u, v) * 2.0f;
+  return v + c * q.w + cross(u, c);
+}
+
+// The same for a child whose field does not change under rotation about its centre (a
+// sphere): the shader generator emits this in place of tr_rigid there.
+vec3 tr_translate(vec3 p, vec3 t) {
+  return p - t;
+}
+
+// An affine map (shear, push_affine): rows r0..r2 of the inverse [A^-1 | -A^-1 t].
 vec3 tr_rigid_inverse(vec3 p, vec4 r0, vec4 r1, vec4 r2) {
   return vec3(dot(vec3(r0), p) + r0.w, dot(vec3(r1), p) + r1.w, dot(vec3(r2), p) + r2.w);
 }

@@ -146,7 +146,8 @@ float expected_leaf(OpCode op, vec3 p, const vec4* s) {
 
 vec3 expected_push(OpCode op, vec3 p, const vec4* s) {
   switch (op) {
-    case OpCode::kPushRigid: case OpCode::kPushAffine: return glsl::tr_rigid_inverse(p, s[0], s[1], s[2]);
+    case OpCode::kPushRigid: return glsl::tr_rigid(p, s[0], vec3(s[1]));
+    case OpCode::kPushAffine: return glsl::tr_rigid_inverse(p, s[0], s[1], s[2]);
     case OpCode::kPushScale: return glsl::tr_scale_point(p, vec3(s[0]));
     case OpCode::kPushRepeat: return glsl::tr_repeat(p, vec3(s[0]));
     case OpCode::kPushRepeatFinite: return glsl::tr_repeat_finite(p, vec3(s[0]), vec3(s[1]));
@@ -212,15 +213,19 @@ TEST(OpTable, CpuAndGpuFollowTheRowForCallPushes) {
     const OpRow& r = op_row(op);
     if (r.role != OpRole::kPush) continue;
     SCOPED_TRACE(r.name);
-    // push; a sphere (radius: the sphere's slot .x) in the pushed frame; pop.
+    // push; a sphere (radius: the sphere's slot .x) in the pushed frame; pop. Under a
+    // rigid transform a box: a sphere there only moves (tr_translate, its own test).
     const uint32_t sphere = kSlot + r.slots;
+    const bool box = op == OpCode::kPushRigid;
     const OpCode pop = is_scaling_push(op) ? OpCode::kPopScale : OpCode::kPopPoint;
-    const scene::FlatScene flat = flat_of({{op, kSlot, 0}, {OpCode::kSphere, sphere, 0}, {pop, kSlot, 0}}, 1, sphere + 1);
+    const scene::FlatScene flat =
+        flat_of({{op, kSlot, 0}, {box ? OpCode::kBox : OpCode::kSphere, sphere, 0}, {pop, kSlot, 0}}, 1, sphere + 1);
     const std::string line = std::string("p1 = ") + r.glsl + "(p0" + glsl_arguments(r, kSlot) + ");";
     EXPECT_NE(scene_source(flat).find(line), std::string::npos) << "expected " << line;
     const vec4* s = flat.program.params.data();
     for (vec3 p : kPoints) {
-      vec2 hit(glsl::sd_sphere(expected_push(op, p, s + kSlot), s[sphere].x), 0.0f);
+      const vec3 q = expected_push(op, p, s + kSlot);
+      vec2 hit(box ? glsl::sd_box(q, vec3(s[sphere]), s[sphere].w) : glsl::sd_sphere(q, s[sphere].x), 0.0f);
       if (pop == OpCode::kPopScale) hit = glsl::tr_scale_distance(hit, s[kSlot].w);
       EXPECT_EQ(evaluate_distance(flat.program, p, EvalPath::kWhole).distance, hit.x);
     }

@@ -86,6 +86,38 @@ TEST(ShaderGenerator, TopologyEditsChangeTheSource) {
   changed("delete subtree");
 }
 
+// A sphere alone under a rigid transform only moves: its code reads the translation slot
+// and not the rotation's; a box there turns, and a sphere beside another leaf does too.
+TEST(ShaderGenerator, ASphereUnderItsOwnRigidTransformOnlyMoves) {
+  SceneGraph g;
+  auto add = [&g](NodeKind kind, std::vector<scene::NodeId> children) {
+    auto r = g.add_node({kind, scene::kNoNode, -1, "", {}, children});
+    EXPECT_TRUE(r.ok());
+    return r.ok() ? r.value() : scene::kNoNode;
+  };
+  add(NodeKind::kRigidTransform, {add(NodeKind::kSphere, {})});
+  add(NodeKind::kRigidTransform, {add(NodeKind::kBox, {})});
+  add(NodeKind::kRigidTransform, {add(NodeKind::kUnion, {add(NodeKind::kSphere, {}), add(NodeKind::kSphere, {})})});
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  std::vector<uint32_t> rigid_slots;
+  for (const sdf::Instruction& ins : flat.program.code)
+    if (ins.op == sdf::OpCode::kPushRigid) rigid_slots.push_back(ins.slot);
+  ASSERT_EQ(rigid_slots.size(), 3u);
+  const std::string s = source(g, ShaderVariant::kRaymarch, ParamAccess::kDirect);
+  auto slot = [](uint32_t i) { return "DFM_P(" + std::to_string(i) + ")"; };
+  EXPECT_NE(s.find("tr_translate(p0, " + slot(rigid_slots[0] + 1) + ".xyz)"), std::string::npos);
+  const size_t scene_fn = s.find("vec2 dfm_scene(vec3 p0) {");
+  ASSERT_NE(scene_fn, std::string::npos);
+  const std::string body = s.substr(scene_fn, s.find("\n}\n", scene_fn) - scene_fn);
+  EXPECT_EQ(body.find(slot(rigid_slots[0]) + ","), std::string::npos);  // its rotation is not read
+  // Texturing still reads the sphere's own frame, rotation and all.
+  EXPECT_NE(s.find("tr_rigid(p0, " + slot(rigid_slots[0]) + ", "), std::string::npos);
+  EXPECT_NE(s.find("tr_rigid(p0, " + slot(rigid_slots[1]) + ", " + slot(rigid_slots[1] + 1) + ".xyz)"),
+            std::string::npos);
+  EXPECT_NE(s.find("tr_rigid(p0, " + slot(rigid_slots[2]) + ", " + slot(rigid_slots[2] + 1) + ".xyz)"),
+            std::string::npos);
+}
+
 TEST(ShaderGenerator, StructureOfTheOutput) {
   const SceneGraph g = scene::make_demo_scene();
   const std::string s = source(g);

@@ -641,15 +641,14 @@ Program grid_program(int count) {
   for (int i = 0; i < count; ++i) {
     const vec3 t = 2.0f * vec3(float(i % side), float((i / side) % side), float(i / (side * side)));
     const uint32_t slot = uint32_t(p.params.size());
-    // Inverse rows of a translation by t: p - t.
-    p.params.push_back(glm::vec4(1, 0, 0, -t.x));
-    p.params.push_back(glm::vec4(0, 1, 0, -t.y));
-    p.params.push_back(glm::vec4(0, 0, 1, -t.z));
+    // A translation by t (tr_rigid's slots): the identity rotation, then t.
+    p.params.push_back(glm::vec4(0, 0, 0, 1));
+    p.params.push_back(glm::vec4(t, 0));
     const bool box = i % 2 == 1;
     p.params.push_back(box ? glm::vec4(0.6f, 0.6f, 0.6f, 1.0f) : glm::vec4(0.35f, 0, 0, 0));
     const uint32_t begin = uint32_t(p.object_code.size());
     p.object_code.push_back({OpCode::kPushRigid, slot, 0});
-    p.object_code.push_back({box ? OpCode::kBox : OpCode::kSphere, slot + 3, uint32_t(i)});
+    p.object_code.push_back({box ? OpCode::kBox : OpCode::kSphere, slot + 2, uint32_t(i)});
     p.object_code.push_back({OpCode::kPopPoint, 0, 0});
     p.objects.push_back({begin, uint32_t(p.object_code.size())});
     p.leaf_pick_ids.push_back(uint32_t(100 + i));

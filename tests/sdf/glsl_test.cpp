@@ -103,6 +103,18 @@ TEST(Transforms, ScaleCorrectsDistance) {
   EXPECT_EQ(p, vec3(0, 2, 3));
 }
 
+TEST(Transforms, RigidRotatesAboutTheObjectsCentreThenMoves) {
+  // An object turned 90 degrees about z, then moved to (5, 0, 0): its local +x points
+  // along world +y. The slots hold q^-1: a turn of -90 degrees about z.
+  const float h = std::sqrt(0.5f);
+  const vec4 q_inverse(0, 0, -h, h);
+  const vec3 local = tr_rigid(vec3(5, 2, 0), q_inverse, vec3(5, 0, 0));
+  EXPECT_NEAR(local.x, 2.0f, 1e-6f);
+  EXPECT_NEAR(local.y, 0.0f, 1e-6f);
+  EXPECT_NEAR(local.z, 0.0f, 1e-6f);
+  EXPECT_EQ(tr_translate(vec3(5, 2, 0), vec3(5, 0, 0)), vec3(0, 2, 0));
+}
+
 TEST(Capsule, SegmentAlongY) {
   EXPECT_FLOAT_EQ(sd_capsule(vec3(0, 3, 0), 0.5f, 2.0f), 1.5f);   // beyond the end cap
   EXPECT_FLOAT_EQ(sd_capsule(vec3(2, 0.5f, 0), 0.5f, 2.0f), 1.5f);  // beside the segment
