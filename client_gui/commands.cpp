@@ -1,8 +1,11 @@
 #include "commands.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <memory>
 
 namespace dfm::gui {
 namespace {
@@ -403,19 +406,32 @@ void Commands::delete_node(uint32_t id, std::function<void(const grpc::Status&)>
 }
 
 void Commands::save_scene(const std::string& path) {
-  // The file is written on the command thread too: a slow disk must not stall the UI.
+  // The file is written on the command thread too: a slow disk must not stall the UI. It
+  // streams in chunks (SaveSceneStream: no message-size cap) into PATH.part, renamed over
+  // PATH once whole, so a failed save never leaves a torn file where the old one was.
   connection_.submit("", [this, path](Stub& stub) {
-    v1::SaveSceneResponse resp;
-    const grpc::Status st = connection_.invoke(stub, &Stub::SaveScene, v1::SaveSceneRequest(), &resp);
+    const std::string part = path + ".part";
     std::string error;
-    if (st.ok()) {
-      FILE* f = std::fopen(path.c_str(), "wb");
-      if (!f || std::fwrite(resp.content().data(), 1, resp.content().size(), f) != resp.content().size())
-        error = "cannot write " + path;
-      if (f && std::fclose(f) != 0 && error.empty()) error = "cannot write " + path;
-    } else {
-      error = "SaveScene: " + describe_status(st);
-    }
+    FILE* f = std::fopen(part.c_str(), "wb");
+    if (!f) error = "cannot write " + part + ": " + std::strerror(errno);
+    bool last = false;
+    const grpc::Status st = error.empty() ? connection_.with_context(Connection::kFileDeadline, [&](grpc::ClientContext* ctx) {
+      std::unique_ptr<grpc::ClientReader<v1::SceneFileChunk>> reader = stub.SaveSceneStream(ctx, v1::SaveSceneRequest());
+      v1::SceneFileChunk chunk;
+      while (reader->Read(&chunk)) {
+        if (error.empty() && std::fwrite(chunk.data().data(), 1, chunk.data().size(), f) != chunk.data().size())
+          error = "cannot write " + part + ": " + std::strerror(errno);
+        if (!error.empty()) ctx->TryCancel();  // nothing more to write to
+        last = last || chunk.last();
+      }
+      return reader->Finish();
+    }) : grpc::Status::OK;
+    if (f && std::fclose(f) != 0 && error.empty()) error = "cannot write " + part + ": " + std::strerror(errno);
+    if (error.empty() && !st.ok()) error = "SaveSceneStream: " + describe_status(st);
+    if (error.empty() && !last) error = "SaveSceneStream ended before the last chunk";
+    if (error.empty() && std::rename(part.c_str(), path.c_str()) != 0)
+      error = "cannot rename " + part + " to " + path + ": " + std::strerror(errno);
+    if (!error.empty() && f) std::remove(part.c_str());
     connection_.post_ui([this, path, error] {
       if (error.empty()) {
         last_saved_path_ = path;
@@ -435,25 +451,43 @@ void Commands::load_scene(const std::string& path) {
     });
   }
   const v1::EditOrigin from = origin(false);
-  // Read on the command thread, like save_scene's write.
+  // Read on the command thread, like save_scene's write, and sent in chunks
+  // (LoadSceneStream: no message-size cap; the file loads when the stream ends).
   connection_.submit("", [this, path, from](Stub& stub) {
-    std::string content, error;
-    if (FILE* f = std::fopen(path.c_str(), "rb")) {
-      char buf[65536];
-      for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) content.append(buf, n);
-      if (std::ferror(f)) error = "cannot read " + path;
-      std::fclose(f);
-    } else {
-      error = "cannot open " + path;
-    }
+    std::string error;
     uint64_t revision = 0;
-    if (error.empty()) {
-      v1::LoadSceneRequest req;
-      req.set_content(std::move(content));
-      *req.mutable_origin() = from;
+    FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) error = "cannot open " + path + ": " + std::strerror(errno);
+    if (f) {
       v1::EditResponse resp;
-      const grpc::Status st = connection_.invoke(stub, &Stub::LoadScene, req, &resp);
-      if (!st.ok()) error = "LoadScene: " + describe_status(st);
+      const grpc::Status st = connection_.with_context(Connection::kFileDeadline, [&](grpc::ClientContext* ctx) {
+        std::unique_ptr<grpc::ClientWriter<v1::LoadSceneChunk>> writer = stub.LoadSceneStream(ctx, &resp);
+        v1::LoadSceneChunk chunk;
+        *chunk.mutable_origin() = from;
+        if (std::fseek(f, 0, SEEK_END) == 0) {
+          const long size = std::ftell(f);
+          if (size >= 0) chunk.set_total_bytes(uint64_t(size));
+          std::rewind(f);
+        }
+        std::string buf(size_t(1) << 20, '\0');
+        bool sent = false;
+        for (size_t n; (n = std::fread(buf.data(), 1, buf.size(), f)) > 0;) {
+          chunk.set_data(buf.data(), n);
+          if (!writer->Write(chunk)) break;  // the server refused; Finish says why
+          chunk.Clear();
+          sent = true;
+        }
+        if (std::ferror(f)) {
+          error = "cannot read " + path;
+          ctx->TryCancel();  // load nothing rather than part of the file
+        } else if (!sent) {
+          (void)writer->Write(chunk);  // an empty file: the server says what is wrong with it
+        }
+        writer->WritesDone();
+        return writer->Finish();
+      });
+      std::fclose(f);
+      if (error.empty() && !st.ok()) error = "LoadSceneStream: " + describe_status(st);
       revision = resp.revision();
     }
     connection_.post_ui([this, path, error, revision] {

@@ -156,6 +156,13 @@ class Connection {
                       grpc::Status (Stub::*method)(grpc::ClientContext*, const Request&, Response*),
                       const Request& request, Response* response,
                       std::chrono::milliseconds deadline = kCallDeadline) {
+    return with_context(deadline, [&](grpc::ClientContext* ctx) { return (stub.*method)(ctx, request, response); });
+  }
+
+  // For jobs with a streaming call: runs `call(ctx)` on a context with the token and the
+  // deadline, cancelled at shutdown, and returns its status.
+  template <typename Call>
+  grpc::Status with_context(std::chrono::milliseconds deadline, Call call) {
     grpc::ClientContext ctx;
     prepare(&ctx, deadline);
     {
@@ -163,7 +170,7 @@ class Connection {
       if (stopping_) return grpc::Status(grpc::StatusCode::CANCELLED, "shutting down");
       running_calls_.push_back(&ctx);
     }
-    const grpc::Status status = (stub.*method)(&ctx, request, response);
+    const grpc::Status status = call(&ctx);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       running_calls_.erase(std::find(running_calls_.begin(), running_calls_.end(), &ctx));
@@ -178,6 +185,9 @@ class Connection {
 
   // Longer than any render the server does for a pick on a software GL (llvmpipe).
   static constexpr std::chrono::milliseconds kCallDeadline{15000};
+  // Scene files stream in chunks (SaveSceneStream, LoadSceneStream): a large one over a
+  // slow link takes minutes, not seconds.
+  static constexpr std::chrono::milliseconds kFileDeadline{600000};
 
  private:
   struct Job {

@@ -414,6 +414,7 @@ TEST_F(GuiTest, PickOutlineAndTranslateDrag) {
   std::stringstream content;
   content << f.rdbuf();
   EXPECT_EQ(content.str(), save(*stub)) << "the file holds what SaveScene answers";
+  EXPECT_FALSE(std::ifstream(saved + ".part").good()) << "the streamed save's temporary file is gone";
 
   ASSERT_TRUE(run("quit"));
   EXPECT_EQ(gui_.wait_exit(15s), 0) << "dfm-gui exits cleanly";
