@@ -1,8 +1,11 @@
 // ModelerService, viewers: opening, reading, updating and closing them, their frame
 // streams and acknowledgements, and framing the selection (modeler_service.h).
 #include <algorithm>
+#include <limits>
 #include <memory>
+#include <optional>
 #include <utility>
+#include <vector>
 
 #include "rpc/modeler_service.h"
 #include "scene/manipulator.h"
@@ -84,6 +87,43 @@ grpc::Status state_reply(const Result<ViewerState>& r, v1::ViewerState* out) {
 // depth of its centre inside it times this factor (at least 0.5 deep, for thin or hollow
 // objects, and at most 1000), and the ball of that radius framed (scene::frame_ball).
 constexpr float kSelectionSizeFactor = 1.6f;
+
+// The ball around the selection's bounds (sdf::ObjectBounds, in world space): the objects
+// of the flattened scene whose leaves all lie in the selected subtree. Nothing when an
+// object holds some of its leaves and not all (a primitive inside a difference: the
+// object's box is not the node's), when one is unbounded, or when there are none.
+std::optional<std::pair<glm::vec3, float>> selection_ball(const scene::SceneGraph& g, const scene::FlatScene& flat,
+                                                          scene::NodeId selected) {
+  const sdf::Program& p = flat.program;
+  if (p.object_bounds.size() != p.objects.size()) return std::nullopt;
+  auto inside = [&](scene::NodeId n) {
+    for (const scene::Node* at = g.find(n); at; at = g.find(at->parent))
+      if (at->id == selected) return true;
+    return false;
+  };
+  std::vector<int8_t> leaf_inside(flat.leaves.size(), -1);  // unknown, no, yes
+  glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+  bool any = false;
+  for (size_t o = 0; o < p.objects.size(); ++o) {
+    size_t in = 0, out = 0;
+    for (uint32_t i = p.objects[o].begin; i < p.objects[o].end; ++i) {
+      const sdf::Instruction& ins = p.object_code[i];
+      if (!sdf::is_leaf(ins.op) || ins.op == sdf::OpCode::kEmpty || ins.arg >= flat.leaves.size()) continue;
+      int8_t& known = leaf_inside[ins.arg];
+      if (known < 0) known = inside(flat.leaves[ins.arg].node) ? 1 : 0;
+      (known ? in : out) += 1;
+    }
+    if (in == 0) continue;
+    const sdf::ObjectBounds& b = p.object_bounds[o];
+    if (out > 0 || !b.bounded) return std::nullopt;
+    if (glm::any(glm::greaterThan(b.lo, b.hi))) continue;  // empty
+    lo = glm::min(lo, b.lo);
+    hi = glm::max(hi, b.hi);
+    any = true;
+  }
+  if (!any || !glm::all(glm::lessThan(hi - lo, glm::vec3(1e6f)))) return std::nullopt;
+  return std::make_pair(0.5f * (lo + hi), std::max(0.5f * glm::length(hi - lo), 1e-3f));
+}
 
 }  // namespace
 
@@ -222,9 +262,18 @@ ModelerService::Unary* ModelerService::FrameSelection(Ctx* ctx,
     if (!snap.scene->find(selected)) {
       return grpc::Status(grpc::StatusCode::NOT_FOUND, "the selected node no longer exists");
     }
-    const glm::vec3 center = scene::manipulator_center(*snap.scene, selected);
-    const float depth = -sdf::evaluate_distance(snap.flat->program, center).distance;
-    const float radius = std::clamp(depth, 0.5f, 1000.0f) * kSelectionSizeFactor;
+    // The ball around the selection's box where the flattened scene bounds it (an
+    // imported grid's box, a group of objects); else around its origin, sized by the
+    // field there.
+    glm::vec3 center = scene::manipulator_center(*snap.scene, selected);
+    float radius = 0;
+    if (const auto ball = selection_ball(*snap.scene, *snap.flat, selected)) {
+      center = ball->first;
+      radius = ball->second;
+    } else {
+      const float depth = -sdf::evaluate_distance(snap.flat->program, center).distance;
+      radius = std::clamp(depth, 0.5f, 1000.0f) * kSelectionSizeFactor;
+    }
     auto frame = [&](ViewerState& st) -> Status {
       if (index >= st.cameras.size()) return Status::invalid("the viewer's cameras changed");
       // The cell that shows this camera sets the aspect; a camera beyond the layout's

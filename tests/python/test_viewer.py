@@ -285,3 +285,17 @@ def test_manipulator_drag_from_a_script(client):
         state = viewer.frame_selection()
         target = state.message.cameras[0].target
         assert abs(target.x) < 1e-4 and abs(target.y) < 1e-4 and abs(target.z) < 1e-4
+        # A group whose origin is not where its content is (an imported grid's frame
+        # starts at a corner): framed around the content's box, not the origin.
+        a = client.scene.add("sphere", radius=0.5)
+        b = client.scene.add("sphere", radius=0.5)
+        client.scene.add("rigid_transform", a, translation=(5, 0, 0))
+        client.scene.add("rigid_transform", b, translation=(7, 0, 0))
+        group = client.scene.add("rigid_transform", client.scene.add("union", a, b), translation=(0, 0, -2))
+        viewer.update(selected=group)
+        state = viewer.frame_selection()
+        camera = state.message.cameras[0]
+        assert abs(camera.target.x - 6) < 1e-3 and abs(camera.target.y) < 1e-3 and abs(camera.target.z + 2) < 1e-3
+        eye = (camera.eye.x, camera.eye.y, camera.eye.z)
+        distance = sum((e - t) ** 2 for e, t in zip(eye, (6, 0, -2))) ** 0.5
+        assert 2.5 < distance < 12, distance  # the 3 x 1 x 1 box fills the view, no more
