@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <string_view>
 #include <vector>
 
@@ -43,6 +44,9 @@ std::string num(uint64_t v) { return std::to_string(v); }
 // base. `at` is the instruction being emitted.
 struct Names {
   const std::vector<uint8_t>* segment = nullptr;
+  // Straight-line code with a private copy: rigid pushes (by slot) whose rotation
+  // dfm_prepare() turned into the matrix dfm_rot[index] once per invocation.
+  const std::map<uint32_t, uint32_t>* rotations = nullptr;
   mutable size_t at = 0;
   std::string param(uint32_t slot) const {
     if (!segment) return "DFM_P(" + num(slot) + ")";
@@ -56,6 +60,19 @@ struct Names {
     return (segment ? "leaf == " : "leaf == ") + num(index);
   }
 };
+
+// The rigid pushes of straight-line code whose rotation the private copy holds as a
+// matrix, by slot: a quaternion rotation costs some 15 more operations at every
+// evaluation than a matrix, where parameters sit in registers (software rasterizers).
+std::map<uint32_t, uint32_t> rotation_matrices(const scene::FlatScene& flat, const GeneratorOptions& o) {
+  std::map<uint32_t, uint32_t> out;
+  if (o.param_access != ParamAccess::kPrivateCopy || o.evaluation == SceneEvaluation::kTemplates) return out;
+  const std::vector<Instruction>& code = flat.program.code;
+  for (size_t at = 0; at < code.size(); ++at)
+    if (code[at].op == OpCode::kPushRigid && !translation_only(code, at))
+      out.emplace(code[at].slot, uint32_t(out.size()));
+  return out;
+}
 
 void emit_param_access(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& o) {
   const uint32_t slots = uint32_t(flat.program.params.size());
@@ -78,15 +95,30 @@ void emit_param_access(std::string& out, const scene::FlatScene& flat, const Gen
   }
   // Unrolled, and only the slots the distance function reads (not colours or lights):
   // constant indices let the compiler keep the copy in registers.
+  // A rigid push's rotation is held as a matrix instead (rotation_matrices).
+  const std::map<uint32_t, uint32_t> rotations = rotation_matrices(flat, o);
   std::vector<bool> used(slots, false);
   const std::vector<Instruction>& code = flat.program.code;
-  for (size_t at = 0; at < code.size(); ++at)
-    for (uint32_t k = translation_only(code, at) ? 1 : 0; k < sdf::slots_read(code[at].op); ++k)
+  for (size_t at = 0; at < code.size(); ++at) {
+    const bool rotation_elsewhere = translation_only(code, at) || rotations.count(code[at].slot);
+    for (uint32_t k = rotation_elsewhere ? 1 : 0; k < sdf::slots_read(code[at].op); ++k)
       used[code[at].slot + k] = true;
+  }
   out += "vec4 dfm_p[" + num(slots) + "];  // per-invocation copy of the slots dfm_scene reads\n";
+  if (!rotations.empty()) {
+    out += "mat3 dfm_rot[" + num(uint32_t(rotations.size())) + "];  // rigid pushes' rotations\n";
+    // The rotation matrix of the unit quaternion q (x, y, z, w), by columns.
+    out += "mat3 dfm_rotation(vec4 q) {\n"
+           "  return mat3(1.0 - 2.0 * (q.y * q.y + q.z * q.z), 2.0 * (q.x * q.y + q.w * q.z), 2.0 * (q.x * q.z - q.w * q.y),\n"
+           "              2.0 * (q.x * q.y - q.w * q.z), 1.0 - 2.0 * (q.x * q.x + q.z * q.z), 2.0 * (q.y * q.z + q.w * q.x),\n"
+           "              2.0 * (q.x * q.z + q.w * q.y), 2.0 * (q.y * q.z - q.w * q.x), 1.0 - 2.0 * (q.x * q.x + q.y * q.y));\n"
+           "}\n";
+  }
   out += "void dfm_prepare() {\n";
   for (uint32_t i = 0; i < slots; ++i)
     if (used[i]) out += "  dfm_p[" + num(i) + "] = dfm_param(" + num(i) + ");\n";
+  for (const auto& [slot, index] : rotations)
+    out += "  dfm_rot[" + num(index) + "] = dfm_rotation(dfm_param(" + num(slot) + "));\n";
   out += "}\n";
 }
 
@@ -237,6 +269,9 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
           case sdf::OpRole::kPush:
             if (translation_only(code, at))
               out += "  p" + num(pd + 1) + " = tr_translate(" + p + ", " + n.param(ins.slot + 1) + ".xyz);\n";
+            else if (n.rotations && n.rotations->count(ins.slot))
+              out += "  p" + num(pd + 1) + " = dfm_rot[" + num(n.rotations->at(ins.slot)) + "] * (" + p + " - " +
+                     n.param(ins.slot + 1) + ".xyz);\n";
             else
               out += "  p" + num(pd + 1) + " = " + call(n, row, ins.slot, p) + ";\n";
             ++pd;
@@ -385,7 +420,10 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
   } else {
     const sdf::Program& prog = flat.program;
     emit_leaf_tables(out, flat);
-    emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, Names{});
+    const std::map<uint32_t, uint32_t> rotations = rotation_matrices(flat, options);
+    Names names;
+    names.rotations = &rotations;
+    emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, names);
     emit_leaf_point_function(out, "dfm_leaf_point(vec3 p0, int leaf)", prog.code, prog.max_point_depth, Names{});
   }
   out += "// ---- shaders/sdf/surface.glsl ----\n";

@@ -171,6 +171,10 @@ TEST(ShaderGenerator, PrivateCopyHoldsExactlyTheSlotsTheSceneFunctionReads) {
   for (auto it = std::sregex_iterator(body.begin(), body.end(), use); it != std::sregex_iterator(); ++it)
     read.insert(std::stoul((*it)[1]));
   EXPECT_EQ(copied, read);
+  // The demo's turned objects rotate by matrices made once per invocation from their
+  // quaternions, which are therefore not copied.
+  EXPECT_NE(copy.find("dfm_rot[0] = dfm_rotation(dfm_param("), std::string::npos);
+  EXPECT_NE(body.find("= dfm_rot[0] * (p0 - DFM_P("), std::string::npos);
   // Lights and the lighting block are read by the frame code from the block, not copied.
   for (unsigned long slot = 0; slot < scene::kFirstLightSlot + 2 * scene::kSlotsPerLight; ++slot)
     EXPECT_EQ(copied.count(slot), 0u) << slot;
