@@ -47,9 +47,12 @@ struct Names {
   // Straight-line code with a private copy: rigid pushes (by slot) whose rotation
   // dfm_prepare() turned into the matrix dfm_rot[index] once per invocation.
   const std::map<uint32_t, uint32_t>* rotations = nullptr;
+  // Read the parameter buffer itself, not the private copy (which holds only what the
+  // distance function reads): for code that runs once per invocation, like texturing.
+  bool buffer = false;
   mutable size_t at = 0;
   std::string param(uint32_t slot) const {
-    if (!segment) return "DFM_P(" + num(slot) + ")";
+    if (!segment) return (buffer ? "dfm_param(" : "DFM_P(") + num(slot) + ")";
     static const char* const kBase[] = {"b.x", "b.y", "b.z", "b.w"};
     return "DFM_P(" + std::string(kBase[(*segment)[at]]) + " + " + num(slot) + ")";
   }
@@ -424,7 +427,11 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
     Names names;
     names.rotations = &rotations;
     emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, names);
-    emit_leaf_point_function(out, "dfm_leaf_point(vec3 p0, int leaf)", prog.code, prog.max_point_depth, Names{});
+    // Once per pixel, through every transform in full (rotation included): from the
+    // buffer, since the private copy leaves out what only texturing reads.
+    Names texturing;
+    texturing.buffer = true;
+    emit_leaf_point_function(out, "dfm_leaf_point(vec3 p0, int leaf)", prog.code, prog.max_point_depth, texturing);
   }
   out += "// ---- shaders/sdf/surface.glsl ----\n";
   out += embedded("sdf/surface.glsl");

@@ -111,7 +111,7 @@ TEST(ShaderGenerator, ASphereUnderItsOwnRigidTransformOnlyMoves) {
   const std::string body = s.substr(scene_fn, s.find("\n}\n", scene_fn) - scene_fn);
   EXPECT_EQ(body.find(slot(rigid_slots[0]) + ","), std::string::npos);  // its rotation is not read
   // Texturing still reads the sphere's own frame, rotation and all.
-  EXPECT_NE(s.find("tr_rigid(p0, " + slot(rigid_slots[0]) + ", "), std::string::npos);
+  EXPECT_NE(s.find("tr_rigid(p0, dfm_param(" + std::to_string(rigid_slots[0]) + "), "), std::string::npos);
   EXPECT_NE(s.find("tr_rigid(p0, " + slot(rigid_slots[1]) + ", " + slot(rigid_slots[1] + 1) + ".xyz)"),
             std::string::npos);
   EXPECT_NE(s.find("tr_rigid(p0, " + slot(rigid_slots[2]) + ", " + slot(rigid_slots[2] + 1) + ".xyz)"),
@@ -142,7 +142,9 @@ TEST(ShaderGenerator, StructureOfTheOutput) {
     EXPECT_LT(std::stoul((*it)[1]), flat.program.params.size());
     ++reads;
   }
-  EXPECT_GE(reads, 6 + 5 * 3);  // each primitive's geometry and each rigid transform's rows
+  // Each primitive's geometry, each rigid transform's quaternion and translation, the
+  // sphere's translation only.
+  EXPECT_GE(reads, 6 + 4 * 2 + 1);
 }
 
 TEST(ShaderGenerator, EmptySceneStillProducesAValidShape) {
@@ -171,6 +173,13 @@ TEST(ShaderGenerator, PrivateCopyHoldsExactlyTheSlotsTheSceneFunctionReads) {
   for (auto it = std::sregex_iterator(body.begin(), body.end(), use); it != std::sregex_iterator(); ++it)
     read.insert(std::stoul((*it)[1]));
   EXPECT_EQ(copied, read);
+  // Nothing else reads the copy where it holds nothing: texturing's transforms in full,
+  // rotations included, read the buffer.
+  for (auto it = std::sregex_iterator(s.begin(), s.end(), use); it != std::sregex_iterator(); ++it)
+    EXPECT_EQ(copied.count(std::stoul((*it)[1])), 1u) << "DFM_P(" << (*it)[1] << ") read but never copied";
+  const size_t leaf_point = s.find("vec3 dfm_leaf_point(vec3 p0, int leaf) {");
+  ASSERT_NE(leaf_point, std::string::npos);
+  EXPECT_NE(s.find("tr_rigid(p0, dfm_param(", leaf_point), std::string::npos);
   // The demo's turned objects rotate by matrices made once per invocation from their
   // quaternions, which are therefore not copied.
   EXPECT_NE(copy.find("dfm_rot[0] = dfm_rotation(dfm_param("), std::string::npos);
