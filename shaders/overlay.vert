@@ -9,7 +9,9 @@ uniform mat4 u_projection;
 out vec4 v_color;
 flat out uint v_id;
 out float v_depth;  // z = p·v − c·v, the distance from the image plane (§5.5)
+out vec3 v_world;
 void main() {
+  v_world = a_position;
   vec4 eye = u_view * vec4(a_position, 1.0);
   v_depth = -eye.z;
   v_color = a_color;

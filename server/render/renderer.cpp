@@ -297,7 +297,7 @@ struct Renderer::Impl {
   // -- the overlay pass (grid, manipulators, axes: scene/overlay.h) --
   GLuint overlay_program = 0, overlay_vao = 0, overlay_vbo = 0;
   GLint ov_view = -1, ov_projection = -1, ov_orthographic = -1, ov_near = -1, ov_far = -1,
-        ov_bias = -1;
+        ov_bias = -1, ov_surface_normal = -1, ov_march_epsilon = -1, ov_eye = -1, ov_forward = -1;
   std::string overlay_error;  // a failed link is not retried
 
   // -- the selection outline (§5.6), drawn from the id target into the colour target --
@@ -368,6 +368,10 @@ struct Renderer::Impl {
     ov_near = gl.GetUniformLocation(p.id, "u_near");
     ov_far = gl.GetUniformLocation(p.id, "u_far");
     ov_bias = gl.GetUniformLocation(p.id, "u_depth_bias");
+    ov_surface_normal = gl.GetUniformLocation(p.id, "u_surface_normal");
+    ov_march_epsilon = gl.GetUniformLocation(p.id, "u_march_epsilon");
+    ov_eye = gl.GetUniformLocation(p.id, "u_eye");
+    ov_forward = gl.GetUniformLocation(p.id, "u_forward");
     gl.GenVertexArrays(1, &overlay_vao);
     gl.GenBuffers(1, &overlay_vbo);
     gl.BindVertexArray(overlay_vao);
@@ -389,7 +393,7 @@ struct Renderer::Impl {
   // Rasterizes the overlay draws into the bound frame targets. Depth is tested against
   // the ray-marched depth but never written, so picking positions stay the scene's.
   scene::Status draw_overlays(const std::vector<scene::OverlayDraw>& draws, int width,
-                              int height) {
+                              int height, float march_epsilon) {
     if (draws.empty()) return {};
     if (scene::Status ready = ensure_overlay_program(); !ready.ok()) return ready;
     gl.UseProgram(overlay_program);
@@ -410,6 +414,11 @@ struct Renderer::Impl {
       gl.Uniform1f(ov_near, d.camera.near_plane);
       gl.Uniform1f(ov_far, d.camera.far_plane);
       gl.Uniform1f(ov_bias, d.depth_bias);
+      gl.Uniform3fv(ov_surface_normal, 1, &d.surface_normal[0]);
+      gl.Uniform1f(ov_march_epsilon, march_epsilon);
+      const glm::vec3 forward = scene::camera_basis(d.camera).forward;
+      gl.Uniform3fv(ov_eye, 1, &d.camera.eye[0]);
+      gl.Uniform3fv(ov_forward, 1, &forward[0]);
       if (d.depth_test) {
         gl.Enable(GL_DEPTH_TEST);
         gl.DepthFunc(GL_LESS);
@@ -825,7 +834,7 @@ scene::Status Renderer::render(const scene::Camera& camera, const scene::RenderS
   frame->render_ms = ms_since(start);
   gl.DepthFunc(GL_LESS);
   if (overlays) {
-    if (scene::Status drawn = impl_->draw_overlays(*overlays, width, height); !drawn.ok()) return drawn;
+    if (scene::Status drawn = impl_->draw_overlays(*overlays, width, height, s.epsilon); !drawn.ok()) return drawn;
   }
   if (view.outline != 0) {
     if (scene::Status drawn = impl_->draw_outline(view.outline, width, height); !drawn.ok()) return drawn;

@@ -92,6 +92,7 @@ OverlayDraw build_grid(const Camera& camera, int width, int height) {
   d.depth_bias = 0.002f;
   d.blend = true;
   const GridPlane plane = grid_plane(camera);
+  d.surface_normal = plane == GridPlane::kXZ ? glm::vec3(0, 1, 0) : plane == GridPlane::kXY ? glm::vec3(0, 0, 1) : glm::vec3(1, 0, 0);
   auto point = [plane](float u, float v) {
     switch (plane) {
       case GridPlane::kXZ: return glm::vec3(u, 0, v);

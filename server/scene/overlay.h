@@ -27,6 +27,10 @@ struct OverlayDraw {
   int viewport[4] = {0, 0, 0, 0};  // x, y (from the bottom, GL), width, height; 0 = whole
   bool depth_test = false;          // against the ray-marched depth
   float depth_bias = 0.0f;          // fraction of the depth (see overlay.frag)
+  // Geometry lying on a surface with this normal (the ground grid: its plane): the bias
+  // also covers how far short of that surface a ray's hit may stop, which grows as the
+  // ray grazes it (overlay.frag). Zero: none.
+  glm::vec3 surface_normal{0.0f};
   bool write_color = true;
   bool write_id = false;
   bool blend = false;

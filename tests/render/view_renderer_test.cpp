@@ -257,6 +257,49 @@ TEST_P(ViewRendererTest, GridAndAxesOnlyAddPixelsAndHitsLieOnTheSurface) {
   EXPECT_FALSE(hit_at(plain, 0, -1).ok());
 }
 
+// A ground-grid line seen at a low angle stays one line: the ray-marched ground stops up
+// to epsilon / sin(angle) short of the plane, and a line that lost the depth test to it
+// broke into dashes (issue 15). The z axis's line runs from the bottom of the image to
+// the horizon down the middle column of a camera just above the ground looking along -z.
+TEST_P(ViewRendererTest, AGroundGridLineAtAGrazingAngleIsUnbroken) {
+  Scene s;
+  testing::add(*s.graph, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0}}});
+  testing::add(*s.graph, NodeKind::kPointLight, {{"position", {3, 6, 4}}});
+  ASSERT_TRUE(s.graph->set_render_settings({{"epsilon", {0.002f}}}).ok());
+  load(s);
+  Camera c;
+  c.eye = {0, 0.35f, 6};
+  c.target = {0, 0.2f, -10};
+  c.fov_y_degrees = 50;
+  ViewRequest r;
+  r.width = kW;
+  r.height = kH;
+  r.cells = {whole(c)};
+  const ViewImage plain = render(r);
+  r.overlays.grid = true;
+  const ViewImage grid = render(r);
+  write(grid, "grazing_grid", GetParam());
+  // The line's column: the pixels the grid darkened in the bottom row (rows from the top).
+  const int bottom = kH - 1;
+  auto at = [](const ViewImage& v, int x, int y) { return &v.rgba[(size_t(y) * size_t(v.width) + size_t(x)) * 4]; };
+  auto darker = [&](int x, int y) { return int(at(plain, x, y)[1]) - int(at(grid, x, y)[1]) >= 8; };
+  int column = -1;
+  for (int x = kW / 2 - 3; x <= kW / 2 + 3 && column < 0; ++x)
+    if (darker(x, bottom)) column = x;
+  ASSERT_GE(column, 0) << "no line at the bottom of the middle column";
+  // Every row shows the line, up to where the ground is 16 units away (the grid ends at 20).
+  int rows = 0, broken = 0;
+  for (int y = bottom; y >= 0; --y) {
+    const scene::Result<ViewHit> h = hit_at(plain, column, y);
+    ASSERT_TRUE(h.ok());
+    if (h.value().node == 0 || h.value().position.z < 6.0f - 16.0f) break;
+    ++rows;
+    broken += !(darker(column - 1, y) || darker(column, y) || darker(column + 1, y));
+  }
+  EXPECT_GT(rows, kH / 4);
+  EXPECT_EQ(broken, 0) << "of " << rows << " ground rows";
+}
+
 TEST_P(ViewRendererTest, BadRequestsAreRefused) {
   const Scene s = two_spheres();
   load(s);
