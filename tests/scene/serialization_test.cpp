@@ -35,7 +35,7 @@ using nlohmann::json;
 using test_util::must_add;
 
 bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
 }
 
 // The assets some node of `g` names (what a file keeps: issue 14 leaves the rest out).
