@@ -33,8 +33,15 @@ constexpr int kStillMinSide = 16;  // stills in these tests are at least this wi
 constexpr auto kDeadline = std::chrono::seconds(30);
 
 // A stream's writer that keeps every frame; the test decides when a write completes.
+// It leaves its sink as it goes out of scope, so the render thread, which may still be
+// serving the viewer, never writes to a writer that is gone (UBSan saw one in the
+// DFM_SANITIZE run).
 class RecordingWriter : public FrameSink::Writer {
  public:
+  ~RecordingWriter() override {
+    if (sink_) sink_->set_writer(nullptr);
+  }
+  void attached(std::shared_ptr<FrameSink> sink) { sink_ = std::move(sink); }
   void write_frame(const v1::Frame* frame) override {
     std::lock_guard<std::mutex> lock(mutex_);
     frames_.push_back(*frame);
@@ -56,6 +63,7 @@ class RecordingWriter : public FrameSink::Writer {
   }
 
  private:
+  std::shared_ptr<FrameSink> sink_;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::vector<v1::Frame> frames_;
@@ -150,6 +158,7 @@ class RenderEngineTest : public ::testing::Test {
         viewers_->attach_stream(viewer, [this] { engine_->wake(); });
     EXPECT_TRUE(sink.ok()) << sink.status().message();
     sink.value()->set_writer(writer);
+    writer->attached(sink.value());
     return sink.value();
   }
   // Returns once the render thread has been round its loop at least once after the call:
