@@ -12,8 +12,9 @@
 // sites. Each pass therefore calls it from one place inside a loop whose trip count is not
 // a compile-time constant (compilers unroll those, which would copy the site again): the
 // march (twice: with and without deceleration), the normal, ambient occlusion, and the
-// shadow ray (all lights and both of its evaluations): five sites for any number of lights.
-// Every view mode shares the one normal, the one AO and the one shadow ray per light.
+// shadow ray (all lights and both of its evaluations) and the search that follows a soft
+// shadow ray's march: six sites for any number of lights. Every view mode shares the one
+// normal, the one AO and the one shadow ray per light.
 // bench/frame_code_bench counts the sites and times this code against a hand-written tracer.
 //
 // Cost on SIMD rasterizers. A GPU's SIMD group runs both sides of a branch its lanes
@@ -133,24 +134,39 @@ vec3 estimate_normal(vec3 p) {
 // Shadow ray toward a light at distance `dist` (§4.6.1), which like every ray ends at
 // u_max_distance (a far light, a sun, would otherwise cost a dozen steps more per ray on
 // the way out of the scene). mode 1: hard, 1 or 0.
-// mode 2: soft (§4.6.2): the smallest k * d / t along the ray, smoothstepped. Against the
-// banding that plain sampling shows near silhouettes, d is corrected by the previous
-// sample to the closest approach between two samples (after Quilez's improved soft
-// shadows). Capping the step length as well removed a little more banding but cost 45%
-// of the frame time on the demo scene (bench/frame_bench), so steps are not capped.
+// mode 2: soft (§4.6.2): the smallest k * d / t along the ray, smoothstepped. Sampled only
+// where sphere tracing steps, that minimum falls between samples by an amount that changes
+// from pixel to pixel with where the samples land: streaks and bands wherever a penumbra's
+// occluder is an edge or a rim the ray passes at some distance (on the demo's ground beside
+// the box, in the penumbra of the cylinder's rim, and along the sphere's shadow on the box;
+// view_modes_test ASoftShadowPenumbraHasNoStreaks). Two measures against them:
+//  - each sample's d is corrected to the closest approach between it and the previous
+//    sample, where their two spheres' boundaries meet (after Quilez's improved soft
+//    shadows, but with the step actually taken, and that point kept between the two
+//    samples: his y = d^2 / (2 d_prev) passes the current sample when the ray moves straight
+//    away from a surface, d = 2 d_prev, and then reads a closest approach of 0, a dark
+//    speck);
+//  - where the smallest sample lies in or near the penumbra (below kRefineBelow: between
+//    samples the true value can be lower), a golden-section search of k * d / t over a
+//    sample's distance either side of it (kRefineEvaluations evaluations) finds the
+//    minimum itself. On the demo this costs about 10% of the frame (bench/frame_bench);
+//    capping the step length instead takes a cap of about 0.01 scene units, hundreds of
+//    steps per ray.
 //
 // The steps march on the field's bound; the penumbra reads the distance itself, since
 // displaced objects' marching bound is scaled down near them (sdf/texturing.glsl) and would
 // darken them all over. With displacement maps a soft shadow step therefore evaluates the
 // field twice, bound then distance (g_displace_bound 1, then 0), as two iterations of the
-// one loop, so the site is not doubled.
+// one loop, so the site is not doubled; the search evaluates the distance.
+const int kRefineEvaluations = 8;
+const float kRefineBelow = 1.5;
 float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
   float epsilon = hoisted(u_epsilon), step_factor = hoisted(u_step_factor);
   float inv_lipschitz = g_inv_lipschitz;
   int steps = hoisted(u_shadow_steps);
   float t = 20.0 * epsilon;  // start off the surface, or every point shadows itself
   float lit = 1.0;
-  float previous = 1e20;
+  float previous = 0.0, taken = 1e-20;  // no previous sample: y = 0
   bool blocked = false;
 #if DFM_DISPLACEMENT_MAPS > 0
   int evaluations = mode == 2 ? 2 : 1;  // per step
@@ -159,6 +175,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
 #endif
   float end = min(dist, hoisted(u_max_distance));
   float d = 0.0;  // the step's bound
+  float best = 1e20, best_t = t, best_w = 0.0;  // the smallest sample, its t and its d
   for (int i = 0; i < steps * evaluations; ++i) {
     // lit only decreases, and smoothstep(0, 1, 1e-3) is 3e-6: the ray is dark. Tested here,
     // a step late, rather than where lit is updated: there the loop's exit (and every
@@ -183,12 +200,43 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
     if (bound && evaluations == 2) continue;  // the distance comes next
     if (mode == 2) {
       float e = f;
-      float y = e * e / (2.0 * previous);
+      // y: how far back from this sample the two spheres' boundaries meet.
+      float y = clamp((e * e - previous * previous + taken * taken) / (2.0 * taken), 0.0, taken);
       float closest = sqrt(max(e * e - y * y, 0.0));
-      lit = min(lit, k * closest / max(t - y, 1e-6));
+      float v = k * closest / max(t - y, 1e-6);
+      lit = min(lit, v);
+      bool smaller = v < best;
+      best = min(best, v);
+      best_t = smaller ? t : best_t;
+      best_w = smaller ? e : best_w;
       previous = e;
     }
-    t += max(d * step_factor, epsilon);
+    taken = max(d * step_factor, epsilon);
+    t += taken;
+  }
+  // The search: lo < x1 < x2 < hi, f1 and f2 the values at x1 and x2; each evaluation
+  // drops the outer third on the side of the larger one.
+  if (!blocked && mode == 2 && best < kRefineBelow && lit >= 1e-3) {
+    float lo = max(best_t - best_w, 20.0 * epsilon), hi = min(best_t + best_w, end);
+    const float golden = 0.618034;
+    float x1 = hi - golden * (hi - lo), x2 = lo + golden * (hi - lo), f1 = 0.0, f2 = 0.0;
+    bool at_x1 = true;
+#if DFM_DISPLACEMENT_MAPS > 0
+    g_displace_bound = 0.0;
+#endif
+    for (int r = 0; r < kRefineEvaluations; ++r) {
+      float probe = at_x1 ? x1 : x2;
+      float v = k * dfm_scene(p + dir * probe).x * inv_lipschitz / probe;
+      lit = min(lit, v);
+      if (at_x1) f1 = v; else f2 = v;
+      if (r == 0) {
+        at_x1 = false;
+      } else if (f1 < f2) {
+        hi = x2; x2 = x1; f2 = f1; x1 = hi - golden * (hi - lo); at_x1 = true;
+      } else {
+        lo = x1; x1 = x2; f1 = f2; x2 = lo + golden * (hi - lo); at_x1 = false;
+      }
+    }
   }
 #if DFM_DISPLACEMENT_MAPS > 0
   g_displace_bound = 1.0;

@@ -13,6 +13,7 @@
 #include "render/image_io.h"
 #include "render/test_scenes.h"
 #include "render/work_image.h"
+#include "scene/demo_scene.h"
 #include "scene/flatten.h"
 
 namespace dfm::render {
@@ -262,6 +263,53 @@ TEST_P(ViewModesTest, SupersamplingAveragesColourAndKeepsIdsExact) {
   // The plain frame has no such pixels at the sphere's edge against the background: each
   // pixel is one sample.
   EXPECT_NE(plain.rgba, ss.rgba);
+}
+
+// Soft shadows sampled only where sphere tracing steps miss the smallest k * d / t between
+// samples by an amount that changes from pixel to pixel: a fan of streaks on the demo's
+// ground beside its box (the penumbra of the cylinder's rim) and streaks along the shadow
+// on the box's face (raymarch.frag shadow_factor). A penumbra is smooth: on the ground and
+// the box, away from any other object's edge, the shadows-and-AO view's Laplacian stays
+// small. Before the fix 190 pixels here were above 16; with it 25 (a step cap of 0.002
+// gives none, at hundreds of steps per ray).
+TEST_P(ViewModesTest, ASoftShadowPenumbraHasNoStreaks) {
+  const scene::SceneGraph g = scene::make_demo_scene();
+  load(g);
+  Camera c;
+  c.eye = {-0.3f, 1.2f, 1.5f};
+  c.target = {-1.6f, 0.1f, -1.4f};
+  c.fov_y_degrees = 40.0f;
+  constexpr int w = 640, h = 480;
+  const Frame f = render(g, c, {ViewMode::kShadowsAndAo, 1}, w, h);
+  write(f, "penumbra", GetParam());
+  scene::NodeId ground = scene::kNoNode, box = scene::kNoNode;
+  for (const auto& [id, node] : g.nodes()) {
+    if (node.name == "Ground") ground = id;
+    if (node.name == "Box") box = id;
+  }
+  ASSERT_NE(ground, scene::kNoNode);
+  ASSERT_NE(box, scene::kNoNode);
+  int smooth = 0, streaks = 0, worst = 0;
+  for (int y = 2; y < h - 2; ++y) {
+    for (int x = 2; x < w - 2; ++x) {
+      const uint32_t id = f.id_at(x, y);
+      if (id != ground && id != box) continue;
+      bool alone = true;  // no other object within 2 pixels
+      for (int dy = -2; dy <= 2 && alone; ++dy)
+        for (int dx = -2; dx <= 2 && alone; ++dx) alone = f.id_at(x + dx, y + dy) == id;
+      if (!alone) continue;
+      ++smooth;
+      const int laplacian = std::abs(4 * int(pixel(f, x, y)[0]) - int(pixel(f, x - 1, y)[0]) -
+                                     int(pixel(f, x + 1, y)[0]) - int(pixel(f, x, y - 1)[0]) -
+                                     int(pixel(f, x, y + 1)[0]));
+      worst = std::max(worst, laplacian);
+      streaks += laplacian > 16;
+    }
+  }
+  std::printf("[ info ] %d smooth pixels, %d above a Laplacian of 16, largest %d\n", smooth,
+              streaks, worst);
+  EXPECT_GT(smooth, w * h / 3);
+  EXPECT_LE(streaks, 40);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, ViewModesTest, ::testing::ValuesIn(testing::kBackends),
