@@ -143,9 +143,9 @@ vec3 estimate_normal(vec3 p) {
 //  - each sample's d is corrected to the closest approach between it and the previous
 //    sample, where their two spheres' boundaries meet (after Quilez's improved soft
 //    shadows, but with the step actually taken, and that point kept between the two
-//    samples: his y = d^2 / (2 d_prev) passes the current sample when the ray moves straight
-//    away from a surface, d = 2 d_prev, and then reads a closest approach of 0, a dark
-//    speck);
+//    samples: his y = d^2 / (2 d_prev) lies behind the previous sample wherever the ray
+//    moves away from a surface, d > 1.41 d_prev, and there reads a closest approach that
+//    no longer lies on this part of the ray);
 //  - where the smallest sample lies in or near the penumbra (below kRefineBelow: between
 //    samples the true value can be lower), a golden-section search of k * d / t over a
 //    sample's distance either side of it (kRefineEvaluations evaluations) finds the
