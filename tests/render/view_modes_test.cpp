@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <set>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -310,6 +311,52 @@ TEST_P(ViewModesTest, ASoftShadowPenumbraHasNoStreaks) {
               streaks, worst);
   EXPECT_GT(smooth, w * h / 3);
   EXPECT_LE(streaks, 40);
+}
+
+// Single dark pixels on shaded spheres (issue 15): a pixel darker than all eight of its
+// neighbours on a smooth surface is a failed ray or a bad shadow or AO estimate, not
+// shading. Checked on the sphere on the plane with its light straight above (a shadow ray
+// leaves the top along the normal, so its distances double step by step), in front of it,
+// and low beside it, in both the shaded and the shadows-and-AO views.
+TEST_P(ViewModesTest, NoIsolatedDarkPixelsOnAShadedSphere) {
+  Scene s = sphere_on_plane();
+  constexpr int w = 320, h = 240;
+  Camera c;
+  c.eye = {0.0f, 3.2f, 3.4f};
+  c.target = {0.0f, 0.9f, 0.0f};
+  c.fov_y_degrees = 40.0f;
+  const std::vector<std::vector<float>> lights = {{0, 6, 0}, {0, 2, 6}, {5, 1.2f, 0}};
+  for (const auto& light : lights) {
+    ASSERT_TRUE(s.graph.set_params(s.light, {{"position", light}, {"shadow", {2}}}).ok());
+    load(s.graph);
+    for (ViewMode mode : {ViewMode::kShaded, ViewMode::kShadowsAndAo}) {
+      const Frame f = render(s.graph, c, {mode, 1}, w, h);
+      int interior = 0, specks = 0;
+      for (int y = 2; y < h - 2; ++y) {
+        for (int x = 2; x < w - 2; ++x) {
+          if (f.id_at(x, y) != s.sphere) continue;
+          bool alone = true;
+          for (int dy = -2; dy <= 2 && alone; ++dy)
+            for (int dx = -2; dx <= 2 && alone; ++dx) alone = f.id_at(x + dx, y + dy) == s.sphere;
+          if (!alone) continue;
+          ++interior;
+          int darkest_margin = 255;  // how much darker than its lightest-dark neighbour
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx)
+              if (dx != 0 || dy != 0)
+                darkest_margin = std::min(darkest_margin, int(pixel(f, x + dx, y + dy)[1]) -
+                                                              int(pixel(f, x, y)[1]));
+          if (darkest_margin > 20) {
+            ++specks;
+            ADD_FAILURE() << "dark pixel at " << x << "," << y << " (light at " << light[0] << ","
+                          << light[1] << "," << light[2] << ", mode " << int(mode) << ")";
+          }
+        }
+      }
+      EXPECT_GT(interior, 5000);
+      EXPECT_EQ(specks, 0);
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, ViewModesTest, ::testing::ValuesIn(testing::kBackends),
