@@ -116,9 +116,13 @@ vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps, out float hit_distanc
 }
 
 // eq. 4.2: central differences with spacing h, normalized: six evaluations, at p -+ h/2
-// along x, y and z in that order, from one call site.
-vec3 estimate_normal(vec3 p) {
-  float e = 0.5 * u_normal_h;
+// along x, y and z in that order, from one call site. On a sampled grid (§3.9) the spacing
+// is at least two of the grid's: trilinear interpolation's gradient jumps from cell to
+// cell, and differences over a smaller spacing show every cell as a facet (grid_spacing:
+// dfm_leaf_grid_spacing of the hit's leaf, in the grid's own units; a scale above the grid
+// is not counted).
+vec3 estimate_normal(vec3 p, float grid_spacing) {
+  float e = max(0.5 * u_normal_h, grid_spacing);
   vec3 n = vec3(0.0);
   int taps = opaque_count(6);
   for (int i = 0; i < taps; ++i) {
@@ -292,7 +296,7 @@ float window_depth(float z) {
 //    without shadows lights every surface facing it); a quarter of the light stays where
 //    every light is blocked, and eq. 4.3's AO scales the whole. A grey level, linear.
 vec3 surface_color(vec3 p, vec3 rd, float leaf) {
-  vec3 n = estimate_normal(p);
+  vec3 n = estimate_normal(p, leaf < 0.0 ? 0.0 : dfm_leaf_grid_spacing(int(leaf)));
   float ao = u_ao_samples > 0 ? ambient_occlusion(p, n) : 1.0;
   bool shaded = u_view_mode != 2;
   vec3 albedo = shaded ? dfm_surface_albedo(p, leaf) : vec3(1.0);

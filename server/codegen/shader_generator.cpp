@@ -247,6 +247,23 @@ void emit_leaf_point_function(std::string& out, const std::string& signature,
   out += "  return p0;\n}\n";
 }
 
+// The spacing of a grid leaf's samples, in its own units, or 0 for every other leaf:
+// raymarch.frag's normal spans at least one spacing on a grid, since the finite differences
+// of trilinear interpolation at a smaller spacing show every cell as a facet (issue 15).
+// A parameter slot, so it reads the buffer in straight-line code too (Names::buffer).
+void emit_leaf_grid_spacing_function(std::string& out, const std::string& signature,
+                                     const std::vector<Instruction>& code, const Names& n) {
+  out += "float " + signature + " {\n";
+  for (size_t i = 0; i < code.size(); ++i) {
+    const Instruction& ins = code[i];
+    const sdf::OpRow& row = sdf::op_row(ins.op);
+    n.at = i;
+    if (row.form == sdf::OpForm::kGrid && row.role == sdf::OpRole::kLeaf)
+      out += "  if (leaf == " + num(ins.arg) + ") return " + n.param(ins.slot) + ".w;\n";
+  }
+  out += "  return 0.0;\n}\n";
+}
+
 // Straight-line code over a symbolic stack: hit stack depth d lives in h<d>, point
 // stack depth d in p<d>; p0 is the argument.
 void emit_scene_function(std::string& out, const std::string& signature, const std::vector<Instruction>& code,
@@ -358,12 +375,18 @@ void emit_templates(std::string& out, const scene::FlatScene& flat) {
                         tp.max_hit_depth, n);
     emit_leaf_point_function(out, "dfm_template_point_" + num(i) + "(vec3 p0, ivec4 b, int leaf)", tp.code,
                              tp.max_point_depth, n);
+    emit_leaf_grid_spacing_function(out, "dfm_template_grid_spacing_" + num(i) + "(ivec4 b, int leaf)",
+                                    tp.code, n);
   }
   // Texturing only: once per pixel, so a dispatch is fine.
   out += "vec3 dfm_object_point(vec3 p, int t, ivec4 b, int leaf) {\n";
   for (size_t i = 0; i < t.templates.size(); ++i)
     out += "  if (t == " + num(i) + ") return dfm_template_point_" + num(i) + "(p, b, leaf);\n";
   out += "  return p;\n}\n";
+  out += "float dfm_object_grid_spacing(int t, ivec4 b, int leaf) {\n";
+  for (size_t i = 0; i < t.templates.size(); ++i)
+    out += "  if (t == " + num(i) + ") return dfm_template_grid_spacing_" + num(i) + "(b, leaf);\n";
+  out += "  return 0.0;\n}\n";
   out += "// ---- shaders/sdf/scene_grid.glsl ----\n";
   out += embedded("sdf/scene_grid.glsl");
   out += "\n";
@@ -432,6 +455,7 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
     Names texturing;
     texturing.buffer = true;
     emit_leaf_point_function(out, "dfm_leaf_point(vec3 p0, int leaf)", prog.code, prog.max_point_depth, texturing);
+    emit_leaf_grid_spacing_function(out, "dfm_leaf_grid_spacing(int leaf)", prog.code, texturing);
   }
   out += "// ---- shaders/sdf/surface.glsl ----\n";
   out += embedded("sdf/surface.glsl");

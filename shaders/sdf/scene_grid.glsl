@@ -62,3 +62,12 @@ vec3 dfm_leaf_point(vec3 p0, int leaf) {
   uvec4 o1 = texelFetch(dfm_objects, 2 * object + 1);
   return dfm_object_point(p0, int(o1.y), ivec4(o0.yzw, o1.x), int(l.w));
 }
+
+// The leaf's grid spacing, 0 for a leaf that is not a grid (raymarch.frag's normal).
+float dfm_leaf_grid_spacing(int leaf) {
+  uvec4 l = texelFetch(dfm_objects, u_leaf_table + leaf);
+  int object = int(l.z);
+  uvec4 o0 = texelFetch(dfm_objects, 2 * object);
+  uvec4 o1 = texelFetch(dfm_objects, 2 * object + 1);
+  return dfm_object_grid_spacing(int(o1.y), ivec4(o0.yzw, o1.x), int(l.w));
+}

@@ -13,6 +13,7 @@
 
 #include "render/status_test_util.h"
 #include "render/image_io.h"
+#include "codegen/shader_generator.h"
 #include "render/test_scenes.h"
 #include "scene/camera.h"
 #include "scene/flatten.h"
@@ -278,6 +279,82 @@ TEST_P(GridAtlas, SoftShadowsDarkenNoClearlyLitSurface) {
     }
   EXPECT_GT(lit, 800u);
   EXPECT_LE(darkened, lit / 100) << darkened << " of " << lit << " clearly lit pixels are shadowed";
+}
+
+// A grid's shading shows no cells (issue 15): the finite differences of trilinear
+// interpolation over a spacing much smaller than the grid's show every cell as a flat facet,
+// with a crease at each cell boundary, the striations seen on imported meshes. The normal
+// spans two grid spacings on grid leaves (raymarch.frag estimate_normal), in both kinds of
+// program. Checked against the analytic sphere the grid samples, at the same place: the
+// grid's shading must be as smooth as the sphere's, and close to it.
+TEST_P(GridAtlas, AGridsShadingShowsNoCellFacets) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  const testing::GridScene sampled = testing::make_grid_scene();
+  scene::Camera cam;
+  cam.eye = {0.4f, 0.9f, 2.6f};
+  cam.target = {0.0f, 0.0f, 0.0f};
+  cam.fov_y_degrees = 45.0f;
+  constexpr int kW = 320, kH = 240;
+  // Pixels with all neighbours within 2 on the object, and the count among them whose
+  // green channel's Laplacian is above 12.
+  struct Smoothness {
+    int interior = 0, creases = 0;
+    Frame frame;
+  };
+  auto render_one = [&](bool grid, codegen::SceneEvaluation evaluation) {
+    scene::SceneGraph g;
+    scene::NodeId leaf;
+    if (grid) {
+      const scene::AssetId a = scene::test_util::must_add_grid(g, sampled.sphere_grid, "Sampled sphere");
+      leaf = testing::add(g, NodeKind::kDistanceGrid, {{"grid", {float(a)}}, {"color", {0.8f, 0.8f, 0.8f}}});
+    } else {
+      leaf = testing::add(g, NodeKind::kSphere, {{"radius", {0.9f}}, {"color", {0.8f, 0.8f, 0.8f}}});
+    }
+    testing::add(g, NodeKind::kPointLight, {{"position", {2, 4, 3}}, {"shadow", {0}}});
+    codegen::GeneratorOptions options = r->generator_options();
+    options.evaluation = evaluation;
+    EXPECT_TRUE(testing::succeeded(r->set_scene(scene::flatten_scene(g), options)));
+    EXPECT_EQ(r->evaluation(), evaluation);
+    Smoothness s;
+    EXPECT_TRUE(testing::succeeded(r->render(cam, g.render_settings(), kW, kH, &s.frame)));
+    const auto green = [&](int x, int y) { return int(s.frame.rgba[(size_t(y) * kW + size_t(x)) * 4 + 1]); };
+    for (int y = 2; y < kH - 2; ++y)
+      for (int x = 2; x < kW - 2; ++x) {
+        bool inside = true;
+        for (int dy = -2; dy <= 2 && inside; ++dy)
+          for (int dx = -2; dx <= 2 && inside; ++dx) inside = s.frame.id_at(x + dx, y + dy) == leaf;
+        if (!inside) continue;
+        ++s.interior;
+        const int laplacian = std::abs(4 * green(x, y) - green(x - 1, y) - green(x + 1, y) -
+                                       green(x, y - 1) - green(x, y + 1));
+        s.creases += laplacian > 12;
+      }
+    return s;
+  };
+  for (const auto evaluation : {codegen::SceneEvaluation::kStraightLine, codegen::SceneEvaluation::kTemplates}) {
+    const Smoothness analytic = render_one(false, evaluation);
+    const Smoothness grid = render_one(true, evaluation);
+    const char* name = evaluation == codegen::SceneEvaluation::kTemplates ? "templates" : "straight";
+    Image img{kW, kH, 3, {}};
+    for (size_t i = 0; i < grid.frame.rgba.size(); i += 4)
+      img.pixels.insert(img.pixels.end(), {grid.frame.rgba[i], grid.frame.rgba[i + 1], grid.frame.rgba[i + 2]});
+    const std::string path = std::string(DFM_TEST_OUTPUT_DIR) + "/grid_shading_" + name + "_" +
+                             backend_kind_name(GetParam()) + ".png";
+    ASSERT_TRUE(testing::succeeded(write_png(path, img)));
+    // Where both show the sphere, the grid's colour stays near the analytic sphere's.
+    size_t both = 0, far = 0;
+    for (size_t i = 0; i < grid.frame.ids.size(); ++i) {
+      if (!grid.frame.ids[i] || !analytic.frame.ids[i]) continue;
+      ++both;
+      far += std::abs(int(grid.frame.rgba[4 * i + 1]) - int(analytic.frame.rgba[4 * i + 1])) > 10;
+    }
+    std::printf("[ info ] %s: %d interior pixels, creases: grid %d, analytic %d; %zu of %zu differ by > 10\n",
+                name, grid.interior, grid.creases, analytic.creases, far, both);
+    EXPECT_GT(grid.interior, kW * kH / 4);
+    EXPECT_LE(grid.creases, analytic.creases + grid.interior / 200) << name;
+    EXPECT_LE(far, both / 100) << name;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, GridAtlas, ::testing::ValuesIn(testing::kBackends), testing::backend_test_name);
