@@ -119,8 +119,7 @@ vec2 trace(vec3 ro, vec3 rd, float t_start, out int steps, out float hit_distanc
 // along x, y and z in that order, from one call site. On a sampled grid (§3.9) the spacing
 // is at least two of the grid's: trilinear interpolation's gradient jumps from cell to
 // cell, and differences over a smaller spacing show every cell as a facet (grid_spacing:
-// dfm_leaf_grid_spacing of the hit's leaf, in the grid's own units; a scale above the grid
-// is not counted).
+// dfm_leaf_grid_spacing of the hit's leaf, in world units, 0 off grids).
 vec3 estimate_normal(vec3 p, float grid_spacing) {
   float e = max(0.5 * u_normal_h, grid_spacing);
   vec3 n = vec3(0.0);

@@ -247,19 +247,42 @@ void emit_leaf_point_function(std::string& out, const std::string& signature,
   out += "  return p0;\n}\n";
 }
 
-// The spacing of a grid leaf's samples, in its own units, or 0 for every other leaf:
+// The spacing of a grid leaf's samples in world units, or 0 for every other leaf:
 // raymarch.frag's normal spans at least one spacing on a grid, since the finite differences
 // of trilinear interpolation at a smaller spacing show every cell as a facet (issue 15).
-// A parameter slot, so it reads the buffer in straight-line code too (Names::buffer).
+// The grid's own spacing times the distance factor of every scale around it (kPopScale's,
+// the factor by which a scale multiplies distances). Parameter slots, so it reads the
+// buffer in straight-line code too (Names::buffer).
 void emit_leaf_grid_spacing_function(std::string& out, const std::string& signature,
                                      const std::vector<Instruction>& code, const Names& n) {
+  // Each push's pop: the scales open at a leaf are the scaling pushes not yet popped.
+  std::vector<size_t> pop_of(code.size(), 0), open;
+  for (size_t i = 0; i < code.size(); ++i) {
+    if (sdf::is_push(code[i].op)) {
+      open.push_back(i);
+    } else if (code[i].op == OpCode::kPopPoint || code[i].op == OpCode::kPopScale) {
+      pop_of[open.back()] = i;
+      open.pop_back();
+    }
+  }
   out += "float " + signature + " {\n";
   for (size_t i = 0; i < code.size(); ++i) {
     const Instruction& ins = code[i];
     const sdf::OpRow& row = sdf::op_row(ins.op);
-    n.at = i;
-    if (row.form == sdf::OpForm::kGrid && row.role == sdf::OpRole::kLeaf)
-      out += "  if (leaf == " + num(ins.arg) + ") return " + n.param(ins.slot) + ".w;\n";
+    if (sdf::is_push(ins.op)) {
+      open.push_back(i);
+    } else if (ins.op == OpCode::kPopPoint || ins.op == OpCode::kPopScale) {
+      open.pop_back();
+    } else if (row.form == sdf::OpForm::kGrid && row.role == sdf::OpRole::kLeaf) {
+      n.at = i;
+      std::string spacing = n.param(ins.slot) + ".w";
+      for (size_t push : open) {
+        if (!sdf::is_scaling_push(code[push].op)) continue;
+        n.at = pop_of[push];
+        spacing += " * " + n.param(code[pop_of[push]].slot) + ".w";
+      }
+      out += "  if (leaf == " + num(ins.arg) + ") return " + spacing + ";\n";
+    }
   }
   out += "  return 0.0;\n}\n";
 }

@@ -286,15 +286,13 @@ TEST_P(GridAtlas, SoftShadowsDarkenNoClearlyLitSurface) {
 // with a crease at each cell boundary, the striations seen on imported meshes. The normal
 // spans two grid spacings on grid leaves (raymarch.frag estimate_normal), in both kinds of
 // program. Checked against the analytic sphere the grid samples, at the same place: the
-// grid's shading must be as smooth as the sphere's, and close to it.
+// grid's shading must be as smooth as the sphere's, and close to it; also under a uniform
+// scale of 10, whose grid cells are ten times as large in the world (the normal spans
+// a tenth of a cell there unless the scale is counted: 101 creases).
 TEST_P(GridAtlas, AGridsShadingShowsNoCellFacets) {
   auto r = testing::make_renderer(GetParam());
   ASSERT_TRUE(r);
   const testing::GridScene sampled = testing::make_grid_scene();
-  scene::Camera cam;
-  cam.eye = {0.4f, 0.9f, 2.6f};
-  cam.target = {0.0f, 0.0f, 0.0f};
-  cam.fov_y_degrees = 45.0f;
   constexpr int kW = 320, kH = 240;
   // Pixels with all neighbours within 2 on the object, and the count among them whose
   // green channel's Laplacian is above 12.
@@ -302,8 +300,12 @@ TEST_P(GridAtlas, AGridsShadingShowsNoCellFacets) {
     int interior = 0, creases = 0;
     Frame frame;
   };
-  auto render_one = [&](bool grid, codegen::SceneEvaluation evaluation) {
+  auto render_one = [&](bool grid, codegen::SceneEvaluation evaluation, float scale) {
     scene::SceneGraph g;
+    scene::Camera cam;
+    cam.eye = glm::vec3(0.4f, 0.9f, 2.6f) * scale;
+    cam.target = {0.0f, 0.0f, 0.0f};
+    cam.fov_y_degrees = 45.0f;
     scene::NodeId leaf;
     if (grid) {
       const scene::AssetId a = scene::test_util::must_add_grid(g, sampled.sphere_grid, "Sampled sphere");
@@ -311,7 +313,8 @@ TEST_P(GridAtlas, AGridsShadingShowsNoCellFacets) {
     } else {
       leaf = testing::add(g, NodeKind::kSphere, {{"radius", {0.9f}}, {"color", {0.8f, 0.8f, 0.8f}}});
     }
-    testing::add(g, NodeKind::kPointLight, {{"position", {2, 4, 3}}, {"shadow", {0}}});
+    if (scale != 1.0f) testing::add(g, NodeKind::kUniformScale, {{"factor", {scale}}}, {leaf});
+    testing::add(g, NodeKind::kPointLight, {{"position", {2 * scale, 4 * scale, 3 * scale}}, {"shadow", {0}}});
     codegen::GeneratorOptions options = r->generator_options();
     options.evaluation = evaluation;
     EXPECT_TRUE(testing::succeeded(r->set_scene(scene::flatten_scene(g), options)));
@@ -332,10 +335,12 @@ TEST_P(GridAtlas, AGridsShadingShowsNoCellFacets) {
       }
     return s;
   };
+  for (const float scale : {1.0f, 10.0f})
   for (const auto evaluation : {codegen::SceneEvaluation::kStraightLine, codegen::SceneEvaluation::kTemplates}) {
-    const Smoothness analytic = render_one(false, evaluation);
-    const Smoothness grid = render_one(true, evaluation);
-    const char* name = evaluation == codegen::SceneEvaluation::kTemplates ? "templates" : "straight";
+    const Smoothness analytic = render_one(false, evaluation, scale);
+    const Smoothness grid = render_one(true, evaluation, scale);
+    const std::string name = std::string(evaluation == codegen::SceneEvaluation::kTemplates ? "templates" : "straight") +
+                             (scale != 1.0f ? "_scaled" : "");
     Image img{kW, kH, 3, {}};
     for (size_t i = 0; i < grid.frame.rgba.size(); i += 4)
       img.pixels.insert(img.pixels.end(), {grid.frame.rgba[i], grid.frame.rgba[i + 1], grid.frame.rgba[i + 2]});
@@ -350,9 +355,9 @@ TEST_P(GridAtlas, AGridsShadingShowsNoCellFacets) {
       far += std::abs(int(grid.frame.rgba[4 * i + 1]) - int(analytic.frame.rgba[4 * i + 1])) > 10;
     }
     std::printf("[ info ] %s: %d interior pixels, creases: grid %d, analytic %d; %zu of %zu differ by > 10\n",
-                name, grid.interior, grid.creases, analytic.creases, far, both);
+                name.c_str(), grid.interior, grid.creases, analytic.creases, far, both);
     EXPECT_GT(grid.interior, kW * kH / 4);
-    EXPECT_LE(grid.creases, analytic.creases + grid.interior / 200) << name;
+    EXPECT_LE(grid.creases, analytic.creases + grid.interior / 1000) << name;
     EXPECT_LE(far, both / 100) << name;
   }
 }
