@@ -9,6 +9,7 @@ const vec3 dfm_hand_colors[6] = vec3[](vec3(0.78, 0.76, 0.72), vec3(0.86, 0.22, 
 void dfm_prepare() {}
 uint dfm_leaf_id(float leaf) { return leaf < 0.0 ? 0u : uint(leaf) + 1u; }
 vec3 dfm_surface_albedo(vec3 p, float leaf) { return leaf < 0.0 ? vec3(0.0) : dfm_hand_colors[int(leaf)]; }
+float dfm_leaf_grid_spacing(int leaf) { return 0.0; }  // no sampled grids
 vec3 dfm_background(vec3 rd) {  // sdf/surface.glsl's gradient
   vec3 c = dfm_param(DFM_LIGHTING_SLOT + 1).rgb;
   return mix(c * 1.08, c * 0.72, 0.5 + 0.5 * rd.y);

@@ -1,6 +1,7 @@
 // The sphere-tracing frame (§4.2-§4.6, §5.5, §5.6). Requires, from the generator: the
-// parameter block dfm_params, the distance library, dfm_scene(), dfm_leaf_id(), the
-// surface colour and background (dfm_surface_albedo, dfm_background: sdf/surface.glsl),
+// parameter block dfm_params, the distance library, dfm_scene(), dfm_leaf_id(),
+// dfm_leaf_grid_spacing(), the surface colour and background (dfm_surface_albedo,
+// dfm_background: sdf/surface.glsl),
 // g_displace_bound with DFM_DISPLACEMENT_MAPS (sdf/materials.glsl) and the DFM_* layout
 // defines (scene/flatten.h).
 //
@@ -88,14 +89,35 @@ vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps, out 
   vec2 hit = vec2(t, -1.0);
   steps = 0;
   hit_distance = 0.0;
+  // A ray that comes within epsilon of an edge it only grazes (a silhouette seen against a
+  // surface behind it) would stop there and be shaded with the edge's blended normal: a
+  // grey speck on the seam between a cup's rim and the drink inside it (issue 15). So the
+  // first point below epsilon is a candidate: the ray steps on by epsilon while the field
+  // stays below it, and the candidate is the hit once the field falls to a tenth of
+  // epsilon (a surface being reached) or after kGrazeSteps such steps; a field back
+  // above epsilon was a graze, and the march goes on.
+  const int kGrazeSteps = 3;
+  vec2 candidate = vec2(0.0, -1.0);
+  float candidate_distance = 0.0;
+  int grazing = 0;  // steps taken since the candidate
   for (int i = 0; i < max_steps; ++i) {
     steps = i + 1;
     vec2 h = dfm_scene(ro + rd * t);
     if (h.x < epsilon) {
-      hit = vec2(t, h.y);
-      hit_distance = h.x;
-      break;
+      if (grazing == 0) {
+        candidate = vec2(t, h.y);
+        candidate_distance = h.x;
+      }
+      if (h.x < 0.1 * epsilon || grazing == kGrazeSteps) {
+        hit = candidate;
+        hit_distance = candidate_distance;
+        break;
+      }
+      ++grazing;
+      t += epsilon;
+      continue;
     }
+    grazing = 0;
     float step = h.x * scale;
     if (decelerate) step *= 1.0 - exp(-deceleration * h.x * h.x);
     t += step;

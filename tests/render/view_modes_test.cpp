@@ -359,6 +359,71 @@ TEST_P(ViewModesTest, NoIsolatedDarkPixelsOnAShadedSphere) {
   }
 }
 
+// A primary ray that passes within epsilon of an edge it only grazes stopped there and was
+// shaded with the edge's blended normal: grey specks along the seam where a cup's drink
+// meets its rim (issue 15; raymarch.frag march()). A cup (a cylinder minus a narrower one)
+// holding a drink (an ellipsoid blended in), seen over the rim: no pixel on the cup or the
+// drink is darker than all eight neighbours by more than 25 levels while they agree among
+// themselves (within 20). Before the fix 8 such pixels, all on the seam.
+TEST_P(ViewModesTest, NoSpecksWhereADrinkMeetsItsCupsRim) {
+  scene::SceneGraph g;  // lit as the demo is
+  testing::add(g, NodeKind::kPointLight, {{"position", {4, 7, 5}}, {"intensity", {0.95f}}, {"shadow", {2}},
+                                          {"penumbra", {14}}});
+  testing::add(g, NodeKind::kPointLight, {{"position", {-6, 4, 3}}, {"intensity", {0.3f}}, {"shadow", {2}},
+                                          {"penumbra", {6}}});
+  testing::add(g, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0}}});
+  const scene::ParamList cup_colour = {{"color", {0.9f, 0.9f, 0.92f}}};
+  scene::ParamList outer_params = cup_colour, inner_params = cup_colour;
+  outer_params.push_back({"radius", {0.8f}});
+  outer_params.push_back({"height", {1.6f}});
+  inner_params.push_back({"radius", {0.7f}});
+  inner_params.push_back({"height", {1.6f}});
+  const scene::NodeId outer = testing::add(g, NodeKind::kCylinder, outer_params);
+  const scene::NodeId inner = testing::add(g, NodeKind::kCylinder, inner_params);
+  const scene::NodeId cup = testing::add(g, NodeKind::kDifference, {},
+                                         {testing::rigid(g, {0, 0.8f, 0}, {0, 0, 0, 1}, outer),
+                                          testing::rigid(g, {0, 1.0f, 0}, {0, 0, 0, 1}, inner)});
+  const scene::NodeId drink = testing::add(g, NodeKind::kEllipsoid, {{"radii", {0.72f, 0.12f, 0.72f}},
+                                                                      {"color", {0.95f, 0.85f, 0.6f}}});
+  testing::add(g, NodeKind::kSmoothUnion, {{"radius", {0.05f}}},
+               {cup, testing::rigid(g, {0, 1.45f, 0}, {0, 0, 0, 1}, drink)});
+  load(g);
+  Camera c;
+  c.eye = {1.6f, 2.6f, 2.4f};
+  c.target = {0.0f, 1.3f, 0.0f};
+  c.fov_y_degrees = 40.0f;
+  constexpr int w = 640, h = 480;
+  const Frame f = render(g, c, {}, w, h);
+  write(f, "cup", GetParam());
+  const auto grey = [&](int x, int y) {
+    const uint8_t* q = pixel(f, x, y);
+    return (int(q[0]) + int(q[1]) + int(q[2])) / 3;
+  };
+  int covered = 0, specks = 0;
+  for (int y = 1; y < h - 1; ++y) {
+    for (int x = 1; x < w - 1; ++x) {
+      bool on_cup = true;  // the pixel and its neighbours: the cup and its drink (one group)
+      for (int dy = -1; dy <= 1 && on_cup; ++dy)
+        for (int dx = -1; dx <= 1 && on_cup; ++dx) on_cup = f.id_at(x + dx, y + dy) == f.id_at(x, y);
+      if (!on_cup || f.id_at(x, y) == 0) continue;
+      ++covered;
+      int lo = 255, hi = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (dx != 0 || dy != 0) {
+            lo = std::min(lo, grey(x + dx, y + dy));
+            hi = std::max(hi, grey(x + dx, y + dy));
+          }
+      if (lo - grey(x, y) > 25 && hi - lo < 20) {
+        ++specks;
+        ADD_FAILURE() << "speck at " << x << "," << y;
+      }
+    }
+  }
+  EXPECT_GT(covered, w * h / 2);
+  EXPECT_EQ(specks, 0);
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, ViewModesTest, ::testing::ValuesIn(testing::kBackends),
                          testing::backend_test_name);
 
