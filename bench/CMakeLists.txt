@@ -54,9 +54,10 @@ if(DFM_BACKEND_EGL)
   target_link_libraries(reference_raymarch PRIVATE OpenGL::EGL dfm_warnings)
 endif()
 
-# Culling (issue 17): flatten / pack / build_culling times and CPU points/s, culled or not.
+# Culling (issue 17): flatten / pack / build_culling / candidate grid times and CPU points/s,
+# culled or not.
 add_executable(culling_bench culling_bench.cpp)
-target_link_libraries(culling_bench PRIVATE dfm_scene dfm_sdf nlohmann_json::nlohmann_json dfm_warnings)
+target_link_libraries(culling_bench PRIVATE dfm_codegen dfm_scene dfm_sdf nlohmann_json::nlohmann_json dfm_warnings)
 
 # A slow consumer beside a fast viewer: the fast one's frame rate alone and beside it, and
 # the server's memory while a client lags (behaviour is tested in tests/rpc/server_test).

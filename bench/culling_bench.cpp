@@ -20,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "codegen/scene_tables.h"
 #include "scene/flatten.h"
 #include "scene/graph.h"
 #include "scene/serialization.h"
@@ -137,14 +138,14 @@ int main(int argc, char** argv) {
               "culled on a plane through the scene in row order (coherent, as slices and meshing ask);\n"
               "threads: culled random points on all hardware threads (%u)\n",
               std::max(1u, std::thread::hardware_concurrency()));
-  std::printf("%9s %12s %12s %12s %12s %14s %14s %14s %14s\n", "objects", "flatten ms", "pack ms", "culling ms",
-              "bvh nodes", "whole", "culled", "slice", "threads");
+  std::printf("%9s %12s %12s %12s %12s %12s %14s %14s %14s %14s\n", "objects", "flatten ms", "pack ms",
+              "culling ms", "gpu grid ms", "bvh nodes", "whole", "culled", "slice", "threads");
   for (int n : counts) {
     const SceneGraph g = make_scene(n);
     auto t0 = std::chrono::steady_clock::now();
     dfm::scene::FlatScene flat = dfm::scene::flatten_scene(g);
     const double flatten = seconds_since(t0);
-    double pack = 1e30, culling = 1e30;
+    double pack = 1e30, culling = 1e30, grid = 1e30;
     for (int rep = 0; rep < 3; ++rep) {
       t0 = std::chrono::steady_clock::now();
       dfm::scene::pack_parameters(g, flat);
@@ -152,6 +153,13 @@ int main(int argc, char** argv) {
       t0 = std::chrono::steady_clock::now();
       dfm::sdf::build_culling(flat.program);
       culling = std::min(culling, seconds_since(t0));
+      // The templates program's candidate grid (codegen/scene_tables.h), rebuilt at every
+      // parameter upload: the per-edit cost of large scenes on the GPU path.
+      t0 = std::chrono::steady_clock::now();
+      const dfm::codegen::CandidateGrid cg =
+          dfm::codegen::build_candidate_grid(flat.program, dfm::scene::scene_lipschitz(flat));
+      grid = std::min(grid, seconds_since(t0));
+      if (cg.cells.empty()) std::printf("(empty grid)\n");
     }
     // The whole program costs O(n) per point: fewer points for large n.
     const size_t whole_points = std::max<size_t>(200, size_t(2e7 / double(n)));
@@ -161,8 +169,8 @@ int main(int argc, char** argv) {
     const double culled = points_per_second(flat.program, many, dfm::sdf::EvalPath::kCulled);
     const double sliced = points_per_second(flat.program, slice_points(n, 200000), dfm::sdf::EvalPath::kCulled);
     const double threaded = points_per_second(flat.program, many, dfm::sdf::EvalPath::kCulled, 0);
-    std::printf("%9d %12.2f %12.2f %12.2f %12zu %14.0f %14.0f %14.0f %14.0f\n", n, 1e3 * flatten, 1e3 * pack,
-                1e3 * culling, flat.program.bvh.size(), whole, culled, sliced, threaded);
+    std::printf("%9d %12.2f %12.2f %12.2f %12.2f %12zu %14.0f %14.0f %14.0f %14.0f\n", n, 1e3 * flatten,
+                1e3 * pack, 1e3 * culling, 1e3 * grid, flat.program.bvh.size(), whole, culled, sliced, threaded);
     std::fflush(stdout);
   }
   // Where culling starts to pay (EvalPath::kAuto's kMinCulledObjects): small scenes.

@@ -1,11 +1,13 @@
 #include "codegen/scene_tables.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <map>
+#include <thread>
 
 #include <glm/common.hpp>
 
@@ -196,64 +198,118 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
   const float reach = std::max(1.0f, lipschitz) * 0.5f * glm::length(g.cell);
   g.cells.resize(cell_count);
   g.far_bound.resize(cell_count);
-  std::vector<std::pair<float, uint32_t>> found;
-  std::vector<uint32_t> stack;
-  for (size_t c = 0; c < cell_count; ++c) {
-    const glm::vec3 clo = centres[c] - 0.5f * g.cell, chi = centres[c] + 0.5f * g.cell;
-    // Every point of the cell has a field value at most `upper` (Lipschitz from the
-    // centre); an object whose lower bound over the cell is above it is never nearest.
-    // Slightly enlarged so float rounding in the bound never drops an object.
-    const float upper = field[c] + reach * 1.0001f + 1e-6f * (std::fabs(field[c]) + 1.0f);
-    found.clear();
-    if (!p.bvh.empty() && have_bounds) {
-      stack.assign(1, 0u);
-      while (!stack.empty()) {
-        const sdf::BvhNode& n = p.bvh[stack.back()];
-        stack.pop_back();
-        if (cell_lower_bound(clo, chi, n.lo, n.hi, n.kappa) > upper) continue;
-        if (n.count == 0) {
-          stack.push_back(n.first);
-          stack.push_back(n.first + 1);
-          continue;
+  // Each cell's candidates: the objects whose lower bound over the cell is at most the
+  // cell's `upper`, the largest field value any of its points can have (Lipschitz from the
+  // centre), slightly enlarged so float rounding never drops an object.
+  std::vector<float> upper(cell_count);
+  for (size_t c = 0; c < cell_count; ++c)
+    upper[c] = field[c] + reach * 1.0001f + 1e-6f * (std::fabs(field[c]) + 1.0f);
+  // Blocks of 2x2x2 cells query the BVH once, with the block's box and its cells' largest
+  // `upper`: a cell's lower bound is never below its block's, so the block's candidates
+  // hold every cell's, which then filter them. Slabs of blocks (one z layer each) run on
+  // every hardware thread and join in slab order; lists are ordered by object, so the grid
+  // is the same for any number of threads.
+  const glm::ivec3 blocks = (g.dims + 1) / 2;
+  const size_t slabs = size_t(blocks.z);
+  std::vector<std::vector<uint32_t>> slab_lists(slabs);
+  const auto cell_index = [&](int x, int y, int z) {
+    return size_t(x) + size_t(g.dims.x) * (size_t(y) + size_t(g.dims.y) * size_t(z));
+  };
+  const auto build_slab = [&](size_t bz) {
+    std::vector<uint32_t>& list = slab_lists[bz];
+    std::vector<std::pair<float, uint32_t>> block_found, found;
+    std::vector<uint32_t> stack;
+    for (int by = 0; by < blocks.y; ++by) {
+      for (int bx = 0; bx < blocks.x; ++bx) {
+        const glm::ivec3 c0(2 * bx, 2 * by, 2 * int(bz));
+        const glm::ivec3 c1 = glm::min(c0 + 2, g.dims);  // one past the block's last cell
+        const glm::vec3 blo = lo + glm::vec3(c0) * g.cell, bhi = lo + glm::vec3(c1) * g.cell;
+        float block_upper = -kInfinity;
+        for (int z = c0.z; z < c1.z; ++z)
+          for (int y = c0.y; y < c1.y; ++y)
+            for (int x = c0.x; x < c1.x; ++x) block_upper = std::max(block_upper, upper[cell_index(x, y, z)]);
+        block_found.clear();
+        if (!p.bvh.empty() && have_bounds) {
+          stack.assign(1, 0u);
+          while (!stack.empty()) {
+            const sdf::BvhNode& n = p.bvh[stack.back()];
+            stack.pop_back();
+            if (cell_lower_bound(blo, bhi, n.lo, n.hi, n.kappa) > block_upper) continue;
+            if (n.count == 0) {
+              stack.push_back(n.first);
+              stack.push_back(n.first + 1);
+              continue;
+            }
+            for (uint32_t k = n.first; k < n.first + n.count; ++k) {
+              const uint32_t o = p.bvh_objects[k];
+              const sdf::ObjectBounds& b = p.object_bounds[o];
+              if (cell_lower_bound(blo, bhi, b.lo, b.hi, b.kappa) <= block_upper) block_found.push_back({0.0f, o});
+            }
+          }
+        } else {
+          for (uint32_t o : bounded) block_found.push_back({0.0f, o});
         }
-        for (uint32_t k = n.first; k < n.first + n.count; ++k) {
-          const uint32_t o = p.bvh_objects[k];
-          const sdf::ObjectBounds& b = p.object_bounds[o];
-          const float lb = cell_lower_bound(clo, chi, b.lo, b.hi, b.kappa);
-          if (lb <= upper) found.push_back({lb, o});
-        }
-      }
-    } else {
-      for (uint32_t o : bounded) {
-        const sdf::ObjectBounds& b = p.object_bounds[o];
-        const float lb = cell_lower_bound(clo, chi, b.lo, b.hi, b.kappa);
-        if (lb <= upper) found.push_back({lb, o});
+        for (int z = c0.z; z < c1.z; ++z)
+          for (int y = c0.y; y < c1.y; ++y)
+            for (int x = c0.x; x < c1.x; ++x) {
+              const size_t c = cell_index(x, y, z);
+              const glm::vec3 clo = centres[c] - 0.5f * g.cell, chi = centres[c] + 0.5f * g.cell;
+              found.clear();
+              for (const auto& f : block_found) {
+                const sdf::ObjectBounds& b = p.object_bounds[f.second];
+                const float lb = cell_lower_bound(clo, chi, b.lo, b.hi, b.kappa);
+                if (lb <= upper[c]) found.push_back({lb, f.second});
+              }
+              // Objects whose boxes touch the cell bound nothing there: they always stay. Of
+              // the rest, the nearest fill the list up to kMaxCandidates, and the nearest
+              // one dropped is the cell's bound (a selection after the touching ones).
+              float bound = 1.0e20f;
+              if (found.size() > kMaxCandidates) {
+                const auto touching = std::partition(found.begin(), found.end(), [](const std::pair<float, uint32_t>& f) {
+                  return std::isinf(f.first);
+                });
+                const size_t keep = std::max(size_t(touching - found.begin()), size_t(kMaxCandidates));
+                if (keep < found.size()) {
+                  std::nth_element(touching, found.begin() + long(keep), found.end());
+                  bound = found[keep].first;
+                  found.resize(keep);
+                }
+              }
+              std::sort(found.begin(), found.end(),
+                        [](const std::pair<float, uint32_t>& u, const std::pair<float, uint32_t>& v) {
+                          return u.second < v.second;
+                        });
+              // The near part first: the boxes that touch the cell and those whose lower
+              // bound is at most the field at the centre plus kNearReach of the reach (the
+              // nearest object at the centre is one of them).
+              const auto far = std::stable_partition(found.begin(), found.end(), [&](const std::pair<float, uint32_t>& f) {
+                return f.first <= field[c] + kNearReach * reach;
+              });
+              float far_bound = kInfinity;
+              for (auto it = far; it != found.end(); ++it) far_bound = std::min(far_bound, it->first);
+              // The first entry is relative to the slab until the slabs are joined.
+              g.cells[c] = glm::vec4(float(list.size()), float(found.size()), bound, float(far - found.begin()));
+              g.far_bound[c] = far_bound;
+              for (const auto& f : found) list.push_back(f.second);
+            }
       }
     }
-    // Objects whose boxes touch the cell bound nothing there: they always stay. Of the
-    // rest, the nearest fill the list up to kMaxCandidates.
-    float bound = 1.0e20f;
-    if (found.size() > kMaxCandidates) {
-      std::sort(found.begin(), found.end());
-      size_t keep = 0;
-      while (keep < found.size() && std::isinf(found[keep].first)) ++keep;
-      keep = std::max(keep, size_t(kMaxCandidates));
-      if (keep < found.size()) {
-        bound = found[keep].first;
-        found.resize(keep);
-      }
-    }
-    // The near part first: the boxes that touch the cell and those whose lower bound is
-    // at most the field at the centre plus kNearReach of the reach (the nearest object at
-    // the centre is one of them).
-    const auto far = std::stable_partition(found.begin(), found.end(), [&](const std::pair<float, uint32_t>& f) {
-      return f.first <= field[c] + kNearReach * reach;
-    });
-    float far_bound = kInfinity;
-    for (auto it = far; it != found.end(); ++it) far_bound = std::min(far_bound, it->first);
-    g.cells[c] = glm::vec4(float(g.lists.size()), float(found.size()), bound, float(far - found.begin()));
-    g.far_bound[c] = far_bound;
-    for (const auto& f : found) g.lists.push_back(f.second);
+  };
+  const unsigned threads = unsigned(std::clamp<size_t>(std::thread::hardware_concurrency(), 1, 64));
+  std::atomic<size_t> next_slab{0};
+  const auto worker = [&]() {
+    for (size_t bz; (bz = next_slab.fetch_add(1)) < slabs;) build_slab(bz);
+  };
+  std::vector<std::thread> workers;
+  for (unsigned t = 1; t < std::min<size_t>(threads, slabs); ++t) workers.emplace_back(worker);
+  worker();
+  for (std::thread& w : workers) w.join();
+  for (size_t bz = 0; bz < slabs; ++bz) {
+    const float offset = float(g.lists.size());
+    for (int z = 2 * int(bz); z < std::min(2 * int(bz) + 2, g.dims.z); ++z)
+      for (int y = 0; y < g.dims.y; ++y)
+        for (int x = 0; x < g.dims.x; ++x) g.cells[cell_index(x, y, z)].x += offset;
+    g.lists.insert(g.lists.end(), slab_lists[bz].begin(), slab_lists[bz].end());
   }
   return g;
 }
