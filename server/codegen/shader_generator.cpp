@@ -248,8 +248,8 @@ void emit_leaf_point_function(std::string& out, const std::string& signature,
 }
 
 // The spacing of a grid leaf's samples in world units, or 0 for every other leaf:
-// raymarch.frag's normal spans at least one spacing on a grid, since the finite differences
-// of trilinear interpolation at a smaller spacing show every cell as a facet (issue 15).
+// raymarch.frag's normal takes its differences at least one spacing either side on a grid,
+// since those of trilinear interpolation over less show every cell as a facet (issue 15).
 // The grid's own spacing times the distance factor of every scale around it (kPopScale's,
 // the factor by which a scale multiplies distances). Parameter slots, so it reads the
 // buffer in straight-line code too (Names::buffer).
