@@ -59,6 +59,10 @@ SceneTemplates find_templates(const scene::FlatScene& flat) {
     const sdf::SceneObject& obj = p.objects[o];
     ObjectTemplate t;
     t.code.assign(p.object_code.begin() + long(obj.begin), p.object_code.begin() + long(obj.end));
+    if (!t.code.empty() && !sdf::is_push(t.code.front().op)) {
+      t.code.insert(t.code.begin(), Instruction{OpCode::kPushRigid, identity_rigid_base(p), 0});
+      t.code.push_back(Instruction{OpCode::kPopPoint, 0, 0});
+    }
     t.segment.assign(t.code.size(), 0);
     // Leading pushes are the transforms distributed onto the object from above, each with
     // its own slots; everything else is the object's own subtree, whose slots are one

@@ -80,8 +80,15 @@ struct SceneTemplates {
   bool fits = true;  // false: more than kMaxTemplates shapes, or 2^kTemplateShift objects
 };
 
-// Groups the objects of `flat` by shape. Follows the topology only.
+// Groups the objects of `flat` by shape. Follows the topology only. An object with no
+// transform of its own above it is placed by an identity rigid transform, so that a bare
+// primitive shares the template of the same primitive under a rigid_transform: adding one
+// to a large scene of placed objects is an upload, not a compile. That transform reads
+// the two slots past the parameters (identity_rigid_base), which the renderer uploads
+// after them in every templates program: quaternion (0, 0, 0, 1), translation 0.
 SceneTemplates find_templates(const scene::FlatScene& flat);
+inline uint32_t identity_rigid_base(const sdf::Program& p) { return uint32_t(p.params.size()); }
+constexpr uint32_t kIdentityRigidSlots = 2;
 
 // The object and leaf tables (RGBA32UI texels), following the topology:
 //   [0, 2 objects)     per object: (first leaf, bases 0..2), (base 3, template, 0, 0):

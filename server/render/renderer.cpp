@@ -598,7 +598,7 @@ scene::Status Renderer::set_scene(const scene::FlatScene& flat,
   ProgramSources sources{raymarch.vertex_source, raymarch.fragment_source, probe.fragment_source,
                          raymarch.param_slots};
   const bool interpret = raymarch.evaluation == codegen::SceneEvaluation::kTemplates;
-  if (interpret && flat.program.params.size() > size_t(max_param_slots_)) {
+  if (interpret && flat.program.params.size() + codegen::kIdentityRigidSlots > size_t(max_param_slots_)) {
     return scene::Status::precondition("the scene needs " +
                                        std::to_string(flat.program.params.size()) +
                                        " parameter slots; this GL's buffer textures hold " +
@@ -682,6 +682,14 @@ scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
     impl_->lists.upload(gl, GL_RGBA32UI, packed.entries.data(), packed.entries.size() * sizeof(glm::uvec4));
     g.cells = {};
     g.lists = {};
+    // The identity rigid transform of objects placed by none (codegen::find_templates).
+    std::vector<glm::vec4> with_identity;
+    with_identity.reserve(params.size() + codegen::kIdentityRigidSlots);
+    with_identity.assign(params.begin(), params.end());
+    with_identity.push_back(glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));
+    with_identity.push_back(glm::vec4(0.0f));
+    impl_->params.upload(gl, GL_RGBA32F, with_identity.data(), with_identity.size() * sizeof(glm::vec4));
+    return {};
   } else if (params.size() != impl_->param_slots) {
     return scene::Status::precondition("parameter buffer has " + std::to_string(params.size()) +
                                        " slots; the program expects " +

@@ -280,6 +280,43 @@ TEST_P(GpuCpuAgreement, TemplateTopologyEditsDoNotCompile) {
   EXPECT_EQ(r->program_generation(), generation);
 }
 
+// A bare primitive shares the template of the same primitive under a rigid_transform (an
+// identity transform places it: codegen::find_templates): adding a bare sphere to a scene
+// whose spheres all stand under their own transforms, as a script's scene.sphere() does,
+// is an upload, not a compile, and the GPU sees it where the CPU does.
+TEST_P(GpuCpuAgreement, ABarePrimitiveAddedToPlacedOnesDoesNotCompile) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  scene::SceneGraph g;
+  testing::add(g, scene::NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0.5f}}});
+  for (int i = 0; i < 150; ++i) {
+    const scene::NodeId s = testing::add(g, scene::NodeKind::kSphere, {{"radius", {0.3f}}});
+    testing::rigid(g, {1.0f * float(i % 15) - 7.0f, 0.0f, 1.0f * float(i / 15) - 20.0f}, {0, 0, 0, 1}, s);
+  }
+  codegen::GeneratorOptions options = r->generator_options();
+  options.evaluation = codegen::SceneEvaluation::kTemplates;
+  const scene::FlatScene placed = scene::flatten_scene(g);
+  ASSERT_TRUE(testing::succeeded(r->set_scene(placed, options)));
+  const uint64_t generation = r->program_generation();
+  const size_t templates = codegen::find_templates(placed).templates.size();
+  const scene::NodeId bare = testing::add(g, scene::NodeKind::kSphere, {{"radius", {0.7f}}});
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  EXPECT_EQ(codegen::find_templates(flat).templates.size(), templates);
+  ASSERT_TRUE(testing::succeeded(r->set_scene(flat, options)));
+  EXPECT_EQ(r->program_generation(), generation) << "adding a bare sphere compiled";
+  // At the origin, inside the bare sphere only; and at points around it, as the CPU says.
+  std::vector<glm::vec3> points = {glm::vec3(0.0f), {0.5f, 0.2f, -0.3f}, {0.9f, 0.0f, 0.0f}, {0.0f, -0.45f, 0.0f}};
+  std::vector<glm::vec2> gpu;
+  ASSERT_TRUE(testing::succeeded(r->probe(points, &gpu)));
+  std::vector<float> cpu(points.size());
+  std::vector<uint32_t> ids(points.size());
+  sdf::evaluate_distances(flat.program, points.data(), points.size(), cpu.data(), ids.data());
+  ASSERT_EQ(gpu.size(), points.size());
+  EXPECT_NEAR(gpu[0].x, -0.7f, 1e-5f);
+  EXPECT_EQ(ids[0], bare);
+  for (size_t i = 0; i < points.size(); ++i) EXPECT_NEAR(gpu[i].x, cpu[i], kTolerance) << "point " << i;
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, GpuCpuAgreement, ::testing::ValuesIn(kBackends),
                          testing::backend_test_name);
 
