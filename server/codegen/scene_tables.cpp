@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <limits>
 #include <map>
+#include <set>
 #include <thread>
 
 #include <glm/common.hpp>
@@ -50,71 +51,104 @@ void template_depths(ObjectTemplate& t) {
 
 }  // namespace
 
+namespace {
+
+// One object's template, its placement and its shape key; `identity`: placed by an
+// identity rigid transform (an object with no transform of its own; see find_templates).
+struct ShapedObject {
+  ObjectTemplate t;
+  SceneTemplates::Placement place;
+  std::vector<uint32_t> key;
+};
+
+ShapedObject shape_object(const sdf::Program& p, const sdf::SceneObject& obj, bool identity) {
+  ShapedObject out;
+  ObjectTemplate& t = out.t;
+  t.code.assign(p.object_code.begin() + long(obj.begin), p.object_code.begin() + long(obj.end));
+  if (identity) {
+    t.code.insert(t.code.begin(), Instruction{OpCode::kPushRigid, identity_rigid_base(p), 0});
+    t.code.push_back(Instruction{OpCode::kPopPoint, 0, 0});
+  }
+  t.segment.assign(t.code.size(), 0);
+  // Leading pushes are the transforms distributed onto the object from above, each with
+  // its own slots; everything else is the object's own subtree, whose slots are one
+  // contiguous run (the flattener allocates a subtree's slots depth first).
+  uint32_t prefix = 0;
+  while (prefix < t.code.size() && sdf::is_push(t.code[prefix].op)) ++prefix;
+  prefix = std::min(prefix, kMaxSegments - 1);
+  const uint8_t body = uint8_t(prefix);
+  t.segments = prefix + 1;
+  std::vector<uint8_t> open;
+  for (size_t i = 0; i < t.code.size(); ++i) {
+    const OpCode op = t.code[i].op;
+    uint8_t seg = body;
+    if (sdf::is_push(op)) {
+      seg = i < prefix ? uint8_t(i) : body;
+      open.push_back(seg);
+    } else if (op == OpCode::kPopPoint || op == OpCode::kPopScale) {
+      if (!open.empty()) {
+        seg = open.back();
+        open.pop_back();
+      }
+    }
+    t.segment[i] = seg;
+  }
+  SceneTemplates::Placement& place = out.place;
+  uint32_t body_base = UINT32_MAX, first_leaf = UINT32_MAX;
+  for (size_t i = 0; i < t.code.size(); ++i) {
+    const Instruction& ins = t.code[i];
+    if (t.segment[i] == body && sdf::slots_read(ins.op) > 0) body_base = std::min(body_base, ins.slot);
+    if (sdf::is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
+      first_leaf = std::min(first_leaf, ins.arg);
+      ++t.leaves;
+    }
+  }
+  if (body_base == UINT32_MAX) body_base = 0;
+  if (first_leaf == UINT32_MAX) first_leaf = 0;
+  for (uint32_t s = 0; s < prefix; ++s) place.bases[s] = t.code[s].slot;
+  place.bases[body] = body_base;
+  place.first_leaf = first_leaf;
+  out.key = {t.segments};
+  for (size_t i = 0; i < t.code.size(); ++i) {
+    Instruction& ins = t.code[i];
+    ins.slot = sdf::slots_read(ins.op) > 0 ? ins.slot - place.bases[t.segment[i]] : 0;
+    if (sdf::is_leaf(ins.op)) ins.arg = ins.op == OpCode::kEmpty ? 0 : ins.arg - first_leaf;
+    out.key.insert(out.key.end(), {uint32_t(ins.op), ins.slot, ins.arg, t.segment[i]});
+  }
+  return out;
+}
+
+}  // namespace
+
 SceneTemplates find_templates(const scene::FlatScene& flat) {
   const sdf::Program& p = flat.program;
   SceneTemplates out;
   out.objects.resize(p.objects.size());
+  const auto bare = [&](const sdf::SceneObject& obj) {
+    return obj.end > obj.begin && !sdf::is_push(p.object_code[obj.begin].op);
+  };
+  // The shapes of the objects that stand under transforms: a bare object whose shape
+  // placed by an identity rigid transform is one of them takes that template (a bare
+  // sphere beside spheres under their own rigid_transform); one whose shape is not (a
+  // ground plane, a scene of bare objects) keeps its own, and pays no transform.
+  std::set<std::vector<uint32_t>> placed;
+  for (const sdf::SceneObject& obj : p.objects)
+    if (!bare(obj)) placed.insert(shape_object(p, obj, false).key);
   std::map<std::vector<uint32_t>, uint32_t> index;  // shape key -> template
   for (size_t o = 0; o < p.objects.size(); ++o) {
     const sdf::SceneObject& obj = p.objects[o];
-    ObjectTemplate t;
-    t.code.assign(p.object_code.begin() + long(obj.begin), p.object_code.begin() + long(obj.end));
-    if (!t.code.empty() && !sdf::is_push(t.code.front().op)) {
-      t.code.insert(t.code.begin(), Instruction{OpCode::kPushRigid, identity_rigid_base(p), 0});
-      t.code.push_back(Instruction{OpCode::kPopPoint, 0, 0});
+    ShapedObject shaped = shape_object(p, obj, false);
+    if (bare(obj)) {
+      ShapedObject identity = shape_object(p, obj, true);
+      if (placed.count(identity.key)) shaped = std::move(identity);
     }
-    t.segment.assign(t.code.size(), 0);
-    // Leading pushes are the transforms distributed onto the object from above, each with
-    // its own slots; everything else is the object's own subtree, whose slots are one
-    // contiguous run (the flattener allocates a subtree's slots depth first).
-    uint32_t prefix = 0;
-    while (prefix < t.code.size() && sdf::is_push(t.code[prefix].op)) ++prefix;
-    prefix = std::min(prefix, kMaxSegments - 1);
-    const uint8_t body = uint8_t(prefix);
-    t.segments = prefix + 1;
-    std::vector<uint8_t> open;
-    for (size_t i = 0; i < t.code.size(); ++i) {
-      const OpCode op = t.code[i].op;
-      uint8_t seg = body;
-      if (sdf::is_push(op)) {
-        seg = i < prefix ? uint8_t(i) : body;
-        open.push_back(seg);
-      } else if (op == OpCode::kPopPoint || op == OpCode::kPopScale) {
-        if (!open.empty()) {
-          seg = open.back();
-          open.pop_back();
-        }
-      }
-      t.segment[i] = seg;
-    }
-    SceneTemplates::Placement& place = out.objects[o];
-    uint32_t body_base = UINT32_MAX, first_leaf = UINT32_MAX;
-    for (size_t i = 0; i < t.code.size(); ++i) {
-      const Instruction& ins = t.code[i];
-      if (t.segment[i] == body && sdf::slots_read(ins.op) > 0) body_base = std::min(body_base, ins.slot);
-      if (sdf::is_leaf(ins.op) && ins.op != OpCode::kEmpty) {
-        first_leaf = std::min(first_leaf, ins.arg);
-        ++t.leaves;
-      }
-    }
-    if (body_base == UINT32_MAX) body_base = 0;
-    if (first_leaf == UINT32_MAX) first_leaf = 0;
-    for (uint32_t s = 0; s < prefix; ++s) place.bases[s] = t.code[s].slot;
-    place.bases[body] = body_base;
-    place.first_leaf = first_leaf;
-    std::vector<uint32_t> key = {t.segments};
-    for (size_t i = 0; i < t.code.size(); ++i) {
-      Instruction& ins = t.code[i];
-      ins.slot = sdf::slots_read(ins.op) > 0 ? ins.slot - place.bases[t.segment[i]] : 0;
-      if (sdf::is_leaf(ins.op)) ins.arg = ins.op == OpCode::kEmpty ? 0 : ins.arg - first_leaf;
-      key.insert(key.end(), {uint32_t(ins.op), ins.slot, ins.arg, t.segment[i]});
-    }
-    auto [it, added] = index.emplace(std::move(key), uint32_t(out.templates.size()));
+    auto [it, added] = index.emplace(std::move(shaped.key), uint32_t(out.templates.size()));
     if (added) {
-      template_depths(t);
-      out.templates.push_back(std::move(t));
+      template_depths(shaped.t);
+      out.templates.push_back(std::move(shaped.t));
     }
-    place.template_index = it->second;
+    out.objects[o] = shaped.place;
+    out.objects[o].template_index = it->second;
   }
   out.fits = out.templates.size() <= kMaxTemplates && out.objects.size() < (size_t(1) << kTemplateShift);
   return out;

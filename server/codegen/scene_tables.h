@@ -81,11 +81,13 @@ struct SceneTemplates {
 };
 
 // Groups the objects of `flat` by shape. Follows the topology only. An object with no
-// transform of its own above it is placed by an identity rigid transform, so that a bare
-// primitive shares the template of the same primitive under a rigid_transform: adding one
-// to a large scene of placed objects is an upload, not a compile. That transform reads
-// the two slots past the parameters (identity_rigid_base), which the renderer uploads
-// after them in every templates program: quaternion (0, 0, 0, 1), translation 0.
+// transform above it whose shape under an identity rigid transform is the shape of some
+// object that does stand under one takes that object's template, placed by the identity:
+// adding a bare sphere to a large scene of spheres under their own rigid_transforms is an
+// upload, not a compile. Other bare objects (a ground plane; a scene of bare objects) keep
+// templates of their own and pay no transform. The identity reads the two slots past the
+// parameters (identity_rigid_base), which the renderer uploads after them in every
+// templates program: quaternion (0, 0, 0, 1), translation 0.
 SceneTemplates find_templates(const scene::FlatScene& flat);
 inline uint32_t identity_rigid_base(const sdf::Program& p) { return uint32_t(p.params.size()); }
 constexpr uint32_t kIdentityRigidSlots = 2;
