@@ -245,8 +245,8 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
   // Blocks of 2x2x2 cells query the BVH once, with the block's box and its cells' largest
   // `upper`: a cell's lower bound is never below its block's, so the block's candidates
   // hold every cell's, which then filter them. Slabs of blocks (one z layer each) run on
-  // every hardware thread and join in slab order; lists are ordered by object, so the grid
-  // is the same for any number of threads.
+  // every hardware thread and join in slab order. A cell's list keeps the BVH's order (a
+  // cut one: nearest first), so the grid is the same for any number of threads.
   const glm::ivec3 blocks = (g.dims + 1) / 2;
   const size_t slabs = size_t(blocks.z);
   std::vector<std::vector<uint32_t>> slab_lists(slabs);
@@ -300,7 +300,8 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
               }
               // Objects whose boxes touch the cell bound nothing there: they always stay. Of
               // the rest, the nearest fill the list up to kMaxCandidates, and the nearest
-              // one dropped is the cell's bound (a selection after the touching ones).
+              // one dropped is the cell's bound (a selection after the touching ones, then a
+              // sort of what is kept).
               float bound = 1.0e20f;
               if (found.size() > kMaxCandidates) {
                 const auto touching = std::partition(found.begin(), found.end(), [](const std::pair<float, uint32_t>& f) {
@@ -312,11 +313,8 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
                   bound = found[keep].first;
                   found.resize(keep);
                 }
+                std::sort(found.begin(), found.end());  // nearest first, as a full sort had them
               }
-              std::sort(found.begin(), found.end(),
-                        [](const std::pair<float, uint32_t>& u, const std::pair<float, uint32_t>& v) {
-                          return u.second < v.second;
-                        });
               // The near part first: the boxes that touch the cell and those whose lower
               // bound is at most the field at the centre plus kNearReach of the reach (the
               // nearest object at the centre is one of them).
