@@ -85,14 +85,15 @@ int main(int argc, char** argv) {
   const std::string hand_function = read_file(hand_path.c_str());
   if (hand_function.empty()) { std::fprintf(stderr, "cannot read %s\n", hand_path.c_str()); return 1; }
   const dfm::render::ProgramSources generated{gen.vertex_source, gen.fragment_source, "", gen.param_slots};
-  dfm::codegen::GeneratorOptions literal_options;
+  dfm::codegen::GeneratorOptions literal_options = renderer->generator_options();
   literal_options.param_access = dfm::codegen::ParamAccess::kLiterals;
   const auto lit = dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kRaymarch, literal_options);
   const dfm::render::ProgramSources specialized{lit.vertex_source, lit.fragment_source, "", lit.param_slots};
   const dfm::render::ProgramSources hand{
       gen.vertex_source,
       dfm::codegen::assemble_fragment_shader(hand_function, gen.param_slots, gen.light_count,
-                                             dfm::codegen::ShaderVariant::kRaymarch),
+                                             dfm::codegen::ShaderVariant::kRaymarch,
+                                             renderer->generator_options().table_access),
       "", gen.param_slots};
 
   struct Size { int w, h; };

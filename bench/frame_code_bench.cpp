@@ -552,7 +552,7 @@ int main(int argc, char** argv) {
 
   dfm::render::ProgramSources literal_sources;
   if (literals) {
-    dfm::codegen::GeneratorOptions lit;
+    dfm::codegen::GeneratorOptions lit = options;
     lit.param_access = dfm::codegen::ParamAccess::kLiterals;
     const auto raymarch =
         dfm::codegen::generate_shader(flat, dfm::codegen::ShaderVariant::kRaymarch, lit);

@@ -50,9 +50,21 @@ enum class ParamAccess { kDirect, kPrivateCopy, kLiterals };
 //   kAuto: choose_evaluation.
 enum class SceneEvaluation { kAuto, kStraightLine, kTemplates };
 
+// How the shader reads its buffers (the parameters, and for templates the object tables
+// and the candidate grid): the same buffer textures either way, bound both as textures and
+// as images (render/renderer.cpp).
+//   kTexelFetch: texelFetch on samplerBuffers (GLSL 3.30).
+//   kImageLoad: imageLoad on readonly imageBuffers (GLSL 4.20). llvmpipe builds a texel
+//     fetch of a 32-bit format as a called function, so every fetch spills the caller's
+//     vector registers; an image load is inlined. The templates frame at 1,000 objects
+//     measured 16-20% faster so (bench/frame_lab, alternating), with an equal image.
+// The renderer picks kImageLoad on software rasterizers with GL 4.2, kTexelFetch elsewhere.
+enum class TableAccess { kTexelFetch, kImageLoad };
+
 struct GeneratorOptions {
   ParamAccess param_access = ParamAccess::kDirect;
   SceneEvaluation evaluation = SceneEvaluation::kStraightLine;
+  TableAccess table_access = TableAccess::kTexelFetch;
 };
 
 // The scenes the straight-line program serves under kAuto: at most this many
@@ -74,7 +86,7 @@ struct GeneratedShader {
 
 // Straight-line shaders say how many parameter slots they were generated for.
 constexpr const char* kParamSlotsDefine = "#define DFM_PARAM_SLOTS ";
-// The samplerBuffer (RGBA32F, one texel per slot) the parameters live in.
+// The samplerBuffer or imageBuffer (RGBA32F, one texel per slot) the parameters live in.
 constexpr const char* kParamArrayName = "dfm_params";
 // The sampler3D of the grid atlas (shaders/sdf/grid.glsl), declared only by programs with
 // grids; the renderer binds the atlas to it (render/grid_textures.h).
@@ -96,8 +108,10 @@ std::string generate_scene_function(const scene::FlatScene& flat,
 // A float as a GLSL literal that reads back bit for bit ("1.0", "0.1", "-2.5e-07").
 std::string glsl_float(float value);
 
-// `param_slots` 0 writes no kParamSlotsDefine (templates).
+// `param_slots` 0 writes no kParamSlotsDefine (templates). `access` must be the one the
+// scene function was generated with.
 std::string assemble_fragment_shader(const std::string& scene_function, uint32_t param_slots,
-                                     uint32_t light_count, ShaderVariant variant);
+                                     uint32_t light_count, ShaderVariant variant,
+                                     TableAccess access = TableAccess::kTexelFetch);
 
 }  // namespace dfm::codegen

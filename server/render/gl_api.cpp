@@ -16,6 +16,7 @@ scene::Status GlApi::load(GlContext& ctx) {
   }
   DFM_GL_FUNCTIONS(DFM_GL_LOAD_MEMBER)
 #undef DFM_GL_LOAD_MEMBER
+  BindImageTexture = reinterpret_cast<PFNGLBINDIMAGETEXTUREPROC>(ctx.get_proc_address("glBindImageTexture"));
   if (!missing.empty()) return scene::Status::precondition(missing);
   return {};
 }

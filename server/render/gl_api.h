@@ -150,6 +150,9 @@ struct GlApi {
 #define DFM_GL_DECLARE_MEMBER(type, name) type name = nullptr;
   DFM_GL_FUNCTIONS(DFM_GL_DECLARE_MEMBER)
 #undef DFM_GL_DECLARE_MEMBER
+  // OpenGL 4.2, resolved when present and never reported missing: use it only on a
+  // context whose version says 4.2 or later (see load()'s note).
+  PFNGLBINDIMAGETEXTUREPROC BindImageTexture = nullptr;
 
   // Resolves every entry through ctx.get_proc_address. Fails when any is unresolved, with
   // the unresolved "gl..." names, space separated, as the message. Entries that failed

@@ -59,13 +59,15 @@ struct Program {
 // as large as GL_MAX_TEXTURE_BUFFER_SIZE. Render thread only.
 struct BufferTexture {
   GLuint buffer = 0, texture = 0;
+  GLenum format = 0;
   size_t capacity = 0;  // bytes allocated to the buffer
 
-  void upload(GlApi& gl, GLenum format, const void* data, size_t bytes) {
+  void upload(GlApi& gl, GLenum texel_format, const void* data, size_t bytes) {
     if (!buffer) {
       gl.GenBuffers(1, &buffer);
       gl.GenTextures(1, &texture);
     }
+    format = texel_format;
     gl.BindBuffer(GL_TEXTURE_BUFFER, buffer);
     if (bytes > capacity) {
       // Grown geometrically so a scene that grows node by node reallocates log(n) times.
@@ -78,11 +80,15 @@ struct BufferTexture {
     gl.BufferSubData(GL_TEXTURE_BUFFER, 0, GLsizeiptr(bytes), data);
     gl.BindBuffer(GL_TEXTURE_BUFFER, 0);
   }
-  void bind(GlApi& gl, int unit, GLint location) const {
+  // Binds the texture to texture unit `unit` and, with `images`, to image unit `unit` too,
+  // and points the program's uniform at `unit`: a samplerBuffer or an imageBuffer alike
+  // (codegen::TableAccess), so a custom shader may read either way.
+  void bind(GlApi& gl, int unit, GLint location, bool images) const {
     if (location < 0 || !texture) return;
     gl.ActiveTexture(GL_TEXTURE0 + GLenum(unit));
     gl.BindTexture(GL_TEXTURE_BUFFER, texture);
     gl.ActiveTexture(GL_TEXTURE0);
+    if (images) gl.BindImageTexture(GLuint(unit), texture, 0, GL_FALSE, 0, GL_READ_ONLY, format);
     gl.Uniform1i(location, unit);
   }
   void release(GlApi& gl) {
@@ -101,6 +107,8 @@ struct Renderer::Impl {
   GLuint vao = 0;
   // The scene's parameters, and for templates the object tables and the candidate grid.
   BufferTexture params, objects, cells, lists;
+  // GL 4.2 image loads, and image units for every buffer texture (codegen::TableAccess).
+  bool image_loads = false;
   uint32_t param_slots = 0;  // slots the straight-line program reads; any for templates
   codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine;
   int leaf_table = 0;        // of the object table in use
@@ -452,10 +460,10 @@ struct Renderer::Impl {
   void bind_scene(const Program& p) {
     // Each only where the program reads it (the straight-line program reads none of the
     // tables; a probe of templates without leaf lookups reads no object table).
-    params.bind(gl, kParamTextureUnit, p.params);
-    objects.bind(gl, kObjectTextureUnit, p.objects);
-    cells.bind(gl, kCellTextureUnit, p.cells);
-    lists.bind(gl, kListTextureUnit, p.lists);
+    params.bind(gl, kParamTextureUnit, p.params, image_loads);
+    objects.bind(gl, kObjectTextureUnit, p.objects, image_loads);
+    cells.bind(gl, kCellTextureUnit, p.cells, image_loads);
+    lists.bind(gl, kListTextureUnit, p.lists, image_loads);
     gl.Uniform1i(p.leaf_table, leaf_table);
     gl.Uniform1i(p.unbounded, int(grid.unbounded));
     gl.Uniform3f(p.grid_lo, grid.lo.x, grid.lo.y, grid.lo.z);
@@ -505,6 +513,16 @@ scene::Result<std::unique_ptr<Renderer>> Renderer::create(BackendKind backend) {
   gl.GenVertexArrays(1, &impl->vao);
   GLint max_texels = 0;
   gl.GetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &max_texels);
+  GLint major = 0, minor = 0, image_units = 0, fragment_images = 0;
+  gl.GetIntegerv(GL_MAJOR_VERSION, &major);
+  gl.GetIntegerv(GL_MINOR_VERSION, &minor);
+  if (major > 4 || (major == 4 && minor >= 2)) {
+    gl.GetIntegerv(GL_MAX_IMAGE_UNITS, &image_units);
+    gl.GetIntegerv(GL_MAX_FRAGMENT_IMAGE_UNIFORMS, &fragment_images);
+  }
+  impl->image_loads = gl.BindImageTexture != nullptr && image_units > kListTextureUnit &&
+                      fragment_images >= 4;
+  (void)gl.GetError();  // a 3.3 context may refuse the queries above
   std::unique_ptr<Renderer> r(new Renderer(std::move(ctx.context), std::move(impl)));
   r->max_param_slots_ = max_texels;
   return r;
@@ -574,12 +592,18 @@ scene::Status Renderer::set_raymarch_fragment(const std::string& fragment) {
   return {};
 }
 
+bool Renderer::image_loads() const { return impl_->image_loads; }
+
 const std::string& Renderer::raymarch_fragment_source() const { return impl_->raymarch_source; }
 
 codegen::GeneratorOptions Renderer::generator_options() const {
   codegen::GeneratorOptions o;
   o.param_access = context_->info().software ? codegen::ParamAccess::kPrivateCopy
                                              : codegen::ParamAccess::kDirect;
+  // Image loads where they measured faster (llvmpipe); GPUs keep texel fetches, the path
+  // their texture caches are built for, until measured there.
+  o.table_access = context_->info().software && impl_->image_loads ? codegen::TableAccess::kImageLoad
+                                                                   : codegen::TableAccess::kTexelFetch;
   o.evaluation = codegen::SceneEvaluation::kAuto;
   return o;
 }

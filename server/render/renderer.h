@@ -152,6 +152,10 @@ class Renderer {
   double last_compile_ms() const { return last_compile_ms_; }
   // The most parameter slots a scene may have: the buffer texture's texel limit.
   int max_param_slots() const { return max_param_slots_; }
+  // Whether the context has GL 4.2's image loads for the scene's buffers
+  // (codegen::TableAccess::kImageLoad); generator_options() picks them on software
+  // rasterizers.
+  bool image_loads() const;
 
  private:
   struct Impl;

@@ -3,7 +3,9 @@
 // template, and only the objects the candidate grid lists for the point's cell are
 // evaluated. The generator emits dfm_scene() after this file: dfm_cell() finds the list,
 // then one loop per template walks that template's entries (lists are sorted by
-// template). GLSL only.
+// template). GLSL only. The generator declares the three tables before this file, with
+// their accessors dfm_object_texel, dfm_cell_texel and dfm_list_entry (texel fetches or
+// image loads: codegen::TableAccess).
 //
 // dfm_objects (RGBA32UI, topology): per object (first leaf, bases 0..2), (base 3,
 //   template, 0, 0); from u_leaf_table, per leaf (pick id, colour slot, object, leaf
@@ -16,9 +18,6 @@
 // (everywhere, for cells whose candidates all fit) and is never above it; ties keep the
 // lower object index, as op_union keeps its first operand.
 
-uniform usamplerBuffer dfm_objects;
-uniform usamplerBuffer dfm_cells;
-uniform usamplerBuffer dfm_lists;
 uniform int u_leaf_table;
 uniform int u_unbounded;
 uniform vec3 u_grid_lo;
@@ -29,9 +28,9 @@ uniform ivec3 u_grid_dims;       // (0, 0, 0): no bounded objects
 uniform float u_outside_kappa;   // outside the grid: bounded fields >= this * dist(p, hull)
 
 uint dfm_leaf_id(float leaf) {
-  return leaf < 0.0 ? 0u : texelFetch(dfm_objects, u_leaf_table + int(leaf)).x;
+  return leaf < 0.0 ? 0u : dfm_object_texel(u_leaf_table + int(leaf)).x;
 }
-int dfm_leaf_color_slot(int leaf) { return int(texelFetch(dfm_objects, u_leaf_table + leaf).y); }
+int dfm_leaf_color_slot(int leaf) { return int(dfm_object_texel(u_leaf_table + leaf).y); }
 
 // The list of p's cell, [first, first + count), and the bound below which the field of
 // its candidates is the full field.
@@ -42,7 +41,7 @@ void dfm_cell(vec3 p, out int first, out int count, out float bound) {
   if (u_grid_dims.x > 0) {
     ivec3 c = ivec3(floor((p - u_grid_lo) / u_grid_cell));
     if (all(greaterThanEqual(c, ivec3(0))) && all(lessThan(c, u_grid_dims))) {
-      uvec4 cell = texelFetch(dfm_cells, c.x + u_grid_dims.x * (c.y + u_grid_dims.y * c.z));
+      uvec4 cell = dfm_cell_texel(c.x + u_grid_dims.x * (c.y + u_grid_dims.y * c.z));
       first = int(cell.x);
       count = int(cell.y);
       bound = uintBitsToFloat(cell.z);
@@ -52,22 +51,20 @@ void dfm_cell(vec3 p, out int first, out int count, out float bound) {
   }
 }
 
-uvec4 dfm_list_entry(int i) { return texelFetch(dfm_lists, i); }
-
 // The point in the leaf's own frame (texturing, §4.5.1): its object's transforms.
 vec3 dfm_leaf_point(vec3 p0, int leaf) {
-  uvec4 l = texelFetch(dfm_objects, u_leaf_table + leaf);
+  uvec4 l = dfm_object_texel(u_leaf_table + leaf);
   int object = int(l.z);
-  uvec4 o0 = texelFetch(dfm_objects, 2 * object);
-  uvec4 o1 = texelFetch(dfm_objects, 2 * object + 1);
+  uvec4 o0 = dfm_object_texel(2 * object);
+  uvec4 o1 = dfm_object_texel(2 * object + 1);
   return dfm_object_point(p0, int(o1.y), ivec4(o0.yzw, o1.x), int(l.w));
 }
 
 // The leaf's grid spacing, 0 for a leaf that is not a grid (raymarch.frag's normal).
 float dfm_leaf_grid_spacing(int leaf) {
-  uvec4 l = texelFetch(dfm_objects, u_leaf_table + leaf);
+  uvec4 l = dfm_object_texel(u_leaf_table + leaf);
   int object = int(l.z);
-  uvec4 o0 = texelFetch(dfm_objects, 2 * object);
-  uvec4 o1 = texelFetch(dfm_objects, 2 * object + 1);
+  uvec4 o0 = dfm_object_texel(2 * object);
+  uvec4 o1 = dfm_object_texel(2 * object + 1);
   return dfm_object_grid_spacing(int(o1.y), ivec4(o0.yzw, o1.x), int(l.w));
 }

@@ -34,11 +34,13 @@ struct Mismatch {
 
 Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
                  std::optional<codegen::ParamAccess> access = std::nullopt, float tolerance = kTolerance,
-                 codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine) {
+                 codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine,
+                 std::optional<codegen::TableAccess> table = std::nullopt) {
   const scene::FlatScene flat = scene::flatten_scene(g);
   codegen::GeneratorOptions options = r.generator_options();
   options.evaluation = evaluation;
   if (access) options.param_access = *access;
+  if (table) options.table_access = *table;
   EXPECT_TRUE(testing::succeeded(r.set_scene(flat, options)));
   EXPECT_EQ(r.evaluation(), evaluation);
   std::mt19937 rng(seed);
@@ -134,6 +136,35 @@ TEST_P(GpuCpuAgreement, EveryParameterAccessMode) {
     const Mismatch m = compare(*r, testing::make_csg_scene(), 5, a);
     EXPECT_EQ(m.distance, 0u) << "mode " << int(a) << " worst difference " << m.worst;
     EXPECT_LE(m.ids, 2u) << "mode " << int(a);
+  }
+}
+
+// Both ways of reading the buffers (texel fetches, image loads: codegen::TableAccess), in
+// both programs, on a scene that reads every table. The renderer serves with image loads
+// on software rasterizers that have them, so the default path is the one measured there.
+TEST_P(GpuCpuAgreement, EveryTableAccessMode) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  const bool images = r->image_loads();
+  EXPECT_EQ(r->generator_options().table_access, images && r->context_info().software
+                                                     ? codegen::TableAccess::kImageLoad
+                                                     : codegen::TableAccess::kTexelFetch);
+  std::vector<codegen::TableAccess> modes = {codegen::TableAccess::kTexelFetch};
+  if (images) modes.push_back(codegen::TableAccess::kImageLoad);
+  // llvmpipe has GL 4.5: both modes run here.
+  if (r->context_info().software) EXPECT_TRUE(images);
+  const scene::SceneGraph g = testing::make_many_objects_scene(43, 60);
+  for (codegen::TableAccess a : modes) {
+    for (codegen::SceneEvaluation e : {codegen::SceneEvaluation::kStraightLine, codegen::SceneEvaluation::kTemplates}) {
+      const Mismatch m = compare(*r, e == codegen::SceneEvaluation::kTemplates ? g : testing::make_csg_scene(), 6,
+                                 std::nullopt, kTolerance, e, a);
+      EXPECT_EQ(m.distance, 0u) << "access " << int(a) << " evaluation " << int(e) << " worst difference " << m.worst;
+      EXPECT_LE(m.ids, 2u) << "access " << int(a) << " evaluation " << int(e);
+      const std::string source = r->raymarch_fragment_source();
+      const bool loads = source.find("imageLoad(") != std::string::npos;
+      EXPECT_EQ(loads, a == codegen::TableAccess::kImageLoad) << "access " << int(a);
+      EXPECT_EQ(source.find("texelFetch(dfm_") == std::string::npos, a == codegen::TableAccess::kImageLoad);
+    }
   }
 }
 
