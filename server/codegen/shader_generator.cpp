@@ -79,8 +79,13 @@ std::map<uint32_t, uint32_t> rotation_matrices(const scene::FlatScene& flat, con
 
 void emit_param_access(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& o) {
   const uint32_t slots = uint32_t(flat.program.params.size());
-  if (o.param_access == ParamAccess::kDirect || o.evaluation == SceneEvaluation::kTemplates) {
-    // Templates index parameters by data (their objects' bases), so they read the buffer.
+  if (o.evaluation == SceneEvaluation::kTemplates) {
+    // Templates index parameters by data (their objects' bases), so they read the buffer;
+    // their dfm_prepare() readies the candidate grid (shaders/sdf/scene_grid.glsl).
+    out += "#define DFM_P(i) dfm_param(i)\n";
+    return;
+  }
+  if (o.param_access == ParamAccess::kDirect) {
     out += "#define DFM_P(i) dfm_param(i)\n";
     out += "void dfm_prepare() {}\n";
     return;
@@ -438,7 +443,7 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
   // Two passes over the same loops: the near part, then, on the lanes whose field is
   // still at or above the far bound, the far part (GpuGrid). The pass count is opaque so
   // that the compiler does not unroll the loops into two copies.
-  out += "  int parts = 2 + min(u_unbounded, 0);\n";
+  out += "  int parts = 2 + min(g_unbounded, 0);\n";
   out += "  for (int part = 0; part < parts; ++part) {\n";
   for (size_t k = 0; k < t.templates.size(); ++k) {
     const uint32_t segments = t.templates[k].segments;

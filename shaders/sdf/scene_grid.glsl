@@ -32,21 +32,43 @@ uint dfm_leaf_id(float leaf) {
 }
 int dfm_leaf_color_slot(int leaf) { return int(dfm_object_texel(u_leaf_table + leaf).y); }
 
+// The grid's uniforms, copied once per invocation by dfm_prepare() (called from main()).
+// llvmpipe reads a uniform component as a per-lane gather wherever it is read, and the
+// compiler moves a plain copy's read back to its uses: dfm_cell() read eleven components
+// at every evaluation so, 12% of the templates frame at 1,000 objects (bench/frame_lab).
+// min() with the largest float and max() with 0 are the identity on every value the
+// renderer sets (finite; dims, counts and kappa never negative) and keep each read here.
+vec3 g_grid_lo, g_grid_cell, g_hull_lo, g_hull_hi;
+ivec3 g_grid_dims;
+int g_unbounded;
+float g_outside_kappa;
+
+void dfm_prepare() {
+  const vec3 kLargest = vec3(3.4e38);
+  g_grid_lo = min(u_grid_lo, kLargest);
+  g_grid_cell = min(u_grid_cell, kLargest);
+  g_hull_lo = min(u_hull_lo, kLargest);
+  g_hull_hi = min(u_hull_hi, kLargest);
+  g_grid_dims = max(u_grid_dims, ivec3(0));
+  g_unbounded = max(u_unbounded, 0);
+  g_outside_kappa = max(u_outside_kappa, 0.0);
+}
+
 // The list of p's cell, [first, first + count), and the bound below which the field of
 // its candidates is the full field.
 void dfm_cell(vec3 p, out int first, out int count, out float bound) {
   first = 0;
-  count = u_unbounded;
+  count = g_unbounded;
   bound = 1.0e20;
-  if (u_grid_dims.x > 0) {
-    ivec3 c = ivec3(floor((p - u_grid_lo) / u_grid_cell));
-    if (all(greaterThanEqual(c, ivec3(0))) && all(lessThan(c, u_grid_dims))) {
-      uvec4 cell = dfm_cell_texel(c.x + u_grid_dims.x * (c.y + u_grid_dims.y * c.z));
+  if (g_grid_dims.x > 0) {
+    ivec3 c = ivec3(floor((p - g_grid_lo) / g_grid_cell));
+    if (all(greaterThanEqual(c, ivec3(0))) && all(lessThan(c, g_grid_dims))) {
+      uvec4 cell = dfm_cell_texel(c.x + g_grid_dims.x * (c.y + g_grid_dims.y * c.z));
       first = int(cell.x);
       count = int(cell.y);
       bound = uintBitsToFloat(cell.z);
     } else {
-      bound = u_outside_kappa * length(max(max(u_hull_lo - p, p - u_hull_hi), vec3(0.0)));
+      bound = g_outside_kappa * length(max(max(g_hull_lo - p, p - g_hull_hi), vec3(0.0)));
     }
   }
 }
