@@ -217,10 +217,11 @@ size_t inlined_scene_sites(const std::string& source, const std::string& marker)
     if (known != memo.end()) return known->second;
     memo[f] = 0;
     const std::string& body = bodies[f];
-    size_t n = count(body, "dfm_scene(");
+    // dfm_scene_distance() is a second function of the same loop (its field alone).
+    size_t n = count(body, "dfm_scene(") + count(body, "dfm_scene_distance(");
     for (const auto& entry : bodies) {
       const std::string& g = entry.first;
-      if (g == f) continue;
+      if (g == f || g == "dfm_scene_distance") continue;  // counted as a site above
       const size_t calls =
           count(body, " " + g + "(") + count(body, "(" + g + "(") + count(body, "!" + g + "(");
       if (calls) n += calls * sites(g);
@@ -501,9 +502,12 @@ int main(int argc, char** argv) {
         src += (line + "\n" == kFrameMarker ? line : line.substr(0, line.find("//"))) + "\n";
     }
     const size_t frame_at = src.find(kFrameMarker);
-    const size_t total = count(src, "dfm_scene(") - count(src, "vec2 dfm_scene(vec3");
-    const size_t in_frame =
-        frame_at == std::string::npos ? 0 : count(src.substr(frame_at), "dfm_scene(");
+    const size_t total = count(src, "dfm_scene(") + count(src, "dfm_scene_distance(") -
+                         count(src, "vec2 dfm_scene(vec3") - count(src, "float dfm_scene_distance(vec3");
+    const size_t in_frame = frame_at == std::string::npos
+                                ? 0
+                                : count(src.substr(frame_at), "dfm_scene(") +
+                                      count(src.substr(frame_at), "dfm_scene_distance(");
     std::printf(
         "dfm_scene call sites in the raymarch shader: %zu in the source (frame code %zu), %zu"
         " after inlining into main(); source %zu bytes%s\n",

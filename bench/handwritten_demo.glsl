@@ -30,3 +30,4 @@ vec2 dfm_scene(vec3 p) {
   h = op_union(h, vec2(sd_torus(p - vec3(3.0, 0.3, 0.3), 0.7, 0.3), 5.0));
   return h;
 }
+float dfm_scene_distance(vec3 p) { return dfm_scene(p).x; }

@@ -1,5 +1,6 @@
 // The sphere-tracing frame (§4.2-§4.6, §5.5, §5.6). Requires, from the generator: the
-// parameter block dfm_params, the distance library, dfm_scene(), dfm_leaf_id(),
+// parameter block dfm_params, the distance library, dfm_scene() and
+// dfm_scene_distance() (its field alone, for the passes that need no leaf), dfm_leaf_id(),
 // dfm_leaf_grid_spacing(), the surface colour and background (dfm_surface_albedo,
 // dfm_background: sdf/surface.glsl),
 // g_displace_bound with DFM_DISPLACEMENT_MAPS (sdf/materials.glsl) and the DFM_* layout
@@ -150,7 +151,7 @@ vec3 estimate_normal(vec3 p, float grid_spacing) {
     vec3 axis = vec3(i < 2 ? 1.0 : 0.0, (i == 2 || i == 3) ? 1.0 : 0.0, i >= 4 ? 1.0 : 0.0);
     float sign = (i & 1) == 0 ? 1.0 : -1.0;
     // n.x = d(p + e x) - d(p - e x), bit for bit as written out: the other components add 0.
-    n += axis * (sign * dfm_scene(p + axis * (sign * e)).x);
+    n += axis * (sign * dfm_scene_distance(p + axis * (sign * e)));
   }
   float len = length(n);
   return len > 0.0 ? n / len : vec3(0.0, 1.0, 0.0);
@@ -214,7 +215,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
 #if DFM_DISPLACEMENT_MAPS > 0
     g_displace_bound = bound ? 1.0 : 0.0;
 #endif
-    float f = dfm_scene(p + dir * t).x * inv_lipschitz;  // a bound (§4.2.2)
+    float f = dfm_scene_distance(p + dir * t) * inv_lipschitz;  // a bound (§4.2.2)
     if (bound) {
       d = f;
       if (d < epsilon) {
@@ -251,7 +252,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
 #endif
     for (int r = 0; r < kRefineEvaluations; ++r) {
       float probe = at_x1 ? x1 : x2;
-      float v = k * dfm_scene(p + dir * probe).x * inv_lipschitz / probe;
+      float v = k * dfm_scene_distance(p + dir * probe) * inv_lipschitz / probe;
       lit = min(lit, v);
       if (at_x1) f1 = v; else f2 = v;
       if (r == 0) {
@@ -280,7 +281,7 @@ float ambient_occlusion(vec3 p, vec3 n) {
   g_displace_bound = 0.0;
   for (int i = 1; i <= samples; ++i) {
     float s = float(i) * step;
-    occlusion += weight * (s - dfm_scene(p + n * (k2 * s)).x);
+    occlusion += weight * (s - dfm_scene_distance(p + n * (k2 * s)));
     weight *= 0.5;
   }
   g_displace_bound = 1.0;

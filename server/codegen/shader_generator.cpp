@@ -407,6 +407,8 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
 // work, so on software rasterizers, which run both sides of a branch under a mask, a
 // candidate costs its own template, not the sum of all (a dispatch by template index
 // measured 2-3x slower on two templates and a plane).
+void emit_template_scene(std::string& out, const SceneTemplates& t, bool distance_only);
+
 void emit_templates(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& options) {
   const SceneTemplates t = find_templates(flat);
   for (size_t i = 0; i < t.templates.size(); ++i) {
@@ -435,10 +437,20 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
   out += "// ---- shaders/sdf/scene_grid.glsl ----\n";
   out += embedded("sdf/scene_grid.glsl");
   out += "\n";
-  out += "vec2 dfm_scene(vec3 p) {\n";
+  emit_template_scene(out, t, false);
+  emit_template_scene(out, t, true);
+}
+
+// The templates' scene function, walking the point's candidate list with one loop per
+// template (the list is sorted by template, scene_tables.h GpuGrid). `distance_only`:
+// dfm_scene_distance(), the field alone, for the passes that read no leaf (normal,
+// shadows, occlusion): a min() per candidate instead of the tie rule's compares and
+// selects.
+void emit_template_scene(std::string& out, const SceneTemplates& t, bool distance_only) {
+  out += distance_only ? "float dfm_scene_distance(vec3 p) {\n" : "vec2 dfm_scene(vec3 p) {\n";
   out += "  int i, count;\n  float bound;\n  dfm_cell(p, i, count, bound);\n";
   out += "  int end = i + count;\n";
-  out += "  vec2 best = vec2(bound, -1.0);\n  int best_object = 0x7fffffff;\n";
+  out += distance_only ? "  float best = bound;\n" : "  vec2 best = vec2(bound, -1.0);\n  int best_object = 0x7fffffff;\n";
   out += "  uvec4 e = dfm_list_entry(i);\n";
   // Two passes over the same loops: the near part, then, on the lanes whose field is
   // still at or above the far bound, the far part (GpuGrid). The pass count is opaque so
@@ -457,12 +469,16 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
     }
     if (segments > 3) b3 = "int(dfm_object_texel(2 * object + 1).x)";
     out += "    vec2 h = dfm_template_" + num(k) + "(p, ivec4(int(e.z), int(e.w), " + b2 + ", " + b3 + "), int(e.y));\n";
-    out += "    if (h.x < best.x || (h.x == best.x && object < best_object)) {\n";
-    out += "      best = h;\n      best_object = object;\n    }\n";
+    if (distance_only) {
+      out += "    best = min(best, h.x);\n";
+    } else {
+      out += "    if (h.x < best.x || (h.x == best.x && object < best_object)) {\n";
+      out += "      best = h;\n      best_object = object;\n    }\n";
+    }
     out += "    e = dfm_list_entry(++i);\n  }\n";
   }
   out += "  // e: the separator after the near part\n";
-  out += "  if (part > 0 || best.x < uintBitsToFloat(e.y)) break;\n";
+  out += std::string("  if (part > 0 || best") + (distance_only ? "" : ".x") + " < uintBitsToFloat(e.y)) break;\n";
   out += "  i = end + 1;\n  end = i + int(e.z);\n  e = dfm_list_entry(i);\n";
   out += "  }\n";
   out += "  return best;\n}\n";
@@ -495,6 +511,8 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
     Names names;
     names.rotations = &rotations;
     emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, names);
+    // The field alone: the compiler drops the leaf's selects where only .x is read.
+    out += "float dfm_scene_distance(vec3 p) { return dfm_scene(p).x; }\n";
     // Once per pixel, through every transform in full (rotation included): from the
     // buffer, since the private copy leaves out what only texturing reads.
     Names texturing;
