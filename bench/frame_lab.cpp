@@ -104,7 +104,12 @@ int main(int argc, char** argv) {
         return 1;
       }
       dfm::render::Frame frame;
+      const double j0 = cpu_ms_now();
       (void)r.render(camera, g.render_settings(), 16, 16, &frame);  // compile at first draw
+      if (round == 0) {
+        std::printf("%-40s link %6.1f ms, first 16x16 draw (the driver's code generation) %6.1f ms cpu\n",
+                    variants[v].first.c_str(), r.last_compile_ms(), cpu_ms_now() - j0);
+      }
       const double c0 = cpu_ms_now();
       if (auto s = r.render(camera, g.render_settings(), 640, 480, &frame, nullptr, view); !s.ok()) {
         std::fprintf(stderr, "render: %s\n", s.message().c_str());
