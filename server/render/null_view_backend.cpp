@@ -25,6 +25,24 @@ scene::Status NullViewBackend::set_scene(const scene::FlatScene& flat) {
   return {};
 }
 
+std::unique_ptr<ProgramPreparer> NullViewBackend::make_preparer(std::string* error) const {
+  class Preparer : public ProgramPreparer {
+   public:
+    Preparer(std::function<scene::Status()> hook, std::shared_ptr<std::atomic<uint64_t>> count)
+        : hook_(std::move(hook)), count_(std::move(count)) {}
+    scene::Status prepare(const scene::FlatScene&) override {
+      count_->fetch_add(1);
+      return hook_ ? hook_() : scene::Status();
+    }
+
+   private:
+    std::function<scene::Status()> hook_;
+    std::shared_ptr<std::atomic<uint64_t>> count_;
+  };
+  if (!hooks_.on_prepare) return ViewBackend::make_preparer(error);
+  return std::make_unique<Preparer>(hooks_.on_prepare, preparations_);
+}
+
 scene::Status NullViewBackend::upload_parameters(const scene::FlatScene&) {
   uploads_.fetch_add(1);
   return {};

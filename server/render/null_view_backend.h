@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include "render/view_backend.h"
@@ -22,6 +23,9 @@ class NullViewBackend : public ViewBackend {
     std::function<void(const ViewRequest&)> on_render;
     // A failure (its message: the log) refuses a set_scene or set_raymarch_fragment.
     std::function<scene::Status()> on_compile;
+    // Set: every set_scene is prepared off the render thread first (ViewBackend::
+    // prepares_off_thread), by a preparer that runs this on the preparing thread.
+    std::function<scene::Status()> on_prepare;
     // Fill pixel (x, y) of the whole image with (x & 255, y & 255, revision & 255) instead
     // of one colour, so a still put together from tiles (ViewRequest::region) can be
     // compared with the untiled image.
@@ -47,11 +51,14 @@ class NullViewBackend : public ViewBackend {
             std::shared_ptr<const scene::FlatScene> flat, const scene::RenderSettings& settings,
             uint64_t revision) override;
   scene::Status render(const ViewRequest& request, ViewImage* out) override;
+  bool prepares_off_thread(const scene::FlatScene&) const override { return bool(hooks_.on_prepare); }
+  std::unique_ptr<ProgramPreparer> make_preparer(std::string* error) const override;
 
   uint64_t renders() const { return renders_.load(); }
   uint64_t compiles() const { return compiles_.load(); }
   uint64_t uploads() const { return uploads_.load(); }
   uint64_t tiles() const { return tiles_.load(); }  // renders of a region
+  uint64_t preparations() const { return preparations_->load(); }  // prepare() calls
 
  private:
   Hooks hooks_;
@@ -60,6 +67,8 @@ class NullViewBackend : public ViewBackend {
   uint64_t generation_ = 0;
   uint64_t revision_ = 0;
   std::atomic<uint64_t> renders_{0}, compiles_{0}, uploads_{0}, tiles_{0};
+  // Shared with the preparers, which may outlive a call on another thread.
+  std::shared_ptr<std::atomic<uint64_t>> preparations_ = std::make_shared<std::atomic<uint64_t>>(0);
 };
 
 }  // namespace dfm::render

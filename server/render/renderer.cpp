@@ -612,6 +612,17 @@ scene::Status Renderer::set_scene(const scene::FlatScene& flat) {
   return set_scene(flat, generator_options());
 }
 
+bool Renderer::needs_compile(const scene::FlatScene& flat) const {
+  const codegen::GeneratedShader raymarch =
+      codegen::generate_shader(flat, codegen::ShaderVariant::kRaymarch, generator_options());
+  // Straight-line programs are compiled for every topology (set_scene).
+  if (raymarch.evaluation != codegen::SceneEvaluation::kTemplates) return true;
+  if (impl_->raymarch.id && impl_->raymarch_source == raymarch.fragment_source) return false;
+  for (const Impl::CachedPrograms& c : impl_->program_cache)
+    if (c.raymarch_source == raymarch.fragment_source) return false;
+  return true;
+}
+
 scene::Status Renderer::set_scene(const scene::FlatScene& flat,
                                   const codegen::GeneratorOptions& options) {
   if (scene::Status current = context_->make_current(); !current.ok()) return current;

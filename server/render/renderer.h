@@ -96,6 +96,9 @@ class Renderer {
   // Generator options suited to this context (private parameter copy on software
   // rasterizers, see codegen::ParamAccess).
   codegen::GeneratorOptions generator_options() const;
+  // Whether set_scene(flat) would compile: false where the programs serving, or ones
+  // linked before (templates of the same shapes), already fit its topology.
+  bool needs_compile(const scene::FlatScene& flat) const;
   // Generates and compiles both variants for `flat`, then uploads its parameters.
   scene::Status set_scene(const scene::FlatScene& flat);
   // The same with explicit generator options (e.g. ParamAccess::kLiterals for a one-shot

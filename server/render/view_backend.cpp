@@ -1,16 +1,60 @@
 #include "render/view_backend.h"
 
+#include <cstdlib>
+#include <cstring>
 #include <utility>
 
 #include "render/renderer.h"
+#include "scene/camera.h"
+#include "scene/demo_scene.h"
 
 namespace dfm::render {
 namespace {
 
+// The kind that makes another context of the same driver as `info` (its backend name).
+BackendKind same_kind(const ContextInfo& info) {
+  if (info.backend == "egl-device") return BackendKind::kEglDevice;
+  if (info.backend == "egl-surfaceless") return BackendKind::kEglSurfaceless;
+  if (info.backend == "osmesa") return BackendKind::kOsMesa;
+  return BackendKind::kAuto;
+}
+
+// Mesa keeps compiled shaders, llvmpipe's machine code included, in a disk cache that
+// every context of the process reads, unless MESA_SHADER_CACHE_DISABLE says otherwise.
+// Without it, compiling elsewhere first would only compile twice.
+bool driver_cache_enabled(const ContextInfo& info) {
+  if (!info.software) return true;  // GPU drivers keep caches of their own
+  const char* off = std::getenv("MESA_SHADER_CACHE_DISABLE");
+  return off == nullptr || !(std::strcmp(off, "true") == 0 || std::strcmp(off, "1") == 0 ||
+                             std::strcmp(off, "yes") == 0);
+}
+
+// Compiles a topology's programs in a context of its own and draws one small frame with
+// them, which is where llvmpipe generates machine code: the driver's disk cache then
+// holds both, and the render thread's set_scene of the same topology finds them there.
+class GlPreparer : public ProgramPreparer {
+ public:
+  explicit GlPreparer(std::unique_ptr<Renderer> renderer) : renderer_(std::move(renderer)) {}
+  scene::Status prepare(const scene::FlatScene& flat) override {
+    if (scene::Status s = renderer_->set_scene(flat); !s.ok()) return s;
+    Frame frame;
+    scene::RenderSettings settings;
+    // Not the probe program's code: the server reads no distances through it, and the
+    // edit waits on this.
+    return renderer_->render(scene::demo_camera(), settings, 16, 16, &frame);
+  }
+
+ private:
+  std::unique_ptr<Renderer> renderer_;
+};
+
 class GlViewBackend : public ViewBackend {
  public:
   explicit GlViewBackend(std::unique_ptr<Renderer> renderer)
-      : renderer_(std::move(renderer)), view_(*renderer_) {}
+      : renderer_(std::move(renderer)),
+        view_(*renderer_),
+        kind_(same_kind(renderer_->context_info())),
+        cache_(driver_cache_enabled(renderer_->context_info())) {}
 
   const ContextInfo& context_info() const override { return renderer_->context_info(); }
   int max_param_slots() const override { return renderer_->max_param_slots(); }
@@ -39,10 +83,23 @@ class GlViewBackend : public ViewBackend {
     return view_.render(request, out);
   }
   void release_tile_memory() override { renderer_->release_region_targets(); }
+  bool prepares_off_thread(const scene::FlatScene& flat) const override {
+    return cache_ && renderer_->needs_compile(flat);
+  }
+  std::unique_ptr<ProgramPreparer> make_preparer(std::string* error) const override {
+    scene::Result<std::unique_ptr<Renderer>> r = Renderer::create(kind_);
+    if (!r.ok()) {
+      if (error) *error = r.status().message();
+      return nullptr;
+    }
+    return std::make_unique<GlPreparer>(std::move(r.value()));
+  }
 
  private:
   std::unique_ptr<Renderer> renderer_;
   ViewRenderer view_;
+  const BackendKind kind_;  // a preparer's context: the same driver as renderer_'s
+  const bool cache_;        // whether the driver caches what a preparer compiles
 };
 
 }  // namespace

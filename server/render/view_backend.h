@@ -18,6 +18,18 @@
 
 namespace dfm::render {
 
+// Prepares a topology's programs on a thread of its own (issue 17: "built off the render
+// thread ... never blocking frames"), so that the render thread's set_scene that follows
+// finds them in the driver's shader cache instead of compiling. Made, used and destroyed
+// on that one thread (ViewBackend::make_preparer).
+class ProgramPreparer {
+ public:
+  virtual ~ProgramPreparer() = default;
+  // Compiles `flat`'s programs and draws with them once. A failure is the compiler's log;
+  // the render thread's own set_scene then reports it.
+  virtual scene::Status prepare(const scene::FlatScene& flat) = 0;
+};
+
 class ViewBackend {
  public:
   virtual ~ViewBackend() = default;
@@ -49,6 +61,19 @@ class ViewBackend {
   // Frees what tiles (ViewRequest::region) keep between calls (Renderer::
   // release_region_targets): called once no still is being drawn.
   virtual void release_tile_memory() {}
+
+  // Whether set_scene(flat) would compile, and a ProgramPreparer would spare the render
+  // thread that compile (false where nothing can be prepared elsewhere).
+  virtual bool prepares_off_thread(const scene::FlatScene& flat) const {
+    (void)flat;
+    return false;
+  }
+  // A preparer for this backend's programs, or null with the reason in *error. Called on
+  // the thread that will use it; thread-safe (reads only what construction fixed).
+  virtual std::unique_ptr<ProgramPreparer> make_preparer(std::string* error) const {
+    if (error) *error = "this backend prepares nothing off the render thread";
+    return nullptr;
+  }
 };
 
 // The GL backend on `kind`; on failure every failed attempt (Renderer::create).

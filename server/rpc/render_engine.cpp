@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <future>
 #include <utility>
@@ -234,7 +235,7 @@ void RenderEngine::run(std::promise<std::string>* started) {
     stats_.software = backend_->context_info().software;
   }
   host_.set_max_param_slots(uint32_t(backend_->max_param_slots()));
-  sync_scene();
+  sync_scene(false);  // the first program before anyone is served
   started->set_value("");
 
   Clock::time_point next_deadline = Clock::now() + std::chrono::seconds(1);
@@ -255,7 +256,9 @@ void RenderEngine::run(std::promise<std::string>* started) {
       tasks.swap(tasks_);
       dirty_ = false;
     }
-    sync_scene();
+    // One-shot work (picks, stills, shader requests) sees every edit made before it was
+    // asked for: then a topology is compiled here rather than waited for.
+    sync_scene(/*off_thread=*/tasks.empty());
     for (Task& t : tasks) t(true);
     const Clock::time_point now = Clock::now();
     next_deadline = now + std::chrono::seconds(1);
@@ -268,14 +271,83 @@ void RenderEngine::run(std::promise<std::string>* started) {
   }
   stills_.clear();
   served_.clear();
+  {
+    std::lock_guard<std::mutex> lock(prepare_mutex_);
+    prepare_stop_ = true;
+  }
+  prepare_cv_.notify_all();
+  if (preparer_.joinable()) preparer_.join();  // before the backend it reads goes
   backend_.reset();
 }
 
-void RenderEngine::sync_scene() {
+void RenderEngine::prepare_loop() {
+  std::unique_ptr<render::ProgramPreparer> preparer;
+  for (;;) {
+    std::shared_ptr<const scene::FlatScene> job;
+    uint64_t topology = 0;
+    {
+      std::unique_lock<std::mutex> lock(prepare_mutex_);
+      prepare_cv_.wait(lock, [&] { return prepare_stop_ || prepare_job_ != nullptr; });
+      if (prepare_stop_) break;
+      job = std::move(prepare_job_);
+      topology = prepare_job_topology_;
+    }
+    bool failed = false;
+    if (!preparer) {
+      std::string error;
+      preparer = backend_->make_preparer(&error);
+      failed = preparer == nullptr;
+      if (failed) std::fprintf(stderr, "dfm-server: compiling on the render thread: %s\n", error.c_str());
+    }
+    // A compile error is not reported here: the render thread's set_scene meets it again
+    // and reports it with the scene's revision.
+    if (preparer) (void)preparer->prepare(*job);
+    {
+      std::lock_guard<std::mutex> lock(prepare_mutex_);
+      prepared_topology_ = topology;
+      prepare_busy_ = false;
+      preparer_failed_ = failed;
+    }
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      if (!failed) stats_.programs_prepared += 1;
+      stats_.preparing = false;
+    }
+    wake();
+  }
+  preparer.reset();  // on the thread it was made on
+}
+
+void RenderEngine::sync_scene(bool off_thread) {
+  awaiting_preparation_ = false;
   FlatSnapshot snap = host_.flat_snapshot();
   if (snap.revision == shown_revision_) return;
   if (snap.topology_revision != compiled_topology_) {
     if (snap.topology_revision == failed_topology_) return;  // reported once; keep serving
+    // A compile that a preparer can do elsewhere (llvmpipe: a second or more on a new
+    // template shape, cold) is done there first; meanwhile the shown snapshot keeps
+    // serving every viewer, and the compile here then finds the driver's cache warm.
+    if (off_thread && checked_topology_ != snap.topology_revision) {
+      checked_topology_ = snap.topology_revision;
+      checked_off_thread_ = backend_->prepares_off_thread(*snap.flat);
+    }
+    if (off_thread && checked_off_thread_ && shown_revision_ != ~uint64_t(0)) {
+      std::unique_lock<std::mutex> lock(prepare_mutex_);
+      if (!preparer_failed_ && prepared_topology_ != snap.topology_revision) {
+        if (!prepare_busy_) {
+          prepare_job_ = snap.flat;
+          prepare_job_topology_ = snap.topology_revision;
+          prepare_busy_ = true;
+          if (!preparer_.joinable()) preparer_ = std::thread([this] { prepare_loop(); });
+          lock.unlock();
+          prepare_cv_.notify_all();
+          std::lock_guard<std::mutex> stats_lock(stats_mutex_);
+          stats_.preparing = true;
+        }
+        awaiting_preparation_ = true;
+        return;  // keep serving the shown snapshot; prepare_loop wakes us when done
+      }
+    }
     if (Status compiled = backend_->set_scene(*snap.flat); !compiled.ok()) {
       const std::string& log = compiled.message();  // the compiler's log in full
       failed_topology_ = snap.topology_revision;
@@ -337,7 +409,7 @@ void RenderEngine::invalidate_frames() {
 
 void RenderEngine::current_shader(std::function<void(ShaderState)> done) {
   post([this, done = std::move(done)](bool alive) {
-    if (alive) sync_scene();
+    if (alive) sync_scene(false);
     done(shader_state());
   });
 }
@@ -350,7 +422,7 @@ void RenderEngine::set_custom_shader(std::string source, uint64_t based_on_topol
       result.log = "the server is shutting down";
       return done(std::move(result));
     }
-    sync_scene();  // compile against the newest topology, so the shader isn't stale at once
+    sync_scene(false);  // compile against the newest topology, so the shader isn't stale at once
     if (based_on_topology != 0 && based_on_topology != compiled_topology_) {
       result.status = scene::Status::precondition(
           "the scene's shader changed since this source was fetched (topology " +
@@ -433,6 +505,9 @@ void RenderEngine::serve_viewers(Clock::time_point* next_deadline) {
                         (book.reduced && !reduced);
     if (!needed || !v.sink->ready_for_render()) continue;
     sync_scene();  // edits that arrived during this round show in its later frames
+    // A viewer's first frame shows the scene as it is: one opened while an edit is being
+    // prepared waits for it (those served already keep getting frames meanwhile).
+    if (!book.has_frame && awaiting_preparation_) continue;
     render_viewer(v, book, reduced);
     rendered = true;
     if (reduced) *next_deadline = std::min(*next_deadline, v.interacting_until);
@@ -699,6 +774,7 @@ bool RenderEngine::draw_tile(Still& still) {
     stats_.stills_restarted += 1;
   }
   if (!still.begun) {
+    sync_scene(false);  // the newest edits, compiled here if they are being prepared
     still.begun = true;
     still.snap = shown_snap_;
     still.generation = generation;

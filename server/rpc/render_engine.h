@@ -70,6 +70,10 @@ struct EngineStats {
   uint64_t stills_refused = 0;    // over the cost budget (still_cost_refusal)
   uint64_t stills_restarted = 0;  // a topology or shader change while they were drawn
   uint32_t stills_in_flight = 0;
+  // Topologies whose programs were prepared off the render thread (sync_scene) while the
+  // previous ones kept serving, and whether one is being prepared now.
+  uint64_t programs_prepared = 0;
+  bool preparing = false;
 };
 
 class RenderEngine {
@@ -244,7 +248,14 @@ class RenderEngine {
 
   void post(Task task);
   void run(std::promise<std::string>* started);
-  void sync_scene();
+  // Loads the newest snapshot's programs and parameters. A topology whose programs the
+  // backend can prepare off the render thread (ViewBackend::prepares_off_thread) is handed
+  // to the preparing thread first, with `off_thread`, and the shown snapshot keeps serving
+  // until that is done; without, or once it is, the compile happens here.
+  void sync_scene(bool off_thread = true);
+  // The preparing thread: runs one job at a time with a preparer it makes, uses and
+  // destroys itself (its GL context lives on that thread).
+  void prepare_loop();
   // After the serving program changed outside sync_scene: every viewer gets a new frame.
   void invalidate_frames();
   void publish_shader_state();
@@ -302,6 +313,21 @@ class RenderEngine {
   bool custom_active_ = false;
   std::string custom_source_;     // as the client sent it
   std::string generated_source_;  // the raymarch fragment of compiled_topology_
+
+  // Preparing programs off the render thread (sync_scene, prepare_loop).
+  std::thread preparer_;
+  std::mutex prepare_mutex_;
+  std::condition_variable prepare_cv_;
+  std::shared_ptr<const scene::FlatScene> prepare_job_;  // under prepare_mutex_
+  uint64_t prepare_job_topology_ = 0;                    // under prepare_mutex_
+  bool prepare_busy_ = false;        // a job queued or running (under prepare_mutex_)
+  bool prepare_stop_ = false;        // under prepare_mutex_
+  bool preparer_failed_ = false;     // no preparer could be made (under prepare_mutex_)
+  uint64_t prepared_topology_ = ~uint64_t(0);  // the last job done (under prepare_mutex_)
+  // render thread only: whether the backend prepares this topology off the thread
+  uint64_t checked_topology_ = ~uint64_t(0);
+  bool checked_off_thread_ = false;
+  bool awaiting_preparation_ = false;  // the newest topology is being prepared
 
   mutable std::mutex stats_mutex_;
   EngineStats stats_;

@@ -6,6 +6,8 @@ dfm_add_test(view_renderer_test SOURCES view_renderer_test.cpp LIBS dfm_render d
 # Stills drawn in tiles equal untiled frames (ViewOptions::region).
 dfm_add_test(tiled_render_test SOURCES tiled_render_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(gpu_cpu_agreement_test SOURCES gpu_cpu_agreement_test.cpp LIBS dfm_render dfm_scene LABELS gl)
+# Programs prepared off the render thread (issue 17): in a context and thread of their own.
+dfm_add_test(program_preparer_test SOURCES program_preparer_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(golden_image_test SOURCES golden_image_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 dfm_add_test(dfm_render_cli_test SOURCES dfm_render_cli_test.cpp LIBS dfm_render dfm_scene LABELS gl)
 target_compile_definitions(dfm_render_cli_test PRIVATE DFM_RENDER_BINARY="$<TARGET_FILE:dfm-render>")

@@ -109,6 +109,7 @@ class RenderEngineTest : public ::testing::Test {
   void SetUp() override { start(); }
   void TearDown() override {
     gate_.open();
+    prepare_gate_.open();
     if (engine_) engine_->stop();
   }
 
@@ -135,6 +136,12 @@ class RenderEngineTest : public ::testing::Test {
         if (!refuse_compiles_.load()) return scene::Status();
         return scene::Status::precondition("refused by the test");
       };
+      if (prepare_off_thread_) {
+        hooks.on_prepare = [this]() {
+          prepare_gate_.pass();
+          return scene::Status();
+        };
+      }
       auto b = std::make_unique<render::NullViewBackend>(hooks);
       backend_ = b.get();
       return b;
@@ -219,6 +226,8 @@ class RenderEngineTest : public ::testing::Test {
   std::unique_ptr<RenderEngine> engine_;
   render::NullViewBackend* backend_ = nullptr;  // owned by the engine
   Gate gate_;
+  Gate prepare_gate_;             // held by the preparing thread (prepare_off_thread_)
+  bool prepare_off_thread_ = false;
   std::atomic<int> viewer_renders_{0};
   std::atomic<int> closed_{0};
   std::atomic<bool> refuse_compiles_{false};
@@ -322,6 +331,61 @@ TEST_F(RenderEngineTest, AFailedCompileKeepsTheLastGoodProgramServing) {
   sink->write_done();
   ASSERT_TRUE(writer.wait([&](auto& f, bool) { return shows(f.back(), fixed); }));
   EXPECT_TRUE(engine_->stats().last_compile_error.empty());
+}
+
+// Issue 17: a topology whose programs compile off the render thread (a new template shape
+// on llvmpipe) leaves every viewer served meanwhile: a viewer that moves gets frames of the
+// scene shown so far, and the edit shows once its programs are ready. One-shot work asked
+// for after the edit (a still) does not wait for that: it compiles at once and shows it.
+TEST_F(RenderEngineTest, ATopologyPreparedOffTheRenderThreadLeavesViewersServed) {
+  engine_->stop();
+  engine_.reset();
+  prepare_off_thread_ = true;
+  start();
+  RecordingWriter writer;
+  const uint32_t viewer = open_viewer();
+  std::shared_ptr<FrameSink> sink = attach(viewer, &writer);
+  const uint64_t before = host_.revision();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return !f.empty(); }));
+  EXPECT_EQ(backend_->preparations(), 0u) << "the first program is compiled before serving";
+  const uint64_t compiles = backend_->compiles();
+
+  prepare_gate_.close();
+  const uint64_t added = topology_edit();
+  ASSERT_TRUE(prepare_gate_.wait_for_waiter()) << "the edit is prepared off the render thread";
+  EXPECT_TRUE(engine_->stats().preparing);
+  // The viewer moves while the preparation is held: a frame of the shown scene comes.
+  sink->write_done();
+  ASSERT_TRUE(viewers_->update(viewer, [](ViewerState& st) {
+    st.selected = 1;
+    return scene::Status();
+  }, false).ok());
+  const uint64_t moved = viewers_->get(viewer).value().state_revision;
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return f.back().state_revision() == moved; }));
+  EXPECT_TRUE(shows(writer.frames().back(), before));
+  EXPECT_EQ(backend_->compiles(), compiles) << "nothing compiled on the render thread yet";
+
+  // Released: the edit shows, compiled once on the render thread after its preparation.
+  sink->write_done();
+  prepare_gate_.open();
+  ASSERT_TRUE(writer.wait([&](auto& f, bool) { return shows(f.back(), added); }));
+  EXPECT_EQ(backend_->preparations(), 1u);
+  EXPECT_EQ(backend_->compiles(), compiles + 1);
+  EXPECT_EQ(engine_->stats().programs_prepared, 1u);
+  EXPECT_FALSE(engine_->stats().preparing);
+
+  // A still asked for right after a topology edit shows it, held preparation or not.
+  prepare_gate_.close();
+  const uint64_t again = topology_edit();
+  ASSERT_TRUE(prepare_gate_.wait_for_waiter());
+  std::promise<scene::Result<std::shared_ptr<v1::Frame>>> image;
+  still(kStillMinSide, kStillMinSide, [&](scene::Result<std::shared_ptr<v1::Frame>> r) { image.set_value(std::move(r)); });
+  auto got = image.get_future();
+  ASSERT_EQ(got.wait_for(kDeadline), std::future_status::ready);
+  scene::Result<std::shared_ptr<v1::Frame>> result = got.get();
+  ASSERT_TRUE(result.ok()) << result.status().message();
+  EXPECT_TRUE(shows(*result.value(), again));
+  prepare_gate_.open();
 }
 
 TEST_F(RenderEngineTest, IdleViewersExpireAndViewersWithAStreamDoNot) {
