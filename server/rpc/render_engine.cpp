@@ -338,11 +338,14 @@ void RenderEngine::sync_scene(bool off_thread) {
           prepare_job_ = snap.flat;
           prepare_job_topology_ = snap.topology_revision;
           prepare_busy_ = true;
+          {
+            // Before the job can end (prepare_loop clears it): never left set.
+            std::lock_guard<std::mutex> stats_lock(stats_mutex_);
+            stats_.preparing = true;
+          }
           if (!preparer_.joinable()) preparer_ = std::thread([this] { prepare_loop(); });
           lock.unlock();
           prepare_cv_.notify_all();
-          std::lock_guard<std::mutex> stats_lock(stats_mutex_);
-          stats_.preparing = true;
         }
         awaiting_preparation_ = true;
         return;  // keep serving the shown snapshot; prepare_loop wakes us when done
