@@ -72,6 +72,11 @@ struct BufferTexture {
     if (bytes > capacity) {
       // Grown geometrically so a scene that grows node by node reallocates log(n) times.
       capacity = std::max(bytes, capacity + capacity / 2);
+      // Never a power of two: llvmpipe generates a program's code anew for each
+      // combination of its textures' power-of-two sizes, so a buffer growing into one
+      // would cost a code generation at the next frame, and a ProgramPreparer's tables
+      // would not match the server's.
+      if ((capacity & (capacity - 1)) == 0) capacity += 16;
       gl.BufferData(GL_TEXTURE_BUFFER, GLsizeiptr(capacity), nullptr, GL_DYNAMIC_DRAW);
       gl.BindTexture(GL_TEXTURE_BUFFER, texture);
       gl.TexBuffer(GL_TEXTURE_BUFFER, format, buffer);
@@ -625,6 +630,15 @@ bool Renderer::needs_compile(const scene::FlatScene& flat) const {
 
 scene::Status Renderer::set_scene(const scene::FlatScene& flat,
                                   const codegen::GeneratorOptions& options) {
+  return load_scene(flat, options, true);
+}
+
+scene::Status Renderer::set_scene_programs(const scene::FlatScene& flat) {
+  return load_scene(flat, generator_options(), false);
+}
+
+scene::Status Renderer::load_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options,
+                                   bool tables) {
   if (scene::Status current = context_->make_current(); !current.ok()) return current;
   const codegen::GeneratedShader raymarch =
       codegen::generate_shader(flat, codegen::ShaderVariant::kRaymarch, options);
@@ -690,6 +704,19 @@ scene::Status Renderer::set_scene(const scene::FlatScene& flat,
   impl_->evaluation = raymarch.evaluation;
   if (!interpret) impl_->param_slots = raymarch.param_slots;
   impl_->tables_valid = false;
+  if (interpret && !tables) {
+    // Zero texels for each table: no candidates anywhere (grid dims 0, no unbounded list).
+    const glm::uvec4 empty[3] = {};
+    for (BufferTexture* b : {&impl_->objects, &impl_->cells, &impl_->lists})
+      b->upload(impl_->gl, GL_RGBA32UI, empty, sizeof empty);
+    impl_->grid = codegen::CandidateGrid{};
+    impl_->leaf_table = 0;
+    std::vector<glm::vec4> params = flat.program.params;
+    params.push_back(glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));  // the identity rigid slots
+    params.push_back(glm::vec4(0.0f));
+    impl_->params.upload(impl_->gl, GL_RGBA32F, params.data(), params.size() * sizeof(glm::vec4));
+    return {};
+  }
   if (interpret) {
     impl_->templates = codegen::find_templates(flat);
     const codegen::ObjectTables tables = codegen::object_tables(flat, impl_->templates);

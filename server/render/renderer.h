@@ -104,6 +104,12 @@ class Renderer {
   // The same with explicit generator options (e.g. ParamAccess::kLiterals for a one-shot
   // render).
   scene::Status set_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options);
+  // The programs of set_scene(flat), with its parameters, grids and images, but object
+  // tables and a candidate grid of one empty texel each in place of the scene's (the
+  // same formats bound, so a driver that generates code per binding state generates the
+  // same): what a ProgramPreparer compiles and draws with, at the cost of the shader and
+  // not of the scene's size. Frames drawn then show the unbounded objects at most.
+  scene::Status set_scene_programs(const scene::FlatScene& flat);
   // Replaces only the ray-marching fragment shader (a custom shader, §5.2.4), keeping the
   // vertex and probe programs and the parameter layout. On failure the message is the
   // compiler's log, and the previous program keeps serving.
@@ -163,6 +169,9 @@ class Renderer {
  private:
   struct Impl;
   Renderer(std::unique_ptr<GlContext> context, std::unique_ptr<Impl> impl);
+
+  // set_scene, with the scene's object tables and candidate grid or (`tables` false) empty ones.
+  scene::Status load_scene(const scene::FlatScene& flat, const codegen::GeneratorOptions& options, bool tables);
 
   std::unique_ptr<GlContext> context_;
   std::unique_ptr<Impl> impl_;

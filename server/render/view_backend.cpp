@@ -36,7 +36,10 @@ class GlPreparer : public ProgramPreparer {
  public:
   explicit GlPreparer(std::unique_ptr<Renderer> renderer) : renderer_(std::move(renderer)) {}
   scene::Status prepare(const scene::FlatScene& flat) override {
-    if (scene::Status s = renderer_->set_scene(flat); !s.ok()) return s;
+    // The programs without the scene's tables: the compile and the code generation are
+    // what the render thread is spared, and a copy of a large scene's candidate grid
+    // would only cost memory and time here.
+    if (scene::Status s = renderer_->set_scene_programs(flat); !s.ok()) return s;
     Frame frame;
     scene::RenderSettings settings;
     // Not the probe program's code: the server reads no distances through it, and the
