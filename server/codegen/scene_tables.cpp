@@ -350,7 +350,7 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
   return g;
 }
 
-GpuGrid pack_grid(const CandidateGrid& g, const SceneTemplates& t) {
+GpuGrid pack_grid(const CandidateGrid& g, const SceneTemplates& t, const std::vector<uint32_t>& hoisting) {
   GpuGrid out;
   auto entry = [&t](uint32_t object) {
     const SceneTemplates::Placement& place = t.objects.at(object);
@@ -366,7 +366,24 @@ GpuGrid pack_grid(const CandidateGrid& g, const SceneTemplates& t) {
   unbounded.reserve(g.unbounded);
   for (uint32_t k = 0; k < g.unbounded; ++k) unbounded.push_back(entry(g.lists[k]));
   std::sort(unbounded.begin(), unbounded.end(), by_key);
-  out.entries = unbounded;
+  // Each slot of the plan takes the first object of its template not yet taken (in the
+  // lists' order); the rest stay in every list.
+  out.entries.assign(hoisting.size(), glm::uvec4(0u));
+  std::vector<bool> taken(unbounded.size(), false);
+  for (size_t j = 0; j < hoisting.size(); ++j)
+    for (size_t k = 0; k < unbounded.size(); ++k)
+      if (!taken[k] && (unbounded[k].x >> kTemplateShift) == hoisting[j]) {
+        taken[k] = true;
+        out.entries[j] = unbounded[k];
+        out.hoisted |= 1u << j;
+        break;
+      }
+  size_t kept = 0;
+  for (size_t k = 0; k < unbounded.size(); ++k)
+    if (!taken[k]) unbounded[kept++] = unbounded[k];
+  unbounded.resize(kept);
+  out.outside = uint32_t(kept);
+  out.entries.insert(out.entries.end(), unbounded.begin(), unbounded.end());
   out.entries.push_back(separator(kInfinity, 0));
   out.cells.reserve(g.cells.size());
   std::vector<glm::uvec4> list;
@@ -388,6 +405,49 @@ GpuGrid pack_grid(const CandidateGrid& g, const SceneTemplates& t) {
   }
   out.entries.push_back(glm::uvec4(UINT32_MAX));
   return out;
+}
+
+std::vector<uint32_t> hoisting_plan(const scene::FlatScene& flat, const SceneTemplates& t) {
+  const sdf::Program& p = flat.program;
+  std::vector<uint32_t> keys;  // (template, object), as pack_grid sorts them
+  if (p.object_bounds.size() != p.objects.size()) return {};
+  for (uint32_t o = 0; o < p.objects.size() && o < t.objects.size(); ++o)
+    if (!p.object_bounds[o].bounded) keys.push_back(o | (t.objects[o].template_index << kTemplateShift));
+  std::sort(keys.begin(), keys.end());
+  std::vector<uint32_t> plan;
+  for (uint32_t key : keys) {
+    if (plan.size() == kMaxHoisted) break;
+    const ObjectTemplate& tp = t.templates.at(key >> kTemplateShift);
+    std::vector<std::pair<uint8_t, uint32_t>> slots;  // (segment, slot) read
+    for (size_t i = 0; i < tp.code.size(); ++i)
+      for (uint32_t k = 0; k < sdf::slots_read(tp.code[i].op); ++k) {
+        const std::pair<uint8_t, uint32_t> s{tp.segment[i], tp.code[i].slot + k};
+        if (std::find(slots.begin(), slots.end(), s) == slots.end()) slots.push_back(s);
+      }
+    if (slots.size() > kMaxHoistedSlots) break;
+    plan.push_back(key >> kTemplateShift);
+  }
+  return plan;
+}
+
+bool always_unbounded(const ObjectTemplate& t) {
+  size_t leaves = 0;
+  for (const sdf::Instruction& ins : t.code) {
+    const sdf::OpRow& row = sdf::op_row(ins.op);
+    if (ins.op == sdf::OpCode::kPlane || ins.op == sdf::OpCode::kHalfSpace) ++leaves;
+    else if (row.role != sdf::OpRole::kPush && row.role != sdf::OpRole::kPop) return false;
+  }
+  return leaves == 1;
+}
+
+std::vector<bool> listed_templates(const SceneTemplates& t, const std::vector<uint32_t>& plan) {
+  std::vector<size_t> objects(t.templates.size(), 0), slots(t.templates.size(), 0);
+  for (const SceneTemplates::Placement& place : t.objects) ++objects.at(place.template_index);
+  for (uint32_t k : plan) ++slots.at(k);
+  std::vector<bool> listed(t.templates.size(), true);
+  for (size_t k = 0; k < t.templates.size(); ++k)
+    listed[k] = !(always_unbounded(t.templates[k]) && slots[k] >= objects[k]);
+  return listed;
 }
 
 float grid_bound_at(const CandidateGrid& g, glm::vec3 p) {

@@ -145,17 +145,51 @@ CandidateGrid build_candidate_grid(const sdf::Program& program, float lipschitz,
 // as above. The loops read the separator as the entry after the near part's last, so the
 // far bound costs no fetch of its own; the far part's loops run only on the lanes whose
 // field is still at or above it.
+//
+// Hoisting. The unbounded objects (a ground plane) are in every list, so every evaluation
+// paid their entry and parameter fetches: 12% of the templates frame at 1,000 objects
+// (bench/frame_lab). The program therefore holds the first few of them (in the lists'
+// order) in registers: dfm_prepare() fetches their entries and parameters once per
+// invocation, and the scene function evaluates them as straight-line code before the
+// cell's list. Which templates those are is the program's *hoisting plan*
+// (hoisting_plan(), fixed when it is generated). pack_grid gives each slot j of the plan
+// the first unbounded object of its template not yet given one, and leaves the rest in
+// every list as before, so a parameter edit that bounds or unbounds an object stays an
+// upload. Entries [0, plan size) are the slots (bit j of `hoisted`: slot j holds an
+// object), then [plan size, + outside) the list outside the grid (the unbounded objects
+// not hoisted) and its separator, then the cells' lists. A template that can never be
+// bounded (always_unbounded) and whose objects the plan holds all never reaches a list:
+// the program has no loop for it (listed_templates), which saves 5% of the frame above
+// (an empty loop's test, at every evaluation).
 struct GpuGrid {
-  // Per cell (first entry, near count with the unbounded, bits of the bound, 0):
-  // RGBA32UI, so that entry offsets stay exact past 2^24.
+  // Per cell (first entry, near count with the unhoisted unbounded, bits of the bound,
+  // 0): RGBA32UI, so that entry offsets stay exact past 2^24.
   std::vector<glm::uvec4> cells;
   std::vector<glm::uvec4> entries;
+  uint32_t hoisted = 0;  // bit j: entry j holds the object of the plan's slot j
+  uint32_t outside = 0;  // entries [plan size, + outside): the list outside the grid
 };
 constexpr uint32_t kTemplateShift = 24;  // objects below 2^24 (SceneTemplates::fits)
 // The separator's first component: its template field (255) matches no template.
 constexpr uint32_t kSeparator = 0xFF000000u;
 static_assert(kMaxTemplates < (kSeparator >> kTemplateShift));
-GpuGrid pack_grid(const CandidateGrid& grid, const SceneTemplates& templates);
+GpuGrid pack_grid(const CandidateGrid& grid, const SceneTemplates& templates,
+                  const std::vector<uint32_t>& hoisting = {});
+
+// The hoisting plan of a templates program for `flat` (see GpuGrid): the templates of
+// its unbounded objects for the current parameters, in the lists' order (template, then
+// object), at most kMaxHoisted, stopping at the first template that reads more than
+// kMaxHoistedSlots slots (each is a vec4 of registers for the whole invocation).
+constexpr size_t kMaxHoisted = 4;
+constexpr size_t kMaxHoistedSlots = 8;
+std::vector<uint32_t> hoisting_plan(const scene::FlatScene& flat, const SceneTemplates& templates);
+static_assert(kMaxHoisted <= 32);  // GpuGrid::hoisted is a mask
+// Whether every object of the template is unbounded for any parameters: pushes and pops
+// around one plane or half-space (culling keeps an unbounded leaf unbounded through
+// every push).
+bool always_unbounded(const ObjectTemplate& t);
+// By template: whether its objects can be in a cell's list under `plan` (see GpuGrid).
+std::vector<bool> listed_templates(const SceneTemplates& t, const std::vector<uint32_t>& plan);
 
 // The culled field at p is min(its candidates' fields, this bound): the cell's bound
 // inside the grid, outside_kappa * dist(p, hull) outside it, kEmptyDistance without a

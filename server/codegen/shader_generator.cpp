@@ -50,8 +50,19 @@ struct Names {
   // Read the parameter buffer itself, not the private copy (which holds only what the
   // distance function reads): for code that runs once per invocation, like texturing.
   bool buffer = false;
+  // A hoisted object (scene_tables.h GpuGrid): its slots are the registers hoist[i], the
+  // i-th (segment, slot) it reads, recorded here as the code is written.
+  std::string hoist;
+  std::vector<std::pair<uint8_t, uint32_t>>* hoisted_slots = nullptr;
   mutable size_t at = 0;
   std::string param(uint32_t slot) const {
+    if (hoisted_slots) {
+      const std::pair<uint8_t, uint32_t> key{(*segment)[at], slot};
+      size_t i = 0;
+      while (i < hoisted_slots->size() && (*hoisted_slots)[i] != key) ++i;
+      if (i == hoisted_slots->size()) hoisted_slots->push_back(key);
+      return hoist + "[" + num(i) + "]";
+    }
     if (!segment) return (buffer ? "dfm_param(" : "DFM_P(") + num(slot) + ")";
     static const char* const kBase[] = {"b.x", "b.y", "b.z", "b.w"};
     return "DFM_P(" + std::string(kBase[(*segment)[at]]) + " + " + num(slot) + ")";
@@ -407,7 +418,48 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
 // work, so on software rasterizers, which run both sides of a branch under a mask, a
 // candidate costs its own template, not the sum of all (a dispatch by template index
 // measured 2-3x slower on two templates and a plane).
-void emit_template_scene(std::string& out, const SceneTemplates& t, bool distance_only);
+void emit_template_scene(std::string& out, const SceneTemplates& t, size_t hoisted, const std::vector<bool>& listed,
+                         bool distance_only);
+
+// The hoisted objects (scene_tables.h GpuGrid): per plan entry j, registers g_hoist<j>
+// with the slots its template reads, its first leaf and object, whether entry j holds
+// such an object (j < u_hoisted), the straight-line function dfm_hoisted_<j>(), and
+// dfm_prepare(), which readies the grid (scene_grid.glsl) and fills the registers.
+void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<uint32_t>& plan) {
+  std::string prepare = "void dfm_prepare() {\n  dfm_prepare_grid();\n";
+  for (size_t j = 0; j < plan.size(); ++j) {
+    const ObjectTemplate& tp = t.templates.at(plan[j]);
+    const std::string g = "g_hoist" + num(j);
+    std::vector<std::pair<uint8_t, uint32_t>> slots;
+    Names n;
+    n.segment = &tp.segment;
+    n.hoist = g;
+    n.hoisted_slots = &slots;
+    std::string function;
+    emit_scene_function(function, "dfm_hoisted_" + num(j) + "(vec3 p0, int l)", tp.code, tp.max_point_depth,
+                        tp.max_hit_depth, n);
+    out += "vec4 " + g + "[" + num(std::max<size_t>(slots.size(), 1)) + "];\n";
+    out += "int " + g + "_leaf, " + g + "_object;\n";
+    out += "bool " + g + "_valid;\n";
+    out += function;
+    prepare += "  {\n    uvec4 e = dfm_list_entry(" + num(j) + ");\n";
+    prepare += "    " + g + "_valid = (g_hoisted & " + num(1u << j) + ") != 0;\n";
+    prepare += "    " + g + "_leaf = int(e.y);\n";
+    prepare += "    " + g + "_object = int(e.x & " + num((1u << kTemplateShift) - 1) + "u);\n";
+    std::string b2 = "0", b3 = "0";
+    if (tp.segments > 2) {
+      prepare += "    uvec4 o0 = dfm_object_texel(2 * " + g + "_object);\n";
+      b2 = "int(o0.w)";
+    }
+    if (tp.segments > 3) b3 = "int(dfm_object_texel(2 * " + g + "_object + 1).x)";
+    prepare += "    ivec4 b = ivec4(int(e.z), int(e.w), " + b2 + ", " + b3 + ");\n";
+    for (size_t i = 0; i < slots.size(); ++i)
+      prepare += "    " + g + "[" + num(i) + "] = " + g + "_valid ? dfm_param(b[" + num(slots[i].first) + "] + " +
+                 num(slots[i].second) + ") : vec4(0.0);\n";
+    prepare += "  }\n";
+  }
+  out += prepare + "}\n";
+}
 
 void emit_templates(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& options) {
   const SceneTemplates t = find_templates(flat);
@@ -434,11 +486,15 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
   emit_buffer(out, options.table_access, "u", "dfm_objects", "dfm_object_texel");
   emit_buffer(out, options.table_access, "u", "dfm_cells", "dfm_cell_texel");
   emit_buffer(out, options.table_access, "u", "dfm_lists", "dfm_list_entry");
+  const std::vector<uint32_t> plan = hoisting_plan(flat, t);
+  out += "#define DFM_HOIST_SLOTS " + num(plan.size()) + "  // where the list outside the grid starts\n";
   out += "// ---- shaders/sdf/scene_grid.glsl ----\n";
   out += embedded("sdf/scene_grid.glsl");
   out += "\n";
-  emit_template_scene(out, t, false);
-  emit_template_scene(out, t, true);
+  emit_hoisted(out, t, plan);
+  const std::vector<bool> listed = listed_templates(t, plan);
+  emit_template_scene(out, t, plan.size(), listed, false);
+  emit_template_scene(out, t, plan.size(), listed, true);
 }
 
 // The templates' scene function, walking the point's candidate list with one loop per
@@ -446,11 +502,24 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
 // dfm_scene_distance(), the field alone, for the passes that read no leaf (normal,
 // shadows, occlusion): a min() per candidate instead of the tie rule's compares and
 // selects.
-void emit_template_scene(std::string& out, const SceneTemplates& t, bool distance_only) {
+void emit_template_scene(std::string& out, const SceneTemplates& t, size_t hoisted, const std::vector<bool>& listed,
+                         bool distance_only) {
   out += distance_only ? "float dfm_scene_distance(vec3 p) {\n" : "vec2 dfm_scene(vec3 p) {\n";
   out += "  int i, count;\n  float bound;\n  dfm_cell(p, i, count, bound);\n";
   out += "  int end = i + count;\n";
   out += distance_only ? "  float best = bound;\n" : "  vec2 best = vec2(bound, -1.0);\n  int best_object = 0x7fffffff;\n";
+  // The hoisted objects first (emit_hoisted); the tie rule still compares objects.
+  for (size_t j = 0; j < hoisted; ++j) {
+    const std::string g = "g_hoist" + num(j);
+    if (distance_only) {
+      out += "  { float h = dfm_hoisted_" + num(j) + "(p, " + g + "_leaf).x;\n";
+      out += "    best = " + g + "_valid ? min(best, h) : best; }\n";
+    } else {
+      out += "  { vec2 h = dfm_hoisted_" + num(j) + "(p, " + g + "_leaf);\n";
+      out += "    if (" + g + "_valid && (h.x < best.x || (h.x == best.x && " + g + "_object < best_object))) {\n";
+      out += "      best = h;\n      best_object = " + g + "_object;\n    }\n  }\n";
+    }
+  }
   out += "  uvec4 e = dfm_list_entry(i);\n";
   // Two passes over the same loops: the near part, then, on the lanes whose field is
   // still at or above the far bound, the far part (GpuGrid). The pass count is opaque so
@@ -458,6 +527,7 @@ void emit_template_scene(std::string& out, const SceneTemplates& t, bool distanc
   out += "  int parts = 2 + min(g_unbounded, 0);\n";
   out += "  for (int part = 0; part < parts; ++part) {\n";
   for (size_t k = 0; k < t.templates.size(); ++k) {
+    if (!listed[k]) continue;  // in registers only (listed_templates)
     const uint32_t segments = t.templates[k].segments;
     out += "  while (i < end && (e.x >> " + num(kTemplateShift) + "u) == " + num(k) + "u) {\n";
     out += "    int object = int(e.x & " + num((1u << kTemplateShift) - 1) + "u);\n";
@@ -553,6 +623,7 @@ GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant vari
   g.light_count = uint32_t(flat.lights.size());
   g.topology_revision = flat.topology_revision;
   g.evaluation = options.evaluation == SceneEvaluation::kAuto ? choose_evaluation(flat) : options.evaluation;
+  if (g.evaluation == SceneEvaluation::kTemplates) g.hoisting = hoisting_plan(flat, find_templates(flat));
   g.vertex_source = std::string(embedded("fullscreen.vert"));
   g.fragment_source = assemble_fragment_shader(
       generate_scene_function(flat, options),

@@ -82,6 +82,9 @@ struct GeneratedShader {
   uint32_t light_count = 0;
   uint64_t topology_revision = 0;  // of the scene it was generated from
   SceneEvaluation evaluation = SceneEvaluation::kStraightLine;  // resolved (never kAuto)
+  // Templates: the program's hoisting plan (scene_tables.h GpuGrid), which pack_grid
+  // needs for the grids it draws with.
+  std::vector<uint32_t> hoisting;
 };
 
 // Straight-line shaders say how many parameter slots they were generated for.

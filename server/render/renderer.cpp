@@ -51,7 +51,7 @@ struct Program {
         epsilon = -1, max_distance = -1, step_factor = -1, normal_h = -1, shadow_steps = -1,
         ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, deceleration = -1, view_mode = -1, points = -1;
   // The scene's buffer textures and the candidate grid (shaders/sdf/scene_grid.glsl).
-  GLint params = -1, objects = -1, cells = -1, lists = -1, leaf_table = -1, unbounded = -1,
+  GLint params = -1, objects = -1, cells = -1, lists = -1, leaf_table = -1, unbounded = -1, hoisted = -1,
         grid_lo = -1, grid_cell = -1, grid_dims = -1, hull_lo = -1, hull_hi = -1, outside_kappa = -1;
 };
 
@@ -119,6 +119,8 @@ struct Renderer::Impl {
   int leaf_table = 0;        // of the object table in use
   codegen::CandidateGrid grid;  // its cells and lists are dropped once uploaded
   codegen::SceneTemplates templates;  // of the object tables in use (pack_grid's entries)
+  std::vector<uint32_t> hoisting;     // the serving templates program's plan (pack_grid)
+  uint32_t hoisted = 0, outside = 0;  // of the grid in use (codegen::GpuGrid)
   uint64_t tables_topology = 0;
   bool tables_valid = false;
   Program raymarch, probe;
@@ -246,6 +248,7 @@ struct Renderer::Impl {
     r.lists = loc("dfm_lists");
     r.leaf_table = loc("u_leaf_table");
     r.unbounded = loc("u_unbounded");
+    r.hoisted = loc("u_hoisted");
     r.grid_lo = loc("u_grid_lo");
     r.hull_lo = loc("u_hull_lo");
     r.hull_hi = loc("u_hull_hi");
@@ -470,7 +473,8 @@ struct Renderer::Impl {
     cells.bind(gl, kCellTextureUnit, p.cells, image_loads);
     lists.bind(gl, kListTextureUnit, p.lists, image_loads);
     gl.Uniform1i(p.leaf_table, leaf_table);
-    gl.Uniform1i(p.unbounded, int(grid.unbounded));
+    gl.Uniform1i(p.unbounded, int(outside));
+    gl.Uniform1i(p.hoisted, int(hoisted));
     gl.Uniform3f(p.grid_lo, grid.lo.x, grid.lo.y, grid.lo.z);
     gl.Uniform3f(p.hull_lo, grid.hull_lo.x, grid.hull_lo.y, grid.hull_lo.z);
     gl.Uniform3f(p.hull_hi, grid.hull_hi.x, grid.hull_hi.y, grid.hull_hi.z);
@@ -710,6 +714,7 @@ scene::Status Renderer::load_scene(const scene::FlatScene& flat, const codegen::
     for (BufferTexture* b : {&impl_->objects, &impl_->cells, &impl_->lists})
       b->upload(impl_->gl, GL_RGBA32UI, empty, sizeof empty);
     impl_->grid = codegen::CandidateGrid{};
+    impl_->hoisted = impl_->outside = 0;
     impl_->leaf_table = 0;
     std::vector<glm::vec4> params = flat.program.params;
     params.push_back(glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));  // the identity rigid slots
@@ -719,6 +724,7 @@ scene::Status Renderer::load_scene(const scene::FlatScene& flat, const codegen::
   }
   if (interpret) {
     impl_->templates = codegen::find_templates(flat);
+    impl_->hoisting = raymarch.hoisting;  // the serving program's: its source says the same
     const codegen::ObjectTables tables = codegen::object_tables(flat, impl_->templates);
     impl_->objects.upload(impl_->gl, GL_RGBA32UI, tables.texels.data(), tables.texels.size() * sizeof(glm::uvec4));
     impl_->leaf_table = tables.leaf_table;
@@ -739,7 +745,9 @@ scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
     }
     impl_->grid = codegen::build_candidate_grid(flat.program, scene::scene_lipschitz(flat));
     codegen::CandidateGrid& g = impl_->grid;
-    const codegen::GpuGrid packed = codegen::pack_grid(g, impl_->templates);
+    const codegen::GpuGrid packed = codegen::pack_grid(g, impl_->templates, impl_->hoisting);
+    impl_->hoisted = packed.hoisted;
+    impl_->outside = packed.outside;
     impl_->cells.upload(gl, GL_RGBA32UI, packed.cells.data(), packed.cells.size() * sizeof(glm::uvec4));
     impl_->lists.upload(gl, GL_RGBA32UI, packed.entries.data(), packed.entries.size() * sizeof(glm::uvec4));
     g.cells = {};

@@ -12,13 +12,16 @@
 //   within the object).
 // dfm_cells (RGBA32UI, parameters): per cell (first entry, count, bits of the bound, 0).
 // dfm_lists (RGBA32UI, parameters): entries (object | template << 24, first leaf, base 0,
-//   base 1); [0, u_unbounded) the unbounded objects, the list outside the grid; every
-//   cell's list holds them too.
+//   base 1); [0, DFM_HOIST_SLOTS) the unbounded objects the program holds in registers
+//   (bit j of u_hoisted: entry j holds one; the generated dfm_prepare() reads them;
+//   scene_tables.h GpuGrid), then [DFM_HOIST_SLOTS, + u_unbounded) the other unbounded
+//   objects, the list outside the grid; every cell's list holds those too.
 // The result equals the full union wherever the full field is below the cell's bound
 // (everywhere, for cells whose candidates all fit) and is never above it; ties keep the
 // lower object index, as op_union keeps its first operand.
 
 uniform int u_leaf_table;
+uniform int u_hoisted;
 uniform int u_unbounded;
 uniform vec3 u_grid_lo;
 uniform vec3 u_grid_cell;
@@ -32,7 +35,8 @@ uint dfm_leaf_id(float leaf) {
 }
 int dfm_leaf_color_slot(int leaf) { return int(dfm_object_texel(u_leaf_table + leaf).y); }
 
-// The grid's uniforms, copied once per invocation by dfm_prepare() (called from main()).
+// The grid's uniforms, copied once per invocation by dfm_prepare_grid() (which the
+// generated dfm_prepare(), called from main(), calls first).
 // llvmpipe reads a uniform component as a per-lane gather wherever it is read, and the
 // compiler moves a plain copy's read back to its uses: dfm_cell() read eleven components
 // at every evaluation so, 12% of the templates frame at 1,000 objects (bench/frame_lab).
@@ -40,16 +44,17 @@ int dfm_leaf_color_slot(int leaf) { return int(dfm_object_texel(u_leaf_table + l
 // renderer sets (finite; dims, counts and kappa never negative) and keep each read here.
 vec3 g_grid_lo, g_grid_cell, g_hull_lo, g_hull_hi;
 ivec3 g_grid_dims;
-int g_unbounded;
+int g_hoisted, g_unbounded;
 float g_outside_kappa;
 
-void dfm_prepare() {
+void dfm_prepare_grid() {
   const vec3 kLargest = vec3(3.4e38);
   g_grid_lo = min(u_grid_lo, kLargest);
   g_grid_cell = min(u_grid_cell, kLargest);
   g_hull_lo = min(u_hull_lo, kLargest);
   g_hull_hi = min(u_hull_hi, kLargest);
   g_grid_dims = max(u_grid_dims, ivec3(0));
+  g_hoisted = max(u_hoisted, 0);
   g_unbounded = max(u_unbounded, 0);
   g_outside_kappa = max(u_outside_kappa, 0.0);
 }
@@ -57,7 +62,7 @@ void dfm_prepare() {
 // The list of p's cell, [first, first + count), and the bound below which the field of
 // its candidates is the full field.
 void dfm_cell(vec3 p, out int first, out int count, out float bound) {
-  first = 0;
+  first = DFM_HOIST_SLOTS;
   count = g_unbounded;
   bound = 1.0e20;
   if (g_grid_dims.x > 0) {

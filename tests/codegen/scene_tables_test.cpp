@@ -2,9 +2,11 @@
 // and the generated dfm_scene): the near part of the point's cell, then, only where the
 // field so far is at or above the far bound, the far part. Walked here on the CPU entry by
 // entry from the packed buffers, the result must equal the full field wherever the full
-// field is below the cell's bound, and never exceed it anywhere.
+// field is below the cell's bound, and never exceed it anywhere. With a hoisting plan the
+// hoisted unbounded objects come first (from their slots, not from any list).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -25,7 +27,7 @@ using scene::NodeKind;
 
 // N objects under rigid transforms: turned spheres, boxes, smooth unions of two spheres
 // whose blend crosses their boxes, and a ground plane (unbounded).
-scene::SceneGraph random_scene(int n, uint32_t seed) {
+scene::SceneGraph random_scene(int n, uint32_t seed, int planes = 1) {
   scene::SceneGraph g;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> pos(-6.0f, 6.0f), size(0.1f, 0.6f), unit(-1.0f, 1.0f);
@@ -34,7 +36,7 @@ scene::SceneGraph random_scene(int n, uint32_t seed) {
     EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.status().message());
     return r.ok() ? r.value() : scene::kNoNode;
   };
-  add(NodeKind::kPlane, {{"offset", {-1.0f}}}, {});
+  for (int i = 0; i < planes; ++i) add(NodeKind::kPlane, {{"offset", {-1.0f - 0.5f * float(i)}}}, {});
   for (int i = 0; i < n; ++i) {
     scene::NodeId child;
     if (i % 3 == 0) {
@@ -84,8 +86,8 @@ struct Walk {
 };
 
 // The shader's walk: dfm_cell, the near part's loops, the separator, the far part.
-Walk walk(const CandidateGrid& g, const GpuGrid& packed, const ObjectFields& fields, vec3 p) {
-  uint32_t first = 0, count = g.unbounded;
+Walk walk(const CandidateGrid& g, const GpuGrid& packed, size_t slots, const ObjectFields& fields, vec3 p) {
+  uint32_t first = uint32_t(slots), count = packed.outside;
   float bound = 1.0e20f;
   if (g.dims.x > 0) {
     const glm::ivec3 c = glm::ivec3(glm::floor((p - g.lo) / g.cell));
@@ -100,6 +102,8 @@ Walk walk(const CandidateGrid& g, const GpuGrid& packed, const ObjectFields& fie
   }
   Walk w;
   float best = bound;
+  for (size_t j = 0; j < slots; ++j)
+    if (packed.hoisted & (1u << j)) best = std::min(best, fields.at(packed.entries.at(j).x & ((1u << kTemplateShift) - 1), p));
   auto run = [&](uint32_t from, uint32_t n) {
     for (uint32_t i = from; i < from + n; ++i) {
       const glm::uvec4 e = packed.entries.at(i);
@@ -126,21 +130,11 @@ Walk walk(const CandidateGrid& g, const GpuGrid& packed, const ObjectFields& fie
   return w;
 }
 
-TEST(CandidateGrid, TheWalkWithItsSkippedFarPartsEqualsTheFullFieldBelowTheBound) {
-  const scene::SceneGraph g = random_scene(600, 17);
-  const scene::FlatScene flat = scene::flatten_scene(g);
+// The walk of `packed` (with `slots` plan slots) at points all over the grid, near
+// surfaces and in cells with a far part, against the full field.
+void expect_walk_is_the_field(const scene::FlatScene& flat, const CandidateGrid& grid, const GpuGrid& packed,
+                              size_t slots) {
   const sdf::Program& program = flat.program;
-  ASSERT_EQ(program.objects.size(), 601u);
-  const SceneTemplates templates = find_templates(flat);
-  ASSERT_TRUE(templates.fits);
-  const CandidateGrid grid = build_candidate_grid(program, scene::scene_lipschitz(flat));
-  ASSERT_GT(grid.dims.x, 0);
-  ASSERT_EQ(grid.unbounded, 1u);
-  ASSERT_EQ(grid.far_bound.size(), grid.cells.size());
-  const GpuGrid packed = pack_grid(grid, templates);
-  ASSERT_EQ(packed.cells.size(), grid.cells.size());
-  // The list outside the grid: the plane, then a separator with nothing after it.
-  EXPECT_EQ(packed.entries.at(1), glm::uvec4(kSeparator, glm::floatBitsToUint(std::numeric_limits<float>::infinity()), 0u, 0u));
 
   const ObjectFields fields(program);
   std::mt19937 rng(5);
@@ -174,7 +168,7 @@ TEST(CandidateGrid, TheWalkWithItsSkippedFarPartsEqualsTheFullFieldBelowTheBound
   size_t skipped = 0, far_runs = 0, exact = 0;
   for (size_t i = 0; i < points.size(); ++i) {
     const vec3 p = points[i];
-    const Walk w = walk(grid, packed, fields, p);
+    const Walk w = walk(grid, packed, slots, fields, p);
     const float tolerance = 1e-5f * (1.0f + std::fabs(full[i]));
     EXPECT_LE(w.distance, full[i] + tolerance) << "point " << i;
     if (full[i] < grid_bound_at(grid, p)) {
@@ -189,6 +183,74 @@ TEST(CandidateGrid, TheWalkWithItsSkippedFarPartsEqualsTheFullFieldBelowTheBound
   EXPECT_GT(exact, points.size() * 4 / 5);
   EXPECT_GT(skipped, points.size() / 2);
   EXPECT_GT(far_runs, 0u);
+}
+
+TEST(CandidateGrid, TheWalkWithItsSkippedFarPartsEqualsTheFullFieldBelowTheBound) {
+  const scene::SceneGraph g = random_scene(600, 17);
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  ASSERT_EQ(flat.program.objects.size(), 601u);
+  const SceneTemplates templates = find_templates(flat);
+  ASSERT_TRUE(templates.fits);
+  const CandidateGrid grid = build_candidate_grid(flat.program, scene::scene_lipschitz(flat));
+  ASSERT_GT(grid.dims.x, 0);
+  ASSERT_EQ(grid.unbounded, 1u);
+  ASSERT_EQ(grid.far_bound.size(), grid.cells.size());
+  const GpuGrid packed = pack_grid(grid, templates);
+  ASSERT_EQ(packed.cells.size(), grid.cells.size());
+  EXPECT_EQ(packed.hoisted, 0u);
+  EXPECT_EQ(packed.outside, 1u);
+  // The list outside the grid: the plane, then a separator with nothing after it.
+  EXPECT_EQ(packed.entries.at(1), glm::uvec4(kSeparator, glm::floatBitsToUint(std::numeric_limits<float>::infinity()), 0u, 0u));
+  expect_walk_is_the_field(flat, grid, packed, 0);
+}
+
+// The ground plane in registers: in its slot, in no list, and the walk unchanged.
+TEST(CandidateGrid, AHoistedPlaneIsInNoListAndTheWalkStillEqualsTheField) {
+  const scene::SceneGraph g = random_scene(600, 17);
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  const SceneTemplates templates = find_templates(flat);
+  const std::vector<uint32_t> plan = hoisting_plan(flat, templates);
+  const uint32_t plane = flat.program.unbounded_objects.at(0);
+  ASSERT_EQ(plan, std::vector<uint32_t>{templates.objects.at(plane).template_index});
+  const std::vector<bool> listed = listed_templates(templates, plan);
+  EXPECT_FALSE(listed.at(plan[0])) << "the plane's template needs no loop";
+  EXPECT_EQ(std::count(listed.begin(), listed.end(), false), 1);
+  const CandidateGrid grid = build_candidate_grid(flat.program, scene::scene_lipschitz(flat));
+  const GpuGrid packed = pack_grid(grid, templates, plan);
+  EXPECT_EQ(packed.hoisted, 1u);
+  EXPECT_EQ(packed.outside, 0u);
+  EXPECT_EQ(packed.entries.at(0).x & ((1u << kTemplateShift) - 1), plane);
+  for (size_t i = 1; i < packed.entries.size(); ++i)
+    if (packed.entries[i].x != kSeparator && packed.entries[i].x != UINT32_MAX)
+      ASSERT_NE(packed.entries[i].x & ((1u << kTemplateShift) - 1), plane) << "entry " << i;
+  expect_walk_is_the_field(flat, grid, packed, plan.size());
+}
+
+// More planes than slots: the plan holds kMaxHoisted, the others stay in every list (their
+// template keeps its loop). A slot whose template has no unbounded object left (as after
+// a parameter edit that bounds one) stays empty, and the other slots still fill.
+TEST(CandidateGrid, PlanesBeyondTheSlotsStayInTheListsAndUnfilledSlotsStayEmpty) {
+  const scene::SceneGraph g = random_scene(300, 23, 6);
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  const SceneTemplates templates = find_templates(flat);
+  const std::vector<uint32_t> plan = hoisting_plan(flat, templates);
+  ASSERT_EQ(plan.size(), kMaxHoisted);
+  const uint32_t plane_template = templates.objects.at(flat.program.unbounded_objects.at(0)).template_index;
+  EXPECT_TRUE(listed_templates(templates, plan).at(plane_template));
+  const CandidateGrid grid = build_candidate_grid(flat.program, scene::scene_lipschitz(flat));
+  ASSERT_EQ(grid.unbounded, 6u);
+  const GpuGrid packed = pack_grid(grid, templates, plan);
+  EXPECT_EQ(packed.hoisted, (1u << kMaxHoisted) - 1);
+  EXPECT_EQ(packed.outside, 2u);
+  expect_walk_is_the_field(flat, grid, packed, plan.size());
+
+  // A slot for a template with no unbounded object (the last object's, a sphere's).
+  std::vector<uint32_t> odd = plan;
+  odd.insert(odd.begin() + 1, templates.objects.back().template_index);
+  const GpuGrid with_empty = pack_grid(grid, templates, odd);
+  EXPECT_EQ(with_empty.hoisted, 0b11101u);
+  EXPECT_EQ(with_empty.outside, 2u);
+  expect_walk_is_the_field(flat, grid, with_empty, odd.size());
 }
 
 }  // namespace
