@@ -58,9 +58,12 @@ constexpr uint32_t kMaxTemplates = 48;
 // everywhere. 64 measured 5-15% slower frames (bench/frame_lab) for no visible change.
 constexpr uint32_t kMaxCandidates = 16;
 // Cells per bounded object: smaller cells have shorter lists (a candidate must be within
-// the cell's field plus its half diagonal) at the cost of memory and rebuild time
-// (8: -5 to -15% frame against 32, 16 between; rebuild at 10,000 objects 0.45 / 0.6 s).
-constexpr size_t kCellsPerObject = 16;
+// the cell's field plus its half diagonal) at the cost of memory and rebuild time. With
+// the unbounded objects out of the lists (hoisting, below), bench/frame_lab --bench-view
+// measured 1,000 objects at 307 / 286 / 260 / 244 ms a frame with 8 / 16 / 32 / 64, and
+// 10,000 at 404 / 380 / 389 ms with 16 / 32 / 64 (RSS 156 / 215 / 312 MB); the GPU grid's
+// rebuild at 10,000 objects takes 150 ms with 32 (bench/culling_bench).
+constexpr size_t kCellsPerObject = 32;
 // The near part of a cell's list (CandidateGrid::cells) reaches this fraction of the
 // cell's reach (L times its half diagonal) beyond the field at its centre. 0: shorter
 // near lists, but the far part runs more often; 1: no far part. On the scale scene of
