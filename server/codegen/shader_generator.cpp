@@ -461,7 +461,8 @@ void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<u
   out += prepare + "}\n";
 }
 
-void emit_templates(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& options) {
+void emit_templates(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& options,
+                    std::vector<uint32_t>* hoisting) {
   const SceneTemplates t = find_templates(flat);
   for (size_t i = 0; i < t.templates.size(); ++i) {
     const ObjectTemplate& tp = t.templates[i];
@@ -495,6 +496,7 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
   const std::vector<bool> listed = listed_templates(t, plan);
   emit_template_scene(out, t, plan.size(), listed, false);
   emit_template_scene(out, t, plan.size(), listed, true);
+  if (hoisting) *hoisting = plan;
 }
 
 // The templates' scene function, walking the point's candidate list with one loop per
@@ -564,7 +566,8 @@ std::string glsl_float(float value) {
   return text;
 }
 
-std::string generate_scene_function(const scene::FlatScene& flat, const GeneratorOptions& given) {
+std::string generate_scene_function(const scene::FlatScene& flat, const GeneratorOptions& given,
+                                    std::vector<uint32_t>* hoisting) {
   std::string out;
   GeneratorOptions options = given;
   if (options.evaluation == SceneEvaluation::kAuto) options.evaluation = choose_evaluation(flat);
@@ -573,7 +576,7 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
   emit_grid_library(out, flat);
   emit_material_library(out, flat, interpret);
   if (interpret) {
-    emit_templates(out, flat, options);
+    emit_templates(out, flat, options, hoisting);
   } else {
     const sdf::Program& prog = flat.program;
     emit_leaf_tables(out, flat);
@@ -623,10 +626,9 @@ GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant vari
   g.light_count = uint32_t(flat.lights.size());
   g.topology_revision = flat.topology_revision;
   g.evaluation = options.evaluation == SceneEvaluation::kAuto ? choose_evaluation(flat) : options.evaluation;
-  if (g.evaluation == SceneEvaluation::kTemplates) g.hoisting = hoisting_plan(flat, find_templates(flat));
   g.vertex_source = std::string(embedded("fullscreen.vert"));
   g.fragment_source = assemble_fragment_shader(
-      generate_scene_function(flat, options),
+      generate_scene_function(flat, options, &g.hoisting),
       g.evaluation == SceneEvaluation::kStraightLine ? g.param_slots : 0, g.light_count, variant,
       options.table_access);
   return g;

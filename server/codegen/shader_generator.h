@@ -102,9 +102,11 @@ GeneratedShader generate_shader(const scene::FlatScene& flat, ShaderVariant vari
                                 const GeneratorOptions& options = {});
 
 // Only the scene distance function `vec2 dfm_scene(vec3 p)` (with the leaf tables and
-// the parameter access), for inspection and for tests.
+// the parameter access), for inspection and for tests. `hoisting`, where given, receives
+// a templates program's hoisting plan (GeneratedShader::hoisting).
 std::string generate_scene_function(const scene::FlatScene& flat,
-                                    const GeneratorOptions& options = {});
+                                    const GeneratorOptions& options = {},
+                                    std::vector<uint32_t>* hoisting = nullptr);
 
 // Assembles a complete fragment shader around a given scene-function source (used by
 // generate_shader, and by bench/ to time a hand-written scene in the same frame code).
