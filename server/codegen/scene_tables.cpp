@@ -203,7 +203,7 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
   g.hull_lo = lo;
   g.hull_hi = hi;
   const size_t target =
-      target_cells ? target_cells : std::clamp<size_t>(kCellsPerObject * bounded.size(), 64, 1u << 20);
+      target_cells ? target_cells : std::clamp<size_t>(kCellsPerObject * bounded.size(), 64, kMaxCells);
   // The margin (CandidateGrid): 5% of the largest side, and at least three cells of the
   // hull's own resolution.
   const glm::vec3 hull = glm::max(hi - lo, glm::vec3(1e-3f));

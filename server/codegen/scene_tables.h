@@ -61,9 +61,12 @@ constexpr uint32_t kMaxCandidates = 16;
 // the cell's field plus its half diagonal) at the cost of memory and rebuild time. With
 // the unbounded objects out of the lists (hoisting, below), bench/frame_lab --bench-view
 // measured 1,000 objects at 307 / 286 / 260 / 244 ms a frame with 8 / 16 / 32 / 64, and
-// 10,000 at 404 / 380 / 389 ms with 16 / 32 / 64 (RSS 156 / 215 / 312 MB); the GPU grid's
-// rebuild at 10,000 objects takes 150 ms with 32 (bench/culling_bench).
-constexpr size_t kCellsPerObject = 32;
+// 10,000 at 404 / 380 / 389 ms with 16 / 32 / 64 (RSS 156 / 215 / 312 MB): past some
+// 300,000 cells more cost memory and rebuild time (150 ms at 327,680 cells,
+// bench/culling_bench) and no longer speed frames, hence the cap (32 per object at
+// 10,000 objects).
+constexpr size_t kCellsPerObject = 64;
+constexpr size_t kMaxCells = 327680;
 // The near part of a cell's list (CandidateGrid::cells) reaches this fraction of the
 // cell's reach (L times its half diagonal) beyond the field at its centre. 0: shorter
 // near lists, but the far part runs more often; 1: no far part. On the scale scene of
@@ -129,7 +132,7 @@ struct CandidateGrid {
   uint32_t unbounded = 0;
 };
 // `target_cells`: about how many cells to use (0: kCellsPerObject per bounded object, at
-// most 2^20).
+// most kMaxCells).
 CandidateGrid build_candidate_grid(const sdf::Program& program, float lipschitz, size_t target_cells = 0);
 
 // The candidate lists as the shader reads them (shaders/sdf/scene_grid.glsl): each cell's
