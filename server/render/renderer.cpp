@@ -464,6 +464,18 @@ struct Renderer::Impl {
     return check_gl_error(gl, "drawing overlays");
   }
 
+  // A templates program's parameters: the scene's, then the identity rigid transform that
+  // places objects under none (codegen::find_templates, identity_rigid_base).
+  void upload_template_params(const std::vector<glm::vec4>& scene_params) {
+    std::vector<glm::vec4> with_identity;
+    with_identity.reserve(scene_params.size() + codegen::kIdentityRigidSlots);
+    with_identity.assign(scene_params.begin(), scene_params.end());
+    with_identity.push_back(glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));
+    with_identity.push_back(glm::vec4(0.0f));
+    static_assert(codegen::kIdentityRigidSlots == 2);
+    params.upload(gl, GL_RGBA32F, with_identity.data(), with_identity.size() * sizeof(glm::vec4));
+  }
+
   // Points `p`'s samplers at the scene's buffer textures and sets the table offsets.
   void bind_scene(const Program& p) {
     // Each only where the program reads it (the straight-line program reads none of the
@@ -716,10 +728,7 @@ scene::Status Renderer::load_scene(const scene::FlatScene& flat, const codegen::
     impl_->grid = codegen::CandidateGrid{};
     impl_->hoisted = impl_->outside = 0;
     impl_->leaf_table = 0;
-    std::vector<glm::vec4> params = flat.program.params;
-    params.push_back(glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));  // the identity rigid slots
-    params.push_back(glm::vec4(0.0f));
-    impl_->params.upload(impl_->gl, GL_RGBA32F, params.data(), params.size() * sizeof(glm::vec4));
+    impl_->upload_template_params(flat.program.params);
     return {};
   }
   if (interpret) {
@@ -752,13 +761,7 @@ scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
     impl_->lists.upload(gl, GL_RGBA32UI, packed.entries.data(), packed.entries.size() * sizeof(glm::uvec4));
     g.cells = {};
     g.lists = {};
-    // The identity rigid transform of objects placed by none (codegen::find_templates).
-    std::vector<glm::vec4> with_identity;
-    with_identity.reserve(params.size() + codegen::kIdentityRigidSlots);
-    with_identity.assign(params.begin(), params.end());
-    with_identity.push_back(glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));
-    with_identity.push_back(glm::vec4(0.0f));
-    impl_->params.upload(gl, GL_RGBA32F, with_identity.data(), with_identity.size() * sizeof(glm::vec4));
+    impl_->upload_template_params(params);
     return {};
   } else if (params.size() != impl_->param_slots) {
     return scene::Status::precondition("parameter buffer has " + std::to_string(params.size()) +
