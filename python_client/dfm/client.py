@@ -139,7 +139,9 @@ class Client:
         image_count) and the server's memory: process_rss_bytes,
         process_peak_rss_bytes, node_count, max_nodes, param_slots, max_param_slots (0: no
         cap), program_bytes, history_bytes (the undo history) and event_log_bytes (scene
-        events kept for late subscribers)."""
+        events kept for late subscribers); the stills' counters; evaluation (the serving
+        program: "straight-line" or "templates"), programs_prepared and preparing (the
+        compiles done off the render thread)."""
         msg = self._call("GetServerInfo", pb.GetServerInfoRequest())
         return {f.name: getattr(msg, f.name) for f in msg.DESCRIPTOR.fields}
 

@@ -19,6 +19,7 @@ scene::Status NullViewBackend::set_scene(const scene::FlatScene& flat) {
     if (scene::Status s = hooks_.on_compile(); !s.ok()) return s;
   }
   source_ = "// null backend: " + std::to_string(flat.program.code.size()) + " instructions\n";
+  evaluation_ = codegen::choose_evaluation(flat);
   ++generation_;
   compiles_.fetch_add(1);
   uploads_.fetch_add(1);

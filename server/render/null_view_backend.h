@@ -44,6 +44,8 @@ class NullViewBackend : public ViewBackend {
   scene::Status set_raymarch_fragment(const std::string& fragment) override;
   const std::string& raymarch_fragment_source() const override { return source_; }
   uint64_t program_generation() const override { return generation_; }
+  // What the generator would choose for the last scene (no program is generated).
+  codegen::SceneEvaluation evaluation() const override { return evaluation_; }
   double last_compile_ms() const override { return 0; }
   size_t grid_memory_bytes() const override { return 0; }
   size_t image_memory_bytes() const override { return 0; }
@@ -64,6 +66,7 @@ class NullViewBackend : public ViewBackend {
   Hooks hooks_;
   ContextInfo info_;
   std::string source_;
+  codegen::SceneEvaluation evaluation_ = codegen::SceneEvaluation::kStraightLine;
   uint64_t generation_ = 0;
   uint64_t revision_ = 0;
   std::atomic<uint64_t> renders_{0}, compiles_{0}, uploads_{0}, tiles_{0};

@@ -74,6 +74,7 @@ class GlViewBackend : public ViewBackend {
     return renderer_->raymarch_fragment_source();
   }
   uint64_t program_generation() const override { return renderer_->program_generation(); }
+  codegen::SceneEvaluation evaluation() const override { return renderer_->evaluation(); }
   double last_compile_ms() const override { return renderer_->last_compile_ms(); }
   size_t grid_memory_bytes() const override { return renderer_->grid_memory_bytes(); }
   size_t image_memory_bytes() const override { return renderer_->image_memory_bytes(); }

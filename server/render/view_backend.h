@@ -10,6 +10,7 @@
 #include <memory>
 #include <string>
 
+#include "codegen/shader_generator.h"
 #include "render/gl_context.h"
 #include "render/view_renderer.h"
 #include "scene/flatten.h"
@@ -49,6 +50,8 @@ class ViewBackend {
   virtual const std::string& raymarch_fragment_source() const = 0;
   // Grows by one with every program change (never with a parameter upload).
   virtual uint64_t program_generation() const = 0;
+  // The serving program's evaluation (straight-line or templates).
+  virtual codegen::SceneEvaluation evaluation() const = 0;
   virtual double last_compile_ms() const = 0;
   virtual size_t grid_memory_bytes() const = 0;
   virtual size_t image_memory_bytes() const = 0;

@@ -162,6 +162,9 @@ ModelerService::Unary* ModelerService::GetServerInfo(Ctx* ctx, const v1::GetServ
     out->set_stills_cancelled(s.stills_cancelled);
     out->set_stills_refused(s.stills_refused);
     out->set_stills_in_flight(s.stills_in_flight);
+    out->set_evaluation(s.evaluation == codegen::SceneEvaluation::kTemplates ? "templates" : "straight-line");
+    out->set_programs_prepared(s.programs_prepared);
+    out->set_preparing(s.preparing);
     out->set_still_step_budget(engine_.options().still_step_budget);
     return grpc::Status::OK;
   });

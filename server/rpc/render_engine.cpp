@@ -382,6 +382,7 @@ void RenderEngine::sync_scene(bool off_thread) {
   std::lock_guard<std::mutex> lock(stats_mutex_);
   stats_.program_generation = backend_->program_generation();
   stats_.last_compile_ms = backend_->last_compile_ms();
+  stats_.evaluation = backend_->evaluation();
   stats_.grid_gpu_bytes = backend_->grid_memory_bytes();
   stats_.image_gpu_bytes = backend_->image_memory_bytes();
   stats_.shown_revision = shown_revision_;

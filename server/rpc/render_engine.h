@@ -74,6 +74,8 @@ struct EngineStats {
   // previous ones kept serving, and whether one is being prepared now.
   uint64_t programs_prepared = 0;
   bool preparing = false;
+  // The serving program's evaluation (codegen::SceneEvaluation).
+  codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine;
 };
 
 class RenderEngine {

@@ -70,3 +70,21 @@ def test_history_bytes_grow_with_edits_and_stay_small(client):
     assert after["history_bytes"] - before < 20 * 4096
     assert after["event_log_bytes"] > 0
 
+
+
+def test_the_serving_program_is_reported(client):
+    # A few objects: the straight-line program; enough for the generator to switch (more
+    # than 96 instructions, issue 17): templates. Each reported once a frame shows it.
+    client.scene.sphere(radius=0.5)
+    client.render(16, 12)
+    info = client.info()
+    assert info["evaluation"] == "straight-line"
+    assert isinstance(info["programs_prepared"], int) and info["programs_prepared"] >= 0
+    assert info["preparing"] in (False, True)
+    for i in range(40):
+        client.scene.sphere(radius=0.1).translate(0.3 * (i % 8), 0.1, 0.3 * (i // 8))
+    client.render(16, 12)
+    assert client.info()["evaluation"] == "templates"
+    client.scene.clear()
+    client.render(16, 12)
+    assert client.info()["evaluation"] == "straight-line"
