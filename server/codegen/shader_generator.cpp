@@ -423,7 +423,7 @@ void emit_template_scene(std::string& out, const SceneTemplates& t, size_t hoist
 
 // The hoisted objects (scene_tables.h GpuGrid): per plan entry j, registers g_hoist<j>
 // with the slots its template reads, its first leaf and object, whether entry j holds
-// such an object (j < u_hoisted), the straight-line function dfm_hoisted_<j>(), and
+// such an object (bit j of u_hoisted), the straight-line function dfm_hoisted_<j>(), and
 // dfm_prepare(), which readies the grid (scene_grid.glsl) and fills the registers.
 void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<uint32_t>& plan) {
   std::string prepare = "void dfm_prepare() {\n  dfm_prepare_grid();\n";
