@@ -75,6 +75,18 @@ int hoisted(int uniform_value) { return max(uniform_value, 0); }
 // dfm_scene site once per iteration.
 int opaque_count(int n) { return hoisted(u_max_steps) > 0 ? n : 0; }
 
+// Planes along the ray. Sphere tracing approaches a plane it meets at a grazing angle
+// in steps that shrink geometrically (by 1 - sin of the angle each): the ground toward the
+// horizon takes most of a frame's steps, and at the horizon itself 128 steps end before
+// the ground is reached, which showed the background there. The planes and half-spaces
+// among the root union's operands (codegen's RootSplit) are affine, so the distance along
+// the ray to them is exact: rays and shadow rays step by the smaller of that distance
+// (dfm_ray_planes(p, rd).y) and the bound of the rest of the field (g_scene_rest, which
+// the scene function leaves), each times the step factor. Neither can cross a surface:
+// the rest's sphere is empty of the rest, and the planes lie farther along the ray.
+// Without planes the rest is the field and the step is sphere tracing's. The hit test,
+// the leaf and the penumbra read the whole field as before.
+
 // Sphere tracing (§4.2): march by the distance divided by the field's Lipschitz factor,
 // times the step factor and, with `decelerate`, the deceleration of §4.2.2 (Fig. 4.4):
 // 1 - exp(-t d^2) is near 1 far from surfaces and falls to 0 close to them, so steps
@@ -85,7 +97,8 @@ vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps, out 
   int max_steps = hoisted(u_max_steps);
   float epsilon = hoisted(u_epsilon), far = hoisted(u_max_distance);
   float deceleration = hoisted(u_deceleration);
-  float scale = hoisted(u_step_factor) * g_inv_lipschitz;
+  float step_factor = hoisted(u_step_factor);
+  float scale = step_factor * g_inv_lipschitz;
   float t = t_start;
   vec2 hit = vec2(t, -1.0);
   steps = 0;
@@ -103,7 +116,8 @@ vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps, out 
   int grazing = 0;  // steps taken since the candidate
   for (int i = 0; i < max_steps; ++i) {
     steps = i + 1;
-    vec2 h = dfm_scene(ro + rd * t);
+    vec3 q = ro + rd * t;
+    vec2 h = dfm_scene(q);
     if (h.x < epsilon) {
       if (grazing == 0) {
         candidate = vec2(t, h.y);
@@ -119,7 +133,7 @@ vec2 march(vec3 ro, vec3 rd, float t_start, bool decelerate, out int steps, out 
       continue;
     }
     grazing = 0;
-    float step = h.x * scale;
+    float step = min(g_scene_rest * scale, dfm_ray_planes(q, rd).y * step_factor);  // planes along the ray
     if (decelerate) step *= 1.0 - exp(-deceleration * h.x * h.x);
     t += step;
     if (t > far) break;
@@ -201,6 +215,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
 #endif
   float end = min(dist, hoisted(u_max_distance));
   float d = 0.0;  // the step's bound
+  float step = 0.0;  // what the step may take: the rest's bound or the planes' distance
   float best = 1e20, best_t = t, best_w = 0.0;  // the smallest sample, its t and its d
   for (int i = 0; i < steps * evaluations; ++i) {
     // lit only decreases, and smoothstep(0, 1, 1e-3) is 3e-6: the ray is dark. Tested here,
@@ -215,9 +230,13 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
 #if DFM_DISPLACEMENT_MAPS > 0
     g_displace_bound = bound ? 1.0 : 0.0;
 #endif
-    float f = dfm_scene_distance(p + dir * t) * inv_lipschitz;  // a bound (§4.2.2)
+    vec3 q = p + dir * t;
+    float f = dfm_scene_distance(q) * inv_lipschitz;  // a bound (§4.2.2)
+    float rest = g_scene_rest * inv_lipschitz;
+    vec2 planes = dfm_ray_planes(q, dir);  // planes along the ray (march())
     if (bound) {
       d = f;
+      step = min(rest, planes.y);
       if (d < epsilon) {
         blocked = true;
         break;
@@ -225,11 +244,13 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
     }
     if (bound && evaluations == 2) continue;  // the distance comes next
     if (mode == 2) {
-      float e = f;
+      // The closest approach is the rest's, between samples as far apart as the rest
+      // allows; a plane's distance is linear along the ray, so its samples are its own.
+      float e = rest;
       // y: how far back from this sample the two spheres' boundaries meet.
       float y = clamp((e * e - previous * previous + taken * taken) / (2.0 * taken), 0.0, taken);
       float closest = sqrt(max(e * e - y * y, 0.0));
-      float v = k * closest / max(t - y, 1e-6);
+      float v = min(k * closest / max(t - y, 1e-6), k * planes.x * inv_lipschitz / t);
       lit = min(lit, v);
       bool smaller = v < best;
       best = min(best, v);
@@ -237,7 +258,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
       best_w = smaller ? e : best_w;
       previous = e;
     }
-    taken = max(d * step_factor, epsilon);
+    taken = max(step * step_factor, epsilon);
     t += taken;
   }
   // The search: lo < x1 < x2 < hi, f1 and f2 the values at x1 and x2; each evaluation

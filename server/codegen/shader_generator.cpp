@@ -1,6 +1,8 @@
 #include "codegen/shader_generator.h"
 
+#include <algorithm>
 #include <charconv>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -317,10 +319,119 @@ void emit_leaf_grid_spacing_function(std::string& out, const std::string& signat
   out += "  return 0.0;\n}\n";
 }
 
+// Planes along the ray (shaders/raymarch.frag): the scene's field is the union of its
+// root's operands, and where some of them are planes or half-spaces at the scene's own
+// point (a ground), a ray steps by the distance along it to those planes and by the
+// field of the rest, so that it reaches a plane in one step instead of a sequence that
+// shortens geometrically at grazing angles. The scene function leaves the rest's field
+// in g_scene_rest; dfm_ray_planes(p, rd) gives (the planes' field, the step to them).
+// `leaves`: by root operand, the index of its plane leaf, or kNotPlane.
+constexpr size_t kNotPlane = SIZE_MAX;
+struct RootSplit {
+  size_t fold = kNotPlane;      // the root union (the last instruction), or kNotPlane
+  std::vector<size_t> leaves;   // by operand of the root (the whole scene without a union)
+  bool any() const {
+    return std::any_of(leaves.begin(), leaves.end(), [](size_t l) { return l != kNotPlane; });
+  }
+};
+
+bool ray_plane_leaf(const Instruction& ins) {
+  const sdf::OpRow& row = sdf::op_row(ins.op);
+  return row.role == sdf::OpRole::kLeaf && row.glsl_rate != nullptr;
+}
+
+RootSplit root_split(const std::vector<Instruction>& code) {
+  RootSplit split;
+  std::vector<size_t> stack;  // by hit: the plane leaf that alone produced it, or kNotPlane
+  uint32_t pd = 0;
+  for (size_t at = 0; at < code.size(); ++at) {
+    const Instruction& ins = code[at];
+    const sdf::OpRow& row = sdf::op_row(ins.op);
+    if (at + 1 == code.size() && ins.op == sdf::OpCode::kUnion && ins.arg == stack.size()) {
+      split.fold = at;
+      split.leaves = stack;
+      return split;
+    }
+    switch (row.form) {
+      case sdf::OpForm::kCall:
+      case sdf::OpForm::kGrid:
+        switch (row.role) {
+          case sdf::OpRole::kLeaf:
+            stack.push_back(pd == 0 && ray_plane_leaf(ins) ? at : kNotPlane);
+            break;
+          case sdf::OpRole::kPush:
+            ++pd;
+            break;
+          case sdf::OpRole::kModifier:
+            if (!stack.empty()) stack.back() = kNotPlane;
+            break;
+          case sdf::OpRole::kFold:
+          case sdf::OpRole::kPop:
+            stack.resize(stack.size() - std::min<size_t>(stack.size(), ins.arg));
+            stack.push_back(kNotPlane);
+            break;
+        }
+        break;
+      case sdf::OpForm::kEmpty:
+        stack.push_back(kNotPlane);
+        break;
+      case sdf::OpForm::kPopPoint:
+      case sdf::OpForm::kPopScale:
+        if (pd) --pd;
+        if (row.form == sdf::OpForm::kPopScale && !stack.empty()) stack.back() = kNotPlane;
+        break;
+      case sdf::OpForm::kDisplaceMap:
+        if (!stack.empty()) stack.back() = kNotPlane;
+        break;
+      case sdf::OpForm::kMorph:
+      case sdf::OpForm::kBlend:
+        stack.resize(stack.size() - std::min<size_t>(stack.size(), ins.arg));
+        stack.push_back(kNotPlane);
+        break;
+    }
+  }
+  split.leaves = stack;  // one hit: the whole scene, a plane or not
+  return split;
+}
+
+// The line that leaves the field of the root's operands other than the planes in
+// g_scene_rest, from the hits h<base + k> (before the root union folds them), or from h0
+// for a scene without a root union. 1e30 where every operand is a plane.
+std::string scene_rest_line(const RootSplit& split, uint32_t base) {
+  std::string rest;
+  for (size_t k = 0; k < split.leaves.size(); ++k) {
+    if (split.leaves[k] != kNotPlane) continue;
+    const std::string h = "h" + num(base + k) + ".x";
+    rest = rest.empty() ? h : "min(" + rest + ", " + h + ")";
+  }
+  return "  g_scene_rest = " + (rest.empty() ? std::string("1.0e30") : rest) + ";\n";
+}
+
+// dfm_ray_planes(p, rd): the planes' field at p and the distance along the unit direction
+// rd to the nearest plane it meets (0 inside one, 1e30 for none), for the plane leaves
+// `leaves` (instructions of `code`; kNotPlane entries skipped), named through `n`.
+void emit_ray_planes_function(std::string& out, const std::vector<Instruction>& code,
+                              const std::vector<size_t>& leaves, const Names& n) {
+  out += "vec2 dfm_ray_planes(vec3 p, vec3 rd) {\n  vec2 r = vec2(1.0e30);\n";
+  for (size_t leaf : leaves) {
+    if (leaf == kNotPlane) continue;
+    const Instruction& ins = code[leaf];
+    const sdf::OpRow& row = sdf::op_row(ins.op);
+    n.at = leaf;
+    sdf::OpRow rate = row;
+    rate.glsl = row.glsl_rate;
+    out += "  { float f = " + call(n, row, ins.slot, "p") + ", c = " + call(n, rate, ins.slot, "rd") + ";\n";
+    out += "    r = min(r, vec2(f, f <= 0.0 ? 0.0 : (c < 0.0 ? f / -c : 1.0e30))); }\n";
+  }
+  out += "  return r;\n}\n";
+}
+
 // Straight-line code over a symbolic stack: hit stack depth d lives in h<d>, point
 // stack depth d in p<d>; p0 is the argument.
+// `split`: the scene function itself, which also leaves g_scene_rest (RootSplit).
 void emit_scene_function(std::string& out, const std::string& signature, const std::vector<Instruction>& code,
-                         uint32_t max_point_depth, uint32_t max_hit_depth, const Names& n) {
+                         uint32_t max_point_depth, uint32_t max_hit_depth, const Names& n,
+                         const RootSplit* split = nullptr) {
   out += "vec2 " + signature + " {\n";
   for (uint32_t i = 1; i < max_point_depth; ++i) out += "  vec3 p" + num(i) + ";\n";
   for (uint32_t i = 0; i < max_hit_depth; ++i) out += "  vec2 h" + num(i) + ";\n";
@@ -354,6 +465,7 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
             break;
           case sdf::OpRole::kFold: {
             hd -= ins.arg;
+            if (split && at == split->fold && split->any()) out += scene_rest_line(*split, hd);
             const std::string base = "h" + num(hd);
             for (uint32_t k = 1; k < ins.arg; ++k)
               out += "  " + base + " = " + call(n, row, ins.slot, base + ", h" + num(hd + k)) + ";\n";
@@ -409,6 +521,9 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
       }
     }
   }
+  // Without planes in a root union the rest is the field itself.
+  if (split && (split->fold == kNotPlane || !split->any()))
+    out += split->fold == kNotPlane ? scene_rest_line(*split, 0) : std::string("  g_scene_rest = h0.x;\n");
   out += "  return h0;\n}\n";
 }
 
@@ -419,14 +534,28 @@ void emit_scene_function(std::string& out, const std::string& signature, const s
 // candidate costs its own template, not the sum of all (a dispatch by template index
 // measured 2-3x slower on two templates and a plane).
 void emit_template_scene(std::string& out, const SceneTemplates& t, size_t hoisted, const std::vector<bool>& listed,
-                         bool distance_only);
+                         const std::vector<bool>& planes, bool distance_only);
+
+// By plan entry: whether its template is one plane or half-space at the object's point,
+// which the scene function keeps out of g_scene_rest (RootSplit).
+std::vector<bool> hoisted_planes(const SceneTemplates& t, const std::vector<uint32_t>& plan) {
+  std::vector<bool> planes;
+  for (uint32_t k : plan) {
+    const ObjectTemplate& tp = t.templates.at(k);
+    planes.push_back(tp.code.size() == 1 && ray_plane_leaf(tp.code[0]));
+  }
+  return planes;
+}
 
 // The hoisted objects (scene_tables.h GpuGrid): per plan entry j, registers g_hoist<j>
 // with the slots its template reads, its first leaf and object, whether entry j holds
 // such an object (bit j of u_hoisted), the straight-line function dfm_hoisted_<j>(), and
 // dfm_prepare(), which readies the grid (scene_grid.glsl) and fills the registers.
-void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<uint32_t>& plan) {
+// dfm_ray_planes() too, over the entries `planes` marks (emit_ray_planes_function).
+void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<uint32_t>& plan,
+                  const std::vector<bool>& planes) {
   std::string prepare = "void dfm_prepare() {\n  dfm_prepare_grid();\n";
+  std::string ray_planes = "vec2 dfm_ray_planes(vec3 p, vec3 rd) {\n  vec2 r = vec2(1.0e30);\n";
   for (size_t j = 0; j < plan.size(); ++j) {
     const ObjectTemplate& tp = t.templates.at(plan[j]);
     const std::string g = "g_hoist" + num(j);
@@ -438,6 +567,15 @@ void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<u
     std::string function;
     emit_scene_function(function, "dfm_hoisted_" + num(j) + "(vec3 p0, int l)", tp.code, tp.max_point_depth,
                         tp.max_hit_depth, n);
+    if (planes[j]) {
+      const sdf::OpRow& row = sdf::op_row(tp.code[0].op);
+      sdf::OpRow rate = row;
+      rate.glsl = row.glsl_rate;
+      n.at = 0;
+      ray_planes += "  { float f = dfm_hoisted_" + num(j) + "(p, " + g + "_leaf).x, c = " +
+                    call(n, rate, tp.code[0].slot, "rd") + ";\n";
+      ray_planes += "    r = " + g + "_valid ? min(r, vec2(f, f <= 0.0 ? 0.0 : (c < 0.0 ? f / -c : 1.0e30))) : r; }\n";
+    }
     out += "vec4 " + g + "[" + num(std::max<size_t>(slots.size(), 1)) + "];\n";
     out += "int " + g + "_leaf, " + g + "_object;\n";
     out += "bool " + g + "_valid;\n";
@@ -459,6 +597,7 @@ void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<u
     prepare += "  }\n";
   }
   out += prepare + "}\n";
+  out += ray_planes + "  return r;\n}\n";
 }
 
 void emit_templates(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& options,
@@ -492,10 +631,12 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
   out += "// ---- shaders/sdf/scene_grid.glsl ----\n";
   out += embedded("sdf/scene_grid.glsl");
   out += "\n";
-  emit_hoisted(out, t, plan);
+  out += "float g_scene_rest = 1.0e30;  // the scene function's field without the hoisted planes (RootSplit)\n";
+  const std::vector<bool> planes = hoisted_planes(t, plan);
+  emit_hoisted(out, t, plan, planes);
   const std::vector<bool> listed = listed_templates(t, plan);
-  emit_template_scene(out, t, plan.size(), listed, false);
-  emit_template_scene(out, t, plan.size(), listed, true);
+  emit_template_scene(out, t, plan.size(), listed, planes, false);
+  emit_template_scene(out, t, plan.size(), listed, planes, true);
   if (hoisting) *hoisting = plan;
 }
 
@@ -504,22 +645,28 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
 // dfm_scene_distance(), the field alone, for the passes that read no leaf (normal,
 // shadows, occlusion): a min() per candidate instead of the tie rule's compares and
 // selects.
+// `planes`: by hoisted entry, whether it is a plane kept out of g_scene_rest: those go to
+// `plane` (and `plane_object`), merged into `best` at the end by the same tie rule.
 void emit_template_scene(std::string& out, const SceneTemplates& t, size_t hoisted, const std::vector<bool>& listed,
-                         bool distance_only) {
+                         const std::vector<bool>& planes, bool distance_only) {
   out += distance_only ? "float dfm_scene_distance(vec3 p) {\n" : "vec2 dfm_scene(vec3 p) {\n";
   out += "  int i, count;\n  float bound;\n  dfm_cell(p, i, count, bound);\n";
   out += "  int end = i + count;\n";
-  out += distance_only ? "  float best = bound;\n" : "  vec2 best = vec2(bound, -1.0);\n  int best_object = 0x7fffffff;\n";
+  out += distance_only ? "  float best = bound, plane = 1.0e30;\n"
+                       : "  vec2 best = vec2(bound, -1.0), plane = vec2(1.0e30, -1.0);\n"
+                         "  int best_object = 0x7fffffff, plane_object = 0x7fffffff;\n";
   // The hoisted objects first (emit_hoisted); the tie rule still compares objects.
   for (size_t j = 0; j < hoisted; ++j) {
     const std::string g = "g_hoist" + num(j);
+    const std::string into = planes[j] ? "plane" : "best";
     if (distance_only) {
       out += "  { float h = dfm_hoisted_" + num(j) + "(p, " + g + "_leaf).x;\n";
-      out += "    best = " + g + "_valid ? min(best, h) : best; }\n";
+      out += "    " + into + " = " + g + "_valid ? min(" + into + ", h) : " + into + "; }\n";
     } else {
       out += "  { vec2 h = dfm_hoisted_" + num(j) + "(p, " + g + "_leaf);\n";
-      out += "    if (" + g + "_valid && (h.x < best.x || (h.x == best.x && " + g + "_object < best_object))) {\n";
-      out += "      best = h;\n      best_object = " + g + "_object;\n    }\n  }\n";
+      out += "    if (" + g + "_valid && (h.x < " + into + ".x || (h.x == " + into + ".x && " + g + "_object < " +
+             into + "_object))) {\n";
+      out += "      " + into + " = h;\n      " + into + "_object = " + g + "_object;\n    }\n  }\n";
     }
   }
   out += "  uvec4 e = dfm_list_entry(i);\n";
@@ -550,10 +697,16 @@ void emit_template_scene(std::string& out, const SceneTemplates& t, size_t hoist
     out += "    e = dfm_list_entry(++i);\n  }\n";
   }
   out += "  // e: the separator after the near part\n";
-  out += std::string("  if (part > 0 || best") + (distance_only ? "" : ".x") + " < uintBitsToFloat(e.y)) break;\n";
+  const std::string x = distance_only ? "" : ".x";
+  out += "  if (part > 0 || min(best" + x + ", plane" + x + ") < uintBitsToFloat(e.y)) break;\n";
   out += "  i = end + 1;\n  end = i + int(e.z);\n  e = dfm_list_entry(i);\n";
   out += "  }\n";
-  out += "  return best;\n}\n";
+  out += "  g_scene_rest = best" + x + ";\n";
+  if (distance_only) {
+    out += "  return min(best, plane);\n}\n";
+  } else {
+    out += "  return (plane.x < best.x || (plane.x == best.x && plane_object < best_object)) ? plane : best;\n}\n";
+  }
 }
 
 }  // namespace
@@ -583,7 +736,11 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
     const std::map<uint32_t, uint32_t> rotations = rotation_matrices(flat, options);
     Names names;
     names.rotations = &rotations;
-    emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, names);
+    const RootSplit split = root_split(prog.code);
+    out += "float g_scene_rest = 1.0e30;  // dfm_scene's field without the planes (RootSplit)\n";
+    emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, names,
+                        &split);
+    emit_ray_planes_function(out, prog.code, split.leaves, names);
     // The field alone: the compiler drops the leaf's selects where only .x is read.
     out += "float dfm_scene_distance(vec3 p) { return dfm_scene(p).x; }\n";
     // Once per pixel, through every transform in full (rotation included): from the

@@ -109,7 +109,7 @@ struct Call {
 #define DFM_FOLD0(fn) Call<FoldBlock>{#fn, ArgList{}, &fold_block<&glsl::fn>}
 
 constexpr OpRow base_row(OpCode op, const char* name, OpRole role, OpForm form, BoundRule rule, uint8_t slots) {
-  OpRow r{op, name, role, form, rule, slots, nullptr, 0, {}, false, nullptr, nullptr, nullptr, nullptr, nullptr};
+  OpRow r{op, name, role, form, rule, slots, nullptr, 0, {}, false, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr};
   return r;
 }
 
@@ -125,6 +125,12 @@ constexpr OpRow leaf(OpCode op, const char* name, uint8_t slots, Call<LeafBlock>
   set_call(r, c);
   r.leaf = c.block;
   r.bound = bound;
+  return r;
+}
+
+// A leaf whose field is affine in the point, with the GLSL function of its rate (OpRow).
+constexpr OpRow affine(OpRow r, const char* rate) {
+  r.glsl_rate = rate;
   return r;
 }
 
@@ -248,7 +254,7 @@ using F = OpForm;
 constexpr OpRow kRows[] = {
     // Leaves. Slot layouts are the flattener's (scene/flatten.h).
     leaf(OpCode::kSphere, "sphere", 1, DFM_LEAF(sd_sphere, x(0)), bound_sphere),
-    leaf(OpCode::kPlane, "plane", 1, DFM_LEAF(sd_plane, xyz(0), w(0)), bound_none),
+    affine(leaf(OpCode::kPlane, "plane", 1, DFM_LEAF(sd_plane, xyz(0), w(0)), bound_none), "rate_plane"),
     leaf(OpCode::kBox, "box", 1, DFM_LEAF(sd_box, xyz(0), w(0)), bound_box),
     leaf(OpCode::kCylinder, "cylinder", 1, DFM_LEAF(sd_cylinder, x(0), y(0)), bound_cylinder),
     leaf(OpCode::kCone, "cone", 1, DFM_LEAF(sd_cone, x(0), y(0)), bound_cone),
@@ -257,7 +263,8 @@ constexpr OpRow kRows[] = {
     leaf(OpCode::kRoundedBox, "rounded_box", 1, DFM_LEAF(sd_rounded_box, xyz(0), w(0)), bound_rounded_box),
     leaf(OpCode::kHexPrism, "hex_prism", 1, DFM_LEAF(sd_hex_prism, x(0), y(0)), bound_hex_prism),
     leaf(OpCode::kEllipsoid, "ellipsoid", 1, DFM_LEAF(sd_ellipsoid, xyz(0)), bound_ellipsoid),
-    leaf(OpCode::kHalfSpace, "half_space", 1, DFM_LEAF(sd_half_space, x(0), y(0), z(0)), bound_none),
+    affine(leaf(OpCode::kHalfSpace, "half_space", 1, DFM_LEAF(sd_half_space, x(0), y(0), z(0)), bound_none),
+           "rate_half_space"),
     // A sampled field (§3.9): slots (origin, spacing), (samples per axis, index into
     // Program::grids), (atlas texel of sample (0, 0, 0), 0). sd_grid exists in GLSL only
     // (shaders/sdf/grid.glsl reads the atlas); the CPU samples the grid itself.

@@ -140,6 +140,11 @@ struct OpRow {
   ModifyBlock modify;
   FoldBlock fold;
   LeafBound bound;  // kLeafBox leaves
+  // Leaves whose field is affine in the point (planes, half-spaces): the GLSL function
+  // that gives its rate along a unit direction, `glsl_rate(d, args)` with `glsl`'s
+  // arguments. A ray then reaches the surface in one step (shaders/raymarch.frag: "Planes
+  // along the ray"); nullptr for every other row.
+  const char* glsl_rate;
 };
 
 // The row of `op`; aborts (DFM_CHECK) for a value that is not an OpCode, which only a

@@ -105,3 +105,13 @@ float sd_half_space(vec3 p, float axis, float offset, float flip) {
   float c = axis < 0.5f ? p.x : (axis < 1.5f ? p.y : p.z);
   return (flip > 0.5f) ? offset - c : c - offset;
 }
+
+// The two fields above are affine in the point: along a unit direction d each changes at
+// a constant rate, so a ray from p meets the surface at t = -sd(p) / rate where the rate
+// is negative, and never where it is not (sdf/ops.h OpRow::glsl_rate).
+float rate_plane(vec3 d, vec3 normal, float offset) {
+  return dot(d, normal);
+}
+float rate_half_space(vec3 d, float axis, float offset, float flip) {
+  return sd_half_space(d, axis, 0.0f, flip);
+}

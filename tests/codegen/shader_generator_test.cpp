@@ -118,6 +118,60 @@ TEST(ShaderGenerator, ASphereUnderItsOwnRigidTransformOnlyMoves) {
             std::string::npos);
 }
 
+// Planes along the ray (codegen RootSplit, shaders/raymarch.frag): a ray may step to a
+// plane's surface in one step only where the field is the plane's min with the rest, so
+// only the root union's own planes and half-spaces qualify. One under a smooth union
+// (whose surface lies in front of the plane) or under a transform would be stepped past.
+TEST(ShaderGenerator, PlanesAlongTheRayAreOnlyTheRootUnionsOwnPlanes) {
+  auto add = [](SceneGraph& g, NodeKind kind, std::vector<scene::NodeId> children = {}) {
+    auto r = g.add_node({kind, scene::kNoNode, -1, "", {}, children});
+    EXPECT_TRUE(r.ok());
+    return r.ok() ? r.value() : scene::kNoNode;
+  };
+  // The body of the function whose definition starts with `head`.
+  auto body = [](const std::string& s, const std::string& head) {
+    const size_t at = s.find(head);
+    EXPECT_NE(at, std::string::npos) << head;
+    return at == std::string::npos ? std::string() : s.substr(at, s.find("\n}\n", at) - at);
+  };
+  auto count = [](const std::string& s, const std::string& what) {
+    size_t n = 0;
+    for (size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+    return n;
+  };
+  {
+    SceneGraph g;  // h0 the plane, h1 the half-space, h2 the sphere
+    add(g, NodeKind::kPlane);
+    add(g, NodeKind::kHalfSpace);
+    add(g, NodeKind::kSphere);
+    const std::string s = source(g);
+    EXPECT_NE(body(s, "vec2 dfm_scene(vec3 p0) {").find("  g_scene_rest = h2.x;\n  h0 = op_union(h0, h1);"),
+              std::string::npos);
+    const std::string planes = body(s, "vec2 dfm_ray_planes(vec3 p, vec3 rd) {");
+    EXPECT_EQ(count(planes, "rate_plane(rd, "), 1u);
+    EXPECT_EQ(count(planes, "rate_half_space(rd, "), 1u);
+  }
+  {
+    SceneGraph g;
+    add(g, NodeKind::kSmoothUnion, {add(g, NodeKind::kPlane), add(g, NodeKind::kSphere)});
+    add(g, NodeKind::kRigidTransform, {add(g, NodeKind::kPlane)});
+    add(g, NodeKind::kDilate, {add(g, NodeKind::kHalfSpace)});
+    add(g, NodeKind::kBox);
+    const std::string s = source(g);
+    const std::string scene = body(s, "vec2 dfm_scene(vec3 p0) {");
+    EXPECT_EQ(count(scene, "g_scene_rest = "), 1u);
+    EXPECT_NE(scene.find("  g_scene_rest = h0.x;\n  return h0;"), std::string::npos) << scene;
+    EXPECT_EQ(count(body(s, "vec2 dfm_ray_planes(vec3 p, vec3 rd) {"), "rate_"), 0u);
+  }
+  {
+    SceneGraph g;  // nothing but a ground: no rest at all
+    add(g, NodeKind::kPlane);
+    const std::string s = source(g);
+    EXPECT_NE(body(s, "vec2 dfm_scene(vec3 p0) {").find("g_scene_rest = 1.0e30;"), std::string::npos);
+    EXPECT_EQ(count(body(s, "vec2 dfm_ray_planes(vec3 p, vec3 rd) {"), "rate_plane(rd, "), 1u);
+  }
+}
+
 TEST(ShaderGenerator, StructureOfTheOutput) {
   const SceneGraph g = scene::make_demo_scene();
   const std::string s = source(g);

@@ -16,6 +16,7 @@
 #include "codegen/shader_generator.h"
 #include "render/test_scenes.h"
 #include "scene/camera.h"
+#include "scene/catalogue.h"
 #include "scene/flatten.h"
 #include "sdf/evaluator.h"
 
@@ -115,10 +116,35 @@ TEST_P(GridAtlas, BeyondTheGlLimitFailsLikeACompileErrorAndKeepsThePreviousScene
   EXPECT_TRUE(testing::succeeded(r->render(scene::Camera{}, s.graph.render_settings(), 32, 24, &frame)));
 }
 
+// The scene's ground plane, one of its root's operands, and the rest of the scene without
+// it (shaders/raymarch.frag, "Planes along the ray").
+struct Ground {
+  scene::FlatScene rest;
+  vec3 normal{0, 1, 0};
+  float offset = 0.0f;
+};
+
+// `graph` without its one plane, and that plane.
+Ground split_ground(const scene::SceneGraph& graph) {
+  scene::SceneGraph rest = graph;
+  Ground ground;
+  for (const auto& [id, node] : graph.nodes()) {
+    if (node.kind != NodeKind::kPlane) continue;
+    const scene::KindSpec& spec = scene::kind_spec(NodeKind::kPlane);
+    const float* normal = &node.values[scene::value_offset(spec, scene::find_param(spec, "normal"))];
+    ground.normal = glm::normalize(vec3(normal[0], normal[1], normal[2]));
+    ground.offset = node.values[scene::value_offset(spec, scene::find_param(spec, "offset"))];
+    EXPECT_TRUE(rest.delete_node(id, true).ok());
+  }
+  ground.rest = scene::flatten_scene(rest);
+  return ground;
+}
+
 // The CPU's sphere tracing of one frame, as shaders/raymarch.frag traces it (same start on
-// the near plane, same Lipschitz-divided steps, same hit test), all rays in lockstep so the
+// the near plane, same Lipschitz-divided steps, each the smaller of the rest's bound and
+// the distance along the ray to the ground, same hit test), all rays in lockstep so the
 // evaluator runs in batches. t < 0: a miss.
-std::vector<float> cpu_trace(const scene::FlatScene& flat, const scene::Camera& cam,
+std::vector<float> cpu_trace(const scene::FlatScene& flat, const Ground& ground, const scene::Camera& cam,
                              const scene::RenderSettings& s, int w, int h) {
   const vec3 forward = scene::camera_basis(cam).forward;
   const float inv_l = flat.program.params[scene::kMarchSlot].y;
@@ -133,12 +159,14 @@ std::vector<float> cpu_trace(const scene::FlatScene& flat, const scene::Camera& 
     }
   std::vector<float> result(t.size(), -1.0f);
   std::vector<vec3> points;
-  std::vector<float> d;
+  std::vector<float> d, rest;
   for (int step = 0; step < s.max_steps && !active.empty(); ++step) {
     points.resize(active.size());
     for (size_t i = 0; i < active.size(); ++i) points[i] = rays[active[i]].origin + rays[active[i]].direction * t[active[i]];
     d.resize(points.size());
+    rest.resize(points.size());
     sdf::evaluate_distances(flat.program, points.data(), points.size(), d.data(), nullptr);
+    sdf::evaluate_distances(ground.rest.program, points.data(), points.size(), rest.data(), nullptr);
     std::vector<size_t> next;
     for (size_t i = 0; i < active.size(); ++i) {
       const size_t k = active[i];
@@ -146,7 +174,10 @@ std::vector<float> cpu_trace(const scene::FlatScene& flat, const scene::Camera& 
         result[k] = t[k];
         continue;
       }
-      t[k] += d[i] * s.step_factor * inv_l;
+      const float f = glm::dot(points[i], ground.normal) - ground.offset;
+      const float c = glm::dot(rays[k].direction, ground.normal);
+      const float to_ground = c < 0.0f ? f / -c : 1e30f;
+      t[k] += std::min(rest[i] * inv_l, to_ground) * s.step_factor;
       if (t[k] <= s.max_distance) next.push_back(k);
     }
     active.swap(next);
@@ -175,7 +206,7 @@ TEST_P(GridAtlas, RenderedDepthAgreesWithTheCpuAndTheImageIsWritten) {
   ASSERT_TRUE(testing::succeeded(write_png(path, img)));
   std::printf("[ info ] wrote %s\n", path.c_str());
 
-  const std::vector<float> cpu = cpu_trace(flat, cam, settings, kW, kH);
+  const std::vector<float> cpu = cpu_trace(flat, split_ground(s.graph), cam, settings, kW, kH);
   const vec3 forward = scene::camera_basis(cam).forward;
   size_t both = 0, agree = 0, mask_differs = 0;
   std::vector<vec3> hits;

@@ -7,12 +7,14 @@
 // (sdf::evaluate_distances in one batch per camera, then bisection).
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "codegen/shader_generator.h"
 #include "render/status_test_util.h"
 #include "render/test_scenes.h"
 #include "scene/camera.h"
@@ -43,8 +45,11 @@ constexpr float kAgree = 2.0f * kEpsilon;
 struct BoundCase {
   std::string name;
   SceneGraph graph;
-  vec3 center;   // a sphere holding the whole object
+  vec3 center;   // a sphere holding the whole object, or all but `unbounded`
   float radius;
+  // The first crossing along a ray of the scene's parts outside the sphere (planes: exact),
+  // or a negative value; none for most cases.
+  std::function<float(const scene::Ray&)> unbounded;
 };
 
 struct Outcome {
@@ -55,6 +60,9 @@ struct Outcome {
   int tunnelled = 0;  // GPU hit beyond the first crossing: stepped through a surface
   int missed = 0;     // the CPU finds a surface the GPU missed
   int false_hits = 0; // GPU hit where the field is not near zero
+  int unbounded_hits = 0;    // CPU crossings on BoundCase::unbounded, before the sphere's
+  int unbounded_clear = 0;   // of those, the rays that pass nowhere near the sphere first
+  int unbounded_missed = 0;  // of those, the ones the GPU missed
   float worst_beyond = 0;
 };
 
@@ -70,18 +78,24 @@ bool sphere_span(vec3 o, vec3 d, vec3 c, float r, float* t0, float* t1) {
 
 // Renders `g` from `cameras` and compares every pixel with the CPU. With `honest` false
 // the Lipschitz slot is overwritten with 1, as a renderer without §4.2.2 would march.
+// `evaluation` picks the program; `max_steps` the march's budget.
 Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<scene::Camera>& cameras,
-                          bool honest = true, float deceleration = 0.0f) {
+                          bool honest = true, float deceleration = 0.0f,
+                          codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kAuto,
+                          int max_steps = 3000) {
   Outcome out;
   scene::FlatScene flat = scene::flatten_scene(c.graph);
-  EXPECT_TRUE(testing::succeeded(r.set_scene(flat)));
+  codegen::GeneratorOptions options = r.generator_options();
+  options.evaluation = evaluation;
+  EXPECT_TRUE(testing::succeeded(r.set_scene(flat, options)));
+  if (evaluation != codegen::SceneEvaluation::kAuto) EXPECT_EQ(r.evaluation(), evaluation);
   if (!honest) {
     flat.program.params[scene::kMarchSlot] = glm::vec4(1, 1, 0, 0);
     EXPECT_TRUE(testing::succeeded(r.upload_parameters(flat)));
   }
   scene::RenderSettings settings = c.graph.render_settings();
   settings.epsilon = kEpsilon;
-  settings.max_steps = 3000;  // enough for L up to ~6 at grazing angles
+  settings.max_steps = max_steps;  // 3000: enough for L up to ~6 at grazing angles
   settings.max_distance = 40.0f;
   settings.ao_samples = 0;
   settings.deceleration = deceleration;
@@ -95,6 +109,7 @@ Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<sce
       scene::Ray ray;
       float t0 = 0, t1 = 0;
       size_t first = 0, count = 0;
+      float exact = -1;  // the crossing of the unbounded parts, or -1
     };
     std::vector<RaySpan> spans(size_t(kSide * kSide));
     std::vector<vec3> points;
@@ -103,8 +118,13 @@ Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<sce
         RaySpan& s = spans[size_t(y * kSide + x)];
         s.ray = scene::pixel_ray(cam, float(x), float(y), kSide, kSide);
         const float t_near = cam.near_plane / glm::dot(s.ray.direction, forward);  // as the shader
+        if (c.unbounded) {
+          const float e = c.unbounded(s.ray);
+          if (e >= t_near && e <= settings.max_distance) s.exact = e;
+        }
         if (!sphere_span(s.ray.origin, s.ray.direction, c.center, c.radius, &s.t0, &s.t1)) continue;
         s.t0 = std::max(s.t0, t_near);
+        if (s.exact >= 0) s.t1 = std::min(s.t1, s.exact);  // nothing is stepped inside a plane's solid
         s.first = points.size();
         for (float t = s.t0; t <= s.t1; t += kFineStep) points.push_back(s.ray.origin + s.ray.direction * t);
         s.count = points.size() - s.first;
@@ -134,10 +154,23 @@ Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<sce
           t_cpu = hi;
           break;
         }
+        const bool on_unbounded = s.exact >= 0 && t_cpu < 0;
+        // Clear: at least half a unit from the sphere until the crossing (sphere tracing
+        // slows near any surface, and the slab fills its sphere).
+        float c0 = 0, c1 = 0;
+        const bool clear = on_unbounded && (!sphere_span(s.ray.origin, s.ray.direction, c.center, c.radius + 0.5f,
+                                                         &c0, &c1) ||
+                                            c0 >= s.exact);
+        if (on_unbounded) {
+          t_cpu = s.exact;
+          ++out.unbounded_hits;
+          if (clear) ++out.unbounded_clear;
+        }
         if (t_cpu >= 0) ++out.cpu_hits;
         const float depth = frame.depth_at(x, y);
         if (depth >= 1.0f) {  // the GPU saw nothing
           if (t_cpu >= 0) ++out.missed;
+          if (clear) ++out.unbounded_missed;
           continue;
         }
         const float t_gpu = scene::depth_from_window(cam, depth) / glm::dot(s.ray.direction, forward);
@@ -318,6 +351,72 @@ TEST_F(StepSafety, DecelerationOfFigure44OnlyEverShortensSteps) {
   const Outcome plain = trace_and_compare(*renderer_, c, cams, false, 0.0f);
   const Outcome decelerated = trace_and_compare(*renderer_, c, cams, false, 1e3f);
   EXPECT_LT(decelerated.tunnelled, plain.tunnelled * 3 / 4);
+}
+
+// Planes along the ray (shaders/raymarch.frag): a ray steps by the smaller of the rest's
+// bound and its distance along the ray to the scene's planes. The twisted slab of the
+// first case (L = 3.55) stands just above a ground plane, with a half-space wall beyond
+// it; low cameras see the ground to the far distance at grazing angles and the slab
+// against it. No ray passes through the slab or the wall or stops short of the ground,
+// in either program (the templates hold the two planes in registers), and with a budget
+// of 48 steps every ray that meets the ground or the wall without passing near the slab
+// still reaches it: sphere tracing alone needs hundreds of steps at
+// these angles (with plain steps all of them miss).
+BoundCase planes_case() {
+  using testing::add;
+  SceneGraph g;
+  add(g, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0}}});
+  add(g, NodeKind::kHalfSpace, {{"axis", {0}}, {"offset", {9}}, {"flip", {1}}});  // x >= 9
+  const auto slab = add(g, NodeKind::kBox, {{"size", {1.6f, 2.6f, 0.2f}}});
+  const auto twisted = add(g, NodeKind::kTwist, {{"rate", {3.0f}}, {"radius", {0.85f}}}, {slab});
+  testing::rigid(g, vec3(0, 1.35f, 0), {0, 0, 0, 1}, twisted);
+  BoundCase c{"planes", std::move(g), vec3(0, 1.35f, 0), 1.6f, nullptr};
+  c.unbounded = [](const scene::Ray& ray) {
+    float t = -1;
+    auto nearer = [&](float e) { t = (e > 0 && (t < 0 || e < t)) ? e : t; };
+    if (ray.direction.y < 0) nearer(-ray.origin.y / ray.direction.y);
+    if (ray.direction.x > 0) nearer((9.0f - ray.origin.x) / ray.direction.x);
+    return t;
+  };
+  return c;
+}
+
+std::vector<scene::Camera> low_cameras() {
+  std::vector<scene::Camera> cams;
+  const float angles[kCameras] = {0.3f, 1.4f, 2.9f, 4.4f};
+  for (float a : angles) {
+    scene::Camera cam;
+    cam.eye = vec3(6.0f * std::cos(a), 0.7f, 6.0f * std::sin(a));
+    cam.target = vec3(0, 0.9f, 0);
+    cam.fov_y_degrees = 50.0f;
+    cam.near_plane = 0.5f;
+    cam.far_plane = 50.0f;
+    cams.push_back(cam);
+  }
+  return cams;
+}
+
+TEST_F(StepSafety, PlanesAlongTheRayAreReachedAndHideNothing) {
+  const BoundCase c = planes_case();
+  for (codegen::SceneEvaluation e : {codegen::SceneEvaluation::kStraightLine, codegen::SceneEvaluation::kTemplates}) {
+    SCOPED_TRACE(e == codegen::SceneEvaluation::kTemplates ? "templates" : "straight-line");
+    const Outcome o = trace_and_compare(*renderer_, c, low_cameras(), true, 0.0f, e);
+    EXPECT_GT(o.cpu_hits - o.unbounded_hits, o.rays / 20) << "the slab is out of view";
+    EXPECT_GT(o.unbounded_hits, o.rays / 3) << "the ground is out of view";
+    EXPECT_EQ(o.tunnelled, 0) << "worst overshoot " << o.worst_beyond;
+    EXPECT_EQ(o.missed, 0);
+    EXPECT_EQ(o.false_hits, 0);
+    EXPECT_GE(o.agree, int(0.98 * o.cpu_hits)) << o.grazing << " grazing of " << o.cpu_hits;
+    const Outcome budget = trace_and_compare(*renderer_, c, low_cameras(), true, 0.0f, e, 48);
+    EXPECT_GT(budget.unbounded_clear, o.rays / 3);
+    EXPECT_EQ(budget.unbounded_missed, 0) << "of " << budget.unbounded_clear << " rays to the planes";
+    EXPECT_EQ(budget.tunnelled, 0);
+    EXPECT_EQ(budget.false_hits, 0);
+    std::printf("[ planes   ] %d rays, %d hit (%d on the planes), %d agree, %d grazing; 48 steps: %d of %d missed,"
+                " %d of them past the slab\n",
+                o.rays, o.cpu_hits, o.unbounded_hits, o.agree, o.grazing, budget.missed, budget.cpu_hits,
+                budget.missed - budget.unbounded_missed);
+  }
 }
 
 }  // namespace
