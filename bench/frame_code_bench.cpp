@@ -31,9 +31,10 @@
 // 2e-3), camera at (0, 1.5, 5) looking at the origin with the reference's vertical field of
 // view (reference_raymarch.cpp explains the camera). The images differ in shading by
 // design (dfm has colours, Blinn-Phong, gamma, a background gradient and haze). The bench
-// also prints how many pixels are hit in one and missed in the other: 2.5%, a band at the
-// horizon, where 128 steps do not reach the ground and the reference shades the ray where
-// it stopped while dfm shows the background.
+// also prints how many pixels are hit in one and missed in the other: 0.02% (rays near
+// silhouettes and at the far distance). It was 2.5%, a band at the horizon where 128 steps
+// did not reach the ground, before dfm stepped to planes along the ray
+// (shaders/raymarch.frag); the reference still shades such a ray where it stopped.
 #include <EGL/egl.h>
 #include <GL/glcorearb.h>
 
@@ -705,7 +706,7 @@ int main(int argc, char** argv) {
     std::printf(
         "images %s, %s: mean absolute difference %.2f levels per channel (shading differs"
         " by design); hit in one and missed in the other: %zu pixels (%.3f%%; rays that run"
-        " out of steps at the horizon are hits to the reference, misses to dfm)\n",
+        " out of steps are hits to the reference where they stop, misses to dfm)\n",
         ref_path.c_str(), dfm_path.c_str(), sum / double(n * 3), silhouette,
         100.0 * double(silhouette) / double(n));
   }

@@ -17,9 +17,14 @@ vec3 dfm_background(vec3 rd) {  // sdf/surface.glsl's gradient
 #define DFM_DISPLACEMENT_MAPS 0
 float g_displace_bound = 1.0;
 
+// Planes along the ray (shaders/raymarch.frag): the ground y = 0 and the rest apart.
+float g_scene_rest = 1.0e30;
+vec2 dfm_ray_planes(vec3 p, vec3 rd) {
+  return vec2(p.y, p.y <= 0.0 ? 0.0 : (rd.y < 0.0 ? p.y / -rd.y : 1.0e30));
+}
+
 vec2 dfm_scene(vec3 p) {
-  vec2 h = vec2(p.y, 0.0);
-  h = op_union(h, vec2(sd_sphere(p - vec3(-3.0, 0.75, 0.0), 0.75), 1.0));
+  vec2 h = vec2(sd_sphere(p - vec3(-3.0, 0.75, 0.0), 0.75), 1.0);
   vec3 q = p - vec3(-1.5, 0.6, -1.6);
   const float c = 0.906307787, s = 0.422618262;  // cos, sin of 25 degrees about y
   q = vec3(c * q.x - s * q.z, q.y, s * q.x + c * q.z);
@@ -28,6 +33,7 @@ vec2 dfm_scene(vec3 p) {
   q = p - vec3(1.6, 1.5, -1.5);
   h = op_union(h, vec2(sd_cone(vec3(q.x, -q.y, -q.z), 0.7, 1.5), 4.0));
   h = op_union(h, vec2(sd_torus(p - vec3(3.0, 0.3, 0.3), 0.7, 0.3), 5.0));
-  return h;
+  g_scene_rest = h.x;
+  return (p.y <= h.x) ? vec2(p.y, 0.0) : h;  // the ground first on ties, as op_union keeps it
 }
 float dfm_scene_distance(vec3 p) { return dfm_scene(p).x; }
