@@ -216,6 +216,7 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
   float end = min(dist, hoisted(u_max_distance));
   float d = 0.0;  // the step's bound
   float step = 0.0;  // what the step may take: the rest's bound or the planes' distance
+  float floor_d = 0.0;  // the step's dfm_shadow_floor
   float best = 1e20, best_t = t, best_w = 0.0;  // the smallest sample, its t and its d
   for (int i = 0; i < steps * evaluations; ++i) {
     // lit only decreases, and smoothstep(0, 1, 1e-3) is 3e-6: the ray is dark. Tested here,
@@ -241,6 +242,13 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
         blocked = true;
         break;
       }
+      // Beyond every object: dfm_shadow_floor (generated) bounds the field along the rest
+      // of the ray by floor * u, so no later sample can block the ray or lower lit (a
+      // penumbra sample is k * d / u). The templates program knows the objects' hull: a
+      // shadow ray above a large scene stops a step or two after leaving it, instead of
+      // stepping on toward the light at the pace of its distance from the scene. This
+      // sample's penumbra still counts (its closest approach lies behind it).
+      floor_d = dfm_shadow_floor(q, dir, t, end) * inv_lipschitz;
     }
     if (bound && evaluations == 2) continue;  // the distance comes next
     if (mode == 2) {
@@ -258,9 +266,16 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
       best_w = smaller ? e : best_w;
       previous = e;
     }
+    if (floor_d * t > epsilon && (mode != 2 || k * floor_d >= lit)) break;  // beyond every object
     taken = max(step * step_factor, epsilon);
     t += taken;
   }
+  // A plane's penumbra k d / u only falls along a ray that leaves it (d is linear in u),
+  // so its least value is at the ray's end, short of which steps by the rest's bound may
+  // stop well before sphere tracing's would: the planes' value there is taken too (a plane
+  // the ray would have met before the end makes it negative: blocked).
+  if (!blocked && mode == 2 && end > 0.0)
+    lit = min(lit, k * dfm_ray_planes(p + dir * end, dir).x * inv_lipschitz / end);
   // The search: lo < x1 < x2 < hi, f1 and f2 the values at x1 and x2; each evaluation
   // drops the outer third on the side of the larger one.
   if (!blocked && mode == 2 && best < kRefineBelow && lit >= 1e-3) {

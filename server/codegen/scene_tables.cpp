@@ -324,6 +324,9 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
               float far_bound = kInfinity;
               for (auto it = far; it != found.end(); ++it) far_bound = std::min(far_bound, it->first);
               // The first entry is relative to the slab until the slabs are joined.
+              // The bound is at most `upper` (scene_tables.h): a lower bound on the field of
+              // everything but the unbounded objects too.
+              bound = std::min(bound, upper[c]);
               g.cells[c] = glm::vec4(float(list.size()), float(found.size()), bound, float(far - found.begin()));
               g.far_bound[c] = far_bound;
               for (const auto& f : found) list.push_back(f.second);

@@ -15,7 +15,12 @@
 // the scene's Lipschitz factor, f evaluated on the CPU): every other object is farther
 // than the field anywhere in C, so dropping it changes nothing. A list longer than
 // kMaxCandidates keeps the nearest boxes and makes the first dropped one's lower bound the
-// cell's bound. Unbounded objects (planes, ...) are evaluated everywhere.
+// cell's bound. Unbounded objects (planes, ...) are evaluated everywhere. The bound is at
+// most f(c) + L * h too, which every point of C has a field below, so it changes no full
+// field value; but then min(candidates without some of the unbounded objects, bound) is
+// also a lower bound on the field of everything but those, which the scene function
+// leaves in g_scene_rest (planes along the ray, shaders/raymarch.frag): every dropped
+// object is above the bound (an unbounded plane may have kept the list short).
 //
 // Why not a BVH walked per point, or a generic interpreter: on llvmpipe every branch of an
 // `if` runs under a mask, so a data-driven switch over opcodes, or a traversal loop whose

@@ -556,6 +556,14 @@ void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<u
                   const std::vector<bool>& planes) {
   std::string prepare = "void dfm_prepare() {\n  dfm_prepare_grid();\n";
   std::string ray_planes = "vec2 dfm_ray_planes(vec3 p, vec3 rd) {\n  vec2 r = vec2(1.0e30);\n";
+  // dfm_shadow_floor (raymarch.frag): the bounded objects' floor (scene_grid.glsl) and each
+  // hoisted plane's, f(u) / u being monotone along the ray for a linear f; none where an
+  // unbounded object of another kind may be met (the list outside the grid, or a hoisted
+  // one that is not a plane).
+  const bool only_planes = std::all_of(planes.begin(), planes.end(), [](bool b) { return b; });
+  std::string shadow_floor = "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) {\n";
+  shadow_floor += only_planes ? "  if (g_unbounded > 0) return 0.0;\n  float r = dfm_rest_floor(q, dir, t, end);\n"
+                              : "  return 0.0;\n";
   for (size_t j = 0; j < plan.size(); ++j) {
     const ObjectTemplate& tp = t.templates.at(plan[j]);
     const std::string g = "g_hoist" + num(j);
@@ -575,6 +583,12 @@ void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<u
       ray_planes += "  { float f = dfm_hoisted_" + num(j) + "(p, " + g + "_leaf).x, c = " +
                     call(n, rate, tp.code[0].slot, "rd") + ";\n";
       ray_planes += "    r = " + g + "_valid ? min(r, vec2(f, f <= 0.0 ? 0.0 : (c < 0.0 ? f / -c : 1.0e30))) : r; }\n";
+      if (only_planes) {
+        shadow_floor += "  { float f = dfm_hoisted_" + num(j) + "(q, " + g + "_leaf).x, c = " +
+                        call(n, rate, tp.code[0].slot, "dir") + ";\n";
+        shadow_floor += "    float e = f + c * (end - t);\n";
+        shadow_floor += "    r = " + g + "_valid ? min(r, (f <= 0.0 || e <= 0.0) ? 0.0 : min(f / t, e / end)) : r; }\n";
+      }
     }
     out += "vec4 " + g + "[" + num(std::max<size_t>(slots.size(), 1)) + "];\n";
     out += "int " + g + "_leaf, " + g + "_object;\n";
@@ -598,6 +612,7 @@ void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<u
   }
   out += prepare + "}\n";
   out += ray_planes + "  return r;\n}\n";
+  out += shadow_floor + (only_planes ? "  return r;\n}\n" : "}\n");
 }
 
 void emit_templates(std::string& out, const scene::FlatScene& flat, const GeneratorOptions& options,
@@ -651,7 +666,7 @@ void emit_template_scene(std::string& out, const SceneTemplates& t, size_t hoist
                          const std::vector<bool>& planes, bool distance_only) {
   out += distance_only ? "float dfm_scene_distance(vec3 p) {\n" : "vec2 dfm_scene(vec3 p) {\n";
   out += "  int i, count;\n  float bound;\n  dfm_cell(p, i, count, bound);\n";
-  out += "  int end = i + count;\n";
+  out += "  int end = i + count;\n  float skipped = 1.0e30;\n";
   out += distance_only ? "  float best = bound, plane = 1.0e30;\n"
                        : "  vec2 best = vec2(bound, -1.0), plane = vec2(1.0e30, -1.0);\n"
                          "  int best_object = 0x7fffffff, plane_object = 0x7fffffff;\n";
@@ -698,10 +713,14 @@ void emit_template_scene(std::string& out, const SceneTemplates& t, size_t hoist
   }
   out += "  // e: the separator after the near part\n";
   const std::string x = distance_only ? "" : ".x";
-  out += "  if (part > 0 || min(best" + x + ", plane" + x + ") < uintBitsToFloat(e.y)) break;\n";
+  // The far part is skipped where the planes are below its bound too: the rest is then
+  // only known to be at least that bound (the far part's objects are).
+  out += "  float far = uintBitsToFloat(e.y);\n";
+  out += "  skipped = part == 0 ? far : skipped;\n";
+  out += "  if (part > 0 || min(best" + x + ", plane" + x + ") < far) break;\n";
   out += "  i = end + 1;\n  end = i + int(e.z);\n  e = dfm_list_entry(i);\n";
   out += "  }\n";
-  out += "  g_scene_rest = best" + x + ";\n";
+  out += "  g_scene_rest = min(best" + x + ", skipped);\n";
   if (distance_only) {
     out += "  return min(best, plane);\n}\n";
   } else {
@@ -741,6 +760,8 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
     emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, names,
                         &split);
     emit_ray_planes_function(out, prog.code, split.leaves, names);
+    // No hull to stop shadow rays at (raymarch.frag's shadow_factor; the templates have).
+    out += "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) { return 0.0; }\n";
     // The field alone: the compiler drops the leaf's selects where only .x is read.
     out += "float dfm_scene_distance(vec3 p) { return dfm_scene(p).x; }\n";
     // Once per pixel, through every transform in full (rotation included): from the

@@ -95,3 +95,18 @@ float dfm_leaf_grid_spacing(int leaf) {
   uvec4 o1 = dfm_object_texel(2 * object + 1);
   return dfm_object_grid_spacing(int(o1.y), ivec4(o0.yzw, o1.x), int(l.w));
 }
+
+// A floor under the bounded objects' field along the rest of a ray: for every u in
+// [t, end], their field at q + dir (u - t) is at least this times u (dir a unit vector, q
+// the ray's point at parameter t > 0). Outside the hull and moving away from it, the
+// distance to the hull is convex along the ray, so it stays above its tangent D + s (u - t),
+// and (D + s (u - t)) / u is monotone: its least value is at an end. 0 inside the hull or
+// moving toward it (shadow rays: raymarch.frag).
+float dfm_rest_floor(vec3 q, vec3 dir, float t, float end) {
+  if (g_grid_dims.x == 0) return 1.0e20;  // no bounded objects
+  vec3 off = q - clamp(q, g_hull_lo, g_hull_hi);
+  float d = length(off);
+  float s = d > 0.0 ? dot(off, dir) / d : -1.0;
+  if (s < 0.0) return 0.0;
+  return g_outside_kappa * min(d / t, (d + s * (end - t)) / end);
+}

@@ -47,9 +47,11 @@ struct BoundCase {
   SceneGraph graph;
   vec3 center;   // a sphere holding the whole object, or all but `unbounded`
   float radius;
-  // The first crossing along a ray of the scene's parts outside the sphere (planes: exact),
-  // or a negative value; none for most cases.
+  // The first crossing along a ray of the scene's parts outside the sphere, computed
+  // exactly (planes, balls), or a negative value; none for most cases.
   std::function<float(const scene::Ray&)> unbounded;
+  // Spheres holding the bounded parts outside the sphere (Outcome::unbounded_clear).
+  std::vector<std::pair<vec3, float>> others;
 };
 
 struct Outcome {
@@ -61,7 +63,7 @@ struct Outcome {
   int missed = 0;     // the CPU finds a surface the GPU missed
   int false_hits = 0; // GPU hit where the field is not near zero
   int unbounded_hits = 0;    // CPU crossings on BoundCase::unbounded, before the sphere's
-  int unbounded_clear = 0;   // of those, the rays that pass nowhere near the sphere first
+  int unbounded_clear = 0;   // of those, the rays that pass nowhere near a bounded part first
   int unbounded_missed = 0;  // of those, the ones the GPU missed
   float worst_beyond = 0;
 };
@@ -157,10 +159,14 @@ Outcome trace_and_compare(Renderer& r, const BoundCase& c, const std::vector<sce
         const bool on_unbounded = s.exact >= 0 && t_cpu < 0;
         // Clear: at least half a unit from the sphere until the crossing (sphere tracing
         // slows near any surface, and the slab fills its sphere).
-        float c0 = 0, c1 = 0;
-        const bool clear = on_unbounded && (!sphere_span(s.ray.origin, s.ray.direction, c.center, c.radius + 0.5f,
-                                                         &c0, &c1) ||
-                                            c0 >= s.exact);
+        bool clear = on_unbounded;
+        std::vector<std::pair<vec3, float>> parts = c.others;
+        parts.push_back({c.center, c.radius});
+        for (const auto& [centre, radius] : parts) {
+          float c0 = 0, c1 = 0;
+          if (sphere_span(s.ray.origin, s.ray.direction, centre, radius + 0.5f, &c0, &c1) && c0 < s.exact)
+            clear = false;
+        }
         if (on_unbounded) {
           t_cpu = s.exact;
           ++out.unbounded_hits;
@@ -355,27 +361,39 @@ TEST_F(StepSafety, DecelerationOfFigure44OnlyEverShortensSteps) {
 
 // Planes along the ray (shaders/raymarch.frag): a ray steps by the smaller of the rest's
 // bound and its distance along the ray to the scene's planes. The twisted slab of the
-// first case (L = 3.55) stands just above a ground plane, with a half-space wall beyond
-// it; low cameras see the ground to the far distance at grazing angles and the slab
+// first case (L = 3.55), and the same slab straight, stand just above a ground plane, with
+// a half-space wall beyond it; low cameras see the ground to the far distance at grazing angles and the slab
 // against it. No ray passes through the slab or the wall or stops short of the ground,
 // in either program (the templates hold the two planes in registers), and with a budget
 // of 48 steps every ray that meets the ground or the wall without passing near the slab
 // still reaches it: sphere tracing alone needs hundreds of steps at
 // these angles (with plain steps all of them miss).
-BoundCase planes_case() {
+// `twisted` false: the slab stands straight, so L = 1 and the grid's cells list only what
+// is near (a twist makes every cell's reach 3.55 times as long).
+BoundCase planes_case(bool twisted) {
   using testing::add;
   SceneGraph g;
   add(g, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0}}});
   add(g, NodeKind::kHalfSpace, {{"axis", {0}}, {"offset", {9}}, {"flip", {1}}});  // x >= 9
-  const auto slab = add(g, NodeKind::kBox, {{"size", {1.6f, 2.6f, 0.2f}}});
-  const auto twisted = add(g, NodeKind::kTwist, {{"rate", {3.0f}}, {"radius", {0.85f}}}, {slab});
-  testing::rigid(g, vec3(0, 1.35f, 0), {0, 0, 0, 1}, twisted);
-  BoundCase c{"planes", std::move(g), vec3(0, 1.35f, 0), 1.6f, nullptr};
-  c.unbounded = [](const scene::Ray& ray) {
+  scene::NodeId slab = add(g, NodeKind::kBox, {{"size", {1.6f, 2.6f, 0.2f}}});
+  if (twisted) slab = add(g, NodeKind::kTwist, {{"rate", {3.0f}}, {"radius", {0.85f}}}, {slab});
+  testing::rigid(g, vec3(0, 1.35f, 0), {0, 0, 0, 1}, slab);
+  // Four small balls far out on the ground stretch the templates' grid over the cameras,
+  // whose rays then start in cells where the ground is nearer than any object (a cell's
+  // bound must then still bound the rest: codegen/scene_tables.h).
+  const vec3 balls[] = {{-7.5f, 0.25f, -7.5f}, {7.5f, 0.25f, -7.5f}, {-7.5f, 0.25f, 7.5f}, {7.5f, 0.25f, 7.5f}};
+  for (vec3 b : balls) testing::rigid(g, b, {0, 0, 0, 1}, add(g, NodeKind::kSphere, {{"radius", {0.25f}}}));
+  BoundCase c{"planes", std::move(g), vec3(0, 1.35f, 0), 1.6f, nullptr, {}};
+  for (vec3 b : balls) c.others.push_back({b, 0.25f});
+  c.unbounded = [balls](const scene::Ray& ray) {
     float t = -1;
     auto nearer = [&](float e) { t = (e > 0 && (t < 0 || e < t)) ? e : t; };
     if (ray.direction.y < 0) nearer(-ray.origin.y / ray.direction.y);
     if (ray.direction.x > 0) nearer((9.0f - ray.origin.x) / ray.direction.x);
+    for (vec3 b : balls) {
+      float t0 = 0, t1 = 0;
+      if (sphere_span(ray.origin, ray.direction, b, 0.25f, &t0, &t1)) nearer(t0);
+    }
     return t;
   };
   return c;
@@ -397,9 +415,11 @@ std::vector<scene::Camera> low_cameras() {
 }
 
 TEST_F(StepSafety, PlanesAlongTheRayAreReachedAndHideNothing) {
-  const BoundCase c = planes_case();
+  for (bool twisted : {true, false})
   for (codegen::SceneEvaluation e : {codegen::SceneEvaluation::kStraightLine, codegen::SceneEvaluation::kTemplates}) {
     SCOPED_TRACE(e == codegen::SceneEvaluation::kTemplates ? "templates" : "straight-line");
+    SCOPED_TRACE(twisted ? "twisted slab" : "straight slab");
+    const BoundCase c = planes_case(twisted);
     const Outcome o = trace_and_compare(*renderer_, c, low_cameras(), true, 0.0f, e);
     EXPECT_GT(o.cpu_hits - o.unbounded_hits, o.rays / 20) << "the slab is out of view";
     EXPECT_GT(o.unbounded_hits, o.rays / 3) << "the ground is out of view";

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "codegen/shader_generator.h"
 #include "render/status_test_util.h"
 #include "render/image_io.h"
 #include "render/test_scenes.h"
@@ -422,6 +423,61 @@ TEST_P(ViewModesTest, NoSpecksWhereADrinkMeetsItsCupsRim) {
   }
   EXPECT_GT(covered, w * h / 2);
   EXPECT_EQ(specks, 0);
+}
+
+// Shadow rays stop beyond every object (raymarch.frag's shadow_factor, dfm_shadow_floor):
+// the templates program stops a shadow ray once the objects' hull is behind it and no
+// later sample could block it or darken its penumbra. So the shadows-and-AO view of a
+// scene must be the straight-line program's (which marches every shadow ray to its end),
+// here with low lights whose shadow rays from the ground outside the hull run into it (a
+// floor that ignored the ray's direction would drop those shadows) and a light high above
+// whose rays leave the hull at once.
+TEST_P(ViewModesTest, ShadowRaysStoppedBeyondTheObjectsCastTheSameShadows) {
+  scene::SceneGraph g;
+  testing::add(g, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0}}});
+  for (int i = 0; i < 6; ++i) {
+    const auto box = testing::add(g, NodeKind::kBox, {{"size", {0.4f, 0.6f + 0.5f * float(i % 3), 0.4f}}});
+    testing::rigid(g, {-2.5f + float(i), 0.3f + 0.25f * float(i % 3), 0.4f * float(i % 2)}, {0, 0.2f, 0, 0.98f}, box);
+    const auto ball = testing::add(g, NodeKind::kSphere, {{"radius", {0.3f}}});
+    testing::rigid(g, {-2.0f + float(i), 0.3f, -1.0f}, {0, 0, 0, 1}, ball);
+  }
+  testing::add(g, NodeKind::kPointLight, {{"position", {-9, 1.5f, 2}}, {"shadow", {2}}, {"penumbra", {10}}});
+  testing::add(g, NodeKind::kPointLight, {{"position", {3, 2, -9}}, {"shadow", {2}}, {"penumbra", {4}}});
+  testing::add(g, NodeKind::kPointLight, {{"position", {0.5f, 9, 0.5f}}, {"shadow", {1}}});
+  // Enough shadow steps that no straight-line shadow ray ends before its light: one that
+  // did would count as lit where the templates' stopped ray knows it is not blocked.
+  ASSERT_TRUE(g.set_render_settings({{"shadow_steps", {1000}}}).ok());
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  Camera c;
+  c.eye = {1.5f, 4.0f, 6.5f};
+  c.target = {0.5f, 0.0f, -0.5f};
+  c.fov_y_degrees = 55.0f;
+  constexpr int w = 320, h = 240;
+  Frame images[2];
+  for (codegen::SceneEvaluation e : {codegen::SceneEvaluation::kStraightLine, codegen::SceneEvaluation::kTemplates}) {
+    codegen::GeneratorOptions options = renderer_->generator_options();
+    options.evaluation = e;
+    ASSERT_TRUE(testing::succeeded(renderer_->set_scene(flat, options)));
+    ASSERT_EQ(renderer_->evaluation(), e);
+    images[e == codegen::SceneEvaluation::kTemplates] = render(g, c, {ViewMode::kShadowsAndAo, 1}, w, h);
+  }
+  write(images[0], "shadows_straight", GetParam());
+  write(images[1], "shadows_templates", GetParam());
+  int shadowed = 0, differ = 0, worst = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int a = pixel(images[0], x, y)[0], b = pixel(images[1], x, y)[0];
+      shadowed += images[0].id_at(x, y) != 0 && a < 180;
+      worst = std::max(worst, std::abs(a - b));
+      differ += std::abs(a - b) > 1;
+    }
+  std::printf("[ info ] %d shadowed pixels; %d differ by more than a level, by %d at most\n", shadowed, differ,
+              worst);
+  EXPECT_GT(shadowed, w * h / 30);  // the lights cast long shadows into view
+  // Culling moves a penumbra's samples: a few pixels of the long low-light streaks move
+  // by a few levels.
+  EXPECT_LE(differ, w * h / 200);
+  EXPECT_LE(worst, 12);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, ViewModesTest, ::testing::ValuesIn(testing::kBackends),
