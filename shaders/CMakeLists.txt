@@ -7,6 +7,7 @@ set(DFM_SHADER_FILES
   "${CMAKE_CURRENT_SOURCE_DIR}/sdf/texturing.glsl"
   "${CMAKE_CURRENT_SOURCE_DIR}/sdf/materials.glsl"
   "${CMAKE_CURRENT_SOURCE_DIR}/sdf/surface.glsl"
+  "${CMAKE_CURRENT_SOURCE_DIR}/sdf/hull.glsl"
   "${CMAKE_CURRENT_SOURCE_DIR}/sdf/scene_grid.glsl"
   "${CMAKE_CURRENT_SOURCE_DIR}/raymarch.frag"
   "${CMAKE_CURRENT_SOURCE_DIR}/fullscreen.vert"

@@ -176,8 +176,29 @@ ObjectTables object_tables(const scene::FlatScene& flat, const SceneTemplates& t
   return out;
 }
 
+ObjectsHull objects_hull(const sdf::Program& p) {
+  ObjectsHull h;
+  if (p.object_bounds.size() != p.objects.size()) {
+    h.unbounded = uint32_t(p.objects.size());  // no bounds: none is bounded
+    return h;
+  }
+  for (const sdf::ObjectBounds& b : p.object_bounds) {
+    if (!b.bounded) {
+      ++h.unbounded;
+      continue;
+    }
+    if (box_empty(b)) continue;
+    h.lo = glm::min(h.lo, b.lo);
+    h.hi = glm::max(h.hi, b.hi);
+    h.kappa = std::min(h.kappa, b.kappa);
+  }
+  return h;
+}
+
 CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_t target_cells) {
   CandidateGrid g;
+  g.hull_lo = glm::vec3(1.0e30f);  // no bounded objects (sdf/hull.glsl) until some are found
+  g.hull_hi = glm::vec3(-1.0e30f);
   const bool have_bounds = p.object_bounds.size() == p.objects.size();
   std::vector<uint32_t> bounded;
   for (uint32_t o = 0; o < p.objects.size(); ++o) {
@@ -193,13 +214,9 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
     g.far_bound.push_back(kInfinity);
     return g;
   }
-  glm::vec3 lo(1e30f), hi(-1e30f);
-  float kappa = 1.0f;
-  for (uint32_t o : bounded) {
-    lo = glm::min(lo, p.object_bounds[o].lo);
-    hi = glm::max(hi, p.object_bounds[o].hi);
-    kappa = std::min(kappa, p.object_bounds[o].kappa);
-  }
+  const ObjectsHull objects = objects_hull(p);  // over the same objects: `bounded`
+  glm::vec3 lo = objects.lo, hi = objects.hi;
+  const float kappa = objects.kappa;
   g.hull_lo = lo;
   g.hull_hi = hi;
   const size_t target =

@@ -202,6 +202,16 @@ bool always_unbounded(const ObjectTemplate& t);
 // By template: whether its objects can be in a cell's list under `plan` (see GpuGrid).
 std::vector<bool> listed_templates(const SceneTemplates& t, const std::vector<uint32_t>& plan);
 
+// The hull of the bounded objects' boxes for the current parameters (shaders/sdf/hull.glsl):
+// outside it each bounded object's field is at least kappa times the distance to it. lo >
+// hi where no object is bounded. `unbounded`: how many objects are not bounded.
+struct ObjectsHull {
+  glm::vec3 lo{1.0e30f}, hi{-1.0e30f};
+  float kappa = 1.0f;
+  uint32_t unbounded = 0;
+};
+ObjectsHull objects_hull(const sdf::Program& program);
+
 // The culled field at p is min(its candidates' fields, this bound): the cell's bound
 // inside the grid, outside_kappa * dist(p, hull) outside it, kEmptyDistance without a
 // grid. Wherever the full field is below it the culled field equals the full field.

@@ -98,9 +98,13 @@ void emit_param_access(std::string& out, const scene::FlatScene& flat, const Gen
     out += "#define DFM_P(i) dfm_param(i)\n";
     return;
   }
+  // Straight-line code: its dfm_prepare() readies the objects' hull (sdf/hull.glsl) first.
+  out += "// ---- shaders/sdf/hull.glsl ----\n";
+  out += embedded("sdf/hull.glsl");
+  out += "\n";
   if (o.param_access == ParamAccess::kDirect) {
     out += "#define DFM_P(i) dfm_param(i)\n";
-    out += "void dfm_prepare() {}\n";
+    out += "void dfm_prepare() { dfm_prepare_hull(); }\n";
     return;
   }
   out += "#define DFM_P(i) dfm_p[i]\n";
@@ -111,7 +115,7 @@ void emit_param_access(std::string& out, const scene::FlatScene& flat, const Gen
       out += "    vec4(" + glsl_float(v.x) + ", " + glsl_float(v.y) + ", " + glsl_float(v.z) + ", " +
              glsl_float(v.w) + ")" + (i + 1 < slots ? ",\n" : ");\n");
     }
-    out += "void dfm_prepare() {}\n";
+    out += "void dfm_prepare() { dfm_prepare_hull(); }\n";
     return;
   }
   // Unrolled, and only the slots the distance function reads (not colours or lights):
@@ -135,7 +139,7 @@ void emit_param_access(std::string& out, const scene::FlatScene& flat, const Gen
            "              2.0 * (q.x * q.z + q.w * q.y), 2.0 * (q.y * q.z - q.w * q.x), 1.0 - 2.0 * (q.x * q.x + q.y * q.y));\n"
            "}\n";
   }
-  out += "void dfm_prepare() {\n";
+  out += "void dfm_prepare() {\n  dfm_prepare_hull();\n";
   for (uint32_t i = 0; i < slots; ++i)
     if (used[i]) out += "  dfm_p[" + num(i) + "] = dfm_param(" + num(i) + ");\n";
   for (const auto& [slot, index] : rotations)
@@ -426,6 +430,30 @@ void emit_ray_planes_function(std::string& out, const std::vector<Instruction>& 
   out += "  return r;\n}\n";
 }
 
+// dfm_shadow_floor(q, dir, t, end) of straight-line code (raymarch.frag's shadow_factor):
+// the bounded objects' floor (sdf/hull.glsl) and each root plane's, f(u) / u being
+// monotone along the ray for a linear f; 0 unless every unbounded object is one of the
+// root's planes (the renderer counts them: u_unbounded_objects).
+void emit_shadow_floor_function(std::string& out, const std::vector<Instruction>& code,
+                                const std::vector<size_t>& leaves, const Names& n) {
+  const size_t planes = size_t(std::count_if(leaves.begin(), leaves.end(), [](size_t l) { return l != kNotPlane; }));
+  out += "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) {\n";
+  out += "  if (g_unbounded_objects != " + num(planes) + ") return 0.0;\n";
+  out += "  float r = dfm_rest_floor(q, dir, t, end);\n";
+  for (size_t leaf : leaves) {
+    if (leaf == kNotPlane) continue;
+    const Instruction& ins = code[leaf];
+    const sdf::OpRow& row = sdf::op_row(ins.op);
+    n.at = leaf;
+    sdf::OpRow rate = row;
+    rate.glsl = row.glsl_rate;
+    out += "  { float f = " + call(n, row, ins.slot, "q") + ", c = " + call(n, rate, ins.slot, "dir") + ";\n";
+    out += "    float e = f + c * (end - t);\n";
+    out += "    r = min(r, (f <= 0.0 || e <= 0.0) ? 0.0 : min(f / t, e / end)); }\n";
+  }
+  out += "  return r;\n}\n";
+}
+
 // Straight-line code over a symbolic stack: hit stack depth d lives in h<d>, point
 // stack depth d in p<d>; p0 is the argument.
 // `split`: the scene function itself, which also leaves g_scene_rest (RootSplit).
@@ -643,6 +671,9 @@ void emit_templates(std::string& out, const scene::FlatScene& flat, const Genera
   emit_buffer(out, options.table_access, "u", "dfm_lists", "dfm_list_entry");
   const std::vector<uint32_t> plan = hoisting_plan(flat, t);
   out += "#define DFM_HOIST_SLOTS " + num(plan.size()) + "  // where the list outside the grid starts\n";
+  out += "// ---- shaders/sdf/hull.glsl ----\n";
+  out += embedded("sdf/hull.glsl");
+  out += "\n";
   out += "// ---- shaders/sdf/scene_grid.glsl ----\n";
   out += embedded("sdf/scene_grid.glsl");
   out += "\n";
@@ -760,8 +791,7 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
     emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, names,
                         &split);
     emit_ray_planes_function(out, prog.code, split.leaves, names);
-    // No hull to stop shadow rays at (raymarch.frag's shadow_factor; the templates have).
-    out += "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) { return 0.0; }\n";
+    emit_shadow_floor_function(out, prog.code, split.leaves, names);
     // The field alone: the compiler drops the leaf's selects where only .x is read.
     out += "float dfm_scene_distance(vec3 p) { return dfm_scene(p).x; }\n";
     // Once per pixel, through every transform in full (rotation included): from the

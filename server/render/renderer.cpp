@@ -52,7 +52,8 @@ struct Program {
         ao_samples = -1, ao_step = -1, ao_k1 = -1, ao_k2 = -1, deceleration = -1, view_mode = -1, points = -1;
   // The scene's buffer textures and the candidate grid (shaders/sdf/scene_grid.glsl).
   GLint params = -1, objects = -1, cells = -1, lists = -1, leaf_table = -1, unbounded = -1, hoisted = -1,
-        grid_lo = -1, grid_cell = -1, grid_dims = -1, hull_lo = -1, hull_hi = -1, outside_kappa = -1;
+        grid_lo = -1, grid_cell = -1, grid_dims = -1, hull_lo = -1, hull_hi = -1, outside_kappa = -1,
+        unbounded_objects = -1;
 };
 
 // A buffer texture: a buffer object viewed as a 1D array of texels (RGBA32F or RGBA32UI),
@@ -121,6 +122,9 @@ struct Renderer::Impl {
   codegen::SceneTemplates templates;  // of the object tables in use (pack_grid's entries)
   std::vector<uint32_t> hoisting;     // the serving templates program's plan (pack_grid)
   uint32_t hoisted = 0, outside = 0;  // of the grid in use (codegen::GpuGrid)
+  // The straight-line program's objects (shaders/sdf/hull.glsl): the hull, in `grid`, and
+  // how many objects are unbounded.
+  uint32_t unbounded_objects = 0;
   uint64_t tables_topology = 0;
   bool tables_valid = false;
   Program raymarch, probe;
@@ -255,6 +259,7 @@ struct Renderer::Impl {
     r.grid_cell = loc("u_grid_cell");
     r.grid_dims = loc("u_grid_dims");
     r.outside_kappa = loc("u_outside_kappa");
+    r.unbounded_objects = loc("u_unbounded_objects");
     return r;
   }
 
@@ -493,6 +498,7 @@ struct Renderer::Impl {
     gl.Uniform3f(p.grid_cell, grid.cell.x, grid.cell.y, grid.cell.z);
     gl.Uniform3i(p.grid_dims, grid.dims.x, grid.dims.y, grid.dims.z);
     gl.Uniform1f(p.outside_kappa, grid.outside_kappa);
+    gl.Uniform1i(p.unbounded_objects, int(unbounded_objects));
   }
 
   void release() {
@@ -769,6 +775,13 @@ scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
                                        std::to_string(impl_->param_slots));
   }
   impl_->params.upload(gl, GL_RGBA32F, params.data(), params.size() * sizeof(glm::vec4));
+  // The hull follows the parameters, as the culling bounds do (shadow rays stop beyond it).
+  const codegen::ObjectsHull hull = codegen::objects_hull(flat.program);
+  impl_->grid = codegen::CandidateGrid{};
+  impl_->grid.hull_lo = hull.lo;
+  impl_->grid.hull_hi = hull.hi;
+  impl_->grid.outside_kappa = hull.kappa;
+  impl_->unbounded_objects = hull.unbounded;
   return {};
 }
 

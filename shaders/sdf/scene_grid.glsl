@@ -25,10 +25,9 @@ uniform int u_hoisted;
 uniform int u_unbounded;
 uniform vec3 u_grid_lo;
 uniform vec3 u_grid_cell;
-uniform vec3 u_hull_lo;          // the bounded objects' hull (inside the grid)
-uniform vec3 u_hull_hi;
 uniform ivec3 u_grid_dims;       // (0, 0, 0): no bounded objects
-uniform float u_outside_kappa;   // outside the grid: bounded fields >= this * dist(p, hull)
+// The bounded objects' hull (inside the grid) and outside_kappa: shaders/sdf/hull.glsl,
+// which the generator emits before this file.
 
 uint dfm_leaf_id(float leaf) {
   return leaf < 0.0 ? 0u : dfm_object_texel(u_leaf_table + int(leaf)).x;
@@ -42,21 +41,18 @@ int dfm_leaf_color_slot(int leaf) { return int(dfm_object_texel(u_leaf_table + l
 // at every evaluation so, 12% of the templates frame at 1,000 objects (bench/frame_lab).
 // min() with the largest float and max() with 0 are the identity on every value the
 // renderer sets (finite; dims, counts and kappa never negative) and keep each read here.
-vec3 g_grid_lo, g_grid_cell, g_hull_lo, g_hull_hi;
+vec3 g_grid_lo, g_grid_cell;
 ivec3 g_grid_dims;
 int g_hoisted, g_unbounded;
-float g_outside_kappa;
 
 void dfm_prepare_grid() {
+  dfm_prepare_hull();
   const vec3 kLargest = vec3(3.4e38);
   g_grid_lo = min(u_grid_lo, kLargest);
   g_grid_cell = min(u_grid_cell, kLargest);
-  g_hull_lo = min(u_hull_lo, kLargest);
-  g_hull_hi = min(u_hull_hi, kLargest);
   g_grid_dims = max(u_grid_dims, ivec3(0));
   g_hoisted = max(u_hoisted, 0);
   g_unbounded = max(u_unbounded, 0);
-  g_outside_kappa = max(u_outside_kappa, 0.0);
 }
 
 // The list of p's cell, [first, first + count), and the bound below which the field of
@@ -94,19 +90,4 @@ float dfm_leaf_grid_spacing(int leaf) {
   uvec4 o0 = dfm_object_texel(2 * object);
   uvec4 o1 = dfm_object_texel(2 * object + 1);
   return dfm_object_grid_spacing(int(o1.y), ivec4(o0.yzw, o1.x), int(l.w));
-}
-
-// A floor under the bounded objects' field along the rest of a ray: for every u in
-// [t, end], their field at q + dir (u - t) is at least this times u (dir a unit vector, q
-// the ray's point at parameter t > 0). Outside the hull and moving away from it, the
-// distance to the hull is convex along the ray, so it stays above its tangent D + s (u - t),
-// and (D + s (u - t)) / u is monotone: its least value is at an end. 0 inside the hull or
-// moving toward it (shadow rays: raymarch.frag).
-float dfm_rest_floor(vec3 q, vec3 dir, float t, float end) {
-  if (g_grid_dims.x == 0) return 1.0e20;  // no bounded objects
-  vec3 off = q - clamp(q, g_hull_lo, g_hull_hi);
-  float d = length(off);
-  float s = d > 0.0 ? dot(off, dir) / d : -1.0;
-  if (s < 0.0) return 0.0;
-  return g_outside_kappa * min(d / t, (d + s * (end - t)) / end);
 }
