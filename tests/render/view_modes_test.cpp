@@ -426,12 +426,12 @@ TEST_P(ViewModesTest, NoSpecksWhereADrinkMeetsItsCupsRim) {
 }
 
 // Shadow rays stop beyond every object (raymarch.frag's shadow_factor, dfm_shadow_floor):
-// the templates program stops a shadow ray once the objects' hull is behind it and no
-// later sample could block it or darken its penumbra. So the shadows-and-AO view of a
-// scene must be the straight-line program's (which marches every shadow ray to its end),
-// here with low lights whose shadow rays from the ground outside the hull run into it (a
-// floor that ignored the ray's direction would drop those shadows) and a light high above
-// whose rays leave the hull at once.
+// both programs stop a shadow ray once the objects' hull is behind it and no later sample
+// could block it or darken its penumbra. So the shadows-and-AO view must be what the same
+// program draws with the floor taken out of its source (every shadow ray marched to its
+// end), here with low lights whose shadow rays from the ground outside the hull run into
+// it (a floor that ignored the ray's direction would drop those shadows) and a light high
+// above whose rays leave the hull at once.
 TEST_P(ViewModesTest, ShadowRaysStoppedBeyondTheObjectsCastTheSameShadows) {
   scene::SceneGraph g;
   testing::add(g, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0}}});
@@ -444,40 +444,43 @@ TEST_P(ViewModesTest, ShadowRaysStoppedBeyondTheObjectsCastTheSameShadows) {
   testing::add(g, NodeKind::kPointLight, {{"position", {-9, 1.5f, 2}}, {"shadow", {2}}, {"penumbra", {10}}});
   testing::add(g, NodeKind::kPointLight, {{"position", {3, 2, -9}}, {"shadow", {2}}, {"penumbra", {4}}});
   testing::add(g, NodeKind::kPointLight, {{"position", {0.5f, 9, 0.5f}}, {"shadow", {1}}});
-  // Enough shadow steps that no straight-line shadow ray ends before its light: one that
-  // did would count as lit where the templates' stopped ray knows it is not blocked.
-  ASSERT_TRUE(g.set_render_settings({{"shadow_steps", {1000}}}).ok());
   const scene::FlatScene flat = scene::flatten_scene(g);
   Camera c;
   c.eye = {1.5f, 4.0f, 6.5f};
   c.target = {0.5f, 0.0f, -0.5f};
   c.fov_y_degrees = 55.0f;
   constexpr int w = 320, h = 240;
-  Frame images[2];
   for (codegen::SceneEvaluation e : {codegen::SceneEvaluation::kStraightLine, codegen::SceneEvaluation::kTemplates}) {
+    const char* name = e == codegen::SceneEvaluation::kTemplates ? "templates" : "straight-line";
+    SCOPED_TRACE(name);
     codegen::GeneratorOptions options = renderer_->generator_options();
     options.evaluation = e;
     ASSERT_TRUE(testing::succeeded(renderer_->set_scene(flat, options)));
     ASSERT_EQ(renderer_->evaluation(), e);
-    images[e == codegen::SceneEvaluation::kTemplates] = render(g, c, {ViewMode::kShadowsAndAo, 1}, w, h);
+    const Frame stopped = render(g, c, {ViewMode::kShadowsAndAo, 1}, w, h);
+    std::string source = renderer_->raymarch_fragment_source();
+    const std::string head = "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) {";
+    const size_t at = source.find(head);
+    ASSERT_NE(at, std::string::npos);
+    source.replace(at, source.find("\n}\n", at) + 3 - at, head + " return 0.0; }\n");
+    ASSERT_TRUE(testing::succeeded(renderer_->set_raymarch_fragment(source)));
+    const Frame marched = render(g, c, {ViewMode::kShadowsAndAo, 1}, w, h);
+    write(stopped, std::string("shadows_stopped_") + (e == codegen::SceneEvaluation::kTemplates ? "templates" : "straight"),
+          GetParam());
+    int shadowed = 0, differ = 0, worst = 0;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const int a = pixel(marched, x, y)[0], b = pixel(stopped, x, y)[0];
+        shadowed += marched.id_at(x, y) != 0 && a < 180;
+        worst = std::max(worst, std::abs(a - b));
+        differ += std::abs(a - b) > 1;
+      }
+    std::printf("[ info ] %s: %d shadowed pixels; %d differ by more than a level, by %d at most\n", name, shadowed,
+                differ, worst);
+    EXPECT_GT(shadowed, w * h / 30);  // the lights cast long shadows into view
+    EXPECT_LE(differ, w * h / 1000);
+    EXPECT_LE(worst, 4);
   }
-  write(images[0], "shadows_straight", GetParam());
-  write(images[1], "shadows_templates", GetParam());
-  int shadowed = 0, differ = 0, worst = 0;
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const int a = pixel(images[0], x, y)[0], b = pixel(images[1], x, y)[0];
-      shadowed += images[0].id_at(x, y) != 0 && a < 180;
-      worst = std::max(worst, std::abs(a - b));
-      differ += std::abs(a - b) > 1;
-    }
-  std::printf("[ info ] %d shadowed pixels; %d differ by more than a level, by %d at most\n", shadowed, differ,
-              worst);
-  EXPECT_GT(shadowed, w * h / 30);  // the lights cast long shadows into view
-  // Culling moves a penumbra's samples: a few pixels of the long low-light streaks move
-  // by a few levels.
-  EXPECT_LE(differ, w * h / 200);
-  EXPECT_LE(worst, 12);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, ViewModesTest, ::testing::ValuesIn(testing::kBackends),
