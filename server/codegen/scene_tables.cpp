@@ -195,6 +195,47 @@ ObjectsHull objects_hull(const sdf::Program& p) {
   return h;
 }
 
+std::vector<uint32_t> exterior_objects(const sdf::Program& p, const std::vector<uint32_t>& bounded) {
+  const size_t n = bounded.size();
+  if (n < 8) return {};
+  const size_t k = std::min(kMaxExterior, n / 8);
+  std::vector<glm::vec3> centres(n);
+  for (size_t i = 0; i < n; ++i)
+    centres[i] = 0.5f * (p.object_bounds[bounded[i]].lo + p.object_bounds[bounded[i]].hi);
+  std::vector<std::vector<uint32_t>> order(3, std::vector<uint32_t>(n));
+  glm::vec3 spread(0.0f);  // the centres' spread along each axis, k extremes left out
+  for (int a = 0; a < 3; ++a) {
+    std::vector<uint32_t>& o = order[size_t(a)];
+    for (uint32_t i = 0; i < n; ++i) o[i] = i;
+    std::sort(o.begin(), o.end(), [&](uint32_t x, uint32_t y) { return centres[x][a] < centres[y][a]; });
+    spread[a] = centres[o[n - 1 - k]][a] - centres[o[k]][a];
+  }
+  const float largest = std::max(spread.x, std::max(spread.y, spread.z));
+  std::vector<bool> out(n, false);
+  for (int a = 0; a < 3; ++a) {
+    const std::vector<uint32_t>& o = order[size_t(a)];
+    auto at = [&](size_t i) { return centres[o[i]][a]; };
+    // The widest gap among the k + 1 largest (smallest) centres, if wider than the spread
+    // along this axis and a tenth of the largest: a flat scene's layer is stretched as
+    // much by a sphere hovering a fraction of its width above it.
+    size_t top = n, bottom = 0;  // [bottom, top) stay
+    const float gap = std::max(spread[a], 0.1f * largest);
+    float widest = gap;
+    for (size_t j = n - k; j < n; ++j)
+      if (at(j) - at(j - 1) > widest) widest = at(j) - at(j - 1), top = j;
+    widest = gap;
+    for (size_t j = 1; j <= k; ++j)
+      if (at(j) - at(j - 1) > widest) widest = at(j) - at(j - 1), bottom = j;
+    for (size_t j = 0; j < bottom; ++j) out[o[j]] = true;
+    for (size_t j = top; j < n; ++j) out[o[j]] = true;
+  }
+  std::vector<uint32_t> exterior;
+  for (uint32_t i = 0; i < n; ++i)
+    if (out[i]) exterior.push_back(i);
+  if (exterior.size() > kMaxExterior) return {};
+  return exterior;
+}
+
 CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_t target_cells) {
   CandidateGrid g;
   g.hull_lo = glm::vec3(1.0e30f);  // no bounded objects (sdf/hull.glsl) until some are found
@@ -214,9 +255,22 @@ CandidateGrid build_candidate_grid(const sdf::Program& p, float lipschitz, size_
     g.far_bound.push_back(kInfinity);
     return g;
   }
-  const ObjectsHull objects = objects_hull(p);  // over the same objects: `bounded`
-  glm::vec3 lo = objects.lo, hi = objects.hi;
-  const float kappa = objects.kappa;
+  // The exterior objects go to the list outside the grid; the box covers the others.
+  const std::vector<uint32_t> exterior = exterior_objects(p, bounded);
+  std::vector<bool> is_exterior(bounded.size(), false);
+  for (uint32_t i : exterior) {
+    is_exterior[i] = true;
+    g.lists.push_back(bounded[i]);
+  }
+  g.exterior = uint32_t(exterior.size());
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  float kappa = 1.0f;
+  for (size_t i = 0; i < bounded.size(); ++i) {
+    if (is_exterior[i]) continue;
+    lo = glm::min(lo, p.object_bounds[bounded[i]].lo);
+    hi = glm::max(hi, p.object_bounds[bounded[i]].hi);
+    kappa = std::min(kappa, p.object_bounds[bounded[i]].kappa);
+  }
   g.hull_lo = lo;
   g.hull_hi = hi;
   const size_t target =
@@ -402,8 +456,13 @@ GpuGrid pack_grid(const CandidateGrid& g, const SceneTemplates& t, const std::ve
   for (size_t k = 0; k < unbounded.size(); ++k)
     if (!taken[k]) unbounded[kept++] = unbounded[k];
   unbounded.resize(kept);
-  out.outside = uint32_t(kept);
-  out.entries.insert(out.entries.end(), unbounded.begin(), unbounded.end());
+  // The list outside the grid: those and the exterior objects (CandidateGrid).
+  std::vector<glm::uvec4> outside = unbounded;
+  for (uint32_t k = g.unbounded; k < g.unbounded + g.exterior; ++k) outside.push_back(entry(g.lists[k]));
+  std::sort(outside.begin(), outside.end(), by_key);
+  out.outside = uint32_t(outside.size());
+  out.unhoisted = uint32_t(kept);
+  out.entries.insert(out.entries.end(), outside.begin(), outside.end());
   out.entries.push_back(separator(kInfinity, 0));
   out.cells.reserve(g.cells.size());
   std::vector<glm::uvec4> list;

@@ -118,10 +118,11 @@ struct CandidateGrid {
   glm::vec3 lo{0.0f}, hi{0.0f};  // the grid's box; cells of size `cell`
   glm::vec3 cell{1.0f};
   glm::ivec3 dims{0};            // 0: no bounded objects, no grid
-  // The hull of the bounded objects' boxes. The grid reaches a margin beyond it (three
-  // cells, and 5% of the hull's largest side) so that the exact region covers every
-  // surface with room for ambient occlusion and the start of shadow rays; outside the
-  // grid the bounded objects' field is at least outside_kappa * dist(p, hull).
+  // The hull of the interior objects' boxes: every bounded object but the exterior ones.
+  // The grid reaches a margin beyond it (three cells, and 5% of the hull's largest side)
+  // so that the exact region covers every surface with room for ambient occlusion and the
+  // start of shadow rays; outside the grid the interior objects' field is at least
+  // outside_kappa * dist(p, hull), and the exterior ones are evaluated (exterior_objects).
   glm::vec3 hull_lo{0.0f}, hull_hi{0.0f};
   float outside_kappa = 1.0f;
   // Per cell (x fastest, then y, then z): (first candidate in `lists`, count, bound,
@@ -132,10 +133,21 @@ struct CandidateGrid {
   // far part cannot be nearest and the shader skips it.
   std::vector<glm::vec4> cells;
   std::vector<float> far_bound;
-  // Object indices: first the unbounded objects, then the cells' lists.
+  // Object indices: first the unbounded objects, then the exterior ones, then the cells'
+  // lists.
   std::vector<uint32_t> lists;
   uint32_t unbounded = 0;
+  uint32_t exterior = 0;
 };
+// Most exterior objects a grid leaves out of its box (exterior_objects).
+constexpr size_t kMaxExterior = 16;
+// The bounded objects (indices into `bounded`, which lists them) that lie apart from the
+// rest: along some axis, beyond a gap between box centres wider than both the centres'
+// spread along that axis and a tenth of their largest spread (each without the extremes at
+// its ends). One sphere placed above a flat scene would otherwise stretch the grid's box
+// (and every cell) twentyfold. Empty where there are more than kMaxExterior of them, or
+// fewer than 8 objects.
+std::vector<uint32_t> exterior_objects(const sdf::Program& program, const std::vector<uint32_t>& bounded);
 // `target_cells`: about how many cells to use (0: kCellsPerObject per bounded object, at
 // most kMaxCells).
 CandidateGrid build_candidate_grid(const sdf::Program& program, float lipschitz, size_t target_cells = 0);
@@ -168,7 +180,7 @@ CandidateGrid build_candidate_grid(const sdf::Program& program, float lipschitz,
 // every list as before, so a parameter edit that bounds or unbounds an object stays an
 // upload. Entries [0, plan size) are the slots (bit j of `hoisted`: slot j holds an
 // object), then [plan size, + outside) the list outside the grid (the unbounded objects
-// not hoisted) and its separator, then the cells' lists. A template that can never be
+// not hoisted, and the exterior objects) and its separator, then the cells' lists. A template that can never be
 // bounded (always_unbounded) and whose objects the plan holds all never reaches a list:
 // the program has no loop for it (listed_templates), which saves 5% of the frame above
 // (an empty loop's test, at every evaluation).
@@ -179,6 +191,7 @@ struct GpuGrid {
   std::vector<glm::uvec4> entries;
   uint32_t hoisted = 0;  // bit j: entry j holds the object of the plan's slot j
   uint32_t outside = 0;  // entries [plan size, + outside): the list outside the grid
+  uint32_t unhoisted = 0;  // of those, the unbounded objects (the others are exterior)
 };
 constexpr uint32_t kTemplateShift = 24;  // objects below 2^24 (SceneTemplates::fits)
 // The separator's first component: its template field (255) matches no template.

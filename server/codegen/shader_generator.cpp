@@ -590,7 +590,7 @@ void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<u
   // one that is not a plane).
   const bool only_planes = std::all_of(planes.begin(), planes.end(), [](bool b) { return b; });
   std::string shadow_floor = "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) {\n";
-  shadow_floor += only_planes ? "  if (g_unbounded > 0) return 0.0;\n  float r = dfm_rest_floor(q, dir, t, end);\n"
+  shadow_floor += only_planes ? "  if (g_unbounded_objects > 0) return 0.0;\n  float r = dfm_rest_floor(q, dir, t, end);\n"
                               : "  return 0.0;\n";
   for (size_t j = 0; j < plan.size(); ++j) {
     const ObjectTemplate& tp = t.templates.at(plan[j]);

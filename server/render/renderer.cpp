@@ -53,7 +53,7 @@ struct Program {
   // The scene's buffer textures and the candidate grid (shaders/sdf/scene_grid.glsl).
   GLint params = -1, objects = -1, cells = -1, lists = -1, leaf_table = -1, unbounded = -1, hoisted = -1,
         grid_lo = -1, grid_cell = -1, grid_dims = -1, hull_lo = -1, hull_hi = -1, outside_kappa = -1,
-        unbounded_objects = -1;
+        unbounded_objects = -1, grid_hull_lo = -1, grid_hull_hi = -1;
 };
 
 // A buffer texture: a buffer object viewed as a 1D array of texels (RGBA32F or RGBA32UI),
@@ -122,8 +122,9 @@ struct Renderer::Impl {
   codegen::SceneTemplates templates;  // of the object tables in use (pack_grid's entries)
   std::vector<uint32_t> hoisting;     // the serving templates program's plan (pack_grid)
   uint32_t hoisted = 0, outside = 0;  // of the grid in use (codegen::GpuGrid)
-  // The straight-line program's objects (shaders/sdf/hull.glsl): the hull, in `grid`, and
-  // how many objects are unbounded.
+  // The bounded objects' hull for shadow rays (shaders/sdf/hull.glsl), and the unbounded
+  // objects it does not cover (the straight-line program's all; the templates' unhoisted).
+  codegen::ObjectsHull objects_hull;
   uint32_t unbounded_objects = 0;
   uint64_t tables_topology = 0;
   bool tables_valid = false;
@@ -260,6 +261,8 @@ struct Renderer::Impl {
     r.grid_dims = loc("u_grid_dims");
     r.outside_kappa = loc("u_outside_kappa");
     r.unbounded_objects = loc("u_unbounded_objects");
+    r.grid_hull_lo = loc("u_grid_hull_lo");
+    r.grid_hull_hi = loc("u_grid_hull_hi");
     return r;
   }
 
@@ -493,11 +496,13 @@ struct Renderer::Impl {
     gl.Uniform1i(p.unbounded, int(outside));
     gl.Uniform1i(p.hoisted, int(hoisted));
     gl.Uniform3f(p.grid_lo, grid.lo.x, grid.lo.y, grid.lo.z);
-    gl.Uniform3f(p.hull_lo, grid.hull_lo.x, grid.hull_lo.y, grid.hull_lo.z);
-    gl.Uniform3f(p.hull_hi, grid.hull_hi.x, grid.hull_hi.y, grid.hull_hi.z);
+    gl.Uniform3f(p.grid_hull_lo, grid.hull_lo.x, grid.hull_lo.y, grid.hull_lo.z);
+    gl.Uniform3f(p.grid_hull_hi, grid.hull_hi.x, grid.hull_hi.y, grid.hull_hi.z);
+    gl.Uniform3f(p.hull_lo, objects_hull.lo.x, objects_hull.lo.y, objects_hull.lo.z);
+    gl.Uniform3f(p.hull_hi, objects_hull.hi.x, objects_hull.hi.y, objects_hull.hi.z);
     gl.Uniform3f(p.grid_cell, grid.cell.x, grid.cell.y, grid.cell.z);
     gl.Uniform3i(p.grid_dims, grid.dims.x, grid.dims.y, grid.dims.z);
-    gl.Uniform1f(p.outside_kappa, grid.outside_kappa);
+    gl.Uniform1f(p.outside_kappa, std::min(grid.outside_kappa, objects_hull.kappa));
     gl.Uniform1i(p.unbounded_objects, int(unbounded_objects));
   }
 
@@ -733,6 +738,8 @@ scene::Status Renderer::load_scene(const scene::FlatScene& flat, const codegen::
       b->upload(impl_->gl, GL_RGBA32UI, empty, sizeof empty);
     impl_->grid = codegen::CandidateGrid{};
     impl_->hoisted = impl_->outside = 0;
+    impl_->objects_hull = codegen::ObjectsHull{};
+    impl_->unbounded_objects = 0;
     impl_->leaf_table = 0;
     impl_->upload_template_params(flat.program.params);
     return {};
@@ -763,6 +770,8 @@ scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
     const codegen::GpuGrid packed = codegen::pack_grid(g, impl_->templates, impl_->hoisting);
     impl_->hoisted = packed.hoisted;
     impl_->outside = packed.outside;
+    impl_->objects_hull = codegen::objects_hull(flat.program);
+    impl_->unbounded_objects = packed.unhoisted;
     impl_->cells.upload(gl, GL_RGBA32UI, packed.cells.data(), packed.cells.size() * sizeof(glm::uvec4));
     impl_->lists.upload(gl, GL_RGBA32UI, packed.entries.data(), packed.entries.size() * sizeof(glm::uvec4));
     g.cells = {};
@@ -776,12 +785,9 @@ scene::Status Renderer::upload_parameters(const scene::FlatScene& flat) {
   }
   impl_->params.upload(gl, GL_RGBA32F, params.data(), params.size() * sizeof(glm::vec4));
   // The hull follows the parameters, as the culling bounds do (shadow rays stop beyond it).
-  const codegen::ObjectsHull hull = codegen::objects_hull(flat.program);
+  impl_->objects_hull = codegen::objects_hull(flat.program);
   impl_->grid = codegen::CandidateGrid{};
-  impl_->grid.hull_lo = hull.lo;
-  impl_->grid.hull_hi = hull.hi;
-  impl_->grid.outside_kappa = hull.kappa;
-  impl_->unbounded_objects = hull.unbounded;
+  impl_->unbounded_objects = impl_->objects_hull.unbounded;
   return {};
 }
 

@@ -8,8 +8,9 @@
 uniform vec3 u_hull_lo;
 uniform vec3 u_hull_hi;
 uniform float u_outside_kappa;
-// The straight-line program's count of unbounded objects: its shadow floor holds only
-// where they are all among the root's planes.
+// The unbounded objects that the shadow floor does not bound: the straight-line
+// program's unbounded objects (the floor holds where they are all root planes), the
+// templates' unbounded objects that are not hoisted (it holds where there are none).
 uniform int u_unbounded_objects;
 
 vec3 g_hull_lo, g_hull_hi;

@@ -14,8 +14,9 @@
 // dfm_lists (RGBA32UI, parameters): entries (object | template << 24, first leaf, base 0,
 //   base 1); [0, DFM_HOIST_SLOTS) the unbounded objects the program holds in registers
 //   (bit j of u_hoisted: entry j holds one; the generated dfm_prepare() reads them;
-//   scene_tables.h GpuGrid), then [DFM_HOIST_SLOTS, + u_unbounded) the other unbounded
-//   objects, the list outside the grid; every cell's list holds those too.
+//   scene_tables.h GpuGrid), then [DFM_HOIST_SLOTS, + u_unbounded) the list outside the
+//   grid: the other unbounded objects (every cell's list holds those too) and the
+//   exterior objects (bounded, but apart from the rest: the grid's box leaves them out).
 // The result equals the full union wherever the full field is below the cell's bound
 // (everywhere, for cells whose candidates all fit) and is never above it; ties keep the
 // lower object index, as op_union keeps its first operand.
@@ -26,8 +27,11 @@ uniform int u_unbounded;
 uniform vec3 u_grid_lo;
 uniform vec3 u_grid_cell;
 uniform ivec3 u_grid_dims;       // (0, 0, 0): no bounded objects
-// The bounded objects' hull (inside the grid) and outside_kappa: shaders/sdf/hull.glsl,
-// which the generator emits before this file.
+// The hull of the objects inside the grid (all bounded objects but the exterior ones,
+// codegen CandidateGrid): outside the grid their fields are at least outside_kappa
+// (shaders/sdf/hull.glsl, emitted before this file) times the distance to it.
+uniform vec3 u_grid_hull_lo;
+uniform vec3 u_grid_hull_hi;
 
 uint dfm_leaf_id(float leaf) {
   return leaf < 0.0 ? 0u : dfm_object_texel(u_leaf_table + int(leaf)).x;
@@ -41,7 +45,7 @@ int dfm_leaf_color_slot(int leaf) { return int(dfm_object_texel(u_leaf_table + l
 // at every evaluation so, 12% of the templates frame at 1,000 objects (bench/frame_lab).
 // min() with the largest float and max() with 0 are the identity on every value the
 // renderer sets (finite; dims, counts and kappa never negative) and keep each read here.
-vec3 g_grid_lo, g_grid_cell;
+vec3 g_grid_lo, g_grid_cell, g_grid_hull_lo, g_grid_hull_hi;
 ivec3 g_grid_dims;
 int g_hoisted, g_unbounded;
 
@@ -50,6 +54,8 @@ void dfm_prepare_grid() {
   const vec3 kLargest = vec3(3.4e38);
   g_grid_lo = min(u_grid_lo, kLargest);
   g_grid_cell = min(u_grid_cell, kLargest);
+  g_grid_hull_lo = min(u_grid_hull_lo, kLargest);
+  g_grid_hull_hi = min(u_grid_hull_hi, kLargest);
   g_grid_dims = max(u_grid_dims, ivec3(0));
   g_hoisted = max(u_hoisted, 0);
   g_unbounded = max(u_unbounded, 0);
@@ -69,7 +75,7 @@ void dfm_cell(vec3 p, out int first, out int count, out float bound) {
       count = int(cell.y);
       bound = uintBitsToFloat(cell.z);
     } else {
-      bound = g_outside_kappa * length(max(max(g_hull_lo - p, p - g_hull_hi), vec3(0.0)));
+      bound = g_outside_kappa * length(max(max(g_grid_hull_lo - p, p - g_grid_hull_hi), vec3(0.0)));
     }
   }
 }

@@ -253,5 +253,52 @@ TEST(CandidateGrid, PlanesBeyondTheSlotsStayInTheListsAndUnfilledSlotsStayEmpty)
   expect_walk_is_the_field(flat, grid, with_empty, odd.size());
 }
 
+// Objects apart from the rest (exterior_objects): a ball far above a scene and a box far
+// to one side would stretch the grid's box to thousands of times the scene's volume. They
+// go to the list outside the grid instead, the box covers the others, and the walk still
+// equals the field everywhere: inside the grid, and beside the two outside it.
+TEST(CandidateGrid, ObjectsFarApartStayOutOfTheGridsBoxAndInTheListOutsideIt) {
+  const scene::FlatScene plain = scene::flatten_scene(random_scene(600, 17));
+  EXPECT_EQ(build_candidate_grid(plain.program, scene::scene_lipschitz(plain)).exterior, 0u)
+      << "nothing lies apart in an even scatter";
+
+  scene::SceneGraph g = random_scene(600, 17);
+  auto add = [&g](NodeKind kind, scene::ParamList params, std::vector<scene::NodeId> children) {
+    auto r = g.add_node({kind, scene::kNoNode, -1, "", std::move(params), std::move(children)});
+    EXPECT_TRUE(r.ok());
+    return r.ok() ? r.value() : scene::kNoNode;
+  };
+  const vec3 ball_at(1.0f, 120.0f, 0.0f), box_at(-90.0f, 0.0f, 40.0f);
+  add(NodeKind::kRigidTransform, {{"translation", {ball_at.x, ball_at.y, ball_at.z}}},
+      {add(NodeKind::kSphere, {{"radius", {0.5f}}}, {})});
+  add(NodeKind::kRigidTransform, {{"translation", {box_at.x, box_at.y, box_at.z}}},
+      {add(NodeKind::kBox, {{"size", {1.0f, 2.0f, 1.0f}}}, {})});
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  const SceneTemplates templates = find_templates(flat);
+  ASSERT_TRUE(templates.fits);
+  const CandidateGrid grid = build_candidate_grid(flat.program, scene::scene_lipschitz(flat));
+  EXPECT_EQ(grid.exterior, 2u);
+  EXPECT_LT(grid.hi.y, 20.0f) << "the box reaches up toward the ball";
+  EXPECT_GT(grid.lo.x, -20.0f) << "the box reaches out toward the box";
+  const GpuGrid packed = pack_grid(grid, templates);
+  EXPECT_EQ(packed.outside, 3u);  // the plane and the two
+  EXPECT_EQ(packed.unhoisted, 1u);
+  expect_walk_is_the_field(flat, grid, packed, 0);
+
+  const ObjectFields fields(flat.program);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> around(-3.0f, 3.0f);
+  std::vector<vec3> points;
+  for (int i = 0; i < 2000; ++i) points.push_back((i % 2 ? ball_at : box_at) + vec3(around(rng), around(rng), around(rng)));
+  std::vector<float> full(points.size());
+  sdf::evaluate_distances(flat.program, points.data(), points.size(), full.data(), nullptr, 0, nullptr,
+                          sdf::EvalPath::kWhole);
+  for (size_t i = 0; i < points.size(); ++i) {
+    const float tolerance = 1e-5f * (1.0f + std::fabs(full[i]));
+    ASSERT_LT(full[i], grid_bound_at(grid, points[i])) << "point " << i << ": the field beside the two is exact";
+    EXPECT_NEAR(walk(grid, packed, 0, fields, points[i]).distance, full[i], tolerance) << "point " << i;
+  }
+}
+
 }  // namespace
 }  // namespace dfm::codegen

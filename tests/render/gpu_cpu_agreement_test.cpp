@@ -35,7 +35,8 @@ struct Mismatch {
 Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
                  std::optional<codegen::ParamAccess> access = std::nullopt, float tolerance = kTolerance,
                  codegen::SceneEvaluation evaluation = codegen::SceneEvaluation::kStraightLine,
-                 std::optional<codegen::TableAccess> table = std::nullopt) {
+                 std::optional<codegen::TableAccess> table = std::nullopt,
+                 const std::vector<glm::vec3>& extra_points = {}) {
   const scene::FlatScene flat = scene::flatten_scene(g);
   codegen::GeneratorOptions options = r.generator_options();
   options.evaluation = evaluation;
@@ -47,21 +48,23 @@ Mismatch compare(Renderer& r, const scene::SceneGraph& g, unsigned seed,
   std::uniform_real_distribution<float> u(-0.5f * kSceneSize, 0.5f * kSceneSize);
   std::vector<glm::vec3> points(kPoints);
   for (auto& p : points) p = {u(rng), u(rng), u(rng)};
+  points.insert(points.end(), extra_points.begin(), extra_points.end());
+  const size_t n = points.size();
   std::vector<glm::vec2> gpu;
   EXPECT_TRUE(testing::succeeded(r.probe(points, &gpu)));
-  std::vector<float> cpu(kPoints);
-  std::vector<uint32_t> ids(kPoints);
-  std::vector<int32_t> leaves(kPoints);
-  sdf::evaluate_distances(flat.program, points.data(), kPoints, cpu.data(), ids.data(), 0, leaves.data());
+  std::vector<float> cpu(n);
+  std::vector<uint32_t> ids(n);
+  std::vector<int32_t> leaves(n);
+  sdf::evaluate_distances(flat.program, points.data(), n, cpu.data(), ids.data(), 0, leaves.data());
   Mismatch m;
-  if (gpu.size() != kPoints) return {kPoints, kPoints, 1e9f};
+  if (gpu.size() != n) return {n, n, 1e9f};
   // Templates evaluate a culled field (codegen/scene_tables.h): equal to the full field
   // wherever that is below the candidate grid's bound, never above it. Same inputs, same
   // grid as the renderer's.
   const bool culled = r.evaluation() == codegen::SceneEvaluation::kTemplates;
   const codegen::CandidateGrid grid =
       culled ? codegen::build_candidate_grid(flat.program, scene::scene_lipschitz(flat)) : codegen::CandidateGrid{};
-  for (size_t i = 0; i < kPoints; ++i) {
+  for (size_t i = 0; i < n; ++i) {
     if (culled && !(cpu[i] < codegen::grid_bound_at(grid, points[i]) - tolerance)) {
       ++m.bounded;
       if (!(gpu[i].x <= cpu[i] + tolerance)) ++m.distance;  // never above the full field
@@ -276,6 +279,28 @@ TEST_P(GpuCpuAgreement, TemplatesAgreeOnAThousandNodeScene) {
   EXPECT_EQ(m.distance, 0u) << "worst difference " << m.worst;
   EXPECT_LE(m.ids, 2u);
   EXPECT_GT(m.exact, kPoints / 4) << "too few points where the culled field is promised exact";
+}
+
+// Objects far apart from the rest (codegen exterior_objects) are left out of the grid's
+// box and evaluated by every point outside it: the GPU's field beside them is still the
+// CPU's, and so it is in the scene.
+TEST_P(GpuCpuAgreement, TemplatesAgreeBesideObjectsFarApart) {
+  auto r = testing::make_renderer(GetParam());
+  ASSERT_TRUE(r);
+  scene::SceneGraph g = testing::make_many_objects_scene(41, 360);
+  const glm::vec3 far_above(0.3f, 40.0f * kSceneSize, 0.2f);
+  testing::rigid(g, far_above, {0, 0, 0, 1}, testing::add(g, scene::NodeKind::kSphere, {{"radius", {0.4f}}}));
+  const scene::FlatScene flat = scene::flatten_scene(g);
+  EXPECT_EQ(codegen::build_candidate_grid(flat.program, scene::scene_lipschitz(flat)).exterior, 1u);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> around(-1.5f, 1.5f);
+  std::vector<glm::vec3> beside(4000);
+  for (auto& p : beside) p = far_above + glm::vec3(around(rng), around(rng), around(rng));
+  const Mismatch m = compare(*r, g, 43, std::nullopt, kTolerance, codegen::SceneEvaluation::kTemplates, std::nullopt,
+                             beside);
+  EXPECT_EQ(m.distance, 0u) << "worst difference " << m.worst;
+  EXPECT_LE(m.ids, 2u);
+  EXPECT_GT(m.exact, kPoints / 4 + beside.size()) << "the field beside the sphere is promised exact";
 }
 
 // Adding and deleting objects of shapes already present is an upload: the program that
