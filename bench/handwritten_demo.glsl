@@ -23,6 +23,19 @@ vec2 dfm_ray_planes(vec3 p, vec3 rd) {
   return vec2(p.y, p.y <= 0.0 ? 0.0 : (rd.y < 0.0 ? p.y / -rd.y : 1.0e30));
 }
 
+// Shadow rays stop beyond every object (raymarch.frag): the objects' hull as literals
+// (with a margin, and kappa 1/2 for the cylinder's and the cone's bounds), and the ground.
+float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) {
+  const vec3 lo = vec3(-3.8, 0.0, -2.5), hi = vec3(4.05, 1.65, 1.35);
+  vec3 off = q - clamp(q, lo, hi);
+  float d = length(off);
+  float s = d > 0.0 ? dot(off, dir) / d : -1.0;
+  if (s < 0.0) return 0.0;
+  float r = 0.5 * min(d / t, (d + s * (end - t)) / end);
+  float e = q.y + dir.y * (end - t);
+  return min(r, (q.y <= 0.0 || e <= 0.0) ? 0.0 : min(q.y / t, e / end));
+}
+
 vec2 dfm_scene(vec3 p) {
   vec2 h = vec2(sd_sphere(p - vec3(-3.0, 0.75, 0.0), 0.75), 1.0);
   vec3 q = p - vec3(-1.5, 0.6, -1.6);
