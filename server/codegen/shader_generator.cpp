@@ -411,47 +411,51 @@ std::string scene_rest_line(const RootSplit& split, uint32_t base) {
   return "  g_scene_rest = " + (rest.empty() ? std::string("1.0e30") : rest) + ";\n";
 }
 
-// dfm_ray_planes(p, rd): the planes' field at p and the distance along the unit direction
-// rd to the nearest plane it meets (0 inside one, 1e30 for none), for the plane leaves
-// `leaves` (instructions of `code`; kNotPlane entries skipped), named through `n`.
-void emit_ray_planes_function(std::string& out, const std::vector<Instruction>& code,
-                              const std::vector<size_t>& leaves, const Names& n) {
-  out += "vec2 dfm_ray_planes(vec3 p, vec3 rd) {\n  vec2 r = vec2(1.0e30);\n";
-  for (size_t leaf : leaves) {
-    if (leaf == kNotPlane) continue;
-    const Instruction& ins = code[leaf];
-    const sdf::OpRow& row = sdf::op_row(ins.op);
-    n.at = leaf;
-    sdf::OpRow rate = row;
-    rate.glsl = row.glsl_rate;
-    out += "  { float f = " + call(n, row, ins.slot, "p") + ", c = " + call(n, rate, ins.slot, "rd") + ";\n";
-    out += "    r = min(r, vec2(f, f <= 0.0 ? 0.0 : (c < 0.0 ? f / -c : 1.0e30))); }\n";
-  }
-  out += "  return r;\n}\n";
+// The rate along direction `d` of the plane leaf `ins` (OpRow::glsl_rate), named through `n`.
+std::string rate_call(const Names& n, const Instruction& ins, const std::string& d) {
+  sdf::OpRow rate = sdf::op_row(ins.op);
+  rate.glsl = rate.glsl_rate;
+  return call(n, rate, ins.slot, d);
 }
 
-// dfm_shadow_floor(q, dir, t, end) of straight-line code (raymarch.frag's shadow_factor):
-// the bounded objects' floor (sdf/hull.glsl) and each root plane's, f(u) / u being
-// monotone along the ray for a linear f; 0 unless every unbounded object is one of the
-// root's planes (the renderer counts them: u_unbounded_objects).
-void emit_shadow_floor_function(std::string& out, const std::vector<Instruction>& code,
-                                const std::vector<size_t>& leaves, const Names& n) {
+// The lines of dfm_ray_planes and dfm_shadow_floor for one plane whose field at the
+// point is `f` (an expression of p, or of q) and whose rate along the ray is `c`.
+//  - dfm_ray_planes(p, rd): the planes' field at p and the distance along the unit
+//    direction rd to the nearest plane it meets (0 inside one, 1e30 for none);
+//  - dfm_shadow_floor(q, dir, t, end): the least of f(u) / u over [t, end], f linear in u,
+//    so at an end (0 where the ray meets the plane).
+// `valid`: a condition on the plane (a hoisted slot's), or "" for none.
+std::string ray_plane_lines(const std::string& f, const std::string& c, const std::string& valid) {
+  const std::string term = "vec2(f, f <= 0.0 ? 0.0 : (c < 0.0 ? f / -c : 1.0e30))";
+  return "  { float f = " + f + ", c = " + c + ";\n    r = " +
+         (valid.empty() ? "min(r, " + term + ")" : valid + " ? min(r, " + term + ") : r") + "; }\n";
+}
+std::string shadow_floor_lines(const std::string& f, const std::string& c, const std::string& valid) {
+  const std::string term = "(f <= 0.0 || e <= 0.0) ? 0.0 : min(f / t, e / end)";
+  return "  { float f = " + f + ", c = " + c + ";\n    float e = f + c * (end - t);\n    r = " +
+         (valid.empty() ? "min(r, " + term + ")" : valid + " ? min(r, " + term + ") : r") + "; }\n";
+}
+
+// The straight-line program's dfm_ray_planes and dfm_shadow_floor over the root planes
+// `leaves` (instructions of `code`; kNotPlane entries skipped), named through `n`. Its
+// floor is 0 unless every unbounded object is one of those planes (the renderer counts
+// them: u_unbounded_objects); the bounded objects' floor is sdf/hull.glsl's.
+void emit_root_plane_functions(std::string& out, const std::vector<Instruction>& code,
+                               const std::vector<size_t>& leaves, const Names& n) {
   const size_t planes = size_t(std::count_if(leaves.begin(), leaves.end(), [](size_t l) { return l != kNotPlane; }));
-  out += "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) {\n";
-  out += "  if (g_unbounded_objects != " + num(planes) + ") return 0.0;\n";
-  out += "  float r = dfm_rest_floor(q, dir, t, end);\n";
+  std::string ray = "vec2 dfm_ray_planes(vec3 p, vec3 rd) {\n  vec2 r = vec2(1.0e30);\n";
+  std::string floor = "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) {\n";
+  floor += "  if (g_unbounded_objects != " + num(planes) + ") return 0.0;\n";
+  floor += "  float r = dfm_rest_floor(q, dir, t, end);\n";
   for (size_t leaf : leaves) {
     if (leaf == kNotPlane) continue;
     const Instruction& ins = code[leaf];
     const sdf::OpRow& row = sdf::op_row(ins.op);
     n.at = leaf;
-    sdf::OpRow rate = row;
-    rate.glsl = row.glsl_rate;
-    out += "  { float f = " + call(n, row, ins.slot, "q") + ", c = " + call(n, rate, ins.slot, "dir") + ";\n";
-    out += "    float e = f + c * (end - t);\n";
-    out += "    r = min(r, (f <= 0.0 || e <= 0.0) ? 0.0 : min(f / t, e / end)); }\n";
+    ray += ray_plane_lines(call(n, row, ins.slot, "p"), rate_call(n, ins, "rd"), "");
+    floor += shadow_floor_lines(call(n, row, ins.slot, "q"), rate_call(n, ins, "dir"), "");
   }
-  out += "  return r;\n}\n";
+  out += ray + "  return r;\n}\n" + floor + "  return r;\n}\n";
 }
 
 // Straight-line code over a symbolic stack: hit stack depth d lives in h<d>, point
@@ -579,14 +583,15 @@ std::vector<bool> hoisted_planes(const SceneTemplates& t, const std::vector<uint
 // with the slots its template reads, its first leaf and object, whether entry j holds
 // such an object (bit j of u_hoisted), the straight-line function dfm_hoisted_<j>(), and
 // dfm_prepare(), which readies the grid (scene_grid.glsl) and fills the registers.
-// dfm_ray_planes() too, over the entries `planes` marks (emit_ray_planes_function).
+// dfm_ray_planes() and dfm_shadow_floor() too, over the entries `planes` marks
+// (ray_plane_lines, shadow_floor_lines).
 void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<uint32_t>& plan,
                   const std::vector<bool>& planes) {
   std::string prepare = "void dfm_prepare() {\n  dfm_prepare_grid();\n";
   std::string ray_planes = "vec2 dfm_ray_planes(vec3 p, vec3 rd) {\n  vec2 r = vec2(1.0e30);\n";
-  // dfm_shadow_floor (raymarch.frag): the bounded objects' floor (scene_grid.glsl) and each
+  // dfm_shadow_floor (raymarch.frag): the bounded objects' floor (sdf/hull.glsl) and each
   // hoisted plane's, f(u) / u being monotone along the ray for a linear f; none where an
-  // unbounded object of another kind may be met (the list outside the grid, or a hoisted
+  // unbounded object of another kind may be met (one not hoisted, or a hoisted
   // one that is not a plane).
   const bool only_planes = std::all_of(planes.begin(), planes.end(), [](bool b) { return b; });
   std::string shadow_floor = "float dfm_shadow_floor(vec3 q, vec3 dir, float t, float end) {\n";
@@ -604,19 +609,12 @@ void emit_hoisted(std::string& out, const SceneTemplates& t, const std::vector<u
     emit_scene_function(function, "dfm_hoisted_" + num(j) + "(vec3 p0, int l)", tp.code, tp.max_point_depth,
                         tp.max_hit_depth, n);
     if (planes[j]) {
-      const sdf::OpRow& row = sdf::op_row(tp.code[0].op);
-      sdf::OpRow rate = row;
-      rate.glsl = row.glsl_rate;
       n.at = 0;
-      ray_planes += "  { float f = dfm_hoisted_" + num(j) + "(p, " + g + "_leaf).x, c = " +
-                    call(n, rate, tp.code[0].slot, "rd") + ";\n";
-      ray_planes += "    r = " + g + "_valid ? min(r, vec2(f, f <= 0.0 ? 0.0 : (c < 0.0 ? f / -c : 1.0e30))) : r; }\n";
-      if (only_planes) {
-        shadow_floor += "  { float f = dfm_hoisted_" + num(j) + "(q, " + g + "_leaf).x, c = " +
-                        call(n, rate, tp.code[0].slot, "dir") + ";\n";
-        shadow_floor += "    float e = f + c * (end - t);\n";
-        shadow_floor += "    r = " + g + "_valid ? min(r, (f <= 0.0 || e <= 0.0) ? 0.0 : min(f / t, e / end)) : r; }\n";
-      }
+      const std::string hoisted = "dfm_hoisted_" + num(j);
+      ray_planes += ray_plane_lines(hoisted + "(p, " + g + "_leaf).x", rate_call(n, tp.code[0], "rd"), g + "_valid");
+      if (only_planes)
+        shadow_floor +=
+            shadow_floor_lines(hoisted + "(q, " + g + "_leaf).x", rate_call(n, tp.code[0], "dir"), g + "_valid");
     }
     out += "vec4 " + g + "[" + num(std::max<size_t>(slots.size(), 1)) + "];\n";
     out += "int " + g + "_leaf, " + g + "_object;\n";
@@ -790,8 +788,7 @@ std::string generate_scene_function(const scene::FlatScene& flat, const Generato
     out += "float g_scene_rest = 1.0e30;  // dfm_scene's field without the planes (RootSplit)\n";
     emit_scene_function(out, "dfm_scene(vec3 p0)", prog.code, prog.max_point_depth, prog.max_hit_depth, names,
                         &split);
-    emit_ray_planes_function(out, prog.code, split.leaves, names);
-    emit_shadow_floor_function(out, prog.code, split.leaves, names);
+    emit_root_plane_functions(out, prog.code, split.leaves, names);
     // The field alone: the compiler drops the leaf's selects where only .x is read.
     out += "float dfm_scene_distance(vec3 p) { return dfm_scene(p).x; }\n";
     // Once per pixel, through every transform in full (rotation included): from the
