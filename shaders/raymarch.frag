@@ -244,8 +244,8 @@ float shadow_factor(vec3 p, vec3 dir, float dist, int mode, float k) {
       }
       // Beyond every object: dfm_shadow_floor (generated) bounds the field along the rest
       // of the ray by floor * u, so no later sample can block the ray or lower lit (a
-      // penumbra sample is k * d / u). The templates program knows the objects' hull: a
-      // shadow ray above a large scene stops a step or two after leaving it, instead of
+      // penumbra sample is k * d / u). Both programs know the objects' hull (sdf/hull.glsl):
+      // a shadow ray above a large scene stops a step or two after leaving it, instead of
       // stepping on toward the light at the pace of its distance from the scene. This
       // sample's penumbra still counts (its closest approach lies behind it).
       floor_d = dfm_shadow_floor(q, dir, t, end) * inv_lipschitz;
