@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "scene/serialization.h"
+#include "codegen/shader_generator.h"
 #include "render/status_test_util.h"
 #include "render/test_scenes.h"
 #include "scene/flatten.h"
@@ -77,6 +79,48 @@ Camera front_camera() {
   c.eye = {0, 0.5f, 6};
   c.target = {0, 0.2f, 0};
   return c;
+}
+
+// Issue 17: a scene of 10,000 nodes saves to a scene file, loads back equal, and renders
+// (with templates) every object where it stands: the pixel over each of a sample of them
+// shows its id.
+TEST_P(RendererTest, ATenThousandNodeSceneSavesLoadsAndRenders) {
+  scene::SceneGraph g;
+  testing::add(g, NodeKind::kPlane, {{"normal", {0, 1, 0}}, {"offset", {0}}});
+  constexpr int kSide = 71;  // 5,041 objects, each a primitive under a rigid transform
+  std::vector<std::pair<scene::NodeId, glm::vec3>> objects;
+  for (int i = 0; i < kSide * kSide; ++i) {
+    const glm::vec3 at(-7.0f + 0.2f * float(i % kSide), 0.07f, -7.0f + 0.2f * float(i / kSide));
+    const scene::NodeId shape = i % 2 ? testing::add(g, NodeKind::kBox, {{"size", {0.12f, 0.12f, 0.12f}}})
+                                      : testing::add(g, NodeKind::kSphere, {{"radius", {0.07f}}});
+    testing::rigid(g, at, {0, 0, 0, 1}, shape);
+    objects.push_back({shape, at});
+  }
+  ASSERT_GE(g.nodes().size(), 10000u);
+  const std::string text = scene::save_scene_json(g);
+  scene::Result<scene::SceneGraph> loaded = scene::parse_scene_json(text);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().message();
+  EXPECT_TRUE(loaded.value().nodes() == g.nodes());
+  ASSERT_TRUE(testing::succeeded(renderer_->set_scene(scene::flatten_scene(loaded.value()))));
+  EXPECT_EQ(renderer_->evaluation(), codegen::SceneEvaluation::kTemplates);
+  Camera c;
+  c.eye = {0.0f, 9.0f, 7.0f};
+  c.target = {0.0f, 0.0f, -1.0f};
+  c.fov_y_degrees = 75.0f;
+  constexpr int w = 640, h = 480;
+  Frame f;
+  ASSERT_TRUE(testing::succeeded(renderer_->render(c, loaded.value().render_settings(), w, h, &f)));
+  int seen = 0, right = 0;
+  for (size_t i = 0; i < objects.size(); i += 37) {
+    const glm::ivec2 px = testing::project(c, w, h, objects[i].second + glm::vec3(0.0f, 0.05f, 0.0f));
+    if (px.x < 0 || px.y < 0 || px.x >= w || px.y >= h) continue;
+    ++seen;
+    right += f.id_at(px.x, px.y) == objects[i].first;
+  }
+  std::printf("[ info ] %zu nodes, %.1f MB file: %d of %d sampled objects show at their pixel\n", g.nodes().size(),
+              double(text.size()) / 1e6, right, seen);
+  EXPECT_GT(seen, 100);
+  EXPECT_GE(right, seen * 95 / 100);
 }
 
 TEST_P(RendererTest, ReportsTheRendererString) {

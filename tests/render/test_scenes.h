@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "render/renderer.h"
+#include "scene/camera.h"
 #include "scene/graph.h"
 #include "scene/scene_test_util.h"
 
@@ -34,6 +35,14 @@ inline std::unique_ptr<Renderer> make_renderer(BackendKind kind) {
 inline scene::NodeId add(scene::SceneGraph& g, scene::NodeKind kind, scene::ParamList params,
                          std::vector<scene::NodeId> adopt = {}, scene::NodeId parent = scene::kNoNode) {
   return scene::test_util::must_add(g, kind, std::move(params), std::move(adopt), parent);
+}
+
+// The pixel (x, y from the top) of a w x h image where camera `c` sees world point `p`.
+inline glm::ivec2 project(const scene::Camera& c, int w, int h, glm::vec3 p) {
+  const glm::vec4 clip =
+      scene::projection_matrix(c, float(w) / float(h)) * scene::view_matrix(c) * glm::vec4(p, 1.0f);
+  const glm::vec2 ndc = glm::vec2(clip) / clip.w;
+  return {int((ndc.x * 0.5f + 0.5f) * float(w)), int((0.5f - ndc.y * 0.5f) * float(h))};
 }
 
 inline scene::NodeId rigid(scene::SceneGraph& g, glm::vec3 t, glm::vec4 q, scene::NodeId child) {

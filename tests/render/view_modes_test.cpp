@@ -72,13 +72,7 @@ void pixel_ray(const Camera& c, int w, int h, int x, int y, glm::vec3* o, glm::v
   *d = glm::normalize(b.forward + b.right * (nx * float(w) / float(h) * t) + b.up * (ny * t));
 }
 
-// The pixel (x, y from the top) where a world point appears.
-glm::ivec2 project(const Camera& c, int w, int h, glm::vec3 p) {
-  const glm::vec4 clip =
-      scene::projection_matrix(c, float(w) / float(h)) * scene::view_matrix(c) * glm::vec4(p, 1.0f);
-  const glm::vec2 ndc = glm::vec2(clip) / clip.w;
-  return {int((ndc.x * 0.5f + 0.5f) * float(w)), int((0.5f - ndc.y * 0.5f) * float(h))};
-}
+using testing::project;
 
 const uint8_t* pixel(const Frame& f, int x, int y) {
   return &f.rgba[(size_t(y) * size_t(f.width) + size_t(x)) * 4];
