@@ -56,9 +56,10 @@ def finite(x) -> bool:
 class Fuzzer:
     def __init__(self, address: str, rng: random.Random):
         self.rng = rng
-        self.channel = grpc.insecure_channel(address, options=[
-            ("grpc.max_receive_message_length", -1), ("grpc.max_send_message_length", -1)])
-        grpc.channel_ready_future(self.channel).result(timeout=60)
+        self.address = address
+        self.channel = None
+        self.reconnects = 0
+        self.reconnect()
         catalogue = self.unary("GetCatalogue", pb.GetCatalogueRequest())
         self.kind_names = [k.name for k in catalogue.kinds]
         self.param_names = sorted({p.name for k in catalogue.kinds for p in k.params} |
@@ -68,6 +69,29 @@ class Fuzzer:
         self.saved_scene = ""
 
     # -- plumbing --
+    def reconnect(self):
+        """A fresh channel (and so a fresh HTTP/2 connection) to the server."""
+        if self.channel is not None:
+            self.channel.close()
+            self.reconnects += 1
+        self.channel = grpc.insecure_channel(self.address, options=[
+            ("grpc.max_receive_message_length", -1), ("grpc.max_send_message_length", -1)])
+        grpc.channel_ready_future(self.channel).result(timeout=60)
+
+    def probe(self, name, request, timeout):
+        """``unary`` for the checks between fuzzed calls. After thousands of calls on one
+        connection, gRPC 1.51 has once refused a plain GetServerInfo with
+        RESOURCE_EXHAUSTED "received initial metadata size exceeds limit": the
+        connection's header state, not the server. Then the check is made again on a new
+        connection, which must answer; any other failure fails the test."""
+        try:
+            return self.unary(name, request, timeout=timeout)
+        except grpc.RpcError as e:
+            if e.code() != grpc.StatusCode.RESOURCE_EXHAUSTED or "metadata size" not in (e.details() or ""):
+                raise
+        self.reconnect()
+        return self.unary(name, request, timeout=timeout)
+
     def method(self, name):
         return SERVICE.methods_by_name[name]
 
@@ -369,7 +393,7 @@ def test_every_method_survives_hostile_requests(fuzz_server):
     calls = 0
     queue = []
     while calls < MAX_CALLS and time.monotonic() - started < TIME_BUDGET_S:
-        before = f.unary("GetScene", pb.GetSceneRequest())
+        before = f.probe("GetScene", pb.GetSceneRequest(), timeout=30)
         f.ids = [n.id for n in before.nodes]
         if not queue:
             r = rng.random()
@@ -397,8 +421,8 @@ def test_every_method_survives_hostile_requests(fuzz_server):
         what = f"call {calls} {name}({describe(request)}) answered {code.name}"
         assert fuzz_server.alive(), f"the server died after {what}:\n" + \
             fuzz_server.stderr_text()
-        f.unary("GetServerInfo", pb.GetServerInfoRequest(), timeout=30)
-        after = f.unary("GetScene", pb.GetSceneRequest(), timeout=30)
+        f.probe("GetServerInfo", pb.GetServerInfoRequest(), timeout=30)
+        after = f.probe("GetScene", pb.GetSceneRequest(), timeout=30)
         check_scene(after)
         if code not in (grpc.StatusCode.OK, grpc.StatusCode.DEADLINE_EXCEEDED,
                         grpc.StatusCode.CANCELLED):
@@ -407,9 +431,10 @@ def test_every_method_survives_hostile_requests(fuzz_server):
                 before.SerializeToString(deterministic=True), \
                 f"the scene changed after {what}"
         if calls % 20 == 0:
-            f.saved_scene = f.unary("SaveScene", pb.SaveSceneRequest(), timeout=30).content
+            f.saved_scene = f.probe("SaveScene", pb.SaveSceneRequest(), timeout=30).content
     elapsed = time.monotonic() - started
-    print(f"wire fuzz: {calls} calls in {elapsed:.1f} s, {refused} refused; "
+    print(f"wire fuzz: {calls} calls in {elapsed:.1f} s, {refused} refused, "
+          f"{f.reconnects} new connections; "
           f"per method: {counts}; slowest: " +
           ", ".join(f"{m} {seconds[m]:.1f} s" for m in sorted(seconds, key=seconds.get)[-5:]))
     assert all(counts[m] > 0 for m in methods), \
